@@ -1,0 +1,137 @@
+//! Speed targets of the engine on this machine (see README "Benchmarks"):
+//! vision scores for 1,000,000 hypotheses on the fast path (≤ 50 ms) and its ratio to exact
+//! casting; scan log-likelihood, 60 beams × 1,000,000 hypotheses (≤ 300 ms); map
+//! preprocessing of the demo store (≤ 2 s) and of a 100 m × 100 m supermarket (≤ 60 s, 2 GiB).
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Duration;
+use vlgloc::geometry::Pose2f;
+use vlgloc::likelihood::scan::PreparedScan;
+use vlgloc::likelihood::vision::ObservationMasks;
+use vlgloc::localizer::{PrepareOptions, PreparedMap, Query};
+use vlgloc::map::MapDir;
+use vlgloc::mcl::scoring::{consistency_scores, scan_log_likelihoods};
+use vlgloc::observation::{Detections, ResolvedDetections, Scan};
+
+const H: usize = 1_000_000;
+
+fn demo() -> (MapDir, PreparedMap, Vec<Pose2f>) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store");
+    let map = MapDir::load(&dir).expect("demo store");
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let hyps = prepared.space.sample(H, Query::default().seed);
+    (map, prepared, hyps)
+}
+
+fn first_frame(name: &str) -> std::path::PathBuf {
+    let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store/frames");
+    let mut dirs: Vec<_> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    dirs.sort();
+    dirs[0].join(name)
+}
+
+fn peak_rss_mib() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|kb| kb.parse::<f64>().ok())
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+fn vision(c: &mut Criterion) {
+    let (map, prepared, hyps) = demo();
+    let labels = map.footprints.label_table();
+    let det = Detections::load(&first_frame("detections.json")).unwrap();
+    let resolved =
+        ResolvedDetections::resolve(&det, &labels, &[], prepared.rays.cameras.len()).unwrap();
+    let masks = ObservationMasks::new(&resolved, &labels).unwrap();
+    let table = prepared.table.as_ref().unwrap();
+    eprintln!(
+        "demo store table: {} cells at {:.3} m × {} bins, {:.1} MiB",
+        table.filled_cells(),
+        table.cell_m(),
+        table.angle_bins(),
+        table.memory_bytes() as f64 / (1 << 20) as f64
+    );
+    let mut g = c.benchmark_group("vision_scores");
+    g.sample_size(20).measurement_time(Duration::from_secs(10));
+    g.throughput(Throughput::Elements(H as u64));
+    g.bench_function(BenchmarkId::new("fast_table", H), |b| {
+        b.iter(|| black_box(consistency_scores(table, &prepared.rays, &masks, &hyps)))
+    });
+    // Exact casting is ~two orders slower: measure it on an evenly strided subset and compare
+    // per hypothesis (criterion prints elements/s for both).
+    let subset: Vec<Pose2f> = hyps.iter().step_by(50).copied().collect();
+    g.throughput(Throughput::Elements(subset.len() as u64));
+    g.bench_function(BenchmarkId::new("exact_parry2d", subset.len()), |b| {
+        b.iter(|| {
+            black_box(consistency_scores(
+                prepared.exact.as_ref(),
+                &prepared.rays,
+                &masks,
+                &subset,
+            ))
+        })
+    });
+    g.finish();
+}
+
+fn scan(c: &mut Criterion) {
+    let (_, prepared, hyps) = demo();
+    let scan = Scan::load(&first_frame("scan.json")).unwrap();
+    let prepared_scan =
+        PreparedScan::new(prepared.field.as_ref().unwrap(), &scan, &Default::default());
+    assert_eq!(
+        prepared_scan.beams_used(),
+        60,
+        "the bench is specified for 60 beams"
+    );
+    let mut g = c.benchmark_group("scan_log_likelihood");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(H as u64));
+    g.bench_function(BenchmarkId::new("60_beams", H), |b| {
+        b.iter(|| black_box(scan_log_likelihoods(&prepared_scan, &hyps)))
+    });
+    g.finish();
+}
+
+fn preprocessing(c: &mut Criterion) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store");
+    let map = MapDir::load(&dir).unwrap();
+    let mut g = c.benchmark_group("prepare_map");
+    g.sample_size(10);
+    g.bench_function("demo_store", |b| {
+        b.iter(|| black_box(PreparedMap::new(&map, &PrepareOptions::default()).unwrap()))
+    });
+    let market = vlgloc::sim::supermarket::generate(&Default::default());
+    let before = peak_rss_mib();
+    let probe = PreparedMap::new(&market, &PrepareOptions::default()).unwrap();
+    let t = probe.table.as_ref().unwrap();
+    eprintln!(
+        "supermarket 100 m × 100 m: {} footprints, table {} cells at {:.3} m × {} bins = {:.0} MiB; peak RSS {:.0} MiB (before build {:.0} MiB)",
+        probe.n_footprints,
+        t.filled_cells(),
+        t.cell_m(),
+        t.angle_bins(),
+        t.memory_bytes() as f64 / (1 << 20) as f64,
+        peak_rss_mib(),
+        before
+    );
+    drop(probe);
+    g.measurement_time(Duration::from_secs(60));
+    g.bench_function("supermarket_100m", |b| {
+        b.iter(|| black_box(PreparedMap::new(&market, &PrepareOptions::default()).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, vision, scan, preprocessing);
+criterion_main!(benches);

@@ -1,0 +1,179 @@
+//! Planar poses and the small amount of angle arithmetic the method needs.
+
+use serde::{Deserialize, Serialize};
+
+/// A pose x = (x, y, θ) in the map frame: metres, x right, y up, θ in radians
+/// counter-clockwise from +x.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+impl Pose2 {
+    pub const fn new(x: f64, y: f64, theta: f64) -> Self {
+        Pose2 { x, y, theta }
+    }
+
+    /// `self ∘ other`: `other` expressed in this pose's frame, returned in the parent frame.
+    pub fn compose(&self, other: &Pose2) -> Pose2 {
+        let (s, c) = self.theta.sin_cos();
+        Pose2 {
+            x: self.x + c * other.x - s * other.y,
+            y: self.y + s * other.x + c * other.y,
+            theta: wrap_angle(self.theta + other.theta),
+        }
+    }
+
+    /// A point given in this pose's frame, returned in the parent frame.
+    pub fn transform_point(&self, p: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.theta.sin_cos();
+        [self.x + c * p[0] - s * p[1], self.y + s * p[0] + c * p[1]]
+    }
+
+    pub fn distance_m(&self, other: &Pose2) -> f64 {
+        (self.x - other.x).hypot(self.y - other.y)
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
+    }
+
+    pub fn to_isometry(&self) -> nalgebra::Isometry2<f64> {
+        nalgebra::Isometry2::new(nalgebra::Vector2::new(self.x, self.y), self.theta)
+    }
+}
+
+/// wrap(φ) = atan2(sin φ, cos φ), the paper's angle wrap into (−π, π].
+pub fn wrap_angle(phi: f64) -> f64 {
+    phi.sin().atan2(phi.cos())
+}
+
+/// Circular mean of angles with weights; `None` when the weighted resultant vanishes
+/// (angles spread uniformly), where no mean direction exists.
+pub fn circular_mean(angles_and_weights: impl IntoIterator<Item = (f64, f64)>) -> Option<f64> {
+    let (mut s, mut c, mut w_total) = (0.0, 0.0, 0.0);
+    for (a, w) in angles_and_weights {
+        s += w * a.sin();
+        c += w * a.cos();
+        w_total += w;
+    }
+    if w_total <= 0.0 || (s * s + c * c).sqrt() < 1e-12 * w_total {
+        return None;
+    }
+    Some(s.atan2(c))
+}
+
+/// Mean resultant length R̄ ∈ [0, 1] of the angles (1 = all equal, 0 = no preferred direction).
+pub fn mean_resultant_length(angles: impl IntoIterator<Item = f64>) -> f64 {
+    let (mut s, mut c, mut n) = (0.0, 0.0, 0usize);
+    for a in angles {
+        s += a.sin();
+        c += a.cos();
+        n += 1;
+    }
+    if n == 0 {
+        return 0.0;
+    }
+    (s * s + c * c).sqrt() / n as f64
+}
+
+/// Axis-aligned bounding box in map metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Aabb {
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+}
+
+impl Aabb {
+    pub fn empty() -> Self {
+        Aabb {
+            min: [f64::INFINITY; 2],
+            max: [f64::NEG_INFINITY; 2],
+        }
+    }
+
+    pub fn include(&mut self, p: [f64; 2]) {
+        for (k, v) in p.into_iter().enumerate() {
+            self.min[k] = self.min[k].min(v);
+            self.max[k] = self.max[k].max(v);
+        }
+    }
+
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        let mut out = *self;
+        out.include(other.min);
+        out.include(other.max);
+        out
+    }
+
+    pub fn is_empty(&self) -> bool {
+        !(self.min[0] <= self.max[0] && self.min[1] <= self.max[1])
+    }
+
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        p[0] >= self.min[0] && p[0] <= self.max[0] && p[1] >= self.min[1] && p[1] <= self.max[1]
+    }
+
+    pub fn width(&self) -> f64 {
+        self.max[0] - self.min[0]
+    }
+
+    pub fn height(&self) -> f64 {
+        self.max[1] - self.min[1]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn wrap_is_atan2_of_sin_cos() {
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
+        assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn circular_mean_across_the_cut() {
+        let m = circular_mean([(PI - 0.1, 1.0), (-PI + 0.1, 1.0)]).unwrap();
+        assert!((wrap_angle(m - PI)).abs() < 1e-9, "{m}");
+        assert!(circular_mean([(0.0, 1.0), (PI, 1.0)]).is_none());
+    }
+
+    #[test]
+    fn compose_then_transform() {
+        let a = Pose2::new(1.0, 2.0, PI / 2.0);
+        let b = Pose2::new(1.0, 0.0, 0.0);
+        let c = a.compose(&b);
+        assert!((c.x - 1.0).abs() < 1e-12 && (c.y - 3.0).abs() < 1e-12);
+        assert_eq!(a.transform_point([1.0, 0.0]), [c.x, c.y]);
+    }
+}
+
+/// Compact f32 pose for hot loops (a million hypotheses take 12 MB).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Pose2f {
+    pub x: f32,
+    pub y: f32,
+    pub theta: f32,
+}
+
+impl From<Pose2> for Pose2f {
+    fn from(p: Pose2) -> Self {
+        Pose2f {
+            x: p.x as f32,
+            y: p.y as f32,
+            theta: p.theta as f32,
+        }
+    }
+}
+
+impl From<Pose2f> for Pose2 {
+    fn from(p: Pose2f) -> Self {
+        Pose2::new(p.x as f64, p.y as f64, p.theta as f64)
+    }
+}

@@ -1,0 +1,8 @@
+//! The paper's likelihoods, each equation once:
+//! - [`vision`]: S(x) = Σ_i |L_i ∩ L̄_i(x)| and p(Z|x) = σ(α(S(x) − μ_S));
+//! - [`scan`]: the likelihood-field model p(Z_s|x) on the occupancy grid;
+//! - [`fusion`]: log p = log p(Z|x) + (1/λ)·log p(Z_s|x).
+
+pub mod fusion;
+pub mod scan;
+pub mod vision;

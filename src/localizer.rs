@@ -1,0 +1,536 @@
+//! One VLG-Loc query end to end: resolve the observation, sample the seeded hypotheses,
+//! score them, estimate, and build the heatmap.
+//!
+//! [`PreparedMap`] holds everything that depends only on the map *geometry* (visibility
+//! table, likelihood field, sampling region); labels are looked up per query, so relabeling
+//! a footprint reuses it.
+
+use crate::geometry::{Aabb, Pose2};
+use crate::likelihood::fusion::DEFAULT_LAMBDA;
+use crate::likelihood::scan::{LikelihoodField, PreparedScan, ScanModelParams};
+use crate::likelihood::vision::{DEFAULT_ALPHA, ObservationMasks};
+use crate::map::{FootprintMap, LabelId, LabelTable, MapDir};
+use crate::mcl::estimate::{Estimate, Estimator, estimate};
+use crate::mcl::heatmap::Heatmap;
+use crate::mcl::hypotheses::HypothesisSpace;
+use crate::mcl::scoring::{
+    HypothesisScores, Mode, consistency_scores, mean_score, scan_log_likelihoods,
+};
+use crate::observation::{Detections, ResolvedDetections, Scan};
+use crate::visibility::exact::ExactVisibility;
+use crate::visibility::scene::{Scene, WallOcclusion};
+use crate::visibility::table::{TableConfig, VisibilityTable};
+use crate::visibility::{RigRays, Visibility, simulated_labels};
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+pub const DEFAULT_HYPOTHESES: usize = 1_000_000;
+pub const DEFAULT_HEATMAP_CELL_M: f64 = 0.1;
+
+/// Options of the geometry preprocessing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PrepareOptions {
+    pub table: TableConfig,
+    /// Walls occlude the cameras (default off, as in the paper).
+    pub walls: Option<WallOcclusion>,
+    pub max_occ_dist_m: f64,
+    /// Build the fast table (skip it when only exact visibility is wanted).
+    pub build_table: bool,
+}
+
+impl Default for PrepareOptions {
+    fn default() -> Self {
+        PrepareOptions {
+            table: TableConfig::default(),
+            walls: None,
+            max_occ_dist_m: ScanModelParams::default().max_occ_dist_m,
+            build_table: true,
+        }
+    }
+}
+
+/// Geometry-dependent precomputation for one map.
+pub struct PreparedMap {
+    pub rays: RigRays,
+    pub exact: Arc<ExactVisibility>,
+    pub table: Option<VisibilityTable>,
+    pub field: Option<LikelihoodField>,
+    pub space: HypothesisSpace,
+    /// Extent of the hypothesis region (heatmap bounds).
+    pub bounds: Aabb,
+    pub n_footprints: usize,
+    pub prepare_ms: f64,
+}
+
+impl PreparedMap {
+    pub fn new(map: &MapDir, options: &PrepareOptions) -> Result<PreparedMap> {
+        let t0 = Instant::now();
+        let scene = match (&options.walls, &map.occupancy) {
+            (Some(w), Some(grid)) => Scene::with_walls(&map.footprints, grid, *w)?,
+            (Some(_), None) => {
+                return Err(Error::invalid(
+                    "wall occlusion needs an occupancy grid (map.yaml)",
+                ));
+            }
+            (None, _) => Scene::from_footprints(&map.footprints)?,
+        };
+        let exact = Arc::new(ExactVisibility::new(&scene));
+        let space = HypothesisSpace::new(map.occupancy.as_ref(), &map.footprints)?;
+        let bounds = match &map.occupancy {
+            Some(g) => g.extent(),
+            None => map.footprints.aabb(),
+        };
+        let rays = RigRays::from(&map.rig);
+        let max_range = map
+            .rig
+            .cameras
+            .iter()
+            .map(|c| c.max_range_m)
+            .fold(0.0, f64::max);
+        let table = if options.build_table && !map.footprints.is_empty() {
+            let in_region = |p: [f64; 2]| space.contains(p);
+            Some(VisibilityTable::build(
+                &scene,
+                exact.clone(),
+                bounds,
+                &in_region,
+                max_range,
+                options.table,
+            )?)
+        } else {
+            None
+        };
+        let field = map
+            .occupancy
+            .as_ref()
+            .map(|g| LikelihoodField::new(g, options.max_occ_dist_m));
+        Ok(PreparedMap {
+            rays,
+            exact,
+            table,
+            field,
+            space,
+            bounds,
+            n_footprints: map.footprints.footprints.len(),
+            prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
+        })
+    }
+
+    /// The fast table when built, else exact casting.
+    pub fn visibility(&self, backend: VisibilityBackend) -> &dyn Visibility {
+        match (backend, &self.table) {
+            (VisibilityBackend::Fast, Some(t)) => t,
+            _ => self.exact.as_ref(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum VisibilityBackend {
+    /// The precomputed table (default).
+    #[default]
+    Fast,
+    /// Exact ray casting against the polygons (reference; slower).
+    Exact,
+}
+
+/// One localization request. Only the observation is required.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Query {
+    pub detections: Option<Detections>,
+    pub scan: Option<Scan>,
+    /// Inferred when absent: fused with both observations, scan with a scan only, else vision.
+    pub mode: Option<Mode>,
+    pub hypotheses: usize,
+    pub seed: u64,
+    /// Labels removed from the observation (the paper's "without snack" ablation).
+    pub exclude_labels: Vec<String>,
+    /// `ties` for vision, `argmax` for scan and fused when absent.
+    pub estimator: Option<Estimator>,
+    pub alpha: f64,
+    pub lambda: f64,
+    pub scan_model: ScanModelParams,
+    pub visibility: VisibilityBackend,
+    /// Heatmap cell size; `None` for no heatmap.
+    pub heatmap_cell_m: Option<f64>,
+}
+
+impl Default for Query {
+    fn default() -> Self {
+        Query {
+            detections: None,
+            scan: None,
+            mode: None,
+            hypotheses: DEFAULT_HYPOTHESES,
+            seed: 0,
+            exclude_labels: vec![],
+            estimator: None,
+            alpha: DEFAULT_ALPHA,
+            lambda: DEFAULT_LAMBDA,
+            scan_model: ScanModelParams::default(),
+            visibility: VisibilityBackend::Fast,
+            heatmap_cell_m: Some(DEFAULT_HEATMAP_CELL_M),
+        }
+    }
+}
+
+impl Query {
+    pub fn resolved_mode(&self) -> Result<Mode> {
+        match (self.mode, &self.detections, &self.scan) {
+            (Some(m), _, _) => Ok(m),
+            (None, Some(_), Some(_)) => Ok(Mode::Fused),
+            (None, None, Some(_)) => Ok(Mode::Scan),
+            (None, Some(_), None) => Ok(Mode::Vision),
+            (None, None, None) => Err(Error::invalid(
+                "nothing to localize with: give detections, a scan, or both",
+            )),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Timings {
+    pub sample_ms: f64,
+    pub vision_ms: f64,
+    pub scan_ms: f64,
+    pub estimate_ms: f64,
+    pub heatmap_ms: f64,
+    pub total_ms: f64,
+}
+
+/// What a localization found, and why.
+#[derive(Clone, Debug, Serialize)]
+pub struct Localization {
+    pub mode: Mode,
+    pub estimate: Estimate,
+    pub hypotheses: usize,
+    pub seed: u64,
+    /// Max and mean S over the hypotheses (vision and fused modes).
+    pub max_score: Option<u32>,
+    pub mean_score: Option<f64>,
+    /// S at the estimate.
+    pub score_at_estimate: Option<u32>,
+    /// Per camera: recognized map labels (L_i), names that are not map labels, excluded ones.
+    pub recognized: Vec<Vec<String>>,
+    pub unmatched: Vec<Vec<String>>,
+    pub excluded: Vec<Vec<String>>,
+    /// L̄_i at the estimate, per camera.
+    pub simulated_at_estimate: Vec<Vec<String>>,
+    pub scan_beams_used: Option<usize>,
+    #[serde(skip)]
+    pub heatmap: Option<Heatmap>,
+    pub timings: Timings,
+}
+
+/// Resolve `--exclude-label` names, rejecting ones the map does not have.
+pub fn excluded_label_ids(labels: &LabelTable, names: &[String]) -> Result<Vec<LabelId>> {
+    names
+        .iter()
+        .map(|n| {
+            labels.id(n.trim()).ok_or_else(|| {
+                Error::invalid(format!(
+                    "cannot exclude label {n:?}: the map has no such label (labels: {})",
+                    labels.labels.join(", ")
+                ))
+            })
+        })
+        .collect()
+}
+
+pub fn localize(
+    footprints: &FootprintMap,
+    prepared: &PreparedMap,
+    query: &Query,
+) -> Result<Localization> {
+    let t_total = Instant::now();
+    let mode = query.resolved_mode()?;
+    if query.hypotheses == 0 {
+        return Err(Error::invalid("hypotheses must be at least 1"));
+    }
+    if let Some(c) = query.heatmap_cell_m {
+        Heatmap::check_cell(c)?;
+    }
+    let labels = footprints.label_table();
+    if labels.footprint_label.len() != prepared.n_footprints {
+        return Err(Error::invalid(
+            "the footprints changed shape since the map was prepared; prepare it again",
+        ));
+    }
+    let excluded = excluded_label_ids(&labels, &query.exclude_labels)?;
+    let needs_vision = matches!(mode, Mode::Vision | Mode::Fused);
+    let needs_scan = matches!(mode, Mode::Scan | Mode::Fused);
+
+    let resolved = match &query.detections {
+        Some(d) => ResolvedDetections::resolve(d, &labels, &excluded, prepared.rays.cameras.len())?,
+        None if needs_vision => {
+            return Err(Error::invalid(format!("{mode} mode needs detections")));
+        }
+        None => ResolvedDetections::default(),
+    };
+    if needs_vision && footprints.is_empty() {
+        return Err(Error::invalid(format!(
+            "{mode} mode needs footprints, and the map has none"
+        )));
+    }
+    let prepared_scan = if needs_scan {
+        let scan = query
+            .scan
+            .as_ref()
+            .ok_or_else(|| Error::invalid(format!("{mode} mode needs a scan")))?;
+        scan.validate("scan")?;
+        let field = prepared.field.as_ref().ok_or_else(|| {
+            Error::invalid(format!(
+                "{mode} mode needs an occupancy grid (map.yaml) for the scan likelihood"
+            ))
+        })?;
+        Some(PreparedScan::new(field, scan, &query.scan_model))
+    } else {
+        None
+    };
+
+    let mut timings = Timings::default();
+    let t = Instant::now();
+    let hypotheses = prepared.space.sample(query.hypotheses, query.seed);
+    timings.sample_ms = ms(t);
+
+    let vis = prepared.visibility(query.visibility);
+    let t = Instant::now();
+    let (scores, mean) = if needs_vision {
+        let masks = ObservationMasks::new(&resolved, &labels)?;
+        let s = consistency_scores(vis, &prepared.rays, &masks, &hypotheses);
+        let m = mean_score(&s);
+        (Some(s), m)
+    } else {
+        (None, 0.0)
+    };
+    timings.vision_ms = ms(t);
+    let t = Instant::now();
+    let scan_ll = prepared_scan
+        .as_ref()
+        .map(|s| scan_log_likelihoods(s, &hypotheses));
+    timings.scan_ms = ms(t);
+
+    let t = Instant::now();
+    let terms = HypothesisScores {
+        scores: scores.as_deref(),
+        mean_score: mean,
+        alpha: query.alpha,
+        scan: scan_ll.as_deref(),
+        lambda: query.lambda,
+    };
+    let ll = terms.all(mode, hypotheses.len());
+    let estimator = query.estimator.unwrap_or(match mode {
+        Mode::Vision => Estimator::Ties,
+        Mode::Scan | Mode::Fused => Estimator::Argmax,
+    });
+    let est = estimate(&hypotheses, &ll, estimator).expect("at least one hypothesis");
+    timings.estimate_ms = ms(t);
+
+    let t = Instant::now();
+    let heatmap = query
+        .heatmap_cell_m
+        .map(|c| Heatmap::max_over_theta(&hypotheses, &ll, prepared.bounds, c));
+    timings.heatmap_ms = ms(t);
+
+    let names = |ids: &Vec<LabelId>| {
+        ids.iter()
+            .map(|&i| labels.name(i).to_string())
+            .collect::<Vec<_>>()
+    };
+    let simulated = simulated_labels(vis, &prepared.rays, &labels, est.pose);
+    let score_at_estimate = needs_vision.then(|| {
+        crate::likelihood::vision::consistency_score_of_sets(&resolved.labels, &simulated)
+    });
+    timings.total_ms = ms(t_total);
+    Ok(Localization {
+        mode,
+        hypotheses: hypotheses.len(),
+        seed: query.seed,
+        max_score: scores
+            .as_ref()
+            .map(|s| s.iter().copied().max().unwrap_or(0) as u32),
+        mean_score: scores.as_ref().map(|_| mean),
+        score_at_estimate,
+        recognized: resolved.labels.iter().map(names).collect(),
+        unmatched: resolved.unmatched.clone(),
+        excluded: resolved.excluded.clone(),
+        simulated_at_estimate: simulated.iter().map(names).collect(),
+        scan_beams_used: prepared_scan.as_ref().map(|s| s.beams_used()),
+        heatmap,
+        estimate: est,
+        timings,
+    })
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Convenience: the estimate's pose.
+impl Localization {
+    pub fn pose(&self) -> Pose2 {
+        self.estimate.pose
+    }
+}
+
+/// One row of `vlgloc score`: the terms of the likelihood at a given pose.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PoseScore {
+    pub pose: Pose2,
+    /// S(x).
+    pub score: u32,
+    /// log σ(α(S − μ_S)), μ_S over the given poses.
+    pub vision_log_likelihood: f64,
+    pub scan_log_likelihood: Option<f64>,
+    /// L̄_i(x) per camera.
+    pub simulated: Vec<Vec<String>>,
+}
+
+/// Score explicit poses (the operator's "why does the true pose score low?"). μ_S is the mean
+/// over these poses.
+pub fn score_poses(
+    footprints: &FootprintMap,
+    prepared: &PreparedMap,
+    detections: &Detections,
+    scan: Option<&Scan>,
+    poses: &[Pose2],
+    query: &Query,
+) -> Result<Vec<PoseScore>> {
+    let labels = footprints.label_table();
+    let excluded = excluded_label_ids(&labels, &query.exclude_labels)?;
+    let resolved =
+        ResolvedDetections::resolve(detections, &labels, &excluded, prepared.rays.cameras.len())?;
+    let vis = prepared.visibility(query.visibility);
+    let prepared_scan = match scan {
+        Some(s) => {
+            let field = prepared.field.as_ref().ok_or_else(|| {
+                Error::invalid("a scan was given but the map has no occupancy grid (map.yaml)")
+            })?;
+            Some(PreparedScan::new(field, s, &query.scan_model))
+        }
+        None => None,
+    };
+    let simulated: Vec<Vec<Vec<LabelId>>> = poses
+        .iter()
+        .map(|p| simulated_labels(vis, &prepared.rays, &labels, *p))
+        .collect();
+    let scores: Vec<u32> = simulated
+        .iter()
+        .map(|s| crate::likelihood::vision::consistency_score_of_sets(&resolved.labels, s))
+        .collect();
+    let mean = if scores.is_empty() {
+        0.0
+    } else {
+        scores.iter().map(|&s| s as f64).sum::<f64>() / scores.len() as f64
+    };
+    Ok(poses
+        .iter()
+        .zip(simulated)
+        .zip(scores)
+        .map(|((pose, sim), s)| PoseScore {
+            pose: *pose,
+            score: s,
+            vision_log_likelihood: crate::likelihood::vision::vision_log_likelihood(
+                s as f64,
+                mean,
+                query.alpha,
+            ),
+            scan_log_likelihood: prepared_scan
+                .as_ref()
+                .map(|ps| crate::likelihood::scan::scan_log_likelihood(ps, (*pose).into()) as f64),
+            simulated: sim
+                .iter()
+                .map(|ids| ids.iter().map(|&i| labels.name(i).to_string()).collect())
+                .collect(),
+        })
+        .collect())
+}
+
+/// How often the fast table and exact casting agree, over random hypotheses.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Agreement {
+    pub poses: usize,
+    /// Per observation given: the fraction of poses where S(x), computed by the scoring path,
+    /// is identical.
+    pub identical_score: Vec<f64>,
+    /// The strictest case: every camera reports every map label, so S counts every label
+    /// every camera's rays hit.
+    pub identical_score_all_labels: f64,
+    /// Fraction of poses where every camera's simulated label set is identical.
+    pub identical_label_sets: f64,
+    /// Fraction of individual rays whose hit is identical.
+    pub identical_rays: f64,
+}
+
+/// Agreement of the fast table with exact casting on `poses` random hypotheses of the map,
+/// for each of `observations` (typically recorded frames' detections).
+pub fn table_agreement(
+    footprints: &FootprintMap,
+    prepared: &PreparedMap,
+    observations: &[Detections],
+    poses: usize,
+    seed: u64,
+) -> Result<Agreement> {
+    use crate::likelihood::vision::consistency_score;
+    use rayon::prelude::*;
+    let table = prepared.table.as_ref().ok_or_else(|| {
+        Error::invalid(
+            "the map has no visibility table (no footprints, or built with exact visibility)",
+        )
+    })?;
+    let exact = prepared.exact.as_ref();
+    let rays = &prepared.rays;
+    let labels = footprints.label_table();
+    let n_cameras = rays.cameras.len();
+    let resolve = |d: &Detections| -> Result<ObservationMasks> {
+        let r = ResolvedDetections::resolve(d, &labels, &[], n_cameras)?;
+        ObservationMasks::new(&r, &labels)
+    };
+    let mut masks = observations
+        .iter()
+        .map(resolve)
+        .collect::<Result<Vec<_>>>()?;
+    let every_label = Detections {
+        cameras: vec![labels.labels.clone(); n_cameras],
+    };
+    masks.push(resolve(&every_label)?);
+    let hypotheses = prepared.space.sample(poses, seed);
+    let n_rays = rays.total_rays();
+    let per_pose: Vec<(Vec<bool>, bool, usize)> = hypotheses
+        .par_iter()
+        .map_init(Vec::new, |scratch, h| {
+            let same_score = masks
+                .iter()
+                .map(|m| {
+                    consistency_score(table, rays, m, *h, scratch)
+                        == consistency_score(exact, rays, m, *h, scratch)
+                })
+                .collect();
+            let pose = Pose2::from(*h);
+            let same_sets = simulated_labels(table, rays, &labels, pose)
+                == simulated_labels(exact, rays, &labels, pose);
+            let (mut a, mut b) = (vec![0; n_rays], vec![0; n_rays]);
+            table.rig_hits(rays, *h, &mut a);
+            exact.rig_hits(rays, *h, &mut b);
+            (
+                same_score,
+                same_sets,
+                a.iter().zip(&b).filter(|(x, y)| x == y).count(),
+            )
+        })
+        .collect();
+    let n = per_pose.len().max(1) as f64;
+    let share = |k: usize| per_pose.iter().filter(|p| p.0[k]).count() as f64 / n;
+    Ok(Agreement {
+        poses: per_pose.len(),
+        identical_score: (0..observations.len()).map(share).collect(),
+        identical_score_all_labels: share(observations.len()),
+        identical_label_sets: per_pose.iter().filter(|p| p.1).count() as f64 / n,
+        identical_rays: per_pose.iter().map(|p| p.2).sum::<usize>() as f64
+            / (n * n_rays.max(1) as f64),
+    })
+}

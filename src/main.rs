@@ -1,0 +1,488 @@
+//! `vlgloc`: the command line over the library. Argument parsing and printing only; the
+//! method lives in the library.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use vlgloc::localizer::{
+    self, DEFAULT_HYPOTHESES, Localization, PrepareOptions, PreparedMap, Query, VisibilityBackend,
+};
+use vlgloc::map::MapDir;
+use vlgloc::mcl::estimate::Estimator;
+use vlgloc::mcl::scoring::Mode;
+use vlgloc::observation::{Detections, Scan};
+use vlgloc::visibility::scene::WallOcclusion;
+
+#[derive(Parser)]
+#[command(
+    name = "vlgloc",
+    version,
+    about = "VLG-Loc: global localization from camera label detections (and a 2-D scan) on a labeled footprint map"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Find the robot's global pose from detections and/or a scan.
+    Localize(LocalizeArgs),
+    /// Print the likelihood terms at given poses as CSV (why does this pose score as it does?).
+    Score(ScoreArgs),
+    /// Validate and summarise a map directory.
+    CheckMap {
+        /// The map directory (map.yaml, footprints.geojson, optional rig.json).
+        dir: PathBuf,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also measure how often the fast visibility table gives the same S as exact ray
+        /// casting, on this many random hypotheses (for the frames' detections under
+        /// `DIR/frames/*/detections.json`, and with every label reported by every camera).
+        #[arg(long, value_name = "POSES")]
+        agreement: Option<usize>,
+    },
+    /// Regenerate the bundled demo store (map, footprints, rig, sample frames).
+    DemoStore {
+        #[arg(long, default_value = "maps/demo-store")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+/// Options shared by every command that evaluates the likelihood.
+#[derive(Args)]
+struct ModelArgs {
+    /// The map directory.
+    #[arg(long)]
+    map: PathBuf,
+    /// Labels to drop from the observation (the "without snack" ablation). Repeatable.
+    #[arg(long = "exclude-label", value_name = "LABEL")]
+    exclude_labels: Vec<String>,
+    /// α, slope of the vision likelihood σ(α(S − μ_S)).
+    #[arg(long, default_value_t = vlgloc::likelihood::vision::DEFAULT_ALPHA)]
+    alpha: f64,
+    /// λ of the fusion log p = log p_vision + (1/λ) log p_scan.
+    #[arg(long, default_value_t = vlgloc::likelihood::fusion::DEFAULT_LAMBDA)]
+    lambda: f64,
+    /// Visibility implementation for the simulated labels.
+    #[arg(long, value_enum)]
+    visibility: Option<VisibilityBackend>,
+    /// Let walls (occupied cells farther than the margin from every footprint) occlude the cameras.
+    #[arg(long, value_name = "MARGIN_M", num_args = 0..=1, default_missing_value = "0.3")]
+    walls: Option<f64>,
+}
+
+#[derive(Args)]
+struct LocalizeArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Detections JSON: {"cameras": [[labels of camera 0], ...]} in rig order.
+    #[arg(long)]
+    detections: Option<PathBuf>,
+    /// Laser scan JSON (sensor_msgs/LaserScan fields).
+    #[arg(long)]
+    scan: Option<PathBuf>,
+    /// A sample frame directory holding detections.json and/or scan.json (and pose.json,
+    /// whose ground truth is then reported alongside the error).
+    #[arg(long, conflicts_with_all = ["detections", "scan"])]
+    frame: Option<PathBuf>,
+    /// Default: fused with detections and a scan, scan with a scan only, else vision.
+    #[arg(long, value_enum)]
+    mode: Option<Mode>,
+    #[arg(long, default_value_t = DEFAULT_HYPOTHESES)]
+    hypotheses: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Default: ties for vision (the paper's average of tied maxima), argmax for scan and fused.
+    #[arg(long, value_enum)]
+    estimator: Option<Estimator>,
+    /// Write the likelihood heatmap (max over θ) as PNG.
+    #[arg(long, value_name = "OUT.png")]
+    heatmap: Option<PathBuf>,
+    /// Heatmap cell size in metres.
+    #[arg(long, default_value_t = localizer::DEFAULT_HEATMAP_CELL_M)]
+    heatmap_cell: f64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct ScoreArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    #[arg(long)]
+    detections: PathBuf,
+    #[arg(long)]
+    scan: Option<PathBuf>,
+    /// CSV with header x,y,theta.
+    #[arg(long)]
+    poses: PathBuf,
+}
+
+fn main() {
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Localize(args) => localize(args),
+        Command::Score(args) => score(args),
+        Command::CheckMap {
+            dir,
+            json,
+            agreement,
+        } => {
+            let map = MapDir::load(&dir)?;
+            let report = vlgloc::map::check::check_map(&map);
+            let agreement = match agreement {
+                Some(n) => Some(measure_agreement(&map, n)?),
+                None => None,
+            };
+            if json {
+                let mut v = serde_json::to_value(&report)?;
+                if let Some((a, frames)) = &agreement {
+                    v["agreement"] = serde_json::json!({"result": a, "frames": frames});
+                }
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                print!("{report}");
+                if let Some((a, frames)) = &agreement {
+                    println!(
+                        "visibility table vs exact casting on {} random hypotheses:",
+                        a.poses
+                    );
+                    for (f, share) in frames.iter().zip(&a.identical_score) {
+                        println!("  identical S for {f}'s detections: {:.2}%", 100.0 * share);
+                    }
+                    println!(
+                        "  identical S with every label reported by every camera: {:.2}%",
+                        100.0 * a.identical_score_all_labels
+                    );
+                    println!(
+                        "  identical label sets: {:.2}%, identical rays: {:.3}%",
+                        100.0 * a.identical_label_sets,
+                        100.0 * a.identical_rays
+                    );
+                }
+            }
+            Ok(())
+        }
+        Command::DemoStore { out, seed } => {
+            let params = vlgloc::sim::demo_store::DemoStoreParams {
+                seed,
+                ..Default::default()
+            };
+            vlgloc::sim::demo_store::regenerate(&out, &params)?;
+            println!("wrote the demo store to {}", out.display());
+            Ok(())
+        }
+    }
+}
+
+/// Table-vs-exact agreement, with the detections of the map's sample frames when it has some.
+fn measure_agreement(map: &MapDir, poses: usize) -> Result<(localizer::Agreement, Vec<String>)> {
+    let prepared = PreparedMap::new(map, &PrepareOptions::default())?;
+    let mut frames: Vec<PathBuf> = std::fs::read_dir(map.dir.join("frames"))
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.join("detections.json").exists())
+                .collect()
+        })
+        .unwrap_or_default();
+    frames.sort();
+    let detections = frames
+        .iter()
+        .map(|f| Detections::load(&f.join("detections.json")))
+        .collect::<vlgloc::Result<Vec<_>>>()?;
+    let names = frames
+        .iter()
+        .map(|f| {
+            f.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    Ok((
+        localizer::table_agreement(&map.footprints, &prepared, &detections, poses, 1)?,
+        names,
+    ))
+}
+
+fn prepare(
+    model: &ModelArgs,
+    default_visibility: VisibilityBackend,
+) -> Result<(MapDir, PreparedMap, VisibilityBackend)> {
+    let map = MapDir::load(&model.map)?;
+    let visibility = model.visibility.unwrap_or(default_visibility);
+    let options = PrepareOptions {
+        walls: model.walls.map(|margin_m| WallOcclusion { margin_m }),
+        build_table: visibility == VisibilityBackend::Fast,
+        ..Default::default()
+    };
+    let prepared = PreparedMap::new(&map, &options)
+        .with_context(|| format!("preparing map {}", model.map.display()))?;
+    Ok((map, prepared, visibility))
+}
+
+fn read_optional<T>(
+    path: Option<&Path>,
+    load: impl Fn(&Path) -> vlgloc::Result<T>,
+) -> Result<Option<T>> {
+    Ok(match path {
+        Some(p) => Some(load(p)?),
+        None => None,
+    })
+}
+
+fn localize(args: LocalizeArgs) -> Result<()> {
+    let (detections_path, scan_path, pose_path) = match &args.frame {
+        Some(dir) => {
+            if !dir.is_dir() {
+                bail!("{}: not a frame directory", dir.display());
+            }
+            let existing = |f: &str| Some(dir.join(f)).filter(|p| p.exists());
+            (
+                existing("detections.json"),
+                existing("scan.json"),
+                existing("pose.json"),
+            )
+        }
+        None => (args.detections.clone(), args.scan.clone(), None),
+    };
+    let detections = read_optional(detections_path.as_deref(), Detections::load)?;
+    let scan = read_optional(scan_path.as_deref(), Scan::load)?;
+    let ground_truth = read_optional(pose_path.as_deref(), load_pose_json)?;
+    let (map, prepared, visibility) = prepare(&args.model, VisibilityBackend::Fast)?;
+    let query = Query {
+        detections,
+        scan,
+        mode: args.mode,
+        hypotheses: args.hypotheses,
+        seed: args.seed,
+        exclude_labels: args.model.exclude_labels.clone(),
+        estimator: args.estimator,
+        alpha: args.model.alpha,
+        lambda: args.model.lambda,
+        visibility,
+        heatmap_cell_m: args.heatmap.as_ref().map(|_| args.heatmap_cell),
+        ..Default::default()
+    };
+    let result = localizer::localize(&map.footprints, &prepared, &query)?;
+    for (cam, names) in result.unmatched.iter().enumerate() {
+        if !names.is_empty() {
+            eprintln!(
+                "warning: camera {cam} reported names that are not map labels: {}",
+                names.join(", ")
+            );
+        }
+    }
+    if let (Some(path), Some(h)) = (&args.heatmap, &result.heatmap) {
+        h.write_png(path)?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&localization_json(
+                &result,
+                &map,
+                ground_truth,
+                prepared.prepare_ms
+            ))?
+        );
+    } else {
+        print_localization(&result, &map, ground_truth);
+    }
+    Ok(())
+}
+
+fn load_pose_json(path: &Path) -> vlgloc::Result<vlgloc::Pose2> {
+    let text = std::fs::read_to_string(path).map_err(|e| vlgloc::Error::io(path, e))?;
+    serde_json::from_str(&text)
+        .map_err(|e| vlgloc::Error::format(path.display().to_string(), e.to_string()))
+}
+
+/// The objective's maximum: S_max for vision (its estimator ties on S), else the maximum
+/// log-likelihood.
+fn headline_score(r: &Localization) -> f64 {
+    match (r.mode, r.max_score) {
+        (Mode::Vision, Some(s)) => s as f64,
+        _ => r.estimate.max_log_likelihood,
+    }
+}
+
+fn localization_json(
+    r: &Localization,
+    map: &MapDir,
+    gt: Option<vlgloc::Pose2>,
+    prepare_ms: f64,
+) -> serde_json::Value {
+    let p = r.pose();
+    let mut v = serde_json::json!({
+        "x": p.x, "y": p.y, "theta": p.theta,
+        "score": headline_score(r),
+        "ties": r.estimate.ties,
+        "mode": r.mode,
+        "map": map.name(),
+        "prepare_ms": prepare_ms,
+    });
+    let details = serde_json::to_value(r).expect("serialisable");
+    v.as_object_mut()
+        .unwrap()
+        .extend(details.as_object().unwrap().clone());
+    if let Some(gt) = gt {
+        v["ground_truth"] = serde_json::json!(gt);
+        v["error_m"] = serde_json::json!(p.distance_m(&gt));
+        v["error_rad"] = serde_json::json!(vlgloc::geometry::wrap_angle(p.theta - gt.theta).abs());
+    }
+    v
+}
+
+fn print_localization(r: &Localization, map: &MapDir, gt: Option<vlgloc::Pose2>) {
+    let p = r.pose();
+    let e = &r.estimate;
+    println!(
+        "map {} · mode {} · {} hypotheses · seed {} · estimator {}",
+        map.name(),
+        r.mode,
+        r.hypotheses,
+        r.seed,
+        e.estimator
+    );
+    println!(
+        "estimate: x {:.3} m, y {:.3} m, θ {:.3} rad ({:.1}°)",
+        p.x,
+        p.y,
+        p.theta,
+        p.theta.to_degrees()
+    );
+    match (r.max_score, r.mean_score) {
+        (Some(s), Some(m)) => println!(
+            "score: S_max {s} (mean S {m:.3}), max log-likelihood {:.4}",
+            e.max_log_likelihood
+        ),
+        _ => println!("score: max log-likelihood {:.4}", e.max_log_likelihood),
+    }
+    println!(
+        "ties: {} hypotheses at the maximum, spread {:.3} m / {:.3} rad",
+        e.ties, e.tie_spread_m, e.tie_spread_rad
+    );
+    if e.modes.len() > 1 {
+        let modes: Vec<String> = e
+            .modes
+            .iter()
+            .map(|m| {
+                format!(
+                    "({:.2}, {:.2}, {:.2}) {:.0}%",
+                    m.pose.x,
+                    m.pose.y,
+                    m.pose.theta,
+                    100.0 * m.weight
+                )
+            })
+            .collect();
+        println!("modes among the best hypotheses: {}", modes.join("; "));
+    }
+    if let Some(gt) = gt {
+        println!(
+            "ground truth: x {:.3}, y {:.3}, θ {:.3} → error {:.3} m, {:.3} rad",
+            gt.x,
+            gt.y,
+            gt.theta,
+            p.distance_m(&gt),
+            vlgloc::geometry::wrap_angle(p.theta - gt.theta).abs()
+        );
+    }
+    for (i, cam) in map.rig.cameras.iter().enumerate() {
+        let list = |v: Option<&Vec<String>>| {
+            v.filter(|v| !v.is_empty())
+                .map(|v| v.join(", "))
+                .unwrap_or_else(|| "—".into())
+        };
+        println!(
+            "camera {i} {:<6} recognized: {} | unmatched: {} | map predicts at estimate: {}",
+            cam.name,
+            list(r.recognized.get(i)),
+            list(r.unmatched.get(i)),
+            list(r.simulated_at_estimate.get(i))
+        );
+    }
+    println!(
+        "time: {:.0} ms (sampling {:.0}, vision {:.0}, scan {:.0}, estimate {:.0}, heatmap {:.0})",
+        r.timings.total_ms,
+        r.timings.sample_ms,
+        r.timings.vision_ms,
+        r.timings.scan_ms,
+        r.timings.estimate_ms,
+        r.timings.heatmap_ms
+    );
+}
+
+fn score(args: ScoreArgs) -> Result<()> {
+    let detections = Detections::load(&args.detections)?;
+    let scan = read_optional(args.scan.as_deref(), Scan::load)?;
+    let poses = vlgloc::poses_csv::load_poses_csv(&args.poses)?;
+    // The reference implementation by default: this command is the check that scores are right.
+    let (map, prepared, visibility) = prepare(&args.model, VisibilityBackend::Exact)?;
+    let query = Query {
+        exclude_labels: args.model.exclude_labels.clone(),
+        alpha: args.model.alpha,
+        lambda: args.model.lambda,
+        visibility,
+        ..Default::default()
+    };
+    let rows = localizer::score_poses(
+        &map.footprints,
+        &prepared,
+        &detections,
+        scan.as_ref(),
+        &poses,
+        &query,
+    )?;
+    let cams: Vec<String> = (0..prepared.rays.cameras.len())
+        .map(|i| format!("cam{i}"))
+        .collect();
+    println!(
+        "x,y,theta,S,vision_log_likelihood,scan_log_likelihood,{}",
+        cams.join(",")
+    );
+    for r in rows {
+        let scan_ll = r
+            .scan_log_likelihood
+            .map(|v| format!("{v:.6}"))
+            .unwrap_or_default();
+        let sims: Vec<String> = r
+            .simulated
+            .iter()
+            .map(|l| csv_field(&l.join("|")))
+            .collect();
+        println!(
+            "{},{},{},{},{:.6},{},{}",
+            r.pose.x,
+            r.pose.y,
+            r.pose.theta,
+            r.score,
+            r.vision_log_likelihood,
+            scan_ll,
+            sims.join(",")
+        );
+    }
+    Ok(())
+}
+
+/// Quote a CSV field when it needs it (labels may contain commas or quotes).
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

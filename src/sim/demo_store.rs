@@ -1,0 +1,443 @@
+//! The bundled demo map: a generated convenience store of about 70 m², laid out like the
+//! retail environment of the paper (gondola shelves, drink refrigerators, register,
+//! microwave oven, staff-only door, entrance).
+//!
+//! Everything is built by code from [`DemoStoreParams`] and is deterministic: the same
+//! parameters give the same grid cells, footprints and frames (the seed only drives the
+//! LiDAR noise of the sample frames).
+//!
+//! # Layout
+//!
+//! Map frame in metres, x to the east, y to the north. The interior is the rectangle
+//! [0, 10] × [0, 7]; walls of `wall_thickness_m` surround it on the outside. The front
+//! (south) wall has a 1.6 m opening at x ∈ [4.2, 5.8] holding the closed automatic door,
+//! which is the `entrance` footprint: it fills the door frame flush with the wall, so rays
+//! from inside hit it and no hypothesis can stand in it, while the floor in front of it stays
+//! free.
+//!
+//! ```text
+//!  y=7 ┌─[staff]───────[ rice ball case ]────────────────────┐
+//!      │                                                     │
+//!      │          [ bread       gondola 3         ]      ┌───┤
+//!      │          [ snack                         ]      │   │
+//!      │  ┌──┐                                           │ d │
+//!      │  │mw│    [ cup noodle  gondola 2         ]      │ r │
+//!      │  ├──┤    [ snack                         ]      │ i │
+//!      │  │  │                                           │ n │
+//!      │  │re│        [ chocolate gondola 1  ]           │ k │
+//!      │  │g │        [ gum                  ]           │   │
+//!      │  └──┘                                           └───┤
+//!  y=0 └──────────────────────[entrance]─────────────────────┘
+//!     x=0                                                  x=10
+//! ```
+//!
+//! | id | label | rectangle (min corner – max corner) |
+//! |----|-------|-------------------------|
+//! | `gondola-1-south` / `-north` | `gum` / `chocolate` | [3.2, 1.5] – [7.6, 2.3], split at y = 1.9 |
+//! | `gondola-2-south` / `-north` | `snack` / `cup noodle` | [2.6, 3.2] – [8.0, 4.0], split at y = 3.6 |
+//! | `gondola-3-south` / `-north` | `snack` / `bread` | [2.6, 4.9] – [8.0, 5.7], split at y = 5.3 |
+//! | `rice-ball-case` | `rice ball` | [2.6, 6.5] – [7.0, 7.0] (open chilled case on the back wall) |
+//! | `drink-fridge-1`, `-2` | `drink` | [9.3, 1.2] – [10.0, 3.9], [9.3, 3.9] – [10.0, 6.6] |
+//! | `register` | `register` | [1.0, 0.8] – [1.6, 3.4] (staff space behind it, to the west) |
+//! | `microwave-oven` | `microwave oven` | [1.0, 3.4] – [1.6, 3.9] (end of the register counter) |
+//! | `staff-only-door` | `staff-only door` | [0.2, 6.9] – [1.1, 7.0] (on the back wall) |
+//! | `entrance` | `entrance` | [4.2, −wall] – [5.8, 0.0] (the door in the front wall) |
+//!
+//! Each gondola is two footprints, one per face, split along its long axis, so a camera in
+//! an aisle sees the label of the face turned towards it. Aisles are 0.8–1.0 m wide.
+//!
+//! The occupancy grid covers the walls plus `margin_m` around them: walls and furniture are
+//! occupied, the rest of the interior free, everything outside the walls unknown. A cell is
+//! occupied when it overlaps a wall or footprint, so at any resolution no free cell centre
+//! lies inside a footprint. Footprints are the exact object rectangles.
+
+use crate::error::{Error, Result};
+use crate::geometry::Pose2;
+use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
+use crate::map::{
+    FOOTPRINTS_FILE, Footprint, FootprintMap, OccupancyGrid, Polygon, RIG_FILE, geojson, ros,
+    write_atomic,
+};
+use crate::observation::{Detections, Scan};
+use crate::rig::Rig;
+use crate::sim::sensors::{LidarConfig, simulate_detections, simulate_scan};
+use crate::visibility::RigRays;
+use crate::visibility::exact::ExactVisibility;
+use crate::visibility::scene::Scene;
+use rand::SeedableRng;
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::path::Path;
+
+/// Interior width (east–west), metres.
+pub const INTERIOR_WIDTH_M: f64 = 10.0;
+/// Interior depth (south–north), metres.
+pub const INTERIOR_DEPTH_M: f64 = 7.0;
+/// The opening in the front (south) wall, x range in metres; the `entrance` footprint fills it.
+pub const ENTRANCE_X_M: [f64; 2] = [4.2, 5.8];
+/// Stem of the map image (`map.pgm`).
+pub const MAP_STEM: &str = "map";
+/// The sample frame whose detections carry a deliberate recognition error (see [`generate`]).
+pub const MISRECOGNIZED_FRAME: &str = "frame-01";
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemoStoreParams {
+    /// Occupancy grid cell size, metres.
+    pub resolution_m: f64,
+    /// Seed of the LiDAR noise in the sample frames (each frame derives its own stream).
+    pub seed: u64,
+    /// Thickness of the outer walls, built outside the interior rectangle.
+    pub wall_thickness_m: f64,
+    /// Unknown border around the walls in the grid.
+    pub margin_m: f64,
+    /// The scanner of the sample frames.
+    pub lidar: LidarConfig,
+}
+
+impl Default for DemoStoreParams {
+    fn default() -> Self {
+        DemoStoreParams {
+            resolution_m: 0.05,
+            seed: 42,
+            wall_thickness_m: 0.15,
+            margin_m: 0.5,
+            lidar: LidarConfig::default(),
+        }
+    }
+}
+
+impl DemoStoreParams {
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: String| Err(Error::invalid(format!("demo store: {what}")));
+        if !(self.resolution_m.is_finite() && (0.01..=0.5).contains(&self.resolution_m)) {
+            return bad(format!(
+                "resolution_m must be in [0.01, 0.5] m, got {}",
+                self.resolution_m
+            ));
+        }
+        if !(self.wall_thickness_m.is_finite() && (0.05..=0.5).contains(&self.wall_thickness_m)) {
+            return bad(format!(
+                "wall_thickness_m must be in [0.05, 0.5] m, got {}",
+                self.wall_thickness_m
+            ));
+        }
+        if !(self.margin_m.is_finite() && (0.0..=5.0).contains(&self.margin_m)) {
+            return bad(format!(
+                "margin_m must be in [0, 5] m, got {}",
+                self.margin_m
+            ));
+        }
+        let l = &self.lidar;
+        if l.beams == 0 || l.beams > 100_000 {
+            return bad(format!("lidar.beams must be 1..=100000, got {}", l.beams));
+        }
+        if !(l.fov_rad.is_finite() && l.fov_rad > 0.0 && l.fov_rad <= std::f64::consts::TAU) {
+            return bad(format!(
+                "lidar.fov_rad must be in (0, 2π], got {}",
+                l.fov_rad
+            ));
+        }
+        if !(l.range_min_m.is_finite()
+            && l.range_min_m >= 0.0
+            && l.range_max_m.is_finite()
+            && l.range_max_m > l.range_min_m)
+        {
+            return bad(format!(
+                "lidar ranges must satisfy 0 ≤ range_min < range_max, got [{}, {}]",
+                l.range_min_m, l.range_max_m
+            ));
+        }
+        if !(l.noise_sigma_m.is_finite() && l.noise_sigma_m >= 0.0) {
+            return bad(format!(
+                "lidar.noise_sigma_m must be ≥ 0, got {}",
+                l.noise_sigma_m
+            ));
+        }
+        if !(0.0..=1.0).contains(&l.dropout_prob) {
+            return bad(format!(
+                "lidar.dropout_prob must be in [0, 1], got {}",
+                l.dropout_prob
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One sample observation: the true pose and what the sensors reported there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub id: String,
+    /// Ground truth.
+    pub pose: Pose2,
+    pub detections: Detections,
+    pub scan: Scan,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemoStore {
+    pub occupancy: OccupancyGrid,
+    pub footprints: FootprintMap,
+    pub rig: Rig,
+    pub frames: Vec<Frame>,
+}
+
+impl DemoStore {
+    pub fn frame(&self, id: &str) -> Option<&Frame> {
+        self.frames.iter().find(|f| f.id == id)
+    }
+
+    /// Free interior area, m² (free cells × cell area).
+    pub fn free_area_m2(&self) -> f64 {
+        let g = &self.occupancy;
+        g.count(OccupancyGrid::is_free_value) as f64 * g.resolution_m * g.resolution_m
+    }
+}
+
+/// A labeled object rectangle of the store.
+struct Item {
+    id: &'static str,
+    label: &'static str,
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+const fn item(id: &'static str, label: &'static str, min: [f64; 2], max: [f64; 2]) -> Item {
+    Item {
+        id,
+        label,
+        min,
+        max,
+    }
+}
+
+/// The furniture, entrance excluded (its rectangle depends on the wall thickness).
+const ITEMS: [Item; 12] = [
+    // Gondolas: [x0, x1] × [y0, y1], split at the middle of y into a south and a north face.
+    item("gondola-1-south", "gum", [3.2, 1.5], [7.6, 1.9]),
+    item("gondola-1-north", "chocolate", [3.2, 1.9], [7.6, 2.3]),
+    item("gondola-2-south", "snack", [2.6, 3.2], [8.0, 3.6]),
+    item("gondola-2-north", "cup noodle", [2.6, 3.6], [8.0, 4.0]),
+    item("gondola-3-south", "snack", [2.6, 4.9], [8.0, 5.3]),
+    item("gondola-3-north", "bread", [2.6, 5.3], [8.0, 5.7]),
+    // Open chilled case for rice balls against the back wall.
+    item("rice-ball-case", "rice ball", [2.6, 6.5], [7.0, 7.0]),
+    // Walk-in drink refrigerators against the east wall, two door banks.
+    item("drink-fridge-1", "drink", [9.3, 1.2], [10.0, 3.9]),
+    item("drink-fridge-2", "drink", [9.3, 3.9], [10.0, 6.6]),
+    // Register counter with staff space behind it, the microwave oven on its north end.
+    item("register", "register", [1.0, 0.8], [1.6, 3.4]),
+    item("microwave-oven", "microwave oven", [1.0, 3.4], [1.6, 3.9]),
+    // Door in the back wall, flush with its inner face.
+    item("staff-only-door", "staff-only door", [0.2, 6.9], [1.1, 7.0]),
+];
+
+/// A sample frame: id, true pose, and an optional recognition error.
+struct FrameSpec {
+    id: &'static str,
+    pose: Pose2,
+    /// `(camera, seen, reported)`: camera `camera` reports `reported` instead of `seen`
+    /// (or in addition to what it saw, if `seen` is not among its labels).
+    misrecognition: Option<(usize, &'static str, &'static str)>,
+}
+
+const FRAMES: [FrameSpec; 6] = [
+    // In front of gondola 1 by the entrance, facing north. Deliberate recognition error:
+    // the front camera sees the `gum` face but the recognizer reports `snack` (confusing
+    // two kinds of packaged confectionery) — and `snack` is a real label of two other faces.
+    FrameSpec {
+        id: "frame-01",
+        pose: Pose2::new(5.0, 0.8, FRAC_PI_2),
+        misrecognition: Some((0, "gum", "snack")),
+    },
+    // Aisle 1 (chocolate | snack), heading east towards the drinks.
+    FrameSpec {
+        id: "frame-02",
+        pose: Pose2::new(5.5, 2.75, 0.0),
+        misrecognition: None,
+    },
+    // Aisle 2 (cup noodle | snack), heading west towards the register side.
+    FrameSpec {
+        id: "frame-03",
+        pose: Pose2::new(4.0, 4.45, PI),
+        misrecognition: None,
+    },
+    // Side aisle, facing the register counter.
+    FrameSpec {
+        id: "frame-04",
+        pose: Pose2::new(2.1, 2.2, PI),
+        misrecognition: None,
+    },
+    // In front of the drink refrigerators, facing north-east.
+    FrameSpec {
+        id: "frame-05",
+        pose: Pose2::new(8.65, 3.0, 0.5),
+        misrecognition: None,
+    },
+    // Back aisle (bread | rice ball), facing north-west.
+    FrameSpec {
+        id: "frame-06",
+        pose: Pose2::new(6.0, 6.1, 2.5),
+        misrecognition: None,
+    },
+];
+
+/// The labeled footprint map of the store.
+fn footprint_map(params: &DemoStoreParams) -> FootprintMap {
+    let entrance = item(
+        "entrance",
+        "entrance",
+        [ENTRANCE_X_M[0], -params.wall_thickness_m],
+        [ENTRANCE_X_M[1], 0.0],
+    );
+    let footprints = ITEMS
+        .iter()
+        .chain(std::iter::once(&entrance))
+        .map(|it| Footprint::new(it.id, it.label, Polygon::rectangle(it.min, it.max)))
+        .collect();
+    let mut map = FootprintMap::new(footprints);
+    map.extra.insert("name".into(), "demo-store".into());
+    map
+}
+
+/// The wall rectangles: back, west, east, and the front wall on both sides of the entrance.
+fn walls(params: &DemoStoreParams) -> [([f64; 2], [f64; 2]); 5] {
+    let (w, x1, y1) = (params.wall_thickness_m, INTERIOR_WIDTH_M, INTERIOR_DEPTH_M);
+    [
+        ([-w, y1], [x1 + w, y1 + w]),
+        ([-w, -w], [0.0, y1 + w]),
+        ([x1, -w], [x1 + w, y1 + w]),
+        ([-w, -w], [ENTRANCE_X_M[0], 0.0]),
+        ([ENTRANCE_X_M[1], -w], [x1 + w, 0.0]),
+    ]
+}
+
+fn rasterize(params: &DemoStoreParams, footprints: &FootprintMap) -> OccupancyGrid {
+    let res = params.resolution_m;
+    let border = params.wall_thickness_m + params.margin_m;
+    // A hair below the exact quotient so that 11.3 / 0.05 = 225.99999999999997 stays 226.
+    let cells = |span: f64| ((span + 2.0 * border) / res - 1e-6).ceil() as usize;
+    let (width, height) = (cells(INTERIOR_WIDTH_M), cells(INTERIOR_DEPTH_M));
+    let mut grid = OccupancyGrid::new_filled(width, height, res, [-border, -border, 0.0], UNKNOWN);
+
+    let mut solids: Vec<([f64; 2], [f64; 2])> = walls(params).to_vec();
+    solids.extend(footprints.footprints.iter().map(|f| {
+        let bb = f.aabb();
+        (bb.min, bb.max)
+    }));
+    // Overlap with a tolerance, so rectangles that merely touch a cell edge do not claim it.
+    const EPS: f64 = 1e-9;
+    for row in 0..height {
+        for col in 0..width {
+            let lo = grid.grid_to_world([col as f64, row as f64]);
+            let hi = [lo[0] + res, lo[1] + res];
+            let overlaps = |(min, max): &([f64; 2], [f64; 2])| {
+                lo[0] < max[0] - EPS
+                    && hi[0] > min[0] + EPS
+                    && lo[1] < max[1] - EPS
+                    && hi[1] > min[1] + EPS
+            };
+            let c = grid.cell_center(col, row);
+            let value = if solids.iter().any(overlaps) {
+                OCCUPIED
+            } else if c[0] > 0.0 && c[0] < INTERIOR_WIDTH_M && c[1] > 0.0 && c[1] < INTERIOR_DEPTH_M
+            {
+                FREE
+            } else {
+                UNKNOWN
+            };
+            let i = grid.index(col, row);
+            grid.cells[i] = value;
+        }
+    }
+    grid
+}
+
+/// Build the store. Panics if `params` fail [`DemoStoreParams::validate`] (use
+/// [`regenerate`] for an error instead).
+///
+/// The sample frames `frame-01` … `frame-06` stand at hand-picked free poses (aisles, the
+/// register, the drinks). Their detections come from a perfect recognizer (the exact
+/// footprint visibility at the true pose) except in [`MISRECOGNIZED_FRAME`] (`frame-01`),
+/// whose front camera reports `snack` for the `gum` face it sees. Their scans are simulated
+/// on the occupancy grid with `params.lidar`, noise seeded by `params.seed` and the frame.
+pub fn generate(params: &DemoStoreParams) -> DemoStore {
+    if let Err(e) = params.validate() {
+        panic!("{e}");
+    }
+    let footprints = footprint_map(params);
+    let occupancy = rasterize(params, &footprints);
+    let rig = Rig::default();
+
+    let scene = Scene::from_footprints(&footprints).expect("the demo store has few footprints");
+    let vis = ExactVisibility::new(&scene);
+    let rays = RigRays::from(&rig);
+    let labels = footprints.label_table();
+
+    let frames = FRAMES
+        .iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            let mut detections = simulate_detections(&vis, &rays, &labels, spec.pose);
+            if let Some((camera, seen, reported)) = spec.misrecognition {
+                let cam = &mut detections.cameras[camera];
+                cam.retain(|l| l != seen);
+                cam.push(reported.to_string());
+                cam.sort();
+                cam.dedup();
+            }
+            let mut rng =
+                rand_chacha::ChaCha8Rng::seed_from_u64(params.seed.wrapping_add(i as u64));
+            let scan = simulate_scan(&occupancy, spec.pose, &params.lidar, &mut rng);
+            Frame {
+                id: spec.id.to_string(),
+                pose: spec.pose,
+                detections,
+                scan,
+            }
+        })
+        .collect();
+
+    DemoStore {
+        occupancy,
+        footprints,
+        rig,
+        frames,
+    }
+}
+
+fn pretty_json<T: serde::Serialize>(value: &T) -> String {
+    let mut text = serde_json::to_string_pretty(value).expect("plain data serialises");
+    text.push('\n');
+    text
+}
+
+/// Write the store as a map directory: `map.yaml` + `map.pgm`, `footprints.geojson`,
+/// `rig.json`, and `frames/<id>/{detections,scan,pose}.json` (pretty JSON; the pose as
+/// `{"x", "y", "theta"}`). Every file is written atomically; existing files are replaced,
+/// other files in `dir` are left alone.
+pub fn write(store: &DemoStore, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    ros::save_ros_map(&store.occupancy, dir, MAP_STEM)?;
+    geojson::save_footprints(&store.footprints, &dir.join(FOOTPRINTS_FILE))?;
+    let mut rig = store.rig.to_json_pretty();
+    rig.push('\n');
+    write_atomic(&dir.join(RIG_FILE), rig.as_bytes())?;
+    for frame in &store.frames {
+        let fdir = dir.join("frames").join(&frame.id);
+        std::fs::create_dir_all(&fdir).map_err(|e| Error::io(&fdir, e))?;
+        write_atomic(
+            &fdir.join("detections.json"),
+            pretty_json(&frame.detections).as_bytes(),
+        )?;
+        let mut scan = frame.scan.to_json_pretty();
+        scan.push('\n');
+        write_atomic(&fdir.join("scan.json"), scan.as_bytes())?;
+        write_atomic(&fdir.join("pose.json"), pretty_json(&frame.pose).as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Generate the store with `params` and write it to `dir` (the `vlgloc demo-store` command).
+pub fn regenerate(dir: &Path, params: &DemoStoreParams) -> Result<()> {
+    params.validate()?;
+    write(&generate(params), dir)
+}

@@ -1,0 +1,650 @@
+//! Fast visibility: a first-hit table precomputed per grid cell and angle bin.
+//!
+//! For every table cell whose centre can host a camera (the caller's region: free space
+//! outside every footprint) and each of B equally spaced directions, the table stores which
+//! boundary segment the ray from the cell centre crosses first within the max range. A query
+//! at (p, a) reads the entry of p's cell at the bin nearest to a.
+//!
+//! **Where the approximation errs, and how it is contained.** An entry is exact for the ray
+//! from the cell centre along the bin direction. A real query differs by up to half a cell
+//! in position and half a bin in angle, which matters only for rays grazing a silhouette —
+//! the corner where the first-hit footprint changes. At build time every entry whose owner
+//! differs from its neighbours (bins k ± 1 in the same cell, bin k in the 4 adjacent cells)
+//! is flagged *unsure*. Sure entries answer with one lookup. Unsure entries are resolved
+//! exactly for the actual ray against the segments stored at bins k − 1, k, k + 1: the
+//! nearest one the ray really crosses wins. The remaining disagreement with exact casting
+//! comes from rays whose true first hit is none of those three segments (thin features seen
+//! between samples, rays grazing along an edge); `vlgloc check-map --agreement` measures it.
+//!
+//! Positions outside the table (camera offsets into shelves, poses outside the region) and
+//! cameras whose max range differs from the table's fall back to exact casting, so the table
+//! never answers for a place it was not built for. Entries are segment ids whose owners are
+//! footprint indices, so relabeling footprints never invalidates the table.
+
+use super::exact::ExactVisibility;
+use super::scene::{Scene, Segment};
+use super::{HIT_NONE, HitCode, RigRays, Visibility};
+use crate::geometry::{Aabb, Pose2f};
+use crate::{Error, Result};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+const NO_ROW: u32 = u32::MAX;
+/// Tiles used to cull segments during the build, metres.
+const BUILD_TILE_M: f64 = 1.0;
+/// High bit of an entry: resolve exactly against the neighbouring bins' segments.
+const UNSURE: u16 = 0x8000;
+/// Segment ids are u16 with one value kept for "no segment".
+pub const MAX_TABLE_SEGMENTS: usize = u16::MAX as usize - 1;
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TableConfig {
+    /// Edge of a table cell, metres. Coarsened automatically to stay within `max_bytes`.
+    pub cell_m: f64,
+    /// B, directions per full turn.
+    pub angle_bins: u32,
+    /// Upper bound on the table's memory.
+    pub max_bytes: usize,
+}
+
+impl Default for TableConfig {
+    fn default() -> Self {
+        TableConfig {
+            cell_m: 0.025,
+            angle_bins: 720,
+            max_bytes: 1 << 30,
+        }
+    }
+}
+
+pub struct VisibilityTable {
+    origin: [f32; 2],
+    cell_m: f32,
+    inv_cell: f32,
+    cols: usize,
+    rows: usize,
+    bins: u32,
+    bins_per_rad: f32,
+    max_range_m: f32,
+    /// cols×rows → row of `entries`, or [`NO_ROW`].
+    row_of_cell: Vec<u32>,
+    /// Hit code per (row, bin), with the [`UNSURE`] flag in the high bit.
+    entries: Vec<u16>,
+    /// Segment id per (row, bin), `segments.len()` for none; read only for unsure entries.
+    entry_segments: Vec<u16>,
+    /// Owner (footprint index or wall) per segment id, plus [`HIT_NONE`] for the sentinel.
+    owner: Vec<HitCode>,
+    /// Per segment: start point and edge vector (b − a).
+    segments: Vec<[f32; 4]>,
+    unsure_entries: usize,
+    exact: Arc<ExactVisibility>,
+}
+
+impl VisibilityTable {
+    /// Build the table over `bounds` for every cell whose centre satisfies `in_region`.
+    ///
+    /// Invariant required of the caller: `in_region(p)` implies `p` lies outside every solid
+    /// of `scene` (footprints and walls); the build skips back-facing segments, which is exact
+    /// only from outside.
+    pub fn build(
+        scene: &Scene,
+        exact: Arc<ExactVisibility>,
+        bounds: Aabb,
+        in_region: &(dyn Fn([f64; 2]) -> bool + Sync),
+        max_range_m: f64,
+        config: TableConfig,
+    ) -> Result<VisibilityTable> {
+        if scene.segments.len() > MAX_TABLE_SEGMENTS {
+            return Err(Error::invalid(format!(
+                "the scene has {} boundary segments; the visibility table holds at most {MAX_TABLE_SEGMENTS} (use exact visibility)",
+                scene.segments.len()
+            )));
+        }
+        let none = scene.segments.len() as u16;
+        let bins = config.angle_bins.max(4);
+        let mut cell_m = config.cell_m;
+        let (cols, rows, centres) = loop {
+            let cols = ((bounds.width() / cell_m).ceil() as usize).max(1);
+            let rows = ((bounds.height() / cell_m).ceil() as usize).max(1);
+            let centres: Vec<(usize, [f64; 2])> = (0..rows)
+                .into_par_iter()
+                .flat_map_iter(|r| {
+                    (0..cols).filter_map(move |c| {
+                        let p = [
+                            bounds.min[0] + (c as f64 + 0.5) * cell_m,
+                            bounds.min[1] + (r as f64 + 0.5) * cell_m,
+                        ];
+                        in_region(p).then_some((r * cols + c, p))
+                    })
+                })
+                .collect();
+            let bytes =
+                centres.len() * bins as usize * std::mem::size_of::<u16>() + cols * rows * 4;
+            if bytes <= config.max_bytes || cell_m > 1.0 {
+                break (cols, rows, centres);
+            }
+            cell_m *= 1.25;
+        };
+
+        let mut row_of_cell = vec![NO_ROW; cols * rows];
+        for (row, (cell, _)) in centres.iter().enumerate() {
+            row_of_cell[*cell] = row as u32;
+        }
+        let dirs: Vec<[f64; 2]> = (0..bins)
+            .map(|k| bin_angle(k, bins))
+            .map(|a| [a.cos(), a.sin()])
+            .collect();
+        let nb = bins as usize;
+        let mut entry_segments = vec![none; centres.len() * nb];
+        let tiles = SegmentTiles::new(scene, bounds, max_range_m);
+        entry_segments
+            .par_chunks_mut(nb)
+            .zip(centres.par_iter())
+            .for_each_init(Vec::new, |best_t, (row, (_, c))| {
+                sweep_cell(*c, tiles.candidates(*c), &dirs, max_range_m, best_t, row)
+            });
+
+        let mut owner: Vec<HitCode> = scene.segments.iter().map(|s| s.owner).collect();
+        owner.push(HIT_NONE);
+        // Flag entries whose owner differs from a neighbour's, in angle or in position.
+        let neighbour_rows = |cell: usize| -> [Option<usize>; 4] {
+            let (c, r) = (cell % cols, cell / cols);
+            let at = |c: usize, r: usize| {
+                Some(row_of_cell[r * cols + c])
+                    .filter(|&x| x != NO_ROW)
+                    .map(|x| x as usize)
+            };
+            [
+                (c > 0).then(|| at(c - 1, r)).flatten(),
+                (c + 1 < cols).then(|| at(c + 1, r)).flatten(),
+                (r > 0).then(|| at(c, r - 1)).flatten(),
+                (r + 1 < rows).then(|| at(c, r + 1)).flatten(),
+            ]
+        };
+        let entries: Vec<u16> = centres
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(row, (cell, _))| {
+                let own = &entry_segments[row * nb..(row + 1) * nb];
+                let neighbours: Vec<&[u16]> = neighbour_rows(*cell)
+                    .into_iter()
+                    .flatten()
+                    .map(|n| &entry_segments[n * nb..(n + 1) * nb])
+                    .collect();
+                let owner = &owner;
+                (0..nb).map(move |k| {
+                    let o = owner[own[k] as usize];
+                    let differs = owner[own[(k + nb - 1) % nb] as usize] != o
+                        || owner[own[(k + 1) % nb] as usize] != o
+                        || neighbours.iter().any(|n| owner[n[k] as usize] != o);
+                    if differs { o | UNSURE } else { o }
+                })
+            })
+            .collect();
+        let unsure_entries = entries.par_iter().filter(|&&e| e & UNSURE != 0).count();
+        let segments = scene
+            .segments
+            .iter()
+            .map(|s| {
+                [
+                    s.a[0] as f32,
+                    s.a[1] as f32,
+                    (s.b[0] - s.a[0]) as f32,
+                    (s.b[1] - s.a[1]) as f32,
+                ]
+            })
+            .collect();
+        Ok(VisibilityTable {
+            origin: [bounds.min[0] as f32, bounds.min[1] as f32],
+            cell_m: cell_m as f32,
+            inv_cell: (1.0 / cell_m) as f32,
+            cols,
+            rows,
+            bins,
+            bins_per_rad: (bins as f64 / (2.0 * PI)) as f32,
+            max_range_m: max_range_m as f32,
+            row_of_cell,
+            entries,
+            entry_segments,
+            owner,
+            segments,
+            unsure_entries,
+            exact,
+        })
+    }
+
+    pub fn cell_m(&self) -> f64 {
+        self.cell_m as f64
+    }
+
+    pub fn angle_bins(&self) -> u32 {
+        self.bins
+    }
+
+    pub fn filled_cells(&self) -> usize {
+        self.entries.len() / self.bins as usize
+    }
+
+    /// Fraction of entries resolved exactly at query time.
+    pub fn unsure_fraction(&self) -> f64 {
+        self.unsure_entries as f64 / self.entries.len().max(1) as f64
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        self.entries.len() * 4 + self.row_of_cell.len() * 4 + self.segments.len() * 18
+    }
+
+    pub fn max_range_m(&self) -> f64 {
+        self.max_range_m as f64
+    }
+
+    /// Offset of the row of the cell containing `p`, if the table covers it.
+    #[inline]
+    fn row(&self, p: [f32; 2]) -> Option<usize> {
+        let cx = (p[0] - self.origin[0]) * self.inv_cell;
+        let cy = (p[1] - self.origin[1]) * self.inv_cell;
+        // Truncation is floor for the non-negative values that pass this test.
+        if !(cx >= 0.0 && cy >= 0.0 && (cx as usize) < self.cols && (cy as usize) < self.rows) {
+            return None;
+        }
+        let r = self.row_of_cell[cy as usize * self.cols + cx as usize];
+        if r == NO_ROW {
+            return None;
+        }
+        Some(r as usize * self.bins as usize)
+    }
+
+    /// Bin index of `base + offset` where both are in bins, base ∈ [0, B) and
+    /// offset ∈ [−B, B): one conversion and two conditional subtractions, no division.
+    #[inline]
+    fn bin(&self, base: f32, offset: f32) -> usize {
+        let mut k = (base + offset + self.bins as f32 + 0.5) as u32;
+        if k >= self.bins {
+            k -= self.bins;
+        }
+        if k >= self.bins {
+            k -= self.bins;
+        }
+        k as usize
+    }
+
+    /// Continuous bin coordinate of a heading, in [0, B).
+    #[inline]
+    fn base_bin(&self, angle_rad: f32) -> f32 {
+        let b = (angle_rad + std::f32::consts::PI) * self.bins_per_rad;
+        if b >= 0.0 && b < self.bins as f32 {
+            b
+        } else {
+            b.rem_euclid(self.bins as f32)
+        }
+    }
+
+    /// Exact answer for an unsure entry, among the segments stored at bins k − 1, k, k + 1
+    /// (`dir` is the unit direction of the actual ray).
+    #[cold]
+    fn resolve(&self, row: usize, k: usize, origin: [f32; 2], dir: [f32; 2]) -> HitCode {
+        let nb = self.bins as usize;
+        let segs = &self.entry_segments[row..row + nb];
+        let (c, s) = (dir[0], dir[1]);
+        let mut best = (self.max_range_m, HIT_NONE);
+        for kk in [(k + nb - 1) % nb, k, (k + 1) % nb] {
+            let id = segs[kk] as usize;
+            let Some(seg) = self.segments.get(id) else {
+                continue;
+            };
+            let (wx, wy) = (seg[0] - origin[0], seg[1] - origin[1]);
+            let den = c * seg[3] - s * seg[2];
+            if den == 0.0 {
+                continue;
+            }
+            let t = (wx * seg[3] - wy * seg[2]) / den;
+            let u = (wx * s - wy * c) / den;
+            if (0.0..=1.0).contains(&u) && t >= 0.0 && t < best.0 {
+                best = (t, self.owner[id]);
+            }
+        }
+        best.1
+    }
+
+    fn covers_range(&self, max_range_m: f32) -> bool {
+        (max_range_m - self.max_range_m).abs() <= 1e-6 * self.max_range_m
+    }
+}
+
+impl Visibility for VisibilityTable {
+    fn first_hit(&self, origin: [f32; 2], angle_rad: f32, max_range_m: f32) -> HitCode {
+        match self.row(origin) {
+            Some(row) if self.covers_range(max_range_m) => {
+                let k = self.bin(self.base_bin(angle_rad), 0.0);
+                let e = self.entries[row + k];
+                if e & UNSURE == 0 {
+                    e
+                } else {
+                    let (s, c) = angle_rad.sin_cos();
+                    self.resolve(row, k, origin, [c, s])
+                }
+            }
+            _ => self.exact.first_hit(origin, angle_rad, max_range_m),
+        }
+    }
+
+    fn rig_hits(&self, rays: &RigRays, pose: Pose2f, out: &mut [HitCode]) {
+        let base = self.base_bin(pose.theta);
+        let mut k = 0;
+        for cam in &rays.cameras {
+            let n = cam.yaws_rad.len();
+            self.camera_hits(cam, pose, base, &mut out[k..k + n]);
+            k += n;
+        }
+    }
+
+    fn count_marked(
+        &self,
+        rays: &RigRays,
+        pose: Pose2f,
+        marks: &[u64],
+        stride: usize,
+        _scratch: &mut Vec<HitCode>,
+    ) -> u32 {
+        let base = self.base_bin(pose.theta);
+        let (s, c) = pose.theta.sin_cos();
+        let heading = [c, s];
+        let mut total = 0;
+        for (i, cam) in rays.cameras.iter().enumerate() {
+            let m = &marks[i * stride..(i + 1) * stride];
+            let origin = cam.origin(pose);
+            let mut seen = 0u64;
+            match self.row(origin) {
+                Some(row) if self.covers_range(cam.max_range_m) => {
+                    let entries = &self.entries[row..row + self.bins as usize];
+                    for (yaw, dir) in cam.yaws_rad.iter().zip(&cam.yaw_dirs) {
+                        let bin = self.bin(base, yaw * self.bins_per_rad);
+                        let e = entries[bin];
+                        let code = if e & UNSURE == 0 {
+                            e
+                        } else {
+                            self.resolve_ray(row, bin, origin, heading, *dir)
+                        };
+                        seen |= m[(code as usize).min(stride - 1)];
+                    }
+                }
+                _ => {
+                    for yaw in &cam.yaws_rad {
+                        let code = self
+                            .exact
+                            .first_hit(origin, pose.theta + yaw, cam.max_range_m);
+                        seen |= m[(code as usize).min(stride - 1)];
+                    }
+                }
+            }
+            total += seen.count_ones();
+        }
+        total
+    }
+}
+
+impl VisibilityTable {
+    /// The rays of one camera, ray by ray: one table lookup each, exact resolution for unsure
+    /// entries, exact casting where the table does not apply.
+    #[inline]
+    fn camera_hits(&self, cam: &super::CameraRays, pose: Pose2f, base: f32, out: &mut [HitCode]) {
+        let origin = cam.origin(pose);
+        let row = match self.row(origin) {
+            Some(row) if self.covers_range(cam.max_range_m) => row,
+            _ => {
+                for (o, yaw) in out.iter_mut().zip(&cam.yaws_rad) {
+                    *o = self
+                        .exact
+                        .first_hit(origin, pose.theta + yaw, cam.max_range_m);
+                }
+                return;
+            }
+        };
+        let entries = &self.entries[row..row + self.bins as usize];
+        let (s, c) = pose.theta.sin_cos();
+        for ((o, yaw), dir) in out.iter_mut().zip(&cam.yaws_rad).zip(&cam.yaw_dirs) {
+            let bin = self.bin(base, yaw * self.bins_per_rad);
+            let e = entries[bin];
+            *o = if e & UNSURE == 0 {
+                e
+            } else {
+                self.resolve_ray(row, bin, origin, [c, s], *dir)
+            };
+        }
+    }
+
+    /// [`Self::resolve`] for the actual ray: heading (cos, sin) composed with the ray's yaw.
+    #[cold]
+    fn resolve_ray(
+        &self,
+        row: usize,
+        bin: usize,
+        origin: [f32; 2],
+        heading: [f32; 2],
+        yaw: [f32; 2],
+    ) -> HitCode {
+        let dir = [
+            heading[0] * yaw[0] - heading[1] * yaw[1],
+            heading[1] * yaw[0] + heading[0] * yaw[1],
+        ];
+        self.resolve(row, bin, origin, dir)
+    }
+}
+
+/// Direction of bin k: −π + k·2π/B.
+fn bin_angle(k: u32, bins: u32) -> f64 {
+    -PI + k as f64 * 2.0 * PI / bins as f64
+}
+
+/// Fill one row: for every front-facing segment within range, the bins inside its angular
+/// span get the segment's id where it is the nearest so far.
+fn sweep_cell(
+    c: [f64; 2],
+    candidates: &[(u16, Segment)],
+    dirs: &[[f64; 2]],
+    max_range_m: f64,
+    best_t: &mut Vec<f64>,
+    row: &mut [u16],
+) {
+    let bins = dirs.len();
+    let step = 2.0 * PI / bins as f64;
+    best_t.clear();
+    best_t.resize(bins, max_range_m);
+    for (id, s) in candidates {
+        if !s.faces(c) || s.distance_to(c) >= max_range_m {
+            continue;
+        }
+        let ra = [s.a[0] - c[0], s.a[1] - c[1]];
+        let rb = [s.b[0] - c[0], s.b[1] - c[1]];
+        let e = [s.b[0] - s.a[0], s.b[1] - s.a[1]];
+        // Facing segments run clockwise as seen from c: the span is [angle(b), angle(a)].
+        let start = rb[1].atan2(rb[0]);
+        let mut span = ra[1].atan2(ra[0]) - start;
+        if span < 0.0 {
+            span += 2.0 * PI;
+        }
+        let k0 = ((start + PI) / step).ceil() as i64;
+        let k1 = ((start + span + PI) / step).floor() as i64;
+        let num = ra[0] * e[1] - ra[1] * e[0];
+        for k in k0..=k1 {
+            let kb = k.rem_euclid(bins as i64) as usize;
+            let d = dirs[kb];
+            let den = d[0] * e[1] - d[1] * e[0];
+            if den == 0.0 {
+                continue;
+            }
+            let t = num / den;
+            if t >= 0.0 && t < best_t[kb] {
+                best_t[kb] = t;
+                row[kb] = *id;
+            }
+        }
+    }
+}
+
+/// Segments (with their ids) bucketed by square tiles, each tile listing the segments
+/// within max range of it.
+struct SegmentTiles {
+    origin: [f64; 2],
+    cols: usize,
+    rows: usize,
+    lists: Vec<Vec<(u16, Segment)>>,
+}
+
+impl SegmentTiles {
+    fn new(scene: &Scene, bounds: Aabb, max_range_m: f64) -> SegmentTiles {
+        let cols = ((bounds.width() / BUILD_TILE_M).ceil() as usize).max(1);
+        let rows = ((bounds.height() / BUILD_TILE_M).ceil() as usize).max(1);
+        let lists = (0..cols * rows)
+            .into_par_iter()
+            .map(|i| {
+                let (c, r) = (i % cols, i / cols);
+                let centre = [
+                    bounds.min[0] + (c as f64 + 0.5) * BUILD_TILE_M,
+                    bounds.min[1] + (r as f64 + 0.5) * BUILD_TILE_M,
+                ];
+                let reach = max_range_m + BUILD_TILE_M * std::f64::consts::FRAC_1_SQRT_2;
+                scene
+                    .segments
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.distance_to(centre) < reach)
+                    .map(|(id, s)| (id as u16, *s))
+                    .collect()
+            })
+            .collect();
+        SegmentTiles {
+            origin: bounds.min,
+            cols,
+            rows,
+            lists,
+        }
+    }
+
+    fn candidates(&self, p: [f64; 2]) -> &[(u16, Segment)] {
+        let c = (((p[0] - self.origin[0]) / BUILD_TILE_M) as usize).min(self.cols - 1);
+        let r = (((p[1] - self.origin[1]) / BUILD_TILE_M) as usize).min(self.rows - 1);
+        &self.lists[r * self.cols + c]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::{Footprint, FootprintMap, Polygon};
+    use crate::visibility::CameraRays;
+
+    fn two_boxes() -> (Scene, Arc<ExactVisibility>) {
+        let map = FootprintMap::new(vec![
+            Footprint::new("a", "a", Polygon::rectangle([2.0, -1.0], [3.0, 1.0])),
+            Footprint::new("b", "b", Polygon::rectangle([-4.0, -4.0], [4.0, -3.0])),
+        ]);
+        let scene = Scene::from_footprints(&map).unwrap();
+        let exact = Arc::new(ExactVisibility::new(&scene));
+        (scene, exact)
+    }
+
+    const BOUNDS: Aabb = Aabb {
+        min: [-5.0, -5.0],
+        max: [5.0, 5.0],
+    };
+
+    #[test]
+    fn table_matches_exact_and_falls_back_outside() {
+        let (scene, exact) = two_boxes();
+        let region =
+            |p: [f64; 2]| !(p[0] > 2.0 && p[0] < 3.0 && p[1] > -1.0 && p[1] < 1.0) && p[1] > -3.0;
+        let table = VisibilityTable::build(
+            &scene,
+            exact.clone(),
+            BOUNDS,
+            &region,
+            10.0,
+            TableConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(table.first_hit([0.0, 0.0], 0.0, 10.0), 0);
+        assert_eq!(
+            table.first_hit([0.0, 0.0], -std::f32::consts::FRAC_PI_2, 10.0),
+            1
+        );
+        assert_eq!(
+            table.first_hit([0.0, 0.0], std::f32::consts::FRAC_PI_2, 10.0),
+            HIT_NONE
+        );
+        assert_eq!(
+            table.first_hit([2.5, 0.0], 0.0, 10.0),
+            exact.first_hit([2.5, 0.0], 0.0, 10.0)
+        );
+        assert_eq!(
+            table.first_hit([0.0, 0.0], 0.0, 1.0),
+            HIT_NONE,
+            "a different range falls back to exact casting"
+        );
+        assert!(
+            table.unsure_fraction() > 0.0 && table.unsure_fraction() < 0.2,
+            "{}",
+            table.unsure_fraction()
+        );
+    }
+
+    #[test]
+    fn grazing_rays_at_a_corner_are_resolved_exactly() {
+        let (scene, exact) = two_boxes();
+        let table = VisibilityTable::build(
+            &scene,
+            exact.clone(),
+            BOUNDS,
+            &|p| p[1] > -3.0 && p[0] < 1.9,
+            10.0,
+            TableConfig::default(),
+        )
+        .unwrap();
+        // Rays from an off-centre position sweeping across the corner (2, 1) of box a.
+        let origin = [0.013f32, 0.021];
+        let corner = (1.0f32 - origin[1]).atan2(2.0 - origin[0]);
+        for i in -200..=200 {
+            let a = corner + i as f32 * 1e-4;
+            assert_eq!(
+                table.first_hit(origin, a, 10.0),
+                exact.first_hit(origin, a, 10.0),
+                "angle {a}"
+            );
+        }
+    }
+
+    #[test]
+    fn rig_hits_agree_with_first_hit() {
+        let (scene, exact) = two_boxes();
+        let table = VisibilityTable::build(
+            &scene,
+            exact,
+            BOUNDS,
+            &|p| p[1] > -3.0 && p[0] < 1.9,
+            10.0,
+            TableConfig::default(),
+        )
+        .unwrap();
+        let rays = RigRays {
+            cameras: vec![
+                CameraRays::new([0.0, 0.0], vec![-3.1, -1.0, 0.0], 10.0),
+                CameraRays::new([0.0, 0.0], vec![1.5, 3.1], 10.0),
+            ],
+        };
+        for theta in [-3.1f32, -1.0, 0.0, 0.7, 3.1, 7.0] {
+            let pose = Pose2f {
+                x: -1.0,
+                y: 0.3,
+                theta,
+            };
+            let mut out = vec![0; 5];
+            table.rig_hits(&rays, pose, &mut out);
+            let single: Vec<_> = [-3.1f32, -1.0, 0.0, 1.5, 3.1]
+                .iter()
+                .map(|y| table.first_hit([-1.0, 0.3], theta + y, 10.0))
+                .collect();
+            assert_eq!(out, single, "theta {theta}");
+        }
+    }
+}

@@ -1,0 +1,37 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use vlgloc::map::{Footprint, FootprintMap, MapDir, Polygon};
+use vlgloc::rig::Rig;
+
+pub fn demo_store_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store")
+}
+
+pub fn demo_store() -> MapDir {
+    MapDir::load(&demo_store_dir()).expect("the bundled demo store loads")
+}
+
+pub fn boxes(specs: &[(&str, [f64; 2], [f64; 2])]) -> FootprintMap {
+    FootprintMap::new(
+        specs
+            .iter()
+            .enumerate()
+            .map(|(i, (label, min, max))| {
+                Footprint::new(format!("f{i}"), *label, Polygon::rectangle(*min, *max))
+            })
+            .collect(),
+    )
+}
+
+/// A footprint-only map (no occupancy grid) with the paper's rig.
+pub fn footprint_map(footprints: FootprintMap) -> MapDir {
+    MapDir {
+        dir: PathBuf::from("in-memory"),
+        occupancy: None,
+        footprints,
+        rig: Rig::default(),
+        rig_from_file: false,
+    }
+}

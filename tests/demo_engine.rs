@@ -1,0 +1,130 @@
+//! The engine on the bundled demo store: fast/exact agreement and end-to-end localization.
+
+mod common;
+
+use vlgloc::Pose2;
+use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, localize, table_agreement};
+use vlgloc::mcl::scoring::Mode;
+use vlgloc::observation::{Detections, Scan};
+use vlgloc::sim::sensors::simulate_detections;
+
+fn frame(id: &str) -> (Pose2, Scan) {
+    let dir = common::demo_store_dir().join("frames").join(id);
+    let pose: Pose2 =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("pose.json")).unwrap()).unwrap();
+    (pose, Scan::load(&dir.join("scan.json")).unwrap())
+}
+
+#[test]
+fn fast_table_agrees_with_exact_casting_on_100k_poses() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let frames = [
+        "frame-01", "frame-02", "frame-03", "frame-04", "frame-05", "frame-06",
+    ];
+    let observations: Vec<Detections> = frames
+        .iter()
+        .map(|f| {
+            Detections::load(
+                &common::demo_store_dir()
+                    .join("frames")
+                    .join(f)
+                    .join("detections.json"),
+            )
+            .unwrap()
+        })
+        .collect();
+    let a = table_agreement(&map.footprints, &prepared, &observations, 100_000, 1).unwrap();
+    for (f, share) in frames.iter().zip(&a.identical_score) {
+        assert!(
+            *share >= 0.99,
+            "{f}: identical S on only {:.2}% of poses",
+            100.0 * share
+        );
+    }
+    // The strictest case (every label reported by every camera) is documented, not hidden:
+    // it is the fraction the table module's docs explain.
+    assert!(a.identical_score_all_labels >= 0.98, "{a:?}");
+    assert!(a.identical_rays >= 0.998, "{a:?}");
+}
+
+#[test]
+fn localizes_from_distinctive_simulated_detections() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let labels = map.footprints.label_table();
+    for id in ["frame-02", "frame-03", "frame-04", "frame-05"] {
+        let (truth, scan) = frame(id);
+        let detections =
+            simulate_detections(prepared.exact.as_ref(), &prepared.rays, &labels, truth);
+        let vision = Query {
+            detections: Some(detections.clone()),
+            seed: 5,
+            ..Default::default()
+        };
+        let r = localize(&map.footprints, &prepared, &vision).unwrap();
+        assert_eq!(r.mode, Mode::Vision);
+        let e = r.pose().distance_m(&truth);
+        assert!(
+            e < 1.0,
+            "{id}: vision-only error {e:.3} m (ties {}, spread {:.2} m)",
+            r.estimate.ties,
+            r.estimate.tie_spread_m
+        );
+
+        let fused = Query {
+            scan: Some(scan),
+            ..vision
+        };
+        let r = localize(&map.footprints, &prepared, &fused).unwrap();
+        assert_eq!(r.mode, Mode::Fused);
+        let e = r.pose().distance_m(&truth);
+        let e_rot = vlgloc::geometry::wrap_angle(r.pose().theta - truth.theta).abs();
+        assert!(e < 0.3, "{id}: fused error {e:.3} m");
+        assert!(e_rot < 0.2, "{id}: fused heading error {e_rot:.3} rad");
+    }
+}
+
+#[test]
+fn scan_only_needs_no_detections_and_beats_chance() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let (truth, scan) = frame("frame-05");
+    let q = Query {
+        scan: Some(scan),
+        hypotheses: 300_000,
+        ..Default::default()
+    };
+    let r = localize(&map.footprints, &prepared, &q).unwrap();
+    assert_eq!(r.mode, Mode::Scan);
+    assert!(r.scan_beams_used.unwrap() > 50);
+    // The store is not symmetric around the drinks, so the scan alone finds this pose.
+    assert!(
+        r.pose().distance_m(&truth) < 0.5,
+        "{:?} vs {truth:?}",
+        r.pose()
+    );
+}
+
+#[test]
+fn relabeling_reuses_the_prepared_map() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let mut relabeled = map.footprints.clone();
+    for f in &mut relabeled.footprints {
+        if f.label == "gum" {
+            f.label = "mint".into();
+        }
+    }
+    let (truth, _) = frame("frame-02");
+    let labels = relabeled.label_table();
+    let detections = simulate_detections(prepared.exact.as_ref(), &prepared.rays, &labels, truth);
+    let q = Query {
+        detections: Some(detections),
+        hypotheses: 200_000,
+        ..Default::default()
+    };
+    // The same prepared geometry answers for the new labels.
+    let r = localize(&relabeled, &prepared, &q).unwrap();
+    assert!(r.pose().distance_m(&truth) < 1.5);
+}
