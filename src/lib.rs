@@ -21,6 +21,7 @@ pub mod mcl;
 pub mod observation;
 pub mod poses_csv;
 pub mod rig;
+pub mod server;
 pub mod sim;
 pub mod visibility;
 

@@ -43,6 +43,8 @@ enum Command {
         #[arg(long, value_name = "POSES")]
         agreement: Option<usize>,
     },
+    /// Serve the browser editor and its JSON API.
+    Serve(ServeArgs),
     /// Regenerate the bundled demo store (map, footprints, rig, sample frames).
     DemoStore {
         #[arg(long, default_value = "maps/demo-store")]
@@ -50,6 +52,24 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+}
+
+#[derive(Args)]
+struct ServeArgs {
+    /// Directory of map directories (default: ./maps, else the bundled maps).
+    #[arg(long)]
+    maps: Option<PathBuf>,
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    addr: std::net::SocketAddr,
+    /// The built editor (default: web/dist next to the maps' parent, else the bundled one).
+    #[arg(long)]
+    web: Option<PathBuf>,
+    /// Token required for map changes; required when --addr is not a loopback address.
+    #[arg(long, env = "VLGLOC_EDIT_TOKEN", hide_env_values = true)]
+    edit_token: Option<String>,
+    /// Localizations running or waiting before the server answers 503.
+    #[arg(long, default_value_t = 4)]
+    max_queue: usize,
 }
 
 /// Options shared by every command that evaluates the likelihood.
@@ -174,6 +194,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Serve(args) => serve(args),
         Command::DemoStore { out, seed } => {
             let params = vlgloc::sim::demo_store::DemoStoreParams {
                 seed,
@@ -302,6 +323,32 @@ fn localize(args: LocalizeArgs) -> Result<()> {
         print_localization(&result, &map, ground_truth);
     }
     Ok(())
+}
+
+fn serve(args: ServeArgs) -> Result<()> {
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let maps = args.maps.unwrap_or_else(|| {
+        let here = PathBuf::from("maps");
+        if here.is_dir() {
+            here
+        } else {
+            bundled.join("maps")
+        }
+    });
+    if !maps.is_dir() {
+        bail!("{}: no such maps directory", maps.display());
+    }
+    let web = args.web.or_else(|| {
+        [PathBuf::from("web/dist"), bundled.join("web/dist")]
+            .into_iter()
+            .find(|p| p.join("index.html").exists())
+    });
+    let mut config = vlgloc::server::ServerConfig::new(maps, args.addr);
+    config.web_dir = web;
+    config.edit_token = args.edit_token.filter(|t| !t.is_empty());
+    config.max_queue = args.max_queue;
+    let runtime = tokio::runtime::Runtime::new()?;
+    runtime.block_on(vlgloc::server::serve(config))
 }
 
 fn load_pose_json(path: &Path) -> vlgloc::Result<vlgloc::Pose2> {

@@ -6,6 +6,7 @@ pub mod footprints;
 pub mod geojson;
 pub mod occupancy;
 pub mod ros;
+pub mod versions;
 
 pub use footprints::{Footprint, FootprintIndex, FootprintMap, LabelId, LabelTable, Polygon};
 pub use occupancy::OccupancyGrid;

@@ -1,0 +1,609 @@
+//! Route handlers.
+
+use super::AppState;
+use super::error::ApiError;
+use crate::Pose2;
+use crate::geometry::Aabb;
+use crate::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
+use crate::map::{MapDir, geojson, ros, versions};
+use crate::mcl::estimate::Estimator;
+use crate::mcl::scoring::Mode;
+use crate::observation::{Detections, Scan};
+use axum::Router;
+use axum::extract::{DefaultBodyLimit, Multipart, Path, Request, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::{Html, IntoResponse, Response};
+use axum::routing::{get, post, put};
+use base64::Engine;
+use serde::Deserialize;
+use serde_json::{Value, json};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+type Shared = Arc<AppState>;
+type ApiResult<T> = Result<T, ApiError>;
+
+pub fn router(state: Shared) -> Router {
+    let api = Router::new()
+        .route("/api/maps", get(list_maps))
+        .route("/api/maps/{name}", get(get_map))
+        .route("/api/maps/{name}/occupancy.png", get(occupancy_png))
+        .route("/api/maps/{name}/footprints", put(put_footprints))
+        .route("/api/maps/{name}/history", get(history))
+        .route("/api/maps/{name}/history/{version}/restore", post(restore))
+        .route("/api/maps/{name}/frames", get(list_frames))
+        .route("/api/maps/{name}/frames/{id}", get(get_frame))
+        .route(
+            "/api/maps/{name}/frames/{id}/files/{file}",
+            get(get_frame_file),
+        )
+        .route("/api/maps/{name}/localize", post(localize))
+        .fallback(|| async { ApiError::not_found("no such API route") })
+        .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
+        .with_state(state.clone());
+    let web = match &state.config.web_dir {
+        Some(dir) => Router::new().fallback_service(
+            tower_http::services::ServeDir::new(dir).append_index_html_on_directories(true),
+        ),
+        None => Router::new().route("/", get(|| async { Html(NOT_BUILT) })),
+    };
+    api.merge(web)
+}
+
+const NOT_BUILT: &str = "<!doctype html><title>vlgloc</title><h1>vlgloc</h1><p>The editor is not built. Run <code>bash run.sh</code> from the repository (it builds <code>web/dist</code> and starts this server). The JSON API is under <code>/api/maps</code>.</p>";
+
+/// Map and frame names: letters, digits, `.`, `_`, `-`; never a path.
+fn checked_name<'a>(what: &str, name: &'a str) -> ApiResult<&'a str> {
+    let ok = !name.is_empty()
+        && name.len() <= 128
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
+    if ok {
+        Ok(name)
+    } else {
+        Err(ApiError::bad_request(format!(
+            "invalid {what} name {name:?}: use letters, digits, '.', '_' and '-'"
+        )))
+    }
+}
+
+fn map_dir(state: &AppState, name: &str) -> ApiResult<PathBuf> {
+    let name = checked_name("map", name)?;
+    let dir = state.config.maps_dir.join(name);
+    if !dir.is_dir() {
+        return Err(ApiError::not_found(format!("no map named {name:?}")));
+    }
+    Ok(dir)
+}
+
+fn load_map(state: &AppState, name: &str) -> ApiResult<MapDir> {
+    Ok(MapDir::load(&map_dir(state, name)?)?)
+}
+
+async fn list_maps(State(state): State<Shared>) -> ApiResult<axum::Json<Value>> {
+    let dir = &state.config.maps_dir;
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|e| ApiError::internal(format!("{}: {e}", dir.display())))?
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| checked_name("map", n).is_ok())
+        .collect();
+    names.sort();
+    let maps: Vec<Value> = names
+        .iter()
+        .map(|n| match MapDir::load(&dir.join(n)) {
+            Ok(m) => json!({
+                "name": n,
+                "version": versions::current(&m.dir).map(|(_, v)| v).unwrap_or_default(),
+                "footprints": m.footprints.footprints.len(),
+                "labels": m.footprints.labels().len(),
+                "has_grid": m.occupancy.is_some(),
+            }),
+            Err(e) => json!({"name": n, "error": e.to_string()}),
+        })
+        .collect();
+    Ok(axum::Json(json!({ "maps": maps })))
+}
+
+fn frame_ids(dir: &std::path::Path) -> Vec<String> {
+    let mut ids: Vec<String> = std::fs::read_dir(dir.join("frames"))
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| e.path().is_dir())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    ids.sort();
+    ids
+}
+
+async fn get_map(State(state): State<Shared>, Path(name): Path<String>) -> ApiResult<Response> {
+    let map = load_map(&state, &name)?;
+    let (_, version) = versions::current(&map.dir)?;
+    let grid = map.occupancy.as_ref().map(|g| {
+        let e = g.extent();
+        json!({"width": g.width, "height": g.height, "resolution_m": g.resolution_m, "origin": g.origin, "extent": [e.min[0], e.min[1], e.max[0], e.max[1]]})
+    });
+    let warnings = crate::map::check::check_map(&map).warnings;
+    let body = json!({
+        "name": name,
+        "version": version,
+        "footprints": geojson::footprints_to_geojson(&map.footprints),
+        "rig": map.rig,
+        "labels": map.footprints.label_counts().into_iter().map(|(l, n)| json!({"label": l, "count": n})).collect::<Vec<_>>(),
+        "grid": grid,
+        "frames": frame_ids(&map.dir),
+        "warnings": warnings,
+    });
+    let mut resp = axum::Json(body).into_response();
+    resp.headers_mut().insert(header::ETAG, etag(&version));
+    Ok(resp)
+}
+
+fn etag(version: &str) -> HeaderValue {
+    HeaderValue::from_str(&format!("\"{version}\"")).expect("hex version is a valid header")
+}
+
+async fn occupancy_png(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+) -> ApiResult<Response> {
+    let map = load_map(&state, &name)?;
+    let grid = map
+        .occupancy
+        .ok_or_else(|| ApiError::not_found(format!("map {name:?} has no occupancy grid")))?;
+    let png = tokio::task::spawn_blocking(move || ros::occupancy_to_png_bytes(&grid))
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "image/png"),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        png,
+    )
+        .into_response())
+}
+
+/// Map changes need the edit token when one is configured.
+fn authorize(state: &AppState, headers: &HeaderMap) -> ApiResult<()> {
+    let Some(token) = &state.config.edit_token else {
+        return Ok(());
+    };
+    let given = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .map(str::trim);
+    if given == Some(token.as_str()) {
+        Ok(())
+    } else {
+        Err(ApiError::new(
+            StatusCode::UNAUTHORIZED,
+            "unauthorized",
+            "changing a map needs the edit token: Authorization: Bearer <token>",
+        ))
+    }
+}
+
+fn if_match(headers: &HeaderMap) -> Option<String> {
+    headers
+        .get(header::IF_MATCH)
+        .and_then(|v| v.to_str().ok())
+        .map(|v| {
+            v.trim()
+                .trim_start_matches("W/")
+                .trim_matches('"')
+                .to_string()
+        })
+}
+
+async fn put_footprints(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+    headers: HeaderMap,
+    body: String,
+) -> ApiResult<Response> {
+    authorize(&state, &headers)?;
+    let dir = map_dir(&state, &name)?;
+    let based_on = if_match(&headers).ok_or_else(|| {
+        ApiError::new(StatusCode::PRECONDITION_REQUIRED, "precondition_required", "send If-Match: <version> (the ETag of GET /api/maps/{name}) so a stale save cannot overwrite someone else's")
+    })?;
+    let footprints = geojson::parse_footprints(&body, "footprints")?;
+    let map = MapDir::load(&dir)?;
+    let warnings = map
+        .occupancy
+        .as_ref()
+        .map(|g| crate::map::check::validate_footprints_against_grid(&footprints, g))
+        .unwrap_or_default();
+    let lock = state.map_lock(&name);
+    let _guard = lock.lock().await;
+    match versions::save(&dir, &footprints, &based_on)? {
+        versions::SaveOutcome::Saved { version } => {
+            let mut resp =
+                axum::Json(json!({"version": version, "warnings": warnings})).into_response();
+            resp.headers_mut().insert(header::ETAG, etag(&version));
+            Ok(resp)
+        }
+        versions::SaveOutcome::Conflict { current } => Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "conflict",
+            format!(
+                "the map was saved by someone else since version {based_on}; it is now at {current}"
+            ),
+        )
+        .with("current_version", json!(current))),
+    }
+}
+
+async fn history(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+) -> ApiResult<axum::Json<Value>> {
+    let dir = map_dir(&state, &name)?;
+    let (_, current) = versions::current(&dir)?;
+    Ok(axum::Json(
+        json!({"current": current, "versions": versions::list(&dir)?}),
+    ))
+}
+
+async fn restore(
+    State(state): State<Shared>,
+    Path((name, version)): Path<(String, String)>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    authorize(&state, &headers)?;
+    let dir = map_dir(&state, &name)?;
+    let lock = state.map_lock(&name);
+    let _guard = lock.lock().await;
+    let old = versions::load_version(&dir, &version)?.ok_or_else(|| {
+        ApiError::not_found(format!("map {name:?} has no saved version {version:?}"))
+    })?;
+    let (_, current) = versions::current(&dir)?;
+    let based_on = if_match(&headers).unwrap_or_else(|| current.clone());
+    match versions::save(&dir, &old, &based_on)? {
+        versions::SaveOutcome::Saved { version } => {
+            let mut resp = axum::Json(json!({"version": version})).into_response();
+            resp.headers_mut().insert(header::ETAG, etag(&version));
+            Ok(resp)
+        }
+        versions::SaveOutcome::Conflict { current } => Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "conflict",
+            format!("the map changed since version {based_on}; it is now at {current}"),
+        )
+        .with("current_version", json!(current))),
+    }
+}
+
+async fn list_frames(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+) -> ApiResult<axum::Json<Value>> {
+    let dir = map_dir(&state, &name)?;
+    let frames: Vec<Value> = frame_ids(&dir)
+        .into_iter()
+        .map(|id| frame_json(&dir.join("frames").join(&id), &id))
+        .collect::<ApiResult<_>>()?;
+    Ok(axum::Json(json!({ "frames": frames })))
+}
+
+/// A frame's JSON files inlined, and the names of its other files (images).
+fn frame_json(dir: &std::path::Path, id: &str) -> ApiResult<Value> {
+    let read = |f: &str| -> ApiResult<Value> {
+        let p = dir.join(f);
+        match std::fs::read_to_string(&p) {
+            Ok(t) => serde_json::from_str(&t)
+                .map_err(|e| ApiError::internal(format!("{}: {e}", p.display()))),
+            Err(_) => Ok(Value::Null),
+        }
+    };
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|f| !f.ends_with(".json"))
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    Ok(
+        json!({"id": id, "detections": read("detections.json")?, "scan": read("scan.json")?, "pose": read("pose.json")?, "files": files}),
+    )
+}
+
+async fn get_frame(
+    State(state): State<Shared>,
+    Path((name, id)): Path<(String, String)>,
+) -> ApiResult<axum::Json<Value>> {
+    let dir = map_dir(&state, &name)?
+        .join("frames")
+        .join(checked_name("frame", &id)?);
+    if !dir.is_dir() {
+        return Err(ApiError::not_found(format!(
+            "map {name:?} has no frame {id:?}"
+        )));
+    }
+    Ok(axum::Json(frame_json(&dir, &id)?))
+}
+
+async fn get_frame_file(
+    State(state): State<Shared>,
+    Path((name, id, file)): Path<(String, String, String)>,
+) -> ApiResult<Response> {
+    let path = map_dir(&state, &name)?
+        .join("frames")
+        .join(checked_name("frame", &id)?)
+        .join(checked_name("file", &file)?);
+    let bytes = std::fs::read(&path)
+        .map_err(|_| ApiError::not_found(format!("frame {id:?} has no file {file:?}")))?;
+    let mime = match path.extension().and_then(|e| e.to_str()) {
+        Some("jpg" | "jpeg") => "image/jpeg",
+        Some("png") => "image/png",
+        Some("json") => "application/json",
+        _ => "application/octet-stream",
+    };
+    Ok(([(header::CONTENT_TYPE, mime)], bytes).into_response())
+}
+
+/// Body of `POST /api/maps/{name}/localize` (JSON), or the `options` part of a multipart
+/// upload. Only an observation is required.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalizeRequest {
+    pub detections: Option<Detections>,
+    pub scan: Option<Scan>,
+    pub mode: Option<Mode>,
+    pub hypotheses: Option<usize>,
+    pub seed: Option<u64>,
+    #[serde(default)]
+    pub exclude_labels: Vec<String>,
+    /// [x, y, θ] of the true pose, when known: its rays and predicted labels are returned too.
+    pub ground_truth: Option<[f64; 3]>,
+    pub estimator: Option<Estimator>,
+    pub visibility: Option<VisibilityBackend>,
+    pub heatmap_cell_m: Option<f64>,
+}
+
+async fn localize(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+    request: Request,
+) -> ApiResult<Response> {
+    let is_multipart = request
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("multipart/form-data"));
+    let req: LocalizeRequest = if is_multipart {
+        let multipart = Multipart::from_request(request, &state)
+            .await
+            .map_err(|e| ApiError::bad_request(e.to_string()))?;
+        read_multipart(&state, multipart).await?
+    } else {
+        let bytes = axum::body::to_bytes(request.into_body(), state.config.max_body_bytes)
+            .await
+            .map_err(|e| {
+                ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", e.to_string())
+            })?;
+        serde_json::from_slice(&bytes)
+            .map_err(|e| ApiError::bad_request(format!("localize request: {e}")))?
+    };
+    let hypotheses = req.hypotheses.unwrap_or(localizer::DEFAULT_HYPOTHESES);
+    if hypotheses == 0 || hypotheses > state.config.max_hypotheses {
+        return Err(ApiError::bad_request(format!(
+            "hypotheses must be 1..={}, got {hypotheses}",
+            state.config.max_hypotheses
+        )));
+    }
+    let map = load_map(&state, &name)?;
+
+    // Admission control: a bounded number of localizations in flight, the rest refused.
+    let Ok(ticket) = state.queue.clone().try_acquire_owned() else {
+        let mut e = ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "busy",
+            "too many localizations are queued; retry shortly",
+        );
+        e.retry_after_s = Some(2);
+        return Err(e);
+    };
+    let worker = state
+        .worker
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    let state2 = state.clone();
+    tokio::task::spawn_blocking(move || {
+        let _held = (ticket, worker);
+        run_localization(&state2, &name, map, req)
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))?
+}
+
+use axum::extract::FromRequest;
+
+async fn read_multipart(state: &AppState, mut mp: Multipart) -> ApiResult<LocalizeRequest> {
+    let mut req = LocalizeRequest::default();
+    let mut images = 0;
+    while let Some(field) = mp
+        .next_field()
+        .await
+        .map_err(|e| ApiError::bad_request(e.to_string()))?
+    {
+        let name = field.name().unwrap_or_default().to_string();
+        let bytes = field.bytes().await.map_err(|e| {
+            ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", e.to_string())
+        })?;
+        let text = || {
+            std::str::from_utf8(&bytes).map_err(|_| {
+                ApiError::bad_request(format!("multipart field {name:?} must be UTF-8 JSON"))
+            })
+        };
+        match name.as_str() {
+            "options" => {
+                let opts: LocalizeRequest = serde_json::from_str(text()?)
+                    .map_err(|e| ApiError::bad_request(format!("options: {e}")))?;
+                req = LocalizeRequest {
+                    detections: req.detections.or(opts.detections),
+                    scan: req.scan.or(opts.scan),
+                    ..opts
+                };
+            }
+            "detections" => {
+                req.detections = Some(Detections::from_json_str(text()?, "detections")?)
+            }
+            "scan" => req.scan = Some(Scan::from_json_str(text()?, "scan")?),
+            n if n.starts_with("image") => {
+                check_image(state, n, &bytes)?;
+                images += 1;
+            }
+            other => {
+                return Err(ApiError::bad_request(format!(
+                    "unknown multipart field {other:?} (expected image0.., scan, detections, options)"
+                )));
+            }
+        }
+    }
+    if images > 0 && req.detections.is_none() {
+        return Err(ApiError::new(
+            StatusCode::NOT_IMPLEMENTED,
+            "no_recognizer",
+            "camera images were uploaded but this build has no image recognizer yet; send recorded detections (a `detections` part) with them",
+        ));
+    }
+    Ok(req)
+}
+
+fn check_image(state: &AppState, field: &str, bytes: &[u8]) -> ApiResult<()> {
+    let format = image::guess_format(bytes).map_err(|_| {
+        ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "not_an_image",
+            format!("{field}: not a JPEG or PNG image"),
+        )
+    })?;
+    if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
+        return Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "not_an_image",
+            format!("{field}: {format:?} is not supported; send JPEG or PNG"),
+        ));
+    }
+    if let Ok((w, h)) =
+        image::ImageReader::with_format(std::io::Cursor::new(bytes), format).into_dimensions()
+    {
+        let max = state.config.max_image_side;
+        if w > max || h > max {
+            return Err(ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "image_too_large",
+                format!("{field}: {w}×{h} exceeds {max}×{max} pixels"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The prepared geometry of a map, reused while its geometry is unchanged (relabels keep it).
+fn prepared_for(state: &AppState, name: &str, map: &MapDir) -> ApiResult<Arc<PreparedMap>> {
+    let options = PrepareOptions::default();
+    let key = localizer::geometry_key(map, &options);
+    if let Some((k, p)) = state.prepared.lock().unwrap().get(name)
+        && *k == key
+    {
+        return Ok(p.clone());
+    }
+    let p = Arc::new(PreparedMap::new(map, &options)?);
+    state
+        .prepared
+        .lock()
+        .unwrap()
+        .insert(name.to_string(), (key, p.clone()));
+    Ok(p)
+}
+
+fn run_localization(
+    state: &AppState,
+    name: &str,
+    map: MapDir,
+    req: LocalizeRequest,
+) -> ApiResult<Response> {
+    let prepared = prepared_for(state, name, &map)?;
+    let query = Query {
+        detections: req.detections,
+        scan: req.scan,
+        mode: req.mode,
+        hypotheses: req.hypotheses.unwrap_or(localizer::DEFAULT_HYPOTHESES),
+        seed: req.seed.unwrap_or(0),
+        exclude_labels: req.exclude_labels,
+        estimator: req.estimator,
+        visibility: req.visibility.unwrap_or_default(),
+        heatmap_cell_m: Some(
+            req.heatmap_cell_m
+                .unwrap_or(localizer::DEFAULT_HEATMAP_CELL_M),
+        ),
+        ..Default::default()
+    };
+    let result = localizer::localize(&map.footprints, &prepared, &query)?;
+    let gt = req.ground_truth.map(|g| Pose2::new(g[0], g[1], g[2]));
+    let why = localizer::explain(&map.footprints, &prepared, &result, gt);
+    let heatmap = result.heatmap.as_ref().map(|h| {
+        let Aabb { min, max } = h.extent();
+        json!({
+            "png": format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(h.to_png_bytes())),
+            "extent": [min[0], min[1], max[0], max[1]],
+            "cell_m": h.cell_m,
+        })
+    });
+    let cameras: Vec<Value> = map
+        .rig
+        .cameras
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            json!({
+                "name": c.name,
+                "recognized": result.recognized.get(i),
+                "unmatched": result.unmatched.get(i),
+                "excluded": result.excluded.get(i),
+                "predicted_at_estimate": result.simulated_at_estimate.get(i),
+                "predicted_at_ground_truth": why.predicted_at_ground_truth.as_ref().and_then(|p| p.get(i)),
+            })
+        })
+        .collect();
+    let p = result.pose();
+    let body = json!({
+        "map": name,
+        "mode": result.mode,
+        "estimate": {"x": p.x, "y": p.y, "theta": p.theta},
+        "estimator": result.estimate.estimator,
+        "ties": result.estimate.ties,
+        "tie_spread_m": result.estimate.tie_spread_m,
+        "tie_spread_rad": if result.estimate.tie_spread_rad.is_finite() { json!(result.estimate.tie_spread_rad) } else { Value::Null },
+        "modes": result.estimate.modes,
+        "max_log_likelihood": result.estimate.max_log_likelihood,
+        "max_score": result.max_score,
+        "mean_score": result.mean_score,
+        "score_at_estimate": result.score_at_estimate,
+        "score_at_ground_truth": why.score_at_ground_truth,
+        "hypotheses": result.hypotheses,
+        "seed": result.seed,
+        "exclude_labels": query.exclude_labels,
+        "cameras": cameras,
+        "rays": {"estimate": why.rays_at_estimate, "ground_truth": why.rays_at_ground_truth},
+        "ground_truth": gt,
+        "error_m": why.error_m,
+        "error_rad": why.error_rad,
+        "heatmap": heatmap,
+        "timings": result.timings,
+        "prepare_ms": prepared.prepare_ms,
+    });
+    Ok(axum::Json(body).into_response())
+}
