@@ -10,7 +10,7 @@ pub struct ApiError {
     pub error: &'static str,
     pub detail: String,
     /// Extra members merged into the body (e.g. `current_version` of a conflict).
-    pub extra: serde_json::Map<String, serde_json::Value>,
+    pub extra: Option<Box<serde_json::Map<String, serde_json::Value>>>,
     pub retry_after_s: Option<u32>,
 }
 
@@ -20,7 +20,7 @@ impl ApiError {
             status,
             error,
             detail: detail.into(),
-            extra: Default::default(),
+            extra: None,
             retry_after_s: None,
         }
     }
@@ -38,7 +38,7 @@ impl ApiError {
     }
 
     pub fn with(mut self, key: &str, value: serde_json::Value) -> ApiError {
-        self.extra.insert(key.into(), value);
+        self.extra.get_or_insert_default().insert(key.into(), value);
         self
     }
 }
@@ -65,7 +65,9 @@ impl From<crate::Error> for ApiError {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let mut body = json!({"error": self.error, "detail": self.detail});
-        body.as_object_mut().unwrap().extend(self.extra);
+        if let Some(extra) = self.extra {
+            body.as_object_mut().unwrap().extend(*extra);
+        }
         let mut resp = (self.status, axum::Json(body)).into_response();
         if let Some(s) = self.retry_after_s {
             resp.headers_mut()
