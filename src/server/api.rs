@@ -511,14 +511,15 @@ fn check_image(state: &AppState, field: &str, bytes: &[u8]) -> ApiResult<()> {
     Ok(())
 }
 
-/// The prepared geometry of a map, reused while its geometry is unchanged (relabels keep it).
-fn prepared_for(state: &AppState, name: &str, map: &MapDir) -> ApiResult<Arc<PreparedMap>> {
+/// The prepared geometry of a map, reused while its geometry is unchanged (relabels keep
+/// it); the flag says whether it was reused.
+fn prepared_for(state: &AppState, name: &str, map: &MapDir) -> ApiResult<(Arc<PreparedMap>, bool)> {
     let options = PrepareOptions::default();
     let key = localizer::geometry_key(map, &options);
     if let Some((k, p)) = state.prepared.lock().unwrap().get(name)
         && *k == key
     {
-        return Ok(p.clone());
+        return Ok((p.clone(), true));
     }
     let p = Arc::new(PreparedMap::new(map, &options)?);
     state
@@ -526,7 +527,7 @@ fn prepared_for(state: &AppState, name: &str, map: &MapDir) -> ApiResult<Arc<Pre
         .lock()
         .unwrap()
         .insert(name.to_string(), (key, p.clone()));
-    Ok(p)
+    Ok((p, false))
 }
 
 fn run_localization(
@@ -535,7 +536,7 @@ fn run_localization(
     map: MapDir,
     req: LocalizeRequest,
 ) -> ApiResult<Response> {
-    let prepared = prepared_for(state, name, &map)?;
+    let (prepared, reused) = prepared_for(state, name, &map)?;
     let query = Query {
         detections: req.detections,
         scan: req.scan,
@@ -604,6 +605,7 @@ fn run_localization(
         "heatmap": heatmap,
         "timings": result.timings,
         "prepare_ms": prepared.prepare_ms,
+        "preprocessing_reused": reused,
     });
     Ok(axum::Json(body).into_response())
 }
