@@ -279,3 +279,31 @@ fn localize_a_demo_frame() {
     assert_eq!(v["mode"], "fused");
     assert!(v["error_m"].as_f64().unwrap() < 0.5, "{v}");
 }
+
+#[test]
+fn heatmap_is_written_as_png_covering_the_grid() {
+    let d = map_with_geojson(GOOD_GEOJSON);
+    let det = write(
+        d.path(),
+        "det.json",
+        r#"{"cameras":[["snack"],[],["drink"]]}"#,
+    );
+    let png = d.path().join("heat.png");
+    let o = vlgloc(&[
+        "localize",
+        "--map",
+        d.path().to_str().unwrap(),
+        "--detections",
+        &det,
+        "--hypotheses",
+        "20000",
+        "--heatmap",
+        png.to_str().unwrap(),
+        "--heatmap-cell",
+        "0.2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&png).unwrap();
+    // The 6 m × 4 m grid at 0.2 m per heatmap cell.
+    assert_eq!((img.width(), img.height()), (30, 20));
+}

@@ -361,3 +361,58 @@ fn modes_need_their_inputs() {
         .to_string();
     assert!(e.contains("occupancy grid"), "{e}");
 }
+
+#[test]
+fn walls_occlude_only_when_asked() {
+    use vlgloc::map::occupancy::{FREE, OCCUPIED};
+    use vlgloc::visibility::scene::WallOcclusion;
+    // A 10 m × 4 m free grid; a wall (occupied cells far from any footprint) at x = 2 m
+    // between the robot at x = 1 m and a `drink` box at x = 4 m.
+    let mut grid = vlgloc::map::OccupancyGrid::new_filled(200, 80, 0.05, [0.0, 0.0, 0.0], FREE);
+    for r in 20..60 {
+        for c in 40..42 {
+            let i = grid.index(c, r);
+            grid.cells[i] = OCCUPIED;
+        }
+    }
+    for r in 30..50 {
+        for c in 80..90 {
+            let i = grid.index(c, r);
+            grid.cells[i] = OCCUPIED;
+        }
+    }
+    let fp = boxes(&[("drink", [4.0, 1.5], [4.5, 2.5])]);
+    let mut map = footprint_map(fp.clone());
+    map.occupancy = Some(grid);
+    let pose = Pose2::new(1.0, 2.0, 0.0);
+    let seen = |walls: Option<WallOcclusion>| {
+        let prepared = PreparedMap::new(
+            &map,
+            &PrepareOptions {
+                walls,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        [VisibilityBackend::Exact, VisibilityBackend::Fast].map(|b| {
+            names(
+                &fp,
+                &simulated_labels(
+                    prepared.visibility(b),
+                    &prepared.rays,
+                    &fp.label_table(),
+                    pose,
+                ),
+            )[0]
+            .clone()
+        })
+    };
+    assert_eq!(
+        seen(None),
+        [vec!["drink".to_string()], vec!["drink".to_string()]]
+    );
+    assert_eq!(
+        seen(Some(WallOcclusion::default())),
+        [Vec::<String>::new(), vec![]]
+    );
+}
