@@ -312,6 +312,19 @@ async fn edits_need_the_token_when_one_is_set() {
     assert_eq!(r.status(), 200);
 }
 
+async fn post_localize(s: &TestServer, body: &serde_json::Value) -> reqwest::Response {
+    s.client
+        .post(s.url("/api/maps/demo-store/localize"))
+        .json(body)
+        .send()
+        .await
+        .unwrap()
+}
+
+async fn localize_json(s: &TestServer, body: &serde_json::Value) -> serde_json::Value {
+    post_localize(s, body).await.json().await.unwrap()
+}
+
 fn frame_request(id: &str, hypotheses: usize) -> serde_json::Value {
     let dir = common::demo_store_dir().join("frames").join(id);
     let read = |f: &str| {
@@ -330,13 +343,7 @@ fn frame_request(id: &str, hypotheses: usize) -> serde_json::Value {
 #[tokio::test(flavor = "multi_thread")]
 async fn localize_a_demo_frame() {
     let s = start(|_| {}).await;
-    let r = s
-        .client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(&frame_request("frame-03", 300_000))
-        .send()
-        .await
-        .unwrap();
+    let r = post_localize(&s, &frame_request("frame-03", 300_000)).await;
     assert_eq!(r.status(), 200);
     let v: serde_json::Value = r.json().await.unwrap();
     assert_eq!(v["mode"], "fused");
@@ -386,16 +393,7 @@ async fn localize_a_demo_frame() {
         .as_str()
         .unwrap()
         .to_string();
-    let v: serde_json::Value = s
-        .client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(&frame_request("frame-03", 1000))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let v = localize_json(&s, &frame_request("frame-03", 1000)).await;
     assert_eq!(
         v["preprocessing_reused"], true,
         "relabeling must not rebuild the table"
@@ -405,16 +403,7 @@ async fn localize_a_demo_frame() {
         p[0] = serde_json::json!(p[0].as_f64().unwrap() + 0.05);
     }
     assert_eq!(put(&s, &fc, Some(&version)).await.status(), 200);
-    let v: serde_json::Value = s
-        .client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(&frame_request("frame-03", 1000))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let v = localize_json(&s, &frame_request("frame-03", 1000)).await;
     assert_eq!(v["preprocessing_reused"], false);
 }
 
@@ -429,13 +418,7 @@ async fn a_full_queue_answers_503_with_retry_after() {
     let slow = tokio::spawn(slow);
     // Give the first request time to take the only slot.
     tokio::time::sleep(std::time::Duration::from_millis(150)).await;
-    let r = s
-        .client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(&frame_request("frame-02", 1000))
-        .send()
-        .await
-        .unwrap();
+    let r = post_localize(&s, &frame_request("frame-02", 1000)).await;
     assert_eq!(r.status(), 503);
     assert!(r.headers().contains_key("retry-after"));
     assert_eq!(slow.await.unwrap().unwrap().status(), 200);
@@ -444,23 +427,15 @@ async fn a_full_queue_answers_503_with_retry_after() {
 #[tokio::test(flavor = "multi_thread")]
 async fn bad_localize_requests_are_explained() {
     let s = start(|_| {}).await;
-    let r = s
-        .client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(&serde_json::json!({"detections": {"cameras": [["snack"]]}}))
-        .send()
-        .await
-        .unwrap();
+    let r = post_localize(
+        &s,
+        &serde_json::json!({"detections": {"cameras": [["snack"]]}}),
+    )
+    .await;
     assert_eq!(r.status(), 422);
     let v: serde_json::Value = r.json().await.unwrap();
     assert!(v["detail"].as_str().unwrap().contains("rig has 3"), "{v}");
-    let r = s
-        .client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(&serde_json::json!({"hypotheses": 5}))
-        .send()
-        .await
-        .unwrap();
+    let r = post_localize(&s, &serde_json::json!({"hypotheses": 5})).await;
     assert_eq!(r.status(), 422);
     let r = s
         .client

@@ -222,7 +222,20 @@ async fn put_footprints(
         .unwrap_or_default();
     let lock = state.map_lock(&name);
     let _guard = lock.lock().await;
-    match versions::save(&dir, &footprints, &based_on)? {
+    save_response(
+        versions::save(&dir, &footprints, &based_on)?,
+        &based_on,
+        warnings,
+    )
+}
+
+/// 200 with the new version (also as ETag), or 409 naming the version the map is at now.
+fn save_response(
+    outcome: versions::SaveOutcome,
+    based_on: &str,
+    warnings: Vec<String>,
+) -> ApiResult<Response> {
+    match outcome {
         versions::SaveOutcome::Saved { version } => {
             let mut resp =
                 axum::Json(json!({"version": version, "warnings": warnings})).into_response();
@@ -265,19 +278,7 @@ async fn restore(
     })?;
     let (_, current) = versions::current(&dir)?;
     let based_on = if_match(&headers).unwrap_or_else(|| current.clone());
-    match versions::save(&dir, &old, &based_on)? {
-        versions::SaveOutcome::Saved { version } => {
-            let mut resp = axum::Json(json!({"version": version})).into_response();
-            resp.headers_mut().insert(header::ETAG, etag(&version));
-            Ok(resp)
-        }
-        versions::SaveOutcome::Conflict { current } => Err(ApiError::new(
-            StatusCode::CONFLICT,
-            "conflict",
-            format!("the map changed since version {based_on}; it is now at {current}"),
-        )
-        .with("current_version", json!(current))),
-    }
+    save_response(versions::save(&dir, &old, &based_on)?, &based_on, vec![])
 }
 
 async fn list_frames(
