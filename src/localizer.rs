@@ -62,6 +62,9 @@ pub struct PreparedMap {
     pub bounds: Aabb,
     pub n_footprints: usize,
     pub prepare_ms: f64,
+    /// The last sampled hypothesis set, (H, seed) → poses: reruns with another mode or label
+    /// exclusion (ablations) skip resampling.
+    last_hypotheses: std::sync::Mutex<Option<(usize, u64, Arc<Vec<crate::geometry::Pose2f>>)>>,
 }
 
 impl PreparedMap {
@@ -115,7 +118,20 @@ impl PreparedMap {
             bounds,
             n_footprints: map.footprints.footprints.len(),
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
+            last_hypotheses: Default::default(),
         })
+    }
+
+    /// The H hypotheses of `seed` (a pure function of both; the last set is kept).
+    pub fn hypotheses(&self, count: usize, seed: u64) -> Arc<Vec<crate::geometry::Pose2f>> {
+        if let Some((n, s, h)) = &*self.last_hypotheses.lock().unwrap()
+            && (*n, *s) == (count, seed)
+        {
+            return h.clone();
+        }
+        let h = Arc::new(self.space.sample(count, seed));
+        *self.last_hypotheses.lock().unwrap() = Some((count, seed, h.clone()));
+        h
     }
 
     /// The fast table when built, else exact casting.
@@ -294,7 +310,7 @@ pub fn localize(
 
     let mut timings = Timings::default();
     let t = Instant::now();
-    let hypotheses = prepared.space.sample(query.hypotheses, query.seed);
+    let hypotheses = prepared.hypotheses(query.hypotheses, query.seed);
     timings.sample_ms = ms(t);
 
     let vis = prepared.visibility(query.visibility);
