@@ -446,3 +446,33 @@ async fn bad_localize_requests_are_explained() {
         .unwrap();
     assert_eq!(r.status(), 404);
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn serves_the_editor_and_json_404s_beside_it() {
+    let web = tempfile::tempdir().unwrap();
+    std::fs::write(
+        web.path().join("index.html"),
+        "<!doctype html><title>editor</title>",
+    )
+    .unwrap();
+    let dir = web.path().to_path_buf();
+    let s = start(move |c| c.web_dir = Some(dir)).await;
+    let r = s.client.get(s.url("/")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert!(r.text().await.unwrap().contains("<title>editor</title>"));
+    let r = s
+        .client
+        .get(s.url("/api/nothing/here"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 404);
+    assert_eq!(
+        r.json::<serde_json::Value>().await.unwrap()["error"],
+        "not_found"
+    );
+    // Without a built editor, / explains how to build it.
+    let s = start(|_| {}).await;
+    let r = s.client.get(s.url("/")).send().await.unwrap();
+    assert!(r.text().await.unwrap().contains("run.sh"));
+}

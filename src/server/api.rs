@@ -38,16 +38,21 @@ pub fn router(state: Shared) -> Router {
             get(get_frame_file),
         )
         .route("/api/maps/{name}/localize", post(localize))
-        .fallback(|| async { ApiError::not_found("no such API route") })
+        .route(
+            "/api/{*rest}",
+            axum::routing::any(|| async { ApiError::not_found("no such API route") }),
+        )
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
         .with_state(state.clone());
-    let web = match &state.config.web_dir {
-        Some(dir) => Router::new().fallback_service(
+    // Everything outside /api is the editor (or a note on how to build it).
+    match &state.config.web_dir {
+        Some(dir) => api.fallback_service(
             tower_http::services::ServeDir::new(dir).append_index_html_on_directories(true),
         ),
-        None => Router::new().route("/", get(|| async { Html(NOT_BUILT) })),
-    };
-    api.merge(web)
+        None => api
+            .route("/", get(|| async { Html(NOT_BUILT) }))
+            .fallback(|| async { ApiError::not_found("no such route") }),
+    }
 }
 
 const NOT_BUILT: &str = "<!doctype html><title>vlgloc</title><h1>vlgloc</h1><p>The editor is not built. Run <code>bash run.sh</code> from the repository (it builds <code>web/dist</code> and starts this server). The JSON API is under <code>/api/maps</code>.</p>";

@@ -1,0 +1,122 @@
+// The vlgloc server's JSON API (src/server/mod.rs documents every route).
+// Every failure is an ApiError carrying the HTTP status and the server's {error, detail}.
+
+export class ApiError extends Error {
+  /**
+   * @param {number} status HTTP status (0 when the server could not be reached)
+   * @param {any} body parsed JSON body, if any
+   * @param {string} text raw body text
+   */
+  constructor(status, body, text) {
+    const detail = body?.detail || text || (status ? `HTTP ${status}` : 'the server did not answer');
+    super(detail);
+    this.status = status;
+    this.code = body?.error || null;
+    this.detail = detail;
+    this.body = body;
+  }
+
+  /** A one-line description for the operator: "501 no_recognizer: …". */
+  describe() {
+    const head = this.status ? `${this.status}${this.code ? ' ' + this.code : ''}` : 'network error';
+    return `${head}: ${this.detail}`;
+  }
+}
+
+const TOKEN_KEY = 'vlgloc-edit-token';
+
+function authHeaders() {
+  const token = sessionStorage.getItem(TOKEN_KEY);
+  return token ? { Authorization: `Bearer ${token}` } : {};
+}
+
+async function request(method, url, { json, body, headers = {}, auth = false } = {}) {
+  const init = { method, headers: { ...headers, ...(auth ? authHeaders() : {}) } };
+  if (json !== undefined) {
+    init.headers['Content-Type'] = 'application/json';
+    init.body = JSON.stringify(json);
+  } else if (body !== undefined) {
+    init.body = body;
+  }
+  let response;
+  try {
+    response = await fetch(url, init);
+  } catch (e) {
+    throw new ApiError(0, null, `cannot reach the server (${e.message})`);
+  }
+  const text = await response.text();
+  let data = null;
+  try {
+    data = text ? JSON.parse(text) : null;
+  } catch {
+    data = null;
+  }
+  if (response.status === 401 && auth) {
+    // A server on a non-loopback address needs the edit token for map changes.
+    const token = prompt('This server needs the edit token to change maps:');
+    if (token) {
+      sessionStorage.setItem(TOKEN_KEY, token.trim());
+      return request(method, url, { json, body, headers, auth });
+    }
+  }
+  if (!response.ok) throw new ApiError(response.status, data, text);
+  return { data, headers: response.headers, status: response.status };
+}
+
+const enc = encodeURIComponent;
+const mapUrl = (name) => `/api/maps/${enc(name)}`;
+
+export const api = {
+  async listMaps() {
+    return (await request('GET', '/api/maps')).data.maps;
+  },
+
+  /** {name, version, footprints, rig, labels, grid, frames, warnings} */
+  async getMap(name) {
+    return (await request('GET', mapUrl(name))).data;
+  },
+
+  occupancyUrl(name) {
+    return `${mapUrl(name)}/occupancy.png`;
+  },
+
+  /**
+   * Save footprints based on `version`. Resolves {version, warnings}; a stale version
+   * rejects with an ApiError of status 409 whose body has `current_version`.
+   */
+  async saveFootprints(name, geojsonText, version) {
+    const { data } = await request('PUT', `${mapUrl(name)}/footprints`, {
+      body: geojsonText,
+      headers: { 'Content-Type': 'application/geo+json', 'If-Match': `"${version}"` },
+      auth: true,
+    });
+    return data;
+  },
+
+  async history(name) {
+    return (await request('GET', `${mapUrl(name)}/history`)).data;
+  },
+
+  async restore(name, version, basedOn) {
+    const headers = basedOn ? { 'If-Match': `"${basedOn}"` } : {};
+    return (await request('POST', `${mapUrl(name)}/history/${enc(version)}/restore`, { headers, auth: true })).data;
+  },
+
+  async frames(name) {
+    return (await request('GET', `${mapUrl(name)}/frames`)).data.frames;
+  },
+
+  frameFileUrl(name, frame, file) {
+    return `${mapUrl(name)}/frames/${enc(frame)}/files/${enc(file)}`;
+  },
+
+  /** JSON localization request (see LocalizeRequest in src/server/api.rs). */
+  async localize(name, body) {
+    return (await request('POST', `${mapUrl(name)}/localize`, { json: body })).data;
+  },
+
+  /** Multipart upload: image0..2 files plus optional detections / scan / options parts. */
+  async localizeUpload(name, formData) {
+    return (await request('POST', `${mapUrl(name)}/localize`, { body: formData })).data;
+  },
+};

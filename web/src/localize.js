@@ -1,0 +1,539 @@
+// The localize panel: pick a demo frame or drop three camera images, choose the
+// recognizer and options, run, and inspect the answer: heatmap overlay, estimate and
+// ground-truth arrows, rays coloured by recognition, and per camera what it recognized
+// versus what the map predicts at the estimate. Rerunning keeps the previous result, so an
+// ablation (excluded labels) is compared side by side.
+
+import { api, ApiError } from './api.js';
+import { $, el, chips } from './dom.js';
+import { RAY_COLORS, POSE_COLORS } from './colors.js';
+import { rayStatus } from './mapview.js';
+
+const IMAGE_RE = /\.(png|jpe?g)$/i;
+const fmt = (v, d = 3) => (v === null || v === undefined || Number.isNaN(v) ? '—' : Number(v).toFixed(d));
+const deg = (rad) => (rad === null || rad === undefined ? '—' : `${((rad * 180) / Math.PI).toFixed(1)}°`);
+
+export class LocalizePanel {
+  /**
+   * @param {import('./session.js').Session} session
+   * @param {import('./mapview.js').MapView} view
+   * @param {import('./doc.js').FootprintDoc} doc
+   */
+  constructor(session, view, doc) {
+    this.session = session;
+    this.view = view;
+    this.doc = doc;
+    this.frames = [];
+    this.frame = null;
+    /** Uploaded camera images, one slot per rig camera. */
+    this.images = [];
+    this.current = null; // {result, request, thumbs, label}
+    this.previous = null;
+    this.shown = 'current';
+    this.occupancy = null; // HTMLImageElement of the grid, for the comparison thumbnails
+
+    session.addEventListener('loaded', (e) => this.#onMapLoaded(e.detail.map));
+    session.addEventListener('saved', () => this.#renderExcludes());
+    $('loc-frame').addEventListener('change', () => this.#selectFrame($('loc-frame').value));
+    $('loc-run').addEventListener('click', () => this.run());
+    $('loc-clear-images').addEventListener('click', () => this.#setImages([]));
+    $('loc-opacity').addEventListener('input', () => this.#applyOpacity());
+    $('loc-rays').addEventListener('change', () => this.#showOnMap());
+    $('loc-recognizer').addEventListener('change', () => this.#renderSlots());
+    this.#setupDrop();
+  }
+
+  get cameras() {
+    return this.session.map?.rig?.cameras || [{ name: 'camera 0' }, { name: 'camera 1' }, { name: 'camera 2' }];
+  }
+
+  async #onMapLoaded(map) {
+    this.current = this.previous = null;
+    this.images = [];
+    this.occupancy = null;
+    if (map.grid) {
+      const img = new Image();
+      img.src = api.occupancyUrl(map.name);
+      img.decode().then(
+        () => {
+          this.occupancy = img;
+          this.#renderCompare();
+        },
+        () => {},
+      );
+    }
+    $('loc-result').hidden = true;
+    $('result-dock').hidden = true;
+    $('map-legend').hidden = true;
+    this.#error(null);
+    this.#renderExcludes();
+    this.#renderSlots();
+    try {
+      this.frames = await api.frames(map.name);
+    } catch (e) {
+      this.frames = [];
+      this.#error(`Could not list the sample frames — ${e instanceof ApiError ? e.describe() : e.message}`);
+    }
+    const select = $('loc-frame');
+    select.replaceChildren(
+      el('option', { value: '' }, this.frames.length ? '— none —' : '— no sample frames —'),
+      ...this.frames.map((f) => el('option', { value: f.id }, `${f.id}${f.pose ? ' (ground truth known)' : ''}`)),
+    );
+    this.#selectFrame('');
+  }
+
+  #selectFrame(id) {
+    this.frame = this.frames.find((f) => f.id === id) || null;
+    $('loc-frame').value = this.frame?.id ?? '';
+    $('loc-detections').value = this.frame?.detections ? JSON.stringify(this.frame.detections) : '';
+    $('loc-use-scan').disabled = !this.frame?.scan;
+    this.#renderSlots();
+  }
+
+  /** Thumbnail URL per camera: an uploaded image, else the frame's image for it, else null. */
+  #thumbs() {
+    return this.cameras.map((cam, i) => {
+      if (this.images[i]) return this.images[i].url;
+      return this.#frameImage(i, cam.name);
+    });
+  }
+
+  #frameImage(i, name) {
+    const f = this.frame;
+    if (!f) return null;
+    const images = (f.files || []).filter((n) => IMAGE_RE.test(n));
+    const stem = (n) => n.replace(IMAGE_RE, '').toLowerCase();
+    const wanted = [`image${i}`, `cam${i}`, `camera${i}`, `camera_${i}`, `${i}`, String(name).toLowerCase()];
+    const hit = images.find((n) => wanted.includes(stem(n))) || (images.length === this.cameras.length ? images[i] : null);
+    return hit ? api.frameFileUrl(this.session.name, f.id, hit) : null;
+  }
+
+  // ---- image upload ----------------------------------------------------------------------
+
+  #setupDrop() {
+    const zone = $('loc-drop');
+    zone.addEventListener('dragover', (e) => {
+      e.preventDefault();
+      zone.classList.add('over');
+    });
+    zone.addEventListener('dragleave', () => zone.classList.remove('over'));
+    zone.addEventListener('drop', (e) => {
+      e.preventDefault();
+      zone.classList.remove('over');
+      const slot = Number(e.target.closest('[data-slot]')?.dataset.slot ?? 0);
+      this.#addFiles([...(e.dataTransfer?.files || [])], slot);
+    });
+  }
+
+  /** Put files into the slots from `start` on (several files fill consecutive slots by name). */
+  #addFiles(files, start) {
+    const imgs = files.filter((f) => f.type.startsWith('image/') || IMAGE_RE.test(f.name));
+    if (!imgs.length) return;
+    imgs.sort((a, b) => a.name.localeCompare(b.name, undefined, { numeric: true }));
+    const next = this.images.slice();
+    if (imgs.length >= this.cameras.length) start = 0;
+    imgs.slice(0, this.cameras.length).forEach((file, k) => {
+      const i = (start + k) % this.cameras.length;
+      if (next[i]) URL.revokeObjectURL(next[i].url);
+      next[i] = { file, url: URL.createObjectURL(file) };
+    });
+    this.#setImages(next);
+  }
+
+  #setImages(images) {
+    if (!images.length) for (const im of this.images) if (im) URL.revokeObjectURL(im.url);
+    this.images = images;
+    this.#renderSlots();
+  }
+
+  #renderSlots() {
+    const box = $('loc-slots');
+    const thumbs = this.#thumbs();
+    box.replaceChildren(
+      ...this.cameras.map((cam, i) => {
+        const input = el('input', { type: 'file', accept: 'image/png,image/jpeg', multiple: true, hidden: true, 'data-testid': `loc-image-${i}` });
+        input.addEventListener('change', () => {
+          this.#addFiles([...input.files], i);
+          input.value = '';
+        });
+        const img = thumbs[i] ? el('img', { src: thumbs[i], alt: `${cam.name} camera image` }) : el('span', { class: 'placeholder' }, 'no image');
+        const slot = el(
+          'label',
+          { class: `slot${this.images[i] ? ' filled' : ''}`, 'data-slot': i, 'data-testid': `loc-slot-${i}`, title: `Image for camera ${i} (${cam.name}): click or drop` },
+          img,
+          el('span', { class: 'slot-name' }, `${i} · ${cam.name}`),
+          el('span', { class: 'slot-file muted' }, this.images[i]?.file.name ?? (thumbs[i] ? 'frame image' : '')),
+          input,
+        );
+        return slot;
+      }),
+    );
+    const uploaded = this.images.filter(Boolean).length;
+    $('loc-clear-images').hidden = uploaded === 0;
+    $('loc-drop').dataset.images = String(uploaded);
+  }
+
+  #renderExcludes() {
+    const box = $('loc-exclude');
+    const was = new Set(this.#excluded());
+    const labels = [...this.doc.labelCounts().keys()];
+    box.replaceChildren(
+      ...labels.map((l) => {
+        const input = el('input', { type: 'checkbox', 'data-testid': 'exclude-checkbox', 'data-label': l, value: l, checked: was.has(l) });
+        input.addEventListener('change', () => this.#renderExcludeCount());
+        return el('label', { class: 'exclude' }, input, ' ', l);
+      }),
+    );
+    this.#renderExcludeCount();
+  }
+
+  #excluded() {
+    return [...document.querySelectorAll('#loc-exclude input:checked')].map((i) => i.value);
+  }
+
+  #renderExcludeCount() {
+    const n = this.#excluded().length;
+    $('loc-exclude-count').textContent = n ? `(${n} excluded)` : '';
+  }
+
+  // ---- running ---------------------------------------------------------------------------
+
+  /** The request options (everything except images), or throws a message for the operator. */
+  #buildRequest() {
+    const recognizer = $('loc-recognizer').value;
+    const mode = $('loc-mode').value;
+    const opts = {
+      hypotheses: Number($('loc-hypotheses').value),
+      seed: Math.max(0, Math.floor(Number($('loc-seed').value) || 0)),
+    };
+    if (mode !== 'auto') opts.mode = mode;
+    const estimator = $('loc-estimator').value;
+    if (estimator) opts.estimator = estimator;
+    const excluded = this.#excluded();
+    if (excluded.length) opts.exclude_labels = excluded;
+    const pose = this.frame?.pose;
+    if (pose) opts.ground_truth = [pose.x, pose.y, pose.theta];
+
+    let detections = null;
+    if (recognizer === 'replay') {
+      const text = $('loc-detections').value.trim();
+      if (text) {
+        try {
+          detections = JSON.parse(text);
+        } catch (e) {
+          throw new Error(`The recorded detections are not valid JSON: ${e.message}`);
+        }
+      }
+    }
+    const scan = $('loc-use-scan').checked && this.frame?.scan ? this.frame.scan : null;
+    const images = this.images.filter(Boolean).length;
+    if (recognizer === 'server' && !images)
+      throw new Error('The server recognizer needs the camera images: drop three images (one per camera) first.');
+    if (recognizer === 'replay' && !detections && !scan)
+      throw new Error('Replay needs recorded detections: pick a demo frame or paste detections JSON.');
+    return { opts, detections, scan, images, recognizer };
+  }
+
+  async run() {
+    let req;
+    try {
+      req = this.#buildRequest();
+    } catch (e) {
+      this.#error(e.message);
+      return;
+    }
+    this.#error(null);
+    const button = $('loc-run');
+    const busy = $('loc-busy');
+    button.disabled = true;
+    busy.hidden = false;
+    const started = performance.now();
+    const tick = setInterval(() => (busy.textContent = `running… ${((performance.now() - started) / 1000).toFixed(1)} s`), 100);
+    const thumbs = this.#thumbs();
+    try {
+      let result;
+      if (req.images) {
+        const fd = new FormData();
+        this.images.forEach((im, i) => im && fd.append(`image${i}`, im.file, im.file.name));
+        if (req.detections) fd.append('detections', JSON.stringify(req.detections));
+        if (req.scan) fd.append('scan', JSON.stringify(req.scan));
+        fd.append('options', JSON.stringify(req.opts));
+        result = await api.localizeUpload(this.session.name, fd);
+      } else {
+        const body = { ...req.opts };
+        if (req.detections) body.detections = req.detections;
+        if (req.scan) body.scan = req.scan;
+        result = await api.localize(this.session.name, body);
+      }
+      if (this.current) this.previous = this.current;
+      this.current = {
+        result,
+        thumbs,
+        frame: this.frame?.id ?? null,
+        recognizer: req.recognizer,
+        excluded: result.exclude_labels || req.opts.exclude_labels || [],
+      };
+      this.shown = 'current';
+      this.#render();
+    } catch (e) {
+      let text = e instanceof ApiError ? e.describe() : e.message;
+      if (e instanceof ApiError && e.status === 501)
+        text = `The server cannot recognize images yet (${e.describe()}). Choose the recognizer “replay / recorded detections” to localize with a frame's recorded detections.`;
+      else if (e instanceof ApiError && e.status === 503) text = `The server is busy (${e.describe()}). Try again in a moment.`;
+      this.#error(text, e instanceof ApiError ? e.status : 0);
+    } finally {
+      clearInterval(tick);
+      button.disabled = false;
+      busy.hidden = true;
+      busy.textContent = 'running…';
+    }
+  }
+
+  #error(text, status = 0) {
+    const box = $('loc-error');
+    box.hidden = !text;
+    box.textContent = text || '';
+    box.dataset.status = String(status || '');
+  }
+
+  // ---- showing the result ----------------------------------------------------------------
+
+  #render() {
+    $('loc-result').hidden = false;
+    $('result-dock').hidden = false;
+    const run = this.current;
+    this.#renderSummary(run);
+    this.#renderCameras(run);
+    this.#renderCompare();
+    this.#showOnMap();
+  }
+
+  #applyOpacity() {
+    const v = Number($('loc-opacity').value);
+    $('loc-opacity-value').textContent = `${Math.round(v * 100)}%`;
+    this.view.setHeatmapOpacity(v);
+  }
+
+  #showOnMap() {
+    const run = this.shown === 'previous' && this.previous ? this.previous : this.current;
+    if (!run) return;
+    this.view.showResult(run.result, $('loc-rays').value);
+    this.#applyOpacity();
+    const legend = $('map-legend');
+    legend.hidden = false;
+    const item = (color, text, dashed) =>
+      el('div', { class: 'legend-item' }, el('span', { class: `legend-line${dashed ? ' dashed' : ''}`, style: `border-color:${color}` }), text);
+    const items = [
+      el('div', { class: 'legend-title' }, `showing: ${this.shown === 'previous' && this.previous ? 'previous' : 'current'} run${run.excluded.length ? ` (without ${run.excluded.join(', ')})` : ''}`),
+      item(POSE_COLORS.estimate, 'estimate'),
+      run.result.ground_truth ? item(POSE_COLORS.ground_truth, 'ground truth') : null,
+      item(RAY_COLORS.match, 'ray hits a recognized label'),
+      item(RAY_COLORS.miss, 'ray hits a label not recognized'),
+      run.excluded.length ? item(RAY_COLORS.excluded, 'ray hits an excluded label') : null,
+      item(RAY_COLORS.none, 'wall / nothing', true),
+      el('div', { class: 'legend-heat' }, el('span', { class: 'ramp' }), 'heatmap: likelihood (max over θ), low → high'),
+    ];
+    legend.replaceChildren(...items.filter(Boolean));
+  }
+
+  #renderSummary(run) {
+    const r = run.result;
+    const est = r.estimate;
+    const lines = [
+      el('div', { class: 'line' }, el('b', {}, `mode ${r.mode}`), ` · ${Number(r.hypotheses).toLocaleString('en')} hypotheses · seed ${r.seed} · ${r.estimator ?? ''}${run.frame ? ` · ${run.frame}` : ''}`),
+      el(
+        'div',
+        { class: 'line estimate', 'data-testid': 'loc-estimate', 'data-x': est.x, 'data-y': est.y, 'data-theta': est.theta },
+        el('span', { class: 'dot', style: `background:${POSE_COLORS.estimate}` }),
+        `estimate  x ${fmt(est.x)} m, y ${fmt(est.y)} m, θ ${deg(est.theta)}`,
+      ),
+    ];
+    if (r.ground_truth) {
+      const gt = r.ground_truth;
+      lines.push(
+        el(
+          'div',
+          { class: 'line', 'data-testid': 'loc-ground-truth' },
+          el('span', { class: 'dot', style: `background:${POSE_COLORS.ground_truth}` }),
+          `ground truth  x ${fmt(gt.x)}, y ${fmt(gt.y)}, θ ${deg(gt.theta)} → error `,
+          el('b', { 'data-testid': 'loc-error-m' }, `${fmt(r.error_m)} m`),
+          `, ${deg(r.error_rad)}`,
+        ),
+      );
+    }
+    if (r.max_score !== null && r.max_score !== undefined)
+      lines.push(
+        el(
+          'div',
+          { class: 'line' },
+          `S_max ${r.max_score} (mean ${fmt(r.mean_score, 2)}) · S at estimate ${r.score_at_estimate ?? '—'}` +
+            (r.score_at_ground_truth !== null && r.score_at_ground_truth !== undefined ? ` · at ground truth ${r.score_at_ground_truth}` : ''),
+        ),
+      );
+    lines.push(
+      el('div', { class: 'line' }, `ties ${r.ties} · spread ${fmt(r.tie_spread_m)} m / ${deg(r.tie_spread_rad)}${r.modes?.length > 1 ? ` · ${r.modes.length} modes` : ''}`),
+    );
+    lines.push(
+      el('div', { class: 'line', 'data-testid': 'loc-excluded' }, `excluded labels: ${run.excluded.length ? run.excluded.join(', ') : 'none'}`),
+    );
+    const t = r.timings || {};
+    lines.push(el('div', { class: 'line muted' }, `server time ${fmt(t.total_ms, 0)} ms${r.prepare_ms ? ` (map prepared once in ${fmt(r.prepare_ms, 0)} ms)` : ''}`));
+    $('loc-summary').replaceChildren(...lines);
+  }
+
+  #renderCameras(run) {
+    const r = run.result;
+    const hasGt = !!r.ground_truth;
+    $('loc-cameras').replaceChildren(
+      ...(r.cameras || []).map((cam, i) => {
+        const recognized = cam.recognized || [];
+        const predicted = cam.predicted_at_estimate || [];
+        const predictedGt = cam.predicted_at_ground_truth;
+        const wrongAtEst = recognized.filter((l) => !predicted.includes(l));
+        const wrongAtGt = hasGt && predictedGt ? recognized.filter((l) => !predictedGt.includes(l)) : [];
+        const predictedClass = (l) => (recognized.includes(l) ? 'ok' : (cam.excluded || []).includes(l) ? 'excluded' : 'missed');
+        const rays = (r.rays?.estimate || []).filter((ray) => ray.camera === i).map((ray) => rayStatus(ray, r.cameras));
+        const verdict = wrongAtGt.length
+          ? el('div', { class: 'verdict bad', 'data-testid': `camera-${i}-verdict` }, `✗ ${wrongAtGt.join(', ')} cannot be seen from the ground truth: likely misrecognized`)
+          : wrongAtEst.length
+            ? el('div', { class: 'verdict bad', 'data-testid': `camera-${i}-verdict` }, `✗ ${wrongAtEst.join(', ')} not visible from the estimate`)
+            : (cam.unmatched || []).length
+              ? el('div', { class: 'verdict warn', 'data-testid': `camera-${i}-verdict` }, `⚠ names not on the map: ${cam.unmatched.join(', ')}`)
+              : el('div', { class: 'verdict ok', 'data-testid': `camera-${i}-verdict` }, '✓ consistent with the estimate');
+        const thumb = run.thumbs[i]
+          ? el('img', { src: run.thumbs[i], alt: `${cam.name} camera image`, 'data-testid': `camera-${i}-thumb` })
+          : el('div', { class: 'placeholder', 'data-testid': `camera-${i}-thumb` }, 'no image');
+        return el(
+          'div',
+          { class: 'camera', 'data-testid': `camera-${i}`, 'data-camera': cam.name, 'data-wrong': wrongAtGt.length || wrongAtEst.length ? 'true' : 'false' },
+          el('div', { class: 'thumb' }, thumb),
+          el(
+            'div',
+            { class: 'cam-body' },
+            el('h3', {}, `${i} · ${cam.name}`, el('span', { class: 'muted ray-count' }, ` ${rays.filter((s) => s === 'match').length}/${rays.length} rays on recognized labels`)),
+            el('div', { class: 'kv' }, el('span', { class: 'key' }, 'recognized'),
+              chips(recognized, { testid: `camera-${i}-recognized`, classify: (l) => (predicted.includes(l) ? 'ok' : 'bad') })),
+            (cam.unmatched || []).length
+              ? el('div', { class: 'kv' }, el('span', { class: 'key' }, 'unmatched'), chips(cam.unmatched, { testid: `camera-${i}-unmatched`, classify: () => 'unmatched' }))
+              : el('div', { class: 'kv' }, el('span', { class: 'key' }, 'unmatched'), chips([], { testid: `camera-${i}-unmatched`, empty: 'none' })),
+            (cam.excluded || []).length
+              ? el('div', { class: 'kv' }, el('span', { class: 'key' }, 'excluded'), chips(cam.excluded, { testid: `camera-${i}-excluded`, classify: () => 'excluded' }))
+              : null,
+            el('div', { class: 'kv' }, el('span', { class: 'key' }, 'map predicts'),
+              chips(predicted, { testid: `camera-${i}-predicted`, classify: predictedClass, empty: 'nothing' })),
+            hasGt && predictedGt
+              ? el('div', { class: 'kv' }, el('span', { class: 'key' }, 'at truth'),
+                  chips(predictedGt, { testid: `camera-${i}-predicted-gt`, classify: predictedClass, empty: 'nothing' }))
+              : null,
+            verdict,
+          ),
+        );
+      }),
+    );
+  }
+
+  #renderCompare() {
+    const box = $('loc-compare');
+    if (!this.current || !this.previous) {
+      box.hidden = true;
+      box.replaceChildren();
+      return;
+    }
+    box.hidden = false;
+    const card = (which, run) => {
+      const r = run.result;
+      const canvas = el('canvas', { 'data-testid': `heatmap-${which}`, width: 240, height: 160 });
+      const fig = el(
+        'figure',
+        { class: `compare-card${this.shown === which ? ' shown' : ''}`, 'data-testid': `compare-${which}`, 'data-excluded': run.excluded.join('|'), title: 'Show this run on the map' },
+        canvas,
+        el(
+          'figcaption',
+          {},
+          el('b', {}, which === 'current' ? 'this run' : 'previous run'),
+          el('div', {}, run.excluded.length ? `without ${run.excluded.join(', ')}` : 'all labels'),
+          el('div', { class: 'muted' }, `${r.mode} · est ${fmt(r.estimate.x, 2)}, ${fmt(r.estimate.y, 2)}, ${deg(r.estimate.theta)}`),
+          r.error_m !== null && r.error_m !== undefined ? el('div', { class: 'muted' }, `error ${fmt(r.error_m, 2)} m · ties ${r.ties}`) : el('div', { class: 'muted' }, `ties ${r.ties}`),
+        ),
+      );
+      fig.addEventListener('click', () => {
+        this.shown = which;
+        this.#renderCompare();
+        this.#showOnMap();
+      });
+      drawMiniMap(canvas, { grid: this.session.map?.grid, occupancy: this.occupancy, result: r, doc: this.doc });
+      return fig;
+    };
+    box.replaceChildren(
+      el('div', { class: 'compare-title' }, 'Compare (click one to show it on the map)'),
+      el('div', { class: 'compare-row' }, card('previous', this.previous), card('current', this.current)),
+    );
+  }
+}
+
+/** Draw occupancy + heatmap + footprint outlines + pose arrows of a result into a canvas. */
+function drawMiniMap(canvas, { grid, occupancy, result, doc }) {
+  const ext = grid?.extent || result.heatmap?.extent;
+  if (!ext) return;
+  const [x0, y0, x1, y1] = ext;
+  const W = canvas.width;
+  const H = Math.max(40, Math.round((W * (y1 - y0)) / (x1 - x0)));
+  canvas.height = H;
+  const ctx = canvas.getContext('2d');
+  const px = (x) => ((x - x0) / (x1 - x0)) * W;
+  const py = (y) => ((y1 - y) / (y1 - y0)) * H;
+  ctx.fillStyle = '#f3f4f6';
+  ctx.fillRect(0, 0, W, H);
+  ctx.imageSmoothingEnabled = false;
+  if (occupancy) ctx.drawImage(occupancy, 0, 0, W, H);
+  ctx.strokeStyle = 'rgba(17,24,39,0.55)';
+  ctx.lineWidth = 1;
+  for (const f of doc.features()) {
+    const g = f.getGeometry();
+    const polys = g.getType() === 'Polygon' ? [g.getCoordinates()] : g.getCoordinates();
+    for (const poly of polys)
+      for (const ring of poly) {
+        ctx.beginPath();
+        ring.forEach(([x, y], k) => (k ? ctx.lineTo(px(x), py(y)) : ctx.moveTo(px(x), py(y))));
+        ctx.stroke();
+      }
+  }
+  const drawPoses = () => {
+    const arrow = (pose, color) => {
+      if (!pose) return;
+      const L = 0.8;
+      const tx = pose.x + L * Math.cos(pose.theta);
+      const ty = pose.y + L * Math.sin(pose.theta);
+      ctx.strokeStyle = '#fff';
+      ctx.lineWidth = 4;
+      ctx.beginPath();
+      ctx.moveTo(px(pose.x), py(pose.y));
+      ctx.lineTo(px(tx), py(ty));
+      ctx.stroke();
+      ctx.strokeStyle = color;
+      ctx.lineWidth = 2;
+      ctx.stroke();
+      ctx.fillStyle = color;
+      ctx.beginPath();
+      ctx.arc(px(pose.x), py(pose.y), 3.5, 0, 2 * Math.PI);
+      ctx.fill();
+    };
+    arrow(result.ground_truth, POSE_COLORS.ground_truth);
+    arrow(result.estimate, POSE_COLORS.estimate);
+  };
+  if (result.heatmap?.png) {
+    const img = new Image();
+    img.onload = () => {
+      const [hx0, hy0, hx1, hy1] = result.heatmap.extent;
+      ctx.globalAlpha = 0.75;
+      ctx.drawImage(img, px(hx0), py(hy1), px(hx1) - px(hx0), py(hy0) - py(hy1));
+      ctx.globalAlpha = 1;
+      drawPoses();
+      canvas.dataset.heatmap = 'drawn';
+    };
+    img.src = result.heatmap.png;
+  } else {
+    drawPoses();
+    canvas.dataset.heatmap = 'none';
+  }
+}

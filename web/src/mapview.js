@@ -1,0 +1,233 @@
+// The map view: the occupancy grid as a static image in map metres (a custom projection
+// with units `m`), footprints with their labels, a scale bar, pan and zoom, and the
+// localization overlays (heatmap, rays, estimate and ground-truth arrows).
+
+import Map from 'ol/Map.js';
+import View from 'ol/View.js';
+import Projection from 'ol/proj/Projection.js';
+import ImageLayer from 'ol/layer/Image.js';
+import VectorLayer from 'ol/layer/Vector.js';
+import ImageStatic from 'ol/source/ImageStatic.js';
+import VectorSource from 'ol/source/Vector.js';
+import Feature from 'ol/Feature.js';
+import LineString from 'ol/geom/LineString.js';
+import Polygon from 'ol/geom/Polygon.js';
+import Point from 'ol/geom/Point.js';
+import { Style, Fill, Stroke, Text, Circle as CircleStyle } from 'ol/style.js';
+import { defaults as defaultControls, ScaleLine } from 'ol/control.js';
+import { getHeight, getWidth, buffer as bufferExtent, isEmpty as isEmptyExtent } from 'ol/extent.js';
+import Collection from 'ol/Collection.js';
+import { labelColor, RAY_COLORS, POSE_COLORS } from './colors.js';
+
+export class MapView extends EventTarget {
+  /**
+   * @param {HTMLElement} target
+   * @param {import('./doc.js').FootprintDoc} doc
+   */
+  constructor(target, doc) {
+    super();
+    this.doc = doc;
+    /** Features currently selected by the editor (shared with its interactions). */
+    this.selection = new Collection();
+    /** Label highlighted from the label panel, or null. */
+    this.highlightLabel = null;
+
+    this.occupancyLayer = new ImageLayer({ className: 'occupancy-layer' });
+    this.heatmapLayer = new ImageLayer({ opacity: 0.6, visible: false });
+    this.footprintLayer = new VectorLayer({
+      source: doc.source,
+      style: (f, res) => this.#footprintStyle(f, res),
+      updateWhileInteracting: true,
+    });
+    this.resultSource = new VectorSource();
+    this.resultLayer = new VectorLayer({ source: this.resultSource });
+
+    this.map = new Map({
+      target,
+      layers: [this.occupancyLayer, this.heatmapLayer, this.footprintLayer, this.resultLayer],
+      controls: defaultControls({ rotate: false, attribution: false }).extend([
+        new ScaleLine({ bar: true, steps: 4, text: false, minWidth: 140, units: 'metric' }),
+      ]),
+      view: new View({ center: [0, 0], resolution: 0.02 }),
+    });
+
+    this.selection.on(['add', 'remove'], () => this.footprintLayer.changed());
+    this.map.on('pointermove', (e) => {
+      const [x, y] = e.coordinate;
+      this.dispatchEvent(new CustomEvent('pointer', { detail: { x, y } }));
+    });
+  }
+
+  /**
+   * Set up the view for a map: the projection spans the grid (or the footprints when the
+   * map has no grid) and the occupancy image covers grid.extent exactly.
+   */
+  setMap(name, grid, occupancyUrl) {
+    let extent = grid?.extent;
+    if (!extent) {
+      extent = this.doc.source.getExtent();
+      if (!extent || isEmptyExtent(extent) || !isFinite(extent[0])) extent = [0, 0, 10, 10];
+    }
+    this.extent = extent;
+    const pad = Math.max(getWidth(extent), getHeight(extent)) * 0.5;
+    this.projection = new Projection({
+      code: `vlgloc:${name}`,
+      units: 'm',
+      extent: bufferExtent(extent, pad),
+    });
+    this.occupancyLayer.setSource(
+      grid
+        ? new ImageStatic({ url: occupancyUrl, imageExtent: grid.extent, projection: this.projection, interpolate: false })
+        : null,
+    );
+    this.clearResult();
+    this.map.setView(
+      new View({
+        projection: this.projection,
+        center: [(extent[0] + extent[2]) / 2, (extent[1] + extent[3]) / 2],
+        extent: this.projection.getExtent(),
+        constrainOnlyCenter: true,
+        maxResolution: pad / 50,
+        minResolution: 0.0005,
+      }),
+    );
+    this.fit();
+  }
+
+  fit(extent = this.extent) {
+    this.map.getView().fit(extent, { padding: [24, 24, 24, 24] });
+  }
+
+  fitFeature(feature) {
+    const e = feature.getGeometry().getExtent();
+    this.map.getView().fit(bufferExtent(e, Math.max(getWidth(e), getHeight(e), 1)), { duration: 250 });
+  }
+
+  setHighlight(label) {
+    this.highlightLabel = label;
+    this.footprintLayer.changed();
+  }
+
+  /** Pixel of a map coordinate relative to the map element (for tests and tools). */
+  pixelOf(x, y) {
+    return this.map.getPixelFromCoordinate([x, y]);
+  }
+
+  #footprintStyle(feature, resolution) {
+    const { label = '' } = feature.get('props') || {};
+    const selected = this.selection.getArray().includes(feature);
+    const hl = this.highlightLabel;
+    const dim = hl !== null && label !== hl;
+    const strong = hl !== null && label === hl;
+    const ext = feature.getGeometry().getExtent();
+    const w = getWidth(ext) / resolution;
+    const h = getHeight(ext) / resolution;
+    const vertical = h > w * 1.6 && label.length * 6.5 > w;
+    const fontPx = strong || selected ? 13 : 12;
+    return new Style({
+      fill: new Fill({ color: labelColor(label, dim ? 0.15 : strong ? 0.8 : 0.55) }),
+      stroke: new Stroke({
+        color: selected ? '#111827' : labelColor(label, dim ? 0.35 : 1),
+        width: selected ? 3 : strong ? 2.5 : 1.5,
+        lineDash: selected ? [6, 4] : undefined,
+      }),
+      text: new Text({
+        text: label,
+        font: `${strong || selected ? 'bold ' : ''}${fontPx}px system-ui, sans-serif`,
+        fill: new Fill({ color: dim ? 'rgba(17,24,39,0.35)' : '#111827' }),
+        stroke: new Stroke({ color: 'rgba(255,255,255,0.9)', width: 3 }),
+        overflow: true,
+        rotation: vertical ? -Math.PI / 2 : 0,
+      }),
+      zIndex: selected ? 3 : strong ? 2 : 1,
+    });
+  }
+
+  // ---- localization overlays -------------------------------------------------------------
+
+  setHeatmap(heatmap) {
+    if (!heatmap) {
+      this.heatmapLayer.setVisible(false);
+      this.heatmapLayer.setSource(null);
+      return;
+    }
+    this.heatmapLayer.setSource(
+      new ImageStatic({ url: heatmap.png, imageExtent: heatmap.extent, projection: this.projection, interpolate: false }),
+    );
+    this.heatmapLayer.setVisible(true);
+  }
+
+  setHeatmapOpacity(v) {
+    this.heatmapLayer.setOpacity(v);
+  }
+
+  clearResult() {
+    this.resultSource.clear();
+    this.setHeatmap(null);
+  }
+
+  /**
+   * Draw a localization result: heatmap, rays (from `rayKind`: estimate | ground_truth |
+   * none) coloured by whether their hit label was recognized, and the pose arrows.
+   */
+  showResult(result, rayKind = 'estimate') {
+    this.resultSource.clear();
+    this.setHeatmap(result.heatmap);
+    const rays = rayKind === 'none' ? null : result.rays?.[rayKind];
+    for (const ray of rays || []) {
+      const status = rayStatus(ray, result.cameras);
+      const f = new Feature({ geometry: new LineString([ray.from, ray.to]) });
+      f.setProperties({ kind: 'ray', status, camera: ray.camera, label: ray.label ?? null });
+      f.setStyle(
+        new Style({
+          stroke: new Stroke({ color: RAY_COLORS[status], width: status === 'none' ? 1 : 1.8, lineDash: status === 'none' ? [4, 4] : undefined }),
+        }),
+      );
+      this.resultSource.addFeature(f);
+    }
+    if (result.ground_truth) this.#addPose(result.ground_truth, 'ground_truth');
+    this.#addPose(result.estimate, 'estimate');
+  }
+
+  #addPose(pose, kind) {
+    const color = POSE_COLORS[kind];
+    const len = 0.7;
+    const { x, y, theta } = pose;
+    const c = Math.cos(theta);
+    const s = Math.sin(theta);
+    const tip = [x + len * c, y + len * s];
+    const back = [x + (len - 0.25) * c, y + (len - 0.25) * s];
+    const n = [-s * 0.14, c * 0.14];
+    const shaft = new Feature({ geometry: new LineString([[x, y], back]) });
+    const head = new Feature({ geometry: new Polygon([[tip, [back[0] + n[0], back[1] + n[1]], [back[0] - n[0], back[1] - n[1]], tip]]) });
+    const dot = new Feature({ geometry: new Point([x, y]) });
+    const outline = new Stroke({ color: '#ffffff', width: 6 });
+    shaft.setStyle([new Style({ stroke: outline, zIndex: 10 }), new Style({ stroke: new Stroke({ color, width: 3.5 }), zIndex: 11 })]);
+    head.setStyle(new Style({ fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 1.5 }), zIndex: 12 }));
+    dot.setStyle(
+      new Style({
+        image: new CircleStyle({ radius: 6, fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 2 }) }),
+        text: new Text({
+          text: kind === 'estimate' ? 'estimate' : 'ground truth',
+          offsetY: kind === 'estimate' ? -16 : 16,
+          font: 'bold 12px system-ui, sans-serif',
+          fill: new Fill({ color }),
+          stroke: new Stroke({ color: '#ffffff', width: 3 }),
+        }),
+        zIndex: 13,
+      }),
+    );
+    for (const f of [shaft, head, dot]) {
+      f.set('kind', kind);
+      this.resultSource.addFeature(f);
+    }
+  }
+}
+
+/** match | miss | excluded | none for one ray, given the per-camera result. */
+export function rayStatus(ray, cameras) {
+  if (ray.hit?.kind !== 'footprint' || !ray.label) return 'none';
+  const cam = cameras?.[ray.camera] || {};
+  if ((cam.excluded || []).includes(ray.label)) return 'excluded';
+  return (cam.recognized || []).includes(ray.label) ? 'match' : 'miss';
+}

@@ -1,0 +1,233 @@
+// Localize-panel tests in headless Chromium against a real `vlgloc serve` on a copy of the
+// demo store: a demo frame, the label-exclusion ablation, and the multipart image upload.
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startEnv } from './harness.js';
+
+let env;
+before(async () => {
+  env = await startEnv();
+});
+after(async () => {
+  await env?.stop();
+});
+
+const T = { timeout: 180_000 };
+
+const chipTexts = (page, testid) => page.locator(`[data-testid="${testid}"] .chip`).allTextContents();
+
+function frameDetections(map, frame) {
+  return JSON.parse(fs.readFileSync(path.join(env.mapsDir, map, 'frames', frame, 'detections.json'), 'utf8')).cameras;
+}
+
+async function pickFrame(page, frame) {
+  await page.waitForSelector(`[data-testid=loc-frame] option[value="${frame}"]`, { state: 'attached' });
+  await page.getByTestId('loc-frame').selectOption(frame);
+  await page.getByTestId('loc-hypotheses').selectOption('200000');
+}
+
+async function run(page) {
+  const request = page.waitForRequest((r) => r.url().endsWith('/localize') && r.method() === 'POST');
+  const response = page.waitForResponse((r) => r.url().endsWith('/localize'));
+  await page.getByTestId('loc-run').click();
+  const [req, res] = await Promise.all([request, response]);
+  await page.waitForSelector('[data-testid=loc-busy]', { state: 'hidden' });
+  return { req, res };
+}
+
+test('localize a demo frame: heatmap, estimate, rays and the per-camera panel', T, async () => {
+  const map = env.freshMap('loc');
+  const page = await env.openEditor(map);
+  await pickFrame(page, 'frame-01');
+  const { req, res } = await run(page);
+  assert.equal(res.status(), 200, await res.text());
+  const body = req.postDataJSON();
+  assert.equal(body.hypotheses, 200000);
+  assert.deepEqual(body.detections.cameras, frameDetections(map, 'frame-01'), 'replay sends the recorded detections');
+  assert.ok(body.scan && Array.isArray(body.scan.ranges), 'the frame’s scan is sent');
+  assert.equal(body.mode, undefined, 'auto mode lets the server choose');
+  assert.equal(body.ground_truth.length, 3);
+  const result = await res.json();
+
+  await page.getByTestId('loc-result').waitFor({ state: 'visible' });
+  // Estimate shown, numerically the server's.
+  const est = page.getByTestId('loc-estimate');
+  assert.match(await est.textContent(), /estimate\s+x [0-9.]+ m, y [0-9.]+ m, θ -?[0-9.]+°/);
+  assert.ok(Math.abs(Number(await est.getAttribute('data-x')) - result.estimate.x) < 1e-9);
+  assert.match(await page.getByTestId('loc-ground-truth').textContent(), /error/);
+
+  // Per camera: recognized labels as the frame recorded them, and what the map predicts.
+  const detections = frameDetections(map, 'frame-01');
+  for (let i = 0; i < 3; i++) {
+    assert.deepEqual((await chipTexts(page, `camera-${i}-recognized`)).sort(), [...detections[i]].sort(), `camera ${i} recognized`);
+    assert.deepEqual(await chipTexts(page, `camera-${i}-predicted`), result.cameras[i].predicted_at_estimate, `camera ${i} predicted`);
+    assert.equal(await page.getByTestId(`camera-${i}-thumb`).textContent(), 'no image', 'the demo frames have no images: placeholder');
+  }
+  // frame-01's front camera reports `snack` while it faces the `gum` side: flagged.
+  assert.equal(await page.getByTestId('camera-0').getAttribute('data-wrong'), 'true');
+  assert.match(await page.getByTestId('camera-0-verdict').textContent(), /snack/);
+  assert.equal(await page.locator('[data-testid=camera-0-recognized] .chip.bad').textContent(), 'snack');
+
+  // The heatmap overlay and the rays are on the map.
+  const overlay = await page.evaluate(() => {
+    const v = window.vlgloc.view;
+    const feats = v.resultSource.getFeatures();
+    return {
+      heatmap: v.heatmapLayer.getVisible() && !!v.heatmapLayer.getSource(),
+      extent: v.heatmapLayer.getSource()?.getImageExtent(),
+      rays: feats.filter((f) => f.get('kind') === 'ray').map((f) => f.get('status')),
+      estimate: feats.some((f) => f.get('kind') === 'estimate'),
+      truth: feats.some((f) => f.get('kind') === 'ground_truth'),
+    };
+  });
+  assert.ok(overlay.heatmap, 'heatmap layer shown');
+  assert.deepEqual(overlay.extent, result.heatmap.extent);
+  assert.equal(overlay.rays.length, result.rays.estimate.length);
+  assert.ok(overlay.rays.includes('match'), 'some rays hit recognized labels');
+  assert.ok(overlay.estimate && overlay.truth, 'estimate and ground-truth arrows');
+  await page.getByTestId('loc-opacity').fill('0.35');
+  assert.equal(await page.evaluate(() => window.vlgloc.view.heatmapLayer.getOpacity()), 0.35);
+  await page.getByTestId('loc-opacity').fill('0.6');
+  await page.waitForTimeout(300);
+  await env.screenshot(page, 'localize-frame-01');
+  await page.close();
+});
+
+test('exclude a label and rerun: the request excludes it and both heatmaps are compared', T, async () => {
+  const map = env.freshMap('ablation');
+  const page = await env.openEditor(map);
+  await pickFrame(page, 'frame-02');
+  await page.getByTestId('loc-mode').selectOption('vision');
+  const first = await run(page);
+  assert.equal(first.res.status(), 200);
+  assert.equal(first.req.postDataJSON().exclude_labels, undefined);
+  assert.equal(await page.getByTestId('loc-compare').isVisible(), false, 'one run: nothing to compare yet');
+
+  await page.locator('[data-testid=exclude-checkbox][data-label="snack"]').check();
+  const second = await run(page);
+  assert.equal(second.res.status(), 200, await second.res.text());
+  const sent = second.req.postDataJSON();
+  assert.deepEqual(sent.exclude_labels, ['snack'], 'the request excludes snack');
+  assert.equal(sent.mode, 'vision');
+  const answer = await second.res.json();
+  assert.deepEqual(answer.exclude_labels, ['snack']);
+
+  await page.getByTestId('loc-compare').waitFor({ state: 'visible' });
+  await page.waitForFunction(() =>
+    ['heatmap-previous', 'heatmap-current'].every((t) => document.querySelector(`[data-testid=${t}]`)?.dataset.heatmap === 'drawn'),
+  );
+  assert.equal(await page.getByTestId('compare-previous').getAttribute('data-excluded'), '');
+  assert.equal(await page.getByTestId('compare-current').getAttribute('data-excluded'), 'snack');
+  assert.match(await page.getByTestId('compare-current').textContent(), /without snack/);
+  assert.match(await page.getByTestId('compare-previous').textContent(), /all labels/);
+  assert.match(await page.getByTestId('loc-excluded').textContent(), /snack/);
+  // The front camera recognized snack in frame-02: it is now listed as excluded.
+  const frontDet = frameDetections(map, 'frame-02')[0];
+  if (frontDet.includes('snack')) assert.deepEqual(await chipTexts(page, 'camera-0-excluded'), ['snack']);
+  // Both canvases really hold heatmap pixels (not blank).
+  const inked = await page.evaluate(() =>
+    ['heatmap-previous', 'heatmap-current'].map((t) => {
+      const c = document.querySelector(`[data-testid=${t}]`);
+      const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      const colours = new Set();
+      for (let i = 0; i < d.length; i += 4 * 37) colours.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+      return colours.size;
+    }),
+  );
+  assert.ok(inked.every((n) => n > 20), `canvases have heatmap colours: ${inked}`);
+
+  // Clicking the previous card shows it on the main map.
+  await page.getByTestId('compare-previous').click();
+  await page.waitForSelector('[data-testid=compare-previous].shown');
+  assert.match(await page.getByTestId('map-legend').textContent(), /previous run/);
+  await page.getByTestId('compare-current').click();
+  await page.waitForTimeout(300);
+  await env.screenshot(page, 'localize-ablation-compare');
+  await page.close();
+});
+
+test('pasted detections with a name the map lacks: shown as unmatched, scan-less vision run', T, async () => {
+  const map = env.freshMap('unmatched');
+  const page = await env.openEditor(map);
+  await page.getByTestId('loc-hypotheses').selectOption('200000');
+  await page.locator('#loc-detections-box summary').click();
+  await page.getByTestId('loc-detections').fill(JSON.stringify({ cameras: [['drink', 'magazine'], ['register'], []] }));
+  const { req, res } = await run(page);
+  assert.equal(res.status(), 200, await res.text());
+  const body = req.postDataJSON();
+  assert.equal(body.scan, undefined, 'no frame: no scan');
+  assert.equal(body.ground_truth, undefined, 'no frame: no ground truth');
+  assert.deepEqual(await chipTexts(page, 'camera-0-recognized'), ['drink']);
+  assert.deepEqual(await chipTexts(page, 'camera-0-unmatched'), ['magazine']);
+  assert.deepEqual(await chipTexts(page, 'camera-2-recognized'), []);
+  assert.equal(await page.getByTestId('loc-ground-truth').count(), 0);
+  assert.match(await page.getByTestId('loc-summary').textContent(), /mode vision/);
+  await page.close();
+});
+
+test('upload three camera images: server recognizer answers 501 clearly, replay works', T, async () => {
+  const map = env.freshMap('upload');
+  const page = await env.openEditor(map);
+  // Three small real PNGs: the map's occupancy image serves as a stand-in camera image.
+  const png = Buffer.from(await (await fetch(`${env.base}/api/maps/${map}/occupancy.png`)).arrayBuffer());
+  const dir = fs.mkdtempSync(path.join(env.tmp, 'images-'));
+  const files = ['cam0.png', 'cam1.png', 'cam2.png'].map((n) => {
+    fs.writeFileSync(path.join(dir, n), png);
+    return path.join(dir, n);
+  });
+  await page.getByTestId('loc-image-0').setInputFiles(files);
+  await page.waitForFunction(() => document.getElementById('loc-drop').dataset.images === '3');
+  // Dropping one image on a slot replaces that camera's image.
+  await page.evaluate(async (b64) => {
+    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const dt = new DataTransfer();
+    dt.items.add(new File([bytes], 'left-replaced.png', { type: 'image/png' }));
+    const slot = document.querySelector('[data-testid=loc-slot-1]');
+    slot.dispatchEvent(new DragEvent('dragover', { dataTransfer: dt, bubbles: true, cancelable: true }));
+    slot.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+  }, png.toString('base64'));
+  await page.waitForFunction(() => document.querySelector('[data-testid=loc-slot-1] .slot-file').textContent === 'left-replaced.png');
+  assert.equal(await page.locator('[data-testid=loc-slot-0] .slot-file').textContent(), 'cam0.png');
+  await page.getByTestId('loc-hypotheses').selectOption('200000');
+
+  // The server has no image recognizer yet: 501, shown with its message.
+  await page.getByTestId('loc-recognizer').selectOption('server');
+  const first = await run(page);
+  assert.match(first.req.headers()['content-type'], /^multipart\/form-data/);
+  assert.equal(first.res.status(), 501);
+  const err = page.getByTestId('loc-error');
+  await err.waitFor({ state: 'visible' });
+  assert.equal(await err.getAttribute('data-status'), '501');
+  const detail = (await first.res.json()).detail;
+  assert.ok((await err.textContent()).includes(detail), 'the server’s own message is shown');
+  assert.match(await err.textContent(), /replay/);
+  await env.screenshot(page, 'localize-upload-501');
+
+  // Replay with a frame's recorded detections: the same upload succeeds, thumbnails shown.
+  await page.getByTestId('loc-frame').selectOption('frame-02');
+  await page.getByTestId('loc-recognizer').selectOption('replay');
+  // Record the multipart parts the page sends (the browser does not expose file bodies).
+  await page.evaluate(() => {
+    const orig = window.fetch;
+    window.fetch = (url, init) => {
+      if (init?.body instanceof FormData) window.__parts = [...init.body.keys()];
+      return orig(url, init);
+    };
+  });
+  const second = await run(page);
+  assert.equal(second.res.status(), 200, await second.res.text());
+  assert.match(second.req.headers()['content-type'], /^multipart\/form-data/);
+  const parts = await page.evaluate(() => window.__parts);
+  assert.deepEqual(parts.sort(), ['detections', 'image0', 'image1', 'image2', 'options', 'scan']);
+  assert.equal(await err.isVisible(), false);
+  for (let i = 0; i < 3; i++) {
+    const thumb = page.getByTestId(`camera-${i}-thumb`);
+    assert.equal(await thumb.evaluate((n) => n.tagName), 'IMG');
+    assert.match(await thumb.getAttribute('src'), /^blob:/);
+  }
+  await env.screenshot(page, 'localize-upload-replay');
+  await page.close();
+});
