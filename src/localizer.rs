@@ -51,6 +51,13 @@ impl Default for PrepareOptions {
     }
 }
 
+/// A sampled hypothesis set with the (H, seed) it was drawn for.
+struct SampledHypotheses {
+    count: usize,
+    seed: u64,
+    poses: Arc<Vec<crate::geometry::Pose2f>>,
+}
+
 /// Geometry-dependent precomputation for one map.
 pub struct PreparedMap {
     pub rays: RigRays,
@@ -64,7 +71,7 @@ pub struct PreparedMap {
     pub prepare_ms: f64,
     /// The last sampled hypothesis set, (H, seed) → poses: reruns with another mode or label
     /// exclusion (ablations) skip resampling.
-    last_hypotheses: std::sync::Mutex<Option<(usize, u64, Arc<Vec<crate::geometry::Pose2f>>)>>,
+    last_hypotheses: std::sync::Mutex<Option<SampledHypotheses>>,
 }
 
 impl PreparedMap {
@@ -124,14 +131,19 @@ impl PreparedMap {
 
     /// The H hypotheses of `seed` (a pure function of both; the last set is kept).
     pub fn hypotheses(&self, count: usize, seed: u64) -> Arc<Vec<crate::geometry::Pose2f>> {
-        if let Some((n, s, h)) = &*self.last_hypotheses.lock().unwrap()
-            && (*n, *s) == (count, seed)
+        let mut last = self.last_hypotheses.lock().unwrap();
+        if let Some(h) = &*last
+            && (h.count, h.seed) == (count, seed)
         {
-            return h.clone();
+            return h.poses.clone();
         }
-        let h = Arc::new(self.space.sample(count, seed));
-        *self.last_hypotheses.lock().unwrap() = Some((count, seed, h.clone()));
-        h
+        let poses = Arc::new(self.space.sample(count, seed));
+        *last = Some(SampledHypotheses {
+            count,
+            seed,
+            poses: poses.clone(),
+        });
+        poses
     }
 
     /// The fast table when built, else exact casting.
