@@ -7,8 +7,9 @@ cd "$(dirname "$0")/.."
 cargo clippy --all-targets --release -- -D warnings
 cargo test --release
 # Browser tests of the editor (web/): headless Chromium against the release binary and the
-# freshly built web/dist, on a temporary copy of maps/demo-store.
-cargo build --release
+# freshly built web/dist, on a temporary copy of maps/demo-store. `cargo test --release`
+# has built the binary already (the CLI tests run it); a separate `cargo build` would rebuild
+# dependencies with other features.
 VLGLOC_BIN="$(cargo metadata --no-deps --format-version 1 | node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.parse(s).target_directory))')/release/vlgloc"
 export VLGLOC_BIN
 (cd web && npm ci && npm run build && npm test)
