@@ -11,8 +11,13 @@
 //! - [`mcl`]: uniform hypotheses, scoring, estimators, heatmap.
 //! - [`localizer`]: the pipeline tying these together for one query.
 //! - [`sim`]: the bundled demo store generator and sensor simulation.
+//! - [`eval`]: the paper's evaluation: datasets, MCL/CBGL/VO/VS runs, error metrics, tables,
+//!   plots, label ablation.
+//! - [`vlm`]: recognizers producing L_i from camera images: an OpenAI-compatible VLM, Tesseract
+//!   OCR, or replayed detections, with an on-disk answer cache.
 
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod likelihood;
 pub mod localizer;
@@ -24,6 +29,7 @@ pub mod rig;
 pub mod server;
 pub mod sim;
 pub mod visibility;
+pub mod vlm;
 
 pub use error::{Error, Result};
 pub use geometry::Pose2;

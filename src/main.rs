@@ -12,6 +12,7 @@ use vlgloc::mcl::estimate::Estimator;
 use vlgloc::mcl::scoring::Mode;
 use vlgloc::observation::{Detections, Scan};
 use vlgloc::visibility::scene::WallOcclusion;
+use vlgloc::vlm::{self, BackendKind, CameraImage, RecognitionRequest, RecognizerConfig};
 
 #[derive(Parser)]
 #[command(
@@ -30,6 +31,8 @@ enum Command {
     Localize(LocalizeArgs),
     /// Print the likelihood terms at given poses as CSV (why does this pose score as it does?).
     Score(ScoreArgs),
+    /// Ask a recognizer which map labels each camera image shows; prints the detections JSON.
+    Recognize(RecognizeArgs),
     /// Validate and summarise a map directory.
     CheckMap {
         /// The map directory (map.yaml, footprints.geojson, optional rig.json).
@@ -52,6 +55,17 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Generate an evaluation world and a dataset along a trajectory through it.
+    Sim(vlgloc::eval::cli::SimArgs),
+    /// Run MCL, CBGL, VLG-Loc VO and VS on a dataset and write the paper's table and plots.
+    Eval(vlgloc::eval::cli::EvalArgs),
+    /// Turn recorded data into an evaluation dataset.
+    #[command(subcommand)]
+    Import(vlgloc::eval::cli::ImportCommand),
+    /// Remove each label in turn, rerun VO, and rank labels by how their removal changes the error.
+    Ablate(vlgloc::eval::cli::AblateArgs),
+    /// The whole evaluation (six worlds, real logs, ablation) written to docs/results.md.
+    EvalAll(vlgloc::eval::cli::EvalAllArgs),
 }
 
 #[derive(Args)]
@@ -128,6 +142,128 @@ struct LocalizeArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Camera images in rig order (e.g. front left right): recognize them, then localize.
+    /// With --frame, they replace the frame's detections.
+    #[arg(long, num_args = 1.., value_name = "IMAGE", conflicts_with = "detections")]
+    images: Vec<PathBuf>,
+    #[command(flatten)]
+    recognizer: RecognizerArgs,
+}
+
+/// Which recognizer, and its settings (flags override the environment).
+#[derive(Args)]
+struct RecognizerArgs {
+    /// Recognizer backend. Default: openai when OPENAI_API_KEY (or --vlm-key-env's variable)
+    /// or a --vlm-url is set, else ocr.
+    #[arg(long, value_enum, env = "VLGLOC_RECOGNIZER")]
+    backend: Option<BackendKind>,
+    /// Base URL of an OpenAI-compatible endpoint (default OpenAI's; Ollama:
+    /// http://localhost:11434/v1, vLLM: http://localhost:8000/v1).
+    #[arg(long, env = "VLGLOC_VLM_URL")]
+    vlm_url: Option<String>,
+    /// Vision-language model.
+    #[arg(long, env = "VLGLOC_VLM_MODEL", default_value = vlm::DEFAULT_MODEL)]
+    vlm_model: String,
+    /// Environment variable holding the API key (never pass the key itself on the command line).
+    #[arg(long, env = "VLGLOC_VLM_KEY_ENV", default_value = vlm::DEFAULT_KEY_ENV)]
+    vlm_key_env: String,
+    /// Timeout per request attempt, seconds.
+    #[arg(long, default_value_t = 60.0)]
+    vlm_timeout: f64,
+    /// Retries on 429, 5xx, timeouts and connection errors (exponential backoff, Retry-After honoured).
+    #[arg(long, default_value_t = 3)]
+    vlm_retries: u32,
+    /// Requests in flight at once.
+    #[arg(long, default_value_t = 3)]
+    vlm_concurrency: usize,
+    /// `detail` of the image parts.
+    #[arg(long, value_enum)]
+    vlm_detail: Option<vlm::Detail>,
+    /// Downscale images whose longer side exceeds this many pixels (re-encoded as JPEG).
+    #[arg(long, value_name = "PIXELS")]
+    vlm_max_side: Option<u32>,
+    /// JPEG quality of re-encoded images.
+    #[arg(long, default_value_t = 85)]
+    vlm_jpeg_quality: u8,
+    /// Ask for structured output (a JSON schema of the labels): auto falls back when the server rejects it.
+    #[arg(long, value_enum, default_value = "auto")]
+    vlm_structured: vlm::Structured,
+    /// Don't read or write the answer cache.
+    #[arg(long, env = "VLGLOC_NO_CACHE")]
+    no_cache: bool,
+    /// Answer cache directory (default $XDG_CACHE_HOME/vlgloc/vlm or ~/.cache/vlgloc/vlm).
+    #[arg(long, env = "VLGLOC_CACHE_DIR")]
+    cache_dir: Option<PathBuf>,
+    /// Largest accepted image file, MiB.
+    #[arg(long, default_value_t = 20.0)]
+    max_image_mb: f64,
+    /// The tesseract executable of the ocr backend.
+    #[arg(long, env = "VLGLOC_TESSERACT", default_value = "tesseract")]
+    tesseract: PathBuf,
+}
+
+impl RecognizerArgs {
+    fn config(&self, replay: Option<PathBuf>) -> Result<RecognizerConfig> {
+        let mut c = RecognizerConfig::default();
+        let mut openai = vlm::OpenAiConfig {
+            model: self.vlm_model.clone(),
+            timeout: std::time::Duration::try_from_secs_f64(self.vlm_timeout)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .context("--vlm-timeout must be a positive number of seconds")?,
+            retries: self.vlm_retries,
+            max_concurrency: self.vlm_concurrency,
+            detail: self.vlm_detail,
+            max_side: self.vlm_max_side,
+            jpeg_quality: self.vlm_jpeg_quality,
+            structured: self.vlm_structured,
+            ..Default::default()
+        }
+        .with_key_from_env(&self.vlm_key_env);
+        if let Some(u) = &self.vlm_url {
+            openai.base_url = u.clone();
+        }
+        c.backend = match self.backend {
+            Some(b) => b,
+            None if replay.is_some() => BackendKind::Replay,
+            None if self.vlm_url.is_some() || openai.api_key.is_some() => BackendKind::Openai,
+            None => BackendKind::Ocr,
+        };
+        c.openai = openai;
+        c.ocr.tesseract = self.tesseract.clone();
+        c.replay = replay;
+        if !(self.max_image_mb.is_finite() && self.max_image_mb > 0.0) {
+            bail!("--max-image-mb must be positive");
+        }
+        c.max_image_bytes = (self.max_image_mb * (1 << 20) as f64) as usize;
+        c.cache_dir = if self.no_cache {
+            None
+        } else {
+            self.cache_dir.clone().or(c.cache_dir)
+        };
+        Ok(c)
+    }
+}
+
+#[derive(Args)]
+struct RecognizeArgs {
+    /// The map directory (its labels are the candidates; its rig gives the camera order).
+    #[arg(long)]
+    map: PathBuf,
+    /// Camera images in rig order (e.g. front left right). Not needed for --backend replay.
+    #[arg(long, num_args = 1.., value_name = "IMAGE")]
+    images: Vec<PathBuf>,
+    /// Recorded detections to replay (implies --backend replay).
+    #[arg(long, conflicts_with = "frame")]
+    detections: Option<PathBuf>,
+    /// A frame directory whose detections.json to replay (implies --backend replay).
+    #[arg(long)]
+    frame: Option<PathBuf>,
+    /// Labels not to ask about (the "without snack" ablation). Repeatable.
+    #[arg(long = "exclude-label", value_name = "LABEL")]
+    exclude_labels: Vec<String>,
+    #[command(flatten)]
+    recognizer: RecognizerArgs,
 }
 
 #[derive(Args)]
@@ -154,6 +290,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Localize(args) => localize(args),
         Command::Score(args) => score(args),
+        Command::Recognize(args) => recognize(args),
         Command::CheckMap {
             dir,
             json,
@@ -204,6 +341,11 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote the demo store to {}", out.display());
             Ok(())
         }
+        Command::Sim(args) => Ok(vlgloc::eval::cli::run_sim(&args)?),
+        Command::Eval(args) => Ok(vlgloc::eval::cli::run_eval(&args)?),
+        Command::Import(cmd) => Ok(vlgloc::eval::cli::run_import(&cmd)?),
+        Command::Ablate(args) => Ok(vlgloc::eval::cli::run_ablate(&args)?),
+        Command::EvalAll(args) => Ok(vlgloc::eval::cli::run_eval_all(&args)?),
     }
 }
 
@@ -279,9 +421,23 @@ fn localize(args: LocalizeArgs) -> Result<()> {
         }
         None => (args.detections.clone(), args.scan.clone(), None),
     };
-    let detections = read_optional(detections_path.as_deref(), Detections::load)?;
+    let mut detections = read_optional(detections_path.as_deref(), Detections::load)?;
     let scan = read_optional(scan_path.as_deref(), Scan::load)?;
     let ground_truth = read_optional(pose_path.as_deref(), load_pose_json)?;
+    let recognition = if args.images.is_empty() {
+        None
+    } else {
+        let map = MapDir::load(&args.model.map)?;
+        let config = args.recognizer.config(None)?;
+        if config.backend == BackendKind::Replay {
+            bail!(
+                "--backend replay with --images: give the recorded detections with --detections instead"
+            );
+        }
+        let r = run_recognizer(&config, &map, &args.images, &args.model.exclude_labels)?;
+        detections = Some(r.detections());
+        Some(r)
+    };
     let (map, prepared, visibility) = prepare(&args.model, VisibilityBackend::Fast)?;
     let query = Query {
         detections,
@@ -310,18 +466,91 @@ fn localize(args: LocalizeArgs) -> Result<()> {
         h.write_png(path)?;
     }
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&localization_json(
-                &result,
-                &map,
-                ground_truth,
-                prepared.prepare_ms
-            ))?
-        );
+        let mut v = localization_json(&result, &map, ground_truth, prepared.prepare_ms);
+        if let Some(r) = &recognition {
+            v["recognition"] = r.to_json();
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
+        if let Some(r) = &recognition {
+            print_recognition(r);
+        }
         print_localization(&result, &map, ground_truth);
     }
+    Ok(())
+}
+
+/// Recognize the images of `paths` (rig order) against the map's labels.
+fn run_recognizer(
+    config: &RecognizerConfig,
+    map: &MapDir,
+    paths: &[PathBuf],
+    exclude: &[String],
+) -> Result<vlm::Recognition> {
+    let images = paths
+        .iter()
+        .map(|p| CameraImage::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let request = RecognitionRequest::for_map(&map.footprints, &map.rig, images, exclude)?;
+    if config.backend != BackendKind::Replay {
+        request.check_image_count()?;
+    }
+    let recognizer = config.build()?;
+    let r = vlm::recognize_blocking(recognizer.as_ref(), &request)?;
+    for c in &r.cameras {
+        for n in &c.notes {
+            eprintln!("note: {}: {n}", c.camera);
+        }
+        for m in &c.corrections {
+            eprintln!(
+                "note: {}: read {:?} as label {:?} ({:?}, distance {})",
+                c.camera, m.given, m.label, m.how, m.distance
+            );
+        }
+    }
+    Ok(r)
+}
+
+fn print_recognition(r: &vlm::Recognition) {
+    let usage = r
+        .total_usage()
+        .map(|u| format!(", {} tokens", u.total_tokens))
+        .unwrap_or_default();
+    println!(
+        "recognizer {} ({}) · {:.0} ms{usage}",
+        r.backend,
+        r.model.as_deref().unwrap_or("-"),
+        r.latency_ms
+    );
+}
+
+fn recognize(args: RecognizeArgs) -> Result<()> {
+    let map = MapDir::load(&args.map)?;
+    let replay = args.detections.clone().or(args.frame.clone());
+    let config = args.recognizer.config(replay)?;
+    if config.backend != BackendKind::Replay && args.images.is_empty() {
+        bail!(
+            "--images FRONT LEFT RIGHT is required for the {} backend (one image per camera: {})",
+            config.backend.as_str(),
+            map.rig
+                .cameras
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let r = run_recognizer(&config, &map, &args.images, &args.exclude_labels)?;
+    for c in &r.cameras {
+        if !c.unmatched.is_empty() {
+            eprintln!(
+                "warning: {} reported names that are not map labels: {}",
+                c.camera,
+                c.unmatched.join(", ")
+            );
+        }
+    }
+    println!("{}", serde_json::to_string_pretty(&r.to_json())?);
     Ok(())
 }
 

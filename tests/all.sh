@@ -4,6 +4,9 @@
 # build with `cargo run --release`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Recognizer answers are cached on disk (~/.cache/vlgloc/vlm); the suite leaves the user's
+# cache alone (the cache tests use their own temporary directories).
+export VLGLOC_NO_CACHE=1
 cargo clippy --all-targets --release -- -D warnings
 cargo test --release
 # Browser tests of the editor (web/): headless Chromium against the release binary and the

@@ -1,6 +1,7 @@
 //! Maps: the labeled footprint map, the occupancy grid, and the on-disk map directory
 //! `maps/<name>/` (`map.yaml` + image, `footprints.geojson`, optional `rig.json`).
 
+pub mod carmen;
 pub mod check;
 pub mod footprints;
 pub mod geojson;

@@ -373,6 +373,11 @@ pub struct LocalizeRequest {
     pub estimator: Option<Estimator>,
     pub visibility: Option<VisibilityBackend>,
     pub heatmap_cell_m: Option<f64>,
+    /// Recognizer for uploaded camera images: `ocr`, `openai` or `replay` (the uploaded
+    /// `detections`). Default: the server's configured one (`VLGLOC_RECOGNIZER`, else openai
+    /// when `OPENAI_API_KEY` or `VLGLOC_VLM_URL` is set, else ocr) when images arrive
+    /// without detections.
+    pub recognizer: Option<crate::vlm::BackendKind>,
 }
 
 async fn localize(
@@ -385,7 +390,7 @@ async fn localize(
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.starts_with("multipart/form-data"));
-    let req: LocalizeRequest = if is_multipart {
+    let (mut req, images): (LocalizeRequest, Vec<crate::vlm::CameraImage>) = if is_multipart {
         let multipart = Multipart::from_request(request, &state)
             .await
             .map_err(|e| ApiError::bad_request(e.to_string()))?;
@@ -396,8 +401,9 @@ async fn localize(
             .map_err(|e| {
                 ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", e.to_string())
             })?;
-        serde_json::from_slice(&bytes)
-            .map_err(|e| ApiError::bad_request(format!("localize request: {e}")))?
+        let req = serde_json::from_slice(&bytes)
+            .map_err(|e| ApiError::bad_request(format!("localize request: {e}")))?;
+        (req, vec![])
     };
     let hypotheses = req.hypotheses.unwrap_or(localizer::DEFAULT_HYPOTHESES);
     if hypotheses == 0 || hypotheses > state.config.max_hypotheses {
@@ -418,6 +424,9 @@ async fn localize(
         e.retry_after_s = Some(2);
         return Err(e);
     };
+    // Recognition holds a queue ticket but not the worker: it waits on the network or on
+    // Tesseract, not on the localization cores.
+    let recognition = recognize_uploads(&map, &mut req, images).await?;
     let worker = state
         .worker
         .clone()
@@ -427,7 +436,7 @@ async fn localize(
     let state2 = state.clone();
     tokio::task::spawn_blocking(move || {
         let _held = (ticket, worker);
-        run_localization(&state2, &name, map, req)
+        run_localization(&state2, &name, map, req, recognition)
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))?
@@ -435,9 +444,73 @@ async fn localize(
 
 use axum::extract::FromRequest;
 
-async fn read_multipart(state: &AppState, mut mp: Multipart) -> ApiResult<LocalizeRequest> {
+/// Run the recognizer on uploaded images when they came without detections, or when a
+/// recognizer was asked for; the request's detections become its answer.
+async fn recognize_uploads(
+    map: &MapDir,
+    req: &mut LocalizeRequest,
+    images: Vec<crate::vlm::CameraImage>,
+) -> ApiResult<Option<crate::vlm::Recognition>> {
+    use crate::vlm::{BackendKind, RecognitionRequest, RecognizerConfig, replay::ReplayRecognizer};
+    if images.is_empty() && req.recognizer.is_none() {
+        return Ok(None);
+    }
+    if req.detections.is_some() && req.recognizer.is_none() {
+        // Recorded detections sent with the images: use them (as before).
+        return Ok(None);
+    }
+    let mut config = RecognizerConfig::from_env().map_err(vlm_error)?;
+    if let Some(b) = req.recognizer {
+        config.backend = b;
+    }
+    let request =
+        RecognitionRequest::for_map(&map.footprints, &map.rig, images, &req.exclude_labels)
+            .map_err(vlm_error)?;
+    let recognition = if config.backend == BackendKind::Replay {
+        let detections = req.detections.clone().ok_or_else(|| {
+            ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid_input",
+                "the replay recognizer replays the uploaded detections: send a `detections` part",
+            )
+        })?;
+        let r = ReplayRecognizer {
+            source: "detections".into(),
+            detections,
+            unmatched: vec![],
+        };
+        crate::vlm::Recognizer::recognize(&r, &request).await
+    } else {
+        if request.images.is_empty() {
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid_input",
+                format!(
+                    "the {} recognizer needs the camera images: send image0..image{} (rig order)",
+                    config.backend.as_str(),
+                    map.rig.cameras.len().saturating_sub(1)
+                ),
+            ));
+        }
+        let recognizer = config.build().map_err(vlm_error)?;
+        recognizer.recognize(&request).await
+    }
+    .map_err(vlm_error)?;
+    req.detections = Some(recognition.detections());
+    Ok(Some(recognition))
+}
+
+fn vlm_error(e: crate::vlm::VlmError) -> ApiError {
+    let status = StatusCode::from_u16(e.http_status()).unwrap_or(StatusCode::BAD_GATEWAY);
+    ApiError::new(status, e.kind(), e.to_string())
+}
+
+async fn read_multipart(
+    state: &AppState,
+    mut mp: Multipart,
+) -> ApiResult<(LocalizeRequest, Vec<crate::vlm::CameraImage>)> {
     let mut req = LocalizeRequest::default();
-    let mut images = 0;
+    let mut images: Vec<(Option<usize>, usize, crate::vlm::CameraImage)> = vec![];
     while let Some(field) = mp
         .next_field()
         .await
@@ -468,7 +541,14 @@ async fn read_multipart(state: &AppState, mut mp: Multipart) -> ApiResult<Locali
             "scan" => req.scan = Some(Scan::from_json_str(text()?, "scan")?),
             n if n.starts_with("image") => {
                 check_image(state, n, &bytes)?;
-                images += 1;
+                // image0, image1, … in rig order (plain `image` parts keep upload order).
+                let index = n["image".len()..].parse::<usize>().ok();
+                let order = images.len();
+                images.push((
+                    index,
+                    order,
+                    crate::vlm::CameraImage::new(n, bytes.to_vec()),
+                ));
             }
             other => {
                 return Err(ApiError::bad_request(format!(
@@ -477,14 +557,8 @@ async fn read_multipart(state: &AppState, mut mp: Multipart) -> ApiResult<Locali
             }
         }
     }
-    if images > 0 && req.detections.is_none() {
-        return Err(ApiError::new(
-            StatusCode::NOT_IMPLEMENTED,
-            "no_recognizer",
-            "camera images were uploaded but this build has no image recognizer yet; send recorded detections (a `detections` part) with them",
-        ));
-    }
-    Ok(req)
+    images.sort_by_key(|(index, order, _)| (index.unwrap_or(usize::MAX), *order));
+    Ok((req, images.into_iter().map(|(_, _, img)| img).collect()))
 }
 
 fn check_image(state: &AppState, field: &str, bytes: &[u8]) -> ApiResult<()> {
@@ -492,14 +566,17 @@ fn check_image(state: &AppState, field: &str, bytes: &[u8]) -> ApiResult<()> {
         ApiError::new(
             StatusCode::UNSUPPORTED_MEDIA_TYPE,
             "not_an_image",
-            format!("{field}: not a JPEG or PNG image"),
+            format!("{field}: not a JPEG, PNG or WebP image"),
         )
     })?;
-    if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
+    if !matches!(
+        format,
+        image::ImageFormat::Png | image::ImageFormat::Jpeg | image::ImageFormat::WebP
+    ) {
         return Err(ApiError::new(
             StatusCode::UNSUPPORTED_MEDIA_TYPE,
             "not_an_image",
-            format!("{field}: {format:?} is not supported; send JPEG or PNG"),
+            format!("{field}: {format:?} is not supported; send JPEG, PNG or WebP"),
         ));
     }
     if let Ok((w, h)) =
@@ -541,6 +618,7 @@ fn run_localization(
     name: &str,
     map: MapDir,
     req: LocalizeRequest,
+    recognition: Option<crate::vlm::Recognition>,
 ) -> ApiResult<Response> {
     let (prepared, reused) = prepared_for(state, name, &map)?;
     let query = Query {
@@ -575,14 +653,24 @@ fn run_localization(
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            json!({
+            let mut cam = json!({
                 "name": c.name,
                 "recognized": result.recognized.get(i),
                 "unmatched": result.unmatched.get(i),
                 "excluded": result.excluded.get(i),
                 "predicted_at_estimate": result.simulated_at_estimate.get(i),
                 "predicted_at_ground_truth": why.predicted_at_ground_truth.as_ref().and_then(|p| p.get(i)),
-            })
+            });
+            // What the recognizer answered for this camera (never any credential).
+            if let Some(r) = recognition.as_ref().and_then(|r| r.cameras.get(i)) {
+                cam["raw"] = json!(r.raw);
+                cam["latency_ms"] = json!(r.latency_ms);
+                cam["usage"] = json!(r.usage);
+                cam["corrections"] = json!(r.corrections);
+                cam["cached"] = json!(r.cached);
+                cam["notes"] = json!(r.notes);
+            }
+            cam
         })
         .collect();
     let p = result.pose();
@@ -612,6 +700,12 @@ fn run_localization(
         "timings": result.timings,
         "prepare_ms": prepared.prepare_ms,
         "preprocessing_reused": reused,
+        "recognition": recognition.as_ref().map(|r| json!({
+            "backend": r.backend,
+            "model": r.model,
+            "latency_ms": r.latency_ms,
+            "usage": r.total_usage(),
+        })),
     });
     Ok(axum::Json(body).into_response())
 }

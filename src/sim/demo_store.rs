@@ -410,10 +410,14 @@ fn pretty_json<T: serde::Serialize>(value: &T) -> String {
     text
 }
 
+/// JPEG quality of the frames' rendered camera images.
+pub const FRAME_JPEG_QUALITY: u8 = 80;
+
 /// Write the store as a map directory: `map.yaml` + `map.pgm`, `footprints.geojson`,
 /// `rig.json`, and `frames/<id>/{detections,scan,pose}.json` (pretty JSON; the pose as
-/// `{"x", "y", "theta"}`). Every file is written atomically; existing files are replaced,
-/// other files in `dir` are left alone.
+/// `{"x", "y", "theta"}`) with each camera's rendered image `frames/<id>/<camera>.jpg`
+/// (640×480, [`crate::sim::render`]). Every file is written atomically; existing files are
+/// replaced, other files in `dir` are left alone.
 pub fn write(store: &DemoStore, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     ros::save_ros_map(&store.occupancy, dir, MAP_STEM)?;
@@ -421,6 +425,8 @@ pub fn write(store: &DemoStore, dir: &Path) -> Result<()> {
     let mut rig = store.rig.to_json_pretty();
     rig.push('\n');
     write_atomic(&dir.join(RIG_FILE), rig.as_bytes())?;
+    let world = crate::sim::render::World::new(&store.footprints, Some(&store.occupancy))?;
+    let render_cfg = crate::sim::render::RenderConfig::default();
     for frame in &store.frames {
         let fdir = dir.join("frames").join(&frame.id);
         std::fs::create_dir_all(&fdir).map_err(|e| Error::io(&fdir, e))?;
@@ -432,6 +438,11 @@ pub fn write(store: &DemoStore, dir: &Path) -> Result<()> {
         scan.push('\n');
         write_atomic(&fdir.join("scan.json"), scan.as_bytes())?;
         write_atomic(&fdir.join("pose.json"), pretty_json(&frame.pose).as_bytes())?;
+        let images = world.render_rig(frame.pose, &store.rig, &render_cfg)?;
+        for (img, cam) in images.iter().zip(&store.rig.cameras) {
+            let jpeg = crate::sim::render::encode_jpeg(img, FRAME_JPEG_QUALITY)?;
+            write_atomic(&fdir.join(format!("{}.jpg", cam.name)), &jpeg)?;
+        }
     }
     Ok(())
 }

@@ -7,10 +7,22 @@
 //!   (the simulated labels L̄_i(x)), used by the demo frames and by tests.
 //!
 //! - [`supermarket`]: a large synthetic store for the scaling benchmarks.
+//! - [`render`]: camera images of a world (walls, extruded footprints with label signs), for
+//!   the demo frames and for testing the recognizers.
 //!
-//! The richer simulator (imprecise footprint annotations, recognizer confusion models,
-//! trajectories) is future work tracked in a separate issue.
+//! The evaluation simulator (`vlgloc sim`):
+//! - [`worlds`]: the paper's environments as true worlds, imprecise footprint annotations,
+//!   the occupancy grid rasterised from the true geometry;
+//! - [`perception`]: LiDAR and camera visibility on the true geometry, the recognizer's
+//!   confusions and false positives;
+//! - [`trajectory`]: a drive through the free space with odometry;
+//! - [`simulate`]: all of it written as a dataset (`crate::eval::dataset`).
 
 pub mod demo_store;
+pub mod perception;
+pub mod render;
 pub mod sensors;
+pub mod simulate;
 pub mod supermarket;
+pub mod trajectory;
+pub mod worlds;

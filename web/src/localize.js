@@ -226,12 +226,16 @@ export class LocalizePanel {
       }
     }
     const scan = $('loc-use-scan').checked && this.frame?.scan ? this.frame.scan : null;
-    const images = this.images.filter(Boolean).length;
-    if (recognizer === 'server' && !images)
-      throw new Error('The server recognizer needs the camera images: drop three images (one per camera) first.');
+    const recognizes = recognizer === 'ocr' || recognizer === 'openai';
+    if (recognizes) opts.recognizer = recognizer;
+    // Dropped images win; otherwise a recognizer reads the demo frame's own images.
+    const sources = this.cameras.map((cam, i) => this.images[i]?.file ?? (recognizes ? this.#frameImage(i, cam.name) : null));
+    const images = sources.filter(Boolean).length;
+    if (recognizes && images < this.cameras.length)
+      throw new Error(`The ${recognizer} recognizer needs one image per camera: drop ${this.cameras.length} images, or pick a demo frame that has images.`);
     if (recognizer === 'replay' && !detections && !scan)
       throw new Error('Replay needs recorded detections: pick a demo frame or paste detections JSON.');
-    return { opts, detections, scan, images, recognizer };
+    return { opts, detections, scan, images, sources, recognizer };
   }
 
   async run() {
@@ -254,7 +258,13 @@ export class LocalizePanel {
       let result;
       if (req.images) {
         const fd = new FormData();
-        this.images.forEach((im, i) => im && fd.append(`image${i}`, im.file, im.file.name));
+        for (const [i, src] of req.sources.entries()) {
+          if (!src) continue;
+          if (typeof src === 'string') {
+            const blob = await (await fetch(src)).blob();
+            fd.append(`image${i}`, blob, src.split('/').pop());
+          } else fd.append(`image${i}`, src, src.name);
+        }
         if (req.detections) fd.append('detections', JSON.stringify(req.detections));
         if (req.scan) fd.append('scan', JSON.stringify(req.scan));
         fd.append('options', JSON.stringify(req.opts));
@@ -277,9 +287,7 @@ export class LocalizePanel {
       this.#render();
     } catch (e) {
       let text = e instanceof ApiError ? e.describe() : e.message;
-      if (e instanceof ApiError && e.status === 501)
-        text = `The server cannot recognize images yet (${e.describe()}). Choose the recognizer “replay / recorded detections” to localize with a frame's recorded detections.`;
-      else if (e instanceof ApiError && e.status === 503) text = `The server is busy (${e.describe()}). Try again in a moment.`;
+      if (e instanceof ApiError && e.status === 503) text = `The server is busy (${e.describe()}). Try again in a moment.`;
       this.#error(text, e instanceof ApiError ? e.status : 0);
     } finally {
       clearInterval(tick);

@@ -64,7 +64,9 @@ test('localize a demo frame: heatmap, estimate, rays and the per-camera panel', 
   for (let i = 0; i < 3; i++) {
     assert.deepEqual((await chipTexts(page, `camera-${i}-recognized`)).sort(), [...detections[i]].sort(), `camera ${i} recognized`);
     assert.deepEqual(await chipTexts(page, `camera-${i}-predicted`), result.cameras[i].predicted_at_estimate, `camera ${i} predicted`);
-    assert.equal(await page.getByTestId(`camera-${i}-thumb`).textContent(), 'no image', 'the demo frames have no images: placeholder');
+    const thumb = page.getByTestId(`camera-${i}-thumb`);
+    assert.equal(await thumb.evaluate((n) => n.tagName), 'IMG', 'the demo frames carry rendered camera images');
+    assert.match(await thumb.getAttribute('src'), /\/frames\/frame-01\/files\/.+\.jpg$/);
   }
   // frame-01's front camera reports `snack` while it faces the `gum` side: flagged.
   assert.equal(await page.getByTestId('camera-0').getAttribute('data-wrong'), 'true');
@@ -168,7 +170,7 @@ test('pasted detections with a name the map lacks: shown as unmatched, scan-less
   await page.close();
 });
 
-test('upload three camera images: server recognizer answers 501 clearly, replay works', T, async () => {
+test('upload three camera images: the OCR recognizer runs on the server, replay works', T, async () => {
   const map = env.freshMap('upload');
   const page = await env.openEditor(map);
   // Three small real PNGs: the map's occupancy image serves as a stand-in camera image.
@@ -193,18 +195,16 @@ test('upload three camera images: server recognizer answers 501 clearly, replay 
   assert.equal(await page.locator('[data-testid=loc-slot-0] .slot-file').textContent(), 'cam0.png');
   await page.getByTestId('loc-hypotheses').selectOption('200000');
 
-  // The server has no image recognizer yet: 501, shown with its message.
-  await page.getByTestId('loc-recognizer').selectOption('server');
+  // The server's offline recognizer (OCR) reads the uploaded images: the request names it.
+  await page.getByTestId('loc-recognizer').selectOption('ocr');
   const first = await run(page);
   assert.match(first.req.headers()['content-type'], /^multipart\/form-data/);
-  assert.equal(first.res.status(), 501);
+  assert.equal(first.res.status(), 200, await first.res.text());
+  const answer = await first.res.json();
+  assert.equal(answer.cameras.length, 3);
   const err = page.getByTestId('loc-error');
-  await err.waitFor({ state: 'visible' });
-  assert.equal(await err.getAttribute('data-status'), '501');
-  const detail = (await first.res.json()).detail;
-  assert.ok((await err.textContent()).includes(detail), 'the server’s own message is shown');
-  assert.match(await err.textContent(), /replay/);
-  await env.screenshot(page, 'localize-upload-501');
+  assert.equal(await err.isVisible(), false);
+  await env.screenshot(page, 'localize-upload-ocr');
 
   // Replay with a frame's recorded detections: the same upload succeeds, thumbnails shown.
   await page.getByTestId('loc-frame').selectOption('frame-02');

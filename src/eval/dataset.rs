@@ -1,0 +1,240 @@
+//! The evaluation dataset on disk, written by `vlgloc sim` and `vlgloc import carmen` and
+//! read by `vlgloc eval`:
+//!
+//! ```text
+//! DIR/dataset.json    what the data is: source, map, rig, sensor and perception settings, seed
+//! DIR/frames.jsonl    one frame per line: id, time, ground truth, odometry, scan, detections
+//! DIR/map/            a normal map directory (map.yaml + map.pgm, footprints.geojson, rig.json)
+//! DIR/truth/          simulated worlds only: the true world, kept apart from the map
+//! ```
+//!
+//! A frame line: `{"id": "000012", "t": 18.2, "ground_truth": {"x", "y", "theta"},
+//! "odometry": {…} | null, "scan": {LaserScan fields} | null, "detections": {"cameras": […]}
+//! | null, "visible": [[true labels per camera before recognizer errors]] (simulation only),
+//! "images": ["images/000012-front.png", …] | null}`. Paths are relative to DIR.
+
+use crate::geometry::Pose2;
+use crate::observation::{Detections, Scan};
+use crate::rig::Rig;
+use crate::sim::perception::{PerceptionModel, RecognitionModel};
+use crate::sim::sensors::LidarConfig;
+use crate::sim::trajectory::TrajectoryParams;
+use crate::sim::worlds::{AnnotationNoise, Env};
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+
+pub const DATASET_FILE: &str = "dataset.json";
+pub const FRAMES_FILE: &str = "frames.jsonl";
+pub const MAP_DIR: &str = "map";
+pub const TRUTH_DIR: &str = "truth";
+pub const FORMAT: &str = "vlgloc-dataset/1";
+
+/// The LiDAR settings as stored (the fields of [`LidarConfig`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LidarSettings {
+    pub beams: usize,
+    pub fov_deg: f64,
+    pub range_min_m: f64,
+    pub range_max_m: f64,
+    pub noise_sigma_m: f64,
+    pub dropout_prob: f64,
+}
+
+impl From<&LidarConfig> for LidarSettings {
+    fn from(c: &LidarConfig) -> Self {
+        LidarSettings {
+            beams: c.beams,
+            fov_deg: c.fov_rad.to_degrees(),
+            range_min_m: c.range_min_m,
+            range_max_m: c.range_max_m,
+            noise_sigma_m: c.noise_sigma_m,
+            dropout_prob: c.dropout_prob,
+        }
+    }
+}
+
+impl From<&LidarSettings> for LidarConfig {
+    fn from(s: &LidarSettings) -> Self {
+        LidarConfig {
+            beams: s.beams,
+            fov_rad: s.fov_deg.to_radians(),
+            range_min_m: s.range_min_m,
+            range_max_m: s.range_max_m,
+            noise_sigma_m: s.noise_sigma_m,
+            dropout_prob: s.dropout_prob,
+        }
+    }
+}
+
+impl LidarSettings {
+    pub fn validate(&self) -> Result<()> {
+        let ok = (1..=100_000).contains(&self.beams)
+            && self.fov_deg > 0.0
+            && self.fov_deg <= 360.0
+            && self.range_min_m >= 0.0
+            && self.range_max_m > self.range_min_m
+            && self.range_max_m.is_finite()
+            && self.noise_sigma_m >= 0.0
+            && (0.0..=1.0).contains(&self.dropout_prob);
+        ok.then_some(())
+            .ok_or_else(|| Error::invalid(format!("lidar settings out of range: {self:?}")))
+    }
+}
+
+/// Where the data came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Source {
+    /// `vlgloc sim`.
+    Sim { env: Env, layout_seed: u64 },
+    /// `vlgloc import carmen`: a corrected CARMEN log.
+    Carmen { log: String, fov_deg: f64 },
+}
+
+/// `dataset.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatasetInfo {
+    pub format: String,
+    pub name: String,
+    pub source: Source,
+    pub seed: Option<u64>,
+    /// The map directory, relative to the dataset.
+    pub map: String,
+    /// The camera rig (also in the map's `rig.json`); `None` without cameras.
+    pub rig: Option<Rig>,
+    pub lidar: LidarSettings,
+    #[serde(default)]
+    pub recognition: Option<RecognitionModel>,
+    #[serde(default)]
+    pub perception: Option<PerceptionModel>,
+    #[serde(default)]
+    pub annotation: Option<AnnotationNoise>,
+    #[serde(default)]
+    pub trajectory: Option<TrajectoryParams>,
+    /// The true world (`truth/world.json`), for simulated data.
+    #[serde(default)]
+    pub truth: Option<String>,
+    pub frames: usize,
+    /// Whether frames carry camera detections (the vision methods need them).
+    pub has_detections: bool,
+    /// Free area of the map's occupancy grid, m².
+    pub free_area_m2: f64,
+    #[serde(default)]
+    pub notes: Vec<String>,
+}
+
+/// One line of `frames.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameRecord {
+    pub id: String,
+    /// Time since the start, seconds.
+    pub t: f64,
+    pub ground_truth: Pose2,
+    #[serde(default)]
+    pub odometry: Option<Pose2>,
+    #[serde(default)]
+    pub scan: Option<Scan>,
+    #[serde(default)]
+    pub detections: Option<Detections>,
+    /// The labels truly recognizable per camera, before the recognizer's errors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visible: Option<Vec<Vec<String>>>,
+    /// Camera images, relative to the dataset directory, in rig order.
+    #[serde(default)]
+    pub images: Option<Vec<String>>,
+}
+
+/// A dataset in memory.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    pub dir: PathBuf,
+    pub info: DatasetInfo,
+    pub frames: Vec<FrameRecord>,
+}
+
+impl Dataset {
+    pub fn load(dir: &Path) -> Result<Dataset> {
+        let info_path = dir.join(DATASET_FILE);
+        if !info_path.exists() {
+            return Err(Error::invalid(format!(
+                "{}: not a dataset directory (no {DATASET_FILE}; make one with `vlgloc sim` or `vlgloc import carmen`)",
+                dir.display()
+            )));
+        }
+        let text = std::fs::read_to_string(&info_path).map_err(|e| Error::io(&info_path, e))?;
+        let info: DatasetInfo = serde_json::from_str(&text)
+            .map_err(|e| Error::format(info_path.display().to_string(), e.to_string()))?;
+        if info.format != FORMAT {
+            return Err(Error::format(
+                info_path.display().to_string(),
+                format!("field `format` is {:?}, expected {FORMAT:?}", info.format),
+            ));
+        }
+        info.lidar.validate().map_err(|e| {
+            Error::format(
+                info_path.display().to_string(),
+                format!("field `lidar`: {e}"),
+            )
+        })?;
+        let frames = load_frames(&dir.join(FRAMES_FILE))?;
+        Ok(Dataset {
+            dir: dir.to_path_buf(),
+            info,
+            frames,
+        })
+    }
+
+    pub fn map_dir(&self) -> PathBuf {
+        self.dir.join(&self.info.map)
+    }
+
+    pub fn name(&self) -> &str {
+        &self.info.name
+    }
+}
+
+/// Read `frames.jsonl`; errors name the line.
+pub fn load_frames(path: &Path) -> Result<Vec<FrameRecord>> {
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut out = vec![];
+    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+        let line = line.map_err(|e| Error::io(path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let at = || format!("{}: line {}", path.display(), i + 1);
+        let rec: FrameRecord =
+            serde_json::from_str(&line).map_err(|e| Error::format(at(), e.to_string()))?;
+        if !rec.ground_truth.is_finite() {
+            return Err(Error::format(at(), "field `ground_truth` must be finite"));
+        }
+        if let Some(s) = &rec.scan {
+            s.validate(&format!("{}: field `scan`", at()))?;
+        }
+        out.push(rec);
+    }
+    Ok(out)
+}
+
+/// Write `dataset.json` and `frames.jsonl` into `dir` (atomically each).
+pub fn write(dir: &Path, info: &DatasetInfo, frames: &[FrameRecord]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut buf = Vec::new();
+    for f in frames {
+        serde_json::to_writer(&mut buf, f).expect("frames serialise");
+        buf.write_all(b"\n").expect("write to memory");
+    }
+    crate::map::write_atomic(&dir.join(FRAMES_FILE), &buf)?;
+    let mut text = serde_json::to_string_pretty(info).expect("dataset info serialises");
+    text.push('\n');
+    crate::map::write_atomic(&dir.join(DATASET_FILE), text.as_bytes())
+}
+
+/// Free area of a grid, m².
+pub fn free_area_m2(grid: &crate::map::OccupancyGrid) -> f64 {
+    grid.count(crate::map::OccupancyGrid::is_free_value) as f64 * grid.resolution_m.powi(2)
+}

@@ -1,0 +1,551 @@
+//! What the robot's sensors report in a simulated world, from the *true* geometry.
+//!
+//! - [`TrueSensors::scan`]: a 2-D LiDAR cast exactly on the true walls and objects
+//!   (Gaussian range noise, dropouts, range limits; [`crate::sim::sensors::LidarConfig`]).
+//! - [`TrueSensors::visible`]: which labeled objects each camera can see. This is a
+//!   higher-fidelity model than the localizer's (10 rays per camera against the annotated
+//!   footprints, no walls): `rays_per_degree` dense rays, occlusion by every solid (walls and
+//!   unlabeled clutter included), a minimum apparent angular size, and a detection
+//!   probability falling linearly with range from `p_near` (up to `near_m`) to `p_far`
+//!   (at the camera's max range).
+//! - [`PerceptionModel::apply`]: the recognizer's errors on top of that — confusions between
+//!   related labels (`gum` reported as `snack`), and false positives: names reported where
+//!   nothing of the kind is (a map label, or an unmapped name such as `wooden panel`).
+
+use crate::geometry::Pose2;
+use crate::observation::{Detections, Scan};
+use crate::rig::Rig;
+use crate::sim::sensors::LidarConfig;
+use crate::sim::worlds::{Env, TrueWorld, normal};
+use crate::visibility::exact::ExactVisibility;
+use crate::visibility::scene::Scene;
+use crate::{Error, Result};
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The camera visibility model of the simulator.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecognitionModel {
+    pub rays_per_degree: f64,
+    /// Objects narrower than this in the image are never recognized, degrees.
+    pub min_apparent_deg: f64,
+    pub p_near: f64,
+    pub near_m: f64,
+    /// Detection probability at the camera's max range.
+    pub p_far: f64,
+}
+
+impl Default for RecognitionModel {
+    fn default() -> Self {
+        RecognitionModel {
+            rays_per_degree: 2.0,
+            min_apparent_deg: 3.0,
+            p_near: 0.95,
+            near_m: 3.0,
+            p_far: 0.4,
+        }
+    }
+}
+
+impl RecognitionModel {
+    pub fn validate(&self) -> Result<()> {
+        let ok = self.rays_per_degree > 0.0
+            && self.rays_per_degree <= 20.0
+            && self.min_apparent_deg >= 0.0
+            && (0.0..=1.0).contains(&self.p_near)
+            && (0.0..=1.0).contains(&self.p_far)
+            && self.near_m >= 0.0;
+        ok.then_some(())
+            .ok_or_else(|| Error::invalid(format!("recognition model out of range: {self:?}")))
+    }
+
+    /// Detection probability of an object whose nearest visible point is `range_m` away.
+    pub fn p_detect(&self, range_m: f64, max_range_m: f64) -> f64 {
+        if range_m <= self.near_m {
+            return self.p_near;
+        }
+        let span = (max_range_m - self.near_m).max(1e-9);
+        let t = ((range_m - self.near_m) / span).clamp(0.0, 1.0);
+        self.p_near + t * (self.p_far - self.p_near)
+    }
+}
+
+/// A confusion: a recognizer that sees `seen` reports `reported` with probability `p`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Confusion {
+    pub seen: String,
+    pub reported: String,
+    pub p: f64,
+}
+
+/// The recognizer's errors beyond missed detections.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerceptionModel {
+    pub confusions: Vec<Confusion>,
+    /// Probability, per camera and frame, of one false positive.
+    pub p_false_positive: f64,
+    /// Share of false positives that name a map label (the rest name `unmapped_names`).
+    pub false_positive_mapped_share: f64,
+    /// Names a recognizer invents that the map does not have.
+    pub unmapped_names: Vec<String>,
+}
+
+impl Default for PerceptionModel {
+    fn default() -> Self {
+        PerceptionModel {
+            confusions: vec![],
+            p_false_positive: 0.08,
+            false_positive_mapped_share: 0.5,
+            unmapped_names: vec!["wooden panel".into()],
+        }
+    }
+}
+
+impl PerceptionModel {
+    /// A recognizer that reports exactly what is visible.
+    pub fn perfect() -> Self {
+        PerceptionModel {
+            confusions: vec![],
+            p_false_positive: 0.0,
+            false_positive_mapped_share: 0.0,
+            unmapped_names: vec![],
+        }
+    }
+
+    /// The failure modes the paper shows, per environment.
+    pub fn for_env(env: Env) -> Self {
+        let c = |seen: &str, reported: &str, p: f64| Confusion {
+            seen: seen.into(),
+            reported: reported.into(),
+            p,
+        };
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        match env {
+            Env::UgUa => PerceptionModel {
+                unmapped_names: names(&["wooden panel", "pillar"]),
+                ..Default::default()
+            },
+            Env::UgDa => PerceptionModel {
+                // Letters of similar shape.
+                confusions: [("E", "F"), ("F", "E"), ("O", "Q"), ("Q", "O"), ("C", "G")]
+                    .iter()
+                    .chain(&[("P", "R"), ("R", "P"), ("M", "N"), ("N", "M"), ("U", "V")])
+                    .chain(&[("V", "U"), ("I", "J")])
+                    .map(|(a, b)| c(a, b, 0.1))
+                    .collect(),
+                unmapped_names: names(&["wooden panel", "book"]),
+                ..Default::default()
+            },
+            Env::DgUa => PerceptionModel {
+                confusions: vec![
+                    c("desk", "table", 0.3),
+                    c("cabinet", "shelf", 0.3),
+                    c("sofa", "chair", 0.1),
+                ],
+                unmapped_names: names(&["wooden panel", "monitor", "picture frame"]),
+                ..Default::default()
+            },
+            Env::DgDa => PerceptionModel {
+                confusions: vec![
+                    c("armchair", "sofa", 0.3),
+                    c("bookcase", "shelf", 0.4),
+                    c("wardrobe", "cupboard", 0.2),
+                    c("dining table", "coffee table", 0.15),
+                    c("coffee table", "dining table", 0.15),
+                    c("office chair", "dining chair", 0.2),
+                    c("dishwasher", "washing machine", 0.2),
+                ],
+                unmapped_names: names(&["wooden panel", "curtain", "picture frame"]),
+                ..Default::default()
+            },
+            Env::Retail => PerceptionModel {
+                // Packaged confectionery is "snack" to a VLM; bread sometimes too.
+                confusions: vec![
+                    c("gum", "snack", 0.6),
+                    c("chocolate", "snack", 0.5),
+                    c("bread", "snack", 0.2),
+                    c("rice ball", "bread", 0.1),
+                ],
+                p_false_positive: 0.12,
+                unmapped_names: names(&["wooden panel", "magazine", "ice cream"]),
+                ..Default::default()
+            },
+            Env::RetailSubst => PerceptionModel {
+                // Tiles are unambiguous; an occasional misread tile.
+                p_false_positive: 0.03,
+                false_positive_mapped_share: 0.8,
+                unmapped_names: names(&["Z0"]),
+                ..Default::default()
+            },
+            Env::Tiny => PerceptionModel::perfect(),
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        for (i, c) in self.confusions.iter().enumerate() {
+            if !(0.0..=1.0).contains(&c.p)
+                || c.seen.trim().is_empty()
+                || c.reported.trim().is_empty()
+            {
+                return Err(Error::invalid(format!(
+                    "perception model: confusions[{i}] needs non-empty labels and p in [0, 1]: {c:?}"
+                )));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.p_false_positive)
+            || !(0.0..=1.0).contains(&self.false_positive_mapped_share)
+        {
+            return Err(Error::invalid(
+                "perception model: p_false_positive and false_positive_mapped_share must be in [0, 1]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Turn the visible labels of each camera into what the recognizer reports.
+    /// `map_labels` are the labels a false positive may name. Every camera draws the same
+    /// number of random values per visible label, so outcomes are stable under the seed.
+    pub fn apply(
+        &self,
+        visible: &[Vec<String>],
+        map_labels: &[String],
+        rng: &mut impl Rng,
+    ) -> Detections {
+        let cameras = visible
+            .iter()
+            .map(|labels| {
+                let mut out: Vec<String> = labels
+                    .iter()
+                    .map(|l| {
+                        let u: f64 = rng.random();
+                        let mut acc = 0.0;
+                        for c in self.confusions.iter().filter(|c| &c.seen == l) {
+                            acc += c.p;
+                            if u < acc {
+                                return c.reported.clone();
+                            }
+                        }
+                        l.clone()
+                    })
+                    .collect();
+                let (u_fp, u_kind, u_pick): (f64, f64, f64) =
+                    (rng.random(), rng.random(), rng.random());
+                if u_fp < self.p_false_positive {
+                    let mapped = u_kind < self.false_positive_mapped_share;
+                    // Mapped false positives name a label this camera does not see.
+                    let pool: Vec<&String> = if mapped {
+                        map_labels.iter().filter(|m| !labels.contains(m)).collect()
+                    } else {
+                        self.unmapped_names.iter().collect()
+                    };
+                    if !pool.is_empty() {
+                        let k = ((u_pick * pool.len() as f64) as usize).min(pool.len() - 1);
+                        out.push(pool[k].clone());
+                    }
+                }
+                out.sort();
+                out.dedup();
+                out
+            })
+            .collect();
+        Detections { cameras }
+    }
+}
+
+/// Exact sensors on a true world.
+pub struct TrueSensors {
+    vis: ExactVisibility,
+    /// What the LiDAR sees (legged furniture as legs).
+    lidar: ExactVisibility,
+    /// Per solid: the label a camera recognizes, if any.
+    recognizable: Vec<Option<String>>,
+}
+
+/// What one camera sees of one object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeenObject {
+    pub label: String,
+    pub apparent_deg: f64,
+    pub range_m: f64,
+}
+
+impl TrueSensors {
+    pub fn new(world: &TrueWorld) -> Result<TrueSensors> {
+        let solids = world.solids();
+        let scene = Scene::from_footprints(&world.solid_footprints())?;
+        let lidar = crate::map::FootprintMap::new(
+            world
+                .lidar_solids()
+                .into_iter()
+                .enumerate()
+                .map(|(i, ring)| {
+                    crate::map::Footprint::new(
+                        format!("lidar-{i}"),
+                        "solid",
+                        crate::map::Polygon {
+                            exterior: ring,
+                            holes: vec![],
+                        },
+                    )
+                })
+                .collect(),
+        );
+        Ok(TrueSensors {
+            vis: ExactVisibility::new(&scene),
+            lidar: ExactVisibility::new(&Scene::from_footprints(&lidar)?),
+            recognizable: solids.into_iter().map(|s| s.recognizable).collect(),
+        })
+    }
+
+    /// Range along map yaw `angle` from `origin` to the first true solid the LiDAR sees.
+    pub fn range(&self, origin: [f64; 2], angle: f64, max_range_m: f64) -> Option<f64> {
+        let r = self.lidar.cast(
+            [origin[0] as f32, origin[1] as f32],
+            angle as f32,
+            max_range_m as f32,
+        );
+        (r.hit != crate::visibility::HIT_NONE).then_some(r.distance_m as f64)
+    }
+
+    /// A LiDAR scan at `pose` (laser at the robot centre), like
+    /// [`crate::sim::sensors::simulate_scan`] but on the true geometry.
+    pub fn scan(&self, pose: Pose2, cfg: &LidarConfig, rng: &mut impl Rng) -> Scan {
+        self.scan_among(pose, cfg, &[], rng)
+    }
+
+    /// [`TrueSensors::scan`] with unmapped round obstacles (people: centre, radius) in the way.
+    pub fn scan_among(
+        &self,
+        pose: Pose2,
+        cfg: &LidarConfig,
+        people: &[([f64; 2], f64)],
+        rng: &mut impl Rng,
+    ) -> Scan {
+        let angle_min = -cfg.fov_rad / 2.0;
+        let angle_increment = cfg.fov_rad / cfg.beams.max(1) as f64;
+        let ranges = (0..cfg.beams)
+            .map(|i| {
+                let dropped = rng.random::<f64>() < cfg.dropout_prob;
+                let noise = cfg.noise_sigma_m * normal(rng);
+                let angle = pose.theta + angle_min + i as f64 * angle_increment;
+                let static_hit = self.range([pose.x, pose.y], angle, cfg.range_max_m);
+                let hit = match (
+                    static_hit,
+                    first_circle_hit([pose.x, pose.y], angle, people),
+                ) {
+                    (Some(a), Some(b)) => a.min(b),
+                    (a, b) => a.or(b.filter(|&b| b < cfg.range_max_m))?,
+                };
+                let r = ((hit + noise) * 1e4).round() / 1e4;
+                (!dropped && r >= cfg.range_min_m && r < cfg.range_max_m).then_some(r)
+            })
+            .collect();
+        Scan {
+            angle_min,
+            angle_increment,
+            range_min: cfg.range_min_m,
+            range_max: cfg.range_max_m,
+            ranges,
+            pose: None,
+        }
+    }
+
+    /// Per camera, the labeled objects in view that are large enough, with their apparent
+    /// size and range (before the detection probability is applied), sorted by label.
+    pub fn in_view(
+        &self,
+        rig: &Rig,
+        pose: Pose2,
+        model: &RecognitionModel,
+    ) -> Vec<Vec<SeenObject>> {
+        self.in_view_among(rig, pose, model, &[])
+    }
+
+    /// [`TrueSensors::in_view`] with people blocking the view.
+    pub fn in_view_among(
+        &self,
+        rig: &Rig,
+        pose: Pose2,
+        model: &RecognitionModel,
+        people: &[([f64; 2], f64)],
+    ) -> Vec<Vec<SeenObject>> {
+        rig.cameras
+            .iter()
+            .map(|cam| {
+                let origin = cam.position(&pose);
+                let rays = ((cam.hfov_deg * model.rays_per_degree).round() as usize).max(2);
+                let step_deg = cam.hfov_deg / (rays - 1) as f64;
+                let mut seen: BTreeMap<usize, (usize, f64)> = BTreeMap::new();
+                for k in 0..rays {
+                    let yaw = pose.theta
+                        + (cam.yaw_deg - cam.hfov_deg / 2.0 + k as f64 * step_deg).to_radians();
+                    let r = self.vis.cast(
+                        [origin[0] as f32, origin[1] as f32],
+                        yaw as f32,
+                        cam.max_range_m as f32,
+                    );
+                    if r.hit == crate::visibility::HIT_NONE {
+                        continue;
+                    }
+                    if first_circle_hit(origin, yaw, people)
+                        .is_some_and(|d| d < r.distance_m as f64)
+                    {
+                        continue;
+                    }
+                    let e = seen.entry(r.hit as usize).or_insert((0, f64::INFINITY));
+                    e.0 += 1;
+                    e.1 = e.1.min(r.distance_m as f64);
+                }
+                let mut out: Vec<SeenObject> = seen
+                    .into_iter()
+                    .filter_map(|(solid, (n, range))| {
+                        let label = self.recognizable.get(solid)?.clone()?;
+                        let apparent_deg = n as f64 * step_deg;
+                        (apparent_deg >= model.min_apparent_deg).then_some(SeenObject {
+                            label,
+                            apparent_deg,
+                            range_m: range,
+                        })
+                    })
+                    .collect();
+                out.sort_by(|a, b| a.label.cmp(&b.label).then(a.range_m.total_cmp(&b.range_m)));
+                out
+            })
+            .collect()
+    }
+
+    /// Per camera, the distinct labels recognized (each object in view detected with
+    /// [`RecognitionModel::p_detect`]), sorted. Draws one value per object in view.
+    pub fn visible(
+        &self,
+        rig: &Rig,
+        pose: Pose2,
+        model: &RecognitionModel,
+        people: &[([f64; 2], f64)],
+        rng: &mut impl Rng,
+    ) -> Vec<Vec<String>> {
+        self.in_view_among(rig, pose, model, people)
+            .into_iter()
+            .zip(&rig.cameras)
+            .map(|(objs, cam)| {
+                let mut labels: Vec<String> = objs
+                    .into_iter()
+                    .filter(|o| rng.random::<f64>() < model.p_detect(o.range_m, cam.max_range_m))
+                    .map(|o| o.label)
+                    .collect();
+                labels.dedup();
+                labels
+            })
+            .collect()
+    }
+}
+
+/// Distance along map yaw `angle` from `origin` to the nearest circle (centre, radius) the
+/// ray enters, if any.
+pub fn first_circle_hit(origin: [f64; 2], angle: f64, circles: &[([f64; 2], f64)]) -> Option<f64> {
+    let d = [angle.cos(), angle.sin()];
+    circles
+        .iter()
+        .filter_map(|(c, r)| {
+            let o = [origin[0] - c[0], origin[1] - c[1]];
+            let b = o[0] * d[0] + o[1] * d[1];
+            let disc = b * b - (o[0] * o[0] + o[1] * o[1] - r * r);
+            if disc < 0.0 {
+                return None;
+            }
+            let t = -b - disc.sqrt();
+            (t > 0.0).then_some(t)
+        })
+        .min_by(f64::total_cmp)
+}
+
+/// People standing around the robot: each of `count` people is placed uniformly within
+/// `radius_m` of `pose` on a free cell of `grid` (full geometry), at least 0.6 m from the
+/// robot; radius 0.22 m. Draws the same number of values whatever is rejected.
+pub fn place_people(
+    grid: &crate::map::OccupancyGrid,
+    pose: Pose2,
+    count: usize,
+    radius_m: f64,
+    rng: &mut impl Rng,
+) -> Vec<([f64; 2], f64)> {
+    const R: f64 = 0.22;
+    let mut out: Vec<([f64; 2], f64)> = vec![];
+    for _ in 0..count {
+        let mut chosen = None;
+        for _ in 0..20 {
+            let (u, a): (f64, f64) = (rng.random(), rng.random());
+            let r = 0.6 + (radius_m - 0.6).max(0.0) * u.sqrt();
+            let a = a * std::f64::consts::TAU;
+            let p = [pose.x + r * a.cos(), pose.y + r * a.sin()];
+            let free_around = [[0.0, 0.0], [R, 0.0], [-R, 0.0], [0.0, R], [0.0, -R]]
+                .iter()
+                .all(|o| {
+                    grid.world_to_cell([p[0] + o[0], p[1] + o[1]])
+                        .and_then(|(c, rr)| grid.get(c as i64, rr as i64))
+                        .is_some_and(crate::map::OccupancyGrid::is_free_value)
+                });
+            let apart = out
+                .iter()
+                .all(|(q, _)| (q[0] - p[0]).hypot(q[1] - p[1]) > 2.0 * R + 0.1);
+            if chosen.is_none() && free_around && apart {
+                chosen = Some(p);
+            }
+        }
+        if let Some(p) = chosen {
+            out.push((p, R));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::worlds::generate;
+    use rand::SeedableRng;
+
+    #[test]
+    fn confusions_and_false_positives() {
+        let m = PerceptionModel {
+            confusions: vec![Confusion {
+                seen: "gum".into(),
+                reported: "snack".into(),
+                p: 1.0,
+            }],
+            p_false_positive: 1.0,
+            false_positive_mapped_share: 0.0,
+            unmapped_names: vec!["wooden panel".into()],
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let d = m.apply(&[vec!["gum".into(), "drink".into()]], &[], &mut rng);
+        assert_eq!(d.cameras[0], vec!["drink", "snack", "wooden panel"]);
+    }
+
+    #[test]
+    fn walls_occlude_and_small_things_are_not_seen() {
+        let w = generate(Env::Tiny);
+        let s = TrueSensors::new(&w).unwrap();
+        let rig = Rig::default();
+        // In the middle of the room facing +y: box `c` ahead at the north wall.
+        let seen = s.in_view(
+            &rig,
+            Pose2::new(3.0, 1.0, 0.0),
+            &RecognitionModel::default(),
+        );
+        assert!(seen[0].iter().any(|o| o.label == "d") || seen[0].iter().any(|o| o.label == "b"));
+        // The scan hits the east wall 3 m away.
+        let r = s.range([3.0, 2.8], 0.0, 20.0).unwrap();
+        assert!((r - 3.0).abs() < 1e-4, "{r}");
+        let huge = RecognitionModel {
+            min_apparent_deg: 200.0,
+            ..Default::default()
+        };
+        assert!(
+            s.in_view(&rig, Pose2::new(3.0, 1.0, 0.0), &huge)
+                .iter()
+                .all(|c| c.is_empty())
+        );
+    }
+}
