@@ -188,8 +188,8 @@ struct RecognizerArgs {
     /// Ask for structured output (a JSON schema of the labels): auto falls back when the server rejects it.
     #[arg(long, value_enum, default_value = "auto")]
     vlm_structured: vlm::Structured,
-    /// Don't read or write the answer cache.
-    #[arg(long, env = "VLGLOC_NO_CACHE")]
+    /// Don't read or write the answer cache (also VLGLOC_NO_CACHE=1).
+    #[arg(long, env = "VLGLOC_NO_CACHE", action = clap::ArgAction::SetTrue, value_parser = clap::builder::FalseyValueParser::new())]
     no_cache: bool,
     /// Answer cache directory (default $XDG_CACHE_HOME/vlgloc/vlm or ~/.cache/vlgloc/vlm).
     #[arg(long, env = "VLGLOC_CACHE_DIR")]

@@ -307,3 +307,29 @@ fn heatmap_is_written_as_png_covering_the_grid() {
     // The 6 m × 4 m grid at 0.2 m per heatmap cell.
     assert_eq!((img.width(), img.height()), (30, 20));
 }
+
+#[test]
+fn the_no_cache_variable_takes_1_and_0() {
+    let d = map_with_geojson(GOOD_GEOJSON);
+    let det = write(d.path(), "det.json", r#"{"cameras":[["snack"],[],[]]}"#);
+    for value in ["1", "0", "true"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+            .args([
+                "localize",
+                "--map",
+                d.path().to_str().unwrap(),
+                "--detections",
+                &det,
+                "--hypotheses",
+                "1000",
+            ])
+            .env("VLGLOC_NO_CACHE", value)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "VLGLOC_NO_CACHE={value}: {}",
+            stderr(&o)
+        );
+    }
+}
