@@ -25,14 +25,18 @@ fn demo() -> (MapDir, PreparedMap, Vec<Pose2f>) {
     (map, prepared, hyps)
 }
 
-fn first_frame(name: &str) -> std::path::PathBuf {
+fn frames() -> Vec<std::path::PathBuf> {
     let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store/frames");
     let mut dirs: Vec<_> = std::fs::read_dir(&frames)
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     dirs.sort();
-    dirs[0].join(name)
+    dirs
+}
+
+fn first_frame(name: &str) -> std::path::PathBuf {
+    frames()[0].join(name)
 }
 
 fn peak_rss_mib() -> f64 {
@@ -86,14 +90,20 @@ fn vision(c: &mut Criterion) {
 
 fn scan(c: &mut Criterion) {
     let (_, prepared, hyps) = demo();
-    let scan = Scan::load(&first_frame("scan.json")).unwrap();
-    let prepared_scan =
-        PreparedScan::new(prepared.field.as_ref().unwrap(), &scan, &Default::default());
-    assert_eq!(
-        prepared_scan.beams_used(),
-        60,
-        "the bench is specified for 60 beams"
-    );
+    // The target is stated for 60 beams: use the first sample frame whose 60 chosen beams
+    // all returned (the simulated lidar drops about 1% of beams).
+    let field = prepared.field.as_ref().unwrap();
+    let prepared_scan = frames()
+        .iter()
+        .map(|f| {
+            PreparedScan::new(
+                field,
+                &Scan::load(&f.join("scan.json")).unwrap(),
+                &Default::default(),
+            )
+        })
+        .find(|s| s.beams_used() == 60)
+        .expect("a demo frame with 60 valid chosen beams");
     let mut g = c.benchmark_group("scan_log_likelihood");
     g.sample_size(20);
     g.throughput(Throughput::Elements(H as u64));
