@@ -11,32 +11,32 @@ use std::path::Path;
 /// The paper's table: one row per method, one column per report, cells
 /// `e_trans mean±std / e_rot mean±std` (metres / radians).
 pub fn paper_table(columns: &[&EvalReport], methods: &[Method]) -> String {
-    let mut s = String::new();
-    let _ = write!(s, "| method |");
-    for c in columns {
-        let _ = write!(s, " {} |", c.title);
-    }
-    let _ = write!(s, "\n|---|");
-    for _ in columns {
-        s.push_str("---|");
-    }
-    s.push('\n');
-    for &m in methods {
-        let _ = write!(s, "| {} |", m.title());
-        for c in columns {
-            let cell = c
-                .summary(m)
-                .map(|x| x.paper_cell())
-                .unwrap_or_else(|| "—".into());
-            let _ = write!(s, " {cell} |");
-        }
-        s.push('\n');
-    }
-    s
+    method_table(columns, methods, |c, m| {
+        c.summary(m).map(|x| x.paper_cell())
+    })
 }
 
 /// Medians and success rates in the same layout: `median e_trans / median e_rot (success %)`.
 pub fn median_table(columns: &[&EvalReport], methods: &[Method]) -> String {
+    method_table(columns, methods, |c, m| {
+        c.summary(m).filter(|x| x.e_trans.n > 0).map(|x| {
+            format!(
+                "{:.2} / {:.2} ({:.0}%)",
+                x.e_trans.median,
+                x.e_rot.median,
+                100.0 * x.success_rate
+            )
+        })
+    })
+}
+
+/// A Markdown table with one row per method and one column per report; `cell` gives the
+/// entry, "—" when absent.
+fn method_table(
+    columns: &[&EvalReport],
+    methods: &[Method],
+    cell: impl Fn(&EvalReport, Method) -> Option<String>,
+) -> String {
     let mut s = String::new();
     let _ = write!(s, "| method |");
     for c in columns {
@@ -50,19 +50,8 @@ pub fn median_table(columns: &[&EvalReport], methods: &[Method]) -> String {
     for &m in methods {
         let _ = write!(s, "| {} |", m.title());
         for c in columns {
-            let cell = c
-                .summary(m)
-                .filter(|x| x.e_trans.n > 0)
-                .map(|x| {
-                    format!(
-                        "{:.2} / {:.2} ({:.0}%)",
-                        x.e_trans.median,
-                        x.e_rot.median,
-                        100.0 * x.success_rate
-                    )
-                })
-                .unwrap_or_else(|| "—".into());
-            let _ = write!(s, " {cell} |");
+            let entry = cell(c, m).unwrap_or_else(|| "—".into());
+            let _ = write!(s, " {entry} |");
         }
         s.push('\n');
     }
