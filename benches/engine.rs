@@ -58,12 +58,14 @@ fn vision(c: &mut Criterion) {
         ResolvedDetections::resolve(&det, &labels, &[], prepared.rays.cameras.len()).unwrap();
     let masks = ObservationMasks::new(&resolved, &labels).unwrap();
     let table = prepared.table.as_ref().unwrap();
+    let (sets, cast) = table.candidate_sets();
     eprintln!(
-        "demo store table: {} cells at {:.3} m × {} bins, {:.1} MiB",
+        "demo store table: {} cells at {:.3} m × {} bins, {:.1} MiB; {:.2} % unsure, {sets} candidate sets, {cast} entries cast exactly",
         table.filled_cells(),
         table.cell_m(),
         table.angle_bins(),
-        table.memory_bytes() as f64 / (1 << 20) as f64
+        table.memory_bytes() as f64 / (1 << 20) as f64,
+        100.0 * table.unsure_fraction()
     );
     let mut g = c.benchmark_group("vision_scores");
     g.sample_size(20).measurement_time(Duration::from_secs(10));
@@ -125,8 +127,9 @@ fn preprocessing(c: &mut Criterion) {
     let before = peak_rss_mib();
     let probe = PreparedMap::new(&market, &PrepareOptions::default()).unwrap();
     let t = probe.table.as_ref().unwrap();
+    let (sets, cast) = t.candidate_sets();
     eprintln!(
-        "supermarket 100 m × 100 m: {} footprints, table {} cells at {:.3} m × {} bins = {:.0} MiB; peak RSS {:.0} MiB (before build {:.0} MiB)",
+        "supermarket 100 m × 100 m: {} footprints, table {} cells at {:.3} m × {} bins = {:.0} MiB, {sets} candidate sets, {cast} entries cast exactly; peak RSS {:.0} MiB (before build {:.0} MiB)",
         probe.n_footprints,
         t.filled_cells(),
         t.cell_m(),

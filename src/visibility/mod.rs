@@ -59,18 +59,19 @@ pub struct CameraRays {
     pub offset_m: [f32; 2],
     /// Ray yaws relative to the robot heading, radians.
     pub yaws_rad: Vec<f32>,
-    /// (cos, sin) of each yaw, so a ray direction needs no trigonometry per pose.
-    pub yaw_dirs: Vec<[f32; 2]>,
+    /// Each yaw as a fraction of a turn in units of 2⁻³² ([`angle_to_turns`]), so angle sums
+    /// wrap for free in integer arithmetic.
+    pub yaw_turns: Vec<u32>,
     pub max_range_m: f32,
 }
 
 impl CameraRays {
     pub fn new(offset_m: [f32; 2], yaws_rad: Vec<f32>, max_range_m: f32) -> CameraRays {
-        let yaw_dirs = yaws_rad.iter().map(|y| [y.cos(), y.sin()]).collect();
+        let yaw_turns = yaws_rad.iter().map(|&y| angle_to_turns(y as f64)).collect();
         CameraRays {
             offset_m,
             yaws_rad,
-            yaw_dirs,
+            yaw_turns,
             max_range_m,
         }
     }
@@ -85,6 +86,34 @@ impl CameraRays {
             pose.y + s * self.offset_m[0] + c * self.offset_m[1],
         ]
     }
+}
+
+/// An angle as a fraction of a turn in units of 2⁻³², wrapped: 0 is 0 rad, 2³¹ is π.
+#[inline]
+pub fn angle_to_turns(angle_rad: f64) -> u32 {
+    const TURNS_PER_RAD: f64 = 4_294_967_296.0 / std::f64::consts::TAU;
+    (angle_rad * TURNS_PER_RAD).round() as i64 as u32
+}
+
+/// (cos, sin) of an angle given in turns (2⁻³²), without calling into libm: a 1024-entry
+/// table plus a third-order correction, accurate to f32 rounding.
+#[inline]
+pub fn turns_to_dir(turns: u32) -> [f32; 2] {
+    const COARSE_BITS: u32 = 10;
+    static COARSE: std::sync::LazyLock<Vec<[f64; 2]>> = std::sync::LazyLock::new(|| {
+        (0..1u32 << COARSE_BITS)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / (1u32 << COARSE_BITS) as f64;
+                [a.cos(), a.sin()]
+            })
+            .collect()
+    });
+    let [c0, s0] = COARSE[(turns >> (32 - COARSE_BITS)) as usize];
+    const RAD_PER_TURN: f64 = std::f64::consts::TAU / 4_294_967_296.0;
+    let d = (turns & ((1 << (32 - COARSE_BITS)) - 1)) as f64 * RAD_PER_TURN;
+    // |d| < 2π/1024: the dropped terms are below 1e-10.
+    let (cd, sd) = (1.0 - d * d * 0.5, d - d * d * d / 6.0);
+    [(c0 * cd - s0 * sd) as f32, (s0 * cd + c0 * sd) as f32]
 }
 
 /// The rig's rays, one [`CameraRays`] per camera in rig order.
@@ -240,4 +269,21 @@ pub fn trace_rays(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn turns_round_trip_to_directions() {
+        for i in 0..10_000 {
+            let a = -7.0 + i as f64 * 14.0 / 10_000.0;
+            let [c, s] = turns_to_dir(angle_to_turns(a));
+            let err = (c as f64 - a.cos()).abs().max((s as f64 - a.sin()).abs());
+            assert!(err < 2e-7, "{a}: {err}");
+        }
+        assert_eq!(angle_to_turns(std::f64::consts::PI), 1 << 31);
+        assert_eq!(angle_to_turns(-std::f64::consts::FRAC_PI_2), 3 << 30);
+    }
 }

@@ -10,9 +10,13 @@
 //! in position and half a bin in angle, which matters only for rays grazing a silhouette —
 //! the corner where the first-hit footprint changes. At build time every entry whose owner
 //! differs from its neighbours (bins k ± 1 in the same cell, bin k in the 4 adjacent cells)
-//! is flagged *unsure*. Sure entries answer with one lookup. Unsure entries are resolved
-//! exactly for the actual ray against the segments stored at bins k − 1, k, k + 1: the
-//! nearest one the ray really crosses wins. The remaining disagreement with exact casting
+//! is flagged *unsure*. Sure entries answer with one lookup. An unsure entry holds the index
+//! of its *candidates* — the segments stored at bins k − 1, k, k + 1, deduplicated within
+//! blocks of about a metre — and is resolved exactly for the actual ray against them: the nearest one the ray
+//! really crosses wins. Scoring skips that resolution when none of the candidates' owners
+//! could add a label the camera has not already matched, which changes no score. (Should a
+//! block have more distinct candidate sets than an entry can index, the rest cast exactly.)
+//! The remaining disagreement with exact casting
 //! comes from rays whose true first hit is none of those three segments (thin features seen
 //! between samples, rays grazing along an edge); `vlgloc check-map --agreement` measures it.
 //!
@@ -23,18 +27,23 @@
 
 use super::exact::ExactVisibility;
 use super::scene::{Scene, Segment};
-use super::{HIT_NONE, HitCode, RigRays, Visibility};
+use super::{HIT_NONE, HitCode, RigRays, Visibility, angle_to_turns, turns_to_dir};
 use crate::geometry::{Aabb, Pose2f};
 use crate::{Error, Result};
 use rayon::prelude::*;
 use std::f64::consts::PI;
+use std::hint::select_unpredictable;
 use std::sync::Arc;
 
 const NO_ROW: u32 = u32::MAX;
 /// Tiles used to cull segments during the build, metres.
 const BUILD_TILE_M: f64 = 1.0;
-/// High bit of an entry: resolve exactly against the neighbouring bins' segments.
+/// Side of the blocks of cells that share one list of candidate sets, metres.
+const CANDIDATE_BLOCK_M: f64 = 1.0;
+/// High bit of an entry: the low 15 bits index [`Candidates`] to resolve exactly.
 const UNSURE: u16 = 0x8000;
+/// Unsure entry whose candidate set did not get an index: cast exactly.
+const CAST_EXACTLY: u16 = 0x7FFF;
 /// Segment ids are u16 with one value kept for "no segment".
 pub const MAX_TABLE_SEGMENTS: usize = u16::MAX as usize - 1;
 
@@ -44,7 +53,8 @@ pub struct TableConfig {
     pub cell_m: f64,
     /// B, directions per full turn.
     pub angle_bins: u32,
-    /// Upper bound on the table's memory.
+    /// Upper bound on the memory of the build (entries plus the per-entry segment ids it
+    /// sweeps into, 4 bytes per entry); the finished table keeps 2 bytes per entry.
     pub max_bytes: usize,
 }
 
@@ -53,7 +63,7 @@ impl Default for TableConfig {
         TableConfig {
             cell_m: 0.025,
             angle_bins: 720,
-            max_bytes: 1 << 30,
+            max_bytes: 5 << 28,
         }
     }
 }
@@ -65,20 +75,29 @@ pub struct VisibilityTable {
     cols: usize,
     rows: usize,
     bins: u32,
-    bins_per_rad: f32,
+    /// Half a bin in turns (2⁻³²).
+    half_bin_turns: u32,
     max_range_m: f32,
     /// cols×rows → row of `entries`, or [`NO_ROW`].
     row_of_cell: Vec<u32>,
-    /// Hit code per (row, bin), with the [`UNSURE`] flag in the high bit.
+    /// Per (row, bin): the hit code when sure, else [`UNSURE`] | index into `candidates`.
     entries: Vec<u16>,
-    /// Segment id per (row, bin), `segments.len()` for none; read only for unsure entries.
-    entry_segments: Vec<u16>,
-    /// Owner (footprint index or wall) per segment id, plus [`HIT_NONE`] for the sentinel.
-    owner: Vec<HitCode>,
+    /// Distinct candidate sets of unsure entries, block after block.
+    candidates: Vec<Candidates>,
+    /// Per row: where its block's candidate sets start in `candidates`.
+    candidate_base: Vec<u32>,
     /// Per segment: start point and edge vector (b − a).
     segments: Vec<[f32; 4]>,
     unsure_entries: usize,
     exact: Arc<ExactVisibility>,
+}
+
+/// The segments an unsure entry is resolved against (ids, `segments.len()` for none) and
+/// their owners ([`HIT_NONE`] for none), so scoring can tell which labels a ray could add.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Candidates {
+    segments: [u16; 3],
+    owners: [HitCode; 3],
 }
 
 impl VisibilityTable {
@@ -119,12 +138,12 @@ impl VisibilityTable {
                     })
                 })
                 .collect();
-            let bytes =
-                centres.len() * bins as usize * std::mem::size_of::<u16>() + cols * rows * 4;
+            // Peak of the build: segment ids and entries, u16 each, plus the cell index.
+            let bytes = centres.len() * bins as usize * 4 + cols * rows * 4;
             if bytes <= config.max_bytes || cell_m > 1.0 {
                 break (cols, rows, centres);
             }
-            cell_m *= 1.25;
+            cell_m *= 1.1;
         };
 
         let mut row_of_cell = vec![NO_ROW; cols * rows];
@@ -147,7 +166,8 @@ impl VisibilityTable {
 
         let mut owner: Vec<HitCode> = scene.segments.iter().map(|s| s.owner).collect();
         owner.push(HIT_NONE);
-        // Flag entries whose owner differs from a neighbour's, in angle or in position.
+        // An entry is unsure when its owner differs from a neighbour's, in angle or in
+        // position; its key is then the sorted ids of the segments at bins k − 1, k, k + 1.
         let neighbour_rows = |cell: usize| -> [Option<usize>; 4] {
             let (c, r) = (cell % cols, cell / cols);
             let at = |c: usize, r: usize| {
@@ -162,24 +182,92 @@ impl VisibilityTable {
                 (r + 1 < rows).then(|| at(c, r + 1)).flatten(),
             ]
         };
-        let entries: Vec<u16> = centres
+        let segment_ids = &entry_segments;
+        let row_keys = |row: usize, cell: usize| {
+            let own = &segment_ids[row * nb..(row + 1) * nb];
+            let neighbours: Vec<&[u16]> = neighbour_rows(cell)
+                .into_iter()
+                .flatten()
+                .map(|n| &segment_ids[n * nb..(n + 1) * nb])
+                .collect();
+            let owner = &owner;
+            (0..nb).map(move |k| {
+                let o = owner[own[k] as usize];
+                let mut triple = [own[(k + nb - 1) % nb], own[k], own[(k + 1) % nb]];
+                let differs = owner[triple[0] as usize] != o
+                    || owner[triple[2] as usize] != o
+                    || neighbours.iter().any(|n| owner[n[k] as usize] != o);
+                if !differs {
+                    return Err(o);
+                }
+                triple.sort_unstable();
+                Ok(triple_key(triple))
+            })
+        };
+        // Candidate sets are deduplicated per block of cells, so an entry's 15-bit index
+        // stays local however large the map.
+        let side = ((CANDIDATE_BLOCK_M / cell_m).round() as usize).max(1);
+        let block_cols = cols.div_ceil(side);
+        let n_blocks = block_cols * rows.div_ceil(side);
+        let block_of = |cell: usize| (cell / cols / side) * block_cols + (cell % cols) / side;
+        let mut keys: Vec<(u32, u64)> = centres
             .par_iter()
             .enumerate()
             .flat_map_iter(|(row, (cell, _))| {
-                let own = &entry_segments[row * nb..(row + 1) * nb];
-                let neighbours: Vec<&[u16]> = neighbour_rows(*cell)
-                    .into_iter()
-                    .flatten()
-                    .map(|n| &entry_segments[n * nb..(n + 1) * nb])
+                let b = block_of(*cell) as u32;
+                let mut k: Vec<(u32, u64)> = row_keys(row, *cell)
+                    .filter_map(|e| Some((b, e.ok()?)))
                     .collect();
-                let owner = &owner;
-                (0..nb).map(move |k| {
-                    let o = owner[own[k] as usize];
-                    let differs = owner[own[(k + nb - 1) % nb] as usize] != o
-                        || owner[own[(k + 1) % nb] as usize] != o
-                        || neighbours.iter().any(|n| owner[n[k] as usize] != o);
-                    if differs { o | UNSURE } else { o }
-                })
+                k.sort_unstable();
+                k.dedup();
+                k
+            })
+            .collect();
+        keys.par_sort_unstable();
+        keys.dedup();
+        let mut block_start = vec![0usize; n_blocks + 1];
+        keys.retain(|&(b, _)| {
+            let n = &mut block_start[b as usize + 1];
+            *n += 1;
+            *n <= CAST_EXACTLY as usize
+        });
+        for b in 0..n_blocks {
+            block_start[b + 1] = block_start[b] + block_start[b + 1].min(CAST_EXACTLY as usize);
+        }
+        // Filled in place: collecting would grow the largest allocation of the build.
+        let mut entries = vec![0u16; centres.len() * nb];
+        entries
+            .par_chunks_mut(nb)
+            .zip(centres.par_iter())
+            .enumerate()
+            .for_each(|(row, (out, (cell, _)))| {
+                let b = block_of(*cell);
+                let block = &keys[block_start[b]..block_start[b + 1]];
+                for (o, e) in out.iter_mut().zip(row_keys(row, *cell)) {
+                    *o = match e {
+                        Err(owner) => owner,
+                        Ok(key) => {
+                            UNSURE
+                                | block
+                                    .binary_search_by_key(&key, |k| k.1)
+                                    .map_or(CAST_EXACTLY, |i| i as u16)
+                        }
+                    };
+                }
+            });
+        drop(entry_segments);
+        let candidate_base = centres
+            .iter()
+            .map(|(cell, _)| block_start[block_of(*cell)] as u32)
+            .collect();
+        let candidates = keys
+            .iter()
+            .map(|&(_, key)| {
+                let segments = key_triple(key);
+                Candidates {
+                    segments,
+                    owners: segments.map(|id| owner[id as usize]),
+                }
             })
             .collect();
         let unsure_entries = entries.par_iter().filter(|&&e| e & UNSURE != 0).count();
@@ -202,12 +290,12 @@ impl VisibilityTable {
             cols,
             rows,
             bins,
-            bins_per_rad: (bins as f64 / (2.0 * PI)) as f32,
+            half_bin_turns: (2_147_483_648.0 / bins as f64).round() as u32,
             max_range_m: max_range_m as f32,
             row_of_cell,
             entries,
-            entry_segments,
-            owner,
+            candidates,
+            candidate_base,
             segments,
             unsure_entries,
             exact,
@@ -232,14 +320,29 @@ impl VisibilityTable {
     }
 
     pub fn memory_bytes(&self) -> usize {
-        self.entries.len() * 4 + self.row_of_cell.len() * 4 + self.segments.len() * 18
+        self.entries.len() * 2
+            + self.row_of_cell.len() * 4
+            + self.candidates.len() * std::mem::size_of::<Candidates>()
+            + self.candidate_base.len() * 4
+            + self.segments.len() * 16
+    }
+
+    /// Distinct candidate sets of unsure entries, and how many unsure entries found no
+    /// index and cast exactly.
+    pub fn candidate_sets(&self) -> (usize, usize) {
+        let cast = self
+            .entries
+            .iter()
+            .filter(|&&e| e == UNSURE | CAST_EXACTLY)
+            .count();
+        (self.candidates.len(), cast)
     }
 
     pub fn max_range_m(&self) -> f64 {
         self.max_range_m as f64
     }
 
-    /// Offset of the row of the cell containing `p`, if the table covers it.
+    /// Row of the cell containing `p`, if the table covers it.
     #[inline]
     fn row(&self, p: [f32; 2]) -> Option<usize> {
         let cx = (p[0] - self.origin[0]) * self.inv_cell;
@@ -252,45 +355,65 @@ impl VisibilityTable {
         if r == NO_ROW {
             return None;
         }
-        Some(r as usize * self.bins as usize)
+        Some(r as usize)
     }
 
-    /// Bin index of `base + offset` where both are in bins, base ∈ [0, B) and
-    /// offset ∈ [−B, B): one conversion and two conditional subtractions, no division.
+    /// The entries of one row, bin by bin.
     #[inline]
-    fn bin(&self, base: f32, offset: f32) -> usize {
-        let mut k = (base + offset + self.bins as f32 + 0.5) as u32;
-        if k >= self.bins {
-            k -= self.bins;
-        }
-        if k >= self.bins {
-            k -= self.bins;
-        }
-        k as usize
-    }
-
-    /// Continuous bin coordinate of a heading, in [0, B).
-    #[inline]
-    fn base_bin(&self, angle_rad: f32) -> f32 {
-        let b = (angle_rad + std::f32::consts::PI) * self.bins_per_rad;
-        if b >= 0.0 && b < self.bins as f32 {
-            b
-        } else {
-            b.rem_euclid(self.bins as f32)
-        }
-    }
-
-    /// Exact answer for an unsure entry, among the segments stored at bins k − 1, k, k + 1
-    /// (`dir` is the unit direction of the actual ray).
-    #[cold]
-    fn resolve(&self, row: usize, k: usize, origin: [f32; 2], dir: [f32; 2]) -> HitCode {
+    fn row_entries(&self, row: usize) -> &[u16] {
         let nb = self.bins as usize;
-        let segs = &self.entry_segments[row..row + nb];
+        &self.entries[row * nb..(row + 1) * nb]
+    }
+
+    /// The candidate set of unsure entry `e` in `row`, or `None` when it casts exactly.
+    #[inline]
+    fn candidates_of(&self, row: usize, e: u16) -> Option<&Candidates> {
+        let local = e & !UNSURE;
+        if local == CAST_EXACTLY {
+            return None;
+        }
+        self.candidates
+            .get(self.candidate_base[row] as usize + local as usize)
+    }
+
+    /// Position of heading `angle_rad` in the bin circle, in turns (2⁻³²) and shifted by half
+    /// a bin, so that adding a ray's yaw in turns and [`Self::turns_bin`] give the nearest bin.
+    #[inline]
+    fn base_turns(&self, angle_rad: f32) -> u32 {
+        // Bin 0 is at −π.
+        angle_to_turns(angle_rad as f64 + PI).wrapping_add(self.half_bin_turns)
+    }
+
+    /// Unit direction of a shifted position from [`Self::base_turns`].
+    #[inline]
+    fn turns_dir(&self, turns: u32) -> [f32; 2] {
+        turns_to_dir(turns.wrapping_sub(self.half_bin_turns) ^ (1 << 31))
+    }
+
+    /// The bin containing `turns` (a shifted position from [`Self::base_turns`]).
+    #[inline]
+    fn turns_bin(&self, turns: u32) -> usize {
+        ((turns as u64 * self.bins as u64) >> 32) as usize
+    }
+
+    /// Exact answer for an unsure entry `e` and the actual ray (`dir` its unit direction):
+    /// the nearest of its candidate segments that the ray crosses within range.
+    #[cold]
+    fn resolve(
+        &self,
+        row: usize,
+        e: u16,
+        origin: [f32; 2],
+        angle_rad: f32,
+        dir: [f32; 2],
+    ) -> HitCode {
+        let Some(cand) = self.candidates_of(row, e) else {
+            return self.exact.first_hit(origin, angle_rad, self.max_range_m);
+        };
         let (c, s) = (dir[0], dir[1]);
         let mut best = (self.max_range_m, HIT_NONE);
-        for kk in [(k + nb - 1) % nb, k, (k + 1) % nb] {
-            let id = segs[kk] as usize;
-            let Some(seg) = self.segments.get(id) else {
+        for (&id, &owner) in cand.segments.iter().zip(&cand.owners) {
+            let Some(seg) = self.segments.get(id as usize) else {
                 continue;
             };
             let (wx, wy) = (seg[0] - origin[0], seg[1] - origin[1]);
@@ -301,10 +424,22 @@ impl VisibilityTable {
             let t = (wx * seg[3] - wy * seg[2]) / den;
             let u = (wx * s - wy * c) / den;
             if (0.0..=1.0).contains(&u) && t >= 0.0 && t < best.0 {
-                best = (t, self.owner[id]);
+                best = (t, owner);
             }
         }
         best.1
+    }
+
+    /// Labels (as `marks` bits) an unsure entry could contribute, whatever it resolves to.
+    #[inline]
+    fn possible_marks(&self, row: usize, e: u16, marks: &[u64]) -> u64 {
+        match self.candidates_of(row, e) {
+            Some(c) => c.owners.iter().fold(0, |acc, &o| {
+                let last = marks.len() - 1;
+                acc | marks[select_unpredictable((o as usize) < last, o as usize, last)]
+            }),
+            None => u64::MAX,
+        }
     }
 
     fn covers_range(&self, max_range_m: f32) -> bool {
@@ -316,13 +451,12 @@ impl Visibility for VisibilityTable {
     fn first_hit(&self, origin: [f32; 2], angle_rad: f32, max_range_m: f32) -> HitCode {
         match self.row(origin) {
             Some(row) if self.covers_range(max_range_m) => {
-                let k = self.bin(self.base_bin(angle_rad), 0.0);
-                let e = self.entries[row + k];
+                let e = self.row_entries(row)[self.turns_bin(self.base_turns(angle_rad))];
                 if e & UNSURE == 0 {
                     e
                 } else {
                     let (s, c) = angle_rad.sin_cos();
-                    self.resolve(row, k, origin, [c, s])
+                    self.resolve(row, e, origin, angle_rad, [c, s])
                 }
             }
             _ => self.exact.first_hit(origin, angle_rad, max_range_m),
@@ -330,7 +464,7 @@ impl Visibility for VisibilityTable {
     }
 
     fn rig_hits(&self, rays: &RigRays, pose: Pose2f, out: &mut [HitCode]) {
-        let base = self.base_bin(pose.theta);
+        let base = self.base_turns(pose.theta);
         let mut k = 0;
         for cam in &rays.cameras {
             let n = cam.yaws_rad.len();
@@ -347,26 +481,38 @@ impl Visibility for VisibilityTable {
         stride: usize,
         _scratch: &mut Vec<HitCode>,
     ) -> u32 {
-        let base = self.base_bin(pose.theta);
-        let (s, c) = pose.theta.sin_cos();
-        let heading = [c, s];
+        let base = self.base_turns(pose.theta);
+        // Cameras without offsets share the robot's position, hence its row.
+        let mut last: Option<([f32; 2], Option<usize>)> = None;
         let mut total = 0;
         for (i, cam) in rays.cameras.iter().enumerate() {
             let m = &marks[i * stride..(i + 1) * stride];
             let origin = cam.origin(pose);
+            let row = match last {
+                Some((o, row)) if o == origin => row,
+                _ => {
+                    let row = self.row(origin);
+                    last = Some((origin, row));
+                    row
+                }
+            };
             let mut seen = 0u64;
-            match self.row(origin) {
+            match row {
                 Some(row) if self.covers_range(cam.max_range_m) => {
-                    let entries = &self.entries[row..row + self.bins as usize];
-                    for (yaw, dir) in cam.yaws_rad.iter().zip(&cam.yaw_dirs) {
-                        let bin = self.bin(base, yaw * self.bins_per_rad);
-                        let e = entries[bin];
-                        let code = if e & UNSURE == 0 {
-                            e
-                        } else {
-                            self.resolve_ray(row, bin, origin, heading, *dir)
-                        };
-                        seen |= m[(code as usize).min(stride - 1)];
+                    let entries = self.row_entries(row);
+                    for (j, &yaw) in cam.yaw_turns.iter().enumerate() {
+                        let e = entries[self.turns_bin(base.wrapping_add(yaw))];
+                        if e & UNSURE == 0 {
+                            // Rays hitting nothing are common and random: a branchless clamp.
+                            let code = e as usize;
+                            seen |= m[select_unpredictable(code < stride, code, stride - 1)];
+                        } else if self.possible_marks(row, e, m) & !seen != 0 {
+                            let turns = base.wrapping_add(yaw);
+                            let angle = pose.theta + cam.yaws_rad[j];
+                            let dir = self.turns_dir(turns);
+                            let code = self.resolve(row, e, origin, angle, dir);
+                            seen |= m[(code as usize).min(stride - 1)];
+                        }
                     }
                 }
                 _ => {
@@ -388,7 +534,7 @@ impl VisibilityTable {
     /// The rays of one camera, ray by ray: one table lookup each, exact resolution for unsure
     /// entries, exact casting where the table does not apply.
     #[inline]
-    fn camera_hits(&self, cam: &super::CameraRays, pose: Pose2f, base: f32, out: &mut [HitCode]) {
+    fn camera_hits(&self, cam: &super::CameraRays, pose: Pose2f, base: u32, out: &mut [HitCode]) {
         let origin = cam.origin(pose);
         let row = match self.row(origin) {
             Some(row) if self.covers_range(cam.max_range_m) => row,
@@ -401,35 +547,26 @@ impl VisibilityTable {
                 return;
             }
         };
-        let entries = &self.entries[row..row + self.bins as usize];
-        let (s, c) = pose.theta.sin_cos();
-        for ((o, yaw), dir) in out.iter_mut().zip(&cam.yaws_rad).zip(&cam.yaw_dirs) {
-            let bin = self.bin(base, yaw * self.bins_per_rad);
-            let e = entries[bin];
+        let entries = self.row_entries(row);
+        for ((o, yaw), &yaw_turns) in out.iter_mut().zip(&cam.yaws_rad).zip(&cam.yaw_turns) {
+            let turns = base.wrapping_add(yaw_turns);
+            let e = entries[self.turns_bin(turns)];
             *o = if e & UNSURE == 0 {
                 e
             } else {
-                self.resolve_ray(row, bin, origin, [c, s], *dir)
+                self.resolve(row, e, origin, pose.theta + yaw, self.turns_dir(turns))
             };
         }
     }
+}
 
-    /// [`Self::resolve`] for the actual ray: heading (cos, sin) composed with the ray's yaw.
-    #[cold]
-    fn resolve_ray(
-        &self,
-        row: usize,
-        bin: usize,
-        origin: [f32; 2],
-        heading: [f32; 2],
-        yaw: [f32; 2],
-    ) -> HitCode {
-        let dir = [
-            heading[0] * yaw[0] - heading[1] * yaw[1],
-            heading[1] * yaw[0] + heading[0] * yaw[1],
-        ];
-        self.resolve(row, bin, origin, dir)
-    }
+/// Sorted segment ids of a candidate set, packed for deduplication.
+fn triple_key(t: [u16; 3]) -> u64 {
+    (t[0] as u64) << 32 | (t[1] as u64) << 16 | t[2] as u64
+}
+
+fn key_triple(key: u64) -> [u16; 3] {
+    [(key >> 32) as u16, (key >> 16) as u16, key as u16]
 }
 
 /// Direction of bin k: −π + k·2π/B.
