@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Build and start the browser editor on the bundled maps:
 #   installs the web dependencies if needed (npm ci), builds web/dist, builds the release
-#   binary and runs `vlgloc serve`. Extra arguments go to `vlgloc serve`, e.g.
+#   binary (with Rerun) and runs `vlgloc serve --rerun web`, which also hosts the Rerun web
+#   viewer (http://127.0.0.1:9090) that each localization links to. Extra arguments go to
+#   `vlgloc serve`, e.g.
 #   ./run.sh --addr 127.0.0.1:9000    or    ./run.sh --maps /path/to/maps
+#   ./run.sh --rerun save:runs/loc.rrd   (record to files instead of the web viewer)
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -18,6 +21,7 @@ target_dir="$(cargo metadata --no-deps --format-version 1 | node -e 'let s="";pr
 addr=127.0.0.1:8080
 have_maps=false
 have_web=false
+have_rerun=false
 args=("$@")
 for ((i = 0; i < ${#args[@]}; i++)); do
   case "${args[i]}" in
@@ -25,11 +29,13 @@ for ((i = 0; i < ${#args[@]}; i++)); do
     --addr=*) addr="${args[i]#--addr=}" ;;
     --maps | --maps=*) have_maps=true ;;
     --web | --web=*) have_web=true ;;
+    --rerun | --rerun=*) have_rerun=true ;;
   esac
 done
 extra=()
 $have_maps || extra+=(--maps maps)
 $have_web || extra+=(--web web/dist)
+$have_rerun || extra+=(--rerun web)
 case " $* " in *" --addr"*) ;; *) extra+=(--addr "$addr") ;; esac
 
 echo

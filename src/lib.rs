@@ -29,6 +29,7 @@ pub mod rig;
 pub mod server;
 pub mod sim;
 pub mod visibility;
+pub mod viz;
 pub mod vlm;
 
 pub use error::{Error, Result};

@@ -84,6 +84,21 @@ struct ServeArgs {
     /// Localizations running or waiting before the server answers 503.
     #[arg(long, default_value_t = 4)]
     max_queue: usize,
+    /// Record every localization for Rerun, each as its own recording: `web` (host the
+    /// Rerun web viewer; the editor links each run to it), `save:FILE.rrd` (one
+    /// FILE-<recording id>.rrd per localization) or `connect[:URL]` (a running viewer).
+    #[arg(long, value_name = "TARGET")]
+    rerun: Option<vlgloc::viz::RerunTarget>,
+    /// gRPC port of `--rerun web`.
+    #[arg(long, default_value_t = 9876)]
+    rerun_grpc_port: u16,
+    /// Web viewer port of `--rerun web`.
+    #[arg(long, default_value_t = 9090)]
+    rerun_web_port: u16,
+    /// Origin allowed to read the `--rerun web` stream besides localhost (e.g.
+    /// http://192.168.1.5:8080 when the editor is opened from another machine). Repeatable.
+    #[arg(long = "rerun-cors", value_name = "ORIGIN")]
+    rerun_cors: Vec<String>,
 }
 
 /// Options shared by every command that evaluates the likelihood.
@@ -148,6 +163,10 @@ struct LocalizeArgs {
     images: Vec<PathBuf>,
     #[command(flatten)]
     recognizer: RecognizerArgs,
+    /// Record the localization for the Rerun viewer: save:FILE.rrd, or connect[:URL] to a
+    /// running viewer (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "TARGET")]
+    rerun: Option<vlgloc::viz::RerunTarget>,
 }
 
 /// Which recognizer, and its settings (flags override the environment).
@@ -451,9 +470,47 @@ fn localize(args: LocalizeArgs) -> Result<()> {
         lambda: args.model.lambda,
         visibility,
         heatmap_cell_m: args.heatmap.as_ref().map(|_| args.heatmap_cell),
+        layers: args.rerun.is_some(),
         ..Default::default()
     };
     let result = localizer::localize(&map.footprints, &prepared, &query)?;
+    if let Some(target) = &args.rerun {
+        let t = std::time::Instant::now();
+        let explanation = localizer::explain(&map.footprints, &prepared, &result, ground_truth);
+        // The camera images: the ones recognized, else the frame's `<camera>.jpg`.
+        let images = if args.images.is_empty() {
+            map.rig
+                .cameras
+                .iter()
+                .map(|c| {
+                    let p = args.frame.as_ref()?.join(format!("{}.jpg", c.name));
+                    std::fs::read(p).ok()
+                })
+                .collect()
+        } else {
+            args.images.iter().map(|p| std::fs::read(p).ok()).collect()
+        };
+        let recognizer = match &recognition {
+            Some(r) => r.describe(),
+            None => "detections file".to_string(),
+        };
+        let id = vlgloc::viz::new_recording_id("localize");
+        let record = vlgloc::viz::LocalizationRecord {
+            map: &map,
+            query: &query,
+            result: &result,
+            explanation: &explanation,
+            images,
+            recognizer,
+        };
+        vlgloc::viz::record_localization(target, &id, &record)?;
+        eprintln!(
+            "recorded {id} in {:.0} ms (localization {:.0} ms, of which layers {:.1} ms)",
+            t.elapsed().as_secs_f64() * 1e3,
+            result.timings.total_ms,
+            result.timings.layers_ms
+        );
+    }
     for (cam, names) in result.unmatched.iter().enumerate() {
         if !names.is_empty() {
             eprintln!(
@@ -576,6 +633,10 @@ fn serve(args: ServeArgs) -> Result<()> {
     config.web_dir = web;
     config.edit_token = args.edit_token.filter(|t| !t.is_empty());
     config.max_queue = args.max_queue;
+    config.rerun = args.rerun;
+    config.rerun_web.grpc_port = args.rerun_grpc_port;
+    config.rerun_web.web_port = args.rerun_web_port;
+    config.rerun_web.cors_origins = args.rerun_cors;
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(vlgloc::server::serve(config))
 }

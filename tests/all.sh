@@ -8,6 +8,8 @@ cd "$(dirname "$0")/.."
 # cache alone (the cache tests use their own temporary directories).
 export VLGLOC_NO_CACHE=1
 cargo clippy --all-targets --release -- -D warnings
+# The engine without Rerun (`--no-default-features`) must stay warning-free too.
+cargo clippy --release --no-default-features -- -D warnings
 cargo test --release
 # Browser tests of the editor (web/): headless Chromium against the release binary and the
 # freshly built web/dist, on a temporary copy of maps/demo-store. `cargo test --release`

@@ -3,7 +3,7 @@
 mod common;
 
 use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use vlgloc::server::{AppState, ServerConfig, api};
 
@@ -23,22 +23,9 @@ impl TestServer {
     }
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.path().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
-}
-
 async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
     let maps = tempfile::tempdir().unwrap();
-    copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
+    common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr: SocketAddr = listener.local_addr().unwrap();
     let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);

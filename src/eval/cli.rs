@@ -157,6 +157,10 @@ pub struct EvalArgs {
     /// Visibility table cell size in metres (default: from the free area).
     #[arg(long)]
     pub table_cell: Option<f64>,
+    /// Record the run for the Rerun viewer (timeline `frame`: estimates and errors per
+    /// method): save:FILE.rrd or connect[:URL].
+    #[arg(long, value_name = "TARGET")]
+    pub rerun: Option<crate::viz::RerunTarget>,
 }
 
 impl EvalArgs {
@@ -192,6 +196,12 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| args.dataset.join("eval"));
     crate::eval::report::write_report(&report, &out)?;
+    if let Some(target) = &args.rerun {
+        let id = crate::viz::new_recording_id("eval");
+        crate::viz::record_eval(target, &id, &evaluator.map, &report)
+            .map_err(|e| crate::Error::invalid(e.to_string()))?;
+        eprintln!("recorded {id}");
+    }
     print!("{}", crate::eval::report::report_markdown(&report));
     println!(
         "\nprepared in {:.1} s, evaluated in {:.1} s; wrote {}",

@@ -426,6 +426,11 @@ async fn localize(
     };
     // Recognition holds a queue ticket but not the worker: it waits on the network or on
     // Tesseract, not on the localization cores.
+    // Kept for the Rerun recording, which shows what each camera saw.
+    let image_bytes: Vec<Option<Vec<u8>>> = match state.recorder {
+        Some(_) => images.iter().map(|i| Some(i.bytes.clone())).collect(),
+        None => vec![],
+    };
     let recognition = recognize_uploads(&map, &mut req, images).await?;
     let worker = state
         .worker
@@ -436,7 +441,7 @@ async fn localize(
     let state2 = state.clone();
     tokio::task::spawn_blocking(move || {
         let _held = (ticket, worker);
-        run_localization(&state2, &name, map, req, recognition)
+        run_localization(&state2, &name, map, req, recognition, image_bytes)
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))?
@@ -619,6 +624,7 @@ fn run_localization(
     map: MapDir,
     req: LocalizeRequest,
     recognition: Option<crate::vlm::Recognition>,
+    images: Vec<Option<Vec<u8>>>,
 ) -> ApiResult<Response> {
     let (prepared, reused) = prepared_for(state, name, &map)?;
     let query = Query {
@@ -634,11 +640,40 @@ fn run_localization(
             req.heatmap_cell_m
                 .unwrap_or(localizer::DEFAULT_HEATMAP_CELL_M),
         ),
+        layers: state.recorder.is_some(),
         ..Default::default()
     };
     let result = localizer::localize(&map.footprints, &prepared, &query)?;
     let gt = req.ground_truth.map(|g| Pose2::new(g[0], g[1], g[2]));
     let why = localizer::explain(&map.footprints, &prepared, &result, gt);
+    let rerun = state.recorder.as_ref().map(|recorder| {
+        let id = crate::viz::new_recording_id(&format!("localize-{name}"));
+        let target = recorder.target_for(&id);
+        let recognizer = recognition
+            .as_ref()
+            .map_or_else(|| "detections (uploaded)".to_string(), |r| r.describe());
+        let (map, query, result, why) = (map.clone(), query.clone(), result.clone(), why.clone());
+        let recording_id = id.clone();
+        // Off the async runtime, on one thread for the whole recording (timelines are
+        // thread-local), and after the response: logging never delays the answer.
+        std::thread::spawn(move || {
+            let record = crate::viz::LocalizationRecord {
+                map: &map,
+                query: &query,
+                result: &result,
+                explanation: &why,
+                images,
+                recognizer,
+            };
+            if let Err(e) = crate::viz::record_localization(&target, &recording_id, &record) {
+                tracing::warn!("recording {recording_id}: {e}");
+            }
+        });
+        json!({
+            "recording_id": id,
+            "web_viewer": recorder.web_viewer_ports().map(|(grpc, web)| json!({"grpc_port": grpc, "web_port": web})),
+        })
+    });
     let heatmap = result.heatmap.as_ref().map(|h| {
         let Aabb { min, max } = h.extent();
         json!({
@@ -706,6 +741,7 @@ fn run_localization(
             "latency_ms": r.latency_ms,
             "usage": r.total_usage(),
         })),
+        "rerun": rerun,
     });
     Ok(axum::Json(body).into_response())
 }

@@ -43,6 +43,10 @@ pub struct ServerConfig {
     pub max_body_bytes: usize,
     /// Largest accepted image side, pixels.
     pub max_image_side: u32,
+    /// Record every localization for Rerun (`--rerun`).
+    pub rerun: Option<crate::viz::RerunTarget>,
+    /// Ports of `--rerun web`.
+    pub rerun_web: crate::viz::WebViewerOptions,
 }
 
 impl ServerConfig {
@@ -56,6 +60,13 @@ impl ServerConfig {
             max_hypotheses: 2_000_000,
             max_body_bytes: 40 << 20,
             max_image_side: 4096,
+            rerun: None,
+            rerun_web: crate::viz::WebViewerOptions {
+                bind_ip: addr.ip().to_string(),
+                grpc_port: 9876,
+                web_port: 9090,
+                cors_origins: vec![],
+            },
         }
     }
 }
@@ -70,6 +81,8 @@ pub struct AppState {
     queue: Arc<Semaphore>,
     /// One localization at a time: each one already uses every core.
     worker: Arc<Semaphore>,
+    /// Where each localization's recording goes, when `--rerun` is on.
+    pub recorder: Option<crate::viz::ServerRecorder>,
 }
 
 impl AppState {
@@ -80,7 +93,19 @@ impl AppState {
             config,
             map_locks: Default::default(),
             prepared: Default::default(),
+            recorder: None,
         }
+    }
+
+    /// Start the configured Rerun recorder (hosting the web viewer for `--rerun web`).
+    pub fn with_recorder(mut self) -> anyhow::Result<AppState> {
+        if let Some(target) = &self.config.rerun {
+            self.recorder = Some(crate::viz::ServerRecorder::start(
+                target,
+                &self.config.rerun_web,
+            )?);
+        }
+        Ok(self)
     }
 
     fn map_lock(&self, name: &str) -> Arc<tokio::sync::Mutex<()>> {
@@ -119,7 +144,17 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
             "warning: the editor is not built (web/dist missing); run `bash run.sh` to build and serve it"
         );
     }
-    let app = api::router(Arc::new(AppState::new(config)));
+    let state = AppState::new(config).with_recorder()?;
+    if let Some(r) = &state.recorder {
+        match r.web_viewer_ports() {
+            Some((grpc, web)) => eprintln!(
+                "Rerun web viewer on http://{host}:{web}/?url=rerun%2Bhttp://{host}:{grpc}/proxy (each localization is its own recording)",
+                host = state.config.rerun_web.bind_ip
+            ),
+            None => eprintln!("recording every localization to {:?}", state.config.rerun),
+        }
+    }
+    let app = api::router(Arc::new(state));
     axum::serve(listener, app)
         .with_graceful_shutdown(async {
             let _ = tokio::signal::ctrl_c().await;

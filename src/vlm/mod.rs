@@ -273,6 +273,14 @@ pub struct Recognition {
 }
 
 impl Recognition {
+    /// The backend and its model, for reports: `openai (gpt-4.1)`, `ocr (tesseract 5.3)`.
+    pub fn describe(&self) -> String {
+        match &self.model {
+            Some(m) => format!("{} ({m})", self.backend),
+            None => self.backend.clone(),
+        }
+    }
+
     /// The localizer's input: per camera the recognized labels, then the excluded and
     /// unmatched names (so the localizer reports them the same way as for a detections file).
     pub fn detections(&self) -> Detections {

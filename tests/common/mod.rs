@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use vlgloc::map::{Footprint, FootprintMap, MapDir, Polygon};
 use vlgloc::rig::Rig;
 
@@ -33,5 +33,19 @@ pub fn footprint_map(footprints: FootprintMap) -> MapDir {
         footprints,
         rig: Rig::default(),
         rig_from_file: false,
+    }
+}
+
+/// Copy a directory tree (maps into a scratch directory).
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
     }
 }

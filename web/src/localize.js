@@ -386,6 +386,8 @@ export class LocalizePanel {
     );
     const t = r.timings || {};
     lines.push(el('div', { class: 'line muted' }, `server time ${fmt(t.total_ms, 0)} ms${r.prepare_ms ? ` (map prepared once in ${fmt(r.prepare_ms, 0)} ms)` : ''}`));
+    const rec = rerunLink(r.rerun);
+    if (rec) lines.push(rec);
     $('loc-summary').replaceChildren(...lines);
   }
 
@@ -480,6 +482,25 @@ export class LocalizePanel {
 }
 
 /** Draw occupancy + heatmap + footprint outlines + pose arrows of a result into a canvas. */
+/** "open in Rerun" for a run recorded by `vlgloc serve --rerun …` (its recording id either
+ * way; a link when the server hosts the web viewer, on this page's host). */
+function rerunLink(rerun) {
+  if (!rerun) return null;
+  const id = el('code', {}, rerun.recording_id);
+  const viewer = rerun.web_viewer;
+  if (!viewer) return el('div', { class: 'line muted', 'data-testid': 'loc-rerun' }, 'Rerun recording ', id);
+  const host = window.location.hostname;
+  const grpc = `rerun+http://${host}:${viewer.grpc_port}/proxy`;
+  const href = `${window.location.protocol}//${host}:${viewer.web_port}/?url=${encodeURIComponent(grpc)}`;
+  return el(
+    'div',
+    { class: 'line', 'data-testid': 'loc-rerun' },
+    el('a', { href, target: '_blank', rel: 'noopener', 'data-testid': 'loc-rerun-link' }, 'open in Rerun'),
+    ' · recording ',
+    id,
+  );
+}
+
 function drawMiniMap(canvas, { grid, occupancy, result, doc }) {
   const ext = grid?.extent || result.heatmap?.extent;
   if (!ext) return;

@@ -43,7 +43,7 @@ function binary() {
   return found;
 }
 
-function freePort() {
+export function freePort() {
   return new Promise((resolve, reject) => {
     const srv = net.createServer();
     srv.unref();
@@ -58,9 +58,10 @@ function freePort() {
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 /**
- * Start the server and the browser. Returns a context object with helpers; call stop().
+ * Start the server (with `serveArgs` appended) and the browser. Returns a context object
+ * with helpers; call stop().
  */
-export async function startEnv() {
+export async function startEnv({ serveArgs = [] } = {}) {
   if (!fs.existsSync(path.join(DIST, 'index.html')))
     throw new Error(`${DIST}/index.html is missing: run \`npm run build\` in web/ first`);
   const bin = binary();
@@ -71,7 +72,7 @@ export async function startEnv() {
   const port = await freePort();
   const base = `http://127.0.0.1:${port}`;
   const log = [];
-  const server = spawn(bin, ['serve', '--maps', mapsDir, '--addr', `127.0.0.1:${port}`, '--web', DIST], {
+  const server = spawn(bin, ['serve', '--maps', mapsDir, '--addr', `127.0.0.1:${port}`, '--web', DIST, ...serveArgs], {
     stdio: ['ignore', 'pipe', 'pipe'],
     // Loopback needs no edit token; make sure none leaks in from the environment.
     env: Object.fromEntries(Object.entries(process.env).filter(([k]) => k !== 'VLGLOC_EDIT_TOKEN')),

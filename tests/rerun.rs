@@ -1,0 +1,366 @@
+//! Rerun recordings (feature `rerun`): what a localization writes, decoded back from the
+//! `.rrd`; concurrent recordings stay apart (library and server); the web viewer is served.
+#![cfg(feature = "rerun")]
+
+mod common;
+
+use rerun::external::arrow::array::Array;
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+use std::sync::Arc;
+use vlgloc::localizer::{self, LAYER_PARTICLES, PrepareOptions, PreparedMap, Query};
+use vlgloc::map::MapDir;
+use vlgloc::observation::{Detections, Scan};
+use vlgloc::viz::{LocalizationRecord, RerunTarget, record_localization};
+
+/// What an `.rrd` holds: recording ids, and instances per (entity, component).
+#[derive(Default, Debug)]
+struct Decoded {
+    recording_ids: BTreeSet<String>,
+    instances: BTreeMap<(String, String), usize>,
+    blueprints: usize,
+}
+
+fn decode(path: &Path) -> Decoded {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut out = Decoded::default();
+    for msg in DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
+        let msg = msg.expect("a valid rrd message");
+        if msg.store_id().is_blueprint() {
+            out.blueprints += 1;
+            continue;
+        }
+        out.recording_ids
+            .insert(msg.store_id().recording_id().to_string());
+        if let LogMsg::ArrowMsg(_, arrow) = &msg {
+            let chunk = Chunk::from_arrow_msg(arrow).expect("a chunk");
+            for (id, column) in chunk.components().0.iter() {
+                *out.instances
+                    .entry((chunk.entity_path().to_string(), id.as_str().to_string()))
+                    .or_default() += column.list_array.values().len();
+            }
+        }
+    }
+    out
+}
+
+fn frame_inputs(map: &MapDir, frame: &str) -> (Query, Vec<Option<Vec<u8>>>, vlgloc::Pose2) {
+    let dir = map.dir.join("frames").join(frame);
+    let query = Query {
+        detections: Some(Detections::load(&dir.join("detections.json")).unwrap()),
+        scan: Some(Scan::load(&dir.join("scan.json")).unwrap()),
+        hypotheses: 100_000,
+        layers: true,
+        ..Default::default()
+    };
+    let images = map
+        .rig
+        .cameras
+        .iter()
+        .map(|c| std::fs::read(dir.join(format!("{}.jpg", c.name))).ok())
+        .collect();
+    let pose: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("pose.json")).unwrap()).unwrap();
+    let gt = vlgloc::Pose2::new(
+        pose["x"].as_f64().unwrap(),
+        pose["y"].as_f64().unwrap(),
+        pose["theta"].as_f64().unwrap(),
+    );
+    (query, images, gt)
+}
+
+fn record_frame(map: &MapDir, prepared: &PreparedMap, frame: &str, path: &Path, id: &str) {
+    let (query, images, gt) = frame_inputs(map, frame);
+    let result = localizer::localize(&map.footprints, prepared, &query).unwrap();
+    let why = localizer::explain(&map.footprints, prepared, &result, Some(gt));
+    let record = LocalizationRecord {
+        map,
+        query: &query,
+        result: &result,
+        explanation: &why,
+        images,
+        recognizer: "detections file".into(),
+    };
+    record_localization(&RerunTarget::Save(path.to_path_buf()), id, &record).unwrap();
+}
+
+fn count(d: &Decoded, entity: &str, component: &str) -> usize {
+    d.instances
+        .get(&(format!("/{entity}"), component.to_string()))
+        .copied()
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_localization_recording_holds_every_layer() {
+    let map = MapDir::load(&common::demo_store_dir()).unwrap();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("frame-01.rrd");
+    record_frame(&map, &prepared, "frame-01", &path, "rec-frame-01");
+    let d = decode(&path);
+    assert_eq!(
+        d.recording_ids,
+        BTreeSet::from(["rec-frame-01".to_string()])
+    );
+    assert!(d.blueprints > 0, "the recording carries a blueprint");
+
+    // One closed strip per footprint ring, each labelled.
+    let rings: usize = map
+        .footprints
+        .footprints
+        .iter()
+        .flat_map(|f| &f.polygons)
+        .map(|p| 1 + p.holes.len())
+        .sum();
+    assert_eq!(count(&d, "map/footprints", "LineStrips2D:strips"), rings);
+    assert_eq!(count(&d, "map/footprints", "LineStrips2D:labels"), rings);
+    assert_eq!(count(&d, "map/occupancy", "EncodedImage:blob"), 1);
+    // Fused mode: all three terms, each its own entity.
+    for term in ["vision", "scan", "fused"] {
+        let e = format!("localization/heatmap/{term}");
+        assert_eq!(count(&d, &e, "Image:buffer"), 1, "{e}");
+        assert_eq!(count(&d, &e, "Transform3D:translation"), 1, "{e}");
+    }
+    assert_eq!(
+        count(&d, "localization/particles", "Points2D:positions"),
+        LAYER_PARTICLES
+    );
+    assert_eq!(count(&d, "localization/estimate", "Arrows2D:vectors"), 1);
+    assert_eq!(
+        count(&d, "localization/ground_truth", "Arrows2D:vectors"),
+        1
+    );
+    let rays = prepared.rays.total_rays();
+    assert_eq!(
+        count(&d, "localization/rays/estimate", "LineStrips2D:strips"),
+        rays
+    );
+    assert_eq!(
+        count(&d, "localization/rays/ground_truth", "LineStrips2D:colors"),
+        rays
+    );
+    for cam in &map.rig.cameras {
+        assert_eq!(
+            count(
+                &d,
+                &format!("cameras/{}/image", cam.name),
+                "EncodedImage:blob"
+            ),
+            1
+        );
+        assert_eq!(
+            count(
+                &d,
+                &format!("cameras/{}/labels", cam.name),
+                "TextDocument:text"
+            ),
+            1
+        );
+    }
+    assert_eq!(count(&d, "settings", "TextDocument:text"), 1);
+    rrd_verify(&path);
+}
+
+#[test]
+fn concurrent_recordings_never_mix() {
+    let map = Arc::new(MapDir::load(&common::demo_store_dir()).unwrap());
+    let prepared = Arc::new(PreparedMap::new(&map, &PrepareOptions::default()).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<(String, std::path::PathBuf)> = ["frame-01", "frame-02", "frame-03"]
+        .iter()
+        .map(|f| (f.to_string(), dir.path().join(format!("{f}.rrd"))))
+        .collect();
+    std::thread::scope(|s| {
+        for (frame, path) in &runs {
+            let (map, prepared) = (map.clone(), prepared.clone());
+            s.spawn(move || record_frame(&map, &prepared, frame, path, &format!("rec-{frame}")));
+        }
+    });
+    for (frame, path) in &runs {
+        let d = decode(path);
+        assert_eq!(d.recording_ids, BTreeSet::from([format!("rec-{frame}")]));
+        assert_eq!(count(&d, "localization/estimate", "Arrows2D:vectors"), 1);
+    }
+}
+
+/// `rerun rrd verify` from the viewer's CLI (`pip install rerun-sdk==0.36.3`), when present.
+fn rrd_verify(path: &Path) {
+    match std::process::Command::new("rerun")
+        .args(["rrd", "verify"])
+        .arg(path)
+        .output()
+    {
+        Ok(out) => assert!(
+            out.status.success(),
+            "rerun rrd verify {}: {}{}",
+            path.display(),
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+        Err(_) => eprintln!("skipping `rerun rrd verify`: no `rerun` CLI on PATH"),
+    }
+}
+
+mod server {
+    use super::*;
+    use vlgloc::server::{AppState, ServerConfig, api};
+
+    /// Wait for a recording file to be complete (the server logs after answering).
+    fn wait_decoded(path: &Path, entity: &str) -> Decoded {
+        for _ in 0..200 {
+            if path.exists() {
+                let d = decode(path);
+                if count(&d, entity, "TextDocument:text") == 1 {
+                    return d;
+                }
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        panic!("{} never held {entity}", path.display());
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn each_request_is_its_own_recording() {
+        let maps = tempfile::tempdir().unwrap();
+        common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
+        let out = tempfile::tempdir().unwrap();
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
+        config.rerun = Some(RerunTarget::Save(out.path().join("run.rrd")));
+        let state = AppState::new(config).with_recorder().unwrap();
+        let app = api::router(Arc::new(state));
+        tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
+
+        let client = reqwest::Client::new();
+        let post = |frame: &str| {
+            let det: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(
+                    maps.path()
+                        .join("demo-store/frames")
+                        .join(frame)
+                        .join("detections.json"),
+                )
+                .unwrap(),
+            )
+            .unwrap();
+            client
+                .post(format!("http://{addr}/api/maps/demo-store/localize"))
+                .json(&serde_json::json!({"detections": det, "hypotheses": 50_000}))
+                .send()
+        };
+        let (a, b) = tokio::join!(post("frame-01"), post("frame-02"));
+        let mut ids = vec![];
+        for r in [a.unwrap(), b.unwrap()] {
+            assert_eq!(r.status(), 200);
+            let v: serde_json::Value = r.json().await.unwrap();
+            ids.push(v["rerun"]["recording_id"].as_str().unwrap().to_string());
+        }
+        assert_ne!(ids[0], ids[1]);
+        for id in &ids {
+            let path = out.path().join(format!("run-{id}.rrd"));
+            let d = tokio::task::spawn_blocking(move || wait_decoded(&path, "settings"))
+                .await
+                .unwrap();
+            assert_eq!(d.recording_ids, BTreeSet::from([id.clone()]));
+            assert_eq!(
+                count(&d, "localization/particles", "Points2D:positions"),
+                LAYER_PARTICLES
+            );
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn the_web_viewer_is_served_next_to_its_grpc_server() {
+        let maps = tempfile::tempdir().unwrap();
+        common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
+        // Free ports from the OS, released just before the viewer binds them.
+        let free_port = || {
+            std::net::TcpListener::bind("127.0.0.1:0")
+                .unwrap()
+                .local_addr()
+                .unwrap()
+                .port()
+        };
+        let (grpc_port, web_port) = (free_port(), free_port());
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
+        config.rerun = Some(RerunTarget::Web);
+        config.rerun_web.grpc_port = grpc_port;
+        config.rerun_web.web_port = web_port;
+        let state = AppState::new(config).with_recorder().unwrap();
+        let app = api::router(Arc::new(state));
+        tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
+
+        let client = reqwest::Client::new();
+        let page = client
+            .get(format!("http://127.0.0.1:{web_port}/"))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(page.status(), 200);
+        assert!(page.text().await.unwrap().contains("Rerun"));
+        let det = serde_json::json!({"cameras": [["snack"], [], ["drink"]]});
+        let r = client
+            .post(format!("http://{addr}/api/maps/demo-store/localize"))
+            .json(&serde_json::json!({"detections": det, "hypotheses": 20_000}))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        let v: serde_json::Value = r.json().await.unwrap();
+        assert_eq!(v["rerun"]["web_viewer"]["web_port"], web_port);
+        assert_eq!(v["rerun"]["web_viewer"]["grpc_port"], grpc_port);
+    }
+}
+
+#[test]
+fn an_eval_recording_has_a_step_per_frame_and_an_error_series_per_method() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ds, rrd) = (dir.path().join("ds"), dir.path().join("eval.rrd"));
+    let vlgloc = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let ds_arg = ds.to_str().unwrap();
+    vlgloc(&["sim", "--env", "tiny", "--out", ds_arg, "--frames", "4"]);
+    let target = format!("save:{}", rrd.display());
+    vlgloc(&[
+        "eval",
+        "--dataset",
+        ds_arg,
+        "--hypotheses",
+        "20000",
+        "--methods",
+        "vo,vs,mcl",
+        "--rerun",
+        &target,
+    ]);
+    let d = decode(&rrd);
+    assert_eq!(d.recording_ids.len(), 1);
+    assert_eq!(count(&d, "eval/poses/ground_truth", "Arrows2D:vectors"), 4);
+    for m in ["vo", "vs", "mcl"] {
+        assert_eq!(
+            count(
+                &d,
+                &format!("eval/error/translation_m/{m}"),
+                "Scalars:scalars"
+            ),
+            4,
+            "{m}"
+        );
+        assert_eq!(count(&d, &format!("eval/poses/{m}"), "Arrows2D:vectors"), 4);
+    }
+    rrd_verify(&rrd);
+}
