@@ -1,6 +1,8 @@
 //! The evaluation: simulator determinism, the paper's error metrics, and `sim` then `eval`
 //! end to end on the tiny world.
 
+mod common;
+
 use std::f64::consts::PI;
 use std::path::Path;
 use std::process::Command;
@@ -116,18 +118,10 @@ fn sim_then_eval_end_to_end() {
     let tmp = tempfile::tempdir().unwrap();
     let ds_dir = tmp.path().join("tiny");
     let bin = env!("CARGO_BIN_EXE_vlgloc");
-    let out = Command::new(bin)
-        .args([
-            "sim", "--env", "tiny", "--frames", "12", "--seed", "3", "--out",
-        ])
-        .arg(&ds_dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let ds_arg = ds_dir.to_str().unwrap();
+    common::vlgloc_ok(&[
+        "sim", "--env", "tiny", "--frames", "12", "--seed", "3", "--out", ds_arg,
+    ]);
     let eval_dir = tmp.path().join("eval");
     let out = Command::new(bin)
         .args([

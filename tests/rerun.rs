@@ -249,7 +249,7 @@ mod server {
             .unwrap();
             client
                 .post(format!("http://{addr}/api/maps/demo-store/localize"))
-                .json(&serde_json::json!({"detections": det, "hypotheses": 50_000}))
+                .json(&serde_json::json!({"detections": det, "hypotheses": 50_000, "frame": frame}))
                 .send()
         };
         let (a, b) = tokio::join!(post("frame-01"), post("frame-02"));
@@ -270,6 +270,8 @@ mod server {
                 count(&d, "localization/particles", "Points2D:positions"),
                 LAYER_PARTICLES
             );
+            // The named frame's camera images are in the recording.
+            assert_eq!(count(&d, "cameras/front/image", "EncodedImage:blob"), 1);
         }
     }
 
@@ -322,17 +324,7 @@ mod server {
 fn an_eval_recording_has_a_step_per_frame_and_an_error_series_per_method() {
     let dir = tempfile::tempdir().unwrap();
     let (ds, rrd) = (dir.path().join("ds"), dir.path().join("eval.rrd"));
-    let vlgloc = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_vlgloc"))
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    };
+    let vlgloc = common::vlgloc_ok::<&str>;
     let ds_arg = ds.to_str().unwrap();
     vlgloc(&["sim", "--env", "tiny", "--out", ds_arg, "--frames", "4"]);
     let target = format!("save:{}", rrd.display());

@@ -370,6 +370,9 @@ pub struct LocalizeRequest {
     pub exclude_labels: Vec<String>,
     /// [x, y, θ] of the true pose, when known: its rays and predicted labels are returned too.
     pub ground_truth: Option<[f64; 3]>,
+    /// The map's sample frame the observation comes from, if any: a Rerun recording then
+    /// shows that frame's camera images (`frames/<frame>/<camera>.jpg`) when none were uploaded.
+    pub frame: Option<String>,
     pub estimator: Option<Estimator>,
     pub visibility: Option<VisibilityBackend>,
     pub heatmap_cell_m: Option<f64>,
@@ -427,9 +430,17 @@ async fn localize(
     // Recognition holds a queue ticket but not the worker: it waits on the network or on
     // Tesseract, not on the localization cores.
     // Kept for the Rerun recording, which shows what each camera saw.
-    let image_bytes: Vec<Option<Vec<u8>>> = match state.recorder {
-        Some(_) => images.iter().map(|i| Some(i.bytes.clone())).collect(),
-        None => vec![],
+    let image_bytes: Vec<Option<Vec<u8>>> = match (&state.recorder, &req.frame) {
+        (None, _) => vec![],
+        (Some(_), Some(frame)) if images.is_empty() => {
+            let dir = map.dir.join("frames").join(checked_name("frame", frame)?);
+            map.rig
+                .cameras
+                .iter()
+                .map(|c| std::fs::read(dir.join(format!("{}.jpg", c.name))).ok())
+                .collect()
+        }
+        (Some(_), _) => images.iter().map(|i| Some(i.bytes.clone())).collect(),
     };
     let recognition = recognize_uploads(&map, &mut req, images).await?;
     let worker = state

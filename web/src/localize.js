@@ -213,6 +213,8 @@ export class LocalizePanel {
     if (excluded.length) opts.exclude_labels = excluded;
     const pose = this.frame?.pose;
     if (pose) opts.ground_truth = [pose.x, pose.y, pose.theta];
+    // Names the demo frame, so a Rerun recording can show its camera images.
+    if (this.frame?.id) opts.frame = this.frame.id;
 
     let detections = null;
     if (recognizer === 'replay') {
