@@ -22,6 +22,7 @@ use crate::visibility::scene::{Scene, WallOcclusion};
 use crate::visibility::table::{TableConfig, VisibilityTable};
 use crate::visibility::{RigRays, Visibility, simulated_labels};
 use crate::{Error, Result};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
@@ -429,7 +430,7 @@ fn build_layers(
     mode: Mode,
     hypotheses: &[crate::geometry::Pose2f],
     ll: &[f64],
-    bounds: crate::geometry::Aabb,
+    bounds: Aabb,
 ) -> Layers {
     let cell = LAYER_HEATMAP_CELL_M;
     let heatmaps = [Mode::Vision, Mode::Scan, Mode::Fused]
@@ -464,7 +465,6 @@ fn build_layers(
         })
         .collect();
     // The best k: per chunk in parallel, then among the chunks' best.
-    use rayon::prelude::*;
     let best_first = |a: &usize, b: &usize| ll[*b].total_cmp(&ll[*a]);
     let k = LAYER_PARTICLES;
     let top_k = |mut v: Vec<usize>| {

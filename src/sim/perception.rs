@@ -16,7 +16,7 @@ use crate::geometry::Pose2;
 use crate::observation::{Detections, Scan};
 use crate::rig::Rig;
 use crate::sim::sensors::LidarConfig;
-use crate::sim::worlds::{Env, TrueWorld, normal};
+use crate::sim::worlds::{Env, TrueWorld};
 use crate::visibility::exact::ExactVisibility;
 use crate::visibility::scene::Scene;
 use crate::{Error, Result};
@@ -322,33 +322,16 @@ impl TrueSensors {
         people: &[([f64; 2], f64)],
         rng: &mut impl Rng,
     ) -> Scan {
-        let angle_min = -cfg.fov_rad / 2.0;
-        let angle_increment = cfg.fov_rad / cfg.beams.max(1) as f64;
-        let ranges = (0..cfg.beams)
-            .map(|i| {
-                let dropped = rng.random::<f64>() < cfg.dropout_prob;
-                let noise = cfg.noise_sigma_m * normal(rng);
-                let angle = pose.theta + angle_min + i as f64 * angle_increment;
-                let static_hit = self.range([pose.x, pose.y], angle, cfg.range_max_m);
-                let hit = match (
-                    static_hit,
-                    first_circle_hit([pose.x, pose.y], angle, people),
-                ) {
-                    (Some(a), Some(b)) => a.min(b),
-                    (a, b) => a.or(b.filter(|&b| b < cfg.range_max_m))?,
-                };
-                let r = ((hit + noise) * 1e4).round() / 1e4;
-                (!dropped && r >= cfg.range_min_m && r < cfg.range_max_m).then_some(r)
-            })
-            .collect();
-        Scan {
-            angle_min,
-            angle_increment,
-            range_min: cfg.range_min_m,
-            range_max: cfg.range_max_m,
-            ranges,
-            pose: None,
-        }
+        crate::sim::sensors::scan_from_ranges(pose, cfg, rng, |angle| {
+            let static_hit = self.range([pose.x, pose.y], angle, cfg.range_max_m);
+            match (
+                static_hit,
+                first_circle_hit([pose.x, pose.y], angle, people),
+            ) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b.filter(|&b| b < cfg.range_max_m)),
+            }
+        })
     }
 
     /// Per camera, the labeled objects in view that are large enough, with their apparent

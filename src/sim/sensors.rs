@@ -128,8 +128,8 @@ pub fn cast_grid_ray(
     }
 }
 
-/// A standard normal sample (Box–Muller).
-fn standard_normal(rng: &mut (impl Rng + ?Sized)) -> f64 {
+/// A standard normal sample (Box–Muller), the simulator's one source of Gaussian noise.
+pub(crate) fn standard_normal(rng: &mut (impl Rng + ?Sized)) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]: ln never sees 0
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -148,14 +148,27 @@ pub fn simulate_scan(
     cfg: &LidarConfig,
     rng: &mut impl Rng,
 ) -> Scan {
+    scan_from_ranges(pose, cfg, rng, |angle| {
+        cast_grid_ray(grid, [pose.x, pose.y], angle, cfg.range_max_m)
+    })
+}
+
+/// The beams of [`simulate_scan`] around any geometry: `first_hit(map-frame angle)` is the
+/// true range along a beam (`None`: nothing within range). Noise, dropout, rounding and the
+/// order of random draws are the same whatever the geometry.
+pub(crate) fn scan_from_ranges(
+    pose: Pose2,
+    cfg: &LidarConfig,
+    rng: &mut impl Rng,
+    mut first_hit: impl FnMut(f64) -> Option<f64>,
+) -> Scan {
     let angle_min = -cfg.fov_rad / 2.0;
     let angle_increment = cfg.fov_rad / cfg.beams.max(1) as f64;
     let ranges = (0..cfg.beams)
         .map(|i| {
             let dropped = rng.random::<f64>() < cfg.dropout_prob;
             let noise = cfg.noise_sigma_m * standard_normal(rng);
-            let angle = pose.theta + angle_min + i as f64 * angle_increment;
-            let hit = cast_grid_ray(grid, [pose.x, pose.y], angle, cfg.range_max_m)?;
+            let hit = first_hit(pose.theta + angle_min + i as f64 * angle_increment)?;
             let r = ((hit + noise) * 1e4).round() / 1e4;
             (!dropped && r >= cfg.range_min_m && r < cfg.range_max_m).then_some(r)
         })

@@ -11,7 +11,7 @@
 use crate::geometry::{Pose2, wrap_angle};
 use crate::likelihood::scan::squared_distance_transform;
 use crate::map::{FootprintMap, OccupancyGrid};
-use crate::sim::worlds::normal;
+use crate::sim::sensors::standard_normal;
 use crate::{Error, Result};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -302,9 +302,9 @@ pub fn generate(
                 wrap_angle(pose.theta + dth),
             );
             // Odometry: the same increment, noisy.
-            let ds_o = ds * (1.0 + params.odom_trans_sigma * normal(rng));
-            let dth_o = dth * (1.0 + params.odom_rot_sigma * normal(rng))
-                + ds * params.odom_rot_per_m_sigma * normal(rng);
+            let ds_o = ds * (1.0 + params.odom_trans_sigma * standard_normal(rng));
+            let dth_o = dth * (1.0 + params.odom_rot_sigma * standard_normal(rng))
+                + ds * params.odom_rot_per_m_sigma * standard_normal(rng);
             let mid_o = odom.theta + dth_o / 2.0;
             odom = Pose2::new(
                 odom.x + ds_o * mid_o.cos(),

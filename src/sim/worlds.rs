@@ -28,8 +28,9 @@
 use crate::geometry::{Aabb, Pose2};
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
 use crate::map::{Footprint, FootprintMap, OccupancyGrid, Polygon};
+use crate::sim::sensors::standard_normal;
 use crate::{Error, Result};
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -1083,13 +1084,6 @@ impl AnnotationNoise {
     }
 }
 
-/// Standard normal (Box–Muller).
-pub(crate) fn normal(rng: &mut (impl Rng + ?Sized)) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
-}
-
 /// The footprint annotations a person would draw for `world`, with `noise`.
 pub fn annotate(world: &TrueWorld, noise: &AnnotationNoise, seed: u64) -> FootprintMap {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xA77A_7A7E);
@@ -1097,8 +1091,8 @@ pub fn annotate(world: &TrueWorld, noise: &AnnotationNoise, seed: u64) -> Footpr
     for o in &world.objects {
         // Every object draws the same number of values, so one object's outcome never
         // shifts another's.
-        let (gx, gy) = (normal(&mut rng), normal(&mut rng));
-        let rot = normal(&mut rng) * noise.rotation_sigma_deg.to_radians();
+        let (gx, gy) = (standard_normal(&mut rng), standard_normal(&mut rng));
+        let rot = standard_normal(&mut rng) * noise.rotation_sigma_deg.to_radians();
         let u_scale: f64 = rng.random();
         let u_simplify: f64 = rng.random();
         let u_missing: f64 = rng.random();

@@ -12,12 +12,11 @@
 //! differs from its neighbours (bins k ± 1 in the same cell, bin k in the 4 adjacent cells)
 //! is flagged *unsure*. Sure entries answer with one lookup. An unsure entry holds the index
 //! of its *candidates* — the segments stored at bins k − 1, k, k + 1, deduplicated within
-//! blocks of about a metre — and is resolved exactly for the actual ray against them: the nearest one the ray
-//! really crosses wins. Scoring skips that resolution when none of the candidates' owners
-//! could add a label the camera has not already matched, which changes no score. (Should a
-//! block have more distinct candidate sets than an entry can index, the rest cast exactly.)
-//! The remaining disagreement with exact casting
-//! comes from rays whose true first hit is none of those three segments (thin features seen
+//! blocks of about a metre — and is resolved exactly for the actual ray against them: the
+//! nearest one the ray really crosses wins. Scoring skips that resolution when none of the
+//! candidates' owners could add a label the camera has not already matched, which changes no
+//! score. (Should a block have more distinct candidate sets than an entry can index, the rest
+//! cast exactly.) The remaining disagreement with exact casting comes from rays whose true first hit is none of those three segments (thin features seen
 //! between samples, rays grazing along an edge); `vlgloc check-map --agreement` measures it.
 //!
 //! Positions outside the table (camera offsets into shelves, poses outside the region) and
@@ -434,10 +433,7 @@ impl VisibilityTable {
     #[inline]
     fn possible_marks(&self, row: usize, e: u16, marks: &[u64]) -> u64 {
         match self.candidates_of(row, e) {
-            Some(c) => c.owners.iter().fold(0, |acc, &o| {
-                let last = marks.len() - 1;
-                acc | marks[select_unpredictable((o as usize) < last, o as usize, last)]
-            }),
+            Some(c) => c.owners.iter().fold(0, |acc, &o| acc | mark_of(marks, o)),
             None => u64::MAX,
         }
     }
@@ -503,15 +499,14 @@ impl Visibility for VisibilityTable {
                     for (j, &yaw) in cam.yaw_turns.iter().enumerate() {
                         let e = entries[self.turns_bin(base.wrapping_add(yaw))];
                         if e & UNSURE == 0 {
-                            // Rays hitting nothing are common and random: a branchless clamp.
+                            // mark_of, spelt out: this form measured ~8 % faster here.
                             let code = e as usize;
                             seen |= m[select_unpredictable(code < stride, code, stride - 1)];
                         } else if self.possible_marks(row, e, m) & !seen != 0 {
                             let turns = base.wrapping_add(yaw);
                             let angle = pose.theta + cam.yaws_rad[j];
                             let dir = self.turns_dir(turns);
-                            let code = self.resolve(row, e, origin, angle, dir);
-                            seen |= m[(code as usize).min(stride - 1)];
+                            seen |= mark_of(m, self.resolve(row, e, origin, angle, dir));
                         }
                     }
                 }
@@ -520,7 +515,7 @@ impl Visibility for VisibilityTable {
                         let code = self
                             .exact
                             .first_hit(origin, pose.theta + yaw, cam.max_range_m);
-                        seen |= m[(code as usize).min(stride - 1)];
+                        seen |= mark_of(m, code);
                     }
                 }
             }
@@ -558,6 +553,15 @@ impl VisibilityTable {
             };
         }
     }
+}
+
+/// The bits of hit code `code` in one camera's `marks`; every code past the footprints (wall,
+/// nothing) maps to the last, empty entry. Rays hitting nothing are common and random, so
+/// the clamp is branchless.
+#[inline(always)]
+fn mark_of(marks: &[u64], code: HitCode) -> u64 {
+    let (code, last) = (code as usize, marks.len() - 1);
+    marks[select_unpredictable(code < last, code, last)]
 }
 
 /// Sorted segment ids of a candidate set, packed for deduplication.
