@@ -49,6 +49,45 @@ fn fast_table_agrees_with_exact_casting_on_100k_poses() {
 }
 
 #[test]
+fn batched_table_scores_equal_pose_by_pose_scores() {
+    use vlgloc::likelihood::vision::{ObservationMasks, consistency_score};
+    use vlgloc::mcl::scoring::consistency_scores;
+    use vlgloc::observation::ResolvedDetections;
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let table = prepared.table.as_ref().unwrap();
+    let labels = map.footprints.label_table();
+    let hypotheses = prepared.space.sample(200_000, 3);
+    let mut observations: Vec<Detections> = (1..=6)
+        .map(|i| {
+            let dir = common::demo_store_dir().join(format!("frames/frame-0{i}"));
+            Detections::load(&dir.join("detections.json")).unwrap()
+        })
+        .collect();
+    observations.push(Detections {
+        cameras: vec![labels.labels.clone(); 3],
+    });
+    for (k, d) in observations.iter().enumerate() {
+        let resolved = ResolvedDetections::resolve(d, &labels, &[], 3).unwrap();
+        let masks = ObservationMasks::new(&resolved, &labels).unwrap();
+        let batched = consistency_scores(table, &prepared.rays, &masks, &hypotheses);
+        let mut scratch = vec![];
+        let mismatches = hypotheses
+            .iter()
+            .zip(&batched)
+            .filter(|(h, s)| {
+                consistency_score(table, &prepared.rays, &masks, **h, &mut scratch) != **s as u32
+            })
+            .count();
+        assert_eq!(mismatches, 0, "observation {k}");
+        assert!(
+            batched.iter().any(|&s| s > 0),
+            "observation {k} scores something"
+        );
+    }
+}
+
+#[test]
 fn localizes_from_distinctive_simulated_detections() {
     let map = common::demo_store();
     let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();

@@ -4,7 +4,7 @@
 use crate::geometry::Pose2f;
 use crate::map::{LabelId, LabelTable};
 use crate::observation::ResolvedDetections;
-use crate::visibility::{HitCode, RigRays, Visibility};
+use crate::visibility::{HitCode, MarkCounter, RigRays, Visibility};
 use crate::{Error, Result};
 
 /// α, the logistic slope of the vision likelihood (paper: 0.5).
@@ -65,6 +65,16 @@ pub fn consistency_score<V: Visibility + ?Sized>(
     scratch: &mut Vec<HitCode>,
 ) -> u32 {
     vis.count_marked(rays, pose, &masks.masks, masks.n_footprints + 1, scratch)
+}
+
+/// S(x) for the many poses of one query: `count_many(poses, out)` gives exactly
+/// [`consistency_score`] of each pose, through the implementation's fastest path.
+pub fn consistency_counter<'a, V: Visibility + ?Sized>(
+    vis: &'a V,
+    rays: &'a RigRays,
+    masks: &'a ObservationMasks,
+) -> Box<dyn MarkCounter + 'a> {
+    vis.mark_counter(rays, &masks.masks, masks.n_footprints + 1)
 }
 
 /// The same score from label sets, for reporting and tests: Σ_i |L_i ∩ L̄_i|.

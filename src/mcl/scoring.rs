@@ -3,7 +3,7 @@
 use crate::geometry::Pose2f;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
-use crate::likelihood::vision::{ObservationMasks, consistency_score, vision_log_likelihood};
+use crate::likelihood::vision::{ObservationMasks, consistency_counter, vision_log_likelihood};
 use crate::visibility::{RigRays, Visibility};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -39,14 +39,11 @@ pub fn consistency_scores<V: Visibility + ?Sized>(
     masks: &ObservationMasks,
     hypotheses: &[Pose2f],
 ) -> Vec<u16> {
+    let counter = consistency_counter(vis, rays, masks);
     let mut out = vec![0u16; hypotheses.len()];
     out.par_chunks_mut(PAR_CHUNK)
         .zip(hypotheses.par_chunks(PAR_CHUNK))
-        .for_each_init(Vec::new, |scratch, (out, hyps)| {
-            for (o, h) in out.iter_mut().zip(hyps) {
-                *o = consistency_score(vis, rays, masks, *h, scratch).min(u16::MAX as u32) as u16;
-            }
-        });
+        .for_each(|(out, hyps)| counter.count_many(hyps, out));
     out
 }
 

@@ -180,7 +180,8 @@ pub trait Visibility: Send + Sync {
 
     /// Σ_i popcount(⋁_k marks_i(hit_ik)): for each camera, the number of distinct bits its
     /// rays touch, where `marks[i * stride + code]` is the bitset of hit code `code` for camera
-    /// i and every code ≥ stride − 1 (walls, nothing) maps to `marks[i * stride + stride − 1]`.
+    /// i and every code ≥ stride − 1 (walls, nothing) maps to `marks[i * stride + stride − 1]`,
+    /// which must be 0: walls and empty space carry no label.
     /// With one bit per observed label this is the consistency score S(x); implementations
     /// fuse it into their ray loop.
     fn count_marked(
@@ -202,6 +203,48 @@ pub trait Visibility: Send + Sync {
                     .count_ones()
             })
             .sum()
+    }
+
+    /// A counter of [`Self::count_marked`] for the many poses of one query, prepared once
+    /// (the table builds per-query lookup tables there) and then used from every thread.
+    fn mark_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        marks: &'a [u64],
+        stride: usize,
+    ) -> Box<dyn MarkCounter + 'a> {
+        Box::new(EachPose {
+            vis: self,
+            rays,
+            marks,
+            stride,
+        })
+    }
+}
+
+/// [`Visibility::count_marked`] for many poses of one query.
+pub trait MarkCounter: Sync {
+    /// `out[k]` for `poses[k]`, saturated at `u16::MAX`; exactly the per-pose counts.
+    fn count_many(&self, poses: &[Pose2f], out: &mut [u16]);
+}
+
+/// The default [`MarkCounter`]: [`Visibility::count_marked`] pose by pose.
+pub struct EachPose<'a, V: ?Sized> {
+    pub vis: &'a V,
+    pub rays: &'a RigRays,
+    pub marks: &'a [u64],
+    pub stride: usize,
+}
+
+impl<V: Visibility + ?Sized> MarkCounter for EachPose<'_, V> {
+    fn count_many(&self, poses: &[Pose2f], out: &mut [u16]) {
+        let mut scratch = Vec::new();
+        for (o, &pose) in out.iter_mut().zip(poses) {
+            let n = self
+                .vis
+                .count_marked(self.rays, pose, self.marks, self.stride, &mut scratch);
+            *o = n.min(u16::MAX as u32) as u16;
+        }
     }
 }
 

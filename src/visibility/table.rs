@@ -12,12 +12,20 @@
 //! differs from its neighbours (bins k ± 1 in the same cell, bin k in the 4 adjacent cells)
 //! is flagged *unsure*. Sure entries answer with one lookup. An unsure entry holds the index
 //! of its *candidates* — the segments stored at bins k − 1, k, k + 1, deduplicated within
-//! blocks of about a metre — and is resolved exactly for the actual ray against them: the
-//! nearest one the ray really crosses wins. Scoring skips that resolution when none of the
-//! candidates' owners could add a label the camera has not already matched, which changes no
-//! score. (Should a block have more distinct candidate sets than an entry can index, the rest
-//! cast exactly.) The remaining disagreement with exact casting comes from rays whose true first hit is none of those three segments (thin features seen
-//! between samples, rays grazing along an edge); `vlgloc check-map --agreement` measures it.
+//! blocks of about a metre (one list for the whole map when it fits) — and is resolved
+//! exactly for the actual ray against them: the nearest one the ray really crosses wins.
+//! Scoring skips that resolution when none of the candidates' owners could add a label the
+//! camera has not already matched, which changes no score. (Should a block have more distinct
+//! candidate sets than an entry can index, the rest cast exactly.) The remaining disagreement
+//! with exact casting comes from rays whose true first hit is none of those three segments
+//! (thin features seen between samples, rays grazing along an edge); `vlgloc check-map
+//! --agreement` measures it.
+//!
+//! **Scoring many poses** ([`Visibility::mark_counter`]) builds, once per query, a lookup from
+//! every possible entry to the bits it adds (`PackedMarks`), so the hot loop is one table read,
+//! one lookup and one OR per ray, with no branch; the unsure rays of a camera are resolved
+//! only when their candidates could add a label, after its loop. It returns exactly what
+//! [`VisibilityTable::count_marked`] returns for each pose.
 //!
 //! Positions outside the table (camera offsets into shelves, poses outside the region) and
 //! cameras whose max range differs from the table's fall back to exact casting, so the table
@@ -26,7 +34,10 @@
 
 use super::exact::ExactVisibility;
 use super::scene::{Scene, Segment};
-use super::{HIT_NONE, HitCode, RigRays, Visibility, angle_to_turns, turns_to_dir};
+use super::{
+    CameraRays, EachPose, HIT_NONE, HitCode, MarkCounter, RigRays, Visibility, angle_to_turns,
+    turns_to_dir,
+};
 use crate::geometry::{Aabb, Pose2f};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -83,6 +94,8 @@ pub struct VisibilityTable {
     entries: Vec<u16>,
     /// Distinct candidate sets of unsure entries, block after block.
     candidates: Vec<Candidates>,
+    /// Whether there is a single block, so an unsure entry's low 15 bits index `candidates`.
+    global_candidates: bool,
     /// Per row: where its block's candidate sets start in `candidates`.
     candidate_base: Vec<u32>,
     /// Per segment: start point and edge vector (b − a).
@@ -207,13 +220,12 @@ impl VisibilityTable {
         // stays local however large the map.
         let side = ((CANDIDATE_BLOCK_M / cell_m).round() as usize).max(1);
         let block_cols = cols.div_ceil(side);
-        let n_blocks = block_cols * rows.div_ceil(side);
-        let block_of = |cell: usize| (cell / cols / side) * block_cols + (cell % cols) / side;
+        let grid_block = |cell: usize| (cell / cols / side) * block_cols + (cell % cols) / side;
         let mut keys: Vec<(u32, u64)> = centres
             .par_iter()
             .enumerate()
             .flat_map_iter(|(row, (cell, _))| {
-                let b = block_of(*cell) as u32;
+                let b = grid_block(*cell) as u32;
                 let mut k: Vec<(u32, u64)> = row_keys(row, *cell)
                     .filter_map(|e| Some((b, e.ok()?)))
                     .collect();
@@ -224,6 +236,27 @@ impl VisibilityTable {
             .collect();
         keys.par_sort_unstable();
         keys.dedup();
+        // When all blocks' sets fit one index space (small maps), they share a single list:
+        // indices are then global, so scoring can precompute per query what each set could
+        // add (`PackedMarks`).
+        let global_candidates = keys.len() <= CAST_EXACTLY as usize;
+        if global_candidates {
+            keys.iter_mut().for_each(|k| k.0 = 0);
+            keys.par_sort_unstable();
+            keys.dedup();
+        }
+        let n_blocks = if global_candidates {
+            1
+        } else {
+            block_cols * rows.div_ceil(side)
+        };
+        let block_of = |cell: usize| {
+            if global_candidates {
+                0
+            } else {
+                grid_block(cell)
+            }
+        };
         let mut block_start = vec![0usize; n_blocks + 1];
         keys.retain(|&(b, _)| {
             let n = &mut block_start[b as usize + 1];
@@ -294,6 +327,7 @@ impl VisibilityTable {
             row_of_cell,
             entries,
             candidates,
+            global_candidates,
             candidate_base,
             segments,
             unsure_entries,
@@ -389,7 +423,8 @@ impl VisibilityTable {
         turns_to_dir(turns.wrapping_sub(self.half_bin_turns) ^ (1 << 31))
     }
 
-    /// The bin containing `turns` (a shifted position from [`Self::base_turns`]).
+    /// The bin containing `turns` (a shifted position from [`Self::base_turns`]): ⌊turns·B/2³²⌋,
+    /// always below B.
     #[inline]
     fn turns_bin(&self, turns: u32) -> usize {
         ((turns as u64 * self.bins as u64) >> 32) as usize
@@ -456,6 +491,29 @@ impl Visibility for VisibilityTable {
                 }
             }
             _ => self.exact.first_hit(origin, angle_rad, max_range_m),
+        }
+    }
+
+    fn mark_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        marks: &'a [u64],
+        stride: usize,
+    ) -> Box<dyn MarkCounter + 'a> {
+        match PackedMarks::new(self, rays, marks, stride) {
+            Some(packed) => Box::new(TableCounter {
+                table: self,
+                rays,
+                marks,
+                stride,
+                packed,
+            }),
+            _ => Box::new(EachPose {
+                vis: self,
+                rays,
+                marks,
+                stride,
+            }),
         }
     }
 
@@ -526,10 +584,36 @@ impl Visibility for VisibilityTable {
 }
 
 impl VisibilityTable {
+    /// `seen` plus the marks of one camera's unsure rays, resolved in ray order and skipped
+    /// when no candidate could add an unseen mark.
+    #[cold]
+    #[inline(never)]
+    fn resolve_unsure_rays(
+        &self,
+        cam: &CameraRays,
+        row: usize,
+        pose: Pose2f,
+        base: u32,
+        m: &[u64],
+        mut seen: u64,
+    ) -> u64 {
+        let entries = self.row_entries(row);
+        for (j, &yaw) in cam.yaw_turns.iter().enumerate() {
+            let turns = base.wrapping_add(yaw);
+            let e = entries[self.turns_bin(turns)];
+            if e & UNSURE != 0 && self.possible_marks(row, e, m) & !seen != 0 {
+                let angle = pose.theta + cam.yaws_rad[j];
+                let hit = self.resolve(row, e, [pose.x, pose.y], angle, self.turns_dir(turns));
+                seen |= mark_of(m, hit);
+            }
+        }
+        seen
+    }
+
     /// The rays of one camera, ray by ray: one table lookup each, exact resolution for unsure
     /// entries, exact casting where the table does not apply.
     #[inline]
-    fn camera_hits(&self, cam: &super::CameraRays, pose: Pose2f, base: u32, out: &mut [HitCode]) {
+    fn camera_hits(&self, cam: &CameraRays, pose: Pose2f, base: u32, out: &mut [HitCode]) {
         let origin = cam.origin(pose);
         let row = match self.row(origin) {
             Some(row) if self.covers_range(cam.max_range_m) => row,
@@ -552,6 +636,115 @@ impl VisibilityTable {
                 self.resolve(row, e, origin, pose.theta + yaw, self.turns_dir(turns))
             };
         }
+    }
+}
+
+/// Codes a table entry can hold: every u16.
+const ENTRY_CODES: usize = 1 << 16;
+
+/// One query's marks laid out for the table's hot loop: per camera, one u64 for every
+/// possible entry, so a ray is a single lookup and OR, with no clamp and no branch. The low
+/// 32 bits of a sure entry are its footprint's marks (walls and nothing have none); the high
+/// 32 bits of an unsure entry are the marks its candidates could add (all of them when the
+/// table cannot tell: per-block indices, or cast exactly). After a camera's rays, high bits
+/// not among the low ones say an unsure ray might add a label, and only then are the unsure
+/// rays resolved. 512 KiB per camera, of which scoring touches a few lines.
+struct PackedMarks {
+    per_camera: Vec<u64>,
+}
+
+impl PackedMarks {
+    /// `None` when the hot loop does not apply: a camera off the robot's origin or with
+    /// another range than the table's (the pose-by-pose path handles those), or more than
+    /// 32 labels observed by one camera.
+    fn new(
+        table: &VisibilityTable,
+        rays: &RigRays,
+        marks: &[u64],
+        stride: usize,
+    ) -> Option<PackedMarks> {
+        let applies = rays
+            .cameras
+            .iter()
+            .all(|c| c.offset_m == [0.0, 0.0] && table.covers_range(c.max_range_m))
+            && marks.iter().all(|&m| m <= u32::MAX as u64);
+        if !applies {
+            return None;
+        }
+        let mut per_camera = vec![0u64; rays.cameras.len() * ENTRY_CODES];
+        for (packed, m) in per_camera
+            .chunks_exact_mut(ENTRY_CODES)
+            .zip(marks.chunks_exact(stride))
+        {
+            let (sure, unsure) = packed.split_at_mut(UNSURE as usize);
+            for (p, &bits) in sure.iter_mut().zip(&m[..stride - 1]) {
+                *p = bits;
+            }
+            unsure.fill(u64::MAX << 32);
+            if table.global_candidates {
+                for (p, c) in unsure.iter_mut().zip(&table.candidates) {
+                    let could_add = c.owners.iter().fold(0, |acc, &o| acc | mark_of(m, o));
+                    *p = could_add << 32;
+                }
+            }
+        }
+        Some(PackedMarks { per_camera })
+    }
+}
+
+/// The table's [`MarkCounter`]: [`PackedMarks`] for poses in the table, the pose-by-pose path
+/// for the rest. Exactly [`VisibilityTable::count_marked`] of each pose.
+struct TableCounter<'a> {
+    table: &'a VisibilityTable,
+    rays: &'a RigRays,
+    marks: &'a [u64],
+    stride: usize,
+    packed: PackedMarks,
+}
+
+impl MarkCounter for TableCounter<'_> {
+    fn count_many(&self, poses: &[Pose2f], out: &mut [u16]) {
+        let mut scratch = Vec::new();
+        for (o, &pose) in out.iter_mut().zip(poses) {
+            let n = match self.table.row([pose.x, pose.y]) {
+                Some(row) => self.count_in_row(row, pose),
+                None => {
+                    self.table
+                        .count_marked(self.rays, pose, self.marks, self.stride, &mut scratch)
+                }
+            };
+            *o = n.min(u16::MAX as u32) as u16;
+        }
+    }
+}
+
+impl TableCounter<'_> {
+    /// S for a pose in table row `row`: the hot path of vision scoring.
+    #[inline]
+    fn count_in_row(&self, row: usize, pose: Pose2f) -> u32 {
+        let table = self.table;
+        let entries = table.row_entries(row);
+        let base = table.base_turns(pose.theta);
+        let cameras = self.rays.cameras.iter();
+        let packed = self.packed.per_camera.chunks_exact(ENTRY_CODES);
+        let marks = self.marks.chunks_exact(self.stride);
+        let mut total = 0;
+        for ((cam, packed), m) in cameras.zip(packed).zip(marks) {
+            let packed: &[u64; ENTRY_CODES] = packed.try_into().expect("ENTRY_CODES per camera");
+            let mut bits = 0u64;
+            for &yaw in &cam.yaw_turns {
+                let bin = table.turns_bin(base.wrapping_add(yaw));
+                debug_assert!(bin < entries.len());
+                // SAFETY: turns_bin is ⌊turns·B/2³²⌋ < B = entries.len().
+                bits |= packed[unsafe { *entries.get_unchecked(bin) } as usize];
+            }
+            let (mut seen, could_add) = (bits & u32::MAX as u64, bits >> 32);
+            if could_add & !seen != 0 {
+                seen = table.resolve_unsure_rays(cam, row, pose, base, m, seen);
+            }
+            total += seen.count_ones();
+        }
+        total
     }
 }
 
@@ -753,6 +946,56 @@ mod tests {
                 "angle {a}"
             );
         }
+    }
+
+    #[test]
+    fn packed_counter_equals_pose_by_pose_counts() {
+        let (scene, exact) = two_boxes();
+        let mut table = VisibilityTable::build(
+            &scene,
+            exact,
+            BOUNDS,
+            &|p| p[1] > -3.0 && p[0] < 1.9,
+            10.0,
+            TableConfig::default(),
+        )
+        .unwrap();
+        let rig = crate::rig::Rig::default();
+        let rays = RigRays::from(&rig);
+        // Two footprints (codes 0, 1) and the empty entry; distinct bits per camera.
+        let stride = 3;
+        let marks = [1, 2, 0, 0, 1, 0, 3, 4, 0];
+        // Poses inside and outside the table, headings all round.
+        let poses: Vec<Pose2f> = (0..20_000)
+            .map(|i| {
+                let f = i as f32;
+                Pose2f {
+                    x: -6.0 + (f * 0.618_034).fract() * 9.0,
+                    y: -4.0 + (f * 0.414_214).fract() * 9.5,
+                    theta: -3.2 + (f * 0.732_051).fract() * 6.4,
+                }
+            })
+            .collect();
+        let mut scratch = Vec::new();
+        let expected: Vec<u16> = poses
+            .iter()
+            .map(|&p| table.count_marked(&rays, p, &marks, stride, &mut scratch) as u16)
+            .collect();
+        assert!(expected.iter().any(|&s| s > 1), "the poses see something");
+        for global in [true, false] {
+            // With one block, per-row bases are 0, so clearing the flag only makes the
+            // counter conservative (every unsure ray might add): the per-block path.
+            table.global_candidates = global;
+            assert!(PackedMarks::new(&table, &rays, &marks, stride).is_some());
+            let mut out = vec![0; poses.len()];
+            table
+                .mark_counter(&rays, &marks, stride)
+                .count_many(&poses, &mut out);
+            assert_eq!(out, expected, "global candidates: {global}");
+        }
+        // More than 32 labels in one camera's marks: the pose-by-pose path answers.
+        let wide = [1 << 40, 2, 0, 0, 1, 0, 3, 4, 0];
+        assert!(PackedMarks::new(&table, &rays, &wide, stride).is_none());
     }
 
     #[test]
