@@ -81,13 +81,33 @@ impl HypothesisScores<'_> {
     /// log-likelihood of hypothesis `i` under `mode` (its inputs must be present).
     #[inline]
     pub fn log_likelihood(&self, mode: Mode, i: usize) -> f64 {
-        let vision = || {
-            vision_log_likelihood(
-                self.scores.expect("vision scores")[i] as f64,
-                self.mean_score,
-                self.alpha,
-            )
+        self.combine(mode, i, |s| {
+            vision_log_likelihood(s as f64, self.mean_score, self.alpha)
+        })
+    }
+
+    /// Every hypothesis' log-likelihood under `mode`, exactly [`Self::log_likelihood`] of each.
+    pub fn all(&self, mode: Mode, n: usize) -> Vec<f64> {
+        // log σ(α(S − μ_S)) takes one value per distinct S (a few dozen): tabulate it once
+        // rather than evaluating exp and log a million times.
+        let vision: Vec<f64> = match self.scores {
+            Some(s) if mode != Mode::Scan => {
+                let max = s.par_iter().copied().max().unwrap_or(0);
+                (0..=max)
+                    .map(|v| vision_log_likelihood(v as f64, self.mean_score, self.alpha))
+                    .collect()
+            }
+            _ => vec![],
         };
+        (0..n)
+            .into_par_iter()
+            .map(|i| self.combine(mode, i, |s| vision[s as usize]))
+            .collect()
+    }
+
+    #[inline]
+    fn combine(&self, mode: Mode, i: usize, vision_of: impl Fn(u16) -> f64) -> f64 {
+        let vision = || vision_of(self.scores.expect("vision scores")[i]);
         let scan = || self.scan.expect("scan likelihoods")[i] as f64;
         match mode {
             Mode::Vision => vision(),
@@ -95,11 +115,32 @@ impl HypothesisScores<'_> {
             Mode::Fused => fused_log_likelihood(vision(), scan(), self.lambda),
         }
     }
+}
 
-    pub fn all(&self, mode: Mode, n: usize) -> Vec<f64> {
-        (0..n)
-            .into_par_iter()
-            .map(|i| self.log_likelihood(mode, i))
-            .collect()
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tabulated_log_likelihoods_equal_direct_ones() {
+        let scores: Vec<u16> = (0..1000).map(|i| (i * 7 % 23) as u16).collect();
+        let scan: Vec<f32> = (0..1000).map(|i| -(i as f32) * 0.37).collect();
+        let terms = HypothesisScores {
+            scores: Some(&scores),
+            mean_score: mean_score(&scores),
+            alpha: 0.5,
+            scan: Some(&scan),
+            lambda: 1500.0,
+        };
+        for mode in [Mode::Vision, Mode::Scan, Mode::Fused] {
+            let all = terms.all(mode, scores.len());
+            for (i, v) in all.iter().enumerate() {
+                assert_eq!(
+                    v.to_bits(),
+                    terms.log_likelihood(mode, i).to_bits(),
+                    "{mode} {i}"
+                );
+            }
+        }
     }
 }
