@@ -884,6 +884,16 @@ mod tests {
         max: [5.0, 5.0],
     };
 
+    /// The table over the region above box b and left of box a.
+    fn table_left_of_a() -> (VisibilityTable, Arc<ExactVisibility>) {
+        let (scene, exact) = two_boxes();
+        let region = |p: [f64; 2]| p[1] > -3.0 && p[0] < 1.9;
+        let config = TableConfig::default();
+        let table =
+            VisibilityTable::build(&scene, exact.clone(), BOUNDS, &region, 10.0, config).unwrap();
+        (table, exact)
+    }
+
     #[test]
     fn table_matches_exact_and_falls_back_outside() {
         let (scene, exact) = two_boxes();
@@ -925,16 +935,7 @@ mod tests {
 
     #[test]
     fn grazing_rays_at_a_corner_are_resolved_exactly() {
-        let (scene, exact) = two_boxes();
-        let table = VisibilityTable::build(
-            &scene,
-            exact.clone(),
-            BOUNDS,
-            &|p| p[1] > -3.0 && p[0] < 1.9,
-            10.0,
-            TableConfig::default(),
-        )
-        .unwrap();
+        let (table, exact) = table_left_of_a();
         // Rays from an off-centre position sweeping across the corner (2, 1) of box a.
         let origin = [0.013f32, 0.021];
         let corner = (1.0f32 - origin[1]).atan2(2.0 - origin[0]);
@@ -950,16 +951,7 @@ mod tests {
 
     #[test]
     fn packed_counter_equals_pose_by_pose_counts() {
-        let (scene, exact) = two_boxes();
-        let mut table = VisibilityTable::build(
-            &scene,
-            exact,
-            BOUNDS,
-            &|p| p[1] > -3.0 && p[0] < 1.9,
-            10.0,
-            TableConfig::default(),
-        )
-        .unwrap();
+        let (mut table, _) = table_left_of_a();
         let rig = crate::rig::Rig::default();
         let rays = RigRays::from(&rig);
         // Two footprints (codes 0, 1) and the empty entry; distinct bits per camera.
@@ -1000,16 +992,7 @@ mod tests {
 
     #[test]
     fn rig_hits_agree_with_first_hit() {
-        let (scene, exact) = two_boxes();
-        let table = VisibilityTable::build(
-            &scene,
-            exact,
-            BOUNDS,
-            &|p| p[1] > -3.0 && p[0] < 1.9,
-            10.0,
-            TableConfig::default(),
-        )
-        .unwrap();
+        let (table, _) = table_left_of_a();
         let rays = RigRays {
             cameras: vec![
                 CameraRays::new([0.0, 0.0], vec![-3.1, -1.0, 0.0], 10.0),
