@@ -655,8 +655,8 @@ struct PackedMarks {
 
 impl PackedMarks {
     /// `None` when the hot loop does not apply: a camera off the robot's origin or with
-    /// another range than the table's (the pose-by-pose path handles those), or more than
-    /// 32 labels observed by one camera.
+    /// another range than the table's (the pose-by-pose path handles those), more than 32
+    /// labels observed by one camera, or marks that are not one stride per camera.
     fn new(
         table: &VisibilityTable,
         rays: &RigRays,
@@ -667,7 +667,9 @@ impl PackedMarks {
             .cameras
             .iter()
             .all(|c| c.offset_m == [0.0, 0.0] && table.covers_range(c.max_range_m))
-            && marks.iter().all(|&m| m <= u32::MAX as u64);
+            && marks.iter().all(|&m| m <= u32::MAX as u64)
+            && stride > 0
+            && marks.len() == rays.cameras.len() * stride;
         if !applies {
             return None;
         }
