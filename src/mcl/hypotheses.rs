@@ -138,23 +138,28 @@ impl HypothesisSpace {
     /// Whether a map-frame position is in the sampling region (cell eligible, and outside
     /// every footprint).
     pub fn contains(&self, p: [f64; 2]) -> bool {
+        match self.eligible_cell_of(p) {
+            Some(k) => !self.boundary[k] || !self.footprints.contains(p),
+            None => false,
+        }
+    }
+
+    /// Index into the eligible cells of the cell containing `p`, if it is eligible.
+    fn eligible_cell_of(&self, p: [f64; 2]) -> Option<usize> {
         let (s, c) = self.yaw.sin_cos();
         let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
         let gx = (c * dx + s * dy) / self.cell_m;
         let gy = (-s * dx + c * dy) / self.cell_m;
         if gx < 0.0 || gy < 0.0 || gx >= self.cols as f64 {
-            return false;
+            return None;
         }
         let i = gy as usize * self.cols + gx as usize;
-        match self.cells.binary_search(&(i as u32)) {
-            Ok(k) => !self.boundary[k] || !self.footprints.contains(p),
-            Err(_) => false,
-        }
+        self.cells.binary_search(&(i as u32)).ok()
     }
 
-    /// H hypotheses from `seed`, ordered by cell.
+    /// H hypotheses from `seed`, ordered by cell (and in draw order within a cell).
     pub fn sample(&self, count: usize, seed: u64) -> Vec<Pose2f> {
-        let mut tagged: Vec<(u32, Pose2f)> = (0..count.div_ceil(CHUNK))
+        let drawn: Vec<(u32, Pose2f)> = (0..count.div_ceil(CHUNK))
             .into_par_iter()
             .flat_map_iter(|chunk| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -163,10 +168,24 @@ impl HypothesisSpace {
                 (0..n).map(move |_| self.draw(&mut rng)).collect::<Vec<_>>()
             })
             .collect();
-        tagged.par_sort_by_key(|(k, _)| *k);
-        tagged.into_iter().map(|(_, p)| p).collect()
+        // A stable counting sort by eligible cell: linear, where a comparison sort of a
+        // million draws took most of the sampling time.
+        let mut start = vec![0usize; self.cells.len() + 1];
+        for &(k, _) in &drawn {
+            start[k as usize + 1] += 1;
+        }
+        for k in 0..self.cells.len() {
+            start[k + 1] += start[k];
+        }
+        let mut sorted = vec![Pose2f::default(); drawn.len()];
+        for (k, p) in drawn {
+            sorted[start[k as usize]] = p;
+            start[k as usize] += 1;
+        }
+        sorted
     }
 
+    /// One hypothesis and the index of its eligible cell.
     fn draw(&self, rng: &mut impl Rng) -> (u32, Pose2f) {
         let k = rng.random_range(0..self.cells.len());
         let cell = self.cells[k] as usize;
@@ -189,7 +208,7 @@ impl HypothesisSpace {
         }
         let theta = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
         (
-            cell as u32,
+            k as u32,
             Pose2f {
                 x: p[0] as f32,
                 y: p[1] as f32,
@@ -234,6 +253,21 @@ mod tests {
             assert!(p.y >= -0.9, "{p:?} in the occupied bottom row");
             assert!((-std::f32::consts::PI..std::f32::consts::PI).contains(&p.theta));
         }
+    }
+
+    #[test]
+    fn samples_come_in_cell_order() {
+        let s = space();
+        let cells: Vec<usize> = s
+            .sample(50_000, 3)
+            .iter()
+            .map(|p| s.eligible_cell_of([p.x as f64, p.y as f64]).unwrap())
+            .collect();
+        // Positions are f32: one could in principle round across a cell edge; with this seed
+        // none does, so the order is checked exactly.
+        let inversions = cells.windows(2).filter(|w| w[1] < w[0]).count();
+        assert_eq!(inversions, 0);
+        assert!(cells.windows(2).filter(|w| w[1] > w[0]).count() > 100);
     }
 
     #[test]
