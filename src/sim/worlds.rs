@@ -896,17 +896,6 @@ fn chairs(item: &Item, c: [f64; 2], yaw: f64) -> Vec<(&'static str, Vec<[f64; 2]
 /// `dg-ua`: an open-plan office of 18 m × 12 m with two short partitions and repeated
 /// items (tables with chairs, desks, shelves, cabinets, sofas, plants).
 fn offices(seed: u64) -> TrueWorld {
-    let floor = Aabb {
-        min: [0.0, 0.0],
-        max: [18.0, 12.0],
-    };
-    let mut interior = Interior {
-        walls: vec![],
-        doors: vec![],
-    };
-    let t = 0.12;
-    interior_wall([6.0, 0.0], [6.0, 3.5], &[], t, &mut interior);
-    interior_wall([12.0, 12.0], [12.0, 8.0], &[], t, &mut interior);
     use Place::*;
     let desk = it("desk", 1.4, 0.7, Wall);
     let shelf = it("shelf", 1.8, 0.45, Wall);
@@ -939,37 +928,13 @@ fn offices(seed: u64) -> TrueWorld {
         chair,
         chair,
     ];
-    let rooms = [Room {
-        min: floor.min,
-        max: floor.max,
-        items,
-    }];
-    let objects = furnish(&rooms, &interior, seed);
-    let mut walls = outer_walls(floor, 0.2);
-    walls.extend(interior.walls);
-    TrueWorld {
-        env: Env::DgUa,
-        layout_seed: seed,
-        floor,
-        walls,
-        objects,
-    }
+    let partitions = [([6.0, 0.0], [6.0, 3.5]), ([12.0, 12.0], [12.0, 8.0])];
+    open_plan(Env::DgUa, seed, partitions, items)
 }
 
 /// `dg-da`: an open-plan loft of 18 m × 12 m with two short partitions and mostly distinct
 /// items (living, kitchen, bedroom and utility furniture).
 fn apartment(seed: u64) -> TrueWorld {
-    let floor = Aabb {
-        min: [0.0, 0.0],
-        max: [18.0, 12.0],
-    };
-    let mut interior = Interior {
-        walls: vec![],
-        doors: vec![],
-    };
-    let t = 0.12;
-    interior_wall([7.0, 12.0], [7.0, 8.0], &[], t, &mut interior);
-    interior_wall([12.0, 0.0], [12.0, 3.5], &[], t, &mut interior);
     use Place::*;
     let corner_sofa = Item {
         shape: Shape::L(1.0),
@@ -1005,6 +970,29 @@ fn apartment(seed: u64) -> TrueWorld {
         rnd("plant", 0.3, Wall),
         rnd("plant", 0.3, Wall),
     ];
+    let partitions = [([7.0, 12.0], [7.0, 8.0]), ([12.0, 0.0], [12.0, 3.5])];
+    open_plan(Env::DgDa, seed, partitions, items)
+}
+
+/// An open-plan floor of 18 m × 12 m with 0.2 m outer walls, two 0.12 m partitions (each
+/// from its first point to its second) and `items` placed by [`furnish`].
+fn open_plan(
+    env: Env,
+    seed: u64,
+    partitions: [([f64; 2], [f64; 2]); 2],
+    items: Vec<Item>,
+) -> TrueWorld {
+    let floor = Aabb {
+        min: [0.0, 0.0],
+        max: [18.0, 12.0],
+    };
+    let mut interior = Interior {
+        walls: vec![],
+        doors: vec![],
+    };
+    for (a, b) in partitions {
+        interior_wall(a, b, &[], 0.12, &mut interior);
+    }
     let rooms = [Room {
         min: floor.min,
         max: floor.max,
@@ -1014,7 +1002,7 @@ fn apartment(seed: u64) -> TrueWorld {
     let mut walls = outer_walls(floor, 0.2);
     walls.extend(interior.walls);
     TrueWorld {
-        env: Env::DgDa,
+        env,
         layout_seed: seed,
         floor,
         walls,
