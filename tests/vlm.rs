@@ -35,6 +35,13 @@ enum Reply {
     Delay(Duration, Box<Reply>),
 }
 
+/// `n` replies of `content`, each after `delay`.
+fn delayed(n: usize, delay: Duration, content: &str) -> Vec<Reply> {
+    (0..n)
+        .map(|_| Reply::Delay(delay, Box::new(Reply::Content(content.into()))))
+        .collect()
+}
+
 #[derive(Default)]
 struct Mock {
     script: Mutex<VecDeque<Reply>>,
@@ -308,17 +315,7 @@ async fn a_500_is_retried_and_persistent_errors_are_reported() {
 
 #[tokio::test]
 async fn a_server_that_never_answers_times_out() {
-    let m = mock(
-        (0..3)
-            .map(|_| {
-                Reply::Delay(
-                    Duration::from_secs(3),
-                    Box::new(Reply::Content("{}".into())),
-                )
-            })
-            .collect(),
-        "{}",
-    );
+    let m = mock(delayed(3, Duration::from_secs(3), "{}"), "{}");
     let url = start(m.clone()).await;
     let cfg = OpenAiConfig {
         timeout: Duration::from_millis(300),
@@ -627,14 +624,7 @@ async fn answers_are_cached_and_a_label_exclusion_changes_the_key() {
 #[tokio::test]
 async fn concurrency_is_bounded() {
     let m = mock(
-        (0..3)
-            .map(|_| {
-                Reply::Delay(
-                    Duration::from_millis(300),
-                    Box::new(Reply::Content("{\"objects\": []}".into())),
-                )
-            })
-            .collect(),
+        delayed(3, Duration::from_millis(300), "{\"objects\": []}"),
         "{}",
     );
     let url = start(m.clone()).await;
@@ -649,14 +639,7 @@ async fn concurrency_is_bounded() {
         "3 cameras concurrently: {parallel:?}"
     );
     let m = mock(
-        (0..3)
-            .map(|_| {
-                Reply::Delay(
-                    Duration::from_millis(300),
-                    Box::new(Reply::Content("{\"objects\": []}".into())),
-                )
-            })
-            .collect(),
+        delayed(3, Duration::from_millis(300), "{\"objects\": []}"),
         "{}",
     );
     let url = start(m.clone()).await;
