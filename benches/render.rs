@@ -4,8 +4,9 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use vlgloc::Pose2;
+use vlgloc::files::image::encode_jpeg;
 use vlgloc::sim::demo_store::{self, DemoStoreParams};
-use vlgloc::sim::render::{RenderConfig, World, encode_jpeg};
+use vlgloc::sim::render::{RenderConfig, World};
 
 fn bench(c: &mut Criterion) {
     let store = demo_store::generate(&DemoStoreParams::default());

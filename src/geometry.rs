@@ -36,6 +36,16 @@ impl Pose2 {
         (self.x - other.x).hypot(self.y - other.y)
     }
 
+    /// The paper's e_trans = ‖(x̂, ŷ) − (x, y)‖ of this estimate against `truth`, metres.
+    pub fn translation_error_m(&self, truth: &Pose2) -> f64 {
+        self.distance_m(truth)
+    }
+
+    /// The paper's e_rot = |wrap(θ̂ − θ)| of this estimate against `truth`, radians in [0, π].
+    pub fn rotation_error_rad(&self, truth: &Pose2) -> f64 {
+        wrap_angle(self.theta - truth.theta).abs()
+    }
+
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
     }

@@ -2,8 +2,8 @@
 //! Radish logs when the shared data is present.
 
 use std::path::PathBuf;
-use vlgloc::eval::dataset::Dataset;
-use vlgloc::map::carmen::{ImportParams, import, parse_log, read_log};
+use vlgloc::dataset::carmen::{ImportParams, import, parse_log, read_log};
+use vlgloc::dataset::format::Dataset;
 
 const LOG: &str = "# CARMEN Logfile
 # message_name [message contents] ipc_timestamp ipc_hostname logger_timestamp
@@ -31,7 +31,7 @@ fn flaser_lines_are_parsed_and_other_messages_skipped() {
     assert_eq!(m[0].timestamp, 10.5);
     assert_eq!(m[1].line, 7);
     // 81.91 is beyond the range limit: no return.
-    let scan = vlgloc::map::carmen::to_scan(&m[0], &ImportParams::default());
+    let scan = vlgloc::dataset::carmen::to_scan(&m[0], &ImportParams::default());
     assert_eq!(scan.ranges, vec![Some(1.0), Some(2.0), None, Some(0.5)]);
     assert!((scan.angle_min + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
 }

@@ -3,11 +3,11 @@
 
 use rand::SeedableRng;
 use vlgloc::Pose2;
+use vlgloc::baselines::cbgl::{Cbgl, CbglMap, CbglParams, DistanceField, caer};
+use vlgloc::baselines::icp::{IcpParams, MapLines, icp_point_to_line};
 use vlgloc::map::OccupancyGrid;
 use vlgloc::map::occupancy::{FREE, OCCUPIED};
-use vlgloc::mcl::cbgl::{Cbgl, CbglMap, CbglParams, DistanceField, caer};
 use vlgloc::mcl::hypotheses::HypothesisSpace;
-use vlgloc::mcl::icp::{IcpParams, MapLines, icp_point_to_line};
 use vlgloc::observation::Scan;
 use vlgloc::sim::sensors::{LidarConfig, cast_grid_ray, simulate_scan};
 

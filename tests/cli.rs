@@ -169,11 +169,14 @@ fn unknown_detected_labels_are_reported_not_dropped() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("wooden panel"));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for key in ["x", "y", "theta", "score", "ties", "mode"] {
+    for key in [
+        "x", "y", "theta", "score", "estimate", "mode", "cameras", "rays",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
     }
+    assert!(v["estimate"]["ties"].as_u64().unwrap() >= 1, "{v}");
     assert_eq!(v["mode"], "vision");
-    assert_eq!(v["unmatched"][0][0], "wooden panel");
+    assert_eq!(v["cameras"][0]["unmatched"][0], "wooden panel");
 }
 
 #[test]

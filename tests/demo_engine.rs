@@ -3,8 +3,8 @@
 mod common;
 
 use vlgloc::Pose2;
+use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, localize, table_agreement};
-use vlgloc::mcl::scoring::Mode;
 use vlgloc::observation::{Detections, Scan};
 use vlgloc::sim::sensors::simulate_detections;
 

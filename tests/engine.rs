@@ -6,12 +6,12 @@ use common::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use vlgloc::Pose2;
+use vlgloc::likelihood::Mode;
 use vlgloc::likelihood::vision::consistency_score_of_sets;
 use vlgloc::localizer::{
     PrepareOptions, PreparedMap, Query, VisibilityBackend, localize, score_poses,
 };
 use vlgloc::map::{FootprintMap, LabelId, Polygon};
-use vlgloc::mcl::scoring::Mode;
 use vlgloc::observation::{Detections, ResolvedDetections};
 use vlgloc::visibility::exact::ExactVisibility;
 use vlgloc::visibility::scene::Scene;

@@ -7,10 +7,10 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::process::Command;
 use vlgloc::Pose2;
-use vlgloc::eval::dataset::Dataset;
-use vlgloc::eval::metrics::{Stats, rotation_error, translation_error};
+use vlgloc::dataset::format::Dataset;
+use vlgloc::dataset::from_sim::{SimParams, simulate};
+use vlgloc::eval::metrics::Stats;
 use vlgloc::eval::run::{EvalSettings, Method, evaluate};
-use vlgloc::sim::simulate::{SimParams, simulate};
 use vlgloc::sim::worlds::Env;
 
 fn read(p: &Path) -> Vec<u8> {
@@ -21,13 +21,13 @@ fn read(p: &Path) -> Vec<u8> {
 fn error_metrics_are_the_papers() {
     let gt = Pose2::new(1.0, 2.0, 3.1);
     // e_trans: Euclidean distance.
-    assert!((translation_error(&Pose2::new(4.0, 6.0, 0.0), &gt) - 5.0).abs() < 1e-12);
+    assert!((Pose2::new(4.0, 6.0, 0.0).translation_error_m(&gt) - 5.0).abs() < 1e-12);
     // e_rot = |wrap(θ̂ − θ)|: across the ±π cut the error is small, not 2π − small.
-    let e = rotation_error(&Pose2::new(0.0, 0.0, -3.1), &gt);
+    let e = Pose2::new(0.0, 0.0, -3.1).rotation_error_rad(&gt);
     assert!((e - (2.0 * PI - 6.2)).abs() < 1e-12, "{e}");
-    assert!((rotation_error(&Pose2::new(0.0, 0.0, 3.1 + PI), &gt) - PI).abs() < 1e-9);
-    assert_eq!(rotation_error(&gt, &gt), 0.0);
-    assert!(rotation_error(&Pose2::new(0.0, 0.0, 3.1 + 4.0 * PI + 0.25), &gt) - 0.25 < 1e-9);
+    assert!((Pose2::new(0.0, 0.0, 3.1 + PI).rotation_error_rad(&gt) - PI).abs() < 1e-9);
+    assert_eq!(gt.rotation_error_rad(&gt), 0.0);
+    assert!(Pose2::new(0.0, 0.0, 3.1 + 4.0 * PI + 0.25).rotation_error_rad(&gt) - 0.25 < 1e-9);
     // Mean ± population std, as in the tables.
     let s = Stats::of(&[1.0, 2.0, 3.0, 4.0]);
     assert_eq!(s.mean, 2.5);

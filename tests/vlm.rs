@@ -16,7 +16,7 @@ use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use vlgloc::Pose2;
-use vlgloc::sim::render::{self, RenderConfig, World};
+use vlgloc::sim::render::{RenderConfig, World};
 use vlgloc::vlm::cache::AnswerCache;
 use vlgloc::vlm::ocr::OcrRecognizer;
 use vlgloc::vlm::openai::OpenAiRecognizer;
@@ -154,7 +154,7 @@ fn small_png(seed: u8) -> Vec<u8> {
     let img = image::RgbImage::from_fn(16, 12, |x, y| {
         image::Rgb([seed, x as u8 * 10, y as u8 * 10])
     });
-    render::encode_png(&img).unwrap()
+    vlgloc::files::image::encode_png(&img).unwrap()
 }
 
 fn labels() -> Vec<String> {
@@ -735,7 +735,7 @@ fn ocr_reads_the_signs_of_a_rendered_shelf() {
             let img = world.render(*pose, hfov, &cfg).unwrap();
             CameraImage::new(
                 format!("{label}.jpg"),
-                render::encode_jpeg(&img, 80).unwrap(),
+                vlgloc::files::image::encode_jpeg(&img, 80).unwrap(),
             )
         })
         .collect();
@@ -771,7 +771,7 @@ fn ocr_answers_are_cached() {
             &RenderConfig::default(),
         )
         .unwrap();
-    let jpg = render::encode_jpeg(&img, 80).unwrap();
+    let jpg = vlgloc::files::image::encode_jpeg(&img, 80).unwrap();
     let req = RecognitionRequest {
         cameras: vec!["front".into()],
         images: vec![CameraImage::new("front.jpg", jpg)],
@@ -862,7 +862,7 @@ fn ocr_precision_recall_on_rendered_frames() {
             .map(|(i, img)| {
                 CameraImage::new(
                     format!("pose{k}-cam{i}.jpg"),
-                    render::encode_jpeg(img, 80).unwrap(),
+                    vlgloc::files::image::encode_jpeg(img, 80).unwrap(),
                 )
             })
             .collect();
@@ -978,16 +978,16 @@ fn the_recognize_command_replays_and_reads_images() {
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["recognition"]["backend"], "ocr");
-    let seen: usize = v["recognized"]
+    let seen: usize = v["cameras"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| c.as_array().unwrap().len())
+        .map(|c| c["recognized"].as_array().unwrap().len())
         .sum();
     assert!(
         seen >= 3,
         "OCR read labels from the frame's images: {}",
-        v["recognized"]
+        v["cameras"]
     );
     assert!(v["error_m"].as_f64().is_some());
 }

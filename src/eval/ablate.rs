@@ -3,7 +3,7 @@
 //! frames and hypotheses, and labels are ranked by how much their removal changes the mean
 //! translational error (most helpful removal first).
 
-use crate::eval::dataset::Dataset;
+use crate::dataset::format::Dataset;
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method, MethodSummary, select_frames};
 use crate::{Error, Result};
 use serde::Serialize;

@@ -12,13 +12,14 @@
 //! from the results go to the folder beside it (`docs/results/`): bar charts (SVG and PNG),
 //! error CDFs (SVG) and maps (PNG); each dataset's full output stays in the work directory.
 
+use crate::dataset::format::Dataset;
+use crate::dataset::from_sim::{SimParams, simulate};
 use crate::eval::ablate::{AblationReport, ablate, ablation_markdown};
-use crate::eval::dataset::Dataset;
+use crate::eval::plot::dataset_overview;
 use crate::eval::report::{bar_figures, cdf_figures, median_table, paper_table, write_report};
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method};
-use crate::map::write_atomic;
+use crate::files::write_atomic;
 use crate::sim::perception::{Confusion, PerceptionModel};
-use crate::sim::simulate::{SimParams, simulate};
 use crate::sim::worlds::Env;
 use crate::{Error, Result};
 use std::fmt::Write as _;
@@ -100,6 +101,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
         let dir = o.work.join(env.name());
         let sim = timed(|| simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None))?;
         let ds = Dataset::load(&dir)?;
+        dataset_overview(&ds)?.write(&dir.join("overview"))?;
         let name = format!("eval {}", env.name());
         let report = timed(|| {
             crate::eval::run::evaluate(&ds, &settings, &Method::ALL, &[], &|d, n| {
@@ -133,8 +135,9 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
         match path.filter(|p| p.exists()) {
             Some(path) => {
                 let dir = o.work.join(log);
-                crate::map::carmen::import(&path, &dir, &Default::default())?;
+                crate::dataset::carmen::import(&path, &dir, &Default::default())?;
                 let ds = Dataset::load(&dir)?;
+                dataset_overview(&ds)?.write(&dir.join("overview"))?;
                 let name = format!("eval {log}");
                 let methods = [Method::Mcl, Method::Cbgl];
                 let report = timed(|| {

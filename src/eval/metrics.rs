@@ -1,21 +1,12 @@
 //! The paper's error metrics and their summary statistics.
 //!
-//! e_trans = ‖(x̂, ŷ) − (x, y)‖ (Euclidean distance), e_rot = |wrap(θ̂ − θ)| with
-//! wrap(φ) = atan2(sin φ, cos φ). Tables report mean ± standard deviation over frames; the
-//! standard deviation is the population one (divide by n, as numpy's default).
+//! e_trans = ‖(x̂, ŷ) − (x, y)‖ ([`crate::geometry::Pose2::translation_error_m`]) and e_rot =
+//! |wrap(θ̂ − θ)| with wrap(φ) = atan2(sin φ, cos φ)
+//! ([`crate::geometry::Pose2::rotation_error_rad`]). Tables report mean ± standard deviation
+//! over frames; the standard deviation is the population one (divide by n, as numpy's
+//! default).
 
-use crate::geometry::{Pose2, wrap_angle};
 use serde::Serialize;
-
-/// Translational error, metres.
-pub fn translation_error(estimate: &Pose2, truth: &Pose2) -> f64 {
-    (estimate.x - truth.x).hypot(estimate.y - truth.y)
-}
-
-/// Rotational error |wrap(θ̂ − θ)|, radians in [0, π].
-pub fn rotation_error(estimate: &Pose2, truth: &Pose2) -> f64 {
-    wrap_angle(estimate.theta - truth.theta).abs()
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Stats {

@@ -5,8 +5,6 @@
 
 pub mod ablate;
 pub mod all;
-pub mod cli;
-pub mod dataset;
 pub mod metrics;
 pub mod plot;
 pub mod report;

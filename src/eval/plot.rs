@@ -322,12 +322,12 @@ impl Figure {
 
     /// Write `<stem>.svg` and `<stem>.png`.
     pub fn write(&self, stem: &Path) -> Result<()> {
-        crate::map::write_atomic(&stem.with_extension("svg"), self.to_svg().as_bytes())?;
+        crate::files::write_atomic(&stem.with_extension("svg"), self.to_svg().as_bytes())?;
         let mut png = std::io::Cursor::new(Vec::new());
         self.to_png()
             .write_to(&mut png, image::ImageFormat::Png)
             .map_err(|e| Error::invalid(format!("encoding {}: {e}", stem.display())))?;
-        crate::map::write_atomic(&stem.with_extension("png"), &png.into_inner())
+        crate::files::write_atomic(&stem.with_extension("png"), &png.into_inner())
     }
 }
 
@@ -808,6 +808,35 @@ pub fn map_figure(
         Anchor::Start,
     );
     f
+}
+
+/// A dataset's overview: its map, footprints (labelled for simulated worlds) and the
+/// trajectory of its frames' ground truth.
+pub fn dataset_overview(ds: &crate::dataset::format::Dataset) -> crate::Result<Figure> {
+    use crate::dataset::format::Source;
+    let map = crate::map::MapDir::load(&ds.map_dir())?;
+    let grid = map.occupancy.as_ref().ok_or_else(|| {
+        crate::Error::invalid(format!(
+            "{}: the dataset's map has no occupancy grid",
+            ds.dir.display()
+        ))
+    })?;
+    let path: Vec<[f64; 2]> = ds
+        .frames
+        .iter()
+        .map(|f| [f.ground_truth.x, f.ground_truth.y])
+        .collect();
+    let (title, labelled) = match &ds.info.source {
+        Source::Sim { env, .. } => (
+            format!("{} ({env}): map, footprints, trajectory", env.title()),
+            true,
+        ),
+        Source::Carmen { .. } => (
+            format!("{}: map by mapping with known poses, trajectory", ds.name()),
+            false,
+        ),
+    };
+    Ok(map_figure(&title, grid, &map.footprints, &path, labelled))
 }
 
 #[cfg(test)]

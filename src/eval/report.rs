@@ -3,7 +3,7 @@
 
 use crate::eval::plot;
 use crate::eval::run::{EvalReport, Method};
-use crate::map::write_atomic;
+use crate::files::write_atomic;
 use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::Path;

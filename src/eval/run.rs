@@ -7,31 +7,19 @@
 //! exactly that set, through [`crate::localizer::localize`] as `vlgloc localize` would. CBGL
 //! draws its `dl × area` positions from the same space with the same seed.
 
-use crate::eval::dataset::Dataset;
-use crate::eval::metrics::{Stats, rotation_error, success, translation_error};
+use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
+use crate::dataset::format::Dataset;
+use crate::eval::metrics::{Stats, success};
 use crate::geometry::Pose2;
+use crate::likelihood::Mode;
 use crate::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
 use crate::map::MapDir;
-use crate::mcl::cbgl::{Cbgl, CbglMap, CbglParams};
-use crate::mcl::scoring::Mode;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// The methods of the paper's table.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    Serialize,
-    Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// Scan likelihood alone on the hypotheses, argmax.
@@ -296,7 +284,10 @@ impl<'a> Evaluator<'a> {
             }
         }
         // Unknown labels are an error before any work.
-        localizer::excluded_label_ids(&self.map.footprints.label_table(), exclude_labels)?;
+        self.map
+            .footprints
+            .label_table()
+            .ids_to_exclude(exclude_labels)?;
         let ds = self.dataset;
         let indices = select_frames(ds.frames.len(), self.settings.frames);
         let mut results = vec![];
@@ -355,8 +346,8 @@ impl<'a> Evaluator<'a> {
                     method: m,
                     estimate,
                     ground_truth: f.ground_truth,
-                    e_trans: translation_error(&estimate, &f.ground_truth),
-                    e_rot: rotation_error(&estimate, &f.ground_truth),
+                    e_trans: estimate.translation_error_m(&f.ground_truth),
+                    e_rot: estimate.rotation_error_rad(&f.ground_truth),
                     ties,
                     time_ms: t.elapsed().as_secs_f64() * 1e3,
                 });
@@ -387,8 +378,8 @@ impl<'a> Evaluator<'a> {
 /// The column heading of a dataset: the paper's name for simulated worlds.
 pub fn dataset_title(ds: &Dataset) -> String {
     match &ds.info.source {
-        crate::eval::dataset::Source::Sim { env, .. } => env.title().to_string(),
-        crate::eval::dataset::Source::Carmen { .. } => ds.info.name.clone(),
+        crate::dataset::format::Source::Sim { env, .. } => env.title().to_string(),
+        crate::dataset::format::Source::Carmen { .. } => ds.info.name.clone(),
     }
 }
 

@@ -1,8 +1,12 @@
 //! The paper's likelihoods, each equation once:
 //! - [`vision`]: S(x) = Σ_i |L_i ∩ L̄_i(x)| and p(Z|x) = σ(α(S(x) − μ_S));
 //! - [`scan`]: the likelihood-field model p(Z_s|x) on the occupancy grid;
-//! - [`fusion`]: log p = log p(Z|x) + (1/λ)·log p(Z_s|x).
+//! - [`fusion`]: log p = log p(Z|x) + (1/λ)·log p(Z_s|x);
+//! - [`mode`]: which of them a query maximises.
 
 pub mod fusion;
+pub mod mode;
 pub mod scan;
 pub mod vision;
+
+pub use mode::Mode;

@@ -204,6 +204,22 @@ impl LabelTable {
     pub fn label_of(&self, f: FootprintIndex) -> LabelId {
         self.footprint_label[f.0 as usize]
     }
+
+    /// Resolve the names of labels to exclude (`--exclude-label`), rejecting ones the map
+    /// does not have.
+    pub fn ids_to_exclude(&self, names: &[String]) -> crate::Result<Vec<LabelId>> {
+        names
+            .iter()
+            .map(|n| {
+                self.id(n.trim()).ok_or_else(|| {
+                    crate::Error::invalid(format!(
+                        "cannot exclude label {n:?}: the map has no such label (labels: {})",
+                        self.labels.join(", ")
+                    ))
+                })
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]

@@ -6,8 +6,8 @@
 //! (`feature #i` is `features[i]`, 0-based), its id, and the ring or field at fault.
 
 use crate::error::{Error, Result};
+use crate::files::write_atomic;
 use crate::map::footprints::{Footprint, FootprintMap, Polygon, signed_area};
-use crate::map::write_atomic;
 use serde_json::{Map, Value};
 use std::collections::HashMap;
 use std::path::Path;

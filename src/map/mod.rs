@@ -1,8 +1,8 @@
 //! Maps: the labeled footprint map, the occupancy grid, and the on-disk map directory
 //! `maps/<name>/` (`map.yaml` + image, `footprints.geojson`, optional `rig.json`).
 
-pub mod carmen;
 pub mod check;
+pub mod dir;
 pub mod footprints;
 pub mod geojson;
 pub mod occupancy;
@@ -12,105 +12,4 @@ pub mod versions;
 pub use footprints::{Footprint, FootprintIndex, FootprintMap, LabelId, LabelTable, Polygon};
 pub use occupancy::OccupancyGrid;
 
-use crate::error::{Error, Result};
-use crate::rig::Rig;
-use std::io::Write;
-use std::path::{Path, PathBuf};
-
-pub const MAP_YAML: &str = "map.yaml";
-pub const FOOTPRINTS_FILE: &str = "footprints.geojson";
-pub const RIG_FILE: &str = "rig.json";
-
-/// A map directory loaded into memory.
-#[derive(Clone, Debug)]
-pub struct MapDir {
-    pub dir: PathBuf,
-    /// The occupancy grid, when the directory has a `map.yaml`.
-    pub occupancy: Option<OccupancyGrid>,
-    pub footprints: FootprintMap,
-    /// `rig.json` when present, else the paper's default rig.
-    pub rig: Rig,
-    /// Whether `rig` came from a `rig.json` file.
-    pub rig_from_file: bool,
-}
-
-impl MapDir {
-    /// Load `dir`. A missing `footprints.geojson` is an empty footprint map (valid for scan-only
-    /// localization); a missing `map.yaml` means no occupancy grid; having neither is an error.
-    pub fn load(dir: &Path) -> Result<MapDir> {
-        if !dir.is_dir() {
-            return Err(Error::invalid(format!(
-                "{}: not a map directory",
-                dir.display()
-            )));
-        }
-        let yaml = dir.join(MAP_YAML);
-        let occupancy = if yaml.exists() {
-            Some(ros::load_ros_map(&yaml)?.0)
-        } else {
-            None
-        };
-        let fp_path = dir.join(FOOTPRINTS_FILE);
-        let footprints = if fp_path.exists() {
-            geojson::load_footprints(&fp_path)?
-        } else {
-            FootprintMap::default()
-        };
-        if occupancy.is_none() && footprints.is_empty() {
-            return Err(Error::invalid(format!(
-                "{}: empty map: neither {MAP_YAML} nor any footprint in {FOOTPRINTS_FILE}",
-                dir.display()
-            )));
-        }
-        let rig_path = dir.join(RIG_FILE);
-        let (rig, rig_from_file) = if rig_path.exists() {
-            (Rig::load(&rig_path)?, true)
-        } else {
-            (Rig::default(), false)
-        };
-        Ok(MapDir {
-            dir: dir.to_path_buf(),
-            occupancy,
-            footprints,
-            rig,
-            rig_from_file,
-        })
-    }
-
-    pub fn name(&self) -> String {
-        self.dir
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| self.dir.display().to_string())
-    }
-}
-
-/// Write a file so that a crash at any point leaves either the old or the new content:
-/// write a temporary file in the same directory, fsync it, rename it over the target,
-/// then fsync the directory.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{file_name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)?;
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
-    })
-}
+pub use dir::{FOOTPRINTS_FILE, MAP_YAML, MapDir, RIG_FILE};

@@ -4,8 +4,9 @@
 //! first) and grid rows (bottom first) are flipped.
 
 use crate::error::{Error, Result};
+use crate::files::write_atomic;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
-use crate::map::{MAP_YAML, OccupancyGrid, write_atomic};
+use crate::map::{MAP_YAML, OccupancyGrid};
 use image::{DynamicImage, ImageEncoder, ImageReader};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;

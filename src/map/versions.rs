@@ -5,7 +5,8 @@
 //! A version is the first 16 hex digits of the SHA-256 of the `footprints.geojson` bytes, so
 //! it is also a content check: the same content always has the same version.
 
-use super::{FOOTPRINTS_FILE, FootprintMap, geojson, write_atomic};
+use super::{FOOTPRINTS_FILE, FootprintMap, geojson};
+use crate::files::write_atomic;
 use crate::{Error, Result};
 use serde::Serialize;
 use sha2::{Digest, Sha256};

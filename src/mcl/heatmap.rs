@@ -98,7 +98,7 @@ impl Heatmap {
     }
 
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        crate::map::write_atomic(path, &self.to_png_bytes())
+        crate::files::write_atomic(path, &self.to_png_bytes())
     }
 }
 

@@ -1,9 +1,7 @@
 //! Global localization over a fixed set of uniform hypotheses: sample them, score them
 //! under a likelihood, pick an estimate, and render the likelihood as a heatmap.
 
-pub mod cbgl;
 pub mod estimate;
 pub mod heatmap;
 pub mod hypotheses;
-pub mod icp;
 pub mod scoring;

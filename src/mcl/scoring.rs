@@ -1,34 +1,12 @@
 //! Scoring every hypothesis under the vision, scan or fused likelihood, in parallel.
 
 use crate::geometry::Pose2f;
+use crate::likelihood::Mode;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
 use crate::likelihood::vision::{ObservationMasks, consistency_counter, vision_log_likelihood};
 use crate::visibility::{RigRays, Visibility};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-
-/// Which likelihood a localization maximises.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Mode {
-    /// p(Z|x) alone (the paper's VLG-Loc VO).
-    Vision,
-    /// p(Z_s|x) alone (scan-based global localization, the MCL baseline).
-    Scan,
-    /// log p(Z|x) + (1/λ)·log p(Z_s|x) (the paper's VLG-Loc VS).
-    Fused,
-}
-
-impl std::fmt::Display for Mode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Mode::Vision => "vision",
-            Mode::Scan => "scan",
-            Mode::Fused => "fused",
-        })
-    }
-}
 
 const PAR_CHUNK: usize = 4096;
 

@@ -3,12 +3,13 @@
 use super::AppState;
 use super::error::ApiError;
 use crate::Pose2;
+use crate::answer::localize_and_explain;
 use crate::geometry::Aabb;
+use crate::likelihood::Mode;
 use crate::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
 use crate::map::{MapDir, geojson, ros, versions};
 use crate::mcl::estimate::Estimator;
-use crate::mcl::scoring::Mode;
-use crate::observation::{Detections, Scan};
+use crate::observation::{Detections, SampleFrame, Scan};
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, Multipart, Path, Request, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
@@ -113,19 +114,6 @@ async fn list_maps(State(state): State<Shared>) -> ApiResult<axum::Json<Value>> 
     Ok(axum::Json(json!({ "maps": maps })))
 }
 
-fn frame_ids(dir: &std::path::Path) -> Vec<String> {
-    let mut ids: Vec<String> = std::fs::read_dir(dir.join("frames"))
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter(|e| e.path().is_dir())
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    ids.sort();
-    ids
-}
-
 async fn get_map(State(state): State<Shared>, Path(name): Path<String>) -> ApiResult<Response> {
     let map = load_map(&state, &name)?;
     let (_, version) = versions::current(&map.dir)?;
@@ -141,7 +129,7 @@ async fn get_map(State(state): State<Shared>, Path(name): Path<String>) -> ApiRe
         "rig": map.rig,
         "labels": map.footprints.label_counts().into_iter().map(|(l, n)| json!({"label": l, "count": n})).collect::<Vec<_>>(),
         "grid": grid,
-        "frames": frame_ids(&map.dir),
+        "frames": SampleFrame::ids(&map.dir),
         "warnings": warnings,
     });
     let mut resp = axum::Json(body).into_response();
@@ -291,59 +279,40 @@ async fn list_frames(
     Path(name): Path<String>,
 ) -> ApiResult<axum::Json<Value>> {
     let dir = map_dir(&state, &name)?;
-    let frames: Vec<Value> = frame_ids(&dir)
+    let frames: Vec<Value> = SampleFrame::ids(&dir)
         .into_iter()
-        .map(|id| frame_json(&dir.join("frames").join(&id), &id))
+        .filter(|id| checked_name("frame", id).is_ok())
+        .map(|id| frame_json(&SampleFrame::dir_of(&dir, &id)))
         .collect::<ApiResult<_>>()?;
     Ok(axum::Json(json!({ "frames": frames })))
 }
 
-/// A frame's JSON files inlined, and the names of its other files (images).
-fn frame_json(dir: &std::path::Path, id: &str) -> ApiResult<Value> {
-    let read = |f: &str| -> ApiResult<Value> {
-        let p = dir.join(f);
-        match std::fs::read_to_string(&p) {
-            Ok(t) => serde_json::from_str(&t)
-                .map_err(|e| ApiError::internal(format!("{}: {e}", p.display()))),
-            Err(_) => Ok(Value::Null),
-        }
-    };
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|f| !f.ends_with(".json"))
-                .collect()
-        })
-        .unwrap_or_default();
-    files.sort();
-    Ok(
-        json!({"id": id, "detections": read("detections.json")?, "scan": read("scan.json")?, "pose": read("pose.json")?, "files": files}),
-    )
+/// A frame's observation and ground truth, and the names of its other files (images).
+fn frame_json(dir: &std::path::Path) -> ApiResult<Value> {
+    let frame = SampleFrame::load(dir)?;
+    let mut v = json!(frame);
+    v["files"] = json!(frame.other_files());
+    Ok(v)
 }
 
 async fn get_frame(
     State(state): State<Shared>,
     Path((name, id)): Path<(String, String)>,
 ) -> ApiResult<axum::Json<Value>> {
-    let dir = map_dir(&state, &name)?
-        .join("frames")
-        .join(checked_name("frame", &id)?);
+    let dir = SampleFrame::dir_of(&map_dir(&state, &name)?, checked_name("frame", &id)?);
     if !dir.is_dir() {
         return Err(ApiError::not_found(format!(
             "map {name:?} has no frame {id:?}"
         )));
     }
-    Ok(axum::Json(frame_json(&dir, &id)?))
+    Ok(axum::Json(frame_json(&dir)?))
 }
 
 async fn get_frame_file(
     State(state): State<Shared>,
     Path((name, id, file)): Path<(String, String, String)>,
 ) -> ApiResult<Response> {
-    let path = map_dir(&state, &name)?
-        .join("frames")
-        .join(checked_name("frame", &id)?)
+    let path = SampleFrame::dir_of(&map_dir(&state, &name)?, checked_name("frame", &id)?)
         .join(checked_name("file", &file)?);
     let bytes = std::fs::read(&path)
         .map_err(|_| ApiError::not_found(format!("frame {id:?} has no file {file:?}")))?;
@@ -432,14 +401,11 @@ async fn localize(
     // Kept for the Rerun recording, which shows what each camera saw.
     let image_bytes: Vec<Option<Vec<u8>>> = match (&state.recorder, &req.frame) {
         (None, _) => vec![],
-        (Some(_), Some(frame)) if images.is_empty() => {
-            let dir = map.dir.join("frames").join(checked_name("frame", frame)?);
-            map.rig
-                .cameras
-                .iter()
-                .map(|c| std::fs::read(dir.join(format!("{}.jpg", c.name))).ok())
-                .collect()
-        }
+        (Some(_), Some(frame)) if images.is_empty() => SampleFrame::load(&SampleFrame::dir_of(
+            &map.dir,
+            checked_name("frame", frame)?,
+        ))?
+        .camera_images(&map.rig),
         (Some(_), _) => images.iter().map(|i| Some(i.bytes.clone())).collect(),
     };
     let recognition = recognize_uploads(&map, &mut req, images).await?;
@@ -556,15 +522,12 @@ async fn read_multipart(
             }
             "scan" => req.scan = Some(Scan::from_json_str(text()?, "scan")?),
             n if n.starts_with("image") => {
-                check_image(state, n, &bytes)?;
+                let image = crate::vlm::CameraImage::new(n, bytes.to_vec());
+                check_image(state, &image)?;
                 // image0, image1, … in rig order (plain `image` parts keep upload order).
                 let index = n["image".len()..].parse::<usize>().ok();
                 let order = images.len();
-                images.push((
-                    index,
-                    order,
-                    crate::vlm::CameraImage::new(n, bytes.to_vec()),
-                ));
+                images.push((index, order, image));
             }
             other => {
                 return Err(ApiError::bad_request(format!(
@@ -577,37 +540,17 @@ async fn read_multipart(
     Ok((req, images.into_iter().map(|(_, _, img)| img).collect()))
 }
 
-fn check_image(state: &AppState, field: &str, bytes: &[u8]) -> ApiResult<()> {
-    let format = image::guess_format(bytes).map_err(|_| {
-        ApiError::new(
-            StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            "not_an_image",
-            format!("{field}: not a JPEG, PNG or WebP image"),
-        )
-    })?;
-    if !matches!(
-        format,
-        image::ImageFormat::Png | image::ImageFormat::Jpeg | image::ImageFormat::WebP
-    ) {
-        return Err(ApiError::new(
-            StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            "not_an_image",
-            format!("{field}: {format:?} is not supported; send JPEG, PNG or WebP"),
-        ));
-    }
-    if let Ok((w, h)) =
-        image::ImageReader::with_format(std::io::Cursor::new(bytes), format).into_dimensions()
-    {
-        let max = state.config.max_image_side;
-        if w > max || h > max {
-            return Err(ApiError::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "image_too_large",
-                format!("{field}: {w}×{h} exceeds {max}×{max} pixels"),
-            ));
-        }
-    }
-    Ok(())
+/// The recognizers' image check (JPEG, PNG or WebP within the size limits), answered as
+/// 415 or 413.
+fn check_image(state: &AppState, image: &crate::vlm::CameraImage) -> ApiResult<()> {
+    crate::vlm::images::check(
+        image,
+        &image.source,
+        state.config.max_body_bytes,
+        state.config.max_image_side,
+    )
+    .map(|_| ())
+    .map_err(vlm_error)
 }
 
 /// The prepared geometry of a map, reused while its geometry is unchanged (relabels keep
@@ -654,29 +597,28 @@ fn run_localization(
         layers: state.recorder.is_some(),
         ..Default::default()
     };
-    let result = localizer::localize(&map.footprints, &prepared, &query)?;
     let gt = req.ground_truth.map(|g| Pose2::new(g[0], g[1], g[2]));
-    let why = localizer::explain(&map.footprints, &prepared, &result, gt);
+    let answered = localize_and_explain(&map, &prepared, &query, gt, recognition.as_ref())?;
+    let heatmap = answered.result.heatmap.as_ref().map(|h| {
+        let Aabb { min, max } = h.extent();
+        json!({
+            "png": format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(h.to_png_bytes())),
+            "extent": [min[0], min[1], max[0], max[1]],
+            "cell_m": h.cell_m,
+        })
+    });
+    let mut body = json!(answered.answer);
     let rerun = state.recorder.as_ref().map(|recorder| {
         let id = crate::viz::new_recording_id(&format!("localize-{name}"));
         let target = recorder.target_for(&id);
         let recognizer = recognition
             .as_ref()
             .map_or_else(|| "detections (uploaded)".to_string(), |r| r.describe());
-        let (map, query, result, why) = (map.clone(), query.clone(), result.clone(), why.clone());
         let recording_id = id.clone();
         // Off the async runtime, on one thread for the whole recording (timelines are
         // thread-local), and after the response: logging never delays the answer.
         std::thread::spawn(move || {
-            let record = crate::viz::LocalizationRecord {
-                map: &map,
-                query: &query,
-                result: &result,
-                explanation: &why,
-                images,
-                recognizer,
-            };
-            if let Err(e) = crate::viz::record_localization(&target, &recording_id, &record) {
+            if let Err(e) = answered.record(&target, &recording_id, &map, &query, images, recognizer) {
                 tracing::warn!("recording {recording_id}: {e}");
             }
         });
@@ -685,74 +627,8 @@ fn run_localization(
             "web_viewer": recorder.web_viewer_ports().map(|(grpc, web)| json!({"grpc_port": grpc, "web_port": web})),
         })
     });
-    let heatmap = result.heatmap.as_ref().map(|h| {
-        let Aabb { min, max } = h.extent();
-        json!({
-            "png": format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(h.to_png_bytes())),
-            "extent": [min[0], min[1], max[0], max[1]],
-            "cell_m": h.cell_m,
-        })
-    });
-    let cameras: Vec<Value> = map
-        .rig
-        .cameras
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let mut cam = json!({
-                "name": c.name,
-                "recognized": result.recognized.get(i),
-                "unmatched": result.unmatched.get(i),
-                "excluded": result.excluded.get(i),
-                "predicted_at_estimate": result.simulated_at_estimate.get(i),
-                "predicted_at_ground_truth": why.predicted_at_ground_truth.as_ref().and_then(|p| p.get(i)),
-            });
-            // What the recognizer answered for this camera (never any credential).
-            if let Some(r) = recognition.as_ref().and_then(|r| r.cameras.get(i)) {
-                cam["raw"] = json!(r.raw);
-                cam["latency_ms"] = json!(r.latency_ms);
-                cam["usage"] = json!(r.usage);
-                cam["corrections"] = json!(r.corrections);
-                cam["cached"] = json!(r.cached);
-                cam["notes"] = json!(r.notes);
-            }
-            cam
-        })
-        .collect();
-    let p = result.pose();
-    let body = json!({
-        "map": name,
-        "mode": result.mode,
-        "estimate": {"x": p.x, "y": p.y, "theta": p.theta},
-        "estimator": result.estimate.estimator,
-        "ties": result.estimate.ties,
-        "tie_spread_m": result.estimate.tie_spread_m,
-        "tie_spread_rad": if result.estimate.tie_spread_rad.is_finite() { json!(result.estimate.tie_spread_rad) } else { Value::Null },
-        "modes": result.estimate.modes,
-        "max_log_likelihood": result.estimate.max_log_likelihood,
-        "max_score": result.max_score,
-        "mean_score": result.mean_score,
-        "score_at_estimate": result.score_at_estimate,
-        "score_at_ground_truth": why.score_at_ground_truth,
-        "hypotheses": result.hypotheses,
-        "seed": result.seed,
-        "exclude_labels": query.exclude_labels,
-        "cameras": cameras,
-        "rays": {"estimate": why.rays_at_estimate, "ground_truth": why.rays_at_ground_truth},
-        "ground_truth": gt,
-        "error_m": why.error_m,
-        "error_rad": why.error_rad,
-        "heatmap": heatmap,
-        "timings": result.timings,
-        "prepare_ms": prepared.prepare_ms,
-        "preprocessing_reused": reused,
-        "recognition": recognition.as_ref().map(|r| json!({
-            "backend": r.backend,
-            "model": r.model,
-            "latency_ms": r.latency_ms,
-            "usage": r.total_usage(),
-        })),
-        "rerun": rerun,
-    });
+    body["heatmap"] = json!(heatmap);
+    body["preprocessing_reused"] = json!(reused);
+    body["rerun"] = json!(rerun);
     Ok(axum::Json(body).into_response())
 }

@@ -52,13 +52,13 @@
 //! lies inside a footprint. Footprints are the exact object rectangles.
 
 use crate::error::{Error, Result};
+use crate::files::write_atomic;
 use crate::geometry::Pose2;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
 use crate::map::{
     FOOTPRINTS_FILE, Footprint, FootprintMap, OccupancyGrid, Polygon, RIG_FILE, geojson, ros,
-    write_atomic,
 };
-use crate::observation::{Detections, Scan};
+use crate::observation::{Detections, SampleFrame, Scan};
 use crate::rig::Rig;
 use crate::sim::sensors::{LidarConfig, simulate_detections, simulate_scan};
 use crate::visibility::RigRays;
@@ -404,12 +404,6 @@ pub fn generate(params: &DemoStoreParams) -> DemoStore {
     }
 }
 
-fn pretty_json<T: serde::Serialize>(value: &T) -> String {
-    let mut text = serde_json::to_string_pretty(value).expect("plain data serialises");
-    text.push('\n');
-    text
-}
-
 /// JPEG quality of the frames' rendered camera images.
 pub const FRAME_JPEG_QUALITY: u8 = 80;
 
@@ -428,20 +422,18 @@ pub fn write(store: &DemoStore, dir: &Path) -> Result<()> {
     let world = crate::sim::render::World::new(&store.footprints, Some(&store.occupancy))?;
     let render_cfg = crate::sim::render::RenderConfig::default();
     for frame in &store.frames {
-        let fdir = dir.join("frames").join(&frame.id);
-        std::fs::create_dir_all(&fdir).map_err(|e| Error::io(&fdir, e))?;
-        write_atomic(
-            &fdir.join("detections.json"),
-            pretty_json(&frame.detections).as_bytes(),
-        )?;
-        let mut scan = frame.scan.to_json_pretty();
-        scan.push('\n');
-        write_atomic(&fdir.join("scan.json"), scan.as_bytes())?;
-        write_atomic(&fdir.join("pose.json"), pretty_json(&frame.pose).as_bytes())?;
+        let sample = SampleFrame {
+            id: frame.id.clone(),
+            dir: SampleFrame::dir_of(dir, &frame.id),
+            detections: Some(frame.detections.clone()),
+            scan: Some(frame.scan.clone()),
+            ground_truth: Some(frame.pose),
+        };
+        sample.write()?;
         let images = world.render_rig(frame.pose, &store.rig, &render_cfg)?;
         for (img, cam) in images.iter().zip(&store.rig.cameras) {
-            let jpeg = crate::sim::render::encode_jpeg(img, FRAME_JPEG_QUALITY)?;
-            write_atomic(&fdir.join(format!("{}.jpg", cam.name)), &jpeg)?;
+            let jpeg = crate::files::image::encode_jpeg(img, FRAME_JPEG_QUALITY)?;
+            write_atomic(&sample.image_path(&cam.name), &jpeg)?;
         }
     }
     Ok(())

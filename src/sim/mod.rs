@@ -16,13 +16,12 @@
 //! - [`perception`]: LiDAR and camera visibility on the true geometry, the recognizer's
 //!   confusions and false positives;
 //! - [`trajectory`]: a drive through the free space with odometry;
-//! - [`simulate`]: all of it written as a dataset (`crate::eval::dataset`).
+//! - [`simulate`]: all of it written as a dataset (`crate::dataset::format`).
 
 pub mod demo_store;
 pub mod perception;
 pub mod render;
 pub mod sensors;
-pub mod simulate;
 pub mod supermarket;
 pub mod trajectory;
 pub mod worlds;

@@ -4,9 +4,9 @@
 use super::{LocalizationRecord, RerunTarget, VizError, to_view};
 use crate::eval::run::EvalReport;
 use crate::geometry::Pose2;
+use crate::likelihood::Mode;
 use crate::map::MapDir;
 use crate::mcl::heatmap::{Heatmap, colour_ramp};
-use crate::mcl::scoring::Mode;
 use crate::visibility::{RayHit, RayTrace};
 use rerun::RecordingStream;
 use rerun::blueprint::{

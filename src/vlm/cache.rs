@@ -99,7 +99,7 @@ impl AnswerCache {
             let parent = path.parent().unwrap_or(Path::new("."));
             std::fs::create_dir_all(parent).map_err(|e| crate::Error::io(parent, e))?;
             let json = serde_json::to_vec_pretty(answer).expect("answer serialises");
-            crate::map::write_atomic(&path, &json)
+            crate::files::write_atomic(&path, &json)
         })();
         if let Err(e) = result {
             tracing::warn!("could not write the answer cache: {e}");

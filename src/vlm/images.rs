@@ -147,7 +147,7 @@ pub fn for_upload(
                 ((checked.height as f64 * k).round() as u32).max(1),
             );
             let small = image::imageops::resize(&rgb, w, h, image::imageops::FilterType::Triangle);
-            let bytes = crate::sim::render::encode_jpeg(&small, jpeg_quality)?;
+            let bytes = crate::files::image::encode_jpeg(&small, jpeg_quality)?;
             Ok(UploadImage {
                 mime: "image/jpeg",
                 sha256: sha256_hex(&bytes),

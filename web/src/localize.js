@@ -348,9 +348,9 @@ export class LocalizePanel {
 
   #renderSummary(run) {
     const r = run.result;
-    const est = r.estimate;
+    const est = r.estimate.pose;
     const lines = [
-      el('div', { class: 'line' }, el('b', {}, `mode ${r.mode}`), ` · ${Number(r.hypotheses).toLocaleString('en')} hypotheses · seed ${r.seed} · ${r.estimator ?? ''}${run.frame ? ` · ${run.frame}` : ''}`),
+      el('div', { class: 'line' }, el('b', {}, `mode ${r.mode}`), ` · ${Number(r.hypotheses).toLocaleString('en')} hypotheses · seed ${r.seed} · ${r.estimate.estimator ?? ''}${run.frame ? ` · ${run.frame}` : ''}`),
       el(
         'div',
         { class: 'line estimate', 'data-testid': 'loc-estimate', 'data-x': est.x, 'data-y': est.y, 'data-theta': est.theta },
@@ -381,7 +381,7 @@ export class LocalizePanel {
         ),
       );
     lines.push(
-      el('div', { class: 'line' }, `ties ${r.ties} · spread ${fmt(r.tie_spread_m)} m / ${deg(r.tie_spread_rad)}${r.modes?.length > 1 ? ` · ${r.modes.length} modes` : ''}`),
+      el('div', { class: 'line' }, `ties ${r.estimate.ties} · spread ${fmt(r.estimate.tie_spread_m)} m / ${deg(r.estimate.tie_spread_rad)}${r.estimate.modes?.length > 1 ? ` · ${r.estimate.modes.length} modes` : ''}`),
     );
     lines.push(
       el('div', { class: 'line', 'data-testid': 'loc-excluded' }, `excluded labels: ${run.excluded.length ? run.excluded.join(', ') : 'none'}`),
@@ -464,8 +464,8 @@ export class LocalizePanel {
           {},
           el('b', {}, which === 'current' ? 'this run' : 'previous run'),
           el('div', {}, run.excluded.length ? `without ${run.excluded.join(', ')}` : 'all labels'),
-          el('div', { class: 'muted' }, `${r.mode} · est ${fmt(r.estimate.x, 2)}, ${fmt(r.estimate.y, 2)}, ${deg(r.estimate.theta)}`),
-          r.error_m !== null && r.error_m !== undefined ? el('div', { class: 'muted' }, `error ${fmt(r.error_m, 2)} m · ties ${r.ties}`) : el('div', { class: 'muted' }, `ties ${r.ties}`),
+          el('div', { class: 'muted' }, `${r.mode} · est ${fmt(r.x, 2)}, ${fmt(r.y, 2)}, ${deg(r.theta)}`),
+          r.error_m !== null && r.error_m !== undefined ? el('div', { class: 'muted' }, `error ${fmt(r.error_m, 2)} m · ties ${r.estimate.ties}`) : el('div', { class: 'muted' }, `ties ${r.estimate.ties}`),
         ),
       );
       fig.addEventListener('click', () => {
@@ -550,7 +550,7 @@ function drawMiniMap(canvas, { grid, occupancy, result, doc }) {
       ctx.fill();
     };
     arrow(result.ground_truth, POSE_COLORS.ground_truth);
-    arrow(result.estimate, POSE_COLORS.estimate);
+    arrow(result.estimate.pose, POSE_COLORS.estimate);
   };
   if (result.heatmap?.png) {
     const img = new Image();

@@ -186,7 +186,7 @@ export class MapView extends EventTarget {
       this.resultSource.addFeature(f);
     }
     if (result.ground_truth) this.#addPose(result.ground_truth, 'ground_truth');
-    this.#addPose(result.estimate, 'estimate');
+    this.#addPose(result.estimate.pose, 'estimate');
   }
 
   #addPose(pose, kind) {

@@ -56,7 +56,7 @@ test('localize a demo frame: heatmap, estimate, rays and the per-camera panel', 
   // Estimate shown, numerically the server's.
   const est = page.getByTestId('loc-estimate');
   assert.match(await est.textContent(), /estimate\s+x [0-9.]+ m, y [0-9.]+ m, θ -?[0-9.]+°/);
-  assert.ok(Math.abs(Number(await est.getAttribute('data-x')) - result.estimate.x) < 1e-9);
+  assert.ok(Math.abs(Number(await est.getAttribute('data-x')) - result.x) < 1e-9);
   assert.match(await page.getByTestId('loc-ground-truth').textContent(), /error/);
 
   // Per camera: recognized labels as the frame recorded them, and what the map predicts.

@@ -22,11 +22,11 @@
 //! The panoramic scans depend only on the map, the positions and the scan geometry, so
 //! [`Cbgl`] caches the last set; the timings report whether it was reused.
 
+use crate::baselines::icp::{IcpParams, IcpResult, MapLines, icp_point_to_line};
 use crate::geometry::{Pose2, wrap_angle};
 use crate::likelihood::scan::squared_distance_transform;
 use crate::map::OccupancyGrid;
 use crate::mcl::hypotheses::HypothesisSpace;
-use crate::mcl::icp::{IcpParams, IcpResult, MapLines, icp_point_to_line};
 use crate::observation::Scan;
 use crate::{Error, Result};
 use rayon::prelude::*;

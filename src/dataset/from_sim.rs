@@ -1,16 +1,17 @@
 //! `vlgloc sim`: a world, its map as the localizer gets it, and a dataset of frames along a
-//! trajectory (see [`crate::eval::dataset`] for the files).
+//! trajectory (see [`crate::dataset::format`] for the files).
 //!
 //! Randomness: one seed drives everything except the world layout (fixed per environment,
 //! [`Env::default_layout_seed`]). The annotation noise, the trajectory and each frame's
 //! sensors draw from their own ChaCha8 streams, so changing the number of frames never
 //! changes the earlier frames, and frames are simulated in parallel deterministically.
 
-use crate::eval::dataset::{
+use crate::dataset::format::{
     self, DatasetInfo, FORMAT, FrameRecord, LidarSettings, MAP_DIR, Source, TRUTH_DIR,
 };
+use crate::files::write_atomic;
 use crate::geometry::Pose2;
-use crate::map::{FOOTPRINTS_FILE, RIG_FILE, geojson, ros, write_atomic};
+use crate::map::{FOOTPRINTS_FILE, RIG_FILE, geojson, ros};
 use crate::rig::Rig;
 use crate::sim::perception::{PerceptionModel, RecognitionModel, TrueSensors, place_people};
 use crate::sim::sensors::LidarConfig;
@@ -211,7 +212,7 @@ pub fn simulate(
     write_atomic(&truth_dir.join("world.json"), w.as_bytes())?;
     geojson::save_footprints(&world.true_footprints(), &truth_dir.join(FOOTPRINTS_FILE))?;
 
-    let free_area_m2 = dataset::free_area_m2(&grid);
+    let free_area_m2 = format::free_area_m2(&grid);
     let info = DatasetInfo {
         format: FORMAT.into(),
         name: params.env.name().into(),
@@ -239,20 +240,7 @@ pub fn simulate(
             params.people_radius_m
         )],
     };
-    dataset::write(out, &info, &frames)?;
-    let path: Vec<[f64; 2]> = traj.iter().map(|f| [f.pose.x, f.pose.y]).collect();
-    crate::eval::plot::map_figure(
-        &format!(
-            "{} ({}): map, footprints, trajectory",
-            params.env.title(),
-            params.env
-        ),
-        &grid,
-        &footprints,
-        &path,
-        true,
-    )
-    .write(&out.join("overview"))?;
+    format::write(out, &info, &frames)?;
     let length = traj
         .windows(2)
         .map(|w| w[0].pose.distance_m(&w[1].pose))

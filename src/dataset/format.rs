@@ -228,10 +228,10 @@ pub fn write(dir: &Path, info: &DatasetInfo, frames: &[FrameRecord]) -> Result<(
         serde_json::to_writer(&mut buf, f).expect("frames serialise");
         buf.write_all(b"\n").expect("write to memory");
     }
-    crate::map::write_atomic(&dir.join(FRAMES_FILE), &buf)?;
+    crate::files::write_atomic(&dir.join(FRAMES_FILE), &buf)?;
     let mut text = serde_json::to_string_pretty(info).expect("dataset info serialises");
     text.push('\n');
-    crate::map::write_atomic(&dir.join(DATASET_FILE), text.as_bytes())
+    crate::files::write_atomic(&dir.join(DATASET_FILE), text.as_bytes())
 }
 
 /// Free area of a grid, m².

@@ -15,10 +15,10 @@
 //! log-odds of the cells it crosses and raises that of its end cell; cells end up occupied
 //! above +`occupied_log_odds`, free below −`free_log_odds`, unknown otherwise.
 
-use crate::error::{Error, Result};
-use crate::eval::dataset::{
+use crate::dataset::format::{
     self, DatasetInfo, FORMAT, FrameRecord, LidarSettings, MAP_DIR, Source,
 };
+use crate::error::{Error, Result};
 use crate::geometry::Pose2;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
 use crate::map::{FOOTPRINTS_FILE, FootprintMap, OccupancyGrid, geojson, ros};
@@ -379,7 +379,7 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
             images: None,
         })
         .collect();
-    let free_area_m2 = dataset::free_area_m2(&grid);
+    let free_area_m2 = format::free_area_m2(&grid);
     let (a0, inc) = p.beam_angles(beams);
     let info = DatasetInfo {
         format: FORMAT.into(),
@@ -417,16 +417,7 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
             p.range_max_m
         )],
     };
-    dataset::write(out, &info, &frames)?;
-    let path: Vec<[f64; 2]> = messages.iter().map(|m| [m.pose.x, m.pose.y]).collect();
-    crate::eval::plot::map_figure(
-        &format!("{name}: map by mapping with known poses, trajectory"),
-        &grid,
-        &FootprintMap::default(),
-        &path,
-        false,
-    )
-    .write(&out.join("overview"))?;
+    format::write(out, &info, &frames)?;
     Ok(ImportSummary {
         messages: messages.len(),
         frames: frames.len(),

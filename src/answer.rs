@@ -1,0 +1,231 @@
+//! The one answer to a localization request: what `vlgloc localize --json` prints and what
+//! `POST /api/maps/{name}/localize` returns (the server adds its own fields around it).
+//!
+//! [`localize_and_explain`] is the request-level step both front ends share: localize,
+//! explain (rays and predictions at the estimate and at the ground truth), and assemble the
+//! [`LocalizationAnswer`]; [`Answered::record`] sends the same result to Rerun.
+
+use crate::geometry::Pose2;
+use crate::likelihood::Mode;
+use crate::localizer::{self, Explanation, Localization, PreparedMap, Query, Timings};
+use crate::map::MapDir;
+use crate::mcl::estimate::Estimate;
+use crate::visibility::RayTrace;
+use crate::vlm::{NameMatch, Recognition, TokenUsage};
+use serde::Serialize;
+
+/// A localization's answer.
+#[derive(Clone, Debug, Serialize)]
+pub struct LocalizationAnswer {
+    /// The map's name (its directory name).
+    pub map: String,
+    pub mode: Mode,
+    /// The estimate, map frame: metres and radians.
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// The objective's maximum: S_max in vision mode (its estimator ties on S), else the
+    /// maximum log-likelihood.
+    pub score: f64,
+    /// How the estimate was chosen: estimator, ties at the maximum and their spread, modes.
+    pub estimate: Estimate,
+    pub hypotheses: usize,
+    pub seed: u64,
+    pub exclude_labels: Vec<String>,
+    /// Max and mean S over the hypotheses (vision and fused modes).
+    pub max_score: Option<u32>,
+    pub mean_score: Option<f64>,
+    pub score_at_estimate: Option<u32>,
+    pub score_at_ground_truth: Option<u32>,
+    /// Per camera in rig order: what was recognized and what the map predicts.
+    pub cameras: Vec<CameraAnswer>,
+    /// Every ray at the estimate (and at the ground truth when known).
+    pub rays: Rays,
+    pub ground_truth: Option<Pose2>,
+    pub error_m: Option<f64>,
+    pub error_rad: Option<f64>,
+    pub scan_beams_used: Option<usize>,
+    pub timings: Timings,
+    /// Time the map's geometry preprocessing took (possibly for an earlier request).
+    pub prepare_ms: f64,
+    /// The recognizer that produced the detections, when images were recognized.
+    pub recognition: Option<RecognitionSummary>,
+}
+
+/// One camera of a [`LocalizationAnswer`].
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraAnswer {
+    pub name: String,
+    /// L_i: the map labels it recognized.
+    pub recognized: Vec<String>,
+    /// Names it reported that are not map labels.
+    pub unmatched: Vec<String>,
+    /// Excluded labels it reported anyway.
+    pub excluded: Vec<String>,
+    /// L̄_i at the estimate.
+    pub predicted_at_estimate: Vec<String>,
+    /// L̄_i at the ground truth, when known.
+    pub predicted_at_ground_truth: Option<Vec<String>>,
+    /// What the recognizer answered for this camera, when images were recognized.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub recognizer: Option<CameraRecognizerAnswer>,
+}
+
+/// A recognizer's answer for one camera (never any credential).
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraRecognizerAnswer {
+    pub raw: String,
+    pub latency_ms: f64,
+    pub usage: Option<TokenUsage>,
+    pub corrections: Vec<NameMatch>,
+    pub cached: bool,
+    pub notes: Vec<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Rays {
+    pub estimate: Vec<RayTrace>,
+    pub ground_truth: Option<Vec<RayTrace>>,
+}
+
+/// Which recognizer ran, how long it took and what it cost.
+#[derive(Clone, Debug, Serialize)]
+pub struct RecognitionSummary {
+    pub backend: String,
+    pub model: Option<String>,
+    pub latency_ms: f64,
+    pub usage: Option<TokenUsage>,
+}
+
+impl LocalizationAnswer {
+    pub fn new(
+        map: &MapDir,
+        prepared: &PreparedMap,
+        query: &Query,
+        result: &Localization,
+        why: &Explanation,
+        recognition: Option<&Recognition>,
+    ) -> LocalizationAnswer {
+        let p = result.pose();
+        let list = |v: &Vec<Vec<String>>, i: usize| v.get(i).cloned().unwrap_or_default();
+        let cameras = map
+            .rig
+            .cameras
+            .iter()
+            .enumerate()
+            .map(|(i, c)| CameraAnswer {
+                name: c.name.clone(),
+                recognized: list(&result.recognized, i),
+                unmatched: list(&result.unmatched, i),
+                excluded: list(&result.excluded, i),
+                predicted_at_estimate: list(&result.simulated_at_estimate, i),
+                predicted_at_ground_truth: why
+                    .predicted_at_ground_truth
+                    .as_ref()
+                    .map(|g| list(g, i)),
+                recognizer: recognition.and_then(|r| r.cameras.get(i)).map(|r| {
+                    CameraRecognizerAnswer {
+                        raw: r.raw.clone(),
+                        latency_ms: r.latency_ms,
+                        usage: r.usage,
+                        corrections: r.corrections.clone(),
+                        cached: r.cached,
+                        notes: r.notes.clone(),
+                    }
+                }),
+            })
+            .collect();
+        LocalizationAnswer {
+            map: map.name(),
+            mode: result.mode,
+            x: p.x,
+            y: p.y,
+            theta: p.theta,
+            score: headline_score(result),
+            estimate: result.estimate.clone(),
+            hypotheses: result.hypotheses,
+            seed: result.seed,
+            exclude_labels: query.exclude_labels.clone(),
+            max_score: result.max_score,
+            mean_score: result.mean_score,
+            score_at_estimate: result.score_at_estimate,
+            score_at_ground_truth: why.score_at_ground_truth,
+            cameras,
+            rays: Rays {
+                estimate: why.rays_at_estimate.clone(),
+                ground_truth: why.rays_at_ground_truth.clone(),
+            },
+            ground_truth: why.ground_truth,
+            error_m: why.error_m,
+            error_rad: why.error_rad,
+            scan_beams_used: result.scan_beams_used,
+            timings: result.timings.clone(),
+            prepare_ms: prepared.prepare_ms,
+            recognition: recognition.map(|r| RecognitionSummary {
+                backend: r.backend.clone(),
+                model: r.model.clone(),
+                latency_ms: r.latency_ms,
+                usage: r.total_usage(),
+            }),
+        }
+    }
+}
+
+/// The objective's maximum: S_max for vision (its estimator ties on S), else the maximum
+/// log-likelihood.
+pub fn headline_score(r: &Localization) -> f64 {
+    match (r.mode, r.max_score) {
+        (Mode::Vision, Some(s)) => s as f64,
+        _ => r.estimate.max_log_likelihood,
+    }
+}
+
+/// A localization with its explanation and answer.
+pub struct Answered {
+    pub result: Localization,
+    pub explanation: Explanation,
+    pub answer: LocalizationAnswer,
+}
+
+/// Localize, explain and answer: the step `vlgloc localize` and the server share.
+pub fn localize_and_explain(
+    map: &MapDir,
+    prepared: &PreparedMap,
+    query: &Query,
+    ground_truth: Option<Pose2>,
+    recognition: Option<&Recognition>,
+) -> crate::Result<Answered> {
+    let result = localizer::localize(&map.footprints, prepared, query)?;
+    let explanation = localizer::explain(&map.footprints, prepared, &result, ground_truth);
+    let answer = LocalizationAnswer::new(map, prepared, query, &result, &explanation, recognition);
+    Ok(Answered {
+        result,
+        explanation,
+        answer,
+    })
+}
+
+impl Answered {
+    /// Record this localization for Rerun as recording `recording_id`. `images` are the
+    /// camera images in rig order (recognized uploads, or a sample frame's), `recognizer`
+    /// says where the detections came from when no recognizer ran.
+    pub fn record(
+        &self,
+        target: &crate::viz::RerunTarget,
+        recording_id: &str,
+        map: &MapDir,
+        query: &Query,
+        images: Vec<Option<Vec<u8>>>,
+        recognizer: String,
+    ) -> Result<(), crate::viz::VizError> {
+        let record = crate::viz::LocalizationRecord {
+            map,
+            query,
+            result: &self.result,
+            explanation: &self.explanation,
+            images,
+            recognizer,
+        };
+        crate::viz::record_localization(target, recording_id, &record)
+    }
+}

@@ -1,0 +1,229 @@
+//! Library enums as command-line values. The library knows nothing of clap: each enum is
+//! offered under its serde name (so flags and JSON spell values alike) with a help line.
+
+use clap::builder::{PossibleValue, TypedValueParser};
+use clap::error::{ContextKind, ContextValue, ErrorKind};
+use std::marker::PhantomData;
+
+/// An enum offered on the command line: every value with its name and help.
+pub trait Choice: Copy + Send + Sync + 'static {
+    const CHOICES: &'static [(Self, &'static str, &'static str)];
+}
+
+/// The value parser of a [`Choice`]: `#[arg(value_parser = choice::<Mode>())]`.
+pub fn choice<T: Choice>() -> ChoiceParser<T> {
+    ChoiceParser(PhantomData)
+}
+
+#[derive(Clone)]
+pub struct ChoiceParser<T>(PhantomData<T>);
+
+impl<T: Choice> TypedValueParser for ChoiceParser<T> {
+    type Value = T;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<T, clap::Error> {
+        let given = value.to_string_lossy();
+        if let Some((v, _, _)) = T::CHOICES.iter().find(|(_, name, _)| *name == given) {
+            return Ok(*v);
+        }
+        let mut e = clap::Error::new(ErrorKind::InvalidValue).with_cmd(cmd);
+        if let Some(arg) = arg {
+            e.insert(
+                ContextKind::InvalidArg,
+                ContextValue::String(arg.to_string()),
+            );
+        }
+        e.insert(
+            ContextKind::InvalidValue,
+            ContextValue::String(given.into_owned()),
+        );
+        e.insert(
+            ContextKind::ValidValue,
+            ContextValue::Strings(T::CHOICES.iter().map(|c| c.1.to_string()).collect()),
+        );
+        Err(e)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        Some(Box::new(T::CHOICES.iter().map(|(_, name, help)| {
+            PossibleValue::new(*name).help(*help)
+        })))
+    }
+}
+
+use vlgloc::eval::run::Method;
+use vlgloc::likelihood::Mode;
+use vlgloc::localizer::VisibilityBackend;
+use vlgloc::mcl::estimate::Estimator;
+use vlgloc::sim::worlds::Env;
+use vlgloc::vlm::{BackendKind, Detail, Structured};
+
+impl Choice for Mode {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Mode::Vision,
+            "vision",
+            "p(Z|x) alone (the paper's VLG-Loc VO)",
+        ),
+        (
+            Mode::Scan,
+            "scan",
+            "p(Z_s|x) alone (scan-based global localization)",
+        ),
+        (
+            Mode::Fused,
+            "fused",
+            "log p(Z|x) + (1/λ)·log p(Z_s|x) (the paper's VLG-Loc VS)",
+        ),
+    ];
+}
+
+impl Choice for Estimator {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Estimator::Ties,
+            "ties",
+            "the average of the hypotheses tied at the maximum (the paper's)",
+        ),
+        (Estimator::Argmax, "argmax", "the best hypothesis"),
+        (
+            Estimator::Cluster,
+            "cluster",
+            "the centre of the strongest mode among the best hypotheses",
+        ),
+    ];
+}
+
+impl Choice for VisibilityBackend {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            VisibilityBackend::Fast,
+            "fast",
+            "the precomputed table (default)",
+        ),
+        (
+            VisibilityBackend::Exact,
+            "exact",
+            "exact ray casting against the polygons (reference; slower)",
+        ),
+    ];
+}
+
+impl Choice for Env {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Env::UgUa,
+            "ug-ua",
+            "uniform geometry, uniform appearance: identical columns in a regular pattern",
+        ),
+        (
+            Env::UgDa,
+            "ug-da",
+            "uniform geometry, distinct appearance: regular bookshelves, each with its own letter",
+        ),
+        (
+            Env::DgUa,
+            "dg-ua",
+            "distinct geometry, uniform appearance: irregular furniture, repeated items",
+        ),
+        (
+            Env::DgDa,
+            "dg-da",
+            "distinct geometry, distinct appearance: many varied objects",
+        ),
+        (Env::Retail, "retail", "the convenience store"),
+        (
+            Env::RetailSubst,
+            "retail-subst",
+            "the store with every label replaced by a distinct alphanumeric tile",
+        ),
+        (Env::Tiny, "tiny", "a small room for tests"),
+    ];
+}
+
+impl Choice for Method {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Method::Mcl,
+            "mcl",
+            "scan likelihood alone on the hypotheses, argmax",
+        ),
+        (
+            Method::Cbgl,
+            "cbgl",
+            "CBGL: CAER ranking of panoramic virtual scans, ICP refinement",
+        ),
+        (Method::Vo, "vo", "VLG-Loc vision only"),
+        (Method::Vs, "vs", "VLG-Loc vision + scan"),
+    ];
+}
+
+impl Choice for BackendKind {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            BackendKind::Openai,
+            "openai",
+            "an OpenAI-compatible Chat Completions endpoint (OpenAI, Ollama, vLLM, llama.cpp, LM Studio)",
+        ),
+        (
+            BackendKind::Ocr,
+            "ocr",
+            "Tesseract OCR, matched to labels (offline)",
+        ),
+        (BackendKind::Replay, "replay", "recorded detections"),
+    ];
+}
+
+impl Choice for Detail {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (Detail::Low, "low", "low-resolution image parts"),
+        (Detail::High, "high", "high-resolution image parts"),
+        (Detail::Auto, "auto", "the endpoint decides"),
+    ];
+}
+
+impl Choice for Structured {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Structured::Auto,
+            "auto",
+            "ask for it; if the server rejects response_format, ask again without",
+        ),
+        (Structured::On, "on", "always ask for it"),
+        (
+            Structured::Off,
+            "off",
+            "never ask; parse the free-form answer",
+        ),
+    ];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every value is offered, under the name its JSON uses.
+    fn check<T: Choice + serde::Serialize + PartialEq + std::fmt::Debug>(count: usize) {
+        assert_eq!(T::CHOICES.len(), count);
+        for (v, name, _) in T::CHOICES {
+            assert_eq!(serde_json::to_value(v).unwrap(), serde_json::json!(name));
+        }
+    }
+
+    #[test]
+    fn names_are_the_serde_names() {
+        check::<Mode>(3);
+        check::<Estimator>(3);
+        check::<VisibilityBackend>(2);
+        check::<Env>(7);
+        check::<Method>(4);
+        check::<BackendKind>(3);
+        check::<Detail>(3);
+        check::<Structured>(3);
+    }
+}

@@ -1,0 +1,102 @@
+//! `vlgloc eval`: MCL, CBGL, VLG-Loc VO and VS on a dataset; writes the paper's table and
+//! plots.
+
+use super::choice::choice;
+use super::progress::progress_bar;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug, Clone)]
+pub struct EvalArgs {
+    /// The dataset directory (from `vlgloc sim` or `vlgloc import carmen`).
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Methods, comma-separated.
+    #[arg(
+        long,
+        value_parser = choice::<vlgloc::eval::run::Method>(),
+        value_delimiter = ',',
+        default_value = "mcl,cbgl,vo,vs"
+    )]
+    pub methods: Vec<vlgloc::eval::run::Method>,
+    /// Hypotheses per frame (shared by MCL, VO and VS).
+    #[arg(long, default_value_t = 200_000)]
+    pub hypotheses: usize,
+    /// Seed; frame i uses seed + i.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Evaluate this many frames, evenly spaced (default: all).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Labels removed from the detections (the "without snack" ablation). Repeatable.
+    #[arg(long = "exclude-label", value_name = "LABEL")]
+    pub exclude_labels: Vec<String>,
+    /// Output directory (default: DATASET/eval).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// CBGL positions per m² of free space.
+    #[arg(long, default_value_t = 15.0)]
+    pub cbgl_dl: f64,
+    /// CBGL orientations per position.
+    #[arg(long, default_value_t = 32)]
+    pub cbgl_da: usize,
+    /// CBGL hypotheses refined by ICP.
+    #[arg(long, default_value_t = 10)]
+    pub cbgl_k: usize,
+    /// Visibility table cell size in metres (default: from the free area).
+    #[arg(long)]
+    pub table_cell: Option<f64>,
+    /// Record the run for the Rerun viewer (timeline `frame`: estimates and errors per
+    /// method): save:FILE.rrd or connect[:URL].
+    #[arg(long, value_name = "TARGET")]
+    pub rerun: Option<vlgloc::viz::RerunTarget>,
+}
+
+impl EvalArgs {
+    pub fn settings(&self) -> vlgloc::eval::run::EvalSettings {
+        vlgloc::eval::run::EvalSettings {
+            hypotheses: self.hypotheses,
+            seed: self.seed,
+            frames: self.frames,
+            cbgl: vlgloc::baselines::cbgl::CbglParams {
+                dl: self.cbgl_dl,
+                da: self.cbgl_da,
+                k: self.cbgl_k,
+                ..Default::default()
+            },
+            table_cell_m: self.table_cell,
+            ..Default::default()
+        }
+    }
+}
+
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    let ds = vlgloc::dataset::format::Dataset::load(&args.dataset)?;
+    let settings = args.settings();
+    let evaluator = vlgloc::eval::run::Evaluator::new(&ds, settings.clone(), &args.methods)?;
+    let n = vlgloc::eval::run::select_frames(ds.frames.len(), settings.frames).len();
+    let bar = progress_bar(n as u64, ds.name());
+    let report = evaluator.run(&args.methods, &args.exclude_labels, &|done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.dataset.join("eval"));
+    vlgloc::eval::report::write_report(&report, &out)?;
+    if let Some(target) = &args.rerun {
+        let id = vlgloc::viz::new_recording_id("eval");
+        vlgloc::viz::record_eval(target, &id, &evaluator.map, &report)
+            .map_err(|e| vlgloc::Error::invalid(e.to_string()))?;
+        eprintln!("recorded {id}");
+    }
+    print!("{}", vlgloc::eval::report::report_markdown(&report));
+    println!(
+        "\nprepared in {:.1} s, evaluated in {:.1} s; wrote {}",
+        report.prepare_ms / 1e3,
+        report.elapsed_ms / 1e3,
+        out.display()
+    );
+    Ok(())
+}

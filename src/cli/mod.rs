@@ -1,0 +1,18 @@
+//! The `vlgloc` commands, one file each, over the library; [`choice`] offers library enums
+//! as flag values, [`model`] and [`recognizer`] hold the options several commands share.
+
+pub mod ablate;
+pub mod check_map;
+pub mod choice;
+pub mod demo_store;
+pub mod eval;
+pub mod eval_all;
+pub mod import;
+pub mod localize;
+pub mod model;
+pub mod progress;
+pub mod recognize;
+pub mod recognizer;
+pub mod score;
+pub mod serve;
+pub mod sim;

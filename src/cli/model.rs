@@ -1,0 +1,50 @@
+//! Options shared by every command that evaluates the likelihood, and preparing the map.
+
+use super::choice::choice;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use vlgloc::localizer::{PrepareOptions, PreparedMap, VisibilityBackend};
+use vlgloc::map::MapDir;
+use vlgloc::visibility::scene::WallOcclusion;
+
+#[derive(Args)]
+pub struct ModelArgs {
+    /// The map directory.
+    #[arg(long)]
+    pub map: PathBuf,
+    /// Labels to drop from the observation (the "without snack" ablation). Repeatable.
+    #[arg(long = "exclude-label", value_name = "LABEL")]
+    pub exclude_labels: Vec<String>,
+    /// α, slope of the vision likelihood σ(α(S − μ_S)).
+    #[arg(long, default_value_t = vlgloc::likelihood::vision::DEFAULT_ALPHA)]
+    pub alpha: f64,
+    /// λ of the fusion log p = log p_vision + (1/λ) log p_scan.
+    #[arg(long, default_value_t = vlgloc::likelihood::fusion::DEFAULT_LAMBDA)]
+    pub lambda: f64,
+    /// Visibility implementation for the simulated labels.
+    #[arg(long, value_parser = choice::<VisibilityBackend>())]
+    pub visibility: Option<VisibilityBackend>,
+    /// Let walls (occupied cells farther than the margin from every footprint) occlude the cameras.
+    #[arg(long, value_name = "MARGIN_M", num_args = 0..=1, default_missing_value = "0.3")]
+    pub walls: Option<f64>,
+}
+
+impl ModelArgs {
+    /// Load and prepare the map; `default_visibility` when `--visibility` is absent.
+    pub fn prepare(
+        &self,
+        default_visibility: VisibilityBackend,
+    ) -> Result<(MapDir, PreparedMap, VisibilityBackend)> {
+        let map = MapDir::load(&self.map)?;
+        let visibility = self.visibility.unwrap_or(default_visibility);
+        let options = PrepareOptions {
+            walls: self.walls.map(|margin_m| WallOcclusion { margin_m }),
+            build_table: visibility == VisibilityBackend::Fast,
+            ..Default::default()
+        };
+        let prepared = PreparedMap::new(&map, &options)
+            .with_context(|| format!("preparing map {}", self.map.display()))?;
+        Ok((map, prepared, visibility))
+    }
+}

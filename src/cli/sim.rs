@@ -1,0 +1,110 @@
+//! `vlgloc sim`: an evaluation world and a dataset along a trajectory through it.
+
+use super::choice::choice;
+use clap::Args;
+use std::path::PathBuf;
+use vlgloc::dataset::from_sim::{SimParams, simulate};
+use vlgloc::sim::worlds::Env;
+
+#[derive(Args, Debug, Clone)]
+pub struct SimArgs {
+    /// The environment.
+    #[arg(long, value_parser = choice::<Env>())]
+    pub env: Env,
+    /// Output dataset directory (created; existing files are replaced).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frames along the trajectory (one every 1–2 s).
+    #[arg(long, default_value_t = 200)]
+    pub frames: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Layout seed of the irregular worlds (default: the environment's fixed layout).
+    #[arg(long)]
+    pub layout_seed: Option<u64>,
+    /// Occupancy grid cell size, metres.
+    #[arg(long, default_value_t = 0.05)]
+    pub resolution: f64,
+    /// LiDAR beams over the field of view.
+    #[arg(long, default_value_t = 360)]
+    pub beams: usize,
+    /// LiDAR field of view, degrees (centred ahead).
+    #[arg(long, default_value_t = 360.0)]
+    pub fov_deg: f64,
+    /// LiDAR maximum range, metres.
+    #[arg(long, default_value_t = 12.0)]
+    pub range_max: f64,
+    /// LiDAR range noise σ, metres.
+    #[arg(long, default_value_t = 0.02)]
+    pub range_noise: f64,
+    /// Probability that a beam returns nothing.
+    #[arg(long, default_value_t = 0.02)]
+    pub dropout: f64,
+    /// A recognizer without errors (no confusions, no false positives; misses remain).
+    #[arg(long)]
+    pub perfect_recognizer: bool,
+    /// Exact footprint annotations (no offset, inflation, simplification or missing labels).
+    #[arg(long)]
+    pub exact_annotations: bool,
+    /// Unmapped people around the robot per frame (default: 2 in the stores, else 0).
+    #[arg(long)]
+    pub people: Option<usize>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl SimArgs {
+    pub fn params(&self) -> SimParams {
+        let mut p = SimParams::new(self.env, self.seed, self.frames);
+        p.layout_seed = self.layout_seed;
+        p.resolution_m = self.resolution;
+        p.lidar.beams = self.beams;
+        p.lidar.fov_deg = self.fov_deg;
+        p.lidar.range_max_m = self.range_max;
+        p.lidar.noise_sigma_m = self.range_noise;
+        p.lidar.dropout_prob = self.dropout;
+        p.people = self.people;
+        if self.perfect_recognizer {
+            p.perception = Some(vlgloc::sim::perception::PerceptionModel::perfect());
+        }
+        if self.exact_annotations {
+            p.annotation = vlgloc::sim::worlds::AnnotationNoise::none();
+        }
+        p
+    }
+}
+
+pub fn run(args: &SimArgs) -> anyhow::Result<()> {
+    let s = simulate(&args.params(), &args.out, None)?;
+    write_overview(&args.out)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&s).expect("summary serialises")
+        );
+    } else {
+        println!(
+            "{} ({}): {} frames over {:.0} s ({:.0} m driven), {} true objects, {} footprints with {} labels, {:.0} m² free; wrote {} in {:.1} s",
+            s.env.title(),
+            s.env,
+            s.frames,
+            s.duration_s,
+            s.trajectory_length_m,
+            s.true_objects,
+            s.footprints,
+            s.labels,
+            s.free_area_m2,
+            args.out.display(),
+            s.elapsed_ms / 1e3
+        );
+    }
+    Ok(())
+}
+
+/// `DIR/overview.{svg,png}`: the dataset's map, footprints and trajectory.
+pub fn write_overview(dataset_dir: &std::path::Path) -> anyhow::Result<()> {
+    let ds = vlgloc::dataset::format::Dataset::load(dataset_dir)?;
+    vlgloc::eval::plot::dataset_overview(&ds)?.write(&dataset_dir.join("overview"))?;
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! [`PreparedMap`]: everything one query needs that depends only on the map *geometry*
+//! (visibility table, likelihood field, sampling region). Labels are looked up per query, so
+//! relabeling a footprint reuses it; [`geometry_key`] says when it must be rebuilt.
+
+use super::query::VisibilityBackend;
+use crate::geometry::Aabb;
+use crate::likelihood::scan::{LikelihoodField, ScanModelParams};
+use crate::map::MapDir;
+use crate::mcl::hypotheses::HypothesisSpace;
+use crate::visibility::exact::ExactVisibility;
+use crate::visibility::scene::{Scene, WallOcclusion};
+use crate::visibility::table::{TableConfig, VisibilityTable};
+use crate::visibility::{RigRays, Visibility};
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Options of the geometry preprocessing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PrepareOptions {
+    pub table: TableConfig,
+    /// Walls occlude the cameras (default off, as in the paper).
+    pub walls: Option<WallOcclusion>,
+    pub max_occ_dist_m: f64,
+    /// Build the fast table (skip it when only exact visibility is wanted).
+    pub build_table: bool,
+}
+
+impl Default for PrepareOptions {
+    fn default() -> Self {
+        PrepareOptions {
+            table: TableConfig::default(),
+            walls: None,
+            max_occ_dist_m: ScanModelParams::default().max_occ_dist_m,
+            build_table: true,
+        }
+    }
+}
+
+/// A sampled hypothesis set with the (H, seed) it was drawn for.
+struct SampledHypotheses {
+    count: usize,
+    seed: u64,
+    poses: Arc<Vec<crate::geometry::Pose2f>>,
+}
+
+/// Geometry-dependent precomputation for one map.
+pub struct PreparedMap {
+    pub rays: RigRays,
+    pub exact: Arc<ExactVisibility>,
+    pub table: Option<VisibilityTable>,
+    pub field: Option<LikelihoodField>,
+    pub space: HypothesisSpace,
+    /// Extent of the hypothesis region (heatmap bounds).
+    pub bounds: Aabb,
+    pub n_footprints: usize,
+    pub prepare_ms: f64,
+    /// The last sampled hypothesis set, (H, seed) → poses: reruns with another mode or label
+    /// exclusion (ablations) skip resampling.
+    last_hypotheses: std::sync::Mutex<Option<SampledHypotheses>>,
+}
+
+impl PreparedMap {
+    pub fn new(map: &MapDir, options: &PrepareOptions) -> Result<PreparedMap> {
+        let t0 = Instant::now();
+        let scene = match (&options.walls, &map.occupancy) {
+            (Some(w), Some(grid)) => Scene::with_walls(&map.footprints, grid, *w)?,
+            (Some(_), None) => {
+                return Err(Error::invalid(
+                    "wall occlusion needs an occupancy grid (map.yaml)",
+                ));
+            }
+            (None, _) => Scene::from_footprints(&map.footprints)?,
+        };
+        let exact = Arc::new(ExactVisibility::new(&scene));
+        let space = HypothesisSpace::new(map.occupancy.as_ref(), &map.footprints)?;
+        let bounds = match &map.occupancy {
+            Some(g) => g.extent(),
+            None => map.footprints.aabb(),
+        };
+        let rays = RigRays::from(&map.rig);
+        let max_range = map
+            .rig
+            .cameras
+            .iter()
+            .map(|c| c.max_range_m)
+            .fold(0.0, f64::max);
+        let table = if options.build_table && !map.footprints.is_empty() {
+            let in_region = |p: [f64; 2]| space.contains(p);
+            Some(VisibilityTable::build(
+                &scene,
+                exact.clone(),
+                bounds,
+                &in_region,
+                max_range,
+                options.table,
+            )?)
+        } else {
+            None
+        };
+        let field = map
+            .occupancy
+            .as_ref()
+            .map(|g| LikelihoodField::new(g, options.max_occ_dist_m));
+        Ok(PreparedMap {
+            rays,
+            exact,
+            table,
+            field,
+            space,
+            bounds,
+            n_footprints: map.footprints.footprints.len(),
+            prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
+            last_hypotheses: Default::default(),
+        })
+    }
+
+    /// The H hypotheses of `seed` (a pure function of both; the last set is kept).
+    pub fn hypotheses(&self, count: usize, seed: u64) -> Arc<Vec<crate::geometry::Pose2f>> {
+        let mut last = self.last_hypotheses.lock().unwrap();
+        if let Some(h) = &*last
+            && (h.count, h.seed) == (count, seed)
+        {
+            return h.poses.clone();
+        }
+        let poses = Arc::new(self.space.sample(count, seed));
+        *last = Some(SampledHypotheses {
+            count,
+            seed,
+            poses: poses.clone(),
+        });
+        poses
+    }
+
+    /// The fast table when built, else exact casting.
+    pub fn visibility(&self, backend: VisibilityBackend) -> &dyn Visibility {
+        match (backend, &self.table) {
+            (VisibilityBackend::Fast, Some(t)) => t,
+            _ => self.exact.as_ref(),
+        }
+    }
+}
+
+/// A key that changes exactly when what [`PreparedMap`] depends on changes: footprint
+/// geometry (not labels), the rig and the occupancy grid. Relabeling keeps the key.
+pub fn geometry_key(map: &MapDir, options: &PrepareOptions) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for f in &map.footprints.footprints {
+        for poly in &f.polygons {
+            for ring in poly.rings() {
+                ring.len().hash(&mut h);
+                for p in ring {
+                    p[0].to_bits().hash(&mut h);
+                    p[1].to_bits().hash(&mut h);
+                }
+            }
+        }
+        0xF00Du16.hash(&mut h);
+    }
+    serde_json::to_string(&map.rig)
+        .unwrap_or_default()
+        .hash(&mut h);
+    serde_json::to_string(options)
+        .unwrap_or_default()
+        .hash(&mut h);
+    if let Some(g) = &map.occupancy {
+        (g.width, g.height, g.resolution_m.to_bits()).hash(&mut h);
+        g.origin.iter().for_each(|o| o.to_bits().hash(&mut h));
+        g.cells.hash(&mut h);
+    }
+    h.finish()
+}

@@ -1,0 +1,12 @@
+//! What the robot observed: the labels each camera's recognizer reported (L_i,
+//! [`detections`]), a 2-D laser scan Z_s ([`scan`]), a map's sample frames that store both
+//! with their ground truth ([`frame`]), and pose lists ([`poses_csv`]).
+
+pub mod detections;
+pub mod frame;
+pub mod poses_csv;
+pub mod scan;
+
+pub use detections::{Detections, ResolvedDetections};
+pub use frame::SampleFrame;
+pub use scan::Scan;

@@ -1,0 +1,23 @@
+//! The paper's prompt.
+
+/// The paper's prompt; `[OBJECT LIST]` is replaced by the labels.
+pub const PROMPT_TEMPLATE: &str = "You are an image recognition assistant. From the list below, identify only the objects that are clearly visible in the image. Include partially visible objects. Do not include any object if you are not confident it is present. Object list: [OBJECT LIST]";
+
+/// The prompt for a label list: [`PROMPT_TEMPLATE`] with the labels as a JSON array of
+/// strings (unambiguous even when a label contains a comma).
+pub fn prompt(labels: &[String]) -> String {
+    let list = serde_json::to_string(labels).expect("strings serialise");
+    PROMPT_TEMPLATE.replace("[OBJECT LIST]", &list)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prompt_is_the_papers_with_the_labels() {
+        let p = prompt(&["snack".into(), "cup noodle".into()]);
+        assert!(p.starts_with("You are an image recognition assistant. From the list below"));
+        assert!(p.ends_with(r#"Object list: ["snack","cup noodle"]"#), "{p}");
+    }
+}

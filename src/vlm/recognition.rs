@@ -1,0 +1,156 @@
+//! What a recognizer reports, and the [`Recognizer`] trait every backend implements.
+
+use super::{NameMatch, RecognitionRequest, VlmError, VlmResult};
+use crate::observation::Detections;
+use serde::{Deserialize, Serialize};
+use std::future::Future;
+use std::pin::Pin;
+
+/// A boxed future, so [`Recognizer`] stays object safe.
+pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = T> + Send + 'a>>;
+
+/// Token counts as reported by the endpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct TokenUsage {
+    pub prompt_tokens: u64,
+    pub completion_tokens: u64,
+    pub total_tokens: u64,
+}
+
+impl std::ops::Add for TokenUsage {
+    type Output = TokenUsage;
+    fn add(self, o: TokenUsage) -> TokenUsage {
+        TokenUsage {
+            prompt_tokens: self.prompt_tokens + o.prompt_tokens,
+            completion_tokens: self.completion_tokens + o.completion_tokens,
+            total_tokens: self.total_tokens + o.total_tokens,
+        }
+    }
+}
+
+/// What one camera's recognizer reported.
+#[derive(Clone, Debug, PartialEq, Serialize, Default)]
+pub struct CameraRecognition {
+    pub camera: String,
+    /// Visible map labels (L_i), distinct, sorted.
+    pub labels: Vec<String>,
+    /// Names given that are not map labels.
+    pub unmatched: Vec<String>,
+    /// Excluded map labels that were reported anyway.
+    pub excluded: Vec<String>,
+    /// Names that were matched to a label other than by exact spelling.
+    pub corrections: Vec<NameMatch>,
+    /// The backend's answer as received (model text, OCR text, or the recorded list).
+    pub raw: String,
+    /// Time to get the answer (a cache hit reports the lookup time).
+    pub latency_ms: f64,
+    /// Token usage, where the backend reports it (the original call's on a cache hit).
+    pub usage: Option<TokenUsage>,
+    /// Whether the answer came from the cache.
+    pub cached: bool,
+    /// Anything worth knowing about how the answer was read (e.g. "the server ignored the
+    /// JSON schema; parsed a comma-separated list").
+    pub notes: Vec<String>,
+}
+
+/// The recognizer's result for all cameras, in rig order.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Recognition {
+    /// `openai`, `ocr` or `replay`.
+    pub backend: String,
+    /// The model (openai), the Tesseract version (ocr), or the replayed file.
+    pub model: Option<String>,
+    pub cameras: Vec<CameraRecognition>,
+    /// Wall time of the whole recognition (cameras run concurrently).
+    pub latency_ms: f64,
+}
+
+impl Recognition {
+    /// The backend and its model, for reports: `openai (gpt-4.1)`, `ocr (tesseract 5.3)`.
+    pub fn describe(&self) -> String {
+        match &self.model {
+            Some(m) => format!("{} ({m})", self.backend),
+            None => self.backend.clone(),
+        }
+    }
+
+    /// The localizer's input: per camera the recognized labels, then the excluded and
+    /// unmatched names (so the localizer reports them the same way as for a detections file).
+    pub fn detections(&self) -> Detections {
+        Detections {
+            cameras: self
+                .cameras
+                .iter()
+                .map(|c| {
+                    let mut v = c.labels.clone();
+                    v.extend(c.excluded.iter().cloned());
+                    v.extend(c.unmatched.iter().cloned());
+                    v
+                })
+                .collect(),
+        }
+    }
+
+    /// Summed token usage, when any camera reported some.
+    pub fn total_usage(&self) -> Option<TokenUsage> {
+        self.cameras
+            .iter()
+            .filter_map(|c| c.usage)
+            .reduce(|a, b| a + b)
+    }
+
+    /// The detections JSON with everything alongside, per camera in rig order:
+    /// `{"cameras": [[labels]], "unmatched": [[…]], "excluded", "corrections", "raw",
+    /// "latency_ms", "usage", "cached", "notes", "camera_names", "backend", "model",
+    /// "total_latency_ms", "total_usage"}`. Readable by `--detections` (which uses
+    /// `cameras`) and by the replay backend (which also reads `unmatched`).
+    pub fn to_json(&self) -> serde_json::Value {
+        let per = |f: &dyn Fn(&CameraRecognition) -> serde_json::Value| -> serde_json::Value {
+            self.cameras.iter().map(f).collect::<Vec<_>>().into()
+        };
+        serde_json::json!({
+            "cameras": per(&|c| serde_json::json!(c.labels)),
+            "unmatched": per(&|c| serde_json::json!(c.unmatched)),
+            "excluded": per(&|c| serde_json::json!(c.excluded)),
+            "corrections": per(&|c| serde_json::json!(c.corrections)),
+            "raw": per(&|c| serde_json::json!(c.raw)),
+            "latency_ms": per(&|c| serde_json::json!(round3(c.latency_ms))),
+            "usage": per(&|c| serde_json::json!(c.usage)),
+            "cached": per(&|c| serde_json::json!(c.cached)),
+            "notes": per(&|c| serde_json::json!(c.notes)),
+            "camera_names": per(&|c| serde_json::json!(c.camera)),
+            "backend": self.backend,
+            "model": self.model,
+            "total_latency_ms": round3(self.latency_ms),
+            "total_usage": self.total_usage(),
+        })
+    }
+}
+
+fn round3(v: f64) -> f64 {
+    (v * 1e3).round() / 1e3
+}
+
+/// A recognizer backend. The localizer sees only the [`Recognition`] it returns.
+pub trait Recognizer: Send + Sync {
+    /// `openai`, `ocr` or `replay`.
+    fn backend(&self) -> &'static str;
+    /// Recognize every camera of the request.
+    fn recognize<'a>(
+        &'a self,
+        request: &'a RecognitionRequest,
+    ) -> BoxFuture<'a, VlmResult<Recognition>>;
+}
+
+/// Run a recognizer to completion from synchronous code (not from inside a Tokio runtime;
+/// use `.await` there, or call this from `spawn_blocking`).
+pub fn recognize_blocking(
+    r: &dyn Recognizer,
+    request: &RecognitionRequest,
+) -> VlmResult<Recognition> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| VlmError::Config(format!("cannot start the async runtime: {e}")))?;
+    rt.block_on(r.recognize(request))
+}
