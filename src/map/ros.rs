@@ -103,7 +103,7 @@ impl RosMapYaml {
     pub fn from_yaml_str(text: &str, location: &str) -> Result<RosMapYaml> {
         // A first untyped pass so that a missing key is reported by name rather than by
         // serde's "missing field at line 1 column 1".
-        let value: serde_yaml::Value = serde_yaml::from_str(text)
+        let value: serde_yaml_ng::Value = serde_yaml_ng::from_str(text)
             .map_err(|e| Error::format(location, format!("not valid YAML: {e}")))?;
         let Some(mapping) = value.as_mapping() else {
             return Err(Error::format(
@@ -122,7 +122,7 @@ impl RosMapYaml {
         }
         // The typed pass reports type errors with the key and the line.
         let meta: RosMapYaml =
-            serde_yaml::from_str(text).map_err(|e| Error::format(location, e.to_string()))?;
+            serde_yaml_ng::from_str(text).map_err(|e| Error::format(location, e.to_string()))?;
         meta.validate(location)?;
         Ok(meta)
     }
@@ -394,7 +394,7 @@ pub fn save_ros_map(grid: &OccupancyGrid, dir: &Path, stem: &str) -> Result<()> 
 /// that parses back to the same value.
 fn ros_yaml_text(meta: &RosMapYaml) -> String {
     let image =
-        serde_yaml::to_string(&meta.image).unwrap_or_else(|_| format!("{:?}\n", meta.image));
+        serde_yaml_ng::to_string(&meta.image).unwrap_or_else(|_| format!("{:?}\n", meta.image));
     let mut text = String::new();
     let _ = write!(text, "image: {image}");
     let _ = writeln!(text, "mode: {}", meta.mode.as_str());

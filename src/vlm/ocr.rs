@@ -19,7 +19,6 @@
 use super::cache::{AnswerCache, CacheKey, CachedAnswer};
 use super::images;
 use super::matching::{self, LabelMatcher, MatchKind, NameMatch};
-use super::openai::join_all;
 use super::{
     BoxFuture, CameraRecognition, OcrConfig, Recognition, RecognitionRequest, Recognizer, VlmError,
     VlmResult,
@@ -132,7 +131,7 @@ impl OcrRecognizer {
                 Ok::<_, VlmError>((raw, notes, latency_ms, false))
             });
         }
-        let results = join_all(calls).await;
+        let results = futures_util::future::join_all(calls).await;
         let matcher = LabelMatcher::new(&req.labels, &req.excluded);
         let mut cameras = vec![];
         for (i, r) in results.into_iter().enumerate() {

@@ -204,7 +204,7 @@ impl OpenAiRecognizer {
                 self.answer(&cam, prompt, &req.labels, upload).await
             });
         }
-        let answers = join_all(calls).await;
+        let answers = futures_util::future::join_all(calls).await;
         let matcher = LabelMatcher::new(&req.labels, &req.excluded);
         let mut cameras = Vec::with_capacity(answers.len());
         for (i, a) in answers.into_iter().enumerate() {
@@ -527,53 +527,6 @@ impl Recognizer for OpenAiRecognizer {
     }
 }
 
-/// Run futures concurrently on the current task and collect their outputs in order.
-pub(crate) async fn join_all<F: std::future::Future>(futures: Vec<F>) -> Vec<F::Output> {
-    use std::future::Future;
-    use std::pin::Pin;
-    use std::task::{Context, Poll};
-    struct JoinAll<F: Future> {
-        futures: Vec<Option<Pin<Box<F>>>>,
-        outputs: Vec<Option<F::Output>>,
-    }
-    // The futures are boxed and the outputs are never pinned.
-    impl<F: Future> Unpin for JoinAll<F> {}
-    impl<F: Future> Future for JoinAll<F> {
-        type Output = Vec<F::Output>;
-        fn poll(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<Self::Output> {
-            let this = self.get_mut();
-            let mut pending = false;
-            for (slot, out) in this.futures.iter_mut().zip(this.outputs.iter_mut()) {
-                if let Some(f) = slot {
-                    match f.as_mut().poll(cx) {
-                        Poll::Ready(v) => {
-                            *out = Some(v);
-                            *slot = None;
-                        }
-                        Poll::Pending => pending = true,
-                    }
-                }
-            }
-            if pending {
-                Poll::Pending
-            } else {
-                Poll::Ready(
-                    this.outputs
-                        .iter_mut()
-                        .map(|o| o.take().expect("polled to completion"))
-                        .collect(),
-                )
-            }
-        }
-    }
-    let n = futures.len();
-    JoinAll {
-        futures: futures.into_iter().map(|f| Some(Box::pin(f))).collect(),
-        outputs: (0..n).map(|_| None).collect(),
-    }
-    .await
-}
-
 /// `Retry-After` (delta seconds or an HTTP date) or `retry-after-ms`.
 pub fn retry_after(headers: &reqwest::header::HeaderMap) -> Option<Duration> {
     if let Some(ms) = headers
@@ -600,36 +553,14 @@ pub fn retry_after(headers: &reqwest::header::HeaderMap) -> Option<Duration> {
     Some(Duration::from_secs((when - now).max(0) as u64))
 }
 
-/// IMF-fixdate (`Sun, 06 Nov 1994 08:49:37 GMT`) to Unix seconds.
+/// An HTTP-date in any of the three formats RFC 9110 §5.6.7 requires recipients to accept
+/// (IMF-fixdate, RFC 850, asctime) to Unix seconds.
 pub fn parse_http_date(s: &str) -> Option<i64> {
-    let parts: Vec<&str> = s.split_whitespace().collect();
-    let [_, day, mon, year, time, "GMT"] = parts.as_slice() else {
-        return None;
-    };
-    let day: i64 = day.parse().ok()?;
-    let month = [
-        "Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec",
-    ]
-    .iter()
-    .position(|m| m == mon)? as i64
-        + 1;
-    let year: i64 = year.parse().ok()?;
-    let hms: Vec<i64> = time
-        .split(':')
-        .map(|x| x.parse().ok())
-        .collect::<Option<_>>()?;
-    let [h, m, sec] = hms.as_slice() else {
-        return None;
-    };
-    // Days from civil (Howard Hinnant's algorithm).
-    let y = if month <= 2 { year - 1 } else { year };
-    let era = y.div_euclid(400);
-    let yoe = y - era * 400;
-    let mp = (month + 9) % 12;
-    let doy = (153 * mp + 2) / 5 + day - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    let days = era * 146_097 + doe - 719_468;
-    Some(days * 86_400 + h * 3600 + m * 60 + sec)
+    let t = httpdate::parse_http_date(s.trim()).ok()?;
+    Some(match t.duration_since(std::time::UNIX_EPOCH) {
+        Ok(d) => d.as_secs() as i64,
+        Err(e) => -(e.duration().as_secs() as i64),
+    })
 }
 
 fn mentions_response_format(body: &str) -> bool {
@@ -672,10 +603,13 @@ mod tests {
 
     #[test]
     fn http_dates() {
-        assert_eq!(
-            parse_http_date("Sun, 06 Nov 1994 08:49:37 GMT"),
-            Some(784111777)
-        );
+        for date in [
+            "Sun, 06 Nov 1994 08:49:37 GMT",
+            "Sunday, 06-Nov-94 08:49:37 GMT",
+            "Sun Nov  6 08:49:37 1994",
+        ] {
+            assert_eq!(parse_http_date(date), Some(784111777), "{date}");
+        }
         assert_eq!(parse_http_date("soon"), None);
     }
 
