@@ -18,10 +18,10 @@ pub struct ReplayRecognizer {
 }
 
 impl ReplayRecognizer {
-    /// Load a detections file, or `DIR/detections.json` of a frame directory.
+    /// Load a detections file, or a frame directory's detections file.
     pub fn from_path(path: &Path) -> VlmResult<ReplayRecognizer> {
         let file = if path.is_dir() {
-            path.join("detections.json")
+            path.join(crate::observation::frame::DETECTIONS_FILE)
         } else {
             path.to_path_buf()
         };
