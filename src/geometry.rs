@@ -89,6 +89,18 @@ pub fn mean_resultant_length(angles: impl IntoIterator<Item = f64>) -> f64 {
     (s * s + c * c).sqrt() / n as f64
 }
 
+/// Distance from `p` to the segment from `a` to `b` (to `a` when the segment is a point).
+pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let e = [b[0] - a[0], b[1] - a[1]];
+    let len2 = e[0] * e[0] + e[1] * e[1];
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * e[0] + (p[1] - a[1]) * e[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a[0] + t * e[0] - p[0]).hypot(a[1] + t * e[1] - p[1])
+}
+
 /// Axis-aligned bounding box in map metres.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
@@ -152,6 +164,15 @@ mod tests {
         let m = circular_mean([(PI - 0.1, 1.0), (-PI + 0.1, 1.0)]).unwrap();
         assert!((wrap_angle(m - PI)).abs() < 1e-9, "{m}");
         assert!(circular_mean([(0.0, 1.0), (PI, 1.0)]).is_none());
+    }
+
+    #[test]
+    fn distance_to_a_segment_its_ends_and_a_point() {
+        let (a, b) = ([0.0, 0.0], [2.0, 0.0]);
+        assert_eq!(point_segment_distance([1.0, 0.5], a, b), 0.5);
+        assert_eq!(point_segment_distance([3.0, 0.0], a, b), 1.0);
+        assert_eq!(point_segment_distance([-3.0, 4.0], a, b), 5.0);
+        assert_eq!(point_segment_distance([3.0, 4.0], a, a), 5.0);
     }
 
     #[test]

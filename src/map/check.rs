@@ -2,7 +2,7 @@
 //! that load fine but are probably mistakes (footprints off the grid, overlapping or tiny
 //! footprints, no footprints at all, an expensive rig).
 
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, point_segment_distance};
 use crate::map::footprints::{Footprint, FootprintMap, Polygon};
 use crate::map::occupancy::OccupancyGrid;
 use crate::map::{MapDir, RIG_FILE};
@@ -223,7 +223,7 @@ fn polygons_overlap(a: &Polygon, b: &Polygon) -> bool {
 fn strictly_inside(polygon: &Polygon, p: [f64; 2]) -> bool {
     polygon.contains(p)
         && polygon.rings().all(|ring| {
-            ring_edges(ring).all(|(a, b)| distance_to_segment(p, a, b) > TOUCH_TOLERANCE_M)
+            ring_edges(ring).all(|(a, b)| point_segment_distance(p, a, b) > TOUCH_TOLERANCE_M)
         })
 }
 
@@ -264,17 +264,6 @@ fn edges_cross_properly(p: [f64; 2], q: [f64; 2], r: [f64; 2], s: [f64; 2]) -> b
         }
     };
     side(p, q, r) * side(p, q, s) < 0.0 && side(r, s, p) * side(r, s, q) < 0.0
-}
-
-fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let length2 = dx * dx + dy * dy;
-    let t = if length2 == 0.0 {
-        0.0
-    } else {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
-    };
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
 }
 
 impl fmt::Display for MapReport {

@@ -8,6 +8,7 @@
 
 use super::{HIT_WALL, HitCode, MAX_FOOTPRINTS};
 use crate::error::{Error, Result};
+use crate::geometry::point_segment_distance;
 use crate::map::footprints::{Polygon, signed_area};
 use crate::map::{FootprintMap, OccupancyGrid};
 
@@ -27,14 +28,7 @@ impl Segment {
     }
 
     pub fn distance_to(&self, p: [f64; 2]) -> f64 {
-        let e = [self.b[0] - self.a[0], self.b[1] - self.a[1]];
-        let len2 = e[0] * e[0] + e[1] * e[1];
-        let t = if len2 > 0.0 {
-            (((p[0] - self.a[0]) * e[0] + (p[1] - self.a[1]) * e[1]) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        (self.a[0] + t * e[0] - p[0]).hypot(self.a[1] + t * e[1] - p[1])
+        point_segment_distance(p, self.a, self.b)
     }
 }
 
