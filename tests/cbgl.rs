@@ -3,13 +3,14 @@
 
 use rand::SeedableRng;
 use vlgloc::Pose2;
-use vlgloc::baselines::cbgl::{Cbgl, CbglMap, CbglParams, DistanceField, caer};
+use vlgloc::baselines::cbgl::{Cbgl, CbglMap, CbglParams, caer};
 use vlgloc::baselines::icp::{IcpParams, MapLines, icp_point_to_line};
 use vlgloc::map::OccupancyGrid;
+use vlgloc::map::grid::{DistanceField, cast_grid_ray};
 use vlgloc::map::occupancy::{FREE, OCCUPIED};
 use vlgloc::mcl::hypotheses::HypothesisSpace;
 use vlgloc::observation::Scan;
-use vlgloc::sim::sensors::{LidarConfig, cast_grid_ray, simulate_scan};
+use vlgloc::sim::sensors::{LidarConfig, simulate_scan};
 
 /// A 10 m × 6 m room at 5 cm with walls, an L-shaped block and a pillar (no symmetry).
 fn room() -> OccupancyGrid {

@@ -4,10 +4,11 @@
 use rand::SeedableRng;
 use std::f64::consts::FRAC_PI_2;
 use vlgloc::Pose2;
+use vlgloc::map::grid::cast_grid_ray;
 use vlgloc::map::{MapDir, OccupancyGrid};
 use vlgloc::observation::{Detections, Scan};
 use vlgloc::sim::demo_store::{self, DemoStore, DemoStoreParams, MISRECOGNIZED_FRAME};
-use vlgloc::sim::sensors::{LidarConfig, cast_grid_ray, simulate_detections, simulate_scan};
+use vlgloc::sim::sensors::{LidarConfig, simulate_detections, simulate_scan};
 use vlgloc::visibility::RigRays;
 use vlgloc::visibility::exact::ExactVisibility;
 use vlgloc::visibility::scene::Scene;

@@ -24,8 +24,8 @@
 
 use crate::baselines::icp::{IcpParams, IcpResult, MapLines, icp_point_to_line};
 use crate::geometry::{Pose2, wrap_angle};
-use crate::likelihood::scan::squared_distance_transform;
 use crate::map::OccupancyGrid;
+use crate::map::grid::DistanceField;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::observation::Scan;
 use crate::{Error, Result};
@@ -74,72 +74,6 @@ impl CbglParams {
             return Err(Error::invalid("cbgl: k must be at least 1"));
         }
         Ok(())
-    }
-}
-
-/// Euclidean distance from every cell centre to the nearest occupied cell centre, for ray
-/// marching (uncapped, unlike the scan likelihood field).
-#[derive(Clone, Debug)]
-pub struct DistanceField {
-    width: usize,
-    height: usize,
-    resolution_m: f64,
-    origin: [f64; 3],
-    /// Distance in cells; +∞ when the grid has no occupied cell.
-    dist_cells: Vec<f32>,
-    occupied: Vec<bool>,
-}
-
-impl DistanceField {
-    pub fn new(grid: &OccupancyGrid) -> DistanceField {
-        let occupied: Vec<bool> = grid
-            .cells
-            .iter()
-            .map(|&v| OccupancyGrid::is_occupied_value(v))
-            .collect();
-        let d2 = squared_distance_transform(grid.width, grid.height, |i| occupied[i]);
-        DistanceField {
-            width: grid.width,
-            height: grid.height,
-            resolution_m: grid.resolution_m,
-            origin: grid.origin,
-            dist_cells: d2.iter().map(|d| d.sqrt()).collect(),
-            occupied,
-        }
-    }
-
-    /// Range from `origin` along map-frame yaw `angle_rad` to the first occupied cell, by
-    /// sphere tracing on the distance field; `None` when the ray leaves the grid or exceeds
-    /// `max_range_m`. The error is at most half a cell (the final step is half a cell).
-    #[inline]
-    pub fn march(&self, origin: [f64; 2], angle_rad: f64, max_range_m: f64) -> Option<f64> {
-        let (s0, c0) = self.origin[2].sin_cos();
-        let (dx, dy) = (origin[0] - self.origin[0], origin[1] - self.origin[1]);
-        let inv = 1.0 / self.resolution_m;
-        let gx = ((c0 * dx + s0 * dy) * inv) as f32;
-        let gy = ((-s0 * dx + c0 * dy) * inv) as f32;
-        let (s, c) = (angle_rad - self.origin[2]).sin_cos();
-        let (s, c) = (s as f32, c as f32);
-        let max_t = (max_range_m * inv) as f32;
-        let (w, h) = (self.width as f32, self.height as f32);
-        let mut t = 0.0f32;
-        loop {
-            let x = gx + c * t;
-            let y = gy + s * t;
-            if !(x >= 0.0 && y >= 0.0 && x < w && y < h) {
-                return None;
-            }
-            let i = y as usize * self.width + x as usize;
-            if self.occupied[i] {
-                return Some(t as f64 * self.resolution_m);
-            }
-            // Centre-to-centre distance minus √2 bounds the free distance from any point of
-            // this cell to any point of an occupied cell.
-            t += (self.dist_cells[i] - std::f32::consts::SQRT_2).max(0.5);
-            if t > max_t {
-                return None;
-            }
-        }
     }
 }
 

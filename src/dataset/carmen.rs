@@ -20,6 +20,7 @@ use crate::dataset::format::{
 };
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
+use crate::map::grid::bresenham;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
 use crate::map::{FOOTPRINTS_FILE, FootprintMap, OccupancyGrid, geojson, ros};
 use crate::observation::Scan;
@@ -289,31 +290,6 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
         };
     }
     Ok(grid)
-}
-
-fn bresenham(a: (i64, i64), b: (i64, i64), mut visit: impl FnMut(i64, i64, bool)) {
-    let (mut x, mut y) = a;
-    let dx = (b.0 - a.0).abs();
-    let dy = -(b.1 - a.1).abs();
-    let sx = if a.0 < b.0 { 1 } else { -1 };
-    let sy = if a.1 < b.1 { 1 } else { -1 };
-    let mut err = dx + dy;
-    loop {
-        let last = x == b.0 && y == b.1;
-        visit(x, y, last);
-        if last {
-            break;
-        }
-        let e2 = 2 * err;
-        if e2 >= dy {
-            err += dy;
-            x += sx;
-        }
-        if e2 <= dx {
-            err += dx;
-            y += sy;
-        }
-    }
 }
 
 /// What an import produced.

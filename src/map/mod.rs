@@ -5,6 +5,7 @@ pub mod check;
 pub mod dir;
 pub mod footprints;
 pub mod geojson;
+pub mod grid;
 pub mod occupancy;
 pub mod ros;
 pub mod versions;

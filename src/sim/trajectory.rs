@@ -9,7 +9,7 @@
 //! and rotation noise, so it drifts like a wheel encoder's.
 
 use crate::geometry::{Pose2, wrap_angle};
-use crate::likelihood::scan::squared_distance_transform;
+use crate::map::grid::squared_distance_transform;
 use crate::map::{FootprintMap, OccupancyGrid};
 use crate::sim::sensors::standard_normal;
 use crate::{Error, Result};
