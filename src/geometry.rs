@@ -116,6 +116,15 @@ impl Aabb {
         }
     }
 
+    /// The box of a set of points (empty for none).
+    pub fn of_points(points: &[[f64; 2]]) -> Self {
+        let mut bb = Aabb::empty();
+        for p in points {
+            bb.include(*p);
+        }
+        bb
+    }
+
     pub fn include(&mut self, p: [f64; 2]) {
         for (k, v) in p.into_iter().enumerate() {
             self.min[k] = self.min[k].min(v);

@@ -13,7 +13,9 @@
 //!
 //! The occupancy map is built by mapping with known poses: every valid beam lowers the
 //! log-odds of the cells it crosses and raises that of its end cell; cells end up occupied
-//! above +`occupied_log_odds`, free below −`free_log_odds`, unknown otherwise.
+//! above +`occupied_log_odds`, free below −`free_log_odds`, unknown otherwise. This is not a
+//! rasterisation of shapes (`map::raster`): only the grid's extent is found the same way
+//! ([`GridCover`]), and beams are traced with [`bresenham`] lines.
 
 use crate::dataset::format::{
     self, DatasetInfo, FORMAT, FrameRecord, LidarSettings, MAP_DIR, Source,
@@ -22,6 +24,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Pose2;
 use crate::map::grid::bresenham;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
+use crate::map::raster::GridCover;
 use crate::map::{FOOTPRINTS_FILE, FootprintMap, OccupancyGrid, geojson, ros};
 use crate::observation::Scan;
 use std::io::Read;
@@ -241,11 +244,9 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
             bb.include(e);
         }
     }
-    let margin = 1.0;
     let res = p.resolution_m;
-    let origin = [bb.min[0] - margin, bb.min[1] - margin];
-    let width = ((bb.width() + 2.0 * margin) / res).ceil() as usize;
-    let height = ((bb.height() + 2.0 * margin) / res).ceil() as usize;
+    let cover = GridCover::around(&bb, 1.0, res, 0.0);
+    let (width, height) = (cover.width, cover.height);
     if width.saturating_mul(height) > 100_000_000 {
         return Err(Error::invalid(format!(
             "the log spans {:.0} m × {:.0} m: too large a map at {res} m",
@@ -253,8 +254,7 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
             bb.height()
         )));
     }
-    let mut grid =
-        OccupancyGrid::new_filled(width, height, res, [origin[0], origin[1], 0.0], UNKNOWN);
+    let mut grid = cover.filled(UNKNOWN);
     let mut log_odds = vec![0f32; width * height];
     let cell = |q: [f64; 2]| -> Option<(i64, i64)> {
         let g = grid.world_to_grid(q);

@@ -44,11 +44,7 @@ impl Polygon {
     }
 
     pub fn aabb(&self) -> Aabb {
-        let mut bb = Aabb::empty();
-        for p in &self.exterior {
-            bb.include(*p);
-        }
-        bb
+        Aabb::of_points(&self.exterior)
     }
 }
 

@@ -1,5 +1,8 @@
 //! Maps: the labeled footprint map, the occupancy grid, and the on-disk map directory
 //! `maps/<name>/` (`map.yaml` + image, `footprints.geojson`, optional `rig.json`).
+//!
+//! - [`grid`]: queries on the occupancy grid (distance transform, rays, lines);
+//! - [`raster`]: solids rasterised into an occupancy grid (every generated map).
 
 pub mod check;
 pub mod dir;
@@ -7,6 +10,7 @@ pub mod footprints;
 pub mod geojson;
 pub mod grid;
 pub mod occupancy;
+pub mod raster;
 pub mod ros;
 pub mod versions;
 

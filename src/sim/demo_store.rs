@@ -53,8 +53,9 @@
 
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
-use crate::geometry::Pose2;
-use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
+use crate::geometry::{Aabb, Pose2};
+use crate::map::occupancy::UNKNOWN;
+use crate::map::raster::{self, Coverage, GridCover, mark_free};
 use crate::map::{
     FOOTPRINTS_FILE, Footprint, FootprintMap, OccupancyGrid, Polygon, RIG_FILE, geojson, ros,
 };
@@ -311,42 +312,28 @@ fn walls(params: &DemoStoreParams) -> [([f64; 2], [f64; 2]); 5] {
 }
 
 fn rasterize(params: &DemoStoreParams, footprints: &FootprintMap) -> OccupancyGrid {
-    let res = params.resolution_m;
+    let interior = Aabb {
+        min: [0.0, 0.0],
+        max: [INTERIOR_WIDTH_M, INTERIOR_DEPTH_M],
+    };
     let border = params.wall_thickness_m + params.margin_m;
-    // A hair below the exact quotient so that 11.3 / 0.05 = 225.99999999999997 stays 226.
-    let cells = |span: f64| ((span + 2.0 * border) / res - 1e-6).ceil() as usize;
-    let (width, height) = (cells(INTERIOR_WIDTH_M), cells(INTERIOR_DEPTH_M));
-    let mut grid = OccupancyGrid::new_filled(width, height, res, [-border, -border, 0.0], UNKNOWN);
-
-    let mut solids: Vec<([f64; 2], [f64; 2])> = walls(params).to_vec();
-    solids.extend(footprints.footprints.iter().map(|f| {
-        let bb = f.aabb();
-        (bb.min, bb.max)
-    }));
+    // A hair below the exact quotient, so a rounding error never adds a row of cells.
+    let mut grid = GridCover::around(&interior, border, params.resolution_m, 1e-6).filled(UNKNOWN);
+    mark_free(&mut grid, |c| {
+        c[0] > 0.0 && c[0] < INTERIOR_WIDTH_M && c[1] > 0.0 && c[1] < INTERIOR_DEPTH_M
+    });
     // Overlap with a tolerance, so rectangles that merely touch a cell edge do not claim it.
-    const EPS: f64 = 1e-9;
-    for row in 0..height {
-        for col in 0..width {
-            let lo = grid.grid_to_world([col as f64, row as f64]);
-            let hi = [lo[0] + res, lo[1] + res];
-            let overlaps = |(min, max): &([f64; 2], [f64; 2])| {
-                lo[0] < max[0] - EPS
-                    && hi[0] > min[0] + EPS
-                    && lo[1] < max[1] - EPS
-                    && hi[1] > min[1] + EPS
-            };
-            let c = grid.cell_center(col, row);
-            let value = if solids.iter().any(overlaps) {
-                OCCUPIED
-            } else if c[0] > 0.0 && c[0] < INTERIOR_WIDTH_M && c[1] > 0.0 && c[1] < INTERIOR_DEPTH_M
-            {
-                FREE
-            } else {
-                UNKNOWN
-            };
-            let i = grid.index(col, row);
-            grid.cells[i] = value;
-        }
+    let coverage = Coverage::BoxOverlap { tolerance_m: 1e-9 };
+    for (min, max) in walls(params) {
+        raster::fill(&mut grid, &Polygon::rectangle(min, max).exterior, coverage);
+    }
+    for f in &footprints.footprints {
+        let bb = f.aabb();
+        raster::fill(
+            &mut grid,
+            &Polygon::rectangle(bb.min, bb.max).exterior,
+            coverage,
+        );
     }
     grid
 }

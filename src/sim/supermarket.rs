@@ -1,7 +1,8 @@
 //! A large synthetic supermarket (default 100 m × 100 m) for scaling benchmarks: rows of
 //! two-faced gondolas with cycling product labels inside an outer wall.
 
-use crate::map::occupancy::{FREE, OCCUPIED};
+use crate::map::occupancy::FREE;
+use crate::map::raster::{self, Coverage};
 use crate::map::{Footprint, FootprintMap, MapDir, OccupancyGrid, Polygon};
 use crate::rig::Rig;
 use std::path::PathBuf;
@@ -33,16 +34,11 @@ pub fn generate(p: &SupermarketParams) -> MapDir {
     let n = (p.size_m / p.resolution_m).round() as usize;
     let mut grid = OccupancyGrid::new_filled(n, n, p.resolution_m, [0.0, 0.0, 0.0], FREE);
     let mut fill = |min: [f64; 2], max: [f64; 2]| {
-        let c0 = (min[0] / p.resolution_m).floor().max(0.0) as usize;
-        let r0 = (min[1] / p.resolution_m).floor().max(0.0) as usize;
-        let c1 = ((max[0] / p.resolution_m).ceil() as usize).min(n);
-        let r1 = ((max[1] / p.resolution_m).ceil() as usize).min(n);
-        for r in r0..r1 {
-            for c in c0..c1 {
-                let i = r * n + c;
-                grid.cells[i] = OCCUPIED;
-            }
-        }
+        raster::fill(
+            &mut grid,
+            &Polygon::rectangle(min, max).exterior,
+            Coverage::BoxSpan,
+        )
     };
     let wall = 0.2;
     fill([0.0, 0.0], [p.size_m, wall]);

@@ -26,7 +26,8 @@
 //! their legs ([`LidarProfile::Legs`]). The robot's paths avoid their whole outline.
 
 use crate::geometry::{Aabb, Pose2};
-use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
+use crate::map::occupancy::UNKNOWN;
+use crate::map::raster::{self, Coverage, GridCover, mark_free};
 use crate::map::{Footprint, FootprintMap, OccupancyGrid, Polygon};
 use crate::sim::sensors::standard_normal;
 use crate::{Error, Result};
@@ -347,14 +348,6 @@ fn l_shape(c: [f64; 2], w: f64, d: f64, leg: f64, yaw: f64) -> Vec<[f64; 2]> {
     pts.iter()
         .map(|p| [c[0] + co * p[0] - s * p[1], c[1] + s * p[0] + co * p[1]])
         .collect()
-}
-
-fn ring_aabb(ring: &[[f64; 2]]) -> Aabb {
-    let mut bb = Aabb::empty();
-    for p in ring {
-        bb.include(*p);
-    }
-    bb
 }
 
 fn object(id: String, kind: &str, rectangular: bool, parts: Vec<Part>) -> WorldObject {
@@ -732,7 +725,7 @@ fn furnish(rooms: &[Room], interior: &Interior, seed: u64) -> Vec<WorldObject> {
     let mut placed: Vec<(Aabb, bool)> = interior
         .walls
         .iter()
-        .map(|w| (ring_aabb(w), false))
+        .map(|w| (Aabb::of_points(w), false))
         .collect();
     let mut objects = vec![];
     let mut counter = std::collections::BTreeMap::<&str, usize>::new();
@@ -746,7 +739,7 @@ fn furnish(rooms: &[Room], interior: &Interior, seed: u64) -> Vec<WorldObject> {
                 parts.extend(chairs(item, centre, yaw));
                 let mut bb = Aabb::empty();
                 for (_, r) in &parts {
-                    bb = bb.union(&ring_aabb(r));
+                    bb = bb.union(&Aabb::of_points(r));
                 }
                 // Inside the room with a margin.
                 let inside = bb.min[0] >= room.min[0] + 0.04
@@ -1111,7 +1104,7 @@ pub fn annotate(world: &TrueWorld, noise: &AnnotationNoise, seed: u64) -> Footpr
         };
         for (k, p) in labeled_parts {
             let ring: Vec<[f64; 2]> = if simplify {
-                let bb = ring_aabb(&p.ring);
+                let bb = Aabb::of_points(&p.ring);
                 rect(bb.min, bb.max)
             } else {
                 p.ring.clone()
@@ -1156,70 +1149,14 @@ fn rasterize_rings(
 ) -> OccupancyGrid {
     let mut bb = world.floor;
     for s in solids {
-        bb = bb.union(&ring_aabb(s));
+        bb = bb.union(&Aabb::of_points(s));
     }
-    let margin = 0.5;
-    let origin = [bb.min[0] - margin, bb.min[1] - margin];
-    let width = ((bb.width() + 2.0 * margin) / resolution_m).ceil() as usize;
-    let height = ((bb.height() + 2.0 * margin) / resolution_m).ceil() as usize;
-    let mut grid = OccupancyGrid::new_filled(
-        width,
-        height,
-        resolution_m,
-        [origin[0], origin[1], 0.0],
-        UNKNOWN,
-    );
-    for row in 0..height {
-        for col in 0..width {
-            let c = grid.cell_center(col, row);
-            if world.floor.contains(c) {
-                let i = grid.index(col, row);
-                grid.cells[i] = FREE;
-            }
-        }
-    }
-    const SAMPLES: usize = 4;
+    let mut grid = GridCover::around(&bb, 0.5, resolution_m, 0.0).filled(UNKNOWN);
+    mark_free(&mut grid, |c| world.floor.contains(c));
     for s in solids {
-        let b = ring_aabb(s);
-        let (Some(lo), Some(hi)) = (cell_clamped(&grid, b.min), cell_clamped(&grid, b.max)) else {
-            continue;
-        };
-        for row in lo.1..=hi.1 {
-            for col in lo.0..=hi.0 {
-                let base = grid.grid_to_world([col as f64, row as f64]);
-                let hit = (0..SAMPLES * SAMPLES).any(|k| {
-                    let (u, v) = ((k % SAMPLES) as f64 + 0.5, (k / SAMPLES) as f64 + 0.5);
-                    let p = [
-                        base[0] + u * resolution_m / SAMPLES as f64,
-                        base[1] + v * resolution_m / SAMPLES as f64,
-                    ];
-                    crate::map::footprints::ring_contains(s, p)
-                });
-                if hit {
-                    let i = grid.index(col, row);
-                    grid.cells[i] = OCCUPIED;
-                }
-            }
-        }
-        for p in s {
-            if let Some((c, r)) = grid.world_to_cell(*p) {
-                let i = grid.index(c, r);
-                grid.cells[i] = OCCUPIED;
-            }
-        }
+        raster::fill(&mut grid, s, Coverage::Samples { per_axis: 4 });
     }
     grid
-}
-
-fn cell_clamped(grid: &OccupancyGrid, p: [f64; 2]) -> Option<(usize, usize)> {
-    let g = grid.world_to_grid(p);
-    if !(g[0].is_finite() && g[1].is_finite()) {
-        return None;
-    }
-    Some((
-        (g[0].floor().max(0.0) as usize).min(grid.width - 1),
-        (g[1].floor().max(0.0) as usize).min(grid.height - 1),
-    ))
 }
 
 /// A pose inside the floor, for sanity checks of generated trajectories.
