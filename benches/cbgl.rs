@@ -19,7 +19,7 @@ use vlgloc::map::OccupancyGrid;
 use vlgloc::mcl::hypotheses::HypothesisSpace;
 use vlgloc::observation::Scan;
 use vlgloc::sim::sensors::{LidarConfig, simulate_scan};
-use vlgloc::sim::worlds::{Env, generate, rasterize};
+use vlgloc::sim::world::{Env, generate, rasterize};
 
 fn maps() -> Vec<(String, OccupancyGrid)> {
     let mut out: Vec<(String, OccupancyGrid)> = [Env::Retail, Env::DgDa, Env::UgDa]

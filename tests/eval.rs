@@ -11,7 +11,7 @@ use vlgloc::dataset::format::Dataset;
 use vlgloc::dataset::from_sim::{SimParams, simulate};
 use vlgloc::eval::metrics::Stats;
 use vlgloc::eval::run::{EvalSettings, Method, evaluate};
-use vlgloc::sim::worlds::Env;
+use vlgloc::sim::world::Env;
 
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))

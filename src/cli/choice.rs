@@ -60,7 +60,7 @@ use vlgloc::eval::run::Method;
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::VisibilityBackend;
 use vlgloc::mcl::estimate::Estimator;
-use vlgloc::sim::worlds::Env;
+use vlgloc::sim::world::Env;
 use vlgloc::vlm::{BackendKind, Detail, Structured};
 
 impl Choice for Mode {

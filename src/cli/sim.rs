@@ -4,7 +4,7 @@ use super::choice::choice;
 use clap::Args;
 use std::path::PathBuf;
 use vlgloc::dataset::from_sim::{SimParams, simulate};
-use vlgloc::sim::worlds::Env;
+use vlgloc::sim::world::Env;
 
 #[derive(Args, Debug, Clone)]
 pub struct SimArgs {
@@ -69,7 +69,7 @@ impl SimArgs {
             p.perception = Some(vlgloc::sim::perception::PerceptionModel::perfect());
         }
         if self.exact_annotations {
-            p.annotation = vlgloc::sim::worlds::AnnotationNoise::none();
+            p.annotation = vlgloc::sim::world::AnnotationNoise::none();
         }
         p
     }

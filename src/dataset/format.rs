@@ -19,7 +19,7 @@ use crate::rig::Rig;
 use crate::sim::perception::{PerceptionModel, RecognitionModel};
 use crate::sim::sensors::LidarConfig;
 use crate::sim::trajectory::TrajectoryParams;
-use crate::sim::worlds::{AnnotationNoise, Env};
+use crate::sim::world::{AnnotationNoise, Env};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};

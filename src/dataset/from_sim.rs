@@ -16,7 +16,7 @@ use crate::rig::Rig;
 use crate::sim::perception::{PerceptionModel, RecognitionModel, TrueSensors, place_people};
 use crate::sim::sensors::LidarConfig;
 use crate::sim::trajectory::{self, TrajectoryParams};
-use crate::sim::worlds::{self, AnnotationNoise, Env, TrueWorld};
+use crate::sim::world::{self, AnnotationNoise, Env, TrueWorld};
 use crate::{Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -133,9 +133,9 @@ pub fn simulate(
     let layout_seed = params
         .layout_seed
         .unwrap_or(params.env.default_layout_seed());
-    let world = worlds::generate_with_layout(params.env, layout_seed);
-    let grid = worlds::rasterize(&world, params.resolution_m);
-    let footprints = worlds::annotate(&world, &params.annotation, params.seed);
+    let world = world::generate_with_layout(params.env, layout_seed);
+    let grid = world::rasterize(&world, params.resolution_m);
+    let footprints = world::annotate(&world, &params.annotation, params.seed);
     let perception = params
         .perception
         .clone()
@@ -144,7 +144,7 @@ pub fn simulate(
 
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     rng.set_stream(1);
-    let full = worlds::rasterize_full(&world, params.resolution_m);
+    let full = world::rasterize_full(&world, params.resolution_m);
     let traj = trajectory::generate(
         &full,
         &footprints,

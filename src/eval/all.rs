@@ -20,7 +20,7 @@ use crate::eval::report::{bar_figures, cdf_figures, median_table, paper_table, w
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method};
 use crate::files::write_atomic;
 use crate::sim::perception::{Confusion, PerceptionModel};
-use crate::sim::worlds::Env;
+use crate::sim::world::Env;
 use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -335,7 +335,7 @@ fn render(
         let (labels, fps) = crate::map::MapDir::load(&ds_dir.join("map"))
             .map(|m| (m.footprints.labels().len(), m.footprints.footprints.len()))
             .unwrap_or((0, 0));
-        let w = crate::sim::worlds::generate(*env);
+        let w = crate::sim::world::generate(*env);
         let _ = writeln!(
             s,
             "| {} (`{}`) | {:.0} m × {:.0} m | {:.0} m² | {labels} ({fps}) | [map]({}) | [trans]({}) [rot]({}) |",

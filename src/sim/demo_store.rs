@@ -8,43 +8,13 @@
 //!
 //! # Layout
 //!
-//! Map frame in metres, x to the east, y to the north. The interior is the rectangle
-//! [0, 10] × [0, 7]; walls of `wall_thickness_m` surround it on the outside. The front
-//! (south) wall has a 1.6 m opening at x ∈ [4.2, 5.8] holding the closed automatic door,
-//! which is the `entrance` footprint: it fills the door frame flush with the wall, so rays
-//! from inside hit it and no hypothesis can stand in it, while the floor in front of it stays
-//! free.
-//!
-//! ```text
-//!  y=7 ┌─[staff]───────[ rice ball case ]────────────────────┐
-//!      │                                                     │
-//!      │          [ bread       gondola 3         ]      ┌───┤
-//!      │          [ snack                         ]      │   │
-//!      │  ┌──┐                                           │ d │
-//!      │  │mw│    [ cup noodle  gondola 2         ]      │ r │
-//!      │  ├──┤    [ snack                         ]      │ i │
-//!      │  │  │                                           │ n │
-//!      │  │re│        [ chocolate gondola 1  ]           │ k │
-//!      │  │g │        [ gum                  ]           │   │
-//!      │  └──┘                                           └───┤
-//!  y=0 └──────────────────────[entrance]─────────────────────┘
-//!     x=0                                                  x=10
-//! ```
-//!
-//! | id | label | rectangle (min corner – max corner) |
-//! |----|-------|-------------------------|
-//! | `gondola-1-south` / `-north` | `gum` / `chocolate` | [3.2, 1.5] – [7.6, 2.3], split at y = 1.9 |
-//! | `gondola-2-south` / `-north` | `snack` / `cup noodle` | [2.6, 3.2] – [8.0, 4.0], split at y = 3.6 |
-//! | `gondola-3-south` / `-north` | `snack` / `bread` | [2.6, 4.9] – [8.0, 5.7], split at y = 5.3 |
-//! | `rice-ball-case` | `rice ball` | [2.6, 6.5] – [7.0, 7.0] (open chilled case on the back wall) |
-//! | `drink-fridge-1`, `-2` | `drink` | [9.3, 1.2] – [10.0, 3.9], [9.3, 3.9] – [10.0, 6.6] |
-//! | `register` | `register` | [1.0, 0.8] – [1.6, 3.4] (staff space behind it, to the west) |
-//! | `microwave-oven` | `microwave oven` | [1.0, 3.4] – [1.6, 3.9] (end of the register counter) |
-//! | `staff-only-door` | `staff-only door` | [0.2, 6.9] – [1.1, 7.0] (on the back wall) |
-//! | `entrance` | `entrance` | [4.2, −wall] – [5.8, 0.0] (the door in the front wall) |
-//!
-//! Each gondola is two footprints, one per face, split along its long axis, so a camera in
-//! an aisle sees the label of the face turned towards it. Aisles are 0.8–1.0 m wide.
+//! The store of [`crate::sim::world::store`] (drawing and table there), the layout the
+//! retail worlds of the evaluation share: the interior [0, 10] × [0, 7] with walls of
+//! `wall_thickness_m` outside it, the entrance door in the front wall. Each fixture is one
+//! footprint with its layout id (`rice-ball-case`, `register`, …), each gondola two, one per
+//! labeled face (`gondola-1-south`, `gondola-1-north`, …), split at the layout's `split_y`.
+//! Unlike the retail worlds the demo store has no clutter, and its footprints are the exact
+//! object rectangles.
 //!
 //! The occupancy grid covers the walls plus `margin_m` around them: walls and furniture are
 //! occupied, the rest of the interior free, everything outside the walls unknown. A cell is
@@ -62,6 +32,7 @@ use crate::map::{
 use crate::observation::{Detections, SampleFrame, Scan};
 use crate::rig::Rig;
 use crate::sim::sensors::{LidarConfig, simulate_detections, simulate_scan};
+use crate::sim::world::store;
 use crate::visibility::RigRays;
 use crate::visibility::exact::ExactVisibility;
 use crate::visibility::scene::Scene;
@@ -69,12 +40,7 @@ use rand::SeedableRng;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::Path;
 
-/// Interior width (east–west), metres.
-pub const INTERIOR_WIDTH_M: f64 = 10.0;
-/// Interior depth (south–north), metres.
-pub const INTERIOR_DEPTH_M: f64 = 7.0;
-/// The opening in the front (south) wall, x range in metres; the `entrance` footprint fills it.
-pub const ENTRANCE_X_M: [f64; 2] = [4.2, 5.8];
+pub use crate::sim::world::store::{ENTRANCE_X_M, INTERIOR_DEPTH_M, INTERIOR_WIDTH_M};
 /// Stem of the map image (`map.pgm`).
 pub const MAP_STEM: &str = "map";
 /// The sample frame whose detections carry a deliberate recognition error (see [`generate`]).
@@ -99,7 +65,7 @@ impl Default for DemoStoreParams {
         DemoStoreParams {
             resolution_m: 0.05,
             seed: 42,
-            wall_thickness_m: 0.15,
+            wall_thickness_m: store::WALL_THICKNESS_M,
             margin_m: 0.5,
             lidar: LidarConfig::default(),
         }
@@ -193,44 +159,6 @@ impl DemoStore {
     }
 }
 
-/// A labeled object rectangle of the store.
-struct Item {
-    id: &'static str,
-    label: &'static str,
-    min: [f64; 2],
-    max: [f64; 2],
-}
-
-const fn item(id: &'static str, label: &'static str, min: [f64; 2], max: [f64; 2]) -> Item {
-    Item {
-        id,
-        label,
-        min,
-        max,
-    }
-}
-
-/// The furniture, entrance excluded (its rectangle depends on the wall thickness).
-const ITEMS: [Item; 12] = [
-    // Gondolas: [x0, x1] × [y0, y1], split at the middle of y into a south and a north face.
-    item("gondola-1-south", "gum", [3.2, 1.5], [7.6, 1.9]),
-    item("gondola-1-north", "chocolate", [3.2, 1.9], [7.6, 2.3]),
-    item("gondola-2-south", "snack", [2.6, 3.2], [8.0, 3.6]),
-    item("gondola-2-north", "cup noodle", [2.6, 3.6], [8.0, 4.0]),
-    item("gondola-3-south", "snack", [2.6, 4.9], [8.0, 5.3]),
-    item("gondola-3-north", "bread", [2.6, 5.3], [8.0, 5.7]),
-    // Open chilled case for rice balls against the back wall.
-    item("rice-ball-case", "rice ball", [2.6, 6.5], [7.0, 7.0]),
-    // Walk-in drink refrigerators against the east wall, two door banks.
-    item("drink-fridge-1", "drink", [9.3, 1.2], [10.0, 3.9]),
-    item("drink-fridge-2", "drink", [9.3, 3.9], [10.0, 6.6]),
-    // Register counter with staff space behind it, the microwave oven on its north end.
-    item("register", "register", [1.0, 0.8], [1.6, 3.4]),
-    item("microwave-oven", "microwave oven", [1.0, 3.4], [1.6, 3.9]),
-    // Door in the back wall, flush with its inner face.
-    item("staff-only-door", "staff-only door", [0.2, 6.9], [1.1, 7.0]),
-];
-
 /// A sample frame: id, true pose, and an optional recognition error.
 struct FrameSpec {
     id: &'static str,
@@ -281,34 +209,31 @@ const FRAMES: [FrameSpec; 6] = [
     },
 ];
 
-/// The labeled footprint map of the store.
+/// The labeled footprint map of the store: each gondola face, then each fixture, then the
+/// entrance.
 fn footprint_map(params: &DemoStoreParams) -> FootprintMap {
-    let entrance = item(
-        "entrance",
-        "entrance",
-        [ENTRANCE_X_M[0], -params.wall_thickness_m],
-        [ENTRANCE_X_M[1], 0.0],
-    );
-    let footprints = ITEMS
+    let faces = store::GONDOLAS.iter().flat_map(|g| {
+        [
+            Footprint::new(
+                format!("{}-south", g.id),
+                g.south,
+                Polygon::rectangle(g.min, [g.max[0], g.split_y]),
+            ),
+            Footprint::new(
+                format!("{}-north", g.id),
+                g.north,
+                Polygon::rectangle([g.min[0], g.split_y], g.max),
+            ),
+        ]
+    });
+    let fixtures = store::FIXTURES
         .iter()
-        .chain(std::iter::once(&entrance))
-        .map(|it| Footprint::new(it.id, it.label, Polygon::rectangle(it.min, it.max)))
-        .collect();
-    let mut map = FootprintMap::new(footprints);
+        .copied()
+        .chain([store::entrance(params.wall_thickness_m)])
+        .map(|f| Footprint::new(f.id, f.label, Polygon::rectangle(f.min, f.max)));
+    let mut map = FootprintMap::new(faces.chain(fixtures).collect());
     map.extra.insert("name".into(), "demo-store".into());
     map
-}
-
-/// The wall rectangles: back, west, east, and the front wall on both sides of the entrance.
-fn walls(params: &DemoStoreParams) -> [([f64; 2], [f64; 2]); 5] {
-    let (w, x1, y1) = (params.wall_thickness_m, INTERIOR_WIDTH_M, INTERIOR_DEPTH_M);
-    [
-        ([-w, y1], [x1 + w, y1 + w]),
-        ([-w, -w], [0.0, y1 + w]),
-        ([x1, -w], [x1 + w, y1 + w]),
-        ([-w, -w], [ENTRANCE_X_M[0], 0.0]),
-        ([ENTRANCE_X_M[1], -w], [x1 + w, 0.0]),
-    ]
 }
 
 fn rasterize(params: &DemoStoreParams, footprints: &FootprintMap) -> OccupancyGrid {
@@ -324,7 +249,7 @@ fn rasterize(params: &DemoStoreParams, footprints: &FootprintMap) -> OccupancyGr
     });
     // Overlap with a tolerance, so rectangles that merely touch a cell edge do not claim it.
     let coverage = Coverage::BoxOverlap { tolerance_m: 1e-9 };
-    for (min, max) in walls(params) {
+    for (min, max) in store::walls(params.wall_thickness_m) {
         raster::fill(&mut grid, &Polygon::rectangle(min, max).exterior, coverage);
     }
     for f in &footprints.footprints {

@@ -24,4 +24,4 @@ pub mod render;
 pub mod sensors;
 pub mod supermarket;
 pub mod trajectory;
-pub mod worlds;
+pub mod world;

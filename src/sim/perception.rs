@@ -16,7 +16,7 @@ use crate::geometry::Pose2;
 use crate::observation::{Detections, Scan};
 use crate::rig::Rig;
 use crate::sim::sensors::LidarConfig;
-use crate::sim::worlds::{Env, TrueWorld};
+use crate::sim::world::{Env, TrueWorld};
 use crate::visibility::exact::ExactVisibility;
 use crate::visibility::scene::Scene;
 use crate::{Error, Result};
@@ -486,7 +486,7 @@ pub fn place_people(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::worlds::generate;
+    use crate::sim::world::generate;
     use rand::SeedableRng;
 
     #[test]
