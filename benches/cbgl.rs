@@ -18,7 +18,8 @@ use vlgloc::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
 use vlgloc::map::OccupancyGrid;
 use vlgloc::mcl::hypotheses::HypothesisSpace;
 use vlgloc::observation::Scan;
-use vlgloc::sim::sensors::{LidarConfig, simulate_scan};
+use vlgloc::sim::sensors::lidar::LidarConfig;
+use vlgloc::sim::sensors::on_map::simulate_scan;
 use vlgloc::sim::world::{Env, generate, rasterize};
 
 fn maps() -> Vec<(String, OccupancyGrid)> {

@@ -76,7 +76,7 @@ fn a_synthetic_log_becomes_a_dataset_with_a_map() {
             }
         }
     }
-    let cfg = vlgloc::sim::sensors::LidarConfig {
+    let cfg = vlgloc::sim::sensors::lidar::LidarConfig {
         beams: 180,
         fov_rad: std::f64::consts::PI,
         range_max_m: 30.0,
@@ -92,7 +92,7 @@ fn a_synthetic_log_becomes_a_dataset_with_a_map() {
             2.0 + 0.3 * (k as f64 * 0.3).sin(),
             0.1 * k as f64,
         );
-        let scan = vlgloc::sim::sensors::simulate_scan(&room, pose, &cfg, &mut rng);
+        let scan = vlgloc::sim::sensors::on_map::simulate_scan(&room, pose, &cfg, &mut rng);
         let ranges: Vec<String> = scan
             .ranges
             .iter()

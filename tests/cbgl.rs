@@ -10,7 +10,8 @@ use vlgloc::map::grid::{DistanceField, cast_grid_ray};
 use vlgloc::map::occupancy::{FREE, OCCUPIED};
 use vlgloc::mcl::hypotheses::HypothesisSpace;
 use vlgloc::observation::Scan;
-use vlgloc::sim::sensors::{LidarConfig, simulate_scan};
+use vlgloc::sim::sensors::lidar::LidarConfig;
+use vlgloc::sim::sensors::on_map::simulate_scan;
 
 /// A 10 m × 6 m room at 5 cm with walls, an L-shaped block and a pillar (no symmetry).
 fn room() -> OccupancyGrid {

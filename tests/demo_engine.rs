@@ -6,7 +6,7 @@ use vlgloc::Pose2;
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, localize, table_agreement};
 use vlgloc::observation::{Detections, Scan};
-use vlgloc::sim::sensors::simulate_detections;
+use vlgloc::sim::sensors::on_map::simulate_detections;
 
 fn frame(id: &str) -> (Pose2, Scan) {
     let dir = common::demo_store_dir().join("frames").join(id);

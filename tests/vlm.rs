@@ -823,7 +823,7 @@ fn eval_poses(n: usize) -> Vec<Pose2> {
 }
 
 /// OCR on rendered demo-store images against the simulator's ground-truth visibility
-/// (the labels the rig's rays hit, `sim::sensors::simulate_detections`).
+/// (the labels the rig's rays hit, `sim::sensors::on_map::simulate_detections`).
 #[test]
 fn ocr_precision_recall_on_rendered_frames() {
     if !tesseract_or_skip("ocr_precision_recall_on_rendered_frames") {
@@ -852,8 +852,9 @@ fn ocr_precision_recall_on_rendered_frames() {
     let (mut dtp, mut dfp, mut dfn) = (0usize, 0usize, 0usize);
     let t = Instant::now();
     for (k, pose) in eval_poses(n).iter().enumerate() {
-        let truth = vlgloc::sim::sensors::simulate_detections(&vis, &rays, &table, *pose);
-        let dense = vlgloc::sim::sensors::simulate_detections(&vis, &dense_rays, &table, *pose);
+        let truth = vlgloc::sim::sensors::on_map::simulate_detections(&vis, &rays, &table, *pose);
+        let dense =
+            vlgloc::sim::sensors::on_map::simulate_detections(&vis, &dense_rays, &table, *pose);
         let images = world
             .render_rig(*pose, &store.rig, &cfg)
             .unwrap()

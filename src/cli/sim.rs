@@ -66,7 +66,7 @@ impl SimArgs {
         p.lidar.dropout_prob = self.dropout;
         p.people = self.people;
         if self.perfect_recognizer {
-            p.perception = Some(vlgloc::sim::perception::PerceptionModel::perfect());
+            p.perception = Some(vlgloc::sim::sensors::recognizer::PerceptionModel::perfect());
         }
         if self.exact_annotations {
             p.annotation = vlgloc::sim::world::AnnotationNoise::none();

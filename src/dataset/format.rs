@@ -16,8 +16,9 @@
 use crate::geometry::Pose2;
 use crate::observation::{Detections, Scan};
 use crate::rig::Rig;
-use crate::sim::perception::{PerceptionModel, RecognitionModel};
-use crate::sim::sensors::LidarConfig;
+use crate::sim::sensors::lidar::LidarConfig;
+use crate::sim::sensors::recognizer::PerceptionModel;
+use crate::sim::sensors::true_geometry::RecognitionModel;
 use crate::sim::trajectory::TrajectoryParams;
 use crate::sim::world::{AnnotationNoise, Env};
 use crate::{Error, Result};

@@ -19,7 +19,7 @@ use crate::eval::plot::dataset_overview;
 use crate::eval::report::{bar_figures, cdf_figures, median_table, paper_table, write_report};
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method};
 use crate::files::write_atomic;
-use crate::sim::perception::{Confusion, PerceptionModel};
+use crate::sim::sensors::recognizer::{Confusion, PerceptionModel};
 use crate::sim::world::Env;
 use crate::{Error, Result};
 use std::fmt::Write as _;

@@ -31,7 +31,8 @@ use crate::map::{
 };
 use crate::observation::{Detections, SampleFrame, Scan};
 use crate::rig::Rig;
-use crate::sim::sensors::{LidarConfig, simulate_detections, simulate_scan};
+use crate::sim::sensors::lidar::LidarConfig;
+use crate::sim::sensors::on_map::{simulate_detections, simulate_scan};
 use crate::sim::world::store;
 use crate::visibility::RigRays;
 use crate::visibility::exact::ExactVisibility;

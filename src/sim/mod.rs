@@ -1,25 +1,28 @@
-//! Simulation: the bundled demo store and the sensor models behind its sample frames.
+//! Simulation: the bundled demo store, the benchmark supermarket, the evaluation worlds and
+//! the sensors behind their frames.
 //!
 //! - [`demo_store`]: a generated, deterministic ~70 m² convenience store like the paper's
 //!   retail environment — occupancy grid, labeled footprints, rig and sample frames — and the
 //!   writer for `maps/demo-store/`.
-//! - [`sensors`]: a 2-D LiDAR cast on the occupancy grid and a perfect label recognizer
-//!   (the simulated labels L̄_i(x)), used by the demo frames and by tests.
-//!
 //! - [`supermarket`]: a large synthetic store for the scaling benchmarks.
 //! - [`render`]: camera images of a world (walls, extruded footprints with label signs), for
 //!   the demo frames and for testing the recognizers.
+//! - [`sensors`]: the robot's sensors simulated on the map the localizer uses
+//!   ([`sensors::on_map`]: LiDAR on the occupancy grid, labels from the footprints; the demo
+//!   frames and tests) or on the true geometry of an evaluation world
+//!   ([`sensors::true_geometry`]), and the recognizer's errors ([`sensors::recognizer`]).
+//! - [`noise`]: the simulator's Gaussian noise.
 //!
 //! The evaluation simulator (`vlgloc sim`):
-//! - [`worlds`]: the paper's environments as true worlds, imprecise footprint annotations,
-//!   the occupancy grid rasterised from the true geometry;
-//! - [`perception`]: LiDAR and camera visibility on the true geometry, the recognizer's
-//!   confusions and false positives;
+//! - [`world`]: the paper's environments as true worlds (the store's layout shared with the
+//!   demo store), imprecise footprint annotations, the occupancy grid rasterised from the
+//!   true geometry;
+//! - [`sensors::true_geometry`] and [`sensors::recognizer`]: what the robot perceives there;
 //! - [`trajectory`]: a drive through the free space with odometry;
-//! - [`simulate`]: all of it written as a dataset (`crate::dataset::format`).
+//! - `crate::dataset::from_sim`: all of it written as a dataset (`crate::dataset::format`).
 
 pub mod demo_store;
-pub mod perception;
+pub mod noise;
 pub mod render;
 pub mod sensors;
 pub mod supermarket;

@@ -11,7 +11,7 @@
 use crate::geometry::{Pose2, wrap_angle};
 use crate::map::grid::squared_distance_transform;
 use crate::map::{FootprintMap, OccupancyGrid};
-use crate::sim::sensors::standard_normal;
+use crate::sim::noise::standard_normal;
 use crate::{Error, Result};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! Rays through the occupancy grid, two ways:
 //!
 //! - [`cast_grid_ray`]: exact cell traversal (Amanatides–Woo), the simulated LiDAR on the
-//!   grid (`sim::sensors`);
+//!   grid (`sim::sensors::on_map`);
 //! - [`DistanceField::march`]: sphere tracing on the distance field, within half a cell,
 //!   CBGL's virtual scans (`baselines::cbgl`).
 //!

@@ -5,7 +5,7 @@ use super::model::{Part, TrueWorld, part_id, ring_polygon};
 use super::shapes::rect;
 use crate::geometry::Aabb;
 use crate::map::{Footprint, FootprintMap};
-use crate::sim::sensors::standard_normal;
+use crate::sim::noise::standard_normal;
 use crate::{Error, Result};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,60 +1,15 @@
-//! Sensor simulation: a 2-D LiDAR cast on the occupancy grid, and a perfect label
-//! recognizer that reports the simulated labels L̄_i(x) of each camera.
+//! Sensors simulated on the map itself, as the localizer models them: the LiDAR cast on
+//! the occupancy grid, and a perfect recognizer that reports the simulated labels L̄_i(x)
+//! of the footprints. The demo store's sample frames and the tests use them; the evaluation
+//! worlds use [`super::true_geometry`] instead.
 
+use super::lidar::{LidarConfig, scan_from_ranges};
 use crate::geometry::Pose2;
 use crate::map::grid::cast_grid_ray;
 use crate::map::{LabelTable, OccupancyGrid};
 use crate::observation::{Detections, Scan};
 use crate::visibility::{RigRays, Visibility, simulated_labels};
-use rand::{Rng, RngExt};
-
-/// A planar laser scanner, in the fields of `sensor_msgs/LaserScan`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LidarConfig {
-    /// Number of beams, spread evenly over `fov_rad`.
-    pub beams: usize,
-    /// Angular span of the scan, centred on the robot heading (2π = all around).
-    pub fov_rad: f64,
-    /// Returns closer than this are "no return".
-    pub range_min_m: f64,
-    /// Returns at or beyond this are "no return".
-    pub range_max_m: f64,
-    /// Standard deviation of the additive Gaussian range noise.
-    pub noise_sigma_m: f64,
-    /// Probability that a beam returns nothing regardless of what it hits.
-    pub dropout_prob: f64,
-}
-
-impl Default for LidarConfig {
-    fn default() -> Self {
-        LidarConfig {
-            beams: 360,
-            fov_rad: std::f64::consts::TAU,
-            range_min_m: 0.1,
-            range_max_m: 12.0,
-            noise_sigma_m: 0.01,
-            dropout_prob: 0.01,
-        }
-    }
-}
-
-impl LidarConfig {
-    /// The same scanner without noise or dropouts (for tests and ground truth).
-    pub fn noiseless(&self) -> LidarConfig {
-        LidarConfig {
-            noise_sigma_m: 0.0,
-            dropout_prob: 0.0,
-            ..self.clone()
-        }
-    }
-}
-
-/// A standard normal sample (Box–Muller), the simulator's one source of Gaussian noise.
-pub(crate) fn standard_normal(rng: &mut (impl Rng + ?Sized)) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]: ln never sees 0
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
+use rand::Rng;
 
 /// Simulate one scan of a laser at the robot's centre (`pose: None` in the scan) at `pose`.
 ///
@@ -72,36 +27,6 @@ pub fn simulate_scan(
     scan_from_ranges(pose, cfg, rng, |angle| {
         cast_grid_ray(grid, [pose.x, pose.y], angle, cfg.range_max_m)
     })
-}
-
-/// The beams of [`simulate_scan`] around any geometry: `first_hit(map-frame angle)` is the
-/// true range along a beam (`None`: nothing within range). Noise, dropout, rounding and the
-/// order of random draws are the same whatever the geometry.
-pub(crate) fn scan_from_ranges(
-    pose: Pose2,
-    cfg: &LidarConfig,
-    rng: &mut impl Rng,
-    mut first_hit: impl FnMut(f64) -> Option<f64>,
-) -> Scan {
-    let angle_min = -cfg.fov_rad / 2.0;
-    let angle_increment = cfg.fov_rad / cfg.beams.max(1) as f64;
-    let ranges = (0..cfg.beams)
-        .map(|i| {
-            let dropped = rng.random::<f64>() < cfg.dropout_prob;
-            let noise = cfg.noise_sigma_m * standard_normal(rng);
-            let hit = first_hit(pose.theta + angle_min + i as f64 * angle_increment)?;
-            let r = ((hit + noise) * 1e4).round() / 1e4;
-            (!dropped && r >= cfg.range_min_m && r < cfg.range_max_m).then_some(r)
-        })
-        .collect();
-    Scan {
-        angle_min,
-        angle_increment,
-        range_min: cfg.range_min_m,
-        range_max: cfg.range_max_m,
-        ranges,
-        pose: None,
-    }
 }
 
 /// A perfect recognizer: per camera, the names of the labels its rays hit from `pose`
