@@ -13,8 +13,7 @@
 //! `wall_thickness_m` outside it, the entrance door in the front wall. Each fixture is one
 //! footprint with its layout id (`rice-ball-case`, `register`, …), each gondola two, one per
 //! labeled face (`gondola-1-south`, `gondola-1-north`, …), split at the layout's `split_y`.
-//! Unlike the retail worlds the demo store has no clutter, and its footprints are the exact
-//! object rectangles.
+//! Unlike the retail worlds the demo store has no clutter.
 //!
 //! The occupancy grid covers the walls plus `margin_m` around them: walls and furniture are
 //! occupied, the rest of the interior free, everything outside the walls unknown. A cell is
