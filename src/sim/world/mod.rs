@@ -13,7 +13,7 @@
 //!
 //! A [`TrueWorld`] is the ground truth: walls and objects, each object a set of solid parts,
 //! some labeled. The localizer never sees it; it gets
-//! - the occupancy grid [`rasterize`]d from the true geometry, as a SLAM map would be, and
+//! - the occupancy grid [`rasterize()`]d from the true geometry, as a SLAM map would be, and
 //! - footprint annotations made by [`annotate`], deliberately imprecise: every object is
 //!   offset, rotated and inflated a little, non-rectangular shapes are often simplified to
 //!   their bounding box, and an object is occasionally not annotated at all.
@@ -26,7 +26,7 @@
 //! their legs ([`LidarProfile::Legs`]). The robot's paths avoid their whole outline.
 //!
 //! By concern:
-//! - [`env`]: the environments and [`generate`], which builds each one's world;
+//! - [`env`](mod@env): the environments and [`generate`], which builds each one's world;
 //! - [`model`]: the true world — objects, parts, solids, what the LiDAR sees;
 //! - [`shapes`]: rings of rectangles, rotated rectangles, round things, L shapes, walls;
 //! - [`halls`], [`open_plan`], [`store`], [`tiny`]: the worlds (`ug-*`, `dg-*`, `retail*`,

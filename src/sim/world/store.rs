@@ -1,7 +1,7 @@
 //! The convenience store, laid out once for
 //! - the bundled demo store ([`crate::sim::demo_store`]): these walls and labeled
 //!   rectangles as exact footprints, its own occupancy grid and hand-placed sample frames;
-//! - the retail worlds of the evaluation (`retail`, `retail-subst`, [`store`]): the same
+//! - the retail worlds of the evaluation (`retail`, `retail-subst`, `store`): the same
 //!   store as a true world, gondolas as single objects of two labeled faces, plus unlabeled
 //!   clutter (a bin, a basket stack, a cart).
 //!
