@@ -4,7 +4,7 @@ use super::choice::choice;
 use clap::Args;
 use std::path::PathBuf;
 use vlgloc::dataset::from_sim::{SimParams, simulate};
-use vlgloc::sim::worlds::Env;
+use vlgloc::sim::world::Env;
 
 #[derive(Args, Debug, Clone)]
 pub struct SimArgs {
@@ -66,10 +66,10 @@ impl SimArgs {
         p.lidar.dropout_prob = self.dropout;
         p.people = self.people;
         if self.perfect_recognizer {
-            p.perception = Some(vlgloc::sim::perception::PerceptionModel::perfect());
+            p.perception = Some(vlgloc::sim::sensors::recognizer::PerceptionModel::perfect());
         }
         if self.exact_annotations {
-            p.annotation = vlgloc::sim::worlds::AnnotationNoise::none();
+            p.annotation = vlgloc::sim::world::AnnotationNoise::none();
         }
         p
     }

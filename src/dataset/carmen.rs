@@ -13,14 +13,18 @@
 //!
 //! The occupancy map is built by mapping with known poses: every valid beam lowers the
 //! log-odds of the cells it crosses and raises that of its end cell; cells end up occupied
-//! above +`occupied_log_odds`, free below −`free_log_odds`, unknown otherwise.
+//! above +`occupied_log_odds`, free below −`free_log_odds`, unknown otherwise. This is not a
+//! rasterisation of shapes (`map::raster`): only the grid's extent is found the same way
+//! ([`GridCover`]), and beams are traced with [`bresenham`] lines.
 
 use crate::dataset::format::{
     self, DatasetInfo, FORMAT, FrameRecord, LidarSettings, MAP_DIR, Source,
 };
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
+use crate::map::grid::bresenham;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
+use crate::map::raster::GridCover;
 use crate::map::{FOOTPRINTS_FILE, FootprintMap, OccupancyGrid, geojson, ros};
 use crate::observation::Scan;
 use std::io::Read;
@@ -240,11 +244,9 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
             bb.include(e);
         }
     }
-    let margin = 1.0;
     let res = p.resolution_m;
-    let origin = [bb.min[0] - margin, bb.min[1] - margin];
-    let width = ((bb.width() + 2.0 * margin) / res).ceil() as usize;
-    let height = ((bb.height() + 2.0 * margin) / res).ceil() as usize;
+    let cover = GridCover::around(&bb, 1.0, res, 0.0);
+    let (width, height) = (cover.width, cover.height);
     if width.saturating_mul(height) > 100_000_000 {
         return Err(Error::invalid(format!(
             "the log spans {:.0} m × {:.0} m: too large a map at {res} m",
@@ -252,8 +254,7 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
             bb.height()
         )));
     }
-    let mut grid =
-        OccupancyGrid::new_filled(width, height, res, [origin[0], origin[1], 0.0], UNKNOWN);
+    let mut grid = cover.filled(UNKNOWN);
     let mut log_odds = vec![0f32; width * height];
     let cell = |q: [f64; 2]| -> Option<(i64, i64)> {
         let g = grid.world_to_grid(q);
@@ -289,31 +290,6 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
         };
     }
     Ok(grid)
-}
-
-fn bresenham(a: (i64, i64), b: (i64, i64), mut visit: impl FnMut(i64, i64, bool)) {
-    let (mut x, mut y) = a;
-    let dx = (b.0 - a.0).abs();
-    let dy = -(b.1 - a.1).abs();
-    let sx = if a.0 < b.0 { 1 } else { -1 };
-    let sy = if a.1 < b.1 { 1 } else { -1 };
-    let mut err = dx + dy;
-    loop {
-        let last = x == b.0 && y == b.1;
-        visit(x, y, last);
-        if last {
-            break;
-        }
-        let e2 = 2 * err;
-        if e2 >= dy {
-            err += dy;
-            x += sx;
-        }
-        if e2 <= dx {
-            err += dx;
-            y += sy;
-        }
-    }
 }
 
 /// What an import produced.
