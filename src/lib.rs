@@ -4,8 +4,8 @@
 //! Localization from Labeled Footprint Maps"). Each layer imports only the layers above it
 //! in this list (ARCHITECTURE.md; checked by `tests/architecture.rs`):
 //!
-//! 1. [`error`], [`geometry`], [`files`]: the error type, poses and angles, atomic writes
-//!    and image encoding.
+//! 1. [`error`], [`geometry`], [`files`], [`limits`]: the error type, poses and angles,
+//!    atomic writes and image encoding, and the caps on what one request or map may cost.
 //! 2. [`rig`], [`map`], [`observation`]: the camera rig (N cameras, K rays each), the
 //!    labeled footprint map M = {(l_i, R_i)} with its occupancy grid and file formats, and
 //!    what the robot observed (L_i per camera, the laser scan Z_s).
@@ -32,6 +32,7 @@ pub mod eval;
 pub mod files;
 pub mod geometry;
 pub mod likelihood;
+pub mod limits;
 pub mod localizer;
 pub mod map;
 pub mod mcl;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// The library's layers, lowest first (ARCHITECTURE.md, top).
 const LAYERS: &[&[&str]] = &[
-    &["error", "geometry", "files"],
+    &["error", "geometry", "files", "limits"],
     &["rig", "map", "observation"],
     &["visibility"],
     &["likelihood"],

@@ -1,0 +1,10 @@
+//! How much one request or one map directory may make the program do: the caps
+//! ([`Limits`], one set used by the parsers, the validation and the server, documented in
+//! README's limits table) and the cancellation of work whose deadline passed or whose client
+//! went away ([`Cancel`]).
+
+pub mod cancel;
+pub mod caps;
+
+pub use cancel::Cancel;
+pub use caps::{FEATURE_CAPACITY, Limits, VERTEX_CAPACITY};
