@@ -26,7 +26,11 @@ pub struct RecognizerArgs {
     /// Timeout per request attempt, seconds.
     #[arg(long, default_value_t = 60.0)]
     vlm_timeout: f64,
-    /// Retries on 429, 5xx, timeouts and connection errors (exponential backoff, Retry-After honoured).
+    /// Time for the whole recognition (every camera, attempt and backoff), seconds.
+    #[arg(long, default_value_t = 60.0)]
+    vlm_deadline: f64,
+    /// Retries on 429, 5xx, timeouts and connection errors (jittered exponential backoff,
+    /// Retry-After honoured, within --vlm-deadline).
     #[arg(long, default_value_t = 3)]
     vlm_retries: u32,
     /// Requests in flight at once.
@@ -68,6 +72,10 @@ impl RecognizerArgs {
                 .ok()
                 .filter(|d| !d.is_zero())
                 .context("--vlm-timeout must be a positive number of seconds")?,
+            deadline: std::time::Duration::try_from_secs_f64(self.vlm_deadline)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .context("--vlm-deadline must be a positive number of seconds")?,
             retries: self.vlm_retries,
             max_concurrency: self.vlm_concurrency,
             detail: self.vlm_detail,

@@ -123,6 +123,8 @@ pub struct OpenAiConfig {
     pub key_env: String,
     /// Per attempt.
     pub timeout: Duration,
+    /// For the whole recognition: every camera, attempt and backoff (`--vlm-deadline`).
+    pub deadline: Duration,
     /// Retries after the first attempt, on 429, 5xx, timeouts and connection errors.
     pub retries: u32,
     /// First backoff; doubles per retry, capped at `max_backoff`, unless the server sends
@@ -150,6 +152,7 @@ impl Default for OpenAiConfig {
             api_key: None,
             key_env: DEFAULT_KEY_ENV.into(),
             timeout: Duration::from_secs(60),
+            deadline: Duration::from_secs(60),
             retries: 3,
             backoff: Duration::from_millis(500),
             max_backoff: Duration::from_secs(30),
@@ -170,6 +173,30 @@ impl OpenAiConfig {
         self.key_env = key_env.to_string();
         self.api_key = std::env::var(key_env).ok().and_then(ApiKey::new);
         self
+    }
+
+    /// `text` with the endpoint's address (the URL, its host and port) replaced by "the
+    /// recognizer endpoint": messages for clients must not reveal internal hosts.
+    pub fn redact_endpoint(&self, text: &str) -> String {
+        let base = self.base_url.trim().trim_end_matches('/');
+        let mut out = text.replace(
+            &format!("{base}/chat/completions"),
+            "the recognizer endpoint",
+        );
+        out = out.replace(base, "the recognizer endpoint");
+        let authority = base
+            .split_once("://")
+            .map_or(base, |(_, rest)| rest)
+            .split('/')
+            .next()
+            .unwrap_or("");
+        let host = authority.rsplit_once(':').map_or(authority, |(h, _)| h);
+        for part in [authority, host] {
+            if part.len() >= 3 {
+                out = out.replace(part, "the recognizer endpoint");
+            }
+        }
+        out
     }
 
     /// Whether `base_url` points at OpenAI itself (which needs a key).
@@ -292,6 +319,19 @@ impl RecognizerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn endpoints_are_redacted() {
+        let c = OpenAiConfig {
+            base_url: "http://10.1.2.3:8000/v1/".into(),
+            ..Default::default()
+        };
+        let r = c.redact_endpoint(
+            "cannot reach http://10.1.2.3:8000/v1/chat/completions: connect to 10.1.2.3:8000 failed (host 10.1.2.3)",
+        );
+        assert!(!r.contains("10.1.2.3"), "{r}");
+        assert!(r.contains("the recognizer endpoint"), "{r}");
+    }
 
     #[test]
     fn keys_are_redacted() {

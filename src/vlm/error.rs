@@ -29,6 +29,11 @@ pub enum VlmError {
         timeout_s: f64,
         attempts: u32,
     },
+    /// The whole recognition (every camera, attempt and backoff) ran out of time.
+    #[error(
+        "{camera}: no answer within the recognition deadline of {deadline_s} s (--vlm-deadline, or the server's --request-timeout)"
+    )]
+    Deadline { camera: String, deadline_s: f64 },
     /// The endpoint answered, but not with a usable Chat Completions response.
     #[error("{camera}: {detail}")]
     Response { camera: String, detail: String },
@@ -47,7 +52,7 @@ impl VlmError {
             VlmError::ImageTooLarge { .. } => 413,
             VlmError::Config(_) => 503,
             VlmError::Request { .. } | VlmError::Response { .. } => 502,
-            VlmError::Timeout { .. } => 504,
+            VlmError::Timeout { .. } | VlmError::Deadline { .. } => 504,
             VlmError::Ocr { .. } => 503,
             VlmError::Lib(crate::Error::Io { .. }) => 500,
             VlmError::Lib(_) => 422,
@@ -61,7 +66,7 @@ impl VlmError {
             VlmError::ImageTooLarge { .. } => "image_too_large",
             VlmError::Config(_) => "recognizer_not_configured",
             VlmError::Request { .. } => "recognizer_request_failed",
-            VlmError::Timeout { .. } => "recognizer_timeout",
+            VlmError::Timeout { .. } | VlmError::Deadline { .. } => "recognizer_timeout",
             VlmError::Response { .. } => "recognizer_bad_response",
             VlmError::Ocr { .. } => "ocr_failed",
             VlmError::Lib(_) => "invalid_input",

@@ -204,6 +204,7 @@ impl LabelMatcher {
     /// Match every name of one camera.
     pub fn match_all<S: AsRef<str>>(&self, names: &[S]) -> Matched {
         let mut m = Matched::default();
+        let mut seen_unmatched = std::collections::HashSet::new();
         for name in names {
             let name = name.as_ref().trim();
             if name.is_empty() {
@@ -224,7 +225,7 @@ impl LabelMatcher {
                     }
                 }
                 None => {
-                    if !m.unmatched.iter().any(|u| u == name) {
+                    if seen_unmatched.insert(name.to_string()) {
                         m.unmatched.push(name.to_string());
                     }
                 }

@@ -193,6 +193,7 @@ impl OpenAiRecognizer {
             )?);
         }
         let prompt = super::prompt(&req.labels);
+        let deadline = t0 + self.cfg.deadline;
         let semaphore = Arc::new(tokio::sync::Semaphore::new(self.cfg.max_concurrency));
         let mut calls = Vec::with_capacity(uploads.len());
         for (i, upload) in uploads.iter().enumerate() {
@@ -201,10 +202,23 @@ impl OpenAiRecognizer {
             let prompt = prompt.as_str();
             calls.push(async move {
                 let _permit = sem.acquire_owned().await.expect("semaphore open");
-                self.answer(&cam, prompt, &req.labels, upload).await
+                self.answer(&cam, prompt, &req.labels, upload, deadline)
+                    .await
             });
         }
-        let answers = futures_util::future::join_all(calls).await;
+        // One deadline for the whole recognition: every camera, attempt and backoff.
+        let answers =
+            match tokio::time::timeout_at(deadline.into(), futures_util::future::join_all(calls))
+                .await
+            {
+                Ok(a) => a,
+                Err(_) => {
+                    return Err(VlmError::Deadline {
+                        camera: "all cameras".into(),
+                        deadline_s: self.cfg.deadline.as_secs_f64(),
+                    });
+                }
+            };
         let matcher = LabelMatcher::new(&req.labels, &req.excluded);
         let mut cameras = Vec::with_capacity(answers.len());
         for (i, a) in answers.into_iter().enumerate() {
@@ -226,6 +240,7 @@ impl OpenAiRecognizer {
         prompt: &str,
         labels: &[String],
         image: &UploadImage,
+        deadline: Instant,
     ) -> VlmResult<(Answer, bool)> {
         let t0 = Instant::now();
         let structured = self.structured_ok.load(Ordering::Relaxed);
@@ -256,8 +271,9 @@ impl OpenAiRecognizer {
                 true,
             ));
         }
-        let (answer, structured_used) =
-            self.call(camera, prompt, labels, image, structured).await?;
+        let (answer, structured_used) = self
+            .call(camera, prompt, labels, image, structured, deadline)
+            .await?;
         if let Some(cache) = &self.cache {
             cache.put(
                 &key_for(structured_used),
@@ -282,6 +298,7 @@ impl OpenAiRecognizer {
         labels: &[String],
         image: &UploadImage,
         mut structured: bool,
+        deadline: Instant,
     ) -> VlmResult<(Answer, bool)> {
         let url = self.endpoint();
         let t0 = Instant::now();
@@ -290,13 +307,26 @@ impl OpenAiRecognizer {
         let mut schema_fallback_done = false;
         loop {
             attempt += 1;
+            let remaining = deadline.saturating_duration_since(Instant::now());
+            if remaining.is_zero() {
+                return Err(VlmError::Deadline {
+                    camera: camera.to_string(),
+                    deadline_s: self.cfg.deadline.as_secs_f64(),
+                });
+            }
             let body = self.request_body(prompt, labels, image, structured);
             tracing::debug!(
                 "{camera}: POST {url} (model {}, attempt {attempt}, {} image bytes)",
                 self.cfg.model,
                 image.bytes.len()
             );
-            let sent = self.client.post(&url).json(&body).send().await;
+            let sent = self
+                .client
+                .post(&url)
+                .timeout(self.cfg.timeout.min(remaining))
+                .json(&body)
+                .send()
+                .await;
             let retry_in: Duration;
             let failure: VlmError;
             match sent {
@@ -322,7 +352,7 @@ impl OpenAiRecognizer {
                 Ok(resp) => {
                     let status = resp.status();
                     let headers = resp.headers().clone();
-                    let text = match resp.text().await {
+                    let text = match read_limited(resp, MAX_RESPONSE_BYTES).await {
                         Ok(t) => t,
                         Err(e) if e.is_timeout() => {
                             let f = VlmError::Timeout {
@@ -330,10 +360,11 @@ impl OpenAiRecognizer {
                                 timeout_s: self.cfg.timeout.as_secs_f64(),
                                 attempts: attempt,
                             };
-                            if attempt > self.cfg.retries {
+                            let wait = self.backoff(attempt);
+                            if attempt > self.cfg.retries || !self.time_left(deadline, wait) {
                                 return Err(f);
                             }
-                            tokio::time::sleep(self.backoff(attempt)).await;
+                            tokio::time::sleep(wait).await;
                             continue;
                         }
                         Err(e) => {
@@ -404,6 +435,14 @@ impl OpenAiRecognizer {
             if attempt > self.cfg.retries {
                 return Err(failure);
             }
+            if !self.time_left(deadline, retry_in) {
+                tracing::warn!(
+                    "{camera}: attempt {attempt} failed ({}); no retry: the recognition deadline ({} s, --vlm-deadline) comes first",
+                    self.redact(&failure.to_string()),
+                    self.cfg.deadline.as_secs_f64()
+                );
+                return Err(failure);
+            }
             tracing::warn!(
                 "{camera}: attempt {attempt} failed ({}); retrying in {:.2} s",
                 self.redact(&failure.to_string()),
@@ -413,10 +452,23 @@ impl OpenAiRecognizer {
         }
     }
 
-    /// base · 2^(attempt−1), capped.
-    fn backoff(&self, attempt: u32) -> Duration {
+    /// base · 2^(attempt−1), capped: the longest wait before attempt `attempt + 1`.
+    fn backoff_cap(&self, attempt: u32) -> Duration {
         let factor = 2u32.saturating_pow(attempt.saturating_sub(1).min(16));
         (self.cfg.backoff * factor).min(self.cfg.max_backoff)
+    }
+
+    /// The wait before attempt `attempt + 1`: a random time in [cap/2, cap] ("equal
+    /// jitter"), so that the cameras' requests, which fail together, do not retry in
+    /// lockstep.
+    fn backoff(&self, attempt: u32) -> Duration {
+        let cap = self.backoff_cap(attempt);
+        cap.mul_f64(0.5 + 0.5 * rand::random::<f64>())
+    }
+
+    /// Whether waiting `wait` still leaves time before `deadline` for another attempt.
+    fn time_left(&self, deadline: Instant, wait: Duration) -> bool {
+        Instant::now() + wait < deadline
     }
 
     /// The answer text and usage of a Chat Completions response.
@@ -586,6 +638,22 @@ fn error_snippet(text: &str) -> String {
     }
 }
 
+/// Responses longer than this are refused (an answer is a few hundred tokens).
+const MAX_RESPONSE_BYTES: usize = 4 << 20;
+
+/// The body as text, at most `max` bytes.
+async fn read_limited(mut resp: reqwest::Response, max: usize) -> reqwest::Result<String> {
+    let mut bytes = Vec::new();
+    while let Some(chunk) = resp.chunk().await? {
+        let room = max.saturating_sub(bytes.len());
+        bytes.extend_from_slice(&chunk[..chunk.len().min(room)]);
+        if chunk.len() > room {
+            break;
+        }
+    }
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
 fn error_chain(e: &dyn std::error::Error) -> String {
     let mut s = e.to_string();
     let mut src = e.source();
@@ -614,7 +682,7 @@ mod tests {
     }
 
     #[test]
-    fn backoff_doubles_and_caps() {
+    fn backoff_doubles_caps_and_jitters() {
         let r = OpenAiRecognizer::new(
             OpenAiConfig {
                 base_url: "http://127.0.0.1:9/v1".into(),
@@ -627,9 +695,20 @@ mod tests {
             4096,
         )
         .unwrap();
-        assert_eq!(r.backoff(1), Duration::from_millis(100));
-        assert_eq!(r.backoff(2), Duration::from_millis(200));
-        assert_eq!(r.backoff(3), Duration::from_millis(350));
+        assert_eq!(r.backoff_cap(1), Duration::from_millis(100));
+        assert_eq!(r.backoff_cap(2), Duration::from_millis(200));
+        assert_eq!(r.backoff_cap(3), Duration::from_millis(350));
+        let waits: Vec<Duration> = (0..20).map(|_| r.backoff(2)).collect();
+        assert!(
+            waits
+                .iter()
+                .all(|w| *w >= Duration::from_millis(100) && *w <= Duration::from_millis(200)),
+            "{waits:?}"
+        );
+        assert!(
+            waits.iter().any(|w| *w != waits[0]),
+            "three cameras failing together do not retry in lockstep: {waits:?}"
+        );
         assert_eq!(r.endpoint(), "http://127.0.0.1:9/v1/chat/completions");
     }
 }

@@ -60,10 +60,11 @@ impl RecognitionRequest {
             .iter()
             .map(|&id| table.name(id).to_string())
             .collect();
+        let skip: std::collections::HashSet<&str> = excluded.iter().map(String::as_str).collect();
         let labels = table
             .labels
             .iter()
-            .filter(|l| !excluded.contains(l))
+            .filter(|l| !skip.contains(l.as_str()))
             .cloned()
             .collect();
         Ok(RecognitionRequest {
