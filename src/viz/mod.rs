@@ -28,6 +28,7 @@ pub use record::*;
 pub mod error;
 pub mod localization_record;
 pub mod recording_id;
+pub mod slots;
 pub mod target;
 pub mod view;
 
@@ -36,5 +37,6 @@ pub use localization_record::LocalizationRecord;
 #[cfg(not(feature = "rerun"))]
 pub use localization_record::{record_eval, record_localization};
 pub use recording_id::new_recording_id;
+pub use slots::RecordingSlots;
 pub use target::{DEFAULT_VIEWER_URL, RerunTarget, ServerRecorder, WebViewerOptions};
 pub use view::to_view;

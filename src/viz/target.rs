@@ -2,9 +2,9 @@
 //! recorder that gives every request its own recording.
 
 use super::VizError;
-use std::path::PathBuf;
 #[cfg(feature = "rerun")]
 use super::record::{HostedViewer, host_web_viewer};
+use std::path::PathBuf;
 
 /// Default address of a running viewer (`rerun` listens there).
 pub const DEFAULT_VIEWER_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
