@@ -44,7 +44,13 @@ enum Command {
 }
 
 fn main() {
-    let result = match Cli::parse().command {
+    let command = Cli::parse().command;
+    cli::logging::install(if matches!(command, Command::Serve(_)) {
+        "info"
+    } else {
+        "warn"
+    });
+    let result = match command {
         Command::Localize(args) => cli::localize::run(args),
         Command::Score(args) => cli::score::run(args),
         Command::Recognize(args) => cli::recognize::run(args),

@@ -86,6 +86,25 @@ impl Rig {
         Ok(rig)
     }
 
+    /// Load within `limits`: the file within `max_map_bytes`, at most `max_cameras` cameras.
+    pub fn load_within(path: &Path, limits: &crate::limits::Limits) -> Result<Rig> {
+        let location = path.display().to_string();
+        let text = crate::files::read_text_within(path, limits.max_map_bytes, "--max-map-bytes")?;
+        let rig = Rig::from_json_str(&text, &location)?;
+        if rig.cameras.len() > limits.max_cameras {
+            return Err(Error::format(
+                location,
+                crate::limits::caps::too_many(
+                    rig.cameras.len(),
+                    "cameras",
+                    limits.max_cameras,
+                    "--max-cameras",
+                ),
+            ));
+        }
+        Ok(rig)
+    }
+
     pub fn load(path: &Path) -> Result<Rig> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         Rig::from_json_str(&text, &path.display().to_string())

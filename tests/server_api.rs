@@ -65,6 +65,7 @@ async fn put(
     let mut req = s
         .client
         .put(s.url("/api/maps/demo-store/footprints"))
+        .header("content-type", "application/geo+json")
         .body(body.to_string());
     if let Some(v) = if_match {
         req = req.header("If-Match", format!("\"{v}\""));
@@ -114,6 +115,7 @@ async fn save_and_load_round_trip_preserves_unknown_properties() {
     let r = s
         .client
         .post(s.url(&format!("/api/maps/demo-store/history/{version}/restore")))
+        .header("If-Match", format!("\"{new_version}\""))
         .send()
         .await
         .unwrap();
@@ -133,9 +135,9 @@ async fn stale_and_unconditional_saves_are_refused() {
     let r = put(&s, &fc, None).await;
     assert_eq!(r.status(), 428);
     let r = put(&s, &fc, Some("0000000000000000")).await;
-    assert_eq!(r.status(), 409);
+    assert_eq!(r.status(), 412);
     let body: serde_json::Value = r.json().await.unwrap();
-    assert_eq!(body["error"], "conflict");
+    assert_eq!(body["error"], "precondition_failed");
     assert_eq!(body["current_version"], version.as_str());
     assert!(body["detail"].as_str().unwrap().contains("someone else"));
 }
@@ -164,6 +166,7 @@ async fn concurrent_saves_have_exactly_one_winner_and_lose_nothing() {
                 client
                     .put(url)
                     .header("If-Match", version)
+                    .header("content-type", "application/geo+json")
                     .body(fc.to_string())
                     .send()
                     .await
@@ -183,7 +186,7 @@ async fn concurrent_saves_have_exactly_one_winner_and_lose_nothing() {
         "{statuses:?}"
     );
     assert_eq!(
-        statuses.iter().filter(|&&c| c == 409).count(),
+        statuses.iter().filter(|&&c| c == 412).count(),
         5,
         "{statuses:?}"
     );
@@ -220,6 +223,7 @@ async fn malformed_geojson_is_rejected_with_the_feature_named() {
         .client
         .put(s.url("/api/maps/demo-store/footprints"))
         .header("If-Match", &version)
+        .header("content-type", "application/geo+json")
         .body(r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"x","label":""},"geometry":{"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,0]]]}}]}"#)
         .send()
         .await
@@ -231,6 +235,7 @@ async fn malformed_geojson_is_rejected_with_the_feature_named() {
         .client
         .put(s.url("/api/maps/demo-store/footprints"))
         .header("If-Match", &version)
+        .header("content-type", "application/geo+json")
         .body("{oops")
         .send()
         .await
@@ -242,7 +247,11 @@ async fn malformed_geojson_is_rejected_with_the_feature_named() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn oversize_uploads_are_refused() {
-    let s = start(|c| c.max_body_bytes = 64 * 1024).await;
+    let s = start(|c| {
+        c.limits.max_body_bytes = 64 * 1024;
+        c.limits.max_json_bytes = 64 * 1024;
+    })
+    .await;
     let big = "x".repeat(200 * 1024);
     let r = s
         .client
@@ -291,6 +300,7 @@ async fn edits_need_the_token_when_one_is_set() {
         .client
         .put(s.url("/api/maps/demo-store/footprints"))
         .header("If-Match", &version)
+        .header("content-type", "application/geo+json")
         .header("Authorization", "Bearer s3cret")
         .body(map["footprints"].to_string())
         .send()
@@ -396,7 +406,7 @@ async fn localize_a_demo_frame() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_full_queue_answers_503_with_retry_after() {
-    let s = start(|c| c.max_queue = 1).await;
+    let s = start(|c| c.limits.max_queue = 1).await;
     let slow = s
         .client
         .post(s.url("/api/maps/demo-store/localize"))

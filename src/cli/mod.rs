@@ -9,6 +9,7 @@ pub mod eval;
 pub mod eval_all;
 pub mod import;
 pub mod localize;
+pub mod logging;
 pub mod model;
 pub mod progress;
 pub mod recognize;

@@ -29,8 +29,10 @@ pub(crate) fn build_layers(
     hypotheses: &[crate::geometry::Pose2f],
     ll: &[f64],
     bounds: Aabb,
+    max_cells: usize,
 ) -> Layers {
-    let cell = LAYER_HEATMAP_CELL_M;
+    // Coarser on maps so large that the usual cell would exceed the heatmap cap.
+    let cell = LAYER_HEATMAP_CELL_M.max(Heatmap::smallest_cell(bounds, max_cells));
     let heatmaps = [Mode::Vision, Mode::Scan, Mode::Fused]
         .into_par_iter()
         .filter(|m| match m {

@@ -10,7 +10,9 @@ use crate::likelihood::vision::ObservationMasks;
 use crate::map::{FootprintMap, LabelId};
 use crate::mcl::estimate::{Estimate, Estimator, estimate};
 use crate::mcl::heatmap::Heatmap;
-use crate::mcl::scoring::{HypothesisScores, consistency_scores, mean_score, scan_log_likelihoods};
+use crate::mcl::scoring::{
+    HypothesisScores, consistency_scores_until, mean_score, scan_log_likelihoods_until,
+};
 use crate::observation::ResolvedDetections;
 use crate::visibility::simulated_labels;
 use crate::{Error, Result};
@@ -62,12 +64,11 @@ pub fn localize(
 ) -> Result<Localization> {
     let t_total = Instant::now();
     let mode = query.resolved_mode()?;
-    if query.hypotheses == 0 {
-        return Err(Error::invalid("hypotheses must be at least 1"));
-    }
+    query.check_limits()?;
     if let Some(c) = query.heatmap_cell_m {
-        Heatmap::check_cell(c)?;
+        Heatmap::dimensions(prepared.bounds, c, query.limits.max_heatmap_cells)?;
     }
+    let cancel = &query.cancel;
     let labels = footprints.label_table();
     if labels.footprint_label.len() != prepared.n_footprints {
         return Err(Error::invalid(
@@ -107,6 +108,7 @@ pub fn localize(
     };
 
     let mut timings = Timings::default();
+    cancel.check("the localization")?;
     let t = Instant::now();
     let hypotheses = prepared.hypotheses(query.hypotheses, query.seed);
     timings.sample_ms = ms(t);
@@ -115,7 +117,8 @@ pub fn localize(
     let t = Instant::now();
     let (scores, mean) = if needs_vision {
         let masks = ObservationMasks::new(&resolved, &labels)?;
-        let s = consistency_scores(vis, &prepared.rays, &masks, &hypotheses);
+        let s = consistency_scores_until(vis, &prepared.rays, &masks, &hypotheses, cancel);
+        cancel.check("the localization")?;
         let m = mean_score(&s);
         (Some(s), m)
     } else {
@@ -125,7 +128,8 @@ pub fn localize(
     let t = Instant::now();
     let scan_ll = prepared_scan
         .as_ref()
-        .map(|s| scan_log_likelihoods(s, &hypotheses));
+        .map(|s| scan_log_likelihoods_until(s, &hypotheses, cancel));
+    cancel.check("the localization")?;
     timings.scan_ms = ms(t);
 
     let t = Instant::now();
@@ -151,9 +155,16 @@ pub fn localize(
     timings.heatmap_ms = ms(t);
 
     let t = Instant::now();
-    let layers = query
-        .layers
-        .then(|| build_layers(&terms, mode, &hypotheses, &ll, prepared.bounds));
+    let layers = query.layers.then(|| {
+        build_layers(
+            &terms,
+            mode,
+            &hypotheses,
+            &ll,
+            prepared.bounds,
+            query.limits.max_heatmap_cells,
+        )
+    });
     timings.layers_ms = ms(t);
 
     let names = |ids: &Vec<LabelId>| {

@@ -4,6 +4,7 @@ use crate::likelihood::Mode;
 use crate::likelihood::fusion::DEFAULT_LAMBDA;
 use crate::likelihood::scan::ScanModelParams;
 use crate::likelihood::vision::DEFAULT_ALPHA;
+use crate::limits::{Cancel, Limits};
 use crate::mcl::estimate::Estimator;
 use crate::observation::{Detections, Scan};
 use crate::{Error, Result};
@@ -44,6 +45,13 @@ pub struct Query {
     pub heatmap_cell_m: Option<f64>,
     /// Also keep [`Layers`]: every term's heatmap and the best hypotheses (for recordings).
     pub layers: bool,
+    /// Caps on what the query may cost (hypotheses, heatmap cells, names, beams), checked
+    /// before anything is allocated; [`Limits::command_line`] unless a server sets its own.
+    #[serde(skip)]
+    pub limits: Limits,
+    /// Stops the work between chunks once cancelled (a server request's deadline).
+    #[serde(skip)]
+    pub cancel: Cancel,
 }
 
 impl Default for Query {
@@ -62,11 +70,62 @@ impl Default for Query {
             visibility: VisibilityBackend::Fast,
             heatmap_cell_m: Some(DEFAULT_HEATMAP_CELL_M),
             layers: false,
+            limits: Limits::command_line(),
+            cancel: Cancel::never(),
         }
     }
 }
 
 impl Query {
+    /// Refuse a query beyond [`Query::limits`] before any of it is computed: hypotheses,
+    /// names, exclusions and scan beams (the heatmap needs the map's bounds, see
+    /// [`crate::mcl::heatmap::Heatmap::dimensions`]).
+    pub fn check_limits(&self) -> Result<()> {
+        let l = &self.limits;
+        if self.hypotheses == 0 {
+            return Err(Error::invalid("hypotheses must be at least 1"));
+        }
+        if self.hypotheses > l.max_hypotheses {
+            return Err(Error::invalid(format!(
+                "{} hypotheses; at most {} are allowed (--max-hypotheses)",
+                self.hypotheses, l.max_hypotheses
+            )));
+        }
+        l.check_names("exclude_labels", &self.exclude_labels)
+            .map_err(Error::invalid)?;
+        if let Some(d) = &self.detections {
+            if d.cameras.len() > l.max_cameras {
+                return Err(Error::invalid(format!(
+                    "detections: {}",
+                    crate::limits::caps::too_many(
+                        d.cameras.len(),
+                        "camera lists",
+                        l.max_cameras,
+                        "--max-cameras"
+                    )
+                )));
+            }
+            for (i, names) in d.cameras.iter().enumerate() {
+                l.check_names(&format!("detections.cameras[{i}]"), names)
+                    .map_err(Error::invalid)?;
+            }
+        }
+        if let Some(s) = &self.scan
+            && s.ranges.len() > l.max_scan_beams
+        {
+            return Err(Error::invalid(format!(
+                "scan: {}",
+                crate::limits::caps::too_many(
+                    s.ranges.len(),
+                    "beams",
+                    l.max_scan_beams,
+                    "--max-scan-beams"
+                )
+            )));
+        }
+        Ok(())
+    }
+
     pub fn resolved_mode(&self) -> Result<Mode> {
         match (self.mode, &self.detections, &self.scan) {
             (Some(m), _, _) => Ok(m),

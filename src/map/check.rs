@@ -3,6 +3,7 @@
 //! footprints, no footprints at all, an expensive rig).
 
 use crate::geometry::Aabb;
+use crate::limits::Limits;
 use crate::map::footprints::{Footprint, FootprintMap, Polygon};
 use crate::map::occupancy::OccupancyGrid;
 use crate::map::{MapDir, RIG_FILE};
@@ -19,6 +20,12 @@ const MAX_SENSIBLE_RAYS: usize = 1000;
 const TOUCH_TOLERANCE_M: f64 = 1e-6;
 /// How far edge midpoints are moved into a polygon to get points strictly inside it.
 const INWARD_NUDGE_M: f64 = 1e-4;
+/// Footprint pairs with overlapping boxes examined for overlap at most; beyond, the check
+/// stops and says so (a pile of 20,000 squares has 200 million pairs).
+const MAX_OVERLAP_PAIRS: usize = 200_000;
+/// Vertex–vertex work of the exact overlap tests at most (each pair costs about the
+/// product of its vertex counts).
+const MAX_OVERLAP_WORK: u64 = 100_000_000;
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GridSummary {
@@ -66,6 +73,13 @@ pub struct MapReport {
 }
 
 pub fn check_map(map: &MapDir) -> MapReport {
+    check_map_within(map, &Limits::default())
+}
+
+/// [`check_map`] listing at most `limits.max_warnings` warnings (then one line saying how
+/// many more there are), in time O(n log n) in the footprints and vertices, plus a bounded
+/// amount of exact overlap testing.
+pub fn check_map_within(map: &MapDir, limits: &Limits) -> MapReport {
     let footprints = &map.footprints;
     let mut warnings = Vec::new();
     if footprints.is_empty() {
@@ -98,7 +112,6 @@ pub fn check_map(map: &MapDir) -> MapReport {
             ));
         }
     }
-    warnings.extend(overlap_warnings(footprints));
     for c in &map.rig.cameras {
         if c.rays > MAX_SENSIBLE_RAYS {
             warnings.push(format!(
@@ -107,6 +120,12 @@ pub fn check_map(map: &MapDir) -> MapReport {
             ));
         }
     }
+    // Half the list for the warnings so far, the rest for overlaps and their summary.
+    let max = limits.max_warnings.max(2);
+    cap_warnings(&mut warnings, max / 2);
+    let room = max.saturating_sub(warnings.len() + 1).max(1);
+    warnings.extend(overlap_warnings(footprints, room));
+    cap_warnings(&mut warnings, max);
     MapReport {
         name: map.name(),
         grid: map.occupancy.as_ref().map(GridSummary::of),
@@ -146,12 +165,7 @@ pub fn validate_footprints_against_grid(fp: &FootprintMap, grid: &OccupancyGrid)
             || exteriors().any(|ring| {
                 ring_edges(ring).any(|(a, b)| {
                     (0..4).any(|k| {
-                        crate::map::geojson::segments_intersect(
-                            a,
-                            b,
-                            corners[k],
-                            corners[(k + 1) % 4],
-                        )
+                        crate::map::ring::segments_intersect(a, b, corners[k], corners[(k + 1) % 4])
                     })
                 })
             });
@@ -172,16 +186,84 @@ fn ring_edges(ring: &[[f64; 2]]) -> impl Iterator<Item = ([f64; 2], [f64; 2])> +
     (0..ring.len()).map(move |i| (ring[i], ring[(i + 1) % ring.len()]))
 }
 
-fn overlap_warnings(fp: &FootprintMap) -> Vec<String> {
+/// Keep the first `max - 1` warnings and say how many more there were.
+pub fn cap_warnings(warnings: &mut Vec<String>, max: usize) {
+    if warnings.len() > max {
+        let more = warnings.len() - (max - 1);
+        warnings.truncate(max - 1);
+        warnings.push(format!("… and {more} more warnings"));
+    }
+}
+
+/// "a overlaps b" for footprint pairs whose interiors intersect, at most `max` of them
+/// listed, then one line with the count of the rest. Candidate pairs come from an R-tree of
+/// the footprints' boxes; the exact tests stop after [`MAX_OVERLAP_PAIRS`] pairs or
+/// [`MAX_OVERLAP_WORK`] work, and the last line says so.
+fn overlap_warnings(fp: &FootprintMap, max: usize) -> Vec<String> {
+    use rstar::primitives::{GeomWithData, Rectangle};
+    use rstar::{AABB, RTree};
     let boxes: Vec<Aabb> = fp.footprints.iter().map(Footprint::aabb).collect();
+    let vertices: Vec<u64> = fp
+        .footprints
+        .iter()
+        .map(|f| {
+            f.polygons
+                .iter()
+                .flat_map(|p| p.rings())
+                .map(|r| r.len() as u64)
+                .sum()
+        })
+        .collect();
+    let tree = RTree::bulk_load(
+        boxes
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.min[0] <= b.max[0] && b.min[1] <= b.max[1])
+            .map(|(i, b)| GeomWithData::new(Rectangle::from_corners(b.min, b.max), i))
+            .collect(),
+    );
     let mut warnings = Vec::new();
-    for i in 0..fp.footprints.len() {
-        for j in i + 1..fp.footprints.len() {
+    let (mut found, mut examined, mut work) = (0usize, 0usize, 0u64);
+    let mut stopped = false;
+    'all: for i in 0..fp.footprints.len() {
+        let b = &boxes[i];
+        if !(b.min[0] <= b.max[0] && b.min[1] <= b.max[1]) {
+            continue;
+        }
+        let mut partners: Vec<usize> = tree
+            .locate_in_envelope_intersecting(&AABB::from_corners(b.min, b.max))
+            .map(|g| g.data)
+            .filter(|&j| j > i)
+            .collect();
+        partners.sort_unstable();
+        for j in partners {
+            if !boxes_overlap(&boxes[i], &boxes[j]) {
+                continue;
+            }
+            let cost = vertices[i] * vertices[j];
+            if examined >= MAX_OVERLAP_PAIRS || work + cost > MAX_OVERLAP_WORK {
+                stopped = true;
+                break 'all;
+            }
+            examined += 1;
+            work += cost;
             let (a, b) = (&fp.footprints[i], &fp.footprints[j]);
-            if boxes_overlap(&boxes[i], &boxes[j]) && footprints_overlap(a, b) {
-                warnings.push(format!("{} overlaps {}", describe(a), describe(b)));
+            if footprints_overlap(a, b) {
+                found += 1;
+                if found <= max {
+                    warnings.push(format!("{} overlaps {}", describe(a), describe(b)));
+                }
             }
         }
+    }
+    let more = found.saturating_sub(max);
+    match (more, stopped) {
+        (0, false) => {}
+        (n, false) => warnings.push(format!("… and {n} more overlapping footprint pairs")),
+        (n, true) => warnings.push(format!(
+            "… and {}more overlapping footprint pairs: the overlap check stopped after examining {examined} pairs",
+            if n > 0 { format!("at least {n} ") } else { String::new() }
+        )),
     }
     warnings
 }
@@ -392,9 +474,10 @@ mod tests {
         let touching = square("t", "y", [3.0, 1.0], 1.0);
         let duplicate = square("d1", "z", [10.0, 10.0], 1.0);
         let duplicate2 = square("d2", "z", [10.0, 10.0], 1.0);
-        let w = overlap_warnings(&FootprintMap::new(vec![
-            cross_a, cross_b, touching, duplicate, duplicate2,
-        ]));
+        let w = overlap_warnings(
+            &FootprintMap::new(vec![cross_a, cross_b, touching, duplicate, duplicate2]),
+            100,
+        );
         assert_eq!(w.len(), 2, "{w:?}");
         assert!(w[0].contains(r#""h""#) && w[0].contains(r#""v""#));
         assert!(w[1].contains(r#""d1""#) && w[1].contains(r#""d2""#));

@@ -212,9 +212,13 @@ impl LabelTable {
             .iter()
             .map(|n| {
                 self.id(n.trim()).ok_or_else(|| {
+                    const SHOWN: usize = 30;
+                    let mut shown = self.labels[..self.labels.len().min(SHOWN)].join(", ");
+                    if self.labels.len() > SHOWN {
+                        shown.push_str(&format!(", … ({} in all)", self.labels.len()));
+                    }
                     crate::Error::invalid(format!(
-                        "cannot exclude label {n:?}: the map has no such label (labels: {})",
-                        self.labels.join(", ")
+                        "cannot exclude label {n:?}: the map has no such label (labels: {shown})"
                     ))
                 })
             })

@@ -7,25 +7,40 @@
 
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
-use crate::map::footprints::{Footprint, FootprintMap, Polygon, signed_area};
+use crate::limits::Limits;
+use crate::limits::caps::{MAX_COORDINATE_M, too_many};
+use crate::map::footprints::{Footprint, FootprintMap, Polygon};
+use crate::map::ring::validate_ring;
 use serde_json::{Map, Value};
 use std::collections::HashMap;
 use std::path::Path;
 
 pub fn load_footprints(path: &Path) -> Result<FootprintMap> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_footprints(&text, &path.display().to_string())
+    load_footprints_with(path, &Limits::default())
+}
+
+/// Load within `limits`: a file larger than `max_map_bytes` is refused before it is read.
+pub fn load_footprints_with(path: &Path, limits: &Limits) -> Result<FootprintMap> {
+    let text = crate::files::read_text_within(path, limits.max_map_bytes, "--max-map-bytes")?;
+    parse_footprints_with(&text, &path.display().to_string(), limits)
 }
 
 /// Write `map` as indented JSON with each position on one line. The text is parsed back
 /// before writing, so a footprint built in memory that the loader would refuse (e.g. a NaN
 /// vertex) is an error, not a bad file.
 pub fn save_footprints(map: &FootprintMap, path: &Path) -> Result<()> {
+    let text = footprints_to_text(map);
+    parse_footprints(&text, &path.display().to_string())?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// The text of a footprints file: indented, each position on one line (see
+/// [`save_footprints`]), ending in a newline.
+pub fn footprints_to_text(map: &FootprintMap) -> String {
     let mut text = String::new();
     write_indented(&mut text, &footprints_to_geojson(map), 0);
     text.push('\n');
-    parse_footprints(&text, &path.display().to_string())?;
-    write_atomic(path, text.as_bytes())
+    text
 }
 
 /// Pretty JSON as `serde_json::to_string_pretty` writes it, except that arrays of numbers
@@ -69,10 +84,23 @@ fn write_indented(out: &mut String, value: &Value, depth: usize) {
     }
 }
 
-/// Parse the text of a footprints file; `location` names it in errors.
+/// Parse the text of a footprints file within the default [`Limits`]; `location` names it
+/// in errors.
 pub fn parse_footprints(text: &str, location: &str) -> Result<FootprintMap> {
+    parse_footprints_with(text, location, &Limits::default())
+}
+
+/// Parse within `limits`: bytes, features, vertices (counted before any ring is
+/// validated), and the length of ids and labels.
+pub fn parse_footprints_with(text: &str, location: &str, limits: &Limits) -> Result<FootprintMap> {
+    if text.len() > limits.max_map_bytes {
+        return Err(Error::format(
+            location,
+            too_many(text.len(), "bytes", limits.max_map_bytes, "--max-map-bytes"),
+        ));
+    }
     let (root, non_finite) = parse_json(text, location)?;
-    let map = footprints_from_value(&root, location)?;
+    let map = footprints_from_value(&root, location, limits)?;
     // A non-finite number outside any coordinate (e.g. in a property) is still invalid JSON.
     if let Some(first) = non_finite.first() {
         return Err(first.error(location));
@@ -197,6 +225,10 @@ fn describe(value: &Value) -> String {
         Value::Number(n) => n.to_string(),
         Value::String(s) => match NonFinite::from_marker(s) {
             Some(non_finite) => non_finite.literal,
+            // Errors never repeat more than a little of a (possibly huge) string.
+            None if s.chars().count() > 60 => {
+                format!("{:?}…", s.chars().take(60).collect::<String>())
+            }
             None => format!("{s:?}"),
         },
         Value::Array(_) => "an array".into(),
@@ -204,7 +236,7 @@ fn describe(value: &Value) -> String {
     }
 }
 
-fn footprints_from_value(root: &Value, location: &str) -> Result<FootprintMap> {
+fn footprints_from_value(root: &Value, location: &str, limits: &Limits) -> Result<FootprintMap> {
     let bad = |detail: String| Error::format(location, detail);
     let Value::Object(collection) = root else {
         return Err(bad(format!(
@@ -233,10 +265,22 @@ fn footprints_from_value(root: &Value, location: &str) -> Result<FootprintMap> {
         None => return Err(bad("missing `features` array".into())),
     };
 
+    if features.len() > limits.max_features {
+        return Err(bad(too_many(
+            features.len(),
+            "features",
+            limits.max_features,
+            "--max-features",
+        )));
+    }
     let mut footprints = Vec::with_capacity(features.len());
     let mut first_use_of_id: HashMap<String, usize> = HashMap::new();
+    let mut budget = VertexBudget {
+        used: 0,
+        limit: limits.max_vertices,
+    };
     for (index, feature) in features.iter().enumerate() {
-        let footprint = parse_feature(feature, index, location)?;
+        let footprint = parse_feature(feature, index, location, limits, &mut budget)?;
         if let Some(&earlier) = first_use_of_id.get(&footprint.id) {
             return Err(Error::format(
                 feature_location(location, index, Some(&footprint.id)),
@@ -248,13 +292,6 @@ fn footprints_from_value(root: &Value, location: &str) -> Result<FootprintMap> {
         }
         first_use_of_id.insert(footprint.id.clone(), index);
         footprints.push(footprint);
-    }
-    if footprints.len() > usize::from(u16::MAX) {
-        return Err(bad(format!(
-            "{} features; at most {} are supported",
-            footprints.len(),
-            u16::MAX
-        )));
     }
     Ok(FootprintMap {
         footprints,
@@ -277,7 +314,39 @@ fn foreign_members(object: &Map<String, Value>, known: &[&str]) -> Map<String, V
         .collect()
 }
 
-fn parse_feature(value: &Value, index: usize, location: &str) -> Result<Footprint> {
+/// Vertices of the map so far against `--max-vertices`.
+struct VertexBudget {
+    used: usize,
+    limit: usize,
+}
+
+impl VertexBudget {
+    /// Whether `n` more vertices would still fit.
+    fn room_for(&self, n: usize) -> Detail<()> {
+        let total = self.used.saturating_add(n);
+        if total > self.limit {
+            return Err(format!(
+                "brings the map to {}",
+                too_many(total, "vertices", self.limit, "--max-vertices")
+            ));
+        }
+        Ok(())
+    }
+
+    fn take(&mut self, n: usize) -> Detail<()> {
+        self.room_for(n)?;
+        self.used += n;
+        Ok(())
+    }
+}
+
+fn parse_feature(
+    value: &Value,
+    index: usize,
+    location: &str,
+    limits: &Limits,
+    budget: &mut VertexBudget,
+) -> Result<Footprint> {
     let unnamed = feature_location(location, index, None);
     let bad = |detail: String| Error::format(&unnamed, detail);
     let Value::Object(feature) = value else {
@@ -310,11 +379,15 @@ fn parse_feature(value: &Value, index: usize, location: &str) -> Result<Footprin
             )));
         }
     };
-    let id = required_text(properties, "id").map_err(bad)?.to_string();
+    let id = required_text(properties, "id", limits)
+        .map_err(bad)?
+        .to_string();
     let named = feature_location(location, index, Some(&id));
     let bad = |detail: String| Error::format(&named, detail);
-    let label = required_text(properties, "label").map_err(bad)?.to_string();
-    let (polygons, multi) = parse_geometry(feature.get("geometry")).map_err(bad)?;
+    let label = required_text(properties, "label", limits)
+        .map_err(bad)?
+        .to_string();
+    let (polygons, multi) = parse_geometry(feature.get("geometry"), budget).map_err(bad)?;
     Ok(Footprint {
         id,
         label,
@@ -329,7 +402,14 @@ fn parse_feature(value: &Value, index: usize, location: &str) -> Result<Footprin
 type Detail<T> = std::result::Result<T, String>;
 
 /// A property that must be a string with something other than whitespace in it.
-fn required_text<'a>(properties: &'a Map<String, Value>, key: &str) -> Detail<&'a str> {
+fn required_text<'a>(
+    properties: &'a Map<String, Value>,
+    key: &str,
+    limits: &Limits,
+) -> Detail<&'a str> {
+    if let Some(Value::String(text)) = properties.get(key) {
+        limits.check_text(&format!("property `{key}`"), text)?;
+    }
     match properties.get(key) {
         Some(Value::String(text)) if !is_marker(text) && text.trim().is_empty() => {
             Err(format!("property `{key}` is empty"))
@@ -343,7 +423,10 @@ fn required_text<'a>(properties: &'a Map<String, Value>, key: &str) -> Detail<&'
     }
 }
 
-fn parse_geometry(geometry: Option<&Value>) -> Detail<(Vec<Polygon>, bool)> {
+fn parse_geometry(
+    geometry: Option<&Value>,
+    budget: &mut VertexBudget,
+) -> Detail<(Vec<Polygon>, bool)> {
     const NEED: &str = "a footprint needs a Polygon or MultiPolygon";
     let geometry = match geometry {
         Some(Value::Object(geometry)) => geometry,
@@ -366,13 +449,16 @@ fn parse_geometry(geometry: Option<&Value>) -> Detail<(Vec<Polygon>, bool)> {
         None => return Err(format!("geometry has no `type`; {NEED}")),
     };
     if kind != "Polygon" && kind != "MultiPolygon" {
-        return Err(format!("geometry type {kind:?} is not supported; {NEED}"));
+        return Err(format!(
+            "geometry type {} is not supported; {NEED}",
+            describe(&Value::String(kind.to_string()))
+        ));
     }
     let Some(coordinates) = geometry.get("coordinates") else {
         return Err(format!("{kind} has no `coordinates`"));
     };
     if kind == "Polygon" {
-        return Ok((vec![parse_polygon(coordinates, None)?], false));
+        return Ok((vec![parse_polygon(coordinates, None, budget)?], false));
     }
     let parts = as_array(coordinates, "MultiPolygon coordinates")?;
     if parts.is_empty() {
@@ -381,7 +467,7 @@ fn parse_geometry(geometry: Option<&Value>) -> Detail<(Vec<Polygon>, bool)> {
     let polygons = parts
         .iter()
         .enumerate()
-        .map(|(k, part)| parse_polygon(part, Some(k)))
+        .map(|(k, part)| parse_polygon(part, Some(k), budget))
         .collect::<Detail<Vec<_>>>()?;
     Ok((polygons, true))
 }
@@ -394,24 +480,32 @@ fn as_array<'a>(value: &'a Value, what: &str) -> Detail<&'a Vec<Value>> {
 }
 
 /// `part` is the polygon's index within a MultiPolygon.
-fn parse_polygon(value: &Value, part: Option<usize>) -> Detail<Polygon> {
+fn parse_polygon(value: &Value, part: Option<usize>, budget: &mut VertexBudget) -> Detail<Polygon> {
     let name = part.map_or_else(|| "Polygon".to_string(), |k| format!("polygon {k}"));
     let rings = as_array(value, &format!("{name} coordinates"))?;
     if rings.is_empty() {
         return Err(format!("{name} has no rings"));
     }
     let ring_prefix = part.map(|k| format!("polygon {k} ")).unwrap_or_default();
-    let mut rings = rings
-        .iter()
-        .enumerate()
-        .map(|(r, ring)| parse_ring(ring, &format!("{ring_prefix}ring {r}")));
-    let exterior = rings.next().expect("at least one ring")?;
-    let holes = rings.collect::<Detail<Vec<_>>>()?;
-    Ok(Polygon { exterior, holes })
+    let mut parsed = Vec::with_capacity(rings.len().min(1024));
+    for (r, ring) in rings.iter().enumerate() {
+        parsed.push(parse_ring(ring, &format!("{ring_prefix}ring {r}"), budget)?);
+    }
+    let mut parsed = parsed.into_iter();
+    let exterior = parsed.next().expect("at least one ring");
+    Ok(Polygon {
+        exterior,
+        holes: parsed.collect(),
+    })
 }
 
-fn parse_ring(value: &Value, name: &str) -> Detail<Vec<[f64; 2]>> {
+fn parse_ring(value: &Value, name: &str, budget: &mut VertexBudget) -> Detail<Vec<[f64; 2]>> {
     let positions = as_array(value, name)?;
+    // Refused before anything is allocated or validated when even the fewest vertices the
+    // positions can make (a closing point is no vertex) exceed the budget.
+    budget
+        .room_for(positions.len().saturating_sub(1))
+        .map_err(|e| format!("{name} {e}"))?;
     let mut ring = positions
         .iter()
         .enumerate()
@@ -422,6 +516,7 @@ fn parse_ring(value: &Value, name: &str) -> Detail<Vec<[f64; 2]>> {
     while ring.len() > 1 && ring.first() == ring.last() {
         ring.pop();
     }
+    budget.take(ring.len()).map_err(|e| format!("{name} {e}"))?;
     validate_ring(&ring).map_err(|e| format!("{name} {e}"))?;
     Ok(ring)
 }
@@ -436,10 +531,13 @@ fn parse_position(value: &Value) -> Detail<[f64; 2]> {
     }
     // A third coordinate (height) is allowed and ignored.
     let coordinate = |v: &Value| match v {
-        Value::Number(n) => n
-            .as_f64()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("{n} is not a finite number")),
+        Value::Number(n) => match n.as_f64().filter(|x| x.is_finite()) {
+            Some(x) if x.abs() <= MAX_COORDINATE_M => Ok(x),
+            Some(_) => Err(format!(
+                "{n} is out of range: coordinates are metres within ±{MAX_COORDINATE_M:e}"
+            )),
+            None => Err(format!("{n} is not a finite number")),
+        },
         Value::String(s) => match NonFinite::from_marker(s) {
             Some(non_finite) => Err(non_finite.describe()),
             None => Err(format!("coordinates must be numbers, got {s:?}")),
@@ -450,135 +548,6 @@ fn parse_position(value: &Value) -> Detail<[f64; 2]> {
         )),
     };
     Ok([coordinate(&numbers[0])?, coordinate(&numbers[1])?])
-}
-
-/// A usable ring (open, without consecutive duplicates): ≥ 3 distinct points, non-zero
-/// area, no self-intersection. Errors start with a verb phrase: "ring 0 <error>".
-fn validate_ring(ring: &[[f64; 2]]) -> Detail<()> {
-    let distinct = count_distinct(ring);
-    if distinct < 3 {
-        return Err(format!(
-            "has {distinct} distinct points, a polygon needs at least 3"
-        ));
-    }
-    let scale = ring_scale(ring);
-    let zero_area = signed_area(ring).abs() <= 1e-12 * scale * scale;
-    if zero_area && all_collinear(ring, scale) {
-        return Err("has zero area: its points are collinear".into());
-    }
-    if let Some((i, j)) = self_intersection(ring) {
-        let n = ring.len();
-        let edge = |k: usize| {
-            format!(
-                "({}, {}) → ({}, {})",
-                ring[k][0],
-                ring[k][1],
-                ring[(k + 1) % n][0],
-                ring[(k + 1) % n][1]
-            )
-        };
-        return Err(format!(
-            "self-intersects: edge {i} {} meets edge {j} {}",
-            edge(i),
-            edge(j)
-        ));
-    }
-    if zero_area {
-        return Err("has zero area".into());
-    }
-    Ok(())
-}
-
-fn count_distinct(ring: &[[f64; 2]]) -> usize {
-    // `+ 0.0` turns −0 into +0 so that the two sort together.
-    let mut points: Vec<[f64; 2]> = ring.iter().map(|p| [p[0] + 0.0, p[1] + 0.0]).collect();
-    points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    points.dedup();
-    points.len()
-}
-
-/// The larger side of the ring's bounding box, for relative tolerances.
-fn ring_scale(ring: &[[f64; 2]]) -> f64 {
-    let mut min = [f64::INFINITY; 2];
-    let mut max = [f64::NEG_INFINITY; 2];
-    for p in ring {
-        for k in 0..2 {
-            min[k] = min[k].min(p[k]);
-            max[k] = max[k].max(p[k]);
-        }
-    }
-    (max[0] - min[0]).max(max[1] - min[1])
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-fn all_collinear(ring: &[[f64; 2]], scale: f64) -> bool {
-    let origin = ring[0];
-    let far = ring
-        .iter()
-        .copied()
-        .max_by(|a, b| dist2(origin, *a).total_cmp(&dist2(origin, *b)))
-        .expect("non-empty ring");
-    let length = dist2(origin, far).sqrt();
-    ring.iter()
-        .all(|&p| cross(origin, far, p).abs() <= 1e-12 * length * scale)
-}
-
-fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
-}
-
-/// Whether closed segments `ab` and `cd` share any point (touching and collinear overlap
-/// included).
-pub(crate) fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
-    let (d1, d2) = (cross(a, b, c), cross(a, b, d));
-    let (d3, d4) = (cross(c, d, a), cross(c, d, b));
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
-        return true;
-    }
-    (d1 == 0.0 && on_segment(a, b, c))
-        || (d2 == 0.0 && on_segment(a, b, d))
-        || (d3 == 0.0 && on_segment(c, d, a))
-        || (d4 == 0.0 && on_segment(c, d, b))
-}
-
-/// For `p` collinear with `ab`: whether it lies within the segment's bounding box.
-fn on_segment(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
-    p[0] >= a[0].min(b[0])
-        && p[0] <= a[0].max(b[0])
-        && p[1] >= a[1].min(b[1])
-        && p[1] <= a[1].max(b[1])
-}
-
-/// The first pair of edges (edge k runs from point k to point k+1) that meet, O(n²).
-/// Adjacent edges share a vertex by construction and only count when one folds back
-/// over the other (a spike).
-fn self_intersection(ring: &[[f64; 2]]) -> Option<(usize, usize)> {
-    let n = ring.len();
-    let edge = |k: usize| (ring[k], ring[(k + 1) % n]);
-    for i in 0..n {
-        let (a, b) = edge(i);
-        // The spike test for the adjacent pair (i, i+1): a→b→c turning back by 180°.
-        let c = ring[(i + 2) % n];
-        let back = (a[0] - b[0]) * (c[0] - b[0]) + (a[1] - b[1]) * (c[1] - b[1]);
-        if cross(a, b, c) == 0.0 && back > 0.0 {
-            return Some((i, (i + 1) % n));
-        }
-        for j in i + 2..n {
-            if i == 0 && j == n - 1 {
-                continue;
-            }
-            let (c, d) = edge(j);
-            if segments_intersect(a, b, c, d) {
-                return Some((i, j));
-            }
-        }
-    }
-    None
 }
 
 // ---------------------------------------------------------------------------------------
@@ -740,36 +709,39 @@ mod tests {
     }
 
     #[test]
-    fn segment_intersection_cases() {
-        assert!(segments_intersect(
-            [0.0, 0.0],
-            [2.0, 2.0],
-            [0.0, 2.0],
-            [2.0, 0.0]
-        ));
-        assert!(segments_intersect(
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [1.0, 0.0],
-            [3.0, 0.0]
-        ));
-        assert!(segments_intersect(
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [2.0, 0.0],
-            [3.0, 1.0]
-        ));
-        assert!(!segments_intersect(
-            [0.0, 0.0],
-            [1.0, 0.0],
-            [2.0, 0.0],
-            [3.0, 0.0]
-        ));
-        assert!(!segments_intersect(
-            [0.0, 0.0],
-            [1.0, 1.0],
-            [1.0, 0.0],
-            [2.0, -1.0]
-        ));
+    fn caps_are_enforced_before_any_ring_is_validated() {
+        let limits = Limits {
+            max_features: 2,
+            max_vertices: 10,
+            max_label_chars: 5,
+            ..Limits::default()
+        };
+        let parse = |text: &str| {
+            parse_footprints_with(text, "fp.geojson", &limits)
+                .unwrap_err()
+                .to_string()
+        };
+        let three = collection(&[SQUARE; 3].map(|r| feature("a", r)).join(","));
+        assert!(parse(&three).contains("3 features; at most 2 are allowed (--max-features)"));
+        let big = (0..11)
+            .map(|i| format!("[{i},{}]", i % 2))
+            .collect::<Vec<_>>()
+            .join(",");
+        let e = parse(&collection(&feature("f", &format!("[{big}]"))));
+        assert!(
+            e.contains("vertices; at most 10 are allowed (--max-vertices)"),
+            "{e}"
+        );
+        let e = parse(&collection(&feature("f", SQUARE)).replace("shelf", "shelves"));
+        assert!(
+            e.contains("property `label` is 7 characters long; at most 5"),
+            "{e}"
+        );
+        assert!(!e.contains("shelves"), "the label is not repeated: {e}");
+        let e = ring_error("[[0,0],[1,0],[1,1e12]]");
+        assert!(e.contains("out of range"), "{e}");
+        // Two squares of 4 vertices fit in 10; the closing points do not count.
+        let two = collection(&[feature("a", SQUARE), feature("b", SQUARE)].join(","));
+        assert!(parse_footprints_with(&two, "fp.geojson", &limits).is_ok());
     }
 }

@@ -6,6 +6,7 @@ pub mod dir;
 pub mod footprints;
 pub mod geojson;
 pub mod occupancy;
+pub mod ring;
 pub mod ros;
 pub mod versions;
 

@@ -425,6 +425,68 @@ pub fn occupancy_to_png_bytes(grid: &OccupancyGrid) -> Vec<u8> {
     png
 }
 
+/// [`load_ros_map`] within `limits`: the yaml within `max_map_bytes`, the image within
+/// `max_grid_cells` pixels, its size checked from the header before it is decoded.
+pub fn load_ros_map_within(
+    yaml_path: &Path,
+    limits: &crate::limits::Limits,
+) -> Result<(OccupancyGrid, RosMapYaml)> {
+    let text = crate::files::read_text_within(yaml_path, limits.max_map_bytes, "--max-map-bytes")?;
+    let meta = RosMapYaml::from_yaml_str(&text, &yaml_path.display().to_string())?;
+    let image_path = meta.image_path(yaml_path);
+    // 16-bit RGBA is the widest pixel the decoder produces.
+    let max_file = limits
+        .max_grid_cells
+        .saturating_mul(8)
+        .saturating_add(1 << 20);
+    let bytes = crate::files::read_within(&image_path, max_file, "--max-grid-cells").map_err(
+        |e| match e {
+            Error::Io { source, .. } => Error::format(
+                yaml_path.display().to_string(),
+                format!("`image` {}: {source}", image_path.display()),
+            ),
+            other => other,
+        },
+    )?;
+    let grid = grid_from_image_bytes(&bytes, &meta, &image_path.display().to_string(), limits)?;
+    Ok((grid, meta))
+}
+
+/// Decode a map image (PGM or PNG) into a grid within `limits.max_grid_cells`.
+pub fn grid_from_image_bytes(
+    bytes: &[u8],
+    meta: &RosMapYaml,
+    location: &str,
+    limits: &crate::limits::Limits,
+) -> Result<OccupancyGrid> {
+    let reader = || {
+        ImageReader::new(Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| Error::format(location, format!("cannot read the image: {e}")))
+    };
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| Error::format(location, format!("cannot decode as PGM or PNG: {e}")))?;
+    let cells = u64::from(w) * u64::from(h);
+    if cells > limits.max_grid_cells as u64 {
+        return Err(Error::format(
+            location,
+            format!(
+                "the image is {w}×{h} pixels; at most {} are allowed (--max-grid-cells)",
+                limits.max_grid_cells
+            ),
+        ));
+    }
+    let mut decoder_limits = image::Limits::default();
+    decoder_limits.max_alloc = Some(cells.saturating_mul(8).saturating_add(1 << 20));
+    let mut reader = reader()?;
+    reader.limits(decoder_limits);
+    let image = reader
+        .decode()
+        .map_err(|e| Error::format(location, format!("cannot decode as PGM or PNG: {e}")))?;
+    grid_from_image(&image, meta, location)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,12 +6,13 @@
 //! it is also a content check: the same content always has the same version.
 
 use super::{FOOTPRINTS_FILE, FootprintMap, geojson};
-use crate::files::write_atomic;
+use crate::files::{remove_stale_temp_files, write_atomic};
+use crate::limits::Limits;
 use crate::{Error, Result};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 pub const HISTORY_DIR: &str = ".history";
 
@@ -23,53 +24,107 @@ pub fn version_of(bytes: &[u8]) -> String {
 
 /// The bytes and version currently on disk (an absent file is the empty collection).
 pub fn current(map_dir: &Path) -> Result<(Vec<u8>, String)> {
+    current_within(map_dir, &Limits::default())
+}
+
+/// [`current`], refusing a file larger than `limits.max_map_bytes`.
+pub fn current_within(map_dir: &Path, limits: &Limits) -> Result<(Vec<u8>, String)> {
     let path = map_dir.join(FOOTPRINTS_FILE);
-    let bytes = match std::fs::read(&path) {
+    let bytes = match crate::files::read_within(&path, limits.max_map_bytes, "--max-map-bytes") {
         Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+        Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
             serialise(&FootprintMap::default()).into_bytes()
         }
-        Err(e) => return Err(Error::io(path, e)),
+        Err(e) => return Err(e),
     };
     let v = version_of(&bytes);
     Ok((bytes, v))
 }
 
 fn serialise(map: &FootprintMap) -> String {
-    let mut text = serde_json::to_string_pretty(&geojson::footprints_to_geojson(map))
-        .expect("GeoJSON serialises");
-    text.push('\n');
-    text
+    geojson::footprints_to_text(map)
 }
 
-#[derive(Debug)]
+/// Which versions a save may replace (an HTTP `If-Match`: `*`, or a list of tags).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum BasedOn {
+    /// Whatever is current.
+    Any,
+    /// One of these versions.
+    OneOf(Vec<String>),
+}
+
+impl BasedOn {
+    pub fn version(v: impl Into<String>) -> BasedOn {
+        BasedOn::OneOf(vec![v.into()])
+    }
+
+    pub fn matches(&self, current: &str) -> bool {
+        match self {
+            BasedOn::Any => true,
+            BasedOn::OneOf(v) => v.iter().any(|v| v == current),
+        }
+    }
+}
+
+impl std::fmt::Display for BasedOn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BasedOn::Any => f.write_str("*"),
+            BasedOn::OneOf(v) if v.is_empty() => f.write_str("(none: weak tags never match)"),
+            BasedOn::OneOf(v) => f.write_str(&v.join(", ")),
+        }
+    }
+}
+
+#[derive(Debug, PartialEq, Eq)]
 pub enum SaveOutcome {
-    Saved {
-        version: String,
-    },
-    /// The save was based on `expected` but the file is at `current`.
-    Conflict {
-        current: String,
-    },
+    /// `version` is current; `unchanged` when the content was already that (nothing
+    /// written, no version added).
+    Saved { version: String, unchanged: bool },
+    /// The save was based on another version than `current`.
+    Conflict { current: String },
 }
 
-/// Save `map` if the file is still at version `based_on`. The caller serialises concurrent
-/// saves of one map (the check and the write are not atomic across processes).
-pub fn save(map_dir: &Path, map: &FootprintMap, based_on: &str) -> Result<SaveOutcome> {
-    let (old_bytes, current_version) = current(map_dir)?;
-    if current_version != based_on {
+/// Save `map` if the file is at a version `based_on` accepts. The caller serialises
+/// concurrent saves of one map (the check and the write are not atomic across processes).
+///
+/// The order keeps the history true after a crash at any point: the version being
+/// replaced is recorded first (if it is not yet), then the new content becomes current,
+/// then it is recorded; a crash before the last step leaves a current version that the
+/// next save records. Then the history is pruned ([`prune`]).
+pub fn save(
+    map_dir: &Path,
+    map: &FootprintMap,
+    based_on: &BasedOn,
+    limits: &Limits,
+) -> Result<SaveOutcome> {
+    let (old_bytes, current_version) = current_within(map_dir, limits)?;
+    if !based_on.matches(&current_version) {
         return Ok(SaveOutcome::Conflict {
             current: current_version,
         });
     }
     let text = serialise(map);
     // Refuse anything the loader would refuse, before touching the disk.
-    geojson::parse_footprints(&text, FOOTPRINTS_FILE)?;
+    geojson::parse_footprints_with(&text, FOOTPRINTS_FILE, limits)?;
+    // The same footprints as now (however the file is formatted): nothing to save.
+    let unchanged = std::str::from_utf8(&old_bytes)
+        .ok()
+        .and_then(|old| geojson::parse_footprints_with(old, FOOTPRINTS_FILE, limits).ok())
+        .is_some_and(|old| old == *map);
+    if unchanged {
+        return Ok(SaveOutcome::Saved {
+            version: current_version,
+            unchanged: true,
+        });
+    }
     let version = version_of(text.as_bytes());
     let history = map_dir.join(HISTORY_DIR);
     std::fs::create_dir_all(&history).map_err(|e| Error::io(&history, e))?;
+    let listed = list(map_dir)?;
     // The version being replaced is kept too (the first save of a bundled map has no history).
-    if !list(map_dir)?.iter().any(|h| h.version == current_version)
+    if !listed.iter().any(|h| h.version == current_version)
         && map_dir.join(FOOTPRINTS_FILE).exists()
     {
         write_atomic(
@@ -77,9 +132,46 @@ pub fn save(map_dir: &Path, map: &FootprintMap, based_on: &str) -> Result<SaveOu
             &old_bytes,
         )?;
     }
-    write_atomic(&history_path(map_dir, &version, now_ms()), text.as_bytes())?;
     write_atomic(&map_dir.join(FOOTPRINTS_FILE), text.as_bytes())?;
-    Ok(SaveOutcome::Saved { version })
+    write_atomic(&history_path(map_dir, &version, now_ms()), text.as_bytes())?;
+    prune(
+        map_dir,
+        &version,
+        limits.history_keep,
+        limits.history_max_age,
+    )?;
+    Ok(SaveOutcome::Saved {
+        version,
+        unchanged: false,
+    })
+}
+
+/// Remove saved versions beyond the newest `keep`, and those older than `max_age`, never
+/// the newest record of the `current` version. The number removed.
+pub fn prune(map_dir: &Path, current: &str, keep: usize, max_age: Duration) -> Result<usize> {
+    let entries = list(map_dir)?;
+    let now = now_ms();
+    let max_age_ms = max_age.as_millis();
+    let newest_current = entries.iter().rposition(|h| h.version == current);
+    let n = entries.len();
+    let mut removed = 0;
+    for (i, h) in entries.iter().enumerate() {
+        let beyond_count = n - i > keep;
+        let too_old = now.saturating_sub(h.saved_at_ms) > max_age_ms;
+        if Some(i) == newest_current || !(beyond_count || too_old) {
+            continue;
+        }
+        std::fs::remove_file(&h.path).map_err(|e| Error::io(&h.path, e))?;
+        removed += 1;
+    }
+    Ok(removed)
+}
+
+/// Remove what interrupted writes left in the map directory and its history.
+pub fn remove_temp_files(map_dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut removed = remove_stale_temp_files(map_dir)?;
+    removed.extend(remove_stale_temp_files(&map_dir.join(HISTORY_DIR))?);
+    Ok(removed)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -117,13 +209,17 @@ pub fn list(map_dir: &Path) -> Result<Vec<HistoryEntry>> {
 }
 
 /// The footprints of a saved version.
-pub fn load_version(map_dir: &Path, version: &str) -> Result<Option<FootprintMap>> {
+pub fn load_version(
+    map_dir: &Path,
+    version: &str,
+    limits: &Limits,
+) -> Result<Option<FootprintMap>> {
     match list(map_dir)?
         .into_iter()
         .rev()
         .find(|h| h.version == version)
     {
-        Some(h) => Ok(Some(geojson::load_footprints(&h.path)?)),
+        Some(h) => Ok(Some(geojson::load_footprints_with(&h.path, limits)?)),
         None => Ok(None),
     }
 }
@@ -155,15 +251,20 @@ mod tests {
             "snack",
             Polygon::rectangle([0.0, 0.0], [1.0, 1.0]),
         )]);
-        let SaveOutcome::Saved { version: v1 } = save(dir.path(), &map, &v0).unwrap() else {
+        let l = Limits::default();
+        let SaveOutcome::Saved { version: v1, .. } =
+            save(dir.path(), &map, &BasedOn::version(&v0), &l).unwrap()
+        else {
             panic!("first save")
         };
         map.footprints[0].label = "gum".into();
         // A save based on the old version is refused and changes nothing.
         assert!(
-            matches!(save(dir.path(), &map, &v0).unwrap(), SaveOutcome::Conflict { current } if current == v1)
+            matches!(save(dir.path(), &map, &BasedOn::version(&v0), &l).unwrap(), SaveOutcome::Conflict { current } if current == v1)
         );
-        let SaveOutcome::Saved { version: v2 } = save(dir.path(), &map, &v1).unwrap() else {
+        let SaveOutcome::Saved { version: v2, .. } =
+            save(dir.path(), &map, &BasedOn::version(&v1), &l).unwrap()
+        else {
             panic!("second save")
         };
         assert_ne!(v1, v2);
@@ -174,9 +275,65 @@ mod tests {
             .collect();
         assert_eq!(versions, vec![v1.clone(), v2.clone()]);
         assert_eq!(
-            load_version(dir.path(), &v1).unwrap().unwrap().footprints[0].label,
+            load_version(dir.path(), &v1, &l)
+                .unwrap()
+                .unwrap()
+                .footprints[0]
+                .label,
             "snack"
         );
         assert_eq!(current(dir.path()).unwrap().1, v2);
+    }
+
+    #[test]
+    fn no_op_saves_add_nothing_and_history_is_pruned() {
+        let dir = tempfile::tempdir().unwrap();
+        let l = Limits {
+            history_keep: 3,
+            ..Limits::default()
+        };
+        let mut map = FootprintMap::new(vec![Footprint::new(
+            "a",
+            "snack",
+            Polygon::rectangle([0.0, 0.0], [1.0, 1.0]),
+        )]);
+        let mut versions = vec![];
+        for i in 0..6 {
+            map.footprints[0].label = format!("label-{i}");
+            let SaveOutcome::Saved { version, unchanged } =
+                save(dir.path(), &map, &BasedOn::Any, &l).unwrap()
+            else {
+                panic!()
+            };
+            assert!(!unchanged);
+            versions.push(version);
+            // Distinct timestamps.
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        let kept: Vec<String> = list(dir.path())
+            .unwrap()
+            .into_iter()
+            .map(|h| h.version)
+            .collect();
+        assert_eq!(kept, versions[3..].to_vec());
+        // Saving the same content again is a no-op.
+        let again = save(dir.path(), &map, &BasedOn::Any, &l).unwrap();
+        assert_eq!(
+            again,
+            SaveOutcome::Saved {
+                version: versions[5].clone(),
+                unchanged: true
+            }
+        );
+        assert_eq!(list(dir.path()).unwrap().len(), 3);
+        // Age: everything but the current version goes.
+        let removed = prune(dir.path(), &versions[5], 10, Duration::from_millis(1)).unwrap();
+        assert_eq!(removed, 2);
+        let kept: Vec<String> = list(dir.path())
+            .unwrap()
+            .into_iter()
+            .map(|h| h.version)
+            .collect();
+        assert_eq!(kept, vec![versions[5].clone()]);
     }
 }

@@ -129,11 +129,77 @@ impl Heatmap {
             )))
         }
     }
+
+    /// Columns and rows of a heatmap of `cell_m` over `bounds`, refused (before anything
+    /// is allocated) when they exceed `max_cells`.
+    pub fn dimensions(bounds: Aabb, cell_m: f64, max_cells: usize) -> Result<(usize, usize)> {
+        Heatmap::check_cell(cell_m)?;
+        let (cols, rows) = Heatmap::cells_f64(bounds, cell_m);
+        if cols * rows <= max_cells as f64 {
+            return Ok((cols as usize, rows as usize));
+        }
+        Err(Error::invalid(format!(
+            "heatmap_cell_m {cell_m} gives {cols:.0} × {rows:.0} cells over the {:.1} × {:.1} m map; at most {max_cells} are allowed (--max-heatmap-cells): use at least {:.4} m",
+            bounds.width(),
+            bounds.height(),
+            Heatmap::smallest_cell(bounds, max_cells)
+        )))
+    }
+
+    /// The smallest cell size whose heatmap over `bounds` has at most `max_cells` cells.
+    pub fn smallest_cell(bounds: Aabb, max_cells: usize) -> f64 {
+        let max = max_cells.max(1) as f64;
+        let (w, h) = (bounds.width().max(0.0), bounds.height().max(0.0));
+        let mut cell = ((w * h) / max).sqrt().max(w.max(h) / max).max(1e-9);
+        // Rounding up to whole cells adds a row and a column: grow until it fits.
+        for _ in 0..200 {
+            let (c, r) = Heatmap::cells_f64(bounds, cell);
+            if c * r <= max {
+                break;
+            }
+            cell *= 1.02;
+        }
+        cell
+    }
+
+    fn cells_f64(bounds: Aabb, cell_m: f64) -> (f64, f64) {
+        let cols = (bounds.width() / cell_m).ceil().max(1.0);
+        let rows = (bounds.height() / cell_m).ceil().max(1.0);
+        // NaN (from non-finite bounds) counts as too many.
+        (
+            if cols.is_nan() { f64::INFINITY } else { cols },
+            if rows.is_nan() { f64::INFINITY } else { rows },
+        )
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn heatmap_sizes_are_bounded_before_allocating() {
+        let bounds = Aabb {
+            min: [0.0, 0.0],
+            max: [10.0, 7.0],
+        };
+        assert_eq!(
+            Heatmap::dimensions(bounds, 0.1, 4_000_000).unwrap(),
+            (100, 70)
+        );
+        for cell in [1e-9, 1e-6, 1e-3] {
+            let e = Heatmap::dimensions(bounds, cell, 4_000_000)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("at most 4000000") && e.contains("--max-heatmap-cells"),
+                "{e}"
+            );
+        }
+        let c = Heatmap::smallest_cell(bounds, 4_000_000);
+        assert!(Heatmap::dimensions(bounds, c, 4_000_000).is_ok());
+        assert!(Heatmap::dimensions(bounds, c * 0.9, 4_000_000).is_err());
+    }
 
     #[test]
     fn max_over_theta_and_png_orientation() {

@@ -5,6 +5,7 @@ use crate::likelihood::Mode;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
 use crate::likelihood::vision::{ObservationMasks, consistency_counter, vision_log_likelihood};
+use crate::limits::Cancel;
 use crate::visibility::{RigRays, Visibility};
 use rayon::prelude::*;
 
@@ -17,11 +18,27 @@ pub fn consistency_scores<V: Visibility + ?Sized>(
     masks: &ObservationMasks,
     hypotheses: &[Pose2f],
 ) -> Vec<u16> {
+    consistency_scores_until(vis, rays, masks, hypotheses, &Cancel::never())
+}
+
+/// [`consistency_scores`], skipping the remaining chunks once `cancel` is cancelled (their
+/// scores stay 0); the caller checks `cancel` before using the result.
+pub fn consistency_scores_until<V: Visibility + ?Sized>(
+    vis: &V,
+    rays: &RigRays,
+    masks: &ObservationMasks,
+    hypotheses: &[Pose2f],
+    cancel: &Cancel,
+) -> Vec<u16> {
     let counter = consistency_counter(vis, rays, masks);
     let mut out = vec![0u16; hypotheses.len()];
     out.par_chunks_mut(PAR_CHUNK)
         .zip(hypotheses.par_chunks(PAR_CHUNK))
-        .for_each(|(out, hyps)| counter.count_many(hyps, out));
+        .for_each(|(out, hyps)| {
+            if !cancel.is_cancelled() {
+                counter.count_many(hyps, out)
+            }
+        });
     out
 }
 
@@ -35,10 +52,22 @@ pub fn mean_score(scores: &[u16]) -> f64 {
 
 /// log p(Z_s|x) for every hypothesis.
 pub fn scan_log_likelihoods(scan: &PreparedScan, hypotheses: &[Pose2f]) -> Vec<f32> {
+    scan_log_likelihoods_until(scan, hypotheses, &Cancel::never())
+}
+
+/// [`scan_log_likelihoods`], cancelled like [`consistency_scores_until`].
+pub fn scan_log_likelihoods_until(
+    scan: &PreparedScan,
+    hypotheses: &[Pose2f],
+    cancel: &Cancel,
+) -> Vec<f32> {
     let mut out = vec![0f32; hypotheses.len()];
     out.par_chunks_mut(PAR_CHUNK)
         .zip(hypotheses.par_chunks(PAR_CHUNK))
         .for_each(|(out, hyps)| {
+            if cancel.is_cancelled() {
+                return;
+            }
             for (o, h) in out.iter_mut().zip(hyps) {
                 *o = scan_log_likelihood(scan, *h);
             }

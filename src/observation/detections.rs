@@ -63,13 +63,20 @@ impl ResolvedDetections {
                 det.cameras.len()
             )));
         }
+        // One flag per label: resolving is O(names · log labels), whatever the exclusions.
+        let mut is_excluded = vec![false; table.labels.len()];
+        for id in excluded {
+            if let Some(flag) = is_excluded.get_mut(id.0 as usize) {
+                *flag = true;
+            }
+        }
         let mut out = ResolvedDetections::default();
         for cam in &det.cameras {
             let (mut ids, mut unmatched, mut excl) = (vec![], vec![], vec![]);
             for name in cam {
                 let name = name.trim();
                 match table.id(name) {
-                    Some(id) if excluded.contains(&id) => excl.push(name.to_string()),
+                    Some(id) if is_excluded[id.0 as usize] => excl.push(name.to_string()),
                     Some(id) => ids.push(id),
                     None => unmatched.push(name.to_string()),
                 }

@@ -1,27 +1,44 @@
-//! The HTTP server behind the browser editor (axum on tokio): maps, versioned footprint
-//! saves, and localization. It only moves data: every computation is a library call.
+//! The HTTP server behind the browser editor (axum on hyper and tokio): maps, versioned
+//! footprint saves, and localization. It only moves data: every computation is a library
+//! call.
 //!
-//! Routes (all JSON unless noted; errors are `{"error", "detail"}`):
+//! Routes (JSON unless noted; errors are RFC 9457 `application/problem+json` with `type`,
+//! `title`, `status`, `error` and `detail`):
 //!
 //! | route | what |
 //! |---|---|
+//! | `GET /healthz` | `{"status": "ok", …}` with the queue and in-flight counts |
 //! | `GET /api/maps` | every map: name, version, footprint and label counts |
-//! | `GET /api/maps/{name}` | footprints GeoJSON, rig, labels, grid extent, frames; `ETag` = version |
+//! | `GET /api/maps/{name}` | footprints GeoJSON, rig, labels, grid extent, frames, warnings; `ETag` = version |
 //! | `GET /api/maps/{name}/occupancy.png` | the occupancy grid as PNG (extent in the map JSON) |
-//! | `PUT /api/maps/{name}/footprints` | save; needs `If-Match: <version>` (428 without, 409 when stale) |
+//! | `PUT /api/maps/{name}/footprints` | save (`application/geo+json`); needs `If-Match` (428 without, 412 when stale) |
 //! | `GET /api/maps/{name}/history` | saved versions, oldest first |
-//! | `POST /api/maps/{name}/history/{version}/restore` | make a saved version current (a new save) |
+//! | `POST /api/maps/{name}/history/{version}/restore` | make a saved version current (a new save); needs `If-Match` |
 //! | `GET /api/maps/{name}/frames` and `/frames/{id}` | sample frames: detections, scan, ground truth |
 //! | `GET /api/maps/{name}/frames/{id}/files/{file}` | a frame's file (camera images) |
 //! | `POST /api/maps/{name}/localize` | JSON body or multipart upload; see [`api::LocalizeRequest`] |
 //!
-//! Bound to a non-loopback address, every request that changes a map needs the edit token
-//! (`Authorization: Bearer <token>`); reading and localizing do not.
+//! Every request is checked for its Host (421) and, when it changes something, its Origin
+//! (403) ([`guards`]); is admitted or refused with 503 and `Retry-After` ([`flow`]); has a
+//! deadline; and is logged with a request id ([`trace`]). Bound to a non-loopback address,
+//! every request that changes a map needs the edit token (`Authorization: Bearer <token>`,
+//! [`auth`]); reading and localizing do not. The caps are [`crate::limits::Limits`].
 
 pub mod api;
+pub mod auth;
+pub mod config;
 pub mod error;
+pub mod flow;
+pub mod frames;
+pub mod guards;
+pub mod localize;
+pub mod maps;
+pub mod preconditions;
+pub mod saves;
 pub mod serve;
 pub mod state;
+pub mod trace;
 
-pub use serve::serve;
-pub use state::{AppState, ServerConfig};
+pub use config::ServerConfig;
+pub use serve::{serve, serve_on};
+pub use state::AppState;

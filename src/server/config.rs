@@ -1,0 +1,71 @@
+//! [`ServerConfig`]: where the maps are, where to listen, who may change maps, which hosts
+//! and origins browsers may use, and the [`Limits`].
+
+use crate::limits::Limits;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+#[derive(Clone)]
+pub struct ServerConfig {
+    pub maps_dir: PathBuf,
+    pub addr: SocketAddr,
+    /// The built editor (`web/dist`); `None` serves a page explaining how to build it.
+    pub web_dir: Option<PathBuf>,
+    /// Required for map changes when set (always set when not on loopback). Never logged:
+    /// `Debug` shows `[redacted]`.
+    pub edit_token: Option<String>,
+    /// Host names (optionally `name:port`) requests may be addressed to besides the bound
+    /// address and, on loopback, `localhost` (`--allowed-host`, e.g. the name a reverse
+    /// proxy forwards). Anything else is refused with 421, which stops DNS rebinding.
+    pub allowed_hosts: Vec<String>,
+    /// Origins (`scheme://host[:port]`) whose pages may change maps and localize besides
+    /// the server's own (`--allowed-origin`); other cross-origin changes get 403.
+    pub allowed_origins: Vec<String>,
+    /// Every cap of the server and the engine (README's limits table).
+    pub limits: Limits,
+    /// Record every localization for Rerun (`--rerun`).
+    pub rerun: Option<crate::viz::RerunTarget>,
+    /// Ports and bind address of `--rerun web`: loopback unless `--rerun-bind` says
+    /// otherwise, whatever `addr` is (the viewer and its gRPC stream have no token).
+    pub rerun_web: crate::viz::WebViewerOptions,
+}
+
+impl ServerConfig {
+    pub fn new(maps_dir: PathBuf, addr: SocketAddr) -> ServerConfig {
+        ServerConfig {
+            maps_dir,
+            addr,
+            web_dir: None,
+            edit_token: None,
+            allowed_hosts: vec![],
+            allowed_origins: vec![],
+            limits: Limits::default(),
+            rerun: None,
+            rerun_web: crate::viz::WebViewerOptions {
+                bind_ip: "127.0.0.1".into(),
+                grpc_port: 9876,
+                web_port: 9090,
+                cors_origins: vec![],
+            },
+        }
+    }
+}
+
+impl std::fmt::Debug for ServerConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ServerConfig")
+            .field("maps_dir", &self.maps_dir)
+            .field("addr", &self.addr)
+            .field("web_dir", &self.web_dir)
+            .field(
+                "edit_token",
+                &self.edit_token.as_ref().map(|_| "[redacted]"),
+            )
+            .field("allowed_hosts", &self.allowed_hosts)
+            .field("allowed_origins", &self.allowed_origins)
+            .field("limits", &self.limits)
+            .field("rerun", &self.rerun)
+            .field("rerun_web", &self.rerun_web)
+            .finish()
+    }
+}

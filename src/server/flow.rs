@@ -1,0 +1,49 @@
+//! Admission and deadlines for every request: at most `max_in_flight` requests are handled
+//! at once (the rest get 503 with `Retry-After` at once, not a queue), and each has until
+//! `request_timeout` to answer, then 503. Dropping a request's future on its deadline drops
+//! the [`crate::limits::Cancel`] guards it holds, which stops its blocking work.
+
+use super::AppState;
+use super::error::ApiError;
+use axum::extract::{Request, State};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// When the request being handled must have answered (a request extension).
+#[derive(Clone, Copy, Debug)]
+pub struct Deadline(pub Instant);
+
+pub async fn admit(
+    State(state): State<Arc<AppState>>,
+    mut request: Request,
+    next: Next,
+) -> Response {
+    let Ok(_permit) = state.in_flight.clone().try_acquire_owned() else {
+        return ApiError::busy(
+            "busy",
+            format!(
+                "the server is handling {} requests already (--max-in-flight); retry shortly",
+                state.config.limits.max_in_flight
+            ),
+            1,
+        )
+        .into_response();
+    };
+    let timeout = state.config.limits.request_timeout;
+    let deadline = Instant::now() + timeout;
+    request.extensions_mut().insert(Deadline(deadline));
+    match tokio::time::timeout_at(deadline.into(), next.run(request)).await {
+        Ok(response) => response,
+        Err(_) => ApiError::busy(
+            "deadline_exceeded",
+            format!(
+                "the request did not finish within {} s (--request-timeout) and was stopped",
+                timeout.as_secs_f64()
+            ),
+            2,
+        )
+        .into_response(),
+    }
+}
