@@ -1,5 +1,6 @@
 // The vlgloc server's JSON API (src/server/mod.rs documents every route).
-// Every failure is an ApiError carrying the HTTP status and the server's {error, detail}.
+// Every failure is an ApiError carrying the HTTP status and the server's problem details
+// (application/problem+json: {type, title, status, error, detail, …}).
 
 export class ApiError extends Error {
   /**
@@ -81,8 +82,8 @@ export const api = {
   },
 
   /**
-   * Save footprints based on `version`. Resolves {version, warnings}; a stale version
-   * rejects with an ApiError of status 409 whose body has `current_version`.
+   * Save footprints based on `version`. Resolves {version, unchanged, warnings}; a stale
+   * version rejects with an ApiError of status 412 whose body has `current_version`.
    */
   async saveFootprints(name, geojsonText, version) {
     const { data } = await request('PUT', `${mapUrl(name)}/footprints`, {
@@ -97,8 +98,9 @@ export const api = {
     return (await request('GET', `${mapUrl(name)}/history`)).data;
   },
 
+  /** Restore `version`, based on the current version `basedOn` (If-Match, required). */
   async restore(name, version, basedOn) {
-    const headers = basedOn ? { 'If-Match': `"${basedOn}"` } : {};
+    const headers = { 'If-Match': `"${basedOn}"` };
     return (await request('POST', `${mapUrl(name)}/history/${enc(version)}/restore`, { headers, auth: true })).data;
   },
 

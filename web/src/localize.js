@@ -488,6 +488,7 @@ export class LocalizePanel {
  * way; a link when the server hosts the web viewer, on this page's host). */
 function rerunLink(rerun) {
   if (!rerun) return null;
+  if (!rerun.recording_id) return el('div', { class: 'line muted', 'data-testid': 'loc-rerun' }, rerun.skipped || 'not recorded');
   const id = el('code', {}, rerun.recording_id);
   const viewer = rerun.web_viewer;
   if (!viewer) return el('div', { class: 'line muted', 'data-testid': 'loc-rerun' }, 'Rerun recording ', id);

@@ -92,7 +92,8 @@ export class Session extends EventTarget {
       this.dispatchEvent(new CustomEvent('saved', { detail: { version: res.version } }));
       return true;
     } catch (e) {
-      if (e instanceof ApiError && e.status === 409) {
+      // 412 Precondition Failed: someone saved since our version (409 from older servers).
+      if (e instanceof ApiError && (e.status === 412 || e.status === 409)) {
         this.#conflict(e);
       } else {
         notify(`Save failed — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
@@ -156,7 +157,9 @@ export class Session extends EventTarget {
                 await this.load(this.name, { fit: false });
                 notify(`Restored version ${v.version} (saved as ${this.doc.version}).`, 'ok');
               } catch (e) {
-                notify(`Restore failed — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
+                if (e instanceof ApiError && e.status === 412)
+                  notify(`Not restored: someone saved “${this.name}” meanwhile (it is now at ${e.body?.current_version ?? 'a newer version'}). Reopen the history and try again.`, 'warn');
+                else notify(`Restore failed — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
               }
             });
             return el(

@@ -302,7 +302,7 @@ test('rename a label everywhere, search and highlight in the label panel', T, as
   if (!page.isClosed()) await page.close();
 });
 
-test('a save made behind the editor\u2019s back shows a 409 conflict: overwrite knowingly, or reload theirs', T, async () => {
+test('a save made behind the editor\u2019s back is a 412 conflict: overwrite knowingly, or reload theirs', T, async () => {
   const map = env.freshMap('conflict');
   const page = await env.openEditor(map);
   const loaded = await page.getByTestId('save-state').getAttribute('data-version');
@@ -316,11 +316,15 @@ test('a save made behind the editor\u2019s back shows a 409 conflict: overwrite 
   const theirs = (await env.api('GET', `/api/maps/${map}`)).data;
   assert.equal(theirs.version, loaded);
   theirs.footprints.features.find((f) => f.properties.id === 'gondola-3-north').properties.label = 'bakery';
-  const put = await env.api('PUT', `/api/maps/${map}/footprints`, { body: JSON.stringify(theirs.footprints), headers: { 'If-Match': `"${loaded}"` } });
+  const put = await env.api('PUT', `/api/maps/${map}/footprints`, { body: JSON.stringify(theirs.footprints), headers: { 'If-Match': `"${loaded}"`, 'Content-Type': 'application/geo+json' } });
   assert.equal(put.status, 200, put.text);
   const theirVersion = put.data.version;
 
+  const stale = page.waitForResponse((r) => r.request().method() === 'PUT');
   await page.getByTestId('save-button').click();
+  const staleResponse = await stale;
+  assert.equal(staleResponse.status(), 412, 'a stale If-Match is 412 Precondition Failed');
+  assert.equal(staleResponse.headers()['content-type'], 'application/problem+json');
   const dialog = page.getByTestId('conflict-dialog');
   await dialog.waitFor({ state: 'visible' });
   const text = await page.getByTestId('conflict-text').textContent();
@@ -351,7 +355,7 @@ test('a save made behind the editor\u2019s back shows a 409 conflict: overwrite 
   await page.getByTestId('label-rename-input').press('Enter');
   const again = (await env.api('GET', `/api/maps/${map}`)).data;
   again.footprints.features.find((f) => f.properties.id === 'register').properties.label = 'checkout';
-  const put2 = await env.api('PUT', `/api/maps/${map}/footprints`, { body: JSON.stringify(again.footprints), headers: { 'If-Match': `"${myVersion}"` } });
+  const put2 = await env.api('PUT', `/api/maps/${map}/footprints`, { body: JSON.stringify(again.footprints), headers: { 'If-Match': `"${myVersion}"`, 'Content-Type': 'application/geo+json' } });
   assert.equal(put2.status, 200, put2.text);
   await page.getByTestId('save-button').click();
   await dialog.waitFor({ state: 'visible' });
