@@ -235,9 +235,9 @@ async fn beams_cameras_and_hypotheses_are_bounded() {
 #[tokio::test(flavor = "multi_thread")]
 async fn floods_of_names_are_refused_quickly() {
     let s = start(|_| {}).await;
-    // Under the 4 MiB JSON cap; every name a label, every one looked up among the
-    // exclusions (quadratic before: 360,000 × 50,000 comparisons).
-    let names: Vec<&str> = vec!["snack"; 120_000];
+    // Under the 4 MiB JSON cap; every name a label that is not excluded, so each one was
+    // compared with every exclusion before (360,000 × 50,000 comparisons).
+    let names: Vec<&str> = vec!["drink"; 120_000];
     let excluded: Vec<&str> = vec!["snack"; 50_000];
     let body = json!({
         "detections": {"cameras": [names, names, names]},
@@ -280,10 +280,11 @@ async fn a_200k_vertex_polygon_is_answered_quickly() {
     let s = start(|_| {}).await;
     let (map, etag) = get_map(&s).await;
     let mut fc = map["footprints"].clone();
+    // 200,000 distinct vertices (3 mm apart on a 100 m circle), valid, under 4 MiB.
     fc["features"]
         .as_array_mut()
         .unwrap()
-        .push(circle("huge", 200_000, 1.0));
+        .push(circle("huge", 200_000, 100.0));
     let t = Instant::now();
     let r = tokio::time::timeout(
         Duration::from_secs(20),
