@@ -11,6 +11,7 @@ pub mod geojson;
 pub mod grid;
 pub mod occupancy;
 pub mod raster;
+pub mod ring;
 pub mod ros;
 pub mod versions;
 
