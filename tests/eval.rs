@@ -105,7 +105,10 @@ fn a_simulated_dataset_is_a_normal_map_and_frames() {
         // Ground truth in the free space of the map.
         let g = map.occupancy.as_ref().unwrap();
         let (c, r) = g
-            .world_to_cell([f.ground_truth.x, f.ground_truth.y])
+            .world_to_cell({
+                let g = f.ground_truth.unwrap();
+                [g.x, g.y]
+            })
             .unwrap();
         assert!(vlgloc::map::OccupancyGrid::is_free_value(
             g.cells[g.index(c, r)]

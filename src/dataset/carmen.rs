@@ -371,7 +371,7 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
         .map(|(i, m)| FrameRecord {
             id: format!("{i:06}"),
             t: ((m.timestamp - t0) * 1e3).round() / 1e3,
-            ground_truth: m.pose,
+            ground_truth: Some(m.pose),
             odometry: Some(m.odometry),
             scan: Some(to_scan(m, p)),
             detections: None,

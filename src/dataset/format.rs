@@ -1,5 +1,5 @@
-//! The evaluation dataset on disk, written by `vlgloc sim` and `vlgloc import carmen` and
-//! read by `vlgloc eval`:
+//! The evaluation dataset on disk, written by `vlgloc sim`, `vlgloc import carmen` and
+//! `vlgloc import rosbag` and read by `vlgloc eval`:
 //!
 //! ```text
 //! DIR/dataset.json    what the data is: source, map, rig, sensor and perception settings, seed
@@ -8,10 +8,15 @@
 //! DIR/truth/          simulated worlds only: the true world, kept apart from the map
 //! ```
 //!
-//! A frame line: `{"id": "000012", "t": 18.2, "ground_truth": {"x", "y", "theta"},
+//! A frame line: `{"id": "000012", "t": 18.2, "ground_truth": {"x", "y", "theta"} | null,
 //! "odometry": {…} | null, "scan": {LaserScan fields} | null, "detections": {"cameras": […]}
 //! | null, "visible": [[true labels per camera before recognizer errors]] (simulation only),
 //! "images": ["images/000012-front.png", …] | null}`. Paths are relative to DIR.
+//!
+//! `ground_truth` is null only in recordings without one (a robot's bag imported without
+//! `--ground-truth-topic`): `vlgloc eval` refuses such a dataset
+//! ([`Dataset::require_ground_truth`]), localizing its frames needs none. `odometry` is the
+//! robot's pose in its odometry frame (only the increments between frames mean anything).
 
 use crate::geometry::Pose2;
 use crate::observation::{Detections, Scan};
@@ -92,6 +97,18 @@ pub enum Source {
     Sim { env: Env, layout_seed: u64 },
     /// `vlgloc import carmen`: a corrected CARMEN log.
     Carmen { log: String, fov_deg: f64 },
+    /// `vlgloc import rosbag`: a ROS 2 bag.
+    Rosbag {
+        bag: String,
+        /// `mcap` or `sqlite3`.
+        storage: String,
+        /// The header stamp of the first frame (t = 0), nanoseconds since the epoch.
+        start_stamp_ns: i64,
+        scan_topic: Option<String>,
+        image_topics: Vec<String>,
+        odom_topic: Option<String>,
+        ground_truth_topic: Option<String>,
+    },
 }
 
 /// `dataset.json`.
@@ -133,7 +150,8 @@ pub struct FrameRecord {
     pub id: String,
     /// Time since the start, seconds.
     pub t: f64,
-    pub ground_truth: Pose2,
+    /// The true pose (map frame); `None` when the recording has none.
+    pub ground_truth: Option<Pose2>,
     #[serde(default)]
     pub odometry: Option<Pose2>,
     #[serde(default)]
@@ -161,7 +179,7 @@ impl Dataset {
         let info_path = dir.join(DATASET_FILE);
         if !info_path.exists() {
             return Err(Error::invalid(format!(
-                "{}: not a dataset directory (no {DATASET_FILE}; make one with `vlgloc sim` or `vlgloc import carmen`)",
+                "{}: not a dataset directory (no {DATASET_FILE}; make one with `vlgloc sim` or `vlgloc import carmen|rosbag`)",
                 dir.display()
             )));
         }
@@ -192,6 +210,46 @@ impl Dataset {
         self.dir.join(&self.info.map)
     }
 
+    /// The map directory, or an error saying the dataset has none (a bag imported without
+    /// `--map`).
+    pub fn require_map(&self) -> Result<PathBuf> {
+        let dir = self.map_dir();
+        let has_map = dir.join(crate::map::MAP_YAML).exists()
+            || dir.join(crate::map::FOOTPRINTS_FILE).exists();
+        if has_map {
+            Ok(dir)
+        } else {
+            Err(Error::invalid(format!(
+                "{}: the dataset has no map ({} holds neither {} nor {}); re-import with --map MAPDIR, or copy a map there",
+                self.dir.display(),
+                dir.display(),
+                crate::map::MAP_YAML,
+                crate::map::FOOTPRINTS_FILE
+            )))
+        }
+    }
+
+    /// An error naming the frames without ground truth, for `what` (e.g. `eval`) that
+    /// measures errors against it.
+    pub fn require_ground_truth(&self, what: &str) -> Result<()> {
+        let missing: Vec<&str> = self
+            .frames
+            .iter()
+            .filter(|f| f.ground_truth.is_none())
+            .map(|f| f.id.as_str())
+            .collect();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        Err(Error::invalid(format!(
+            "{}: {} of {} frames have no ground truth (first: {}); {what} measures errors against it — import the bag with --ground-truth-topic, or localize single frames with `vlgloc localize --frame`",
+            self.dir.display(),
+            missing.len(),
+            self.frames.len(),
+            missing[0]
+        )))
+    }
+
     pub fn name(&self) -> &str {
         &self.info.name
     }
@@ -209,7 +267,7 @@ pub fn load_frames(path: &Path) -> Result<Vec<FrameRecord>> {
         let at = || format!("{}: line {}", path.display(), i + 1);
         let rec: FrameRecord =
             serde_json::from_str(&line).map_err(|e| Error::format(at(), e.to_string()))?;
-        if !rec.ground_truth.is_finite() {
+        if rec.ground_truth.is_some_and(|g| !g.is_finite()) {
             return Err(Error::format(at(), "field `ground_truth` must be finite"));
         }
         if let Some(s) = &rec.scan {

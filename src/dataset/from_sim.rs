@@ -186,7 +186,7 @@ pub fn simulate(
             Ok(FrameRecord {
                 id,
                 t: tf.t_s,
-                ground_truth: round_pose(tf.pose),
+                ground_truth: Some(round_pose(tf.pose)),
                 odometry: Some(round_pose(tf.odom)),
                 scan: Some(scan),
                 detections: Some(detections),

@@ -814,7 +814,7 @@ pub fn map_figure(
 /// trajectory of its frames' ground truth.
 pub fn dataset_overview(ds: &crate::dataset::format::Dataset) -> crate::Result<Figure> {
     use crate::dataset::format::Source;
-    let map = crate::map::MapDir::load(&ds.map_dir())?;
+    let map = crate::map::MapDir::load(&ds.require_map()?)?;
     let grid = map.occupancy.as_ref().ok_or_else(|| {
         crate::Error::invalid(format!(
             "{}: the dataset's map has no occupancy grid",
@@ -824,7 +824,7 @@ pub fn dataset_overview(ds: &crate::dataset::format::Dataset) -> crate::Result<F
     let path: Vec<[f64; 2]> = ds
         .frames
         .iter()
-        .map(|f| [f.ground_truth.x, f.ground_truth.y])
+        .filter_map(|f| f.ground_truth.map(|g| [g.x, g.y]))
         .collect();
     let (title, labelled) = match &ds.info.source {
         Source::Sim { env, .. } => (
@@ -834,6 +834,10 @@ pub fn dataset_overview(ds: &crate::dataset::format::Dataset) -> crate::Result<F
         Source::Carmen { .. } => (
             format!("{}: map by mapping with known poses, trajectory", ds.name()),
             false,
+        ),
+        Source::Rosbag { .. } => (
+            format!("{}: map, footprints, ground-truth trajectory", ds.name()),
+            true,
         ),
     };
     Ok(map_figure(&title, grid, &map.footprints, &path, labelled))

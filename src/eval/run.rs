@@ -208,7 +208,8 @@ impl<'a> Evaluator<'a> {
             return Err(Error::invalid("eval: hypotheses must be at least 1"));
         }
         settings.cbgl.validate()?;
-        let map = MapDir::load(&dataset.map_dir())?;
+        dataset.require_ground_truth("eval")?;
+        let map = MapDir::load(&dataset.require_map()?)?;
         let vision = methods.iter().any(|m| m.needs_detections())
             && dataset.info.has_detections
             && !map.footprints.is_empty();
@@ -293,6 +294,13 @@ impl<'a> Evaluator<'a> {
         let mut results = vec![];
         for (done, &i) in indices.iter().enumerate() {
             let f = &ds.frames[i];
+            let truth = f.ground_truth.ok_or_else(|| {
+                Error::invalid(format!(
+                    "{}: frame {}: no ground truth",
+                    ds.dir.display(),
+                    f.id
+                ))
+            })?;
             let seed = self.settings.seed.wrapping_add(i as u64);
             for &m in &run {
                 let t = Instant::now();
@@ -345,9 +353,9 @@ impl<'a> Evaluator<'a> {
                     index: i,
                     method: m,
                     estimate,
-                    ground_truth: f.ground_truth,
-                    e_trans: estimate.translation_error_m(&f.ground_truth),
-                    e_rot: estimate.rotation_error_rad(&f.ground_truth),
+                    ground_truth: truth,
+                    e_trans: estimate.translation_error_m(&truth),
+                    e_rot: estimate.rotation_error_rad(&truth),
                     ties,
                     time_ms: t.elapsed().as_secs_f64() * 1e3,
                 });
@@ -379,7 +387,8 @@ impl<'a> Evaluator<'a> {
 pub fn dataset_title(ds: &Dataset) -> String {
     match &ds.info.source {
         crate::dataset::format::Source::Sim { env, .. } => env.title().to_string(),
-        crate::dataset::format::Source::Carmen { .. } => ds.info.name.clone(),
+        crate::dataset::format::Source::Carmen { .. }
+        | crate::dataset::format::Source::Rosbag { .. } => ds.info.name.clone(),
     }
 }
 
