@@ -5,6 +5,8 @@
 //! explain (rays and predictions at the estimate and at the ground truth), and assemble the
 //! [`LocalizationAnswer`]; [`Answered::record`] sends the same result to Rerun.
 
+pub mod ros;
+
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
 use crate::localizer::{self, Explanation, Localization, PreparedMap, Query, Timings};
