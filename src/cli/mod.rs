@@ -7,6 +7,7 @@ pub mod choice;
 pub mod demo_store;
 pub mod eval;
 pub mod eval_all;
+pub mod export_ros_map;
 pub mod import;
 pub mod localize;
 pub mod model;

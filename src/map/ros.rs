@@ -425,6 +425,81 @@ pub fn occupancy_to_png_bytes(grid: &OccupancyGrid) -> Vec<u8> {
     png
 }
 
+/// What [`export_for_map_server`] wrote.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MapExport {
+    pub yaml: PathBuf,
+    pub image: PathBuf,
+    /// Whether `map.yaml` was copied byte for byte (else its `image:` was rewritten to the
+    /// copied image's file name).
+    pub yaml_verbatim: bool,
+    pub width: usize,
+    pub height: usize,
+    pub resolution_m: f64,
+}
+
+/// Copy a map directory's occupancy map (`map.yaml` and its image) into `out` for nav2's
+/// `map_server`, unchanged: both files byte for byte when the yaml names its image by a
+/// plain file name, else the image is copied beside the yaml and only `image:` changes.
+/// The copy is loaded back and must give the same grid.
+pub fn export_for_map_server(map_dir: &Path, out: &Path) -> Result<MapExport> {
+    let yaml = map_dir.join(MAP_YAML);
+    if !yaml.exists() {
+        return Err(Error::invalid(format!(
+            "{}: no {MAP_YAML}: the map has no occupancy grid, which nav2's map_server needs",
+            map_dir.display()
+        )));
+    }
+    let (grid, meta) = load_ros_map(&yaml)?;
+    let image = meta.image_path(&yaml);
+    let image_name = image
+        .file_name()
+        .ok_or_else(|| Error::format(yaml.display().to_string(), "`image` names no file"))?
+        .to_os_string();
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same(map_dir, out) {
+        return Err(Error::invalid(format!(
+            "{}: --out is the map directory itself",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let image_bytes = std::fs::read(&image).map_err(|e| Error::io(&image, e))?;
+    let out_image = out.join(&image_name);
+    let out_yaml = out.join(MAP_YAML);
+    write_atomic(&out_image, &image_bytes)?;
+    let plain = Path::new(&meta.image).file_name() == Some(image_name.as_os_str())
+        && Path::new(&meta.image).components().count() == 1;
+    if plain {
+        let text = std::fs::read(&yaml).map_err(|e| Error::io(&yaml, e))?;
+        write_atomic(&out_yaml, &text)?;
+    } else {
+        let moved = RosMapYaml {
+            image: image_name.to_string_lossy().into_owned(),
+            ..meta
+        };
+        write_atomic(&out_yaml, ros_yaml_text(&moved).as_bytes())?;
+    }
+    let (back, _) = load_ros_map(&out_yaml)?;
+    if back != grid {
+        return Err(Error::invalid(format!(
+            "{}: the exported map does not load back to the same grid",
+            out_yaml.display()
+        )));
+    }
+    Ok(MapExport {
+        yaml: out_yaml,
+        image: out_image,
+        yaml_verbatim: plain,
+        width: grid.width,
+        height: grid.height,
+        resolution_m: grid.resolution_m,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
