@@ -254,13 +254,18 @@ fn check_robot_import(ds: &Dataset, exp: &Value) {
         let want = &scans[2 * k];
         let s = f.scan.as_ref().unwrap();
         let sign = if flipped { -1.0 } else { 1.0 };
-        assert_eq!(s.angle_min, sign * num(&want["angle_min"]));
-        assert_eq!(s.angle_increment, sign * num(&want["angle_increment"]));
-        assert_eq!(s.range_min, num(&want["range_min"]));
-        assert_eq!(s.range_max, num(&want["range_max"]));
+        // float32 fields: the same float32 (written as its shortest decimal).
+        let to32 = |v: f64| v as f32;
+        assert_eq!(to32(s.angle_min), to32(sign * num(&want["angle_min"])));
+        assert_eq!(
+            to32(s.angle_increment),
+            to32(sign * num(&want["angle_increment"]))
+        );
+        assert_eq!(to32(s.range_min), to32(num(&want["range_min"])));
+        assert_eq!(to32(s.range_max), to32(num(&want["range_max"])));
         for (got, w) in s.ranges.iter().zip(want["ranges"].as_array().unwrap()) {
             let w = num(w);
-            assert_eq!(*got, w.is_finite().then_some(w));
+            assert_eq!(got.map(to32), w.is_finite().then_some(to32(w)));
         }
         let pose = s.pose.unwrap();
         for i in 0..3 {
@@ -487,8 +492,11 @@ fn a_damaged_chunk_is_skipped_and_its_messages_counted() {
     let ds = Dataset::load(&tmp.path().join("ds")).unwrap();
     let scans = exp["messages"]["/scan"].as_array().unwrap();
     for (f, k) in ds.frames.iter().zip([0, 1, 2, 3, 8, 9, 10, 11]) {
-        let want = scans[k]["ranges"][1].as_f64().unwrap();
-        assert_eq!(f.scan.as_ref().unwrap().ranges[1], Some(want));
+        let want = scans[k]["ranges"][1].as_f64().unwrap() as f32;
+        assert_eq!(
+            f.scan.as_ref().unwrap().ranges[1].map(|v| v as f32),
+            Some(want)
+        );
     }
 }
 
@@ -624,7 +632,8 @@ fn the_demo_store_bag_gives_back_its_sample_frames() {
         let (a, b) = (f.scan.as_ref().unwrap(), orig.scan.as_ref().unwrap());
         assert_eq!(a.ranges.len(), b.ranges.len());
         for (x, y) in a.ranges.iter().zip(&b.ranges) {
-            assert_eq!(*x, y.map(|v| v as f32 as f64));
+            // The script wrote float32: the value back is the float32 nearest scan.json's.
+            assert_eq!(x.map(|v| v as f32), y.map(|v| v as f32));
         }
         for cam in ["front", "left", "right"] {
             assert_eq!(

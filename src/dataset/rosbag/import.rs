@@ -7,7 +7,8 @@
 //! log time when the stamp is zero); `t` counts from the first frame.
 //!
 //! **What a frame holds.** The scan as [`Scan`] (NaN and ±inf ranges become no return;
-//! ranges outside [range_min, range_max] stay and count as no return downstream), with the
+//! ranges outside [range_min, range_max] stay and count as no return downstream; float32
+//! fields as their shortest decimal, see [`f32_value`]), with the
 //! laser's mounting in the robot frame from TF as `pose`. Per camera, the image nearest in
 //! time within `max_skew_s`, written as `map/frames/<id>/<camera>.jpg`: JPEG
 //! `CompressedImage`s byte for byte, PNG and raw `Image`s (rgb8, bgr8, mono8) encoded as JPEG
@@ -36,7 +37,7 @@ use crate::dataset::format::{self, DatasetInfo, FORMAT, FrameRecord, LidarSettin
 use crate::geometry::{Pose2, wrap_angle};
 use crate::map::MapDir;
 use crate::observation::Scan;
-use crate::observation::frame::{FRAMES_DIR, SampleFrame, camera_image_file};
+use crate::observation::frame::{FRAMES_DIR, POSE_FILE, SCAN_FILE, camera_image_file};
 use crate::{Error, Result};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -238,18 +239,24 @@ fn frame_anchors(stamps: &[i64], period_ns: i64) -> Vec<usize> {
     out
 }
 
+/// A float32 as the shortest decimal that reads back as the same float32 (0.1f32 becomes
+/// 0.1, not 0.10000000149011612): no information is lost and the JSON stays readable.
+pub fn f32_value(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(v as f64)
+}
+
 /// The scan of a LaserScan message, mounted at `mount` (mirrored when upside down).
 pub fn to_scan(m: &LaserScan, mount: Option<[f64; 3]>, upside_down: bool) -> Scan {
     let sign = if upside_down { -1.0 } else { 1.0 };
     Scan {
-        angle_min: sign * m.angle_min as f64,
-        angle_increment: sign * m.angle_increment as f64,
-        range_min: m.range_min as f64,
-        range_max: m.range_max as f64,
+        angle_min: sign * f32_value(m.angle_min),
+        angle_increment: sign * f32_value(m.angle_increment),
+        range_min: f32_value(m.range_min),
+        range_max: f32_value(m.range_max),
         ranges: m
             .ranges
             .iter()
-            .map(|&r| r.is_finite().then_some(r as f64))
+            .map(|&r| r.is_finite().then(|| f32_value(r)))
             .collect(),
         pose: mount,
     }
@@ -311,6 +318,10 @@ pub fn raw_to_rgb(im: &Image) -> std::result::Result<image::RgbImage, String> {
         }
     }
     Ok(rgb)
+}
+
+fn write_plain(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
 }
 
 fn decode_header(data: &[u8]) -> std::result::Result<messages::Header, String> {
@@ -698,17 +709,24 @@ pub fn import(
         }
     }
 
-    // The sample frames (scan and ground truth), then pass 2: the chosen images.
+    // The sample frames (scan and ground truth), then pass 2: the chosen images. Written
+    // plainly, not atomically: nobody reads a dataset being imported, and fsyncing
+    // thousands of small files made the import several times slower; dataset.json and
+    // frames.jsonl, which make the directory a dataset, are written last and atomically.
     let frames_dir = map_dir.join(FRAMES_DIR);
     for f in &frames {
-        SampleFrame {
-            id: f.id.clone(),
-            dir: frames_dir.join(&f.id),
-            detections: None,
-            scan: f.scan.clone(),
-            ground_truth: f.ground_truth,
+        let dir = frames_dir.join(&f.id);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        if let Some(scan) = &f.scan {
+            let mut text = scan.to_json_pretty();
+            text.push('\n');
+            write_plain(&dir.join(SCAN_FILE), text.as_bytes())?;
         }
-        .write()?;
+        if let Some(g) = &f.ground_truth {
+            let mut text = serde_json::to_string_pretty(g).expect("a pose serialises");
+            text.push('\n');
+            write_plain(&dir.join(POSE_FILE), text.as_bytes())?;
+        }
     }
     let mut report2 = ReadReport::default();
     if !image_topics.is_empty() {
@@ -738,7 +756,7 @@ pub fn import(
                 let path = frames_dir
                     .join(&frames[f].id)
                     .join(camera_image_file(&rig.cameras[cam].name));
-                if let Err(e) = crate::files::write_atomic(&path, &jpeg) {
+                if let Err(e) = write_plain(&path, &jpeg) {
                     failure.get_or_insert(e);
                 }
             }
@@ -919,6 +937,14 @@ mod tests {
         // A period shorter than the spacing never repeats a scan.
         assert_eq!(frame_anchors(&stamps, 50).len(), 11);
         assert!(frame_anchors(&[], 400).is_empty());
+    }
+
+    #[test]
+    fn float32_fields_keep_their_value_and_lose_the_noise() {
+        for v in [0.1f32, 5.3023, -std::f32::consts::PI, 1e-7, 12.0, f32::MAX] {
+            assert_eq!(f32_value(v) as f32, v);
+        }
+        assert_eq!(f32_value(0.1), 0.1);
     }
 
     #[test]
