@@ -262,12 +262,18 @@ const OP_CHUNK: u8 = 0x06;
 const OP_MESSAGE_INDEX: u8 = 0x07;
 const OP_DATA_END: u8 = 0x0F;
 
+/// A channel's (topic, type name, message encoding).
+type ChannelInfo = (String, String, String);
+
+/// Called with each message's channel, log time and data.
+type EachMessage<'a> = dyn FnMut(&ChannelInfo, u64, &[u8]) -> Result<()> + 'a;
+
 #[derive(Clone, Default)]
 struct Channels {
     /// schema id → type name
     schemas: HashMap<u16, String>,
     /// channel id → (topic, type name, message encoding)
-    channels: HashMap<u16, (String, String, String)>,
+    channels: HashMap<u16, ChannelInfo>,
 }
 
 impl Channels {
@@ -287,7 +293,7 @@ impl Channels {
         }
     }
 
-    fn topic(&self, channel: u16) -> Option<&(String, String, String)> {
+    fn topic(&self, channel: u16) -> Option<&ChannelInfo> {
         self.channels.get(&channel)
     }
 }
@@ -369,7 +375,7 @@ fn mcap_topics(path: &Path) -> Result<Vec<TopicInfo>> {
         return Ok(out);
     }
     // No summary (e.g. a recording cut short): count by reading the data section.
-    let mut counts: BTreeMap<(String, String, String), u64> = BTreeMap::new();
+    let mut counts: BTreeMap<ChannelInfo, u64> = BTreeMap::new();
     let mut report = ReadReport::default();
     walk_mcap(path, None, &mut report, &mut |ch, _, _| {
         *counts.entry(ch.clone()).or_default() += 1;
@@ -409,7 +415,7 @@ fn read_mcap(
     let mut file = open_mcap(path)?;
     let summary = mcap_summary(&mut file, path)?;
     let mut file_report = ReadReport::default();
-    let mut read_per_channel: BTreeMap<(String, String, String), u64> = BTreeMap::new();
+    let mut read_per_channel: BTreeMap<ChannelInfo, u64> = BTreeMap::new();
     let known = summary.as_ref().map(|s| &s.channels);
     walk_mcap(path, known, &mut file_report, &mut |ch, log_time, data| {
         *read_per_channel.entry(ch.clone()).or_default() += 1;
@@ -461,7 +467,7 @@ fn walk_mcap(
     path: &Path,
     known: Option<&Channels>,
     report: &mut ReadReport,
-    each: &mut dyn FnMut(&(String, String, String), u64, &[u8]) -> Result<()>,
+    each: &mut EachMessage,
 ) -> Result<()> {
     let at = path.display().to_string();
     let mut file = open_mcap(path)?;
@@ -614,10 +620,10 @@ fn sqlite_error(path: &Path, e: rusqlite::Error) -> Error {
     Error::format(path.display().to_string(), format!("SQLite: {e}"))
 }
 
-fn sqlite_topic_rows(
-    conn: &rusqlite::Connection,
-    path: &Path,
-) -> Result<Vec<(i64, String, String, String)>> {
+/// A row of `topics`: id, name, type, serialization format.
+type TopicRow = (i64, String, String, String);
+
+fn sqlite_topic_rows(conn: &rusqlite::Connection, path: &Path) -> Result<Vec<TopicRow>> {
     let mut stmt = conn
         .prepare("SELECT id, name, type, serialization_format FROM topics ORDER BY id")
         .map_err(|e| sqlite_error(path, e))?;

@@ -135,9 +135,11 @@ pub enum Message {
     LaserScan(LaserScan),
     Image(Image),
     CompressedImage(CompressedImage),
-    Odometry(Odometry),
+    /// Boxed, like the other covariance-carrying message: their 36-element covariances
+    /// make them several times the size of the other variants.
+    Odometry(Box<Odometry>),
     PoseStamped(PoseStamped),
-    PoseWithCovarianceStamped(PoseWithCovarianceStamped),
+    PoseWithCovarianceStamped(Box<PoseWithCovarianceStamped>),
     Tf(TfMessage),
 }
 
@@ -202,7 +204,7 @@ pub fn decode(type_name: &str, data: &[u8]) -> Option<CdrResult<Message>> {
         LASER_SCAN => |r| laser_scan(r).map(Message::LaserScan),
         IMAGE => |r| image(r).map(Message::Image),
         COMPRESSED_IMAGE => |r| compressed_image(r).map(Message::CompressedImage),
-        ODOMETRY => |r| odometry(r).map(Message::Odometry),
+        ODOMETRY => |r| odometry(r).map(|o| Message::Odometry(Box::new(o))),
         POSE_STAMPED => |r| {
             Ok(Message::PoseStamped(PoseStamped {
                 header: header(r)?,
@@ -210,13 +212,13 @@ pub fn decode(type_name: &str, data: &[u8]) -> Option<CdrResult<Message>> {
             }))
         },
         POSE_WITH_COVARIANCE_STAMPED => |r| {
-            Ok(Message::PoseWithCovarianceStamped(
+            Ok(Message::PoseWithCovarianceStamped(Box::new(
                 PoseWithCovarianceStamped {
                     header: header(r)?,
                     pose: pose(r)?,
                     covariance: r.f64_array()?,
                 },
-            ))
+            )))
         },
         TF_MESSAGE => |r| tf_message(r).map(Message::Tf),
         _ => return None,

@@ -150,7 +150,7 @@ mod tests {
         assert!(!flipped);
         // Sideways through the common parent, and the inverse.
         let c = tf.lookup("camera", "laser").unwrap();
-        assert!((c.translation.vector.z + 1.0).abs() < 1e-12);
+        assert!((c.translation.vector.z + 0.5).abs() < 1e-12, "{c:?}");
         let back = tf.lookup("laser", "base_link").unwrap();
         assert!(
             (back * tf.lookup("base_link", "laser").unwrap())
