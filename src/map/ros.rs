@@ -485,6 +485,7 @@ pub fn grid_from_image_bytes(
         .decode()
         .map_err(|e| Error::format(location, format!("cannot decode as PGM or PNG: {e}")))?;
     grid_from_image(&image, meta, location)
+}
 
 /// What [`export_for_map_server`] wrote.
 #[derive(Clone, Debug, PartialEq, Serialize)]
