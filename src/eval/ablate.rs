@@ -4,6 +4,7 @@
 //! translational error (most helpful removal first).
 
 use crate::dataset::format::Dataset;
+use crate::eval::records::{AblationRecord, to_csv};
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method, MethodSummary, select_frames};
 use crate::{Error, Result};
 use serde::Serialize;
@@ -151,28 +152,24 @@ pub fn ablation_markdown(r: &AblationReport) -> String {
 
 /// `ablation.csv`.
 pub fn ablation_csv(r: &AblationReport) -> String {
-    let mut s = String::from(
-        "label,footprints,reported_share,precision,e_trans_mean,e_trans_std,e_rot_mean,e_rot_std,delta_trans_m,delta_rot_rad\n",
-    );
-    for row in &r.rows {
-        let label = if row.label.contains([',', '"']) {
-            format!("\"{}\"", row.label.replace('"', "\"\""))
-        } else {
-            row.label.clone()
-        };
-        let _ = writeln!(
-            s,
-            "{label},{},{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
-            row.footprints,
-            row.reported_share,
-            row.precision.map(|p| format!("{p:.4}")).unwrap_or_default(),
-            row.summary.e_trans.mean,
-            row.summary.e_trans.std,
-            row.summary.e_rot.mean,
-            row.summary.e_rot.std,
-            row.delta_trans_m,
-            row.delta_rot_rad
-        );
-    }
-    s
+    to_csv(&ablation_records(r))
+}
+
+/// The rows of `ablation.csv`.
+pub fn ablation_records(r: &AblationReport) -> Vec<AblationRecord> {
+    r.rows
+        .iter()
+        .map(|row| AblationRecord {
+            label: row.label.clone(),
+            footprints: row.footprints,
+            reported_share: row.reported_share,
+            precision: row.precision,
+            e_trans_mean: row.summary.e_trans.mean,
+            e_trans_std: row.summary.e_trans.std,
+            e_rot_mean: row.summary.e_rot.mean,
+            e_rot_std: row.summary.e_rot.std,
+            delta_trans_m: row.delta_trans_m,
+            delta_rot_rad: row.delta_rot_rad,
+        })
+        .collect()
 }

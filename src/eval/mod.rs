@@ -1,11 +1,12 @@
-//! Evaluation of the paper's experiments: the datasets (`dataset`), the methods run on them
-//! with the paper's error metrics (`run`, `metrics`), the tables and plots (`report`,
-//! `plot`), the label ablation (`ablate`), the whole evaluation (`all`) and the command-line
-//! drivers (`cli`).
+//! Evaluation of the paper's experiments on the datasets of [`crate::dataset`]: the methods
+//! run with the paper's error metrics (`run`, `metrics`), the tables, CSV files and plots
+//! (`report`, `records`, `plot`), the label ablation (`ablate`) and the whole evaluation
+//! (`all`). The command-line drivers are in the binary (`src/cli/`).
 
 pub mod ablate;
 pub mod all;
 pub mod metrics;
 pub mod plot;
+pub mod records;
 pub mod report;
 pub mod run;

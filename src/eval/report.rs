@@ -2,6 +2,7 @@
 //! and plots (error CDFs, grouped bars) as SVG and PNG.
 
 use crate::eval::plot;
+use crate::eval::records::{FrameRecord, ResultsRecord, to_csv};
 use crate::eval::run::{EvalReport, Method};
 use crate::files::write_atomic;
 use crate::{Error, Result};
@@ -58,68 +59,60 @@ fn method_table(
     s
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 /// `results.csv`: one row per dataset and method.
 pub fn results_csv(reports: &[&EvalReport]) -> String {
-    let mut s = String::from(
-        "dataset,method,frames,e_trans_mean,e_trans_std,e_trans_median,e_rot_mean,e_rot_std,e_rot_median,success_rate,time_ms_mean,excluded_labels\n",
-    );
-    for r in reports {
-        for m in &r.methods {
-            let _ = writeln!(
-                s,
-                "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.1},{}",
-                csv_field(&r.dataset),
-                m.method,
-                m.e_trans.n,
-                m.e_trans.mean,
-                m.e_trans.std,
-                m.e_trans.median,
-                m.e_rot.mean,
-                m.e_rot.std,
-                m.e_rot.median,
-                m.success_rate,
-                m.time_ms_mean,
-                csv_field(&r.exclude_labels.join("|"))
-            );
-        }
-    }
-    s
+    to_csv(&results_records(reports))
+}
+
+/// The rows of `results.csv`.
+pub fn results_records(reports: &[&EvalReport]) -> Vec<ResultsRecord> {
+    reports
+        .iter()
+        .flat_map(|r| {
+            r.methods.iter().map(|m| ResultsRecord {
+                dataset: r.dataset.clone(),
+                method: m.method.to_string(),
+                frames: m.e_trans.n,
+                e_trans_mean: m.e_trans.mean,
+                e_trans_std: m.e_trans.std,
+                e_trans_median: m.e_trans.median,
+                e_rot_mean: m.e_rot.mean,
+                e_rot_std: m.e_rot.std,
+                e_rot_median: m.e_rot.median,
+                success_rate: m.success_rate,
+                time_ms_mean: m.time_ms_mean,
+                excluded_labels: r.exclude_labels.join("|"),
+            })
+        })
+        .collect()
 }
 
 /// `frames.csv`: one row per frame and method.
 pub fn frames_csv(r: &EvalReport) -> String {
-    let mut s = String::from(
-        "dataset,frame,index,method,x,y,theta,gt_x,gt_y,gt_theta,e_trans,e_rot,ties,time_ms\n",
-    );
-    for f in &r.frames {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{:.4},{:.4},{:.5},{:.4},{:.4},{:.5},{:.4},{:.5},{},{:.1}",
-            csv_field(&r.dataset),
-            csv_field(&f.frame),
-            f.index,
-            f.method,
-            f.estimate.x,
-            f.estimate.y,
-            f.estimate.theta,
-            f.ground_truth.x,
-            f.ground_truth.y,
-            f.ground_truth.theta,
-            f.e_trans,
-            f.e_rot,
-            f.ties,
-            f.time_ms
-        );
-    }
-    s
+    to_csv(&frame_records(r))
+}
+
+/// The rows of `frames.csv`.
+pub fn frame_records(r: &EvalReport) -> Vec<FrameRecord> {
+    r.frames
+        .iter()
+        .map(|f| FrameRecord {
+            dataset: r.dataset.clone(),
+            frame: f.frame.clone(),
+            index: f.index,
+            method: f.method.to_string(),
+            x: f.estimate.x,
+            y: f.estimate.y,
+            theta: f.estimate.theta,
+            gt_x: f.ground_truth.x,
+            gt_y: f.ground_truth.y,
+            gt_theta: f.ground_truth.theta,
+            e_trans: f.e_trans,
+            e_rot: f.e_rot,
+            ties: f.ties,
+            time_ms: f.time_ms,
+        })
+        .collect()
 }
 
 /// The errors of each method of a report, for CDFs.

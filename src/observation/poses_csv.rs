@@ -1,53 +1,94 @@
-//! Pose lists as CSV with the header `x,y,theta` (metres, metres, radians).
+//! Pose lists as CSV with the header `x,y,theta` (metres, metres, radians), read with the
+//! `csv` crate: a UTF-8 byte order mark, quoted fields, CRLF line ends and blank lines are
+//! accepted; spaces around fields are ignored.
 
 use crate::geometry::Pose2;
 use crate::{Error, Result};
 use std::path::Path;
 
+const COLUMNS: [&str; 3] = ["x", "y", "theta"];
+
 pub fn parse_poses_csv(text: &str, location: &str) -> Result<Vec<Pose2>> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut header_seen = false;
+    let mut poses = vec![];
+    for record in reader.records() {
+        let record = record.map_err(|e| csv_error(text, location, &e))?;
+        if record.iter().all(str::is_empty) {
+            continue; // a line of spaces
+        }
+        let at = format!("{location}:{}", line_of(text, record.position()));
+        if !header_seen {
+            if record.iter().ne(COLUMNS) {
+                return Err(Error::format(
+                    at,
+                    format!(
+                        "header must be `x,y,theta`, got `{}`",
+                        record.iter().collect::<Vec<_>>().join(",")
+                    ),
+                ));
+            }
+            header_seen = true;
+            continue;
+        }
+        if record.len() != COLUMNS.len() {
+            return Err(Error::format(
+                at,
+                format!("expected 3 fields x,y,theta, got {}", record.len()),
+            ));
+        }
+        let mut v = [0.0; 3];
+        for (k, (field, name)) in record.iter().zip(COLUMNS).enumerate() {
+            v[k] = field
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    Error::format(
+                        at.clone(),
+                        format!("`{name}` is not a finite number: {field:?}"),
+                    )
+                })?;
+        }
+        poses.push(Pose2::new(v[0], v[1], v[2]));
+    }
+    if !header_seen {
         return Err(Error::format(
             location,
             "empty file: expected the header `x,y,theta`",
         ));
-    };
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    if cols != ["x", "y", "theta"] {
-        return Err(Error::format(
-            format!("{location}:1"),
-            format!("header must be `x,y,theta`, got `{}`", header.trim()),
-        ));
     }
-    lines
-        .map(|(i, line)| {
-            let at = format!("{location}:{}", i + 1);
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != 3 {
-                return Err(Error::format(
-                    at,
-                    format!("expected 3 fields x,y,theta, got {}", fields.len()),
-                ));
-            }
-            let mut v = [0.0; 3];
-            for (k, (f, name)) in fields.iter().zip(["x", "y", "theta"]).enumerate() {
-                v[k] = f
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|x| x.is_finite())
-                    .ok_or_else(|| {
-                        Error::format(
-                            at.clone(),
-                            format!("`{name}` is not a finite number: {f:?}"),
-                        )
-                    })?;
-            }
-            Ok(Pose2::new(v[0], v[1], v[2]))
-        })
-        .collect()
+    Ok(poses)
+}
+
+/// The line of `text` where a record starts. (The csv crate counts neither blank lines in
+/// its line numbers nor in where a record starts, so it is counted here.)
+fn line_of(text: &str, at: Option<&csv::Position>) -> usize {
+    let bytes = text.as_bytes();
+    let mut byte = at.map_or(0, |p| p.byte() as usize).min(bytes.len());
+    while matches!(bytes.get(byte), Some(b'\n' | b'\r')) {
+        byte += 1;
+    }
+    1 + bytes[..byte].iter().filter(|&&b| b == b'\n').count()
+}
+
+/// A `csv` reading error (only invalid UTF-8 here: the reader is flexible) at its line.
+fn csv_error(text: &str, location: &str, e: &csv::Error) -> Error {
+    let at = format!("{location}:{}", line_of(text, e.position()));
+    match e.kind() {
+        csv::ErrorKind::Utf8 { err, .. } => Error::format(
+            at,
+            format!(
+                "`{}` is not UTF-8",
+                COLUMNS.get(err.field()).unwrap_or(&"field")
+            ),
+        ),
+        _ => Error::format(at, e.to_string()),
+    }
 }
 
 pub fn load_poses_csv(path: &Path) -> Result<Vec<Pose2>> {
