@@ -205,17 +205,16 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     let sweep_ms = t_sweep.elapsed().as_secs_f64() * 1e3;
 
     let total_ms = t_all.elapsed().as_secs_f64() * 1e3;
-    let md = render(
-        o,
-        &worlds,
-        &real,
-        &real_missing,
-        &abl,
-        &sweep,
+    let outcome = Outcome {
+        worlds: &worlds,
+        real: &real,
+        real_missing: &real_missing,
+        abl: &abl,
+        sweep: &sweep,
         sweep_ms,
         total_ms,
-        &fig_dir,
-    );
+    };
+    let md = render(o, &outcome, &fig_dir);
     let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
     let md = keep_discussion(&md, &previous);
     write_atomic(&o.out, md.as_bytes())
@@ -264,11 +263,43 @@ pub fn keep_discussion(generated: &str, previous: &str) -> String {
     }
 }
 
-fn rel(fig_dir: &Path, out: &Path, name: &str) -> String {
-    let dir = fig_dir
-        .strip_prefix(out.parent().unwrap_or(Path::new("")))
-        .unwrap_or(fig_dir);
-    format!("{}/{name}", dir.display())
+/// Links from the results file to its figures.
+struct Links<'a> {
+    fig_dir: &'a Path,
+    out: &'a Path,
+}
+
+impl Links<'_> {
+    /// `name` in the figure folder, relative to the results file's folder.
+    fn to(&self, name: &str) -> String {
+        let dir = self
+            .fig_dir
+            .strip_prefix(self.out.parent().unwrap_or(Path::new("")))
+            .unwrap_or(self.fig_dir);
+        format!("{}/{name}", dir.display())
+    }
+}
+
+/// Everything the evaluation measured, for the results file.
+struct Outcome<'a> {
+    worlds: &'a [(Env, Timed<EvalReport>, f64)],
+    real: &'a [(String, Timed<EvalReport>)],
+    real_missing: &'a [&'a str],
+    abl: &'a Timed<AblationReport>,
+    sweep: &'a [SweepPoint],
+    sweep_ms: f64,
+    total_ms: f64,
+}
+
+impl Outcome<'_> {
+    /// Mean translational error of `m` in `env` (NaN when it did not run).
+    fn e_trans(&self, env: Env, m: Method) -> f64 {
+        self.worlds
+            .iter()
+            .find(|w| w.0 == env)
+            .and_then(|w| w.1.value.summary(m))
+            .map_or(f64::NAN, |x| x.e_trans.mean)
+    }
 }
 
 fn check(s: &mut String, ok: bool, what: &str, evidence: String) {
@@ -279,20 +310,28 @@ fn check(s: &mut String, ok: bool, what: &str, evidence: String) {
     );
 }
 
-#[allow(clippy::too_many_arguments)]
-fn render(
-    o: &EvalAllOptions,
-    worlds: &[(Env, Timed<EvalReport>, f64)],
-    real: &[(String, Timed<EvalReport>)],
-    real_missing: &[&str],
-    abl: &Timed<AblationReport>,
-    sweep: &[SweepPoint],
-    sweep_ms: f64,
-    total_ms: f64,
-    fig_dir: &Path,
-) -> String {
+/// The results file: each section in turn.
+fn render(o: &EvalAllOptions, r: &Outcome, fig_dir: &Path) -> String {
+    let links = Links {
+        fig_dir,
+        out: &o.out,
+    };
+    [
+        header_section(o, r.total_ms),
+        settings_section(o),
+        simulated_worlds_section(o, r.worlds, &links),
+        real_scans_section(r.real, r.real_missing, &links),
+        ablation_section(&r.abl.value),
+        sensitivity_section(r.sweep),
+        pattern_section(r),
+        timings_section(r),
+        discussion_section(),
+    ]
+    .concat()
+}
+
+fn header_section(o: &EvalAllOptions, total_ms: f64) -> String {
     let mut s = String::new();
-    let reports: Vec<&EvalReport> = worlds.iter().map(|w| &w.1.value).collect();
     let _ = writeln!(s, "# Results\n");
     let _ = writeln!(
         s,
@@ -300,11 +339,28 @@ fn render(
         o.command,
         total_ms / 60e3
     );
+    s
+}
+
+fn settings_section(o: &EvalAllOptions) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "Settings: {} frames simulated per world (one every 1–2 s along a drive through the free space), {} of them evaluated (evenly spaced), {} hypotheses per frame shared by MCL, VO and VS (frame i uses seed {} + i), CBGL with dl = 15 positions/m², da = 32 orientations, k = 10 refined. Errors: e_trans = Euclidean distance [m], e_rot = |wrap(θ̂ − θ)| [rad]; mean ± population std over the frames.\n",
         o.sim_frames, o.frames, o.hypotheses, o.seed
     );
+    s
+}
+
+/// The tables of the simulated worlds beside the paper's, the bar charts and one row per
+/// world with its size and figures.
+fn simulated_worlds_section(
+    o: &EvalAllOptions,
+    worlds: &[(Env, Timed<EvalReport>, f64)],
+    links: &Links,
+) -> String {
+    let mut s = String::new();
+    let reports: Vec<&EvalReport> = worlds.iter().map(|w| &w.1.value).collect();
     let _ = writeln!(s, "## Simulated worlds\n");
     let _ = writeln!(
         s,
@@ -323,8 +379,8 @@ fn render(
     let _ = writeln!(
         s,
         "\n![translational error]({}) ![rotational error]({})\n",
-        rel(fig_dir, &o.out, "bars_trans.svg"),
-        rel(fig_dir, &o.out, "bars_rot.svg")
+        links.to("bars_trans.svg"),
+        links.to("bars_rot.svg")
     );
     let _ = writeln!(
         s,
@@ -344,41 +400,53 @@ fn render(
             w.floor.width(),
             w.floor.height(),
             r.value.free_area_m2,
-            rel(fig_dir, &o.out, &format!("map_{}.png", env.name())),
-            rel(fig_dir, &o.out, &format!("cdf_trans_{}.svg", env.name())),
-            rel(fig_dir, &o.out, &format!("cdf_rot_{}.svg", env.name())),
+            links.to(&format!("map_{}.png", env.name())),
+            links.to(&format!("cdf_trans_{}.svg", env.name())),
+            links.to(&format!("cdf_rot_{}.svg", env.name())),
         );
     }
+    s
+}
 
+/// The scan-only methods on the CARMEN logs, or why they were skipped.
+fn real_scans_section(
+    real: &[(String, Timed<EvalReport>)],
+    real_missing: &[&str],
+    links: &Links,
+) -> String {
+    let mut s = String::new();
     let _ = writeln!(s, "\n## Real scans (Radish CARMEN logs)\n");
     if real.is_empty() {
         let _ = writeln!(s, "Skipped: the logs were not found (`--carmen-dir`).\n");
-    } else {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "Scan-only methods on real sensor noise: the map is built from the corrected poses (mapping with known poses), which are also the ground truth; 180° field of view.\n"
+    );
+    let rs: Vec<&EvalReport> = real.iter().map(|r| &r.1.value).collect();
+    s.push_str(&paper_table(&rs, &[Method::Mcl, Method::Cbgl]));
+    s.push('\n');
+    s.push_str(&median_table(&rs, &[Method::Mcl, Method::Cbgl]));
+    let _ = writeln!(s);
+    for (log, r) in real {
         let _ = writeln!(
             s,
-            "Scan-only methods on real sensor noise: the map is built from the corrected poses (mapping with known poses), which are also the ground truth; 180° field of view.\n"
+            "- `{log}`: {} scans, {:.0} m² free; [map]({}), [CDF]({})",
+            r.value.frames_available,
+            r.value.free_area_m2,
+            links.to(&format!("map_{log}.png")),
+            links.to(&format!("cdf_trans_{log}.svg"))
         );
-        let rs: Vec<&EvalReport> = real.iter().map(|r| &r.1.value).collect();
-        s.push_str(&paper_table(&rs, &[Method::Mcl, Method::Cbgl]));
-        s.push('\n');
-        s.push_str(&median_table(&rs, &[Method::Mcl, Method::Cbgl]));
-        let _ = writeln!(s);
-        for (log, r) in real {
-            let _ = writeln!(
-                s,
-                "- `{log}`: {} scans, {:.0} m² free; [map]({}), [CDF]({})",
-                r.value.frames_available,
-                r.value.free_area_m2,
-                rel(fig_dir, &o.out, &format!("map_{log}.png")),
-                rel(fig_dir, &o.out, &format!("cdf_trans_{log}.svg"))
-            );
-        }
-        for m in real_missing {
-            let _ = writeln!(s, "- `{m}`: not found, skipped");
-        }
     }
+    for m in real_missing {
+        let _ = writeln!(s, "- `{m}`: not found, skipped");
+    }
+    s
+}
 
-    let a = &abl.value;
+fn ablation_section(a: &AblationReport) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "\n## Ablation: {} without each label ({})\n",
@@ -390,6 +458,12 @@ fn render(
         "Each label of the map removed from the detections in turn (`vlgloc ablate`), most helpful removal first. \"reported in\": share of (frame, camera) detections naming the label; \"reports correct\": share of those where the camera truly saw it.\n"
     );
     s.push_str(&ablation_markdown(a));
+    s
+}
+
+/// The snack sweep: VO with and without `snack` at each confusion rate.
+fn sensitivity_section(sweep: &[SweepPoint]) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "\n### Sensitivity: how often `gum` and `chocolate` are reported as `snack`\n"
@@ -410,34 +484,43 @@ fn render(
             p.without_snack.e_trans.mean - p.with_snack.e_trans.mean
         );
     }
+    s
+}
 
-    // Automatic checks of the paper's pattern.
-    let get = |env: Env, m: Method| -> f64 {
-        worlds
-            .iter()
-            .find(|w| w.0 == env)
-            .and_then(|w| w.1.value.summary(m))
-            .map_or(f64::NAN, |x| x.e_trans.mean)
-    };
+/// Automatic checks of the paper's pattern.
+fn pattern_section(r: &Outcome) -> String {
+    let mut s = String::new();
     let _ = writeln!(s, "\n## The paper's pattern, checked\n");
+    check_scan_methods_fail(&mut s, r);
+    check_vo_prefers_distinct_appearance(&mut s, r);
+    check_vs_is_best(&mut s, r);
+    check_all_poor_in_ug_ua(&mut s, r);
+    check_snack(&mut s, &r.abl.value, r.sweep);
+    s
+}
+
+fn check_scan_methods_fail(s: &mut String, r: &Outcome) {
     for env in [Env::UgUa, Env::UgDa] {
-        let (a, b) = (get(env, Method::Mcl), get(env, Method::Cbgl));
+        let (a, b) = (r.e_trans(env, Method::Mcl), r.e_trans(env, Method::Cbgl));
         check(
-            &mut s,
+            s,
             a > 1.0 && b > 1.0,
             &format!("scan methods fail by metres in {}", env.title()),
             format!("MCL {a:.2} m, CBGL {b:.2} m"),
         );
     }
+}
+
+fn check_vo_prefers_distinct_appearance(s: &mut String, r: &Outcome) {
     let pairs = [
         (Env::UgDa, Env::UgUa),
         (Env::DgDa, Env::DgUa),
         (Env::RetailSubst, Env::Retail),
     ];
     for (da, ua) in pairs {
-        let (x, y) = (get(da, Method::Vo), get(ua, Method::Vo));
+        let (x, y) = (r.e_trans(da, Method::Vo), r.e_trans(ua, Method::Vo));
         check(
-            &mut s,
+            s,
             x < y,
             &format!(
                 "VO is better with distinct appearance ({} vs {})",
@@ -447,35 +530,44 @@ fn render(
             format!("{x:.2} m vs {y:.2} m"),
         );
     }
+}
+
+fn check_vs_is_best(s: &mut String, r: &Outcome) {
     for env in [Env::UgDa, Env::DgUa, Env::DgDa, Env::Retail] {
-        let vs = get(env, Method::Vs);
+        let vs = r.e_trans(env, Method::Vs);
         let best = Method::ALL
             .iter()
-            .map(|&m| (m, get(env, m)))
+            .map(|&m| (m, r.e_trans(env, m)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .expect("methods");
         check(
-            &mut s,
+            s,
             best.0 == Method::Vs,
             &format!("VS is best in {}", env.title()),
             format!("VS {vs:.2} m; best {} {:.2} m", best.0.title(), best.1),
         );
     }
-    let worst_ok = Method::ALL.iter().all(|&m| get(Env::UgUa, m) > 2.0);
+}
+
+fn check_all_poor_in_ug_ua(s: &mut String, r: &Outcome) {
+    let worst_ok = Method::ALL.iter().all(|&m| r.e_trans(Env::UgUa, m) > 2.0);
     check(
-        &mut s,
+        s,
         worst_ok,
         "everything is poor in UG/UA",
         Method::ALL
             .iter()
-            .map(|&m| format!("{} {:.2} m", m.title(), get(Env::UgUa, m)))
+            .map(|&m| format!("{} {:.2} m", m.title(), r.e_trans(Env::UgUa, m)))
             .collect::<Vec<_>>()
             .join(", "),
     );
-    let snack = a.rows.iter().find(|r| r.label == "snack");
-    if let Some(r) = snack {
+}
+
+/// Removing the over-abstract `snack`: at the default rates (ablation) and in the sweep.
+fn check_snack(s: &mut String, a: &AblationReport, sweep: &[SweepPoint]) {
+    if let Some(r) = a.rows.iter().find(|r| r.label == "snack") {
         check(
-            &mut s,
+            s,
             r.delta_trans_m < 0.0,
             "removing the over-abstract `snack` helps VO (default confusion rates)",
             format!(
@@ -490,7 +582,7 @@ fn render(
         .find(|p| p.without_snack.e_trans.mean < p.with_snack.e_trans.mean)
     {
         Some(p) => check(
-            &mut s,
+            s,
             true,
             "removing `snack` helps once it is confused often enough",
             format!(
@@ -501,65 +593,274 @@ fn render(
             ),
         ),
         None => check(
-            &mut s,
+            s,
             false,
             "removing `snack` helps once it is confused often enough",
             "not at any rate of the sweep".into(),
         ),
     }
+}
 
+fn timings_section(r: &Outcome) -> String {
+    let mut s = String::new();
     let _ = writeln!(s, "\n## Timings\n");
     let _ = writeln!(
         s,
         "Wall-clock on the 2-core machine (shared with other work, so indicative). \"prepare\": map loading, visibility table, likelihood field and CBGL's distance field and lines. Per-frame times are means. CBGL's rule of thumb (Filotheou et al.): about 10 µs × free area [m²] × rays per query.\n"
     );
     s.push_str("| dataset | sim [s] | prepare [s] | table cell [m] | MCL [ms] | CBGL [ms] | CBGL rule of thumb [ms] | VO [ms] | VS [ms] | total [s] |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    let row =
-        |s: &mut String, name: &str, sim_ms: Option<f64>, r: &Timed<EvalReport>, rays: usize| {
-            let t = |m: Method| {
-                r.value
-                    .summary(m)
-                    .map_or("—".to_string(), |x| format!("{:.0}", x.time_ms_mean))
-            };
-            let _ = writeln!(
-                s,
-                "| {name} | {} | {:.1} | {} | {} | {} | {:.0} | {} | {} | {:.0} |",
-                sim_ms.map_or("—".into(), |v| format!("{:.1}", v / 1e3)),
-                r.value.prepare_ms / 1e3,
-                r.value.table_cell_m.map_or("—".into(), |c| format!("{c}")),
-                t(Method::Mcl),
-                t(Method::Cbgl),
-                10e-3 * r.value.free_area_m2 * rays as f64,
-                t(Method::Vo),
-                t(Method::Vs),
-                r.ms / 1e3
-            );
-        };
-    for (env, r, sim_ms) in worlds {
-        row(&mut s, env.title(), Some(*sim_ms), r, 360);
+    for (env, report, sim_ms) in r.worlds {
+        s.push_str(&timing_row(env.title(), Some(*sim_ms), report, 360));
     }
-    for (log, r) in real {
+    for (log, report) in r.real {
         let rays = if log == "csail" { 361 } else { 180 };
-        row(&mut s, log, None, r, rays);
+        s.push_str(&timing_row(log, None, report, rays));
     }
     let _ = writeln!(
         s,
         "\nAblation: {:.0} s ({} labels + baseline); sensitivity sweep: {:.0} s; everything: {:.1} min.\n",
-        abl.ms / 1e3,
-        a.rows.len(),
-        sweep_ms / 1e3,
-        total_ms / 60e3
-    );
-    let _ = writeln!(
-        s,
-        "## Discussion\n\n{BEGIN}\n(Write the analysis here; it is kept when the file is regenerated.)\n{END}"
+        r.abl.ms / 1e3,
+        r.abl.value.rows.len(),
+        r.sweep_ms / 1e3,
+        r.total_ms / 60e3
     );
     s
+}
+
+/// One dataset's row of the timings table; `rays` per scan for CBGL's rule of thumb.
+fn timing_row(name: &str, sim_ms: Option<f64>, r: &Timed<EvalReport>, rays: usize) -> String {
+    let t = |m: Method| {
+        r.value
+            .summary(m)
+            .map_or("—".to_string(), |x| format!("{:.0}", x.time_ms_mean))
+    };
+    format!(
+        "| {name} | {} | {:.1} | {} | {} | {} | {:.0} | {} | {} | {:.0} |\n",
+        sim_ms.map_or("—".into(), |v| format!("{:.1}", v / 1e3)),
+        r.value.prepare_ms / 1e3,
+        r.value.table_cell_m.map_or("—".into(), |c| format!("{c}")),
+        t(Method::Mcl),
+        t(Method::Cbgl),
+        10e-3 * r.value.free_area_m2 * rays as f64,
+        t(Method::Vo),
+        t(Method::Vs),
+        r.ms / 1e3
+    )
+}
+
+fn discussion_section() -> String {
+    format!(
+        "## Discussion\n\n{BEGIN}\n(Write the analysis here; it is kept when the file is regenerated.)\n{END}\n"
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::eval::ablate::AblationRow;
+    use crate::eval::run::{FrameResult, MethodSummary};
+    use crate::geometry::Pose2;
+
+    /// A report whose methods err by `e` times 1, 2, 3, 4 metres.
+    fn report(dataset: &str, methods: &[Method], e: f64) -> EvalReport {
+        let frames: Vec<FrameResult> = methods
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &m)| {
+                (0..2).map(move |i| FrameResult {
+                    frame: format!("f{i}"),
+                    index: i,
+                    method: m,
+                    estimate: Pose2::new(0.0, 0.0, 0.0),
+                    ground_truth: Pose2::new(0.0, 0.0, 0.0),
+                    e_trans: e * (k + 1) as f64 * (1.0 + i as f64 * 0.5),
+                    e_rot: 0.1 * (k + i) as f64,
+                    ties: 1,
+                    time_ms: 10.0 * (k + 1) as f64,
+                })
+            })
+            .collect();
+        EvalReport {
+            dataset: dataset.into(),
+            title: dataset.to_uppercase(),
+            settings: EvalSettings::default(),
+            exclude_labels: vec![],
+            frames_available: 20,
+            frames_used: 2,
+            free_area_m2: 42.0,
+            table_cell_m: Some(0.1),
+            prepare_ms: 1234.0,
+            methods: methods
+                .iter()
+                .map(|&m| MethodSummary::of(m, &frames))
+                .collect(),
+            skipped: vec![],
+            frames,
+            elapsed_ms: 5000.0,
+        }
+    }
+
+    fn timed<T>(value: T, ms: f64) -> Timed<T> {
+        Timed { value, ms }
+    }
+
+    fn options() -> EvalAllOptions {
+        EvalAllOptions {
+            out: PathBuf::from("docs/results.md"),
+            work: PathBuf::from("/nonexistent/work"),
+            sim_frames: 30,
+            frames: 2,
+            hypotheses: 1000,
+            seed: 7,
+            carmen_dir: None,
+            sweep: vec![0.0, 0.5],
+            command: "vlgloc eval-all".into(),
+        }
+    }
+
+    struct Data {
+        worlds: Vec<(Env, Timed<EvalReport>, f64)>,
+        real: Vec<(String, Timed<EvalReport>)>,
+        abl: Timed<AblationReport>,
+        sweep: Vec<SweepPoint>,
+    }
+
+    fn data() -> Data {
+        let worlds = Env::PAPER
+            .iter()
+            .enumerate()
+            .map(|(k, &env)| {
+                let r = report(env.name(), &Method::ALL, 0.5 + k as f64);
+                (env, timed(r, 9000.0), 300.0)
+            })
+            .collect();
+        let scan = [Method::Mcl, Method::Cbgl];
+        let real = vec![(
+            "intel".to_string(),
+            timed(report("intel", &scan, 0.2), 7000.0),
+        )];
+        let base = report("retail", &[Method::Vo], 1.0);
+        let vo = |e: f64| report("retail", &[Method::Vo], e).methods[0].clone();
+        let row = |label: &str, e: f64, precision: Option<f64>| AblationRow {
+            label: label.into(),
+            footprints: 2,
+            reported_share: 0.25,
+            precision,
+            summary: vo(e),
+            delta_trans_m: vo(e).e_trans.mean - base.methods[0].e_trans.mean,
+            delta_rot_rad: 0.0,
+        };
+        let abl = AblationReport {
+            dataset: "retail".into(),
+            title: "Retail".into(),
+            method: Method::Vo,
+            baseline: base.methods[0].clone(),
+            rows: vec![row("snack", 0.8, Some(0.4)), row("gum", 1.3, None)],
+            frames_used: 2,
+            settings: EvalSettings::default(),
+            elapsed_ms: 1.0,
+        };
+        let sweep = vec![
+            SweepPoint {
+                p: 0.0,
+                with_snack: vo(1.0),
+                without_snack: vo(1.2),
+                snack_precision: 0.9,
+            },
+            SweepPoint {
+                p: 0.5,
+                with_snack: vo(1.5),
+                without_snack: vo(1.1),
+                snack_precision: 0.4,
+            },
+        ];
+        Data {
+            worlds,
+            real,
+            abl: timed(abl, 30_000.0),
+            sweep,
+        }
+    }
+
+    fn outcome<'a>(d: &'a Data, missing: &'a [&'a str]) -> Outcome<'a> {
+        Outcome {
+            worlds: &d.worlds,
+            real: &d.real,
+            real_missing: missing,
+            abl: &d.abl,
+            sweep: &d.sweep,
+            sweep_ms: 60_000.0,
+            total_ms: 600_000.0,
+        }
+    }
+
+    #[test]
+    fn sections_come_in_order() {
+        let (o, d) = (options(), data());
+        let md = render(&o, &outcome(&d, &["csail"]), Path::new("docs/results"));
+        let at = |h: &str| md.find(h).unwrap_or_else(|| panic!("{h} missing"));
+        let order = [
+            "# Results\n",
+            "Settings: 30 frames",
+            "## Simulated worlds",
+            "## Real scans",
+            "## Ablation: VLG-Loc (VO) without each label (Retail)",
+            "### Sensitivity",
+            "## The paper's pattern, checked",
+            "## Timings",
+            "## Discussion",
+        ];
+        assert!(order.windows(2).all(|w| at(w[0]) < at(w[1])));
+        assert!(md.contains("](results/map_ug-ua.png)"));
+        assert!(md.contains("- `csail`: not found, skipped\n"));
+        assert!(md.ends_with(&format!("{END}\n")));
+    }
+
+    #[test]
+    fn real_scans_say_when_skipped() {
+        let links = Links {
+            fig_dir: Path::new("docs/results"),
+            out: Path::new("docs/results.md"),
+        };
+        assert_eq!(
+            real_scans_section(&[], &["intel", "csail"], &links),
+            "\n## Real scans (Radish CARMEN logs)\n\nSkipped: the logs were not found (`--carmen-dir`).\n\n"
+        );
+        let d = data();
+        let s = real_scans_section(&d.real, &[], &links);
+        assert!(s.contains("- `intel`: 20 scans, 42 m² free; [map](results/map_intel.png), [CDF](results/cdf_trans_intel.svg)\n"), "{s}");
+    }
+
+    #[test]
+    fn the_sweep_table_and_its_check() {
+        let d = data();
+        let s = sensitivity_section(&d.sweep);
+        assert!(
+            s.ends_with("| 0.5 | 40% | 1.88±0.38 / 0.05±0.05 | 1.38±0.28 / 0.05±0.05 | -0.50 |\n"),
+            "{s}"
+        );
+        let mut c = String::new();
+        check_snack(&mut c, &d.abl.value, &d.sweep);
+        assert_eq!(
+            c,
+            "- ✅ agrees: removing the over-abstract `snack` helps VO (default confusion rates) — Δ e_trans -0.25 m; `snack` reports 40% correct\n\
+             - ✅ agrees: removing `snack` helps once it is confused often enough — first at P = 0.5 in the sweep (Δ e_trans -0.50 m, `snack` reports 40% correct)\n"
+        );
+    }
+
+    #[test]
+    fn timing_rows() {
+        let d = data();
+        assert_eq!(
+            timing_row("UG/UA", Some(300.0), &d.worlds[0].1, 360),
+            "| UG/UA | 0.3 | 1.2 | 0.1 | 10 | 20 | 151 | 30 | 40 | 9 |\n"
+        );
+        assert_eq!(
+            timing_row("intel", None, &d.real[0].1, 180),
+            "| intel | — | 1.2 | 0.1 | 10 | 20 | 76 | — | — | 7 |\n"
+        );
+    }
 
     #[test]
     fn discussion_survives_regeneration() {
