@@ -110,8 +110,8 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
         })?;
         write_report(&report.value, &dir.join("eval"))?;
         let (t, r) = cdf_figures(&report.value);
-        write_svg(&t, &fig_dir.join(format!("cdf_trans_{}.svg", env.name())))?;
-        write_svg(&r, &fig_dir.join(format!("cdf_rot_{}.svg", env.name())))?;
+        t.write_svg(&fig_dir.join(format!("cdf_trans_{}.svg", env.name())))?;
+        r.write_svg(&fig_dir.join(format!("cdf_rot_{}.svg", env.name())))?;
         std::fs::copy(
             dir.join("overview.png"),
             fig_dir.join(format!("map_{}.png", env.name())),
@@ -147,7 +147,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
                 })?;
                 write_report(&report.value, &dir.join("eval"))?;
                 let (t, _) = cdf_figures(&report.value);
-                write_svg(&t, &fig_dir.join(format!("cdf_trans_{log}.svg")))?;
+                t.write_svg(&fig_dir.join(format!("cdf_trans_{log}.svg")))?;
                 std::fs::copy(
                     dir.join("overview.png"),
                     fig_dir.join(format!("map_{log}.png")),
@@ -218,10 +218,6 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
     let md = keep_discussion(&md, &previous);
     write_atomic(&o.out, md.as_bytes())
-}
-
-fn write_svg(f: &crate::eval::plot::Figure, path: &Path) -> Result<()> {
-    write_atomic(path, f.to_svg().as_bytes())
 }
 
 /// Share of `snack` reports that are true, over the evaluated frames.
