@@ -130,15 +130,19 @@ impl Figure {
     }
 }
 
+/// `img` as PNG, compressed hard (the figures are committed under `docs/`).
 pub(super) fn encode_png<P, C>(img: &image::ImageBuffer<P, C>) -> image::ImageResult<Vec<u8>>
 where
     P: image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
     C: std::ops::Deref<Target = [P::Subpixel]>,
 {
-    let mut png = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut png, image::ImageFormat::Png)?;
-    Ok(png.into_inner())
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut png = Vec::new();
+    let encoder =
+        PngEncoder::new_with_quality(&mut png, CompressionType::Best, FilterType::Adaptive);
+    img.write_with_encoder(encoder)?;
+    Ok(png)
 }
 
 /// The offset just past the `<svg …>` line and the background rectangle that follows it.
