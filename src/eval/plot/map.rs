@@ -15,8 +15,9 @@ struct Shape {
     colour: [u8; 3],
     /// Exterior rings in metres.
     rings: Vec<Vec<[f64; 2]>>,
-    /// Where the label goes: the centre of the bounding box.
-    centre: [f64; 2],
+    /// The bounding box in metres, min and max corner: its label goes inside when it fits,
+    /// else just below or above.
+    bbox: [[f64; 2]; 2],
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -104,7 +105,7 @@ pub fn map_figure(
                 label: fp.label.clone(),
                 colour: PALETTE[k % PALETTE.len()],
                 rings: fp.polygons.iter().map(|p| p.exterior.clone()).collect(),
-                centre: [(bb.min[0] + bb.max[0]) / 2.0, (bb.min[1] + bb.max[1]) / 2.0],
+                bbox: [bb.min, bb.max],
             }
         })
         .collect();
@@ -285,9 +286,11 @@ impl MapPlot {
         Ok(())
     }
 
-    /// Label boxes that do not overlap: each label at its footprint's centre, else just above
-    /// or below, kept inside the plot; a label whose every place overlaps another is
-    /// dropped when the same text is already shown close by, else drawn at the centre.
+    /// Label boxes that do not overlap: each label at its footprint's centre when it fits
+    /// inside the footprint (else just below or above it, so it does not hide a small one),
+    /// then further up or down, kept inside the plot; a label whose every place overlaps
+    /// another is dropped when the same text is already shown close by, else drawn at its
+    /// first place.
     fn place_labels(&self, at: impl Fn([f64; 2]) -> (i32, i32), plot: PxBox) -> Vec<(PxBox, &str)> {
         let style = text(LABEL_PX);
         let mut placed: Vec<(PxBox, &str)> = vec![];
@@ -297,13 +300,22 @@ impl MapPlot {
             }
             let (tw, th) = text_size(&s.label, &style);
             let (bw, bh) = (tw as i32 + 4, th as i32 + 2);
-            let (cx, cy) = at(s.centre);
+            let [min, max] = s.bbox;
+            let (cx, cy) = at([(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0]);
+            let ((x0, y0), (x1, y1)) = (at(min), at(max));
+            let (fw, fh) = ((x1 - x0).abs(), (y1 - y0).abs());
+            let beside = fh / 2 + bh / 2 + 1;
+            let offsets = if bw <= fw && bh <= fh {
+                [0, -bh, bh, -2 * bh, 2 * bh]
+            } else {
+                [beside, -beside, 0, beside + bh, -beside - bh]
+            };
             let boxed = |dy: i32| {
                 let left = (cx - bw / 2).clamp(plot.0, (plot.2 - bw).max(plot.0));
                 let top = (cy + dy - bh / 2).clamp(plot.1, (plot.3 - bh).max(plot.1));
                 (left, top, left + bw, top + bh)
             };
-            let candidates = [0, -bh, bh, -2 * bh, 2 * bh].map(boxed);
+            let candidates = offsets.map(boxed);
             let free = candidates
                 .iter()
                 .find(|c| placed.iter().all(|(p, _)| !overlaps(c, p)));
