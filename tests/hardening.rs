@@ -5,48 +5,11 @@
 mod common;
 
 use serde_json::{Value, json};
-use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use vlgloc::server::{AppState, ServerConfig, api};
+use vlgloc::server::ServerConfig;
 
-struct TestServer {
-    base: String,
-    addr: SocketAddr,
-    maps: tempfile::TempDir,
-    client: reqwest::Client,
-}
-
-impl TestServer {
-    fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
-    }
-
-    fn map_dir(&self) -> PathBuf {
-        self.maps.path().join("demo-store")
-    }
-}
-
-async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
-    let maps = tempfile::tempdir().unwrap();
-    common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr: SocketAddr = listener.local_addr().unwrap();
-    let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
-    configure(&mut config);
-    let app = api::router(Arc::new(AppState::new(config)));
-    tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    TestServer {
-        base: format!("http://{addr}"),
-        addr,
-        maps,
-        client: reqwest::Client::builder()
-            .timeout(Duration::from_secs(60))
-            .build()
-            .unwrap(),
-    }
-}
+use common::server::{TestServer, frame_request, start};
 
 async fn get_map(s: &TestServer) -> (Value, String) {
     let r = s
@@ -78,27 +41,6 @@ fn square(id: &str, label: &str, x: f64, y: f64, side: f64) -> Value {
         "properties": {"id": id, "label": label},
         "geometry": {"type": "Polygon", "coordinates": [[[x, y], [x + side, y], [x + side, y + side], [x, y + side], [x, y]]]},
     })
-}
-
-fn frame_request(id: &str, hypotheses: usize) -> Value {
-    let dir = common::demo_store_dir().join("frames").join(id);
-    let read = |f: &str| {
-        serde_json::from_str::<Value>(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
-    };
-    json!({
-        "detections": read("detections.json"),
-        "scan": read("scan.json"),
-        "hypotheses": hypotheses,
-    })
-}
-
-async fn post_localize(s: &TestServer, body: &Value) -> reqwest::Response {
-    s.client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(body)
-        .send()
-        .await
-        .unwrap()
 }
 
 // ---------------------------------------------------------------------------------------
@@ -183,7 +125,7 @@ async fn heatmap_cells_are_bounded_before_allocating() {
     for cell in [1e-9, 1e-6, 1e-3] {
         let mut req = frame_request("frame-02", 1000);
         req["heatmap_cell_m"] = json!(cell);
-        let r = post_localize(&s, &req).await;
+        let r = s.post_localize(&req).await;
         assert_eq!(r.status(), 422, "heatmap_cell_m {cell}");
         let v: Value = r.json().await.unwrap();
         let detail = v["detail"].as_str().unwrap();
@@ -195,7 +137,7 @@ async fn heatmap_cells_are_bounded_before_allocating() {
     // A sensible cell size still works.
     let mut req = frame_request("frame-02", 1000);
     req["heatmap_cell_m"] = json!(0.05);
-    assert_eq!(post_localize(&s, &req).await.status(), 200);
+    assert_eq!(s.post_localize(&req).await.status(), 200);
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -203,7 +145,7 @@ async fn beams_cameras_and_hypotheses_are_bounded() {
     let s = start(|_| {}).await;
     let mut req = frame_request("frame-02", 1000);
     req["scan"]["ranges"] = json!(vec![1.0; 30_000]);
-    let r = post_localize(&s, &req).await;
+    let r = s.post_localize(&req).await;
     assert_eq!(r.status(), 422);
     let v: Value = r.json().await.unwrap();
     assert!(
@@ -212,14 +154,14 @@ async fn beams_cameras_and_hypotheses_are_bounded() {
     );
     let mut req = frame_request("frame-02", 1000);
     req["detections"]["cameras"] = json!(vec![vec!["snack"]; 20]);
-    let r = post_localize(&s, &req).await;
+    let r = s.post_localize(&req).await;
     assert_eq!(r.status(), 422);
     let v: Value = r.json().await.unwrap();
     assert!(
         v["detail"].as_str().unwrap().contains("--max-cameras"),
         "{v}"
     );
-    let r = post_localize(&s, &frame_request("frame-02", 2_000_001)).await;
+    let r = s.post_localize(&frame_request("frame-02", 2_000_001)).await;
     assert_eq!(r.status(), 422);
     let v: Value = r.json().await.unwrap();
     assert!(
@@ -245,7 +187,7 @@ async fn floods_of_names_are_refused_quickly() {
         "hypotheses": 1000,
     });
     let t = Instant::now();
-    let r = tokio::time::timeout(Duration::from_secs(20), post_localize(&s, &body))
+    let r = tokio::time::timeout(Duration::from_secs(20), s.post_localize(&body))
         .await
         .expect("answered within 20 s");
     assert_eq!(r.status(), 422);

@@ -2,42 +2,7 @@
 
 mod common;
 
-use std::net::SocketAddr;
-use std::path::PathBuf;
-use std::sync::Arc;
-use vlgloc::server::{AppState, ServerConfig, api};
-
-struct TestServer {
-    base: String,
-    maps: tempfile::TempDir,
-    client: reqwest::Client,
-}
-
-impl TestServer {
-    fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
-    }
-
-    fn map_dir(&self) -> PathBuf {
-        self.maps.path().join("demo-store")
-    }
-}
-
-async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
-    let maps = tempfile::tempdir().unwrap();
-    common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr: SocketAddr = listener.local_addr().unwrap();
-    let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
-    configure(&mut config);
-    let app = api::router(Arc::new(AppState::new(config)));
-    tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    TestServer {
-        base: format!("http://{addr}"),
-        maps,
-        client: reqwest::Client::new(),
-    }
-}
+use common::server::{TestServer, start};
 
 async fn get_map(s: &TestServer) -> (serde_json::Value, String) {
     let r = s
@@ -309,38 +274,30 @@ async fn edits_need_the_token_when_one_is_set() {
     assert_eq!(r.status(), 200);
 }
 
-async fn post_localize(s: &TestServer, body: &serde_json::Value) -> reqwest::Response {
-    s.client
-        .post(s.url("/api/maps/demo-store/localize"))
-        .json(body)
-        .send()
-        .await
-        .unwrap()
-}
-
 async fn localize_json(s: &TestServer, body: &serde_json::Value) -> serde_json::Value {
-    post_localize(s, body).await.json().await.unwrap()
+    s.post_localize(body).await.json().await.unwrap()
 }
 
 fn frame_request(id: &str, hypotheses: usize) -> serde_json::Value {
-    let dir = common::demo_store_dir().join("frames").join(id);
-    let read = |f: &str| {
-        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(dir.join(f)).unwrap())
-            .unwrap()
-    };
-    let pose = read("pose.json");
-    serde_json::json!({
-        "detections": read("detections.json"),
-        "scan": read("scan.json"),
-        "hypotheses": hypotheses,
-        "ground_truth": [pose["x"], pose["y"], pose["theta"]],
-    })
+    let pose: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            common::demo_store_dir()
+                .join("frames")
+                .join(id)
+                .join("pose.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut body = common::server::frame_request(id, hypotheses);
+    body["ground_truth"] = serde_json::json!([pose["x"], pose["y"], pose["theta"]]);
+    body
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn localize_a_demo_frame() {
     let s = start(|_| {}).await;
-    let r = post_localize(&s, &frame_request("frame-03", 300_000)).await;
+    let r = s.post_localize(&frame_request("frame-03", 300_000)).await;
     assert_eq!(r.status(), 200);
     let v: serde_json::Value = r.json().await.unwrap();
     assert_eq!(v["mode"], "fused");
@@ -415,7 +372,7 @@ async fn a_full_queue_answers_503_with_retry_after() {
     let slow = tokio::spawn(slow);
     // Give the first request time to take the only slot.
     tokio::time::sleep(std::time::Duration::from_millis(150)).await;
-    let r = post_localize(&s, &frame_request("frame-02", 1000)).await;
+    let r = s.post_localize(&frame_request("frame-02", 1000)).await;
     assert_eq!(r.status(), 503);
     assert!(r.headers().contains_key("retry-after"));
     assert_eq!(slow.await.unwrap().unwrap().status(), 200);
@@ -424,15 +381,13 @@ async fn a_full_queue_answers_503_with_retry_after() {
 #[tokio::test(flavor = "multi_thread")]
 async fn bad_localize_requests_are_explained() {
     let s = start(|_| {}).await;
-    let r = post_localize(
-        &s,
-        &serde_json::json!({"detections": {"cameras": [["snack"]]}}),
-    )
-    .await;
+    let r = s
+        .post_localize(&serde_json::json!({"detections": {"cameras": [["snack"]]}}))
+        .await;
     assert_eq!(r.status(), 422);
     let v: serde_json::Value = r.json().await.unwrap();
     assert!(v["detail"].as_str().unwrap().contains("rig has 3"), "{v}");
-    let r = post_localize(&s, &serde_json::json!({"hypotheses": 5})).await;
+    let r = s.post_localize(&serde_json::json!({"hypotheses": 5})).await;
     assert_eq!(r.status(), 422);
     let r = s
         .client

@@ -5,6 +5,8 @@
 
 mod common;
 
+use common::server::frame_request;
+
 use rand::{RngExt, SeedableRng};
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Read, Write};
@@ -120,14 +122,6 @@ fn client() -> reqwest::Client {
         .unwrap()
 }
 
-fn frame_request(id: &str, hypotheses: usize) -> Value {
-    let dir = common::demo_store_dir().join("frames").join(id);
-    let read = |f: &str| {
-        serde_json::from_str::<Value>(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
-    };
-    json!({"detections": read("detections.json"), "scan": read("scan.json"), "hypotheses": hypotheses})
-}
-
 /// Peak resident set of a process, kB (Linux).
 fn peak_rss_kb(pid: u32) -> Option<u64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -163,7 +157,9 @@ async fn saves_survive_kill_minus_nine() {
     let http = client();
     let mut saves_attempted = 0usize;
     for round in 0..=KILLS {
-        let mut server = spawn_server(maps.path(), &[], &[]);
+        // Every acknowledged version must stay listed, so retention must not prune any (more
+        // saves than the default 200 can be acknowledged over the rounds).
+        let mut server = spawn_server(maps.path(), &["--history-keep", "100000"], &[]);
         // Check what the previous rounds acknowledged.
         let r = http
             .get(server.url("/api/maps/demo-store"))

@@ -38,6 +38,24 @@ impl OccupancyGrid {
         }
     }
 
+    /// A 4 m × 2 m free room at 0.1 m with a one-cell wall ring and an unknown cell in the
+    /// middle: the grid the unit tests of ray marching and of the simulated sensors share.
+    #[cfg(test)]
+    pub(crate) fn test_room() -> OccupancyGrid {
+        let mut g = OccupancyGrid::new_filled(40, 20, 0.1, [-1.0, -1.0, 0.0], FREE);
+        for r in 0..20 {
+            for c in 0..40 {
+                if r == 0 || c == 0 || r == 19 || c == 39 {
+                    let i = g.index(c, r);
+                    g.cells[i] = OCCUPIED;
+                }
+            }
+        }
+        let i = g.index(20, 10);
+        g.cells[i] = UNKNOWN;
+        g
+    }
+
     pub fn index(&self, col: usize, row: usize) -> usize {
         row * self.width + col
     }

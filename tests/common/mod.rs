@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod server;
+
 use std::path::{Path, PathBuf};
 use vlgloc::map::{Footprint, FootprintMap, MapDir, Polygon};
 use vlgloc::rig::Rig;

@@ -3,11 +3,10 @@
 
 use super::figure::{DrawResult, Figure, Plot};
 use super::style::{
-    Axis, GRID, Swatch, anchored, legend, legend_width, series_colour, text, tick_step,
+    Axis, GRID, Swatch, draw_title, legend, legend_width, series_colour, text, tick_step,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Bars {
@@ -67,11 +66,7 @@ impl Bars {
         root: &DrawingArea<DB, Shift>,
     ) -> DrawResult<(), DB> {
         let (w, _) = self.size();
-        root.draw(&Text::new(
-            self.title.clone(),
-            (w as i32 / 2, 12),
-            anchored(text(16.0), HPos::Center, VPos::Top),
-        ))?;
+        draw_title(root, &self.title, w)?;
         let (chart_area, legend_area) = root.split_horizontally(self.chart_width());
         let n_groups = self.groups.len().max(1);
         let y_max = self.y_max();

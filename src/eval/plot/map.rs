@@ -2,7 +2,7 @@
 //! footprints (filled, optionally labelled) and a trajectory, on axes in metres.
 
 use super::figure::{DrawResult, Figure, Plot, Target, encode_png};
-use super::style::{Axis, PALETTE, anchored, rgb, text, text_size, tick_step};
+use super::style::{Axis, PALETTE, anchored, draw_title, rgb, text, text_size, tick_step};
 use crate::map::{FootprintMap, OccupancyGrid};
 use image::GrayImage;
 use plotters::coord::Shift;
@@ -206,11 +206,7 @@ impl MapPlot {
     ) -> DrawResult<(), DB> {
         let (w, h) = self.layout.size;
         let (x0, y0, pw, ph) = self.layout.plot;
-        root.draw(&Text::new(
-            self.title.clone(),
-            (w as i32 / 2, 12),
-            anchored(text(16.0), HPos::Center, VPos::Top),
-        ))?;
+        draw_title(root, &self.title, w)?;
         if target == Target::Bitmap && self.raster.width() > 0 && self.raster.height() > 0 {
             let grid = BitMapElement::with_owned_buffer((x0, y0), (pw, ph), self.scaled_raster())
                 .expect("the buffer holds the plot area");

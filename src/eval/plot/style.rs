@@ -1,6 +1,7 @@
 //! What every figure shares: the method colours, the embedded font and text sizes, round
 //! tick positions and the legend beside a chart.
 
+use super::figure::DrawResult;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
@@ -48,6 +49,19 @@ pub(super) fn text(px: f64) -> TextStyle<'static> {
 /// `style` anchored at `h` horizontally and `v` vertically.
 pub(super) fn anchored(style: TextStyle<'static>, h: HPos, v: VPos) -> TextStyle<'static> {
     style.pos(Pos::new(h, v))
+}
+
+/// A figure's title, centred at the top of an area `width_px` wide.
+pub(super) fn draw_title<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    width_px: u32,
+) -> DrawResult<(), DB> {
+    root.draw(&Text::new(
+        title.to_string(),
+        (width_px as i32 / 2, 12),
+        anchored(text(16.0), HPos::Center, VPos::Top),
+    ))
 }
 
 /// Width and height of `s` in pixels, measured with the embedded font as the PNG sets it

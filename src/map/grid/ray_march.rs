@@ -159,27 +159,11 @@ impl DistanceField {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
-
-    /// 4 m × 2 m free room at 0.1 m with a one-cell wall ring, an unknown cell in the middle.
-    fn room() -> OccupancyGrid {
-        let mut g = OccupancyGrid::new_filled(40, 20, 0.1, [-1.0, -1.0, 0.0], FREE);
-        for r in 0..20 {
-            for c in 0..40 {
-                if r == 0 || c == 0 || r == 19 || c == 39 {
-                    let i = g.index(c, r);
-                    g.cells[i] = OCCUPIED;
-                }
-            }
-        }
-        let i = g.index(20, 10);
-        g.cells[i] = UNKNOWN;
-        g
-    }
+    use crate::map::occupancy::FREE;
 
     #[test]
     fn grid_ray_stops_at_the_first_occupied_cell_boundary() {
-        let g = room();
+        let g = OccupancyGrid::test_room();
         // From (0, 0) the east wall cell (col 39) starts at x = -1 + 3.9 = 2.9.
         let r = cast_grid_ray(&g, [0.0, 0.0], 0.0, 10.0).unwrap();
         assert!((r - 2.9).abs() < 1e-9, "{r}");
@@ -203,7 +187,7 @@ mod tests {
 
     #[test]
     fn grid_ray_entering_from_outside_and_leaving() {
-        let g = room();
+        let g = OccupancyGrid::test_room();
         let r = cast_grid_ray(&g, [-3.0, 0.05], 0.0, 10.0).unwrap();
         assert!((r - 2.0).abs() < 1e-9, "{r}");
         let mut open = g.clone();

@@ -52,28 +52,11 @@ pub fn simulate_detections(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
     use rand::SeedableRng;
-
-    /// 4 m × 2 m free room at 0.1 m with a one-cell wall ring, an unknown cell in the middle.
-    fn room() -> OccupancyGrid {
-        let mut g = OccupancyGrid::new_filled(40, 20, 0.1, [-1.0, -1.0, 0.0], FREE);
-        for r in 0..20 {
-            for c in 0..40 {
-                if r == 0 || c == 0 || r == 19 || c == 39 {
-                    let i = g.index(c, r);
-                    g.cells[i] = OCCUPIED;
-                }
-            }
-        }
-        let i = g.index(20, 10);
-        g.cells[i] = UNKNOWN;
-        g
-    }
 
     #[test]
     fn scan_fields_follow_laser_scan_conventions() {
-        let g = room();
+        let g = OccupancyGrid::test_room();
         let cfg = LidarConfig::default();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let s = simulate_scan(

@@ -1,0 +1,72 @@
+//! The router on a loopback port over a temporary copy of the demo store, for the API tests.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+use vlgloc::server::{AppState, ServerConfig, api};
+
+pub struct TestServer {
+    pub base: String,
+    pub addr: SocketAddr,
+    pub maps: tempfile::TempDir,
+    pub client: reqwest::Client,
+}
+
+impl TestServer {
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    pub fn map_dir(&self) -> PathBuf {
+        self.maps.path().join("demo-store")
+    }
+}
+
+/// Serves `maps/demo-store` (copied) with the default configuration changed by `configure`.
+pub async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
+    let maps = tempfile::tempdir().unwrap();
+    super::copy_dir(&super::demo_store_dir(), &maps.path().join("demo-store"));
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr: SocketAddr = listener.local_addr().unwrap();
+    let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
+    configure(&mut config);
+    let app = api::router(Arc::new(AppState::new(config)));
+    tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
+    TestServer {
+        base: format!("http://{addr}"),
+        addr,
+        maps,
+        // Long enough for a million-hypothesis localization on a busy machine.
+        client: reqwest::Client::builder()
+            .timeout(Duration::from_secs(60))
+            .build()
+            .unwrap(),
+    }
+}
+
+impl TestServer {
+    /// `POST /api/maps/demo-store/localize` with a JSON body.
+    pub async fn post_localize(&self, body: &serde_json::Value) -> reqwest::Response {
+        self.client
+            .post(self.url("/api/maps/demo-store/localize"))
+            .json(body)
+            .send()
+            .await
+            .unwrap()
+    }
+}
+
+/// A localize request body from a demo-store sample frame: its detections and its scan.
+pub fn frame_request(id: &str, hypotheses: usize) -> serde_json::Value {
+    let dir = super::demo_store_dir().join("frames").join(id);
+    let read = |f: &str| {
+        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(dir.join(f)).unwrap())
+            .unwrap()
+    };
+    serde_json::json!({
+        "detections": read("detections.json"),
+        "scan": read("scan.json"),
+        "hypotheses": hypotheses,
+    })
+}
