@@ -140,12 +140,15 @@ export class FootprintDoc extends EventTarget {
     return new Map([...counts].sort(([a], [b]) => a.localeCompare(b)));
   }
 
-  /** Add a drawn geometry as a new footprint with a fresh id; returns the feature. */
-  addFootprint(geometry, label) {
+  /**
+   * Add a geometry as a new footprint with a fresh id; `extra` are further properties (a
+   * copy keeps the original's, e.g. height_m) and `members` foreign members. Returns it.
+   */
+  addFootprint(geometry, label, extra = {}, members = {}) {
     const f = new Feature({ geometry });
     const id = newFootprintId(this.ids());
-    f.set('props', { id, label });
-    f.set('members', {});
+    f.set('props', { ...extra, id, label });
+    f.set('members', structuredClone(members));
     f.setId(id);
     this.source.addFeature(f);
     this.#changed('add');

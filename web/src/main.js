@@ -12,6 +12,7 @@ import { LabelPanel } from './labels.js';
 import { FootprintPanel } from './footprint.js';
 import { LocalizePanel } from './localize.js';
 import { Session } from './session.js';
+import { Layout } from './layout.js';
 import { $, el } from './dom.js';
 import { notify } from './messages.js';
 
@@ -21,8 +22,40 @@ const view = new MapView($('map'), doc);
 const editor = new Editor(view, doc, undo);
 const session = new Session(doc, undo, view, editor);
 const labels = new LabelPanel(doc, view, editor);
-new FootprintPanel(editor, view, doc);
+const footprintPanel = new FootprintPanel(editor, view, doc);
 new LocalizePanel(session, view, doc);
+
+// The panels: one entry each. On a desktop they sit in their `home` column, on tablets
+// they become the tabs of one sheet (layout.js).
+const layout = new Layout();
+const PANELS = [
+  { id: 'labels', title: 'Labels', section: 'label-panel', home: 'left-panel' },
+  { id: 'footprint', title: 'Footprint', section: 'footprint-panel', home: 'right-panel' },
+  { id: 'localize', title: 'Localize', section: 'localize-panel', home: 'right-panel' },
+];
+for (const panel of PANELS) layout.add(panel);
+layout.move('result-dock', { desktop: 'map-wrap', tablet: 'localize-panel' });
+layout.addEventListener('resize', () => view.map.updateSize());
+editor.addEventListener('drawn', () => layout.show('footprint'));
+footprintPanel.addEventListener('show', () => layout.show('footprint'));
+editor.addEventListener('problem', (e) => notify(e.detail.text, 'warn'));
+editor.addEventListener('selection', (e) => {
+  if (e.detail.feature && layout.active !== 'footprint' && !layout.collapsed()) layout.show('footprint');
+});
+
+// The legend bar below the map: collapsible, never over the footprints.
+$('legend-toggle').addEventListener('click', () => {
+  const bar = $('legend-bar');
+  const collapsed = !bar.classList.contains('collapsed');
+  bar.classList.toggle('collapsed', collapsed);
+  $('legend-toggle').setAttribute('aria-expanded', String(!collapsed));
+  $('legend-toggle').textContent = collapsed ? 'Legend ▸' : 'Legend ▾';
+});
+// The More menu closes when something in it was used or the user taps elsewhere.
+document.addEventListener('click', (e) => {
+  const menu = $('more-menu');
+  if (menu.open && (!menu.contains(e.target) || e.target.closest('.menu button'))) menu.open = false;
+});
 
 // Toolbar.
 for (const button of document.querySelectorAll('[data-tool]')) {
@@ -110,6 +143,7 @@ window.vlgloc = {
   view,
   editor,
   session,
+  layout,
   pixelOf: (x, y) => view.pixelOf(x, y),
   featureCount: () => doc.source.getFeatures().length,
   geojson: () => doc.toGeoJSON(),

@@ -17,6 +17,9 @@ import { Style, Fill, Stroke, Text, Circle as CircleStyle } from 'ol/style.js';
 import { defaults as defaultControls, ScaleLine } from 'ol/control.js';
 import { getHeight, getWidth, buffer as bufferExtent, isEmpty as isEmptyExtent } from 'ol/extent.js';
 import Collection from 'ol/Collection.js';
+import DragPan from 'ol/interaction/DragPan.js';
+import { defaults as defaultInteractions } from 'ol/interaction/defaults.js';
+import { noModifierKeys, primaryAction } from 'ol/events/condition.js';
 import { labelColor, RAY_COLORS, POSE_COLORS } from './colors.js';
 
 export class MapView extends EventTarget {
@@ -49,6 +52,17 @@ export class MapView extends EventTarget {
         new ScaleLine({ bar: true, steps: 4, text: false, minWidth: 140, units: 'metric' }),
       ]),
       view: new View({ center: [0, 0], resolution: 0.02 }),
+      // One finger pans unless it started an edit (the editor's touch gesture, set as
+      // `this.gesture`); two fingers always pan and zoom.
+      interactions: defaultInteractions({ dragPan: false }).extend([
+        new DragPan({
+          condition: (e) => {
+            const g = this.gesture;
+            if (e.originalEvent.pointerType === 'touch' && g) return g.multi || !g.editing;
+            return noModifierKeys(e) && primaryAction(e);
+          },
+        }),
+      ]),
     });
 
     this.selection.on(['add', 'remove'], () => this.footprintLayer.changed());

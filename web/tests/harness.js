@@ -61,7 +61,7 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
  * Start the server (with `serveArgs` appended) and the browser. Returns a context object
  * with helpers; call stop().
  */
-export async function startEnv({ serveArgs = [] } = {}) {
+export async function startEnv({ serveArgs = [], contextOptions = {}, env: extraEnv = {} } = {}) {
   if (!fs.existsSync(path.join(DIST, 'index.html')))
     throw new Error(`${DIST}/index.html is missing: run \`npm run build\` in web/ first`);
   const bin = binary();
@@ -75,7 +75,7 @@ export async function startEnv({ serveArgs = [] } = {}) {
   const server = spawn(bin, ['serve', '--maps', mapsDir, '--addr', `127.0.0.1:${port}`, '--web', DIST, ...serveArgs], {
     stdio: ['ignore', 'pipe', 'pipe'],
     // Loopback needs no edit token; make sure none leaks in from the environment.
-    env: Object.fromEntries(Object.entries(process.env).filter(([k]) => k !== 'VLGLOC_EDIT_TOKEN')),
+    env: { ...Object.fromEntries(Object.entries(process.env).filter(([k]) => !['VLGLOC_EDIT_TOKEN', 'VLGLOC_LABEL_TOKEN'].includes(k))), ...extraEnv },
   });
   server.stdout.on('data', (d) => log.push(String(d)));
   server.stderr.on('data', (d) => log.push(String(d)));
@@ -101,6 +101,7 @@ export async function startEnv({ serveArgs = [] } = {}) {
     headless: true,
     args: CHROMIUM_ARGS,
     viewport: { width: 1600, height: 1000 },
+    ...contextOptions,
   });
 
   let mapCounter = 0;
@@ -148,8 +149,9 @@ export async function startEnv({ serveArgs = [] } = {}) {
       return { status: r.status, data, text, headers: r.headers };
     },
     /** A new page on the editor with `map` open and ready. */
-    async openEditor(map) {
+    async openEditor(map, { viewport } = {}) {
       const page = await context.newPage();
+      if (viewport) await page.setViewportSize(viewport);
       page.on('pageerror', (e) => log.push(`[pageerror] ${e.message}\n`));
       page.on('console', (m) => m.type() === 'error' && log.push(`[console] ${m.text()}\n`));
       await page.goto(`${base}/#map=${encodeURIComponent(map)}`);
