@@ -101,11 +101,13 @@ export class Editor extends EventTarget {
     view.gesture = this.gesture;
 
     const G = (Base) => guarded(Base, this.gesture);
-    this.translate = new (G(Translate))({ features: this.selection, hitTolerance: HIT_TOLERANCE });
+    this.translate = new (G(Translate))({ features: this.selection, hitTolerance: HIT_TOLERANCE, condition: (e) => !e.originalEvent.shiftKey });
     this.modify = new (G(Modify))({
       features: this.selection,
       pixelTolerance: PIXEL_TOLERANCE,
       style: vertexStyle,
+      // Shift+click selects more: it never moves or inserts a vertex.
+      condition: (e) => primaryAction(e) && !e.originalEvent.shiftKey,
       deleteCondition: (e) => (altKeyOnly(e) && singleClick(e)) || e.type === 'dblclick',
     });
     this.snap = new Snap({ source: doc.source, pixelTolerance: 10, vertex: true, edge: true });
@@ -143,13 +145,20 @@ export class Editor extends EventTarget {
       if (this.gesture.multi || this.gesture.longPressed) return;
       // Alt+click deletes a vertex of the selection (Modify): keep the selection as it is.
       if (e.originalEvent.altKey) return;
+      // Adding to the selection happens on `click` (below), which quick taps do not merge.
+      if (this.tool === 'multi' || e.originalEvent.shiftKey) return;
       const hit = this.featureAt(e.pixel);
-      if (this.tool === 'multi' || e.originalEvent.shiftKey) {
-        if (hit) this.toggle(hit);
-        return;
-      }
       // Re-selecting the selected feature would reset Modify's vertex under the pointer.
       if (hit !== this.selected() || this.selection.getLength() > 1) this.select(hit);
+    });
+
+    // Shift+click and taps in selection mode toggle at once: OpenLayers turns two quick
+    // clicks into one dblclick and drops their singleclicks, `click` comes for each.
+    this.map.on('click', (e) => {
+      if (!(this.tool === 'multi' || (this.tool === 'select' && e.originalEvent.shiftKey))) return;
+      if (this.gesture.multi || this.gesture.longPressed || e.originalEvent.altKey) return;
+      const hit = this.featureAt(e.pixel);
+      if (hit) this.toggle(hit);
     });
 
     document.addEventListener('keydown', (e) => this.#onKey(e));

@@ -218,3 +218,30 @@ test('two fingers pan and zoom and never edit, even starting on the selected foo
   assert.equal(await count(page), 13);
   await page.close();
 });
+
+test('selection mode on touch: a finger drag selects a box, taps add and remove, one tap relabels all', T, async () => {
+  const map = env.freshMap('touch-multi');
+  const page = await env.openEditor(map, { viewport: VIEWPORT });
+  await page.getByTestId('tool-multi').tap();
+  const [ax, ay] = await px(page, 2.2, 4.6);
+  const [bx, by] = await px(page, 8.4, 6.0);
+  const f = await fingers(page);
+  await f.down([[ax, ay]]);
+  await f.move([[ax, ay]], [[bx, by]], 12);
+  await f.up();
+  await page.waitForFunction(() => window.vlgloc.editor.selectedAll().length === 2);
+  assert.deepEqual((await selectedIds(page)).sort(), ['gondola-3-north', 'gondola-3-south'], 'the box holds gondola 3');
+  await tapMap(page, 5.4, 1.7); // add gum
+  await page.waitForFunction(() => window.vlgloc.editor.selectedAll().length === 3);
+  await sleep(350);
+  await tapMap(page, 5.4, 5.1); // take gondola-3-south out again
+  await page.waitForFunction(() => window.vlgloc.editor.selectedAll().length === 2);
+  assert.deepEqual((await selectedIds(page)).sort(), ['gondola-1-south', 'gondola-3-north']);
+  assert.equal(await page.evaluate(() => window.vlgloc.doc.isDirty()), false, 'selecting moved nothing');
+  await page.getByTestId('sheet-tab-footprint').tap();
+  await page.locator('[data-testid=palette-label][data-label="rice ball"]').tap();
+  const labels = await page.evaluate(() => ['gondola-1-south', 'gondola-3-north', 'gondola-3-south'].map((id) => window.vlgloc.doc.byId(id).get('props').label));
+  assert.deepEqual(labels, ['rice ball', 'rice ball', 'snack']);
+  await env.screenshot(page, 'touch-multi-select');
+  await page.close();
+});
