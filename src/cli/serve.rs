@@ -19,6 +19,10 @@ pub struct ServeArgs {
     /// Token required for map changes; required when --addr is not a loopback address.
     #[arg(long, env = "VLGLOC_EDIT_TOKEN", hide_env_values = true)]
     edit_token: Option<String>,
+    /// A second token that may relabel footprints and change nothing else (no shapes, no
+    /// new or deleted footprints): give it to floor staff. Needs --edit-token.
+    #[arg(long, env = "VLGLOC_LABEL_TOKEN", hide_env_values = true)]
+    label_token: Option<String>,
     /// A host name requests may be addressed to besides the bound address (and localhost on
     /// loopback), e.g. the name a reverse proxy forwards: `maps.store.lan` or
     /// `maps.store.lan:443`. Other Host headers are refused with 421 (DNS rebinding).
@@ -194,6 +198,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
     let mut config = vlgloc::server::ServerConfig::new(maps, args.addr);
     config.web_dir = web;
     config.edit_token = args.edit_token.filter(|t| !t.is_empty());
+    config.label_token = args.label_token.filter(|t| !t.is_empty());
     config.allowed_hosts = args.allowed_hosts;
     config.allowed_origins = args.allowed_origins;
     config.limits = args.limits.limits()?;

@@ -178,6 +178,53 @@ impl FootprintMap {
     }
 }
 
+/// What `new` changes in `old` besides labels, one line per difference (empty: labels
+/// only). Footprints are matched by id; their order does not matter. Used for the
+/// label-only role: staff may relabel, not move, add, remove or reshape footprints.
+pub fn changes_beyond_labels(old: &FootprintMap, new: &FootprintMap) -> Vec<String> {
+    let mut out = Vec::new();
+    let by_id: BTreeMap<&str, &Footprint> =
+        old.footprints.iter().map(|f| (f.id.as_str(), f)).collect();
+    let new_ids: std::collections::BTreeSet<&str> =
+        new.footprints.iter().map(|f| f.id.as_str()).collect();
+    for f in &new.footprints {
+        let Some(o) = by_id.get(f.id.as_str()) else {
+            out.push(format!("adds footprint {:?}", f.id));
+            continue;
+        };
+        if o.polygons != f.polygons || o.multi != f.multi {
+            out.push(format!("changes the shape of footprint {:?}", f.id));
+        }
+        if o.properties != f.properties {
+            let mut keys: Vec<&String> = o
+                .properties
+                .iter()
+                .filter(|(k, v)| f.properties.get(*k) != Some(v))
+                .map(|(k, _)| k)
+                .chain(f.properties.keys().filter(|k| !o.properties.contains_key(*k)))
+                .collect();
+            keys.sort();
+            keys.dedup();
+            out.push(format!(
+                "changes properties {keys:?} of footprint {:?}",
+                f.id
+            ));
+        }
+        if o.extra != f.extra {
+            out.push(format!("changes the members of footprint {:?}", f.id));
+        }
+    }
+    for f in &old.footprints {
+        if !new_ids.contains(f.id.as_str()) {
+            out.push(format!("removes footprint {:?}", f.id));
+        }
+    }
+    if old.extra != new.extra {
+        out.push("changes the collection's members".to_string());
+    }
+    out
+}
+
 /// Interned labels: `labels[LabelId]` and `footprint_label[FootprintIndex]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LabelTable {

@@ -1,9 +1,12 @@
 //! Maps: the labeled footprint map, the occupancy grid, and the on-disk map directory
-//! `maps/<name>/` (`map.yaml` + image, `footprints.geojson`, optional `rig.json`).
+//! `maps/<name>/` (`map.yaml` + image, `footprints.geojson`, optional `rig.json`, optional
+//! floor-plan backdrop).
 //!
 //! - [`grid`]: queries on the occupancy grid (distance transform, rays, lines);
-//! - [`raster`]: solids rasterised into an occupancy grid (every generated map).
+//! - [`raster`]: solids rasterised into an occupancy grid (every generated map);
+//! - [`backdrop`]: a floor-plan image under the footprints and its alignment.
 
+pub mod backdrop;
 pub mod check;
 pub mod dir;
 pub mod footprints;

@@ -84,6 +84,20 @@ pub enum SaveOutcome {
     Saved { version: String, unchanged: bool },
     /// The save was based on another version than `current`.
     Conflict { current: String },
+    /// A [`SavePolicy::LabelsOnly`] save that changes more than labels: nothing written;
+    /// `changes` says what (see [`crate::map::footprints::changes_beyond_labels`]).
+    Refused {
+        current: String,
+        changes: Vec<String>,
+    },
+}
+
+/// What a save may change: everything (the edit token), or only labels (the label-only
+/// token), checked against the version on disk under the same lock as the version check.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SavePolicy {
+    Any,
+    LabelsOnly,
 }
 
 /// Save `map` if the file is at a version `based_on` accepts. The caller serialises
@@ -99,6 +113,19 @@ pub fn save(
     based_on: &BasedOn,
     limits: &Limits,
 ) -> Result<SaveOutcome> {
+    save_with_policy(map_dir, map, based_on, limits, SavePolicy::Any)
+}
+
+/// [`save`], refusing ([`SaveOutcome::Refused`]) a [`SavePolicy::LabelsOnly`] save that
+/// changes anything but labels. A map whose current file does not parse accepts no
+/// label-only save (there is nothing to compare with).
+pub fn save_with_policy(
+    map_dir: &Path,
+    map: &FootprintMap,
+    based_on: &BasedOn,
+    limits: &Limits,
+    policy: SavePolicy,
+) -> Result<SaveOutcome> {
     let (old_bytes, current_version) = current_within(map_dir, limits)?;
     if !based_on.matches(&current_version) {
         return Ok(SaveOutcome::Conflict {
@@ -108,11 +135,23 @@ pub fn save(
     let text = serialise(map);
     // Refuse anything the loader would refuse, before touching the disk.
     geojson::parse_footprints_with(&text, FOOTPRINTS_FILE, limits)?;
-    // The same footprints as now (however the file is formatted): nothing to save.
-    let unchanged = std::str::from_utf8(&old_bytes)
+    let old = std::str::from_utf8(&old_bytes)
         .ok()
-        .and_then(|old| geojson::parse_footprints_with(old, FOOTPRINTS_FILE, limits).ok())
-        .is_some_and(|old| old == *map);
+        .and_then(|old| geojson::parse_footprints_with(old, FOOTPRINTS_FILE, limits).ok());
+    if policy == SavePolicy::LabelsOnly {
+        let changes = match &old {
+            Some(old) => crate::map::footprints::changes_beyond_labels(old, map),
+            None => vec!["replaces a footprints file that does not load".to_string()],
+        };
+        if !changes.is_empty() {
+            return Ok(SaveOutcome::Refused {
+                current: current_version,
+                changes,
+            });
+        }
+    }
+    // The same footprints as now (however the file is formatted): nothing to save.
+    let unchanged = old.is_some_and(|old| old == *map);
     if unchanged {
         return Ok(SaveOutcome::Saved {
             version: current_version,

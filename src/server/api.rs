@@ -5,7 +5,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::{flow, frames, guards, localize, maps, saves, trace};
+use super::{auth, backdrops, flow, frames, guards, localize, maps, saves, trace};
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::response::Html;
@@ -18,10 +18,21 @@ pub use super::localize::LocalizeRequest;
 pub fn router(state: Arc<AppState>) -> Router {
     let api = Router::new()
         .route("/healthz", get(healthz))
+        .route("/api/auth", get(auth::role))
         .route("/api/maps", get(maps::list_maps))
         .route("/api/maps/{name}", get(maps::get_map))
         .route("/api/maps/{name}/occupancy.png", get(maps::occupancy_png))
         .route("/api/maps/{name}/footprints", put(saves::put_footprints))
+        .route(
+            "/api/maps/{name}/backdrop",
+            get(backdrops::get_image)
+                .put(backdrops::put_image)
+                .delete(backdrops::delete),
+        )
+        .route(
+            "/api/maps/{name}/backdrop/alignment",
+            put(backdrops::put_alignment),
+        )
         .route("/api/maps/{name}/history", get(maps::history))
         .route(
             "/api/maps/{name}/history/{version}/restore",

@@ -1,4 +1,5 @@
-//! [`ServerConfig`]: where the maps are, where to listen, who may change maps, which hosts
+//! [`ServerConfig`]: where the maps are, where to listen, who may change maps (and who only
+//! labels), which hosts
 //! and origins browsers may use, and the [`Limits`].
 
 use crate::limits::Limits;
@@ -14,6 +15,9 @@ pub struct ServerConfig {
     /// Required for map changes when set (always set when not on loopback). Never logged:
     /// `Debug` shows `[redacted]`.
     pub edit_token: Option<String>,
+    /// A second, label-only token (`--label-token`): saves made with it may change labels
+    /// and nothing else (403 otherwise). Needs `edit_token`. Never logged.
+    pub label_token: Option<String>,
     /// Host names (optionally `name:port`) requests may be addressed to besides the bound
     /// address and, on loopback, `localhost` (`--allowed-host`, e.g. the name a reverse
     /// proxy forwards). Anything else is refused with 421, which stops DNS rebinding.
@@ -37,6 +41,7 @@ impl ServerConfig {
             addr,
             web_dir: None,
             edit_token: None,
+            label_token: None,
             allowed_hosts: vec![],
             allowed_origins: vec![],
             limits: Limits::default(),
@@ -60,6 +65,10 @@ impl std::fmt::Debug for ServerConfig {
             .field(
                 "edit_token",
                 &self.edit_token.as_ref().map(|_| "[redacted]"),
+            )
+            .field(
+                "label_token",
+                &self.label_token.as_ref().map(|_| "[redacted]"),
             )
             .field("allowed_hosts", &self.allowed_hosts)
             .field("allowed_origins", &self.allowed_origins)

@@ -4,7 +4,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use crate::map::{MapDir, check, geojson, ros, versions};
+use crate::map::{MapDir, backdrop, check, geojson, ros, versions};
 use crate::observation::SampleFrame;
 use axum::extract::{Path, State};
 use axum::http::{HeaderValue, header};
@@ -121,6 +121,11 @@ pub(super) async fn get_map(
             "labels": map.footprints.label_counts().into_iter().map(|(l, n)| json!({"label": l, "count": n})).collect::<Vec<_>>(),
             "grid": grid,
             "frames": SampleFrame::ids(&map.dir),
+            // A backdrop that cannot be read is reported, not fatal: the map still opens.
+            "backdrop": match backdrop::load(&map.dir) {
+                Ok(b) => json!(b),
+                Err(e) => json!({"error": e.to_string()}),
+            },
             "warnings": warnings,
         });
         Ok((body, version))

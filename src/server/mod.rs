@@ -8,10 +8,13 @@
 //! | route | what |
 //! |---|---|
 //! | `GET /healthz` | `{"status": "ok", …}` with the queue and in-flight counts |
+//! | `GET /api/auth` | `{token_required, label_token, role}`: what this request's token may change (`edit`, `label`, null) |
 //! | `GET /api/maps` | every map: name, version, footprint and label counts |
 //! | `GET /api/maps/{name}` | footprints GeoJSON, rig, labels, grid extent, frames, warnings; `ETag` = version |
 //! | `GET /api/maps/{name}/occupancy.png` | the occupancy grid as PNG (extent in the map JSON) |
 //! | `PUT /api/maps/{name}/footprints` | save (`application/geo+json`); needs `If-Match` (428 without, 412 when stale) |
+//! | `GET`, `PUT`, `DELETE /api/maps/{name}/backdrop` | the floor-plan image (PNG/JPEG body; edit token) |
+//! | `PUT /api/maps/{name}/backdrop/alignment` | `{pairs: [{image: [u, v], map: [x, y]}, …], opacity}`: 2 pairs fit a similarity, 3+ an affine |
 //! | `GET /api/maps/{name}/history` | saved versions, oldest first |
 //! | `POST /api/maps/{name}/history/{version}/restore` | make a saved version current (a new save); needs `If-Match` |
 //! | `GET /api/maps/{name}/frames` and `/frames/{id}` | sample frames: detections, scan, ground truth |
@@ -22,10 +25,12 @@
 //! (403) ([`guards`]); is admitted or refused with 503 and `Retry-After` ([`flow`]); has a
 //! deadline; and is logged with a request id ([`trace`]). Bound to a non-loopback address,
 //! every request that changes a map needs the edit token (`Authorization: Bearer <token>`,
-//! [`auth`]); reading and localizing do not. The caps are [`crate::limits::Limits`].
+//! [`auth`]), or the label-only token, whose saves may change labels only (403
+//! `label_only` otherwise); reading and localizing need neither. The caps are [`crate::limits::Limits`].
 
 pub mod api;
 pub mod auth;
+pub mod backdrops;
 pub mod config;
 pub mod error;
 pub mod flow;

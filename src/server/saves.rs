@@ -1,5 +1,7 @@
 //! Changing maps: saving footprints and restoring a saved version. Both need the edit token
 //! (when configured) and `If-Match`; a stale one is answered 412 with the current version.
+//! With the label-only token, a save or restore that changes more than labels is answered
+//! 403 `label_only`, listing what it would change.
 //! The body is read only after those checks, within `max_map_bytes`, and parsed, validated
 //! and written off the async runtime.
 
@@ -9,6 +11,7 @@ use super::error::ApiError;
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::maps::{ApiResult, etag, map_dir, map_job};
 use super::preconditions::required_if_match;
+use super::auth::Role;
 use crate::map::versions::{self, BasedOn, SaveOutcome};
 use crate::map::{FootprintMap, MapDir, check, geojson};
 use axum::body::Body;
@@ -26,7 +29,7 @@ pub(super) async fn put_footprints(
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Response> {
-    authorize(&state, &headers)?;
+    let role = authorize(&state, &headers)?;
     let dir = map_dir(&state, &name)?;
     let based_on = required_if_match(&headers, "saving")?;
     let media = media_type(&headers);
@@ -61,7 +64,7 @@ pub(super) async fn put_footprints(
         Ok((footprints, warnings))
     })
     .await?;
-    save(&state, &name, dir, footprints, based_on, warnings).await
+    save(&state, &name, dir, footprints, based_on, warnings, role).await
 }
 
 pub(super) async fn restore(
@@ -69,7 +72,7 @@ pub(super) async fn restore(
     Path((name, version)): Path<(String, String)>,
     headers: HeaderMap,
 ) -> ApiResult<Response> {
-    authorize(&state, &headers)?;
+    let role = authorize(&state, &headers)?;
     let dir = map_dir(&state, &name)?;
     let based_on = required_if_match(&headers, "restoring a version")?;
     let limits = state.config.limits.clone();
@@ -82,11 +85,11 @@ pub(super) async fn restore(
         let shown: String = version.chars().take(64).collect();
         ApiError::not_found(format!("map {name:?} has no saved version {shown:?}"))
     })?;
-    save(&state, &name, dir, old, based_on, vec![]).await
+    save(&state, &name, dir, old, based_on, vec![], role).await
 }
 
-/// Save under the map's lock: 200 with the new version (also as ETag), or 412 naming the
-/// version the map is at now.
+/// Save under the map's lock: 200 with the new version (also as ETag), 412 naming the
+/// version the map is at now, or 403 when the label-only token changes more than labels.
 async fn save(
     state: &Shared,
     name: &str,
@@ -94,13 +97,21 @@ async fn save(
     footprints: FootprintMap,
     based_on: BasedOn,
     warnings: Vec<String>,
+    role: Role,
 ) -> ApiResult<Response> {
     let lock = state.map_lock(name);
     let _guard = lock.lock().await;
     let limits = state.config.limits.clone();
     let stated = based_on.to_string();
+    let policy = role.save_policy();
     let outcome = map_job(state, move || {
-        Ok(versions::save(&dir, &footprints, &based_on, &limits)?)
+        Ok(versions::save_with_policy(
+            &dir,
+            &footprints,
+            &based_on,
+            &limits,
+            policy,
+        )?)
     })
     .await?;
     match outcome {
@@ -114,6 +125,25 @@ async fn save(
             .into_response();
             resp.headers_mut().insert(header::ETAG, etag(&version));
             Ok(resp)
+        }
+        SaveOutcome::Refused { current, changes } => {
+            let shown: Vec<&String> = changes.iter().take(10).collect();
+            let more = changes.len().saturating_sub(shown.len());
+            let list = shown
+                .iter()
+                .map(|c| c.as_str())
+                .collect::<Vec<_>>()
+                .join("; ");
+            Err(ApiError::new(
+                StatusCode::FORBIDDEN,
+                "label_only",
+                format!(
+                    "the label-only token may change labels only; this save also {list}{}. Nothing was saved: ask someone with the edit token, or undo those changes",
+                    if more > 0 { format!(" (and {more} more)") } else { String::new() }
+                ),
+            )
+            .with("changes", json!(changes))
+            .with("current_version", json!(current)))
         }
         SaveOutcome::Conflict { current } => Err(ApiError::new(
             StatusCode::PRECONDITION_FAILED,

@@ -23,6 +23,14 @@ pub async fn serve(mut config: ServerConfig) -> anyhow::Result<()> {
             config.addr
         );
     }
+    if config.label_token.is_some() && config.edit_token.is_none() {
+        anyhow::bail!(
+            "--label-token needs --edit-token too: without an edit token every client may change everything, so a label-only token would restrict no one"
+        );
+    }
+    if config.label_token.is_some() && config.label_token == config.edit_token {
+        anyhow::bail!("--label-token must differ from --edit-token");
+    }
     config.limits.validate().map_err(anyhow::Error::msg)?;
     let listener = TcpListener::bind(config.addr).await?;
     config.addr = listener.local_addr()?;
@@ -35,6 +43,9 @@ pub async fn serve(mut config: ServerConfig) -> anyhow::Result<()> {
         eprintln!(
             "map changes need the edit token (Authorization: Bearer …); reading and localizing do not"
         );
+        if config.label_token.is_some() {
+            eprintln!("the label-only token may relabel footprints and change nothing else");
+        }
     } else {
         eprintln!("listening on loopback only: map changes need no token");
     }

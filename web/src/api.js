@@ -54,11 +54,8 @@ async function request(method, url, { json, body, headers = {}, auth = false } =
   }
   if (response.status === 401 && auth) {
     // A server on a non-loopback address needs the edit token for map changes.
-    const token = prompt('This server needs the edit token to change maps:');
-    if (token) {
-      sessionStorage.setItem(TOKEN_KEY, token.trim());
+    if (askToken('This server needs a token to change maps (the edit token, or the label-only token):'))
       return request(method, url, { json, body, headers, auth });
-    }
   }
   if (!response.ok) throw new ApiError(response.status, data, text);
   return { data, headers: response.headers, status: response.status };
@@ -67,7 +64,21 @@ async function request(method, url, { json, body, headers = {}, auth = false } =
 const enc = encodeURIComponent;
 const mapUrl = (name) => `/api/maps/${enc(name)}`;
 
+/** Ask for a token (edit or label-only) and keep it for this tab; false when cancelled. */
+export function askToken(text = 'Token for changing maps (edit, or label-only):') {
+  const token = prompt(text);
+  if (!token || !token.trim()) return false;
+  sessionStorage.setItem(TOKEN_KEY, token.trim());
+  window.dispatchEvent(new Event('vlgloc-token'));
+  return true;
+}
+
 export const api = {
+  /** {token_required, label_token, role: 'edit' | 'label' | null} for the stored token. */
+  async auth() {
+    return (await request('GET', '/api/auth', { headers: authHeaders() })).data;
+  },
+
   async listMaps() {
     return (await request('GET', '/api/maps')).data.maps;
   },
@@ -92,6 +103,23 @@ export const api = {
       auth: true,
     });
     return data;
+  },
+
+  backdropUrl(name) {
+    return `${mapUrl(name)}/backdrop`;
+  },
+
+  /** Upload a PNG/JPEG floor plan; resolves {backdrop}. */
+  async putBackdrop(name, file) {
+    return (await request('PUT', `${mapUrl(name)}/backdrop`, { body: file, headers: { 'Content-Type': file.type || 'application/octet-stream' }, auth: true })).data;
+  },
+
+  async alignBackdrop(name, pairs, opacity) {
+    return (await request('PUT', `${mapUrl(name)}/backdrop/alignment`, { json: { pairs, opacity }, auth: true })).data;
+  },
+
+  async deleteBackdrop(name) {
+    return (await request('DELETE', `${mapUrl(name)}/backdrop`, { auth: true })).data;
   },
 
   async history(name) {

@@ -142,7 +142,7 @@ export class Editor extends EventTarget {
     this.map.on('singleclick', (e) => {
       // The click that finished a drawing arrives late as a singleclick: not a selection.
       if (!['select', 'multi'].includes(this.tool) || performance.now() < this.ignoreClicksUntil) return;
-      if (this.gesture.multi || this.gesture.longPressed) return;
+      if (this.gesture.multi || this.gesture.longPressed || this.suspended) return;
       // Alt+click deletes a vertex of the selection (Modify): keep the selection as it is.
       if (e.originalEvent.altKey) return;
       // Adding to the selection happens on `click` (below), which quick taps do not merge.
@@ -156,7 +156,7 @@ export class Editor extends EventTarget {
     // clicks into one dblclick and drops their singleclicks, `click` comes for each.
     this.map.on('click', (e) => {
       if (!(this.tool === 'multi' || (this.tool === 'select' && e.originalEvent.shiftKey))) return;
-      if (this.gesture.multi || this.gesture.longPressed || e.originalEvent.altKey) return;
+      if (this.gesture.multi || this.gesture.longPressed || this.suspended || e.originalEvent.altKey) return;
       const hit = this.featureAt(e.pixel);
       if (hit) this.toggle(hit);
     });
@@ -253,7 +253,25 @@ export class Editor extends EventTarget {
     this.snap.setActive(on);
   }
 
+  /**
+   * The label-only role: selecting and relabelling stay, every geometry edit goes (the
+   * server refuses them anyway; this keeps staff from making edits they cannot save).
+   */
+  setLabelOnly(on) {
+    this.labelOnly = on;
+    this.setTool(['select', 'multi'].includes(this.tool) ? this.tool : 'select');
+  }
+
+  #geometryAllowed() {
+    if (this.labelOnly) {
+      this.dispatchEvent(new CustomEvent('problem', { detail: { text: 'Your token may change labels only: shapes stay as they are.' } }));
+      return false;
+    }
+    return true;
+  }
+
   setTool(tool) {
+    if (this.labelOnly && !['select', 'multi'].includes(tool)) tool = 'select';
     if (this.draw) {
       this.map.removeInteraction(this.draw);
       this.draw = null;
@@ -263,8 +281,8 @@ export class Editor extends EventTarget {
     const wasMulti = this.tool === 'multi';
     this.tool = tool;
     const editing = tool === 'select';
-    this.translate.setActive(editing);
-    this.modify.setActive(editing);
+    this.translate.setActive(editing && !this.labelOnly);
+    this.modify.setActive(editing && !this.labelOnly);
     this.dragBox.setActive(editing || tool === 'multi');
     if (tool === 'multi' || (wasMulti && editing)) {
       // Keep the selection when switching between the two selection tools.
@@ -397,7 +415,7 @@ export class Editor extends EventTarget {
 
   deleteSelected() {
     const fs = this.selectedAll();
-    if (!fs.length) return false;
+    if (!fs.length || !this.#geometryAllowed()) return false;
     this.select(null);
     this.doc.remove(fs);
     this.undo.commit();
@@ -423,7 +441,7 @@ export class Editor extends EventTarget {
    */
   transformSelected(fn) {
     const fs = this.selectedAll();
-    if (!fs.length) return false;
+    if (!fs.length || !this.#geometryAllowed()) return false;
     const next = fs.map((f) => {
       const g = f.getGeometry().clone();
       return fn(g, f) || g;
@@ -440,6 +458,7 @@ export class Editor extends EventTarget {
    * `specs` are {geometry, label, props?}. The new footprints become the selection.
    */
   addFootprints(specs, { remove = [] } = {}) {
+    if (!this.#geometryAllowed()) return [];
     if (remove.length) this.doc.remove(remove);
     const added = specs.map((s) => this.doc.addFootprint(s.geometry, s.label, s.props, s.members));
     this.undo.commit();

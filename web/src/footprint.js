@@ -147,6 +147,7 @@ export class FootprintPanel extends EventTarget {
             faces.map((ring) => ({ geometry: new Polygon([close(ring)]), label, props: extra })),
             { remove: [f] },
           );
+          if (added.length !== 2) break;
           // The second face is selected on its own: one tap on the palette labels it.
           this.editor.select(added[1]);
           this.dispatchEvent(new Event('show'));
@@ -199,15 +200,20 @@ export class FootprintPanel extends EventTarget {
       return b;
     };
     const what = fs.length === 1 ? `“${fs[0].get('props').label}”` : `${fs.length} footprints`;
+    const labelOnly = document.body.dataset.role === 'label';
     this.menu.replaceChildren(
       el('div', { class: 'title' }, what),
       item('relabel', 'Label…'),
-      item('duplicate', 'Duplicate'),
-      item('array-form', 'Row of copies…'),
-      item('rotate-90', 'Rotate 90°'),
-      item('square', 'Square up'),
-      fs.length === 1 ? item('split', 'Split into 2 faces') : null,
-      item('delete', 'Delete'),
+      ...(labelOnly
+        ? []
+        : [
+            item('duplicate', 'Duplicate'),
+            item('array-form', 'Row of copies…'),
+            item('rotate-90', 'Rotate 90°'),
+            item('square', 'Square up'),
+            fs.length === 1 ? item('split', 'Split into 2 faces') : null,
+            item('delete', 'Delete'),
+          ]),
     );
     this.menu.hidden = false;
     const r = this.menu.getBoundingClientRect();

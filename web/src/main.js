@@ -3,7 +3,7 @@
 
 import 'ol/ol.css';
 import './style.css';
-import { api, ApiError } from './api.js';
+import { api, ApiError, askToken } from './api.js';
 import { FootprintDoc } from './doc.js';
 import { UndoStack } from './undo.js';
 import { MapView } from './mapview.js';
@@ -13,6 +13,8 @@ import { FootprintPanel } from './footprint.js';
 import { LocalizePanel } from './localize.js';
 import { Session } from './session.js';
 import { Layout } from './layout.js';
+import { BackdropPanel } from './backdrop.js';
+import { exportPng } from './export.js';
 import { $, el } from './dom.js';
 import { notify } from './messages.js';
 
@@ -24,6 +26,17 @@ const session = new Session(doc, undo, view, editor);
 const labels = new LabelPanel(doc, view, editor);
 const footprintPanel = new FootprintPanel(editor, view, doc);
 new LocalizePanel(session, view, doc);
+
+const backdrop = new BackdropPanel(session, view, editor);
+$('export-button').addEventListener('click', async () => {
+  try {
+    const out = await exportPng(view, doc, session.name, editor);
+    window.vlgloc.lastExport = out.layout;
+    notify(`Exported ${out.filename} (${out.layout.width} × ${out.layout.height} px) to print.`, 'ok');
+  } catch (e) {
+    notify(`Export failed — ${e.message}`, 'error');
+  }
+});
 
 // The panels: one entry each. On a desktop they sit in their `home` column, on tablets
 // they become the tabs of one sheet (layout.js).
@@ -77,6 +90,23 @@ labels.addEventListener('renamed', (e) => {
 view.addEventListener('pointer', (e) => {
   $('map-coords').textContent = `x ${e.detail.x.toFixed(2)} m · y ${e.detail.y.toFixed(2)} m`;
 });
+
+// The role of this tab's token: with the label-only token, geometry tools are off.
+async function refreshRole() {
+  let role = null;
+  try {
+    role = (await api.auth()).role;
+  } catch {
+    role = null;
+  }
+  const labelOnly = role === 'label';
+  document.body.dataset.role = role ?? '';
+  $('role-badge').hidden = !labelOnly;
+  editor.setLabelOnly(labelOnly);
+  for (const b of document.querySelectorAll('[data-tool]')) b.disabled = labelOnly && !['select', 'multi'].includes(b.dataset.tool);
+}
+window.addEventListener('vlgloc-token', () => refreshRole());
+$('token-button').addEventListener('click', () => askToken());
 
 // Maps.
 const select = $('map-select');
@@ -144,9 +174,10 @@ window.vlgloc = {
   editor,
   session,
   layout,
+  backdrop,
   pixelOf: (x, y) => view.pixelOf(x, y),
   featureCount: () => doc.source.getFeatures().length,
   geojson: () => doc.toGeoJSON(),
 };
 
-start();
+refreshRole().then(start);

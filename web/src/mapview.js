@@ -8,6 +8,7 @@ import Projection from 'ol/proj/Projection.js';
 import ImageLayer from 'ol/layer/Image.js';
 import VectorLayer from 'ol/layer/Vector.js';
 import ImageStatic from 'ol/source/ImageStatic.js';
+import ImageCanvasSource from 'ol/source/ImageCanvas.js';
 import VectorSource from 'ol/source/Vector.js';
 import Feature from 'ol/Feature.js';
 import LineString from 'ol/geom/LineString.js';
@@ -37,6 +38,9 @@ export class MapView extends EventTarget {
 
     this.occupancyLayer = new ImageLayer({ className: 'occupancy-layer' });
     this.heatmapLayer = new ImageLayer({ opacity: 0.6, visible: false });
+    /** The floor-plan backdrop, drawn with its image → map transform (any rotation). */
+    this.backdropLayer = new ImageLayer({ className: 'backdrop-layer', visible: false });
+    this.backdrop = null;
     this.footprintLayer = new VectorLayer({
       source: doc.source,
       style: (f, res) => this.#footprintStyle(f, res),
@@ -47,7 +51,7 @@ export class MapView extends EventTarget {
 
     this.map = new Map({
       target,
-      layers: [this.occupancyLayer, this.heatmapLayer, this.footprintLayer, this.resultLayer],
+      layers: [this.occupancyLayer, this.backdropLayer, this.heatmapLayer, this.footprintLayer, this.resultLayer],
       controls: defaultControls({ rotate: false, attribution: false }).extend([
         new ScaleLine({ bar: true, steps: 4, text: false, minWidth: 140, units: 'metric' }),
       ]),
@@ -106,6 +110,56 @@ export class MapView extends EventTarget {
       }),
     );
     this.fit();
+  }
+
+  /**
+   * Show a backdrop ({width, height, transform: [a, b, c, d, e, f], opacity}, map point =
+   * (a u + b v + c, d u + e v + f) for image pixel (u, v)) from `url`, or none.
+   */
+  setBackdrop(backdrop, url) {
+    this.backdrop = backdrop && !backdrop.error ? backdrop : null;
+    if (!this.backdrop) {
+      this.backdropLayer.setSource(null);
+      this.backdropLayer.setVisible(false);
+      return;
+    }
+    const img = new Image();
+    const [a, b, c, d, e, f] = backdrop.transform;
+    const source = new ImageCanvasSource({
+      projection: this.projection,
+      ratio: 1,
+      canvasFunction: (extent, resolution, pixelRatio, size) => {
+        const canvas = document.createElement('canvas');
+        canvas.width = size[0];
+        canvas.height = size[1];
+        if (img.complete && img.naturalWidth) {
+          const ctx = canvas.getContext('2d');
+          const s = size[0] / (extent[2] - extent[0]);
+          ctx.imageSmoothingEnabled = true;
+          ctx.setTransform(s * a, -s * d, s * b, -s * e, s * (c - extent[0]), s * (extent[3] - f));
+          ctx.drawImage(img, 0, 0);
+        }
+        return canvas;
+      },
+    });
+    img.onload = () => {
+      source.changed();
+      this.dispatchEvent(new Event('backdrop-loaded'));
+    };
+    img.src = url;
+    this.backdropImage = img;
+    this.backdropLayer.setSource(source);
+    this.backdropLayer.setOpacity(backdrop.opacity ?? 0.5);
+    this.backdropLayer.setVisible(true);
+  }
+
+  /** Image pixel under a map point, by the backdrop's current transform (for alignment). */
+  backdropPixelOf([x, y]) {
+    const [a, b, c, d, e, f] = this.backdrop.transform;
+    const det = a * e - b * d;
+    const dx = x - c;
+    const dy = y - f;
+    return [(e * dx - b * dy) / det, (-d * dx + a * dy) / det];
   }
 
   fit(extent = this.extent) {
