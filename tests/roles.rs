@@ -150,7 +150,10 @@ async fn the_label_token_relabels_but_never_moves_shelves() {
         let body: Value = r.json().await.unwrap();
         assert_eq!(body["error"], "label_only");
         let detail = body["detail"].as_str().unwrap();
-        assert!(detail.contains("label-only token may change labels only"), "{detail}");
+        assert!(
+            detail.contains("label-only token may change labels only"),
+            "{detail}"
+        );
         assert!(detail.contains(expected), "{detail} should name {expected}");
         assert!(
             body["changes"]
@@ -173,7 +176,12 @@ async fn the_label_token_relabels_but_never_moves_shelves() {
     let r = s.put(&fc, &etag, "guess").await;
     assert_eq!(r.status(), 401);
     let body: Value = r.json().await.unwrap();
-    assert!(body["detail"].as_str().unwrap().contains("label-only token"));
+    assert!(
+        body["detail"]
+            .as_str()
+            .unwrap()
+            .contains("label-only token")
+    );
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -249,7 +257,10 @@ async fn a_label_token_needs_an_edit_token_and_must_differ_from_it() {
     );
     c.label_token = Some(LABEL.into());
     let e = vlgloc::server::serve(c.clone()).await.unwrap_err();
-    assert!(e.to_string().contains("--label-token needs --edit-token"), "{e}");
+    assert!(
+        e.to_string().contains("--label-token needs --edit-token"),
+        "{e}"
+    );
     c.edit_token = Some(LABEL.into());
     let e = vlgloc::server::serve(c).await.unwrap_err();
     assert!(e.to_string().contains("must differ"), "{e}");
@@ -257,7 +268,8 @@ async fn a_label_token_needs_an_edit_token_and_must_differ_from_it() {
 
 #[test]
 fn changes_beyond_labels_ignores_order_and_labels_only() {
-    let text = std::fs::read_to_string(common::demo_store_dir().join("footprints.geojson")).unwrap();
+    let text =
+        std::fs::read_to_string(common::demo_store_dir().join("footprints.geojson")).unwrap();
     let old = geojson::parse_footprints(&text, "old").unwrap();
     let mut new = old.clone();
     new.footprints.reverse();

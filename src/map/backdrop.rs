@@ -16,8 +16,10 @@ use std::path::{Path, PathBuf};
 
 pub const BACKDROP_JSON: &str = "backdrop.json";
 /// The image's file name by format; a map has at most one.
-pub const BACKDROP_IMAGES: [(&str, &str); 2] =
-    [("backdrop.png", "image/png"), ("backdrop.jpg", "image/jpeg")];
+pub const BACKDROP_IMAGES: [(&str, &str); 2] = [
+    ("backdrop.png", "image/png"),
+    ("backdrop.jpg", "image/jpeg"),
+];
 
 /// Map point = [a b c; d e f] · (u, v, 1) for an image pixel (u, v): u right, v down, in
 /// pixels from the image's top-left corner.
@@ -154,11 +156,16 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
         - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    let scale = m.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs())).max(1.0);
+    let scale = m
+        .iter()
+        .flatten()
+        .fold(0.0f64, |s, x| s.max(x.abs()))
+        .max(1.0);
     if det.abs() <= 1e-12 * scale.powi(3) {
         return None;
     }
-    let c = |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let c =
+        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
     let adj = [
         [c(1, 1, 2, 2), -c(0, 1, 2, 2), c(0, 1, 1, 2)],
         [-c(1, 0, 2, 2), c(0, 0, 2, 2), -c(0, 0, 1, 2)],
@@ -234,7 +241,12 @@ pub fn image_path(dir: &Path, b: &Backdrop) -> (PathBuf, &'static str) {
 }
 
 /// Store a new image (replacing any other) with `transform` and no pairs yet.
-pub fn store_image(dir: &Path, bytes: &[u8], max_pixels: usize, extent: [f64; 4]) -> Result<Backdrop> {
+pub fn store_image(
+    dir: &Path,
+    bytes: &[u8],
+    max_pixels: usize,
+    extent: [f64; 4],
+) -> Result<Backdrop> {
     let (name, width, height) = inspect_image(bytes, max_pixels)?;
     write_atomic(&dir.join(name), bytes)?;
     for (other, _) in BACKDROP_IMAGES {
@@ -306,10 +318,18 @@ mod tests {
     fn two_pairs_fit_a_similarity_with_the_row_flip() {
         // 100 px per metre, image top-left at map (1, 8), rotated by 0.
         let t = fit(&[pair([0.0, 0.0], [1.0, 8.0]), pair([200.0, 0.0], [3.0, 8.0])]).unwrap();
-        assert!(close(t.apply([100.0, 100.0]), [2.0, 7.0]), "{:?}", t.apply([100.0, 100.0]));
+        assert!(
+            close(t.apply([100.0, 100.0]), [2.0, 7.0]),
+            "{:?}",
+            t.apply([100.0, 100.0])
+        );
         // Rotated by 90°: the image's +u runs along the map's +y.
         let t = fit(&[pair([0.0, 0.0], [0.0, 0.0]), pair([10.0, 0.0], [0.0, 1.0])]).unwrap();
-        assert!(close(t.apply([0.0, 10.0]), [1.0, 0.0]), "{:?}", t.apply([0.0, 10.0]));
+        assert!(
+            close(t.apply([0.0, 10.0]), [1.0, 0.0]),
+            "{:?}",
+            t.apply([0.0, 10.0])
+        );
     }
 
     #[test]
@@ -333,7 +353,12 @@ mod tests {
             pair([2.0, 2.0], [2.0, 1.0]),
         ]);
         assert!(line.unwrap_err().to_string().contains("one line"));
-        assert!(fit(&[pair([0.0, 0.0], [0.0, 0.0])]).unwrap_err().to_string().contains("2 or 3"));
+        assert!(
+            fit(&[pair([0.0, 0.0], [0.0, 0.0])])
+                .unwrap_err()
+                .to_string()
+                .contains("2 or 3")
+        );
     }
 
     #[test]

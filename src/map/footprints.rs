@@ -201,7 +201,11 @@ pub fn changes_beyond_labels(old: &FootprintMap, new: &FootprintMap) -> Vec<Stri
                 .iter()
                 .filter(|(k, v)| f.properties.get(*k) != Some(v))
                 .map(|(k, _)| k)
-                .chain(f.properties.keys().filter(|k| !o.properties.contains_key(*k)))
+                .chain(
+                    f.properties
+                        .keys()
+                        .filter(|k| !o.properties.contains_key(*k)),
+                )
                 .collect();
             keys.sort();
             keys.dedup();

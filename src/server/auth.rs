@@ -62,7 +62,11 @@ pub fn authorize(state: &AppState, headers: &HeaderMap) -> Result<Role, ApiError
         } else {
             "changing a map needs the edit token: Authorization: Bearer <token>"
         };
-        Err(ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", detail))
+        Err(ApiError::new(
+            StatusCode::UNAUTHORIZED,
+            "unauthorized",
+            detail,
+        ))
     }
 }
 

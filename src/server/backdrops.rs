@@ -8,8 +8,8 @@ use super::auth::{Role, authorize};
 use super::error::ApiError;
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::maps::{ApiResult, map_dir, map_job};
-use crate::map::backdrop::{self, PointPair};
 use crate::map::MapDir;
+use crate::map::backdrop::{self, PointPair};
 use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
@@ -39,15 +39,18 @@ pub(super) async fn get_image(
     let dir = map_dir(&state, &name)?;
     let limits = state.config.limits.clone();
     let (bytes, media) = map_job(&state, move || {
-        let b = backdrop::load(&dir)?
-            .ok_or_else(|| ApiError::not_found("this map has no backdrop"))?;
+        let b =
+            backdrop::load(&dir)?.ok_or_else(|| ApiError::not_found("this map has no backdrop"))?;
         let (path, media) = backdrop::image_path(&dir, &b);
         let bytes = crate::files::read_within(&path, limits.max_image_bytes, "--max-image-bytes")?;
         Ok((bytes, media))
     })
     .await?;
     Ok((
-        [(header::CONTENT_TYPE, media), (header::CACHE_CONTROL, "no-cache")],
+        [
+            (header::CONTENT_TYPE, media),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
         bytes,
     )
         .into_response())
@@ -65,7 +68,10 @@ pub(super) async fn put_image(
     let dir = map_dir(&state, &name)?;
     let media = media_type(&headers);
     if !matches!(media.as_deref(), Some("image/png" | "image/jpeg")) {
-        return Err(unsupported_media_type(media.as_deref(), "image/png or image/jpeg"));
+        return Err(unsupported_media_type(
+            media.as_deref(),
+            "image/png or image/jpeg",
+        ));
     }
     let limits = state.config.limits.clone();
     let bytes = axum::body::to_bytes(body, limits.max_image_bytes)
@@ -86,10 +92,20 @@ pub(super) async fn put_image(
             }
             None => [0.0, 0.0, 10.0, 10.0],
         };
-        Ok(backdrop::store_image(&dir, &bytes, limits.max_grid_cells, extent)?)
+        Ok(backdrop::store_image(
+            &dir,
+            &bytes,
+            limits.max_grid_cells,
+            extent,
+        )?)
     })
     .await?;
-    tracing::info!("map {name:?}: backdrop {} ({} × {})", b.image, b.width, b.height);
+    tracing::info!(
+        "map {name:?}: backdrop {} ({} × {})",
+        b.image,
+        b.width,
+        b.height
+    );
     Ok(axum::Json(json!({ "backdrop": b })).into_response())
 }
 
@@ -119,8 +135,8 @@ pub(super) async fn put_alignment(
     let bytes = axum::body::to_bytes(body, limits.max_json_bytes)
         .await
         .map_err(|_| ApiError::too_large("an alignment is a small JSON object"))?;
-    let alignment: Alignment = serde_json::from_slice(&bytes)
-        .map_err(|e| ApiError::invalid(format!("alignment: {e}")))?;
+    let alignment: Alignment =
+        serde_json::from_slice(&bytes).map_err(|e| ApiError::invalid(format!("alignment: {e}")))?;
     let lock = state.map_lock(&name);
     let _guard = lock.lock().await;
     let b = map_job(&state, move || {

@@ -6,12 +6,12 @@
 //! and written off the async runtime.
 
 use super::AppState;
+use super::auth::Role;
 use super::auth::authorize;
 use super::error::ApiError;
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::maps::{ApiResult, etag, map_dir, map_job};
 use super::preconditions::required_if_match;
-use super::auth::Role;
 use crate::map::versions::{self, BasedOn, SaveOutcome};
 use crate::map::{FootprintMap, MapDir, check, geojson};
 use axum::body::Body;
