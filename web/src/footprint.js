@@ -202,7 +202,8 @@ export class FootprintPanel extends EventTarget {
     const what = fs.length === 1 ? `“${fs[0].get('props').label}”` : `${fs.length} footprints`;
     const labelOnly = document.body.dataset.role === 'label';
     this.menu.replaceChildren(
-      el('div', { class: 'title' }, what),
+      ...[
+        el('div', { class: 'title' }, what),
       item('relabel', 'Label…'),
       ...(labelOnly
         ? []
@@ -214,6 +215,7 @@ export class FootprintPanel extends EventTarget {
             fs.length === 1 ? item('split', 'Split into 2 faces') : null,
             item('delete', 'Delete'),
           ]),
+      ].filter(Boolean),
     );
     this.menu.hidden = false;
     const r = this.menu.getBoundingClientRect();

@@ -43,6 +43,8 @@ test('multi-select by Shift+click and Shift+drag; one palette tap relabels all, 
   await page.waitForFunction(() => window.vlgloc.editor.selectedAll().length === 3);
   assert.deepEqual(await selected(page), ['gondola-1-north', 'gondola-1-south', 'gondola-2-south']);
   assert.equal(await page.getByTestId('footprint-count').textContent(), '3 selected');
+  assert.equal(await page.locator('#footprint-id-row').isVisible(), false, 'no single id for several');
+  assert.equal(await page.getByTestId('fp-split').isVisible(), false, 'split is for one footprint');
   assert.match(await page.getByTestId('footprint-label').getAttribute('placeholder'), /3 different labels/);
   await page.locator('[data-testid=palette-label][data-label="bread"]').click();
   for (const id of ['gondola-1-north', 'gondola-1-south', 'gondola-2-south']) assert.equal((await feature(page, id)).props.label, 'bread', id);

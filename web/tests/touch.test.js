@@ -152,6 +152,9 @@ test('long press opens the context actions; duplicate from there', T, async () =
   await sleep(400);
   assert.ok(await page.getByTestId('context-menu').isVisible(), 'lifting the finger keeps the menu open');
   await env.screenshot(page, 'touch-context-menu');
+  const items = await page.locator('[data-testid=context-menu] button').allTextContents();
+  assert.deepEqual(items, ['Label…', 'Duplicate', 'Row of copies…', 'Rotate 90°', 'Square up', 'Split into 2 faces', 'Delete']);
+  assert.ok(!(await page.getByTestId('context-menu').textContent()).includes('null'));
   const menuBox = await page.getByTestId('context-menu').boundingBox();
   assert.ok(menuBox.x >= 0 && menuBox.y >= 0 && menuBox.x + menuBox.width <= VIEWPORT.width && menuBox.y + menuBox.height <= VIEWPORT.height, 'the menu is on screen');
   await page.getByTestId('ctx-duplicate').tap();
