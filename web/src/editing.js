@@ -191,20 +191,24 @@ export class Editor extends EventTarget {
     viewport.addEventListener(
       'pointerdown',
       (e) => {
-        if (e.pointerType !== 'touch') return;
+        if (e.pointerType !== 'touch') {
+          // A mouse or pen press after a pinch (hybrid devices) starts afresh.
+          g.multi = false;
+          g.editing = false;
+          g.longPressed = false;
+          return;
+        }
         if (g.pointers.size === 0) {
           g.multi = false;
           g.editing = false;
           g.longPressed = false;
-          g.before = this.undo.present;
         }
         g.pointers.set(e.pointerId, [e.clientX, e.clientY]);
         if (g.pointers.size >= 2) {
           g.multi = true;
+          // A pinch while drawing keeps the points placed so far and adds none (the
+          // guarded Draw ignores this gesture's taps).
           cancelPress();
-          if (this.drawing && this.draw) {
-            // A pinch while drawing: keep the points placed so far, add none.
-          }
           return;
         }
         const rect = viewport.getBoundingClientRect();
@@ -486,7 +490,7 @@ export class Editor extends EventTarget {
   }
 
   #committed() {
-    if (this.gesture.multi && this.gesture.before !== undefined) {
+    if (this.gesture.multi) {
       // A two-finger gesture never edits: put back what the first finger may have moved.
       if (this.doc.snapshot() !== this.undo.present) {
         this.doc.restore(this.undo.present);
