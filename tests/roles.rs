@@ -284,3 +284,32 @@ fn changes_beyond_labels_ignores_order_and_labels_only() {
     assert!(changes[0].starts_with("changes the shape of footprint"));
     assert_eq!(changes[1], "changes the collection's members");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_floor_plan_needs_the_edit_token() {
+    let s = start(Some(LABEL)).await;
+    // Any PNG will do: encode a small one.
+    let img = image::RgbImage::from_pixel(40, 30, image::Rgb([250, 250, 250]));
+    let png_bytes = vlgloc::files::image::encode_png(&img).unwrap();
+    let put = |token: &'static str| {
+        s.client
+            .put(format!("{}/api/maps/demo-store/backdrop", s.base))
+            .header("content-type", "image/png")
+            .header("Authorization", format!("Bearer {token}"))
+            .body(png_bytes.clone())
+            .send()
+    };
+    let r = put(LABEL).await.unwrap();
+    assert_eq!(r.status(), 403);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["error"], "label_only");
+    let dir = s.maps.path().join("demo-store");
+    assert!(!dir.join("backdrop.json").exists());
+    let r = put(EDIT).await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert!(dir.join("backdrop.png").exists() && dir.join("backdrop.json").exists());
+    // The GeoJSON is not touched, and the map JSON carries the backdrop.
+    let (map, _) = s.get_map().await;
+    assert_eq!(map["backdrop"]["width"], 40);
+    assert!(map["footprints"].get("backdrop").is_none());
+}

@@ -104,6 +104,8 @@ async function refreshRole() {
   $('role-badge').hidden = !labelOnly;
   editor.setLabelOnly(labelOnly);
   for (const b of document.querySelectorAll('[data-tool]')) b.disabled = labelOnly && !['select', 'multi'].includes(b.dataset.tool);
+  // The floor plan is what shelves are traced against: the edit token's business.
+  $('backdrop-button').disabled = labelOnly;
 }
 window.addEventListener('vlgloc-token', () => refreshRole());
 $('token-button').addEventListener('click', () => askToken());

@@ -29,6 +29,7 @@ test('label-only token: relabel and save; shapes cannot be changed, and the serv
   assert.ok(await page.getByTestId('role-badge').isVisible(), 'the badge says labels only');
   for (const tool of ['tool-rectangle', 'tool-rotated', 'tool-polygon']) assert.ok(await page.getByTestId(tool).isDisabled(), `${tool} is off`);
   assert.ok(!(await page.getByTestId('tool-select').isDisabled()));
+  assert.ok(await page.getByTestId('backdrop-button').isDisabled(), 'the floor plan needs the edit token');
 
   await clickMap(page, 5.4, 1.7);
   await page.waitForFunction(() => document.getElementById('footprint-id').textContent === 'gondola-1-south');
