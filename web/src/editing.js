@@ -15,7 +15,7 @@ import { rectangleFrom3, describeRing, openRing } from './geom.js';
 
 const TOOL_HINTS = {
   select:
-    'Click a footprint to select it (Shift+click adds more, Shift+drag selects an area). Drag a vertex to move it, drag an edge to insert one, Alt+click or double-click a vertex to delete it, drag inside to move the selection. Right-click or long-press for more. Delete removes it.',
+    'Click to select (Shift+click or Shift+drag: several). Drag a vertex, an edge (new vertex) or the inside (move); Alt+click or double-click deletes a vertex; right-click for more.',
   rectangle: 'Click one corner, then the opposite corner. Esc cancels.',
   rotated: 'Click one end of a long side, then its other end (along the gondola), then a point on the opposite side. Esc cancels.',
   polygon: 'Click each vertex; double-click or click the first vertex to finish. Backspace removes the last vertex, Esc cancels.',
