@@ -130,12 +130,12 @@ fn affine_least_squares(pairs: &[PointPair]) -> Result<Affine> {
     let cv = pairs.iter().map(|p| p.image[1]).sum::<f64>() / n;
     for p in pairs {
         let row = [p.image[0] - cu, p.image[1] - cv, 1.0];
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] += row[i] * row[j];
+        for ((mi, ri), (rxi, ryi)) in m.iter_mut().zip(row).zip(rx.iter_mut().zip(ry.iter_mut())) {
+            for (mij, rj) in mi.iter_mut().zip(row) {
+                *mij += ri * rj;
             }
-            rx[i] += row[i] * p.map[0];
-            ry[i] += row[i] * p.map[1];
+            *rxi += ri * p.map[0];
+            *ryi += ri * p.map[1];
         }
     }
     let inv = invert3(m).ok_or_else(|| {
