@@ -151,3 +151,19 @@ test('a desktop window keeps the three columns', T, async () => {
   assert.equal(await page.evaluate(() => document.getElementById('footprint-panel').parentElement.id), 'right-panel');
   await page.close();
 });
+
+test('a phone in landscape (844 × 390): one row of tool icons, controls reachable, map ≥ half', T, async () => {
+  const map = env.freshMap('phone');
+  const page = await env.openEditor(map, { viewport: { width: 844, height: 390 } });
+  assert.equal(await page.evaluate(() => document.body.dataset.layout), 'tablet');
+  for (const id of ['save-button', 'history-button', 'more-button', 'tool-select', 'tool-rectangle', 'tool-rotated', 'tool-polygon', 'tool-multi', 'undo', 'redo', 'sheet-tab-localize'])
+    await assertReachable(page, id);
+  const top = await page.evaluate(() => document.getElementById('topbar').getBoundingClientRect().height);
+  assert.ok(top < 70, `the top bar is one row (${top} px)`);
+  const share = await mapShare(page);
+  assert.ok(share >= 0.5, `the map covers ${(share * 100).toFixed(1)}%`);
+  await page.getByTestId('sheet-tab-localize').tap();
+  await assertReachable(page, 'loc-run', 'Run localization');
+  await env.screenshot(page, 'phone-landscape');
+  await page.close();
+});
