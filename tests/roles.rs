@@ -77,6 +77,9 @@ impl TestServer {
     }
 }
 
+/// An edit of a FeatureCollection, applied to a copy of the map.
+type Change = Box<dyn Fn(&mut Value)>;
+
 fn feature<'a>(fc: &'a mut Value, id: &str) -> &'a mut Value {
     fc["features"]
         .as_array_mut()
@@ -102,7 +105,7 @@ async fn the_label_token_relabels_but_never_moves_shelves() {
 
     // Each kind of change beyond labels: refused with a 403 naming it, nothing written.
     let before = s.on_disk();
-    let cases: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let cases: Vec<(&str, Change)> = vec![
         (
             "changes the shape of footprint \"gondola-2-south\"",
             Box::new(|fc| {
