@@ -109,7 +109,7 @@ async fn the_label_token_relabels_but_never_moves_shelves() {
         (
             "changes the shape of footprint \"gondola-2-south\"",
             Box::new(|fc| {
-                feature(fc, "gondola-2-south")["geometry"]["coordinates"][0][0][0] = json!(2.5);
+                feature(fc, "gondola-2-south")["geometry"]["coordinates"][0][1][0] = json!(8.1);
             }),
         ),
         (
@@ -171,7 +171,7 @@ async fn the_label_token_relabels_but_never_moves_shelves() {
 
     // The same shape change with the edit token: saved.
     let mut fc = map["footprints"].clone();
-    feature(&mut fc, "gondola-2-south")["geometry"]["coordinates"][0][0][0] = json!(2.5);
+    feature(&mut fc, "gondola-2-south")["geometry"]["coordinates"][0][1][0] = json!(8.1);
     let r = s.put(&fc, &etag, EDIT).await;
     assert_eq!(r.status(), 200, "{}", r.text().await.unwrap());
 
@@ -194,7 +194,7 @@ async fn a_label_token_restore_is_held_to_the_same_rule() {
     let original = map["version"].as_str().unwrap().to_string();
     // A manager moves a shelf.
     let mut fc = map["footprints"].clone();
-    feature(&mut fc, "gondola-2-south")["geometry"]["coordinates"][0][0][0] = json!(2.5);
+    feature(&mut fc, "gondola-2-south")["geometry"]["coordinates"][0][1][0] = json!(8.1);
     let r = s.put(&fc, &etag, EDIT).await;
     assert_eq!(r.status(), 200);
     let moved: Value = r.json().await.unwrap();
