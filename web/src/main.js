@@ -3,7 +3,7 @@
 
 import 'ol/ol.css';
 import './style.css';
-import { api, ApiError } from './api.js';
+import { api, ApiError, askToken } from './api.js';
 import { FootprintDoc } from './doc.js';
 import { UndoStack } from './undo.js';
 import { MapView } from './mapview.js';
@@ -12,6 +12,9 @@ import { LabelPanel } from './labels.js';
 import { FootprintPanel } from './footprint.js';
 import { LocalizePanel } from './localize.js';
 import { Session } from './session.js';
+import { Layout } from './layout.js';
+import { BackdropPanel } from './backdrop.js';
+import { exportPng } from './export.js';
 import { $, el } from './dom.js';
 import { notify } from './messages.js';
 
@@ -21,8 +24,51 @@ const view = new MapView($('map'), doc);
 const editor = new Editor(view, doc, undo);
 const session = new Session(doc, undo, view, editor);
 const labels = new LabelPanel(doc, view, editor);
-new FootprintPanel(editor, view, doc);
+const footprintPanel = new FootprintPanel(editor, view, doc);
 new LocalizePanel(session, view, doc);
+
+const backdrop = new BackdropPanel(session, view, editor);
+$('export-button').addEventListener('click', async () => {
+  try {
+    const out = await exportPng(view, doc, session.name, editor);
+    window.vlgloc.lastExport = out.layout;
+    notify(`Exported ${out.filename} (${out.layout.width} × ${out.layout.height} px) to print.`, 'ok');
+  } catch (e) {
+    notify(`Export failed — ${e.message}`, 'error');
+  }
+});
+
+// The panels: one entry each. On a desktop they sit in their `home` column, on tablets
+// they become the tabs of one sheet (layout.js).
+const layout = new Layout();
+const PANELS = [
+  { id: 'labels', title: 'Labels', section: 'label-panel', home: 'left-panel' },
+  { id: 'footprint', title: 'Footprint', section: 'footprint-panel', home: 'right-panel' },
+  { id: 'localize', title: 'Localize', section: 'localize-panel', home: 'right-panel' },
+];
+for (const panel of PANELS) layout.add(panel);
+layout.move('result-dock', { desktop: 'map-wrap', tablet: 'localize-panel' });
+layout.addEventListener('resize', () => view.map.updateSize());
+editor.addEventListener('drawn', () => layout.show('footprint'));
+footprintPanel.addEventListener('show', () => layout.show('footprint'));
+editor.addEventListener('problem', (e) => notify(e.detail.text, 'warn'));
+editor.addEventListener('selection', (e) => {
+  if (e.detail.feature && layout.active !== 'footprint' && !layout.collapsed()) layout.show('footprint');
+});
+
+// The legend bar below the map: collapsible, never over the footprints.
+$('legend-toggle').addEventListener('click', () => {
+  const bar = $('legend-bar');
+  const collapsed = !bar.classList.contains('collapsed');
+  bar.classList.toggle('collapsed', collapsed);
+  $('legend-toggle').setAttribute('aria-expanded', String(!collapsed));
+  $('legend-toggle').textContent = collapsed ? 'Legend ▸' : 'Legend ▾';
+});
+// The More menu closes when something in it was used or the user taps elsewhere.
+document.addEventListener('click', (e) => {
+  const menu = $('more-menu');
+  if (menu.open && (!menu.contains(e.target) || e.target.closest('.menu button'))) menu.open = false;
+});
 
 // Toolbar.
 for (const button of document.querySelectorAll('[data-tool]')) {
@@ -44,6 +90,25 @@ labels.addEventListener('renamed', (e) => {
 view.addEventListener('pointer', (e) => {
   $('map-coords').textContent = `x ${e.detail.x.toFixed(2)} m · y ${e.detail.y.toFixed(2)} m`;
 });
+
+// The role of this tab's token: with the label-only token, geometry tools are off.
+async function refreshRole() {
+  let role = null;
+  try {
+    role = (await api.auth()).role;
+  } catch {
+    role = null;
+  }
+  const labelOnly = role === 'label';
+  document.body.dataset.role = role ?? '';
+  $('role-badge').hidden = !labelOnly;
+  editor.setLabelOnly(labelOnly);
+  for (const b of document.querySelectorAll('[data-tool]')) b.disabled = labelOnly && !['select', 'multi'].includes(b.dataset.tool);
+  // The floor plan is what shelves are traced against: the edit token's business.
+  $('backdrop-button').disabled = labelOnly;
+}
+window.addEventListener('vlgloc-token', () => refreshRole());
+$('token-button').addEventListener('click', () => askToken());
 
 // Maps.
 const select = $('map-select');
@@ -110,9 +175,11 @@ window.vlgloc = {
   view,
   editor,
   session,
+  layout,
+  backdrop,
   pixelOf: (x, y) => view.pixelOf(x, y),
   featureCount: () => doc.source.getFeatures().length,
   geojson: () => doc.toGeoJSON(),
 };
 
-start();
+refreshRole().then(start);
