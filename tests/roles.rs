@@ -6,40 +6,22 @@
 
 mod common;
 
+use common::server::TestServer;
 use serde_json::{Value, json};
-use std::sync::Arc;
-use std::time::Duration;
 use vlgloc::map::footprints::changes_beyond_labels;
 use vlgloc::map::geojson;
-use vlgloc::server::{AppState, ServerConfig, api};
+use vlgloc::server::ServerConfig;
 
 const EDIT: &str = "edit-token-for-managers";
 const LABEL: &str = "label-token-for-floor-staff";
 
-struct TestServer {
-    base: String,
-    maps: tempfile::TempDir,
-    client: reqwest::Client,
-}
-
+/// The demo store served with the edit token and, when given, the label-only token.
 async fn start(label_token: Option<&str>) -> TestServer {
-    let maps = tempfile::tempdir().unwrap();
-    common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
-    config.edit_token = Some(EDIT.into());
-    config.label_token = label_token.map(String::from);
-    let app = api::router(Arc::new(AppState::new(config)));
-    tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    TestServer {
-        base: format!("http://{addr}"),
-        maps,
-        client: reqwest::Client::builder()
-            .timeout(Duration::from_secs(60))
-            .build()
-            .unwrap(),
-    }
+    common::server::start(|config| {
+        config.edit_token = Some(EDIT.into());
+        config.label_token = label_token.map(String::from);
+    })
+    .await
 }
 
 impl TestServer {
