@@ -9,8 +9,11 @@ pub mod ros;
 
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
+use crate::localizer::Refinement;
 use crate::localizer::{self, Explanation, Localization, PreparedMap, Query, Timings};
 use crate::map::MapDir;
+use crate::mcl::bounded::BoundedStats;
+use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS, Ellipse};
 use crate::mcl::estimate::Estimate;
 use crate::visibility::RayTrace;
 use crate::vlm::{NameMatch, Recognition, TokenUsage};
@@ -22,15 +25,39 @@ pub struct LocalizationAnswer {
     /// The map's name (its directory name).
     pub map: String,
     pub mode: Mode,
-    /// The estimate, map frame: metres and radians.
+    /// The answer, map frame: metres and radians — the refined pose when refined, else the
+    /// global step's.
     pub x: f64,
     pub y: f64,
     pub theta: f64,
+    /// The global step's pose before refinement (the paper's answer; equal to `x, y, theta`
+    /// when not refined).
+    pub global: Pose2,
+    /// Whether `x, y, theta` were refined on the continuous pose.
+    pub refined: bool,
+    /// Covariance of `x, y, theta`: row-major 3×3 over (x, y, θ) in m², m·rad, rad².
+    pub covariance: Covariance,
+    /// The 3-σ ellipse of the x–y marginal of `covariance`.
+    pub ellipse: Ellipse,
+    /// The modes among the best hypotheses, strongest first (at most five), and how many
+    /// there are in all.
+    pub modes: Vec<ModeAnswer>,
+    pub mode_count: usize,
+    /// True when a mode other than the chosen one carries a sizeable share of the weight,
+    /// or nothing distinguishes the hypotheses: the answer may be the wrong place.
+    pub ambiguous: bool,
+    /// Conditions to show the operator (e.g. no usable label).
+    pub warnings: Vec<String>,
     /// The objective's maximum: S_max in vision mode (its estimator ties on S), else the
     /// maximum log-likelihood.
     pub score: f64,
-    /// How the estimate was chosen: estimator, ties at the maximum and their spread, modes.
+    /// How the global estimate was chosen: estimator, ties at the maximum and their spread,
+    /// modes, its covariance before refinement.
     pub estimate: Estimate,
+    /// The refinement: every start refined and which won (scan and fused modes).
+    pub refinement: Option<Refinement>,
+    /// Fused mode: how many scan likelihoods were computed (absent with `exhaustive`).
+    pub bounded: Option<BoundedStats>,
     pub hypotheses: usize,
     pub seed: u64,
     pub exclude_labels: Vec<String>,
@@ -52,6 +79,20 @@ pub struct LocalizationAnswer {
     pub prepare_ms: f64,
     /// The recognizer that produced the detections, when images were recognized.
     pub recognition: Option<RecognitionSummary>,
+}
+
+/// One mode of a [`LocalizationAnswer`].
+#[derive(Clone, Debug, Serialize)]
+pub struct ModeAnswer {
+    /// Its centre: the likelihood-weighted mean of its members.
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// Its share of the weight of the best hypotheses, in [0, 1].
+    pub share: f64,
+    pub members: usize,
+    /// Whether the answer lies in it.
+    pub chosen: bool,
 }
 
 /// One camera of a [`LocalizationAnswer`].
@@ -137,14 +178,38 @@ impl LocalizationAnswer {
                 }),
             })
             .collect();
+        let covariance = result.covariance();
+        let est = &result.estimate;
         LocalizationAnswer {
             map: map.name(),
             mode: result.mode,
             x: p.x,
             y: p.y,
             theta: p.theta,
+            global: result.global_pose(),
+            refined: result.refinement.is_some(),
+            covariance,
+            ellipse: covariance.ellipse_xy(ELLIPSE_SIGMAS),
+            modes: est
+                .modes
+                .iter()
+                .enumerate()
+                .map(|(k, m)| ModeAnswer {
+                    x: m.pose.x,
+                    y: m.pose.y,
+                    theta: m.pose.theta,
+                    share: m.weight,
+                    members: m.members,
+                    chosen: result.chosen_mode() == Some(k),
+                })
+                .collect(),
+            mode_count: est.mode_count,
+            ambiguous: result.ambiguous(),
+            warnings: result.warnings.clone(),
             score: headline_score(result),
             estimate: result.estimate.clone(),
+            refinement: result.refinement.clone(),
+            bounded: result.bounded.clone(),
             hypotheses: result.hypotheses,
             seed: result.seed,
             exclude_labels: query.exclude_labels.clone(),

@@ -48,6 +48,14 @@ pub struct LocalizeArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Keep the global step's sampled answer (the paper's): no refinement on the
+    /// continuous pose in scan and fused modes.
+    #[arg(long)]
+    no_refine: bool,
+    /// Fused mode: compute the scan likelihood of every hypothesis instead of only where it
+    /// can change the answer (same estimate; for checking and timing).
+    #[arg(long)]
+    exhaustive: bool,
     /// Camera images in rig order (e.g. front left right): recognize them, then localize.
     /// With --frame, they replace the frame's detections.
     #[arg(long, num_args = 1.., value_name = "IMAGE", conflicts_with = "detections")]
@@ -101,6 +109,8 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
         visibility,
         heatmap_cell_m: args.heatmap.as_ref().map(|_| args.heatmap_cell),
         layers: args.rerun.is_some(),
+        refine: !args.no_refine,
+        exhaustive: args.exhaustive,
         ..Default::default()
     };
     let answered =
@@ -131,6 +141,11 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
                 "warning: camera {cam} reported names that are not map labels: {}",
                 names.join(", ")
             );
+        }
+    }
+    if args.json {
+        for w in &answered.answer.warnings {
+            eprintln!("warning: {w}");
         }
     }
     if let (Some(path), Some(h)) = (&args.heatmap, &answered.result.heatmap) {
@@ -167,11 +182,37 @@ fn print_answer(a: &LocalizationAnswer) {
         a.map, a.mode, a.hypotheses, a.seed, e.estimator
     );
     println!(
-        "estimate: x {:.3} m, y {:.3} m, θ {:.3} rad ({:.1}°)",
+        "estimate: x {:.3} m, y {:.3} m, θ {:.3} rad ({:.1}°){}",
         a.x,
         a.y,
         a.theta,
-        a.theta.to_degrees()
+        a.theta.to_degrees(),
+        if a.refined { " (refined)" } else { "" }
+    );
+    if a.refined {
+        println!(
+            "global step: x {:.3} m, y {:.3} m, θ {:.3} rad (moved {:.3} m, {:.3} rad by refinement)",
+            a.global.x,
+            a.global.y,
+            a.global.theta,
+            (a.x - a.global.x).hypot(a.y - a.global.y),
+            vlgloc::geometry::wrap_angle(a.theta - a.global.theta).abs()
+        );
+    }
+    let sd = a.covariance.std_devs();
+    println!(
+        "uncertainty: σ x {:.3} m, y {:.3} m, θ {:.3} rad; 3-σ ellipse {:.3} × {:.3} m at {:.0}°{}",
+        sd[0],
+        sd[1],
+        sd[2],
+        a.ellipse.semi_major_m,
+        a.ellipse.semi_minor_m,
+        a.ellipse.angle_rad.to_degrees(),
+        if a.ambiguous {
+            " · AMBIGUOUS: another mode carries a sizeable share"
+        } else {
+            ""
+        }
     );
     match (a.max_score, a.mean_score) {
         (Some(s), Some(m)) => println!(
@@ -184,21 +225,26 @@ fn print_answer(a: &LocalizationAnswer) {
         "ties: {} hypotheses at the maximum, spread {:.3} m / {:.3} rad",
         e.ties, e.tie_spread_m, e.tie_spread_rad
     );
-    if e.modes.len() > 1 {
-        let modes: Vec<String> = e
+    if a.modes.len() > 1 {
+        let modes: Vec<String> = a
             .modes
             .iter()
             .map(|m| {
                 format!(
-                    "({:.2}, {:.2}, {:.2}) {:.0}%",
-                    m.pose.x,
-                    m.pose.y,
-                    m.pose.theta,
-                    100.0 * m.weight
+                    "({:.2}, {:.2}, {:.2}) {:.0}%{}",
+                    m.x,
+                    m.y,
+                    m.theta,
+                    100.0 * m.share,
+                    if m.chosen { " ←" } else { "" }
                 )
             })
             .collect();
-        println!("modes among the best hypotheses: {}", modes.join("; "));
+        println!(
+            "modes among the best hypotheses ({} in all): {}",
+            a.mode_count,
+            modes.join("; ")
+        );
     }
     if let (Some(gt), Some(em), Some(er)) = (a.ground_truth, a.error_m, a.error_rad) {
         println!(
@@ -224,7 +270,23 @@ fn print_answer(a: &LocalizationAnswer) {
     }
     let t = &a.timings;
     println!(
-        "time: {:.0} ms (sampling {:.0}, vision {:.0}, scan {:.0}, estimate {:.0}, heatmap {:.0})",
-        t.total_ms, t.sample_ms, t.vision_ms, t.scan_ms, t.estimate_ms, t.heatmap_ms
+        "time: {:.0} ms (sampling {:.0}, vision {:.0}, scan {:.0}, estimate {:.0}, refine {:.0}, heatmap {:.0})",
+        t.total_ms, t.sample_ms, t.vision_ms, t.scan_ms, t.estimate_ms, t.refine_ms, t.heatmap_ms
     );
+    if let Some(b) = &a.bounded {
+        println!(
+            "scan likelihood computed for {} of {} hypotheses ({} score levels){}",
+            b.computed,
+            a.hypotheses,
+            b.levels,
+            if b.computed_for_display > 0 {
+                format!(", {} more for the heatmap", b.computed_for_display)
+            } else {
+                String::new()
+            }
+        );
+    }
+    for w in &a.warnings {
+        println!("warning: {w}");
+    }
 }

@@ -7,7 +7,7 @@
 //! pz = z_hit·exp(−d²/(2σ_hit²)) + z_rand/range_max, d the distance at the end point (the
 //! capped distance when it falls off the map); log p(Z_s|x) = Σ log pz.
 
-use crate::geometry::Pose2f;
+use crate::geometry::{Pose2, Pose2f};
 use crate::map::OccupancyGrid;
 use crate::map::grid::squared_distance_transform;
 use crate::observation::Scan;
@@ -84,6 +84,134 @@ impl LikelihoodField {
     pub fn distances_m(&self) -> &[f32] {
         &self.distance_m
     }
+
+    /// The distance at a map-frame point, bilinearly interpolated between cell centres, and
+    /// its gradient (per metre, map frame). Off the map, and where the cells around the point
+    /// leave the grid, the cap with a zero gradient.
+    pub fn distance_bilinear(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        let (s, c) = self.origin[2].sin_cos();
+        let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
+        // Grid coordinates relative to cell centres.
+        let gx = (c * dx + s * dy) / self.resolution_m - 0.5;
+        let gy = (-s * dx + c * dy) / self.resolution_m - 0.5;
+        let (fx, fy) = (gx.floor(), gy.floor());
+        if !(fx >= 0.0
+            && fy >= 0.0
+            && fx + 1.0 < self.width as f64
+            && fy + 1.0 < self.height as f64)
+        {
+            return (self.max_occ_dist_m, [0.0, 0.0]);
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        let (tx, ty) = (gx - fx, gy - fy);
+        let at = |x: usize, y: usize| self.distance_m[y * self.width + x] as f64;
+        let (d00, d10, d01, d11) = (
+            at(ix, iy),
+            at(ix + 1, iy),
+            at(ix, iy + 1),
+            at(ix + 1, iy + 1),
+        );
+        let d = d00 * (1.0 - tx) * (1.0 - ty)
+            + d10 * tx * (1.0 - ty)
+            + d01 * (1.0 - tx) * ty
+            + d11 * tx * ty;
+        // ∂d/∂(grid x, grid y), then per metre and rotated back into the map frame.
+        let ddgx = ((d10 - d00) * (1.0 - ty) + (d11 - d01) * ty) / self.resolution_m;
+        let ddgy = ((d01 - d00) * (1.0 - tx) + (d11 - d10) * tx) / self.resolution_m;
+        (d, [c * ddgx - s * ddgy, s * ddgx + c * ddgy])
+    }
+}
+
+/// The continuous likelihood-field model of one scan for local refinement: the chosen beams'
+/// end points in the robot frame (metres) and the pz parameters. Unlike [`PreparedScan`]
+/// (a cell lookup per beam), it interpolates the distance bilinearly, so the likelihood and
+/// its derivatives are continuous in the pose.
+#[derive(Clone, Debug)]
+pub struct ContinuousScan {
+    pub endpoints_m: Vec<[f64; 2]>,
+    z_hit: f64,
+    z_rand_over_range: f64,
+    sigma_hit_m: f64,
+}
+
+/// log p(Z_s|x) of a [`ContinuousScan`] with its gradient and the Gauss–Newton information.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScanDerivatives {
+    pub log_likelihood: f64,
+    /// ∂ log p / ∂(x, y, θ).
+    pub gradient: [f64; 3],
+    /// Σ_b w_b/σ² J_bᵀJ_b, w_b = z_hit·g_b/pz_b the beam's inlier responsibility and J_b the
+    /// distance's derivative: the Gauss–Newton approximation of −∇² log p.
+    pub information: [[f64; 3]; 3],
+}
+
+impl ContinuousScan {
+    /// Up to `max_beams` evenly chosen valid beams of `scan`.
+    pub fn new(scan: &Scan, params: &ScanModelParams, max_beams: usize) -> ContinuousScan {
+        let laser = scan.laser_pose();
+        let endpoints_m = chosen_beams(scan.ranges.len(), max_beams)
+            .filter(|&i| scan.is_valid_range(scan.ranges[i]))
+            .map(|i| {
+                let r = scan.ranges[i].expect("valid range");
+                let a = scan.beam_angle(i);
+                laser.transform_point([r * a.cos(), r * a.sin()])
+            })
+            .collect();
+        ContinuousScan {
+            endpoints_m,
+            z_hit: params.z_hit,
+            z_rand_over_range: params.z_rand / scan.range_max,
+            sigma_hit_m: params.sigma_hit_m,
+        }
+    }
+
+    pub fn beams(&self) -> usize {
+        self.endpoints_m.len()
+    }
+
+    /// log p(Z_s|x) with bilinear distances.
+    pub fn log_likelihood(&self, field: &LikelihoodField, pose: &Pose2) -> f64 {
+        let (s, c) = pose.theta.sin_cos();
+        let k = 1.0 / (2.0 * self.sigma_hit_m * self.sigma_hit_m);
+        self.endpoints_m
+            .iter()
+            .map(|e| {
+                let p = [pose.x + c * e[0] - s * e[1], pose.y + s * e[0] + c * e[1]];
+                let (d, _) = field.distance_bilinear(p);
+                (self.z_hit * (-d * d * k).exp() + self.z_rand_over_range).ln()
+            })
+            .sum()
+    }
+
+    /// log p(Z_s|x), its gradient and the Gauss–Newton information at `pose`.
+    pub fn derivatives(&self, field: &LikelihoodField, pose: &Pose2) -> ScanDerivatives {
+        let (s, c) = pose.theta.sin_cos();
+        let var = self.sigma_hit_m * self.sigma_hit_m;
+        let mut out = ScanDerivatives {
+            log_likelihood: 0.0,
+            gradient: [0.0; 3],
+            information: [[0.0; 3]; 3],
+        };
+        for e in &self.endpoints_m {
+            let p = [pose.x + c * e[0] - s * e[1], pose.y + s * e[0] + c * e[1]];
+            let (d, g) = field.distance_bilinear(p);
+            let hit = self.z_hit * (-d * d / (2.0 * var)).exp();
+            let pz = hit + self.z_rand_over_range;
+            out.log_likelihood += pz.ln();
+            // ∂p/∂θ = R'(θ)·e.
+            let dp_dt = [-s * e[0] - c * e[1], c * e[0] - s * e[1]];
+            let j = [g[0], g[1], g[0] * dp_dt[0] + g[1] * dp_dt[1]];
+            let w = hit / pz;
+            // ∂ log pz/∂d = −w·d/σ².
+            for a in 0..3 {
+                out.gradient[a] -= w * d / var * j[a];
+                for b in 0..3 {
+                    out.information[a][b] += w / var * j[a] * j[b];
+                }
+            }
+        }
+        out
+    }
 }
 
 /// A scan prepared against a field for fast evaluation at many poses: the chosen beams'
@@ -138,6 +266,29 @@ impl PreparedScan {
     /// Number of beams that enter the likelihood.
     pub fn beams_used(&self) -> usize {
         self.endpoints_cells.len()
+    }
+
+    /// Bounds on [`scan_log_likelihood`] over every pose: each beam's log pz lies between the
+    /// smallest and the largest value of the table (the off-map value included), so the sum
+    /// lies within the beam count times those, widened by a margin covering the f32
+    /// summation's rounding. `(lower, upper)`.
+    pub fn log_likelihood_bounds(&self) -> (f64, f64) {
+        let (lo, hi) = self
+            .log_pz
+            .iter()
+            .chain(std::iter::once(&self.log_pz_off_map))
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        let n = self.endpoints_cells.len() as f64;
+        if n == 0.0 {
+            return (0.0, 0.0);
+        }
+        let (lo, hi) = (n * lo as f64, n * hi as f64);
+        // n additions of f32 values of magnitude ≤ |lo| each round by at most n·ε·|partial
+        // sum|; 4·n²·ε·max|v| bounds it with room to spare.
+        let margin = 4.0 * n * n * f32::EPSILON as f64 * lo.abs().max(hi.abs()) / n + 1e-6;
+        (lo - margin, hi + margin)
     }
 }
 

@@ -2,20 +2,27 @@
 //! hypotheses, score them, estimate, and build the heatmap.
 
 use super::layers::{Layers, build_layers};
+use super::refinement::{RefineInputs, Refinement, answer_mode, refine_estimate};
 use super::{PreparedMap, Query};
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
+use crate::likelihood::scan::ContinuousScan;
 use crate::likelihood::scan::PreparedScan;
 use crate::likelihood::vision::ObservationMasks;
+use crate::likelihood::vision::{consistency_score, vision_log_likelihood};
 use crate::map::{FootprintMap, LabelId};
-use crate::mcl::estimate::{Estimate, Estimator, estimate};
+use crate::mcl::bounded::{BoundedStats, bounded_fused_scan, fill_for_display};
+use crate::mcl::covariance::Covariance;
+use crate::mcl::estimate::{Estimate, EstimateOptions, Estimator, estimate};
 use crate::mcl::heatmap::Heatmap;
+use crate::mcl::modes::CANDIDATES;
 use crate::mcl::scoring::{
     HypothesisScores, consistency_scores_until, mean_score, scan_log_likelihoods_until,
 };
 use crate::observation::ResolvedDetections;
 use crate::visibility::simulated_labels;
 use crate::{Error, Result};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -26,6 +33,8 @@ pub struct Timings {
     pub scan_ms: f64,
     pub estimate_ms: f64,
     pub heatmap_ms: f64,
+    /// Refining the estimate on the continuous pose.
+    pub refine_ms: f64,
     /// Building [`Layers`], when asked for.
     pub layers_ms: f64,
     pub total_ms: f64,
@@ -35,7 +44,21 @@ pub struct Timings {
 #[derive(Clone, Debug, Serialize)]
 pub struct Localization {
     pub mode: Mode,
+    /// The global step's estimate (the paper's answer), with its modes and covariance.
     pub estimate: Estimate,
+    /// The refined answer (scan and fused modes unless refinement is off).
+    pub refinement: Option<Refinement>,
+    /// Fused mode without `exhaustive`: how many scan likelihoods were computed.
+    pub bounded: Option<BoundedStats>,
+    /// Conditions the operator should know about (e.g. no usable label).
+    pub warnings: Vec<String>,
+    /// The mode the answer lies in (an index into `estimate.modes`): the global estimate's,
+    /// or the one whose refinement won.
+    pub chosen_mode: Option<usize>,
+    /// The answer may be the wrong one of several modes: the modes other than the answer's
+    /// carry a sizeable share of the weight (modes whose refinements meet count as one), or
+    /// nothing tells the hypotheses apart.
+    pub ambiguous: bool,
     pub hypotheses: usize,
     pub seed: u64,
     /// Max and mean S over the hypotheses (vision and fused modes).
@@ -63,6 +86,7 @@ pub fn localize(
     query: &Query,
 ) -> Result<Localization> {
     let t_total = Instant::now();
+    query.validate()?;
     let mode = query.resolved_mode()?;
     query.check_limits()?;
     if let Some(c) = query.heatmap_cell_m {
@@ -91,6 +115,25 @@ pub fn localize(
             "{mode} mode needs footprints, and the map has none"
         )));
     }
+    let mut warnings = vec![];
+    if needs_vision && resolved.labels.iter().all(|l| l.is_empty()) {
+        let unmatched = resolved.unmatched.iter().any(|u| !u.is_empty());
+        warnings.push(format!(
+            "no usable label: {}, so every hypothesis has S = 0 and the vision term cannot tell them apart{}",
+            if unmatched {
+                "no camera reported a map label (only names that are not map labels)"
+            } else if resolved.excluded.iter().any(|e| !e.is_empty()) {
+                "every reported label is excluded"
+            } else {
+                "no camera reported anything"
+            },
+            if mode == Mode::Fused {
+                "; the scan alone decides"
+            } else {
+                ""
+            }
+        ));
+    }
     let prepared_scan = if needs_scan {
         let scan = query
             .scan
@@ -115,20 +158,41 @@ pub fn localize(
 
     let vis = prepared.visibility(query.visibility);
     let t = Instant::now();
-    let (scores, mean) = if needs_vision {
-        let masks = ObservationMasks::new(&resolved, &labels)?;
-        let s = consistency_scores_until(vis, &prepared.rays, &masks, &hypotheses, cancel);
-        cancel.check("the localization")?;
-        let m = mean_score(&s);
-        (Some(s), m)
+    let masks = if needs_vision {
+        Some(ObservationMasks::new(&resolved, &labels)?)
     } else {
-        (None, 0.0)
+        None
+    };
+    let (scores, mean) = match &masks {
+        Some(masks) => {
+            let s = consistency_scores_until(vis, &prepared.rays, masks, &hypotheses, cancel);
+            cancel.check("the localization")?;
+            let m = mean_score(&s);
+            (Some(s), m)
+        }
+        None => (None, 0.0),
     };
     timings.vision_ms = ms(t);
     let t = Instant::now();
-    let scan_ll = prepared_scan
-        .as_ref()
-        .map(|s| scan_log_likelihoods_until(s, &hypotheses, cancel));
+    let display = query.heatmap_cell_m.is_some() || query.layers;
+    let (scan_ll, bounded) = match (&prepared_scan, &scores) {
+        (Some(s), Some(scores)) if mode == Mode::Fused && !query.exhaustive => {
+            let max = scores.par_iter().copied().max().unwrap_or(0);
+            let vision: Vec<f64> = (0..=max)
+                .map(|v| vision_log_likelihood(v as f64, mean, query.alpha))
+                .collect();
+            let (mut values, mut stats) =
+                bounded_fused_scan(s, &hypotheses, scores, &vision, query.lambda, CANDIDATES);
+            cancel.check("the localization")?;
+            if display {
+                stats.computed_for_display =
+                    fill_for_display(s, &hypotheses, &mut values, DISPLAY_STRIDE);
+            }
+            (Some(values), Some(stats))
+        }
+        (Some(s), _) => (Some(scan_log_likelihoods_until(s, &hypotheses, cancel)), None),
+        (None, _) => (None, None),
+    };
     cancel.check("the localization")?;
     timings.scan_ms = ms(t);
 
@@ -145,8 +209,56 @@ pub fn localize(
         Mode::Vision => Estimator::Ties,
         Mode::Scan | Mode::Fused => Estimator::Argmax,
     });
-    let est = estimate(&hypotheses, &ll, estimator).expect("at least one hypothesis");
+    // Fused: the modes weigh candidates by the untempered p(Z|x)·p(Z_s|x).
+    let untempered = |i: usize| {
+        let v = scores.as_ref().map_or(0.0, |s| {
+            vision_log_likelihood(s[i] as f64, mean, query.alpha)
+        });
+        v + scan_ll.as_ref().map_or(0.0, |s| s[i] as f64)
+    };
+    let options = EstimateOptions {
+        estimator,
+        sampling_floor: Covariance::sampling_floor(
+            prepared.space.area_m2(),
+            hypotheses.len(),
+            METRES_PER_RAD,
+        ),
+        mode_log_weight: (mode == Mode::Fused)
+            .then_some(&untempered as &(dyn Fn(usize) -> f64 + Sync)),
+    };
+    let mut est = estimate(&hypotheses, &ll, &options).expect("at least one hypothesis");
+    if needs_vision && mode == Mode::Vision && !warnings.is_empty() {
+        est.ambiguous = true;
+    }
     timings.estimate_ms = ms(t);
+
+    let t = Instant::now();
+    let refinement = match (&prepared_scan, &query.scan, &prepared.field) {
+        (Some(_), Some(scan), Some(field)) if query.refine => {
+            let continuous =
+                ContinuousScan::new(scan, &query.scan_model, query.refine_params.max_beams);
+            let score_at = |p: crate::geometry::Pose2f| -> u32 {
+                let masks = masks.as_ref().expect("vision masks");
+                consistency_score(vis, &prepared.rays, masks, p, &mut Vec::new())
+            };
+            let vision_of = |s: u32| vision_log_likelihood(s as f64, mean, query.alpha);
+            let inputs = RefineInputs {
+                mode,
+                field,
+                scan: &continuous,
+                params: &query.refine_params,
+                score_at: masks
+                    .as_ref()
+                    .map(|_| &score_at as &(dyn Fn(crate::geometry::Pose2f) -> u32 + Sync)),
+                vision_of: &vision_of,
+                lambda: query.lambda,
+                floor: Covariance::ZERO,
+            };
+            refine_estimate(&inputs, &est)
+        }
+        _ => None,
+    };
+    timings.refine_ms = ms(t);
 
     let t = Instant::now();
     let heatmap = query
@@ -172,7 +284,16 @@ pub fn localize(
             .map(|&i| labels.name(i).to_string())
             .collect::<Vec<_>>()
     };
-    let simulated = simulated_labels(vis, &prepared.rays, &labels, est.pose);
+    let answer = refinement.as_ref().map_or(est.pose, |r| r.pose);
+    let (chosen_mode, ambiguous) = match &refinement {
+        Some(r) => answer_mode(
+            &est,
+            r,
+            est.ties == hypotheses.len() && hypotheses.len() > 1,
+        ),
+        None => (est.chosen_mode, est.ambiguous),
+    };
+    let simulated = simulated_labels(vis, &prepared.rays, &labels, answer);
     let score_at_estimate = needs_vision.then(|| {
         crate::likelihood::vision::consistency_score_of_sets(&resolved.labels, &simulated)
     });
@@ -194,17 +315,54 @@ pub fn localize(
         heatmap,
         layers,
         estimate: est,
+        refinement,
+        bounded,
+        warnings,
+        chosen_mode,
+        ambiguous,
         timings,
     })
 }
+
+/// Heatmaps in bounded fused mode: the scan term of every this-many-th hypothesis is
+/// computed for display (the estimate never needs them).
+pub const DISPLAY_STRIDE: usize = 8;
+/// The lever arm relating heading to position in the sampling floor: 1 rad ≈ 2 m
+/// (a heading error of δθ moves what is seen 2 m away by 2·δθ).
+pub const METRES_PER_RAD: f64 = 2.0;
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// Convenience: the estimate's pose.
 impl Localization {
+    /// The answer: the refined pose when refined, else the global estimate.
     pub fn pose(&self) -> Pose2 {
+        self.refinement
+            .as_ref()
+            .map_or(self.estimate.pose, |r| r.pose)
+    }
+
+    /// The global step's pose (the paper's answer).
+    pub fn global_pose(&self) -> Pose2 {
         self.estimate.pose
+    }
+
+    /// The answer's covariance over (x, y, θ).
+    pub fn covariance(&self) -> Covariance {
+        self.refinement
+            .as_ref()
+            .map_or(self.estimate.covariance, |r| r.covariance)
+    }
+
+    /// The mode the answer lies in (an index into `estimate.modes`): the global estimate's,
+    /// or the mode whose refinement won.
+    pub fn chosen_mode(&self) -> Option<usize> {
+        self.chosen_mode
+    }
+
+    /// Whether the answer may be the wrong one of several modes.
+    pub fn ambiguous(&self) -> bool {
+        self.ambiguous
     }
 }

@@ -11,6 +11,7 @@ pub mod localize;
 pub mod pose_scores;
 pub mod prepared;
 pub mod query;
+pub mod refinement;
 
 pub use agreement::{Agreement, table_agreement};
 pub use explain::{Explanation, explain};
@@ -19,3 +20,4 @@ pub use localize::{Localization, Timings, localize};
 pub use pose_scores::{PoseScore, score_poses};
 pub use prepared::{PrepareOptions, PreparedMap, geometry_key};
 pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
+pub use refinement::Refinement;

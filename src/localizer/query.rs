@@ -6,6 +6,7 @@ use crate::likelihood::scan::ScanModelParams;
 use crate::likelihood::vision::DEFAULT_ALPHA;
 use crate::limits::{Cancel, Limits};
 use crate::mcl::estimate::Estimator;
+use crate::mcl::refine::RefineParams;
 use crate::observation::{Detections, Scan};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -52,6 +53,13 @@ pub struct Query {
     /// Stops the work between chunks once cancelled (a server request's deadline).
     #[serde(skip)]
     pub cancel: Cancel,
+    /// Refine the global estimate on the continuous pose (scan and fused modes; ignored in
+    /// vision mode, which has no scan). `false` gives the paper's sampled answer.
+    pub refine: bool,
+    pub refine_params: RefineParams,
+    /// Fused mode: compute the scan likelihood of every hypothesis, rather than only where
+    /// it can change the answer (the estimate is the same; for checking and timing).
+    pub exhaustive: bool,
 }
 
 impl Default for Query {
@@ -72,6 +80,9 @@ impl Default for Query {
             layers: false,
             limits: Limits::command_line(),
             cancel: Cancel::never(),
+            refine: true,
+            refine_params: RefineParams::default(),
+            exhaustive: false,
         }
     }
 }
@@ -122,6 +133,32 @@ impl Query {
                     "--max-scan-beams"
                 )
             )));
+        }
+        Ok(())
+    }
+
+    /// The numeric settings are usable: α and λ finite and positive (α = NaN would index
+    /// the vision table out of bounds, λ = 0 would make every fused value −∞ or NaN).
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(format!(
+                    "{name} must be a finite number greater than 0, got {v}"
+                )))
+            }
+        };
+        positive("alpha", self.alpha)?;
+        positive("lambda", self.lambda)?;
+        positive("sigma_hit_m", self.scan_model.sigma_hit_m)?;
+        let r = &self.refine_params;
+        if !(r.tolerance.is_finite() && r.tolerance > 0.0)
+            || !(r.max_shift_m.is_finite() && r.max_shift_m > 0.0)
+        {
+            return Err(Error::invalid(
+                "refine_params: tolerance and max_shift_m must be finite and greater than 0",
+            ));
         }
         Ok(())
     }

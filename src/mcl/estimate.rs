@@ -8,7 +8,12 @@
 //! Every estimate reports how many hypotheses tie at the maximum and how spread they are,
 //! so a multimodal answer is visible rather than averaged away silently.
 
-use crate::geometry::{Pose2, Pose2f, circular_mean, mean_resultant_length, wrap_angle};
+use crate::geometry::{Pose2, Pose2f, circular_mean, mean_resultant_length};
+use crate::mcl::covariance::Covariance;
+use crate::mcl::modes::{
+    CANDIDATES, LikelihoodMode, REPORTED_MODES, best_candidates, cluster_modes, cluster_weighted,
+    is_ambiguous,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -30,15 +35,6 @@ impl std::fmt::Display for Estimator {
     }
 }
 
-/// A mode of the likelihood among the best hypotheses (see [`cluster_modes`]).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct LikelihoodMode {
-    pub pose: Pose2,
-    /// Share of the total weight of the candidates, in [0, 1].
-    pub weight: f64,
-    pub members: usize,
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Estimate {
     pub pose: Pose2,
@@ -51,24 +47,55 @@ pub struct Estimate {
     pub tie_spread_m: f64,
     /// Circular standard deviation of the tied headings, radians (√(−2 ln R̄)).
     pub tie_spread_rad: f64,
-    /// The strongest modes among the best hypotheses, strongest first.
+    /// The strongest modes among the best hypotheses, strongest first (at most
+    /// [`REPORTED_MODES`], and the chosen one after them when it is weaker).
     pub modes: Vec<LikelihoodMode>,
+    /// How many modes the best hypotheses form.
+    pub mode_count: usize,
+    /// The mode the estimate lies in (an index into `modes`); `None` for `ties`, which
+    /// averages every tied hypothesis whatever its mode.
+    pub chosen_mode: Option<usize>,
+    /// Covariance of the estimate over (x, y, θ): the chosen mode's hypotheses weighted by
+    /// likelihood (for `ties`, the tied hypotheses around their mean), floored by the
+    /// sampling resolution.
+    pub covariance: Covariance,
+    /// Modes other than the chosen one carry a sizeable share of the weight
+    /// ([`crate::mcl::modes::AMBIGUOUS_SHARE`]), or every hypothesis ties.
+    pub ambiguous: bool,
 }
 
-/// Candidates for clustering: the best hypotheses.
-const CLUSTER_CANDIDATES: usize = 2000;
-const CLUSTER_RADIUS_M: f64 = 0.5;
-const CLUSTER_RADIUS_RAD: f64 = 0.5;
-const REPORTED_MODES: usize = 5;
+/// What [`estimate`] needs besides the hypotheses and their log-likelihoods.
+#[derive(Clone, Copy)]
+pub struct EstimateOptions<'a> {
+    pub estimator: Estimator,
+    /// The covariance a sampled answer cannot beat ([`Covariance::sampling_floor`]).
+    pub sampling_floor: Covariance,
+    /// The log-weight of candidate hypothesis i in the modes, when it is not its
+    /// log-likelihood: the fused objective tempers the scan by 1/λ, which balances the two
+    /// terms for the argmax but makes every candidate weigh about the same; the modes'
+    /// shares and covariances use the untempered product p(Z|x)·p(Z_s|x) instead.
+    pub mode_log_weight: Option<&'a (dyn Fn(usize) -> f64 + Sync)>,
+}
+
+impl EstimateOptions<'_> {
+    pub fn new(estimator: Estimator) -> EstimateOptions<'static> {
+        EstimateOptions {
+            estimator,
+            sampling_floor: Covariance::ZERO,
+            mode_log_weight: None,
+        }
+    }
+}
 
 pub fn estimate(
     hypotheses: &[Pose2f],
     log_likelihood: &[f64],
-    estimator: Estimator,
+    options: &EstimateOptions,
 ) -> Option<Estimate> {
     if hypotheses.is_empty() {
         return None;
     }
+    let estimator = options.estimator;
     let (best, max) = log_likelihood
         .par_iter()
         .enumerate()
@@ -103,15 +130,61 @@ pub fn estimate(
     } else {
         f64::INFINITY
     };
-    let modes = cluster_modes(hypotheses, log_likelihood, max);
-    let pose = match estimator {
-        Estimator::Ties => tie_mean,
-        Estimator::Argmax => hypotheses[best].into(),
-        Estimator::Cluster => modes
-            .first()
-            .map(|m| m.pose)
-            .unwrap_or_else(|| hypotheses[best].into()),
+    let candidates = best_candidates(log_likelihood, CANDIDATES);
+    let modes = match options.mode_log_weight {
+        None => cluster_modes(hypotheses, log_likelihood, &candidates, max),
+        Some(w) => {
+            let logw: Vec<f64> = candidates.iter().map(|&i| w(i)).collect();
+            let top = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            cluster_weighted(
+                hypotheses,
+                log_likelihood,
+                candidates
+                    .iter()
+                    .zip(&logw)
+                    .map(|(&i, &lw)| (i, (lw - top).exp())),
+            )
+        }
     };
+    let best_pose: Pose2 = hypotheses[best].into();
+    let (pose, chosen_mode, covariance) = match estimator {
+        Estimator::Ties => (
+            tie_mean,
+            None,
+            Covariance::of_weighted(tied_poses.iter().map(|p| (*p, 1.0)), tie_mean),
+        ),
+        Estimator::Argmax => {
+            let k = mode_of(&modes, best, &best_pose);
+            (
+                best_pose,
+                k,
+                k.map_or(Covariance::ZERO, |k| modes[k].covariance),
+            )
+        }
+        Estimator::Cluster => match modes.first() {
+            Some(m) => (m.pose, Some(0), m.covariance),
+            None => (best_pose, None, Covariance::ZERO),
+        },
+    };
+    let all_tie = tied.len() == hypotheses.len() && hypotheses.len() > 1;
+    let ambiguous = all_tie
+        || match chosen_mode {
+            Some(k) => is_ambiguous(&modes, k),
+            // Averaging the ties: ambiguous when they fall into more than one mode.
+            None => is_ambiguous(&modes, 0),
+        };
+    // Report the strongest modes, and the chosen one even when it is weaker.
+    let mode_count = modes.len();
+    let mut reported: Vec<LikelihoodMode> = vec![];
+    let mut chosen_reported = None;
+    for (k, m) in modes.into_iter().enumerate() {
+        if k < REPORTED_MODES || Some(k) == chosen_mode {
+            if Some(k) == chosen_mode {
+                chosen_reported = Some(reported.len());
+            }
+            reported.push(m);
+        }
+    }
     Some(Estimate {
         pose,
         estimator,
@@ -119,8 +192,27 @@ pub fn estimate(
         ties: tied.len(),
         tie_spread_m,
         tie_spread_rad,
-        modes: modes.into_iter().take(REPORTED_MODES).collect(),
+        mode_count,
+        chosen_mode: chosen_reported,
+        covariance: covariance.plus(&options.sampling_floor),
+        ambiguous,
+        modes: reported,
     })
+}
+
+/// The mode holding hypothesis `i` (else the mode nearest `pose`).
+fn mode_of(modes: &[LikelihoodMode], i: usize, pose: &Pose2) -> Option<usize> {
+    modes
+        .iter()
+        .position(|m| m.member_indices.contains(&i))
+        .or_else(|| {
+            (0..modes.len()).min_by(|&a, &b| {
+                modes[a]
+                    .pose
+                    .distance_m(pose)
+                    .total_cmp(&modes[b].pose.distance_m(pose))
+            })
+        })
 }
 
 /// Weighted mean pose: positions averaged, θ by circular mean (0 when undefined).
@@ -135,60 +227,10 @@ pub fn mean_pose(poses: impl Iterator<Item = (Pose2, f64)> + Clone) -> Pose2 {
     Pose2::new(x / w, y / w, theta)
 }
 
-/// Greedy clustering of the best hypotheses: in decreasing likelihood order, each joins the
-/// first cluster whose seed is within 0.5 m and 0.5 rad, or seeds a new one. Weights are
-/// exp(log p − max), so the result is the dominant mode's likelihood-weighted mean.
-pub fn cluster_modes(
-    hypotheses: &[Pose2f],
-    log_likelihood: &[f64],
-    max: f64,
-) -> Vec<LikelihoodMode> {
-    let mut order: Vec<usize> = (0..hypotheses.len()).collect();
-    let k = CLUSTER_CANDIDATES.min(order.len());
-    if k < order.len() {
-        order.select_nth_unstable_by(k, |&a, &b| {
-            log_likelihood[b]
-                .total_cmp(&log_likelihood[a])
-                .then(a.cmp(&b))
-        });
-        order.truncate(k);
-    }
-    order.sort_by(|&a, &b| {
-        log_likelihood[b]
-            .total_cmp(&log_likelihood[a])
-            .then(a.cmp(&b))
-    });
-    let mut clusters: Vec<(Pose2, Vec<(Pose2, f64)>)> = vec![];
-    for &i in &order {
-        let p: Pose2 = hypotheses[i].into();
-        let w = (log_likelihood[i] - max).exp();
-        match clusters.iter_mut().find(|(seed, _)| {
-            seed.distance_m(&p) <= CLUSTER_RADIUS_M
-                && wrap_angle(seed.theta - p.theta).abs() <= CLUSTER_RADIUS_RAD
-        }) {
-            Some((_, members)) => members.push((p, w)),
-            None => clusters.push((p, vec![(p, w)])),
-        }
-    }
-    let total: f64 = clusters
-        .iter()
-        .flat_map(|(_, m)| m.iter().map(|(_, w)| w))
-        .sum();
-    let mut modes: Vec<LikelihoodMode> = clusters
-        .into_iter()
-        .map(|(_, members)| LikelihoodMode {
-            pose: mean_pose(members.iter().copied()),
-            weight: members.iter().map(|(_, w)| w).sum::<f64>() / total,
-            members: members.len(),
-        })
-        .collect();
-    modes.sort_by(|a, b| b.weight.total_cmp(&a.weight));
-    modes
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::wrap_angle;
 
     fn p(x: f32, y: f32, theta: f32) -> Pose2f {
         Pose2f { x, y, theta }
@@ -198,7 +240,7 @@ mod tests {
     fn ties_average_positions_and_headings() {
         let h = vec![p(0.0, 0.0, 3.1), p(2.0, 0.0, -3.1), p(9.0, 9.0, 0.0)];
         let ll = vec![1.0, 1.0, 0.5];
-        let e = estimate(&h, &ll, Estimator::Ties).unwrap();
+        let e = estimate(&h, &ll, &EstimateOptions::new(Estimator::Ties)).unwrap();
         assert_eq!(e.ties, 2);
         assert!((e.pose.x - 1.0).abs() < 1e-6 && e.pose.y.abs() < 1e-6);
         assert!(
@@ -207,7 +249,7 @@ mod tests {
             e.pose.theta
         );
         assert!((e.tie_spread_m - 1.0).abs() < 1e-6);
-        let a = estimate(&h, &ll, Estimator::Argmax).unwrap();
+        let a = estimate(&h, &ll, &EstimateOptions::new(Estimator::Argmax)).unwrap();
         assert_eq!(a.pose, h[0].into());
     }
 
@@ -220,7 +262,7 @@ mod tests {
             h.push(p(1.0 + 0.01 * k as f32, 1.0, 0.1));
             ll.push(-0.1);
         }
-        let e = estimate(&h, &ll, Estimator::Cluster).unwrap();
+        let e = estimate(&h, &ll, &EstimateOptions::new(Estimator::Cluster)).unwrap();
         assert!((e.pose.x - 1.095).abs() < 1e-3, "{:?}", e.pose);
         assert_eq!(e.modes.len(), 2);
         assert_eq!(e.modes[0].members, 20);

@@ -1,7 +1,13 @@
 //! Global localization over a fixed set of uniform hypotheses: sample them, score them
-//! under a likelihood, pick an estimate, and render the likelihood as a heatmap.
+//! under a likelihood (the fused one bounded by the scan term's range, [`bounded`]), find
+//! the modes among the best, pick an estimate with its covariance, refine it on the
+//! continuous pose, and render the likelihood as a heatmap.
 
+pub mod bounded;
+pub mod covariance;
 pub mod estimate;
 pub mod heatmap;
 pub mod hypotheses;
+pub mod modes;
+pub mod refine;
 pub mod scoring;

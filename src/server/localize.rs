@@ -49,6 +49,10 @@ pub struct LocalizeRequest {
     /// shows that frame's camera images (`frames/<frame>/<camera>.jpg`) when none were uploaded.
     pub frame: Option<String>,
     pub estimator: Option<Estimator>,
+    /// Refine the answer on the continuous pose in scan and fused modes (default true).
+    pub refine: Option<bool>,
+    /// Fused mode: compute the scan likelihood of every hypothesis (default false).
+    pub exhaustive: Option<bool>,
     pub visibility: Option<VisibilityBackend>,
     /// Heatmap cell, metres; at most `--max-heatmap-cells` cells over the map. Default
     /// 0.1 m, or coarser on maps too large for that.
@@ -180,6 +184,8 @@ fn query_for(req: &LocalizeRequest, state: &AppState, cancel: &Cancel) -> Query 
         visibility: req.visibility.unwrap_or_default(),
         heatmap_cell_m: req.heatmap_cell_m,
         layers: state.recorder.is_some(),
+        refine: req.refine.unwrap_or(true),
+        exhaustive: req.exhaustive.unwrap_or(false),
         limits: state.config.limits.clone(),
         cancel: cancel.clone(),
         ..Default::default()

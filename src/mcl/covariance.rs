@@ -1,0 +1,257 @@
+//! The uncertainty of a pose estimate: a 3×3 covariance over (x, y, θ) in m², m·rad, rad².
+//!
+//! Two sources: the hypotheses of the chosen mode weighted by likelihood ([`Covariance::of_weighted`],
+//! θ residuals wrapped around the mode's centre) and, after refinement, the inverse of the
+//! scan likelihood's Gauss–Newton information ([`Covariance::from_information`]). Both are
+//! floored by the sampling resolution of the global step ([`Covariance::sampling_floor`]),
+//! below which a sampled answer cannot be sure.
+
+use crate::geometry::{Pose2, wrap_angle};
+use serde::{Serialize, Serializer};
+
+/// Standard deviations of the ellipse an answer reports and displays (3: the ellipsoid the
+/// calibration checks).
+pub const ELLIPSE_SIGMAS: f64 = 3.0;
+
+/// A symmetric positive semi-definite 3×3 covariance over (x, y, θ), rows x, y, θ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Covariance(pub [[f64; 3]; 3]);
+
+impl Serialize for Covariance {
+    /// As a row-major 3×3 array of arrays: `[[xx, xy, xθ], [yx, yy, yθ], [θx, θy, θθ]]`.
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
+/// An ellipse in the x–y plane: semi-axes in metres, the major axis' angle from +x.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Ellipse {
+    pub semi_major_m: f64,
+    pub semi_minor_m: f64,
+    pub angle_rad: f64,
+}
+
+impl Covariance {
+    pub const ZERO: Covariance = Covariance([[0.0; 3]; 3]);
+
+    pub fn diagonal(xx: f64, yy: f64, tt: f64) -> Covariance {
+        Covariance([[xx, 0.0, 0.0], [0.0, yy, 0.0], [0.0, 0.0, tt]])
+    }
+
+    /// The weighted covariance of `poses` around `centre` (θ residuals wrapped), weights ≥ 0.
+    /// Zero when the weights vanish.
+    pub fn of_weighted(poses: impl IntoIterator<Item = (Pose2, f64)>, centre: Pose2) -> Covariance {
+        let mut m = [[0.0; 3]; 3];
+        let mut w_total = 0.0;
+        for (p, w) in poses {
+            let r = residual(&p, &centre);
+            for (i, row) in m.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v += w * r[i] * r[j];
+                }
+            }
+            w_total += w;
+        }
+        if w_total <= 0.0 {
+            return Covariance::ZERO;
+        }
+        for row in &mut m {
+            for v in row {
+                *v /= w_total;
+            }
+        }
+        Covariance(m)
+    }
+
+    /// The inverse of an information (negative Hessian) matrix, symmetrised; `None` when it
+    /// is singular.
+    pub fn from_information(h: [[f64; 3]; 3]) -> Option<Covariance> {
+        let mut m = invert3(h)?;
+        for i in 0..3 {
+            for j in i + 1..3 {
+                let v = 0.5 * (m[i][j] + m[j][i]);
+                m[i][j] = v;
+                m[j][i] = v;
+            }
+        }
+        Some(Covariance(m))
+    }
+
+    /// The information matrix Σ⁻¹; `None` when singular.
+    pub fn information(&self) -> Option<[[f64; 3]; 3]> {
+        invert3(self.0)
+    }
+
+    /// The covariance of the sampling lattice of `hypotheses` uniform poses over `area_m2`
+    /// of free space: the variance of a uniform cell of side δ in x and y and δ/`metres_per_rad`
+    /// in θ, where δ²·δ/`metres_per_rad` is the volume each hypothesis stands for.
+    pub fn sampling_floor(area_m2: f64, hypotheses: usize, metres_per_rad: f64) -> Covariance {
+        if hypotheses == 0 || !(area_m2 > 0.0) {
+            return Covariance::ZERO;
+        }
+        let volume = area_m2 * std::f64::consts::TAU / hypotheses as f64;
+        let delta = (volume * metres_per_rad).cbrt();
+        let dt = delta / metres_per_rad;
+        Covariance::diagonal(delta * delta / 12.0, delta * delta / 12.0, dt * dt / 12.0)
+    }
+
+    /// Element-wise sum (independent contributions).
+    pub fn plus(&self, other: &Covariance) -> Covariance {
+        let mut m = self.0;
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v += other.0[i][j];
+            }
+        }
+        Covariance(m)
+    }
+
+    /// Scaled by `k` (e.g. a calibration factor on the variances).
+    pub fn scaled(&self, k: f64) -> Covariance {
+        let mut m = self.0;
+        m.iter_mut().flatten().for_each(|v| *v *= k);
+        Covariance(m)
+    }
+
+    /// Squared Mahalanobis distance of `truth` from `estimate` (θ wrapped); infinite when
+    /// the covariance is singular.
+    pub fn mahalanobis2(&self, estimate: &Pose2, truth: &Pose2) -> f64 {
+        let r = residual(truth, estimate);
+        match self.information() {
+            Some(inv) => (0..3)
+                .map(|i| (0..3).map(|j| r[i] * inv[i][j] * r[j]).sum::<f64>())
+                .sum::<f64>()
+                .max(0.0),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Whether `truth` lies inside the `k`-σ ellipsoid around `estimate`.
+    pub fn contains(&self, estimate: &Pose2, truth: &Pose2, k: f64) -> bool {
+        self.mahalanobis2(estimate, truth) <= k * k
+    }
+
+    /// Standard deviations of x, y and θ.
+    pub fn std_devs(&self) -> [f64; 3] {
+        [0, 1, 2].map(|i| self.0[i][i].max(0.0).sqrt())
+    }
+
+    /// The `k`-σ ellipse of the x–y marginal.
+    pub fn ellipse_xy(&self, k: f64) -> Ellipse {
+        let (a, b, c) = (self.0[0][0], self.0[0][1], self.0[1][1]);
+        let mean = 0.5 * (a + c);
+        let d = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+        let (l1, l2) = ((mean + d).max(0.0), (mean - d).max(0.0));
+        let angle = 0.5 * (2.0 * b).atan2(a - c);
+        Ellipse {
+            semi_major_m: k * l1.sqrt(),
+            semi_minor_m: k * l2.sqrt(),
+            angle_rad: angle,
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.0.iter().flatten().all(|v| v.is_finite())
+    }
+}
+
+/// (p − centre) with θ wrapped into (−π, π].
+fn residual(p: &Pose2, centre: &Pose2) -> [f64; 3] {
+    [
+        p.x - centre.x,
+        p.y - centre.y,
+        wrap_angle(p.theta - centre.theta),
+    ]
+}
+
+/// The inverse of a 3×3 matrix by cofactors; `None` when (numerically) singular.
+pub fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let c =
+        |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let cof = [
+        [c(1, 2, 1, 2), -c(1, 2, 0, 2), c(1, 2, 0, 1)],
+        [-c(0, 2, 1, 2), c(0, 2, 0, 2), -c(0, 2, 0, 1)],
+        [c(0, 1, 1, 2), -c(0, 1, 0, 2), c(0, 1, 0, 1)],
+    ];
+    let det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2];
+    let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-15 * scale * scale * scale {
+        return None;
+    }
+    // inverse = adjugate / det, adjugate = cofactor transposed.
+    let mut inv = [[0.0; 3]; 3];
+    for (i, row) in inv.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = cof[j][i] / det;
+        }
+    }
+    Some(inv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weighted_covariance_wraps_headings() {
+        let c = Pose2::new(0.0, 0.0, std::f64::consts::PI);
+        let poses = [
+            (Pose2::new(1.0, 0.0, 3.04), 1.0),
+            (Pose2::new(-1.0, 0.0, -3.04), 1.0),
+        ];
+        let cov = Covariance::of_weighted(poses, c);
+        assert!((cov.0[0][0] - 1.0).abs() < 1e-12);
+        assert!(cov.0[1][1].abs() < 1e-12);
+        let dt = std::f64::consts::PI - 3.04;
+        assert!((cov.0[2][2] - dt * dt).abs() < 1e-9, "{:?}", cov);
+        // x and θ move together: +x with −Δθ... (3.04 − π < 0 at x = +1).
+        assert!(cov.0[0][2] < 0.0 && (cov.0[0][2] - cov.0[2][0]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn inverse_of_information_and_mahalanobis() {
+        let h = [[4.0, 1.0, 0.0], [1.0, 3.0, 0.5], [0.0, 0.5, 2.0]];
+        let cov = Covariance::from_information(h).unwrap();
+        let back = cov.information().unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((back[i][j] - h[i][j]).abs() < 1e-12);
+            }
+        }
+        let est = Pose2::new(0.0, 0.0, 0.0);
+        let truth = Pose2::new(0.5, 0.0, 0.0);
+        // r = (0.5, 0, 0): r' H r = 4 · 0.25 = 1.
+        assert!((cov.mahalanobis2(&est, &truth) - 1.0).abs() < 1e-12);
+        assert!(cov.contains(&est, &truth, 1.0));
+        assert!(!cov.contains(&est, &Pose2::new(2.0, 0.0, 0.0), 3.0));
+        assert!(
+            Covariance::from_information([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+                .is_none()
+        );
+        assert_eq!(Covariance::ZERO.mahalanobis2(&est, &truth), f64::INFINITY);
+    }
+
+    #[test]
+    fn ellipse_axes_follow_the_eigenvectors() {
+        // Variance 4 along 45°, 1 across it.
+        let (l1, l2) = (4.0, 1.0);
+        let a = 0.5 * (l1 + l2);
+        let b = 0.5 * (l1 - l2);
+        let cov = Covariance([[a, b, 0.0], [b, a, 0.0], [0.0, 0.0, 1.0]]);
+        let e = cov.ellipse_xy(3.0);
+        assert!((e.semi_major_m - 6.0).abs() < 1e-12);
+        assert!((e.semi_minor_m - 3.0).abs() < 1e-12);
+        assert!((e.angle_rad - std::f64::consts::FRAC_PI_4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sampling_floor_shrinks_with_more_hypotheses() {
+        let a = Covariance::sampling_floor(100.0, 1_000, 5.0);
+        let b = Covariance::sampling_floor(100.0, 1_000_000, 5.0);
+        assert!((a.0[0][0] / b.0[0][0] - 100.0).abs() < 1e-6);
+        // δ_x = 5 δ_θ.
+        assert!((a.0[0][0] / a.0[2][2] - 25.0).abs() < 1e-9);
+        assert_eq!(Covariance::sampling_floor(0.0, 10, 5.0), Covariance::ZERO);
+    }
+}

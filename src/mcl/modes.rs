@@ -1,0 +1,237 @@
+//! The modes of the likelihood among the best hypotheses.
+//!
+//! [`best_candidates`] picks the K best hypotheses by log-likelihood; ties are broken by a
+//! fixed pseudo-random permutation of the hypothesis index, not by the index itself (the
+//! hypotheses are ordered by grid cell, so the lowest indices are the lowest grid rows and a
+//! tie set larger than K would otherwise be cut to one corner of the map).
+//! [`cluster_modes`] groups them greedily in decreasing likelihood: each joins the first
+//! mode whose seed is within 0.5 m and 0.5 rad, or seeds a new one. A mode's weight is the
+//! sum of exp(log p − max) over its members, its share that weight over all candidates'.
+
+use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use crate::mcl::covariance::Covariance;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::cmp::Ordering;
+
+/// Candidates for the modes: the best hypotheses.
+pub const CANDIDATES: usize = 2000;
+pub const MODE_RADIUS_M: f64 = 0.5;
+pub const MODE_RADIUS_RAD: f64 = 0.5;
+/// Modes kept in an estimate's report.
+pub const REPORTED_MODES: usize = 5;
+/// An answer is ambiguous when the modes other than the chosen one carry at least this
+/// share of the weight.
+pub const AMBIGUOUS_SHARE: f64 = 0.2;
+
+/// A mode of the likelihood among the best hypotheses.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LikelihoodMode {
+    /// The likelihood-weighted mean of its members (θ by circular mean).
+    pub pose: Pose2,
+    /// Share of the total weight of the candidates, in [0, 1].
+    pub weight: f64,
+    pub members: usize,
+    /// Its best member.
+    pub best: Pose2,
+    /// The best member's log-likelihood.
+    pub max_log_likelihood: f64,
+    /// The weighted covariance of its members around `pose`.
+    #[serde(skip)]
+    pub covariance: Covariance,
+    /// The hypothesis indices of its members, best first.
+    #[serde(skip)]
+    pub member_indices: Vec<usize>,
+}
+
+/// A fixed pseudo-random rank of hypothesis `i` (SplitMix64), the tie-break among equal
+/// log-likelihoods.
+#[inline]
+pub fn tie_rank(i: usize) -> u64 {
+    let mut z = (i as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Best first: higher log-likelihood, then lower [`tie_rank`], then lower index.
+#[inline]
+pub fn better(ll: &[f64], a: usize, b: usize) -> Ordering {
+    ll[b]
+        .total_cmp(&ll[a])
+        .then_with(|| tie_rank(a).cmp(&tie_rank(b)))
+        .then(a.cmp(&b))
+}
+
+/// The indices of the `k` best hypotheses by `ll`, best first (see [`better`]). Entries of
+/// −∞ (not computed, see [`crate::mcl::bounded`]) are never candidates.
+pub fn best_candidates(ll: &[f64], k: usize) -> Vec<usize> {
+    let cmp = |a: &usize, b: &usize| better(ll, *a, *b);
+    let top_k = |mut v: Vec<usize>| {
+        if v.len() > k {
+            v.select_nth_unstable_by(k, cmp);
+            v.truncate(k);
+        }
+        v
+    };
+    let chunk = (1usize << 16).max(k);
+    let candidates: Vec<usize> = (0..ll.len().div_ceil(chunk))
+        .into_par_iter()
+        .flat_map_iter(|c| {
+            top_k(
+                (c * chunk..((c + 1) * chunk).min(ll.len()))
+                    .filter(|&i| ll[i] > f64::NEG_INFINITY)
+                    .collect(),
+            )
+        })
+        .collect();
+    let mut order = top_k(candidates);
+    order.sort_unstable_by(cmp);
+    order
+}
+
+/// Greedy clustering of `candidates` (best first) into modes, heaviest first. Weights are
+/// exp(log p − `max`).
+pub fn cluster_modes(
+    hypotheses: &[Pose2f],
+    log_likelihood: &[f64],
+    candidates: &[usize],
+    max: f64,
+) -> Vec<LikelihoodMode> {
+    let weighted = candidates
+        .iter()
+        .map(|&i| (i, (log_likelihood[i] - max).exp()));
+    cluster_weighted(hypotheses, log_likelihood, weighted)
+}
+
+/// [`cluster_modes`] with given weights; `members` best first.
+pub fn cluster_weighted(
+    hypotheses: &[Pose2f],
+    log_likelihood: &[f64],
+    members: impl Iterator<Item = (usize, f64)>,
+) -> Vec<LikelihoodMode> {
+    let mut clusters: Vec<(Pose2, Vec<(usize, f64)>)> = vec![];
+    for (i, w) in members {
+        let p: Pose2 = hypotheses[i].into();
+        match clusters.iter_mut().find(|(seed, _)| {
+            seed.distance_m(&p) <= MODE_RADIUS_M
+                && wrap_angle(seed.theta - p.theta).abs() <= MODE_RADIUS_RAD
+        }) {
+            Some((_, m)) => m.push((i, w)),
+            None => clusters.push((p, vec![(i, w)])),
+        }
+    }
+    let total: f64 = clusters
+        .iter()
+        .flat_map(|(_, m)| m.iter().map(|(_, w)| w))
+        .sum();
+    let mut modes: Vec<LikelihoodMode> = clusters
+        .into_iter()
+        .map(|(seed, members)| {
+            let poses = || {
+                members
+                    .iter()
+                    .map(|&(i, w)| (Pose2::from(hypotheses[i]), w))
+            };
+            let pose = crate::mcl::estimate::mean_pose(poses());
+            let weight: f64 = members.iter().map(|(_, w)| w).sum();
+            LikelihoodMode {
+                pose,
+                weight: if total > 0.0 { weight / total } else { 0.0 },
+                members: members.len(),
+                best: seed,
+                max_log_likelihood: log_likelihood[members[0].0],
+                covariance: Covariance::of_weighted(poses(), pose),
+                member_indices: members.iter().map(|(i, _)| *i).collect(),
+            }
+        })
+        .collect();
+    modes.sort_by(|a, b| b.weight.total_cmp(&a.weight));
+    modes
+}
+
+/// Whether modes other than `chosen` carry a sizeable share of the weight.
+pub fn is_ambiguous(modes: &[LikelihoodMode], chosen: usize) -> bool {
+    let share = modes.get(chosen).map_or(0.0, |m| m.weight);
+    1.0 - share >= AMBIGUOUS_SHARE
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_large_tie_set_is_sampled_across_the_map_not_from_its_first_rows() {
+        // 10,000 tied hypotheses ordered by y (as the sampler orders them by cell).
+        let n = 10_000;
+        let h: Vec<Pose2f> = (0..n)
+            .map(|i| Pose2f {
+                x: 0.0,
+                y: i as f32 * 0.01,
+                theta: 0.0,
+            })
+            .collect();
+        let ll = vec![0.0; n];
+        let c = best_candidates(&ll, CANDIDATES);
+        assert_eq!(c.len(), CANDIDATES);
+        let mean_y = c.iter().map(|&i| h[i].y as f64).sum::<f64>() / c.len() as f64;
+        // Uniform over [0, 100): mean 50 ± a few; the first 2000 would give 10.
+        assert!((mean_y - 50.0).abs() < 3.0, "mean y {mean_y}");
+        let high = c.iter().filter(|&&i| i >= n / 2).count();
+        assert!((800..1200).contains(&high), "{high}");
+        // Deterministic, and best first with the highest values always in.
+        let mut ll2 = ll.clone();
+        ll2[9_999] = 1.0;
+        let c2 = best_candidates(&ll2, CANDIDATES);
+        assert_eq!(c2[0], 9_999);
+        assert_eq!(best_candidates(&ll, CANDIDATES), c);
+    }
+
+    #[test]
+    fn uncomputed_hypotheses_are_never_candidates() {
+        let ll = vec![f64::NEG_INFINITY, -1.0, f64::NEG_INFINITY, -2.0];
+        assert_eq!(best_candidates(&ll, 10), vec![1, 3]);
+    }
+
+    #[test]
+    fn modes_carry_shares_and_covariances() {
+        let mut h = vec![];
+        let mut ll = vec![];
+        for k in 0..30 {
+            h.push(Pose2f {
+                x: 1.0 + 0.01 * k as f32,
+                y: 1.0,
+                theta: 0.0,
+            });
+            ll.push(0.0);
+        }
+        for k in 0..10 {
+            h.push(Pose2f {
+                x: 5.0,
+                y: 5.0 + 0.01 * k as f32,
+                theta: 1.0,
+            });
+            ll.push(0.0);
+        }
+        let c = best_candidates(&ll, CANDIDATES);
+        let modes = cluster_modes(&h, &ll, &c, 0.0);
+        assert_eq!(modes.len(), 2);
+        assert!((modes[0].weight - 0.75).abs() < 1e-12);
+        assert_eq!(modes[0].members, 30);
+        assert!(modes[0].covariance.0[0][0] > 0.0 && modes[0].covariance.0[1][1] < 1e-12);
+        assert!(is_ambiguous(&modes, 0));
+        let one = cluster_modes(
+            &h,
+            &ll,
+            &c[..0]
+                .iter()
+                .chain(&c)
+                .filter(|&&i| i < 30)
+                .copied()
+                .collect::<Vec<_>>(),
+            0.0,
+        );
+        assert_eq!(one.len(), 1);
+        assert!(!is_ambiguous(&one, 0));
+    }
+}

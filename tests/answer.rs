@@ -1,0 +1,294 @@
+//! The answer a robot acts on: the bounded fused scoring gives exactly the exhaustive answer,
+//! refinement improves the sampled pose, the covariance and modes are reported, and
+//! unusable inputs say so.
+
+mod common;
+
+use vlgloc::Pose2;
+use vlgloc::dataset::format::Dataset;
+use vlgloc::dataset::from_sim::{SimParams, simulate};
+use vlgloc::likelihood::Mode;
+use vlgloc::localizer::{Localization, PrepareOptions, PreparedMap, Query, localize};
+use vlgloc::map::MapDir;
+use vlgloc::observation::SampleFrame;
+use vlgloc::sim::world::Env;
+
+fn demo_frames() -> Vec<SampleFrame> {
+    let mut dirs: Vec<_> = std::fs::read_dir(common::demo_store_dir().join("frames"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    dirs.sort();
+    dirs.iter().map(|d| SampleFrame::load(d).unwrap()).collect()
+}
+
+/// Everything the global step answers, for comparing two runs.
+fn global_answer(r: &Localization) -> String {
+    format!(
+        "{:?} {:?} {:?} {:?}",
+        r.estimate,
+        r.estimate.covariance,
+        r.refinement
+            .as_ref()
+            .map(|x| (x.pose, x.covariance, x.chosen)),
+        r.ambiguous()
+    )
+}
+
+fn assert_bounded_is_exhaustive(map: &MapDir, prepared: &PreparedMap, q: &Query, what: &str) {
+    let bounded = localize(&map.footprints, prepared, q).unwrap();
+    let exhaustive = localize(
+        &map.footprints,
+        prepared,
+        &Query {
+            exhaustive: true,
+            ..q.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(bounded.mode, Mode::Fused);
+    let stats = bounded.bounded.as_ref().expect("bounded stats");
+    assert!(exhaustive.bounded.is_none());
+    assert_eq!(
+        global_answer(&bounded),
+        global_answer(&exhaustive),
+        "{what}: bounded and exhaustive differ"
+    );
+    assert_eq!(bounded.pose(), exhaustive.pose(), "{what}");
+    assert!(
+        stats.computed < q.hypotheses,
+        "{what}: nothing was left out ({stats:?})"
+    );
+}
+
+#[test]
+fn bounded_fusion_equals_exhaustive_on_every_demo_frame() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    for f in demo_frames() {
+        for seed in [0, 7] {
+            let q = Query {
+                detections: f.detections.clone(),
+                scan: f.scan.clone(),
+                hypotheses: 300_000,
+                seed,
+                heatmap_cell_m: None,
+                ..Default::default()
+            };
+            assert_bounded_is_exhaustive(&map, &prepared, &q, &format!("{} seed {seed}", f.id));
+        }
+        // Without refinement too (the paper's answer), and with a heatmap (computed for
+        // display on a strided subset, which must not change the estimate).
+        let q = Query {
+            detections: f.detections.clone(),
+            scan: f.scan.clone(),
+            hypotheses: 300_000,
+            refine: false,
+            heatmap_cell_m: Some(0.1),
+            ..Default::default()
+        };
+        assert_bounded_is_exhaustive(&map, &prepared, &q, &format!("{} unrefined", f.id));
+    }
+}
+
+#[test]
+fn bounded_fusion_equals_exhaustive_on_simulated_worlds() {
+    let tmp = tempfile::tempdir().unwrap();
+    for env in [Env::Retail, Env::DgUa, Env::UgDa, Env::UgUa] {
+        let dir = tmp.path().join(env.to_string());
+        simulate(&SimParams::new(env, 3, 8), &dir, None).unwrap();
+        let ds = Dataset::load(&dir).unwrap();
+        let map = MapDir::load(&ds.map_dir()).unwrap();
+        let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+        for (i, f) in ds.frames.iter().enumerate().step_by(2) {
+            let q = Query {
+                detections: f.detections.clone(),
+                scan: f.scan.clone(),
+                hypotheses: 200_000,
+                seed: i as u64,
+                heatmap_cell_m: None,
+                ..Default::default()
+            };
+            assert_bounded_is_exhaustive(&map, &prepared, &q, &format!("{env} frame {i}"));
+        }
+    }
+}
+
+#[test]
+fn refinement_moves_the_sampled_answer_towards_the_truth() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let (mut before, mut after) = (vec![], vec![]);
+    for f in demo_frames() {
+        let truth = f.ground_truth.unwrap();
+        let q = Query {
+            scan: f.scan.clone(),
+            hypotheses: 300_000,
+            heatmap_cell_m: None,
+            ..Default::default()
+        };
+        let r = localize(&map.footprints, &prepared, &q).unwrap();
+        let refinement = r.refinement.as_ref().expect("scan mode refines");
+        assert!(
+            refinement.starts[refinement.chosen].log_likelihood
+                >= refinement.starts[0].start_log_likelihood
+        );
+        assert_ne!(r.pose(), r.global_pose());
+        before.push(r.global_pose().distance_m(&truth));
+        after.push(r.pose().distance_m(&truth));
+        let unrefined = localize(
+            &map.footprints,
+            &prepared,
+            &Query {
+                refine: false,
+                ..q.clone()
+            },
+        )
+        .unwrap();
+        assert!(unrefined.refinement.is_none());
+        assert_eq!(unrefined.pose(), r.global_pose());
+        // The refined covariance is finite, positive and tighter than the sampled one.
+        let c = r.covariance();
+        assert!(c.is_finite() && c.std_devs().iter().all(|s| *s > 0.0));
+        assert!(c.0[0][0] < unrefined.covariance().0[0][0] + 1e-12);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (b, a) = (median(&mut before), median(&mut after));
+    assert!(
+        a < b,
+        "median error {b:.3} m before refinement, {a:.3} m after"
+    );
+    assert!(a < 0.05, "refined median error {a:.3} m");
+}
+
+#[test]
+fn vision_refinement_is_off_and_fused_refinement_keeps_the_vision_term() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let f = &demo_frames()[1];
+    let q = Query {
+        detections: f.detections.clone(),
+        hypotheses: 200_000,
+        heatmap_cell_m: None,
+        ..Default::default()
+    };
+    let v = localize(&map.footprints, &prepared, &q).unwrap();
+    assert!(v.refinement.is_none());
+    let fused = localize(
+        &map.footprints,
+        &prepared,
+        &Query {
+            scan: f.scan.clone(),
+            ..q
+        },
+    )
+    .unwrap();
+    let r = fused.refinement.as_ref().unwrap();
+    // S at the refined pose is at least the start's (the tie region is never left).
+    assert!(fused.score_at_estimate.unwrap() >= fused.max_score.unwrap() || r.chosen > 0);
+}
+
+#[test]
+fn no_usable_label_is_a_warning_and_ambiguous() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    for cameras in [
+        vec![vec![], vec![], vec![]],
+        vec![vec!["spaceship".to_string()], vec![], vec![]],
+    ] {
+        let q = Query {
+            detections: Some(vlgloc::observation::Detections { cameras }),
+            hypotheses: 50_000,
+            heatmap_cell_m: None,
+            ..Default::default()
+        };
+        let r = localize(&map.footprints, &prepared, &q).unwrap();
+        assert_eq!(r.estimate.ties, 50_000);
+        assert!(r.ambiguous());
+        assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+        assert!(
+            r.warnings[0].contains("no usable label"),
+            "{}",
+            r.warnings[0]
+        );
+    }
+}
+
+#[test]
+fn alpha_and_lambda_must_be_finite_and_positive() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let f = &demo_frames()[0];
+    for (alpha, lambda) in [
+        (f64::NAN, 1500.0),
+        (0.0, 1500.0),
+        (-1.0, 1500.0),
+        (0.5, 0.0),
+        (0.5, f64::INFINITY),
+        (0.5, f64::NAN),
+    ] {
+        let q = Query {
+            detections: f.detections.clone(),
+            scan: f.scan.clone(),
+            hypotheses: 1000,
+            alpha,
+            lambda,
+            ..Default::default()
+        };
+        let e = localize(&map.footprints, &prepared, &q)
+            .unwrap_err()
+            .to_string();
+        let name = if alpha.is_finite() && alpha > 0.0 {
+            "lambda"
+        } else {
+            "alpha"
+        };
+        assert!(e.contains(name) && e.contains("greater than 0"), "{e}");
+    }
+}
+
+#[test]
+fn the_answer_reports_covariance_modes_and_the_global_pose() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let f = &demo_frames()[2];
+    let q = Query {
+        detections: f.detections.clone(),
+        scan: f.scan.clone(),
+        hypotheses: 200_000,
+        heatmap_cell_m: None,
+        ..Default::default()
+    };
+    let answered =
+        vlgloc::answer::localize_and_explain(&map, &prepared, &q, f.ground_truth, None).unwrap();
+    let json = serde_json::to_value(&answered.answer).unwrap();
+    for key in [
+        "x",
+        "global",
+        "refined",
+        "covariance",
+        "ellipse",
+        "modes",
+        "mode_count",
+        "ambiguous",
+        "warnings",
+    ] {
+        assert!(json.get(key).is_some(), "answer lacks {key}: {json}");
+    }
+    assert_eq!(json["refined"], true);
+    let cov = json["covariance"].as_array().unwrap();
+    assert_eq!(cov.len(), 3);
+    assert!(cov.iter().all(|row| row.as_array().unwrap().len() == 3));
+    assert_eq!(cov[0][1], cov[1][0]);
+    let modes = json["modes"].as_array().unwrap();
+    assert!(!modes.is_empty());
+    let shares: f64 = modes.iter().map(|m| m["share"].as_f64().unwrap()).sum();
+    assert!(shares <= 1.0 + 1e-9);
+    assert_eq!(modes.iter().filter(|m| m["chosen"] == true).count(), 1);
+    let gt: Pose2 = f.ground_truth.unwrap();
+    let global: Pose2 = serde_json::from_value(json["global"].clone()).unwrap();
+    assert!(global.distance_m(&gt) < 0.5);
+}
