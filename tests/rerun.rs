@@ -133,6 +133,17 @@ fn a_localization_recording_holds_every_layer() {
         count(&d, "localization/ground_truth", "Arrows2D:vectors"),
         1
     );
+    // The answer's uncertainty: its 3-σ ellipse, the modes, and the global step's pose
+    // (fused mode refines).
+    assert_eq!(
+        count(&d, "localization/uncertainty", "LineStrips2D:strips"),
+        1
+    );
+    assert!(count(&d, "localization/modes", "Points2D:positions") >= 1);
+    assert_eq!(
+        count(&d, "localization/global_estimate", "Arrows2D:vectors"),
+        1
+    );
     let rays = prepared.rays.total_rays();
     assert_eq!(
         count(&d, "localization/rays/estimate", "LineStrips2D:strips"),

@@ -9,6 +9,9 @@
 //! | `localization/heatmap/{vision,scan,fused}` | Image (RGBA) | max over θ of each term |
 //! | `localization/particles` | Points2D | the best hypotheses, coloured by likelihood |
 //! | `localization/estimate`, `localization/ground_truth` | Arrows2D | poses |
+//! | `localization/global_estimate` | Arrows2D | the global step's pose, when refined |
+//! | `localization/uncertainty` | LineStrips2D | the answer's 3-σ covariance ellipse (orange when ambiguous) |
+//! | `localization/modes` | Points2D | the modes among the best hypotheses, sized by share |
 //! | `localization/rays/{estimate,ground_truth}` | LineStrips2D | every camera ray |
 //! | `cameras/<name>/image`, `cameras/<name>/labels` | EncodedImage, TextDocument | what each camera saw and what the map predicts |
 //! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, timings |

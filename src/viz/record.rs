@@ -209,6 +209,16 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
         "estimate",
         [230, 40, 40],
     )?;
+    if r.result.refinement.is_some() {
+        log_pose(
+            rec,
+            "localization/global_estimate",
+            r.result.global_pose(),
+            "global (before refinement)",
+            [240, 150, 150],
+        )?;
+    }
+    log_uncertainty(rec, r)?;
     if let Some(gt) = r.explanation.ground_truth {
         log_pose(
             rec,
@@ -247,6 +257,71 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
     rec.log(
         "settings",
         &rerun::TextDocument::from_markdown(settings_markdown(r)),
+    )?;
+    Ok(())
+}
+
+/// Points on the `k`-σ ellipse of the answer's x–y covariance, closed.
+fn ellipse_strip(centre: Pose2, e: &crate::mcl::covariance::Ellipse) -> Vec<[f32; 2]> {
+    let (s, c) = e.angle_rad.sin_cos();
+    (0..=64)
+        .map(|k| {
+            let t = k as f64 * std::f64::consts::TAU / 64.0;
+            let (u, v) = (e.semi_major_m * t.cos(), e.semi_minor_m * t.sin());
+            to_view([centre.x + c * u - s * v, centre.y + s * u + c * v])
+        })
+        .collect()
+}
+
+/// The answer's 3-σ covariance ellipse (`localization/uncertainty`) and the modes among the
+/// best hypotheses (`localization/modes`, sized by their share, the chosen one labelled).
+fn log_uncertainty(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), VizError> {
+    let res = r.result;
+    let sigmas = crate::mcl::covariance::ELLIPSE_SIGMAS;
+    let cov = res.covariance();
+    let ellipse = cov.ellipse_xy(sigmas);
+    let sd = cov.std_devs();
+    let colour = if res.ambiguous() {
+        rerun::Color::from_rgb(245, 140, 20)
+    } else {
+        rerun::Color::from_rgb(230, 40, 40)
+    };
+    rec.log(
+        "localization/uncertainty",
+        &rerun::LineStrips2D::new([ellipse_strip(res.pose(), &ellipse)])
+            .with_colors([colour])
+            .with_labels([format!(
+                "{sigmas:.0}σ: {:.2} × {:.2} m, σθ {:.1}°{}",
+                ellipse.semi_major_m,
+                ellipse.semi_minor_m,
+                sd[2].to_degrees(),
+                if res.ambiguous() { " (ambiguous)" } else { "" }
+            )])
+            .with_radii([0.015f32])
+            .with_draw_order(38.0),
+    )?;
+    let modes = &res.estimate.modes;
+    let chosen = res.chosen_mode();
+    rec.log(
+        "localization/modes",
+        &rerun::Points2D::new(modes.iter().map(|m| to_view([m.pose.x, m.pose.y])))
+            .with_radii(modes.iter().map(|m| 0.06 + 0.25 * m.weight.sqrt() as f32))
+            .with_colors(modes.iter().enumerate().map(|(k, _)| {
+                if Some(k) == chosen {
+                    rerun::Color::from_unmultiplied_rgba(230, 40, 40, 140)
+                } else {
+                    rerun::Color::from_unmultiplied_rgba(245, 140, 20, 120)
+                }
+            }))
+            .with_labels(modes.iter().enumerate().map(|(k, m)| {
+                format!(
+                    "mode {}: {:.0}%{}",
+                    k + 1,
+                    100.0 * m.weight,
+                    if Some(k) == chosen { " (answer)" } else { "" }
+                )
+            }))
+            .with_draw_order(36.0),
     )?;
     Ok(())
 }
@@ -384,9 +459,34 @@ fn settings_markdown(r: &LocalizationRecord) -> String {
     if let Some(e) = r.explanation.error_m {
         md.push_str(&format!("error {e:.3} m\n\n"));
     }
+    if res.refinement.is_some() {
+        let g = res.global_pose();
+        md.push_str(&format!(
+            "**Refined** from the global step's x = {:.3} m, y = {:.3} m, θ = {:.1}°\n\n",
+            g.x,
+            g.y,
+            g.theta.to_degrees()
+        ));
+    }
+    let sd = res.covariance().std_devs();
     md.push_str(&format!(
-        "**Timings (ms)** sample {:.1} · vision {:.1} · scan {:.1} · estimate {:.1} · heatmap {:.1} · layers {:.1} · total {:.1}\n",
-        t.sample_ms, t.vision_ms, t.scan_ms, t.estimate_ms, t.heatmap_ms, t.layers_ms, t.total_ms
+        "**Uncertainty** σx = {:.3} m, σy = {:.3} m, σθ = {:.2}°; {} modes{}\n\n",
+        sd[0],
+        sd[1],
+        sd[2].to_degrees(),
+        res.estimate.mode_count,
+        if res.ambiguous() {
+            " — **ambiguous**: another mode carries a sizeable share"
+        } else {
+            ""
+        }
+    ));
+    for w in &res.warnings {
+        md.push_str(&format!("⚠ {w}\n\n"));
+    }
+    md.push_str(&format!(
+        "**Timings (ms)** sample {:.1} · vision {:.1} · scan {:.1} · estimate {:.1} · refine {:.1} · heatmap {:.1} · layers {:.1} · total {:.1}\n",
+        t.sample_ms, t.vision_ms, t.scan_ms, t.estimate_ms, t.refine_ms, t.heatmap_ms, t.layers_ms, t.total_ms
     ));
     md
 }
