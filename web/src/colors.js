@@ -44,4 +44,12 @@ export const RAY_COLORS = {
 export const POSE_COLORS = {
   estimate: '#2563eb',
   ground_truth: '#f59e0b',
+  global: '#93c5fd', // the global step's pose before refinement
+};
+
+/** The answer's uncertainty ellipse and the modes: confident, or ambiguous. */
+export const UNCERTAINTY_COLORS = {
+  ellipse: '#2563eb',
+  ambiguous: '#ea580c',
+  mode: '#7c3aed',
 };

@@ -6,8 +6,8 @@
 
 import { api, ApiError } from './api.js';
 import { $, el, chips } from './dom.js';
-import { RAY_COLORS, POSE_COLORS } from './colors.js';
-import { rayStatus } from './mapview.js';
+import { RAY_COLORS, POSE_COLORS, UNCERTAINTY_COLORS } from './colors.js';
+import { rayStatus, answerPose } from './mapview.js';
 
 const IMAGE_RE = /\.(png|jpe?g)$/i;
 const fmt = (v, d = 3) => (v === null || v === undefined || Number.isNaN(v) ? '—' : Number(v).toFixed(d));
@@ -209,6 +209,7 @@ export class LocalizePanel {
     if (mode !== 'auto') opts.mode = mode;
     const estimator = $('loc-estimator').value;
     if (estimator) opts.estimator = estimator;
+    if (!$('loc-refine').checked) opts.refine = false;
     const excluded = this.#excluded();
     if (excluded.length) opts.exclude_labels = excluded;
     const pose = this.frame?.pose;
@@ -335,7 +336,10 @@ export class LocalizePanel {
       el('div', { class: 'legend-item' }, el('span', { class: `legend-line${dashed ? ' dashed' : ''}`, style: `border-color:${color}` }), text);
     const items = [
       el('div', { class: 'legend-title' }, `showing: ${this.shown === 'previous' && this.previous ? 'previous' : 'current'} run${run.excluded.length ? ` (without ${run.excluded.join(', ')})` : ''}`),
-      item(POSE_COLORS.estimate, 'estimate'),
+      item(POSE_COLORS.estimate, run.result.refined ? 'estimate (refined)' : 'estimate'),
+      run.result.refined ? item(POSE_COLORS.global, 'global step, before refinement') : null,
+      item(run.result.ambiguous ? UNCERTAINTY_COLORS.ambiguous : UNCERTAINTY_COLORS.ellipse, `3-σ uncertainty ellipse${run.result.ambiguous ? ' (ambiguous)' : ''}`, run.result.ambiguous),
+      (run.result.modes || []).length > 1 ? item(UNCERTAINTY_COLORS.mode, 'modes among the best hypotheses (share)') : null,
       run.result.ground_truth ? item(POSE_COLORS.ground_truth, 'ground truth') : null,
       item(RAY_COLORS.match, 'ray hits a recognized label'),
       item(RAY_COLORS.miss, 'ray hits a label not recognized'),
@@ -348,16 +352,53 @@ export class LocalizePanel {
 
   #renderSummary(run) {
     const r = run.result;
-    const est = r.estimate.pose;
+    const est = answerPose(r);
     const lines = [
       el('div', { class: 'line' }, el('b', {}, `mode ${r.mode}`), ` · ${Number(r.hypotheses).toLocaleString('en')} hypotheses · seed ${r.seed} · ${r.estimate.estimator ?? ''}${run.frame ? ` · ${run.frame}` : ''}`),
       el(
         'div',
-        { class: 'line estimate', 'data-testid': 'loc-estimate', 'data-x': est.x, 'data-y': est.y, 'data-theta': est.theta },
+        { class: 'line estimate', 'data-testid': 'loc-estimate', 'data-x': est.x, 'data-y': est.y, 'data-theta': est.theta, 'data-refined': r.refined ? 'true' : 'false' },
         el('span', { class: 'dot', style: `background:${POSE_COLORS.estimate}` }),
-        `estimate  x ${fmt(est.x)} m, y ${fmt(est.y)} m, θ ${deg(est.theta)}`,
+        `estimate  x ${fmt(est.x)} m, y ${fmt(est.y)} m, θ ${deg(est.theta)}${r.refined ? ' (refined)' : ''}`,
       ),
     ];
+    if (r.refined && r.global)
+      lines.push(
+        el(
+          'div',
+          { class: 'line muted', 'data-testid': 'loc-global' },
+          `global step  x ${fmt(r.global.x)} m, y ${fmt(r.global.y)} m, θ ${deg(r.global.theta)} · moved ${fmt(Math.hypot(r.x - r.global.x, r.y - r.global.y))} m by refinement`,
+        ),
+      );
+    const cov = r.covariance;
+    if (cov) {
+      const sd = (i) => Math.sqrt(Math.max(0, cov[i][i]));
+      lines.push(
+        el(
+          'div',
+          { class: 'line', 'data-testid': 'loc-uncertainty', 'data-sx': sd(0), 'data-sy': sd(1), 'data-st': sd(2) },
+          `uncertainty  σx ${fmt(sd(0))} m, σy ${fmt(sd(1))} m, σθ ${deg(sd(2))} · 3-σ ellipse ${fmt(r.ellipse?.semi_major_m, 2)} × ${fmt(r.ellipse?.semi_minor_m, 2)} m`,
+        ),
+      );
+    }
+    if ((r.modes || []).length > 0)
+      lines.push(
+        el(
+          'div',
+          { class: 'line', 'data-testid': 'loc-modes', 'data-count': r.mode_count },
+          `${r.mode_count} mode${r.mode_count === 1 ? '' : 's'} among the best hypotheses: ` +
+            r.modes.map((m) => `${Math.round(100 * m.share)}%${m.chosen ? ' (answer)' : ''}`).join(', '),
+        ),
+      );
+    if (r.ambiguous)
+      lines.push(
+        el(
+          'div',
+          { class: 'verdict warn', 'data-testid': 'loc-ambiguous' },
+          '⚠ ambiguous: another place explains the observation about as well — do not trust this pose without checking',
+        ),
+      );
+    for (const w of r.warnings || []) lines.push(el('div', { class: 'verdict warn', 'data-testid': 'loc-warning' }, `⚠ ${w}`));
     if (r.ground_truth) {
       const gt = r.ground_truth;
       lines.push(
@@ -551,7 +592,7 @@ function drawMiniMap(canvas, { grid, occupancy, result, doc }) {
       ctx.fill();
     };
     arrow(result.ground_truth, POSE_COLORS.ground_truth);
-    arrow(result.estimate.pose, POSE_COLORS.estimate);
+    arrow(answerPose(result), POSE_COLORS.estimate);
   };
   if (result.heatmap?.png) {
     const img = new Image();

@@ -17,7 +17,7 @@ import { Style, Fill, Stroke, Text, Circle as CircleStyle } from 'ol/style.js';
 import { defaults as defaultControls, ScaleLine } from 'ol/control.js';
 import { getHeight, getWidth, buffer as bufferExtent, isEmpty as isEmptyExtent } from 'ol/extent.js';
 import Collection from 'ol/Collection.js';
-import { labelColor, RAY_COLORS, POSE_COLORS } from './colors.js';
+import { labelColor, RAY_COLORS, POSE_COLORS, UNCERTAINTY_COLORS } from './colors.js';
 
 export class MapView extends EventTarget {
   /**
@@ -185,8 +185,70 @@ export class MapView extends EventTarget {
       );
       this.resultSource.addFeature(f);
     }
+    this.#addModes(result);
+    this.#addEllipse(result);
     if (result.ground_truth) this.#addPose(result.ground_truth, 'ground_truth');
-    this.#addPose(result.estimate.pose, 'estimate');
+    if (result.refined && result.global) this.#addGlobal(result.global);
+    this.#addPose(answerPose(result), 'estimate');
+  }
+
+  /** The answer's 3-σ ellipse (x–y marginal of its covariance), orange when ambiguous. */
+  #addEllipse(result) {
+    const e = result.ellipse;
+    if (!e || !Number.isFinite(e.semi_major_m) || !Number.isFinite(e.semi_minor_m)) return;
+    const ring = ellipseRing(answerPose(result), e);
+    const color = result.ambiguous ? UNCERTAINTY_COLORS.ambiguous : UNCERTAINTY_COLORS.ellipse;
+    const f = new Feature({ geometry: new Polygon([ring]) });
+    f.setProperties({ kind: 'uncertainty', semi_major_m: e.semi_major_m, semi_minor_m: e.semi_minor_m, ambiguous: !!result.ambiguous });
+    f.setStyle(
+      new Style({
+        fill: new Fill({ color: result.ambiguous ? 'rgba(234,88,12,0.10)' : 'rgba(37,99,235,0.10)' }),
+        stroke: new Stroke({ color, width: 2, lineDash: result.ambiguous ? [6, 4] : undefined }),
+        zIndex: 8,
+      }),
+    );
+    this.resultSource.addFeature(f);
+  }
+
+  /** The modes among the best hypotheses: a ring per mode sized by its share, labelled. */
+  #addModes(result) {
+    const modes = result.modes || [];
+    if (modes.length < 2) return;
+    modes.forEach((m, k) => {
+      const f = new Feature({ geometry: new Point([m.x, m.y]) });
+      f.setProperties({ kind: 'mode', share: m.share, chosen: !!m.chosen, index: k });
+      f.setStyle(
+        new Style({
+          image: new CircleStyle({
+            radius: 5 + 14 * Math.sqrt(m.share),
+            fill: new Fill({ color: m.chosen ? 'rgba(37,99,235,0.18)' : 'rgba(124,58,237,0.18)' }),
+            stroke: new Stroke({ color: m.chosen ? UNCERTAINTY_COLORS.ellipse : UNCERTAINTY_COLORS.mode, width: 2 }),
+          }),
+          text: new Text({
+            text: `${Math.round(100 * m.share)}%`,
+            offsetY: -(12 + 14 * Math.sqrt(m.share)),
+            font: '11px system-ui, sans-serif',
+            fill: new Fill({ color: UNCERTAINTY_COLORS.mode }),
+            stroke: new Stroke({ color: '#ffffff', width: 3 }),
+          }),
+          zIndex: 9,
+        }),
+      );
+      this.resultSource.addFeature(f);
+    });
+  }
+
+  /** The global step's pose before refinement: a small hollow dot. */
+  #addGlobal(pose) {
+    const f = new Feature({ geometry: new Point([pose.x, pose.y]) });
+    f.set('kind', 'global');
+    f.setStyle(
+      new Style({
+        image: new CircleStyle({ radius: 4, fill: new Fill({ color: '#ffffff' }), stroke: new Stroke({ color: POSE_COLORS.global, width: 2 }) }),
+        zIndex: 12,
+      }),
+    );
+    this.resultSource.addFeature(f);
   }
 
   #addPose(pose, kind) {
@@ -222,6 +284,25 @@ export class MapView extends EventTarget {
       this.resultSource.addFeature(f);
     }
   }
+}
+
+/** The answer's pose (refined when the server refined it). */
+export function answerPose(result) {
+  return { x: result.x, y: result.y, theta: result.theta };
+}
+
+/** A closed ring of points on the ellipse `e` ({semi_major_m, semi_minor_m, angle_rad}) around `c`. */
+export function ellipseRing(c, e, n = 64) {
+  const cos = Math.cos(e.angle_rad);
+  const sin = Math.sin(e.angle_rad);
+  const ring = [];
+  for (let k = 0; k <= n; k++) {
+    const t = (2 * Math.PI * k) / n;
+    const u = e.semi_major_m * Math.cos(t);
+    const v = e.semi_minor_m * Math.sin(t);
+    ring.push([c.x + cos * u - sin * v, c.y + sin * u + cos * v]);
+  }
+  return ring;
 }
 
 /** match | miss | excluded | none for one ray, given the per-camera result. */

@@ -231,3 +231,79 @@ test('upload three camera images: the OCR recognizer runs on the server, replay 
   await env.screenshot(page, 'localize-upload-replay');
   await page.close();
 });
+
+test('the answer a robot acts on: refined pose, 3-σ ellipse, modes, and the ambiguity warning', T, async () => {
+  const map = env.freshMap('uncertainty');
+  const page = await env.openEditor(map);
+  await pickFrame(page, 'frame-01');
+  const { req, res } = await run(page);
+  assert.equal(res.status(), 200, await res.text());
+  assert.equal(req.postDataJSON().refine, undefined, 'refinement on by default');
+  const result = await res.json();
+  assert.equal(result.mode, 'fused');
+  assert.equal(result.refined, true);
+  assert.equal(await page.getByTestId('loc-estimate').getAttribute('data-refined'), 'true');
+  assert.ok(Math.abs(Number(await page.getByTestId('loc-estimate').getAttribute('data-x')) - result.x) < 1e-9, 'the estimate shown is the refined answer');
+  assert.match(await page.getByTestId('loc-global').textContent(), /global step\s+x [0-9.]+ m/);
+  const sx = Math.sqrt(result.covariance[0][0]);
+  assert.ok(Math.abs(Number(await page.getByTestId('loc-uncertainty').getAttribute('data-sx')) - sx) < 1e-12);
+  assert.match(await page.getByTestId('loc-modes').textContent(), /mode/);
+
+  // On the map: the ellipse (the server's semi-axes, around the refined pose), one ring per
+  // mode when there are several, and the global step's pose.
+  const drawn = await page.evaluate(() => {
+    const feats = window.vlgloc.view.resultSource.getFeatures();
+    const e = feats.find((f) => f.get('kind') === 'uncertainty');
+    const ring = e?.getGeometry().getCoordinates()[0];
+    return {
+      ellipse: e ? { a: e.get('semi_major_m'), b: e.get('semi_minor_m'), ambiguous: e.get('ambiguous'), first: ring[0], n: ring.length } : null,
+      modes: feats
+        .filter((f) => f.get('kind') === 'mode')
+        .sort((a, b) => a.get('index') - b.get('index'))
+        .map((f) => ({ share: f.get('share'), chosen: f.get('chosen') })),
+      global: feats.some((f) => f.get('kind') === 'global'),
+    };
+  });
+  assert.ok(drawn.ellipse, 'the uncertainty ellipse is drawn');
+  assert.equal(drawn.ellipse.a, result.ellipse.semi_major_m);
+  assert.equal(drawn.ellipse.b, result.ellipse.semi_minor_m);
+  assert.equal(drawn.ellipse.ambiguous, result.ambiguous);
+  const c = Math.cos(result.ellipse.angle_rad);
+  const s = Math.sin(result.ellipse.angle_rad);
+  assert.ok(Math.hypot(drawn.ellipse.first[0] - (result.x + c * result.ellipse.semi_major_m), drawn.ellipse.first[1] - (result.y + s * result.ellipse.semi_major_m)) < 1e-9);
+  if (result.modes.length > 1) {
+    assert.deepEqual(drawn.modes, result.modes.map((m) => ({ share: m.share, chosen: m.chosen })));
+  }
+  assert.ok(drawn.global, 'the global step is marked');
+  assert.match(await page.getByTestId('map-legend').textContent(), /uncertainty ellipse/);
+  assert.equal(await page.getByTestId('loc-ambiguous').count(), result.ambiguous ? 1 : 0);
+  await env.screenshot(page, 'localize-uncertainty');
+
+  // Refinement off: the paper's sampled answer, no global marker.
+  await page.getByTestId('loc-refine').uncheck();
+  const second = await run(page);
+  assert.equal(second.req.postDataJSON().refine, false);
+  const unrefined = await second.res.json();
+  assert.equal(unrefined.refined, false);
+  assert.deepEqual({ x: unrefined.x, y: unrefined.y, theta: unrefined.theta }, result.global);
+  assert.equal(await page.getByTestId('loc-global').count(), 0);
+  await page.close();
+});
+
+test('an observation with no usable label: the warning and the ambiguity are shown', T, async () => {
+  const map = env.freshMap('nolabel');
+  const page = await env.openEditor(map);
+  await page.getByTestId('loc-hypotheses').selectOption('50000');
+  await page.locator('#loc-detections-box summary').click();
+  await page.getByTestId('loc-detections').fill(JSON.stringify({ cameras: [['magazine'], [], []] }));
+  const { res } = await run(page);
+  assert.equal(res.status(), 200, await res.text());
+  const result = await res.json();
+  assert.equal(result.ambiguous, true);
+  assert.equal(result.warnings.length, 1);
+  await page.getByTestId('loc-ambiguous').waitFor({ state: 'visible' });
+  assert.match(await page.getByTestId('loc-warning').textContent(), /no usable label/);
+  const ellipse = await page.evaluate(() => window.vlgloc.view.resultSource.getFeatures().find((f) => f.get('kind') === 'uncertainty')?.get('ambiguous'));
+  assert.equal(ellipse, true, 'the ellipse is drawn as ambiguous');
+  await page.close();
+});
