@@ -96,6 +96,11 @@ impl Choice for Estimator {
             "cluster",
             "the centre of the strongest mode among the best hypotheses",
         ),
+        (
+            Estimator::Rescore,
+            "rescore",
+            "vision: the near-ties rescored with more rays, walls and what was not reported",
+        ),
     ];
 }
 

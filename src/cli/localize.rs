@@ -36,7 +36,8 @@ pub struct LocalizeArgs {
     hypotheses: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Default: ties for vision (the paper's average of tied maxima), argmax for scan and fused.
+    /// Default: rescore for vision (ties is the paper's average of tied maxima), argmax for
+    /// scan and fused.
     #[arg(long, value_parser = choice::<Estimator>())]
     estimator: Option<Estimator>,
     /// Write the likelihood heatmap (max over θ) as PNG.

@@ -13,9 +13,10 @@ use crate::likelihood::vision::{consistency_score, vision_log_likelihood};
 use crate::map::{FootprintMap, LabelId};
 use crate::mcl::bounded::{BoundedStats, bounded_fused_scan, fill_for_display};
 use crate::mcl::covariance::Covariance;
-use crate::mcl::estimate::{Estimate, EstimateOptions, Estimator, estimate};
+use crate::mcl::estimate::{Estimate, EstimateOptions, Estimator, Rescored, estimate};
 use crate::mcl::heatmap::Heatmap;
 use crate::mcl::modes::CANDIDATES;
+use crate::mcl::rescore::{rescore, rescore_candidates};
 use crate::mcl::scoring::{
     HypothesisScores, consistency_scores_until, mean_score, scan_log_likelihoods_until,
 };
@@ -206,7 +207,7 @@ pub fn localize(
     };
     let ll = terms.all(mode, hypotheses.len());
     let estimator = query.estimator.unwrap_or(match mode {
-        Mode::Vision => Estimator::Ties,
+        Mode::Vision => Estimator::Rescore,
         Mode::Scan | Mode::Fused => Estimator::Argmax,
     });
     // Fused: the modes weigh candidates by the untempered p(Z|x)·p(Z_s|x).
@@ -215,6 +216,38 @@ pub fn localize(
             vision_log_likelihood(s[i] as f64, mean, query.alpha)
         });
         v + scan_ll.as_ref().map_or(0.0, |s| s[i] as f64)
+    };
+    let rescored = match (estimator, &scores) {
+        (Estimator::Rescore, Some(scores)) => {
+            let p = &query.rescore;
+            let candidates = rescore_candidates(scores, p.levels, p.max_candidates);
+            let mut rig = prepared.rig.clone();
+            for c in &mut rig.cameras {
+                c.rays = p.rays_per_camera.max(2);
+            }
+            let rays = crate::visibility::RigRays::from(&rig);
+            let vis = prepared.occluded.as_deref().unwrap_or(&prepared.exact);
+            let poses: Vec<crate::geometry::Pose2f> =
+                candidates.iter().map(|&i| hypotheses[i]).collect();
+            let log_likelihood = rescore(
+                vis,
+                &rays,
+                &resolved.labels,
+                &labels.footprint_label,
+                &p.model,
+                &poses,
+            );
+            Some(Rescored {
+                candidates,
+                log_likelihood,
+            })
+        }
+        (Estimator::Rescore, None) => {
+            return Err(Error::invalid(
+                "the rescore estimator is a vision estimator: it needs detections",
+            ));
+        }
+        _ => None,
     };
     let options = EstimateOptions {
         estimator,
@@ -225,6 +258,7 @@ pub fn localize(
         ),
         mode_log_weight: (mode == Mode::Fused)
             .then_some(&untempered as &(dyn Fn(usize) -> f64 + Sync)),
+        rescored: rescored.as_ref(),
     };
     let mut est = estimate(&hypotheses, &ll, &options).expect("at least one hypothesis");
     if needs_vision && mode == Mode::Vision && !warnings.is_empty() {

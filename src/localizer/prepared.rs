@@ -47,8 +47,14 @@ struct SampledHypotheses {
 
 /// Geometry-dependent precomputation for one map.
 pub struct PreparedMap {
+    /// The rig the rays come from.
+    pub rig: crate::rig::Rig,
     pub rays: RigRays,
     pub exact: Arc<ExactVisibility>,
+    /// Exact casting with the occupancy grid's walls occluding the cameras (the rescoring
+    /// estimator's camera model); `exact` itself when walls already occlude, absent without
+    /// a grid or a table.
+    pub occluded: Option<Arc<ExactVisibility>>,
     pub table: Option<VisibilityTable>,
     pub field: Option<LikelihoodField>,
     pub space: HypothesisSpace,
@@ -103,9 +109,18 @@ impl PreparedMap {
             .occupancy
             .as_ref()
             .map(|g| LikelihoodField::new(g, options.max_occ_dist_m));
+        let occluded = match (&options.walls, &map.occupancy) {
+            (Some(_), Some(_)) => Some(exact.clone()),
+            (None, Some(grid)) if table.is_some() => Some(Arc::new(ExactVisibility::new(
+                &Scene::with_walls(&map.footprints, grid, WallOcclusion::default())?,
+            ))),
+            _ => None,
+        };
         Ok(PreparedMap {
+            rig: map.rig.clone(),
             rays,
             exact,
+            occluded,
             table,
             field,
             space,

@@ -7,6 +7,7 @@ use crate::likelihood::vision::DEFAULT_ALPHA;
 use crate::limits::{Cancel, Limits};
 use crate::mcl::estimate::Estimator;
 use crate::mcl::refine::RefineParams;
+use crate::mcl::rescore::RescoreParams;
 use crate::observation::{Detections, Scan};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -36,7 +37,8 @@ pub struct Query {
     pub seed: u64,
     /// Labels removed from the observation (the paper's "without snack" ablation).
     pub exclude_labels: Vec<String>,
-    /// `ties` for vision, `argmax` for scan and fused when absent.
+    /// `rescore` for vision, `argmax` for scan and fused when absent (`ties` is the paper's
+    /// vision estimator).
     pub estimator: Option<Estimator>,
     pub alpha: f64,
     pub lambda: f64,
@@ -57,6 +59,8 @@ pub struct Query {
     /// vision mode, which has no scan). `false` gives the paper's sampled answer.
     pub refine: bool,
     pub refine_params: RefineParams,
+    /// Settings of the `rescore` estimator.
+    pub rescore: RescoreParams,
     /// Fused mode: compute the scan likelihood of every hypothesis, rather than only where
     /// it can change the answer (the estimate is the same; for checking and timing).
     pub exhaustive: bool,
@@ -82,6 +86,7 @@ impl Default for Query {
             cancel: Cancel::never(),
             refine: true,
             refine_params: RefineParams::default(),
+            rescore: RescoreParams::default(),
             exhaustive: false,
         }
     }

@@ -3,7 +3,10 @@
 //! - `ties` (the paper's vision-only estimate): the average of all hypotheses tied at the
 //!   maximum, positions averaged and θ by circular mean;
 //! - `argmax` (the paper's scan-only and fused estimate): the best hypothesis;
-//! - `cluster`: the likelihood-weighted mean of the dominant mode among the best hypotheses.
+//! - `cluster`: the likelihood-weighted mean of the dominant mode among the best hypotheses;
+//! - `rescore` (vision): the near-ties rescored under a detection model that also counts
+//!   what the cameras did not report, with more rays and walls occluding
+//!   ([`crate::mcl::rescore`]); their weighted mean.
 //!
 //! Every estimate reports how many hypotheses tie at the maximum and how spread they are,
 //! so a multimodal answer is visible rather than averaged away silently.
@@ -12,7 +15,7 @@ use crate::geometry::{Pose2, Pose2f, circular_mean, mean_resultant_length};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::modes::{
     CANDIDATES, LikelihoodMode, REPORTED_MODES, best_candidates, cluster_modes, cluster_weighted,
-    is_ambiguous,
+    is_ambiguous, tie_rank,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -23,6 +26,7 @@ pub enum Estimator {
     Ties,
     Argmax,
     Cluster,
+    Rescore,
 }
 
 impl std::fmt::Display for Estimator {
@@ -31,6 +35,7 @@ impl std::fmt::Display for Estimator {
             Estimator::Ties => "ties",
             Estimator::Argmax => "argmax",
             Estimator::Cluster => "cluster",
+            Estimator::Rescore => "rescore",
         })
     }
 }
@@ -75,6 +80,15 @@ pub struct EstimateOptions<'a> {
     /// terms for the argmax but makes every candidate weigh about the same; the modes'
     /// shares and covariances use the untempered product p(Z|x)·p(Z_s|x) instead.
     pub mode_log_weight: Option<&'a (dyn Fn(usize) -> f64 + Sync)>,
+    /// For [`Estimator::Rescore`]: the rescored candidates (else it averages the ties).
+    pub rescored: Option<&'a Rescored>,
+}
+
+/// Candidates rescored by [`crate::mcl::rescore`]: hypothesis indices and their log L.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Rescored {
+    pub candidates: Vec<usize>,
+    pub log_likelihood: Vec<f64>,
 }
 
 impl EstimateOptions<'_> {
@@ -83,6 +97,7 @@ impl EstimateOptions<'_> {
             estimator,
             sampling_floor: Covariance::ZERO,
             mode_log_weight: None,
+            rescored: None,
         }
     }
 }
@@ -130,10 +145,32 @@ pub fn estimate(
     } else {
         f64::INFINITY
     };
+    let rescored = options
+        .rescored
+        .filter(|r| estimator == Estimator::Rescore && !r.candidates.is_empty());
     let candidates = best_candidates(log_likelihood, CANDIDATES);
-    let modes = match options.mode_log_weight {
-        None => cluster_modes(hypotheses, log_likelihood, &candidates, max),
-        Some(w) => {
+    let modes = match (rescored, options.mode_log_weight) {
+        (Some(r), _) => {
+            // The modes of the rescored candidates, with their weights.
+            let mut order: Vec<usize> = (0..r.candidates.len()).collect();
+            let by = |a: &usize, b: &usize| {
+                r.log_likelihood[*b]
+                    .total_cmp(&r.log_likelihood[*a])
+                    .then_with(|| tie_rank(r.candidates[*a]).cmp(&tie_rank(r.candidates[*b])))
+            };
+            order.sort_unstable_by(by);
+            order.truncate(CANDIDATES);
+            let top = order.first().map_or(0.0, |&k| r.log_likelihood[k]);
+            cluster_weighted(
+                hypotheses,
+                log_likelihood,
+                order
+                    .iter()
+                    .map(|&k| (r.candidates[k], (r.log_likelihood[k] - top).exp())),
+            )
+        }
+        (None, None) => cluster_modes(hypotheses, log_likelihood, &candidates, max),
+        (None, Some(w)) => {
             let logw: Vec<f64> = candidates.iter().map(|&i| w(i)).collect();
             let top = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             cluster_weighted(
@@ -148,7 +185,24 @@ pub fn estimate(
     };
     let best_pose: Pose2 = hypotheses[best].into();
     let (pose, chosen_mode, covariance) = match estimator {
-        Estimator::Ties => (
+        Estimator::Rescore if rescored.is_some() => {
+            let r = rescored.expect("checked");
+            let top = r
+                .log_likelihood
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max);
+            let weighted = || {
+                r.candidates
+                    .iter()
+                    .zip(&r.log_likelihood)
+                    .map(|(&i, &l)| (Pose2::from(hypotheses[i]), (l - top).exp()))
+            };
+            let pose = mean_pose(weighted());
+            let k = nearest_mode(&modes, &pose);
+            (pose, k, Covariance::of_weighted(weighted(), pose))
+        }
+        Estimator::Ties | Estimator::Rescore => (
             tie_mean,
             None,
             Covariance::of_weighted(tied_poses.iter().map(|p| (*p, 1.0)), tie_mean),
@@ -205,14 +259,17 @@ fn mode_of(modes: &[LikelihoodMode], i: usize, pose: &Pose2) -> Option<usize> {
     modes
         .iter()
         .position(|m| m.member_indices.contains(&i))
-        .or_else(|| {
-            (0..modes.len()).min_by(|&a, &b| {
-                modes[a]
-                    .pose
-                    .distance_m(pose)
-                    .total_cmp(&modes[b].pose.distance_m(pose))
-            })
-        })
+        .or_else(|| nearest_mode(modes, pose))
+}
+
+/// The mode whose centre is nearest `pose`.
+fn nearest_mode(modes: &[LikelihoodMode], pose: &Pose2) -> Option<usize> {
+    (0..modes.len()).min_by(|&a, &b| {
+        modes[a]
+            .pose
+            .distance_m(pose)
+            .total_cmp(&modes[b].pose.distance_m(pose))
+    })
 }
 
 /// Weighted mean pose: positions averaged, θ by circular mean (0 when undefined).

@@ -10,4 +10,5 @@ pub mod heatmap;
 pub mod hypotheses;
 pub mod modes;
 pub mod refine;
+pub mod rescore;
 pub mod scoring;
