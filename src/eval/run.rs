@@ -336,7 +336,13 @@ impl<'a> Evaluator<'a> {
                             hypotheses: self.settings.hypotheses,
                             seed,
                             exclude_labels: exclude_labels.to_vec(),
-                            estimator: None,
+                            // The paper's estimators and its sampled answers, whatever the
+                            // localizer's defaults (rescore for vision, refinement).
+                            estimator: Some(match m {
+                                Method::Vo => crate::mcl::estimate::Estimator::Ties,
+                                _ => crate::mcl::estimate::Estimator::Argmax,
+                            }),
+                            refine: false,
                             alpha: self.settings.alpha,
                             lambda: self.settings.lambda,
                             visibility: VisibilityBackend::Fast,
