@@ -1,13 +1,16 @@
 //! Speed targets of the engine on this machine (see README "Benchmarks"):
 //! vision scores for 1,000,000 hypotheses on the fast path (≤ 50 ms) and its ratio to exact
-//! casting; scan log-likelihood, 60 beams × 1,000,000 hypotheses (≤ 300 ms); map
-//! preprocessing of the demo store (≤ 2 s) and of a 100 m × 100 m supermarket (≤ 60 s, 2 GiB).
+//! casting; scan log-likelihood, 60 beams × 1,000,000 hypotheses (≤ 300 ms); a whole
+//! localization, fused (bounded and exhaustive) against vision-only (fused ≤ 1.5× vision);
+//! map preprocessing of the demo store (≤ 2 s) and of a 100 m × 100 m supermarket (≤ 60 s,
+//! 2 GiB).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 use vlgloc::geometry::Pose2f;
+use vlgloc::likelihood::Mode;
 use vlgloc::likelihood::scan::PreparedScan;
 use vlgloc::likelihood::vision::ObservationMasks;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query};
@@ -115,6 +118,45 @@ fn scan(c: &mut Criterion) {
     g.finish();
 }
 
+fn localize(c: &mut Criterion) {
+    let (map, prepared, _) = demo();
+    let f = vlgloc::observation::SampleFrame::load(&frames()[0]).unwrap();
+    let query = |mode: Mode, exhaustive: bool| Query {
+        detections: f.detections.clone(),
+        scan: f.scan.clone(),
+        mode: Some(mode),
+        hypotheses: H,
+        heatmap_cell_m: None,
+        exhaustive,
+        ..Default::default()
+    };
+    let ties = Query {
+        estimator: Some(vlgloc::mcl::estimate::Estimator::Ties),
+        ..query(Mode::Vision, false)
+    };
+    let run = |q: &Query| vlgloc::localizer::localize(&map.footprints, &prepared, q).unwrap();
+    let probe = run(&query(Mode::Fused, false));
+    eprintln!(
+        "demo store frame-01 fused: scan likelihood computed for {:?}",
+        probe.bounded
+    );
+    let mut g = c.benchmark_group("localize");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    // The hypotheses are sampled once and kept by the prepared map (as in the server), so
+    // these are the per-query costs after sampling; refinement is on in fused mode.
+    // Vision with the paper's estimator (ties) and with the default (rescore); fused (argmax,
+    // refined) bounded and exhaustive.
+    for (name, q) in [
+        ("vision_ties", ties),
+        ("vision_rescore", query(Mode::Vision, false)),
+        ("fused", query(Mode::Fused, false)),
+        ("fused_exhaustive", query(Mode::Fused, true)),
+    ] {
+        g.bench_function(BenchmarkId::new(name, H), |b| b.iter(|| black_box(run(&q))));
+    }
+    g.finish();
+}
+
 fn preprocessing(c: &mut Criterion) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store");
     let map = MapDir::load(&dir).unwrap();
@@ -146,5 +188,5 @@ fn preprocessing(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, vision, scan, preprocessing);
+criterion_group!(benches, vision, scan, localize, preprocessing);
 criterion_main!(benches);
