@@ -17,6 +17,7 @@ use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS, Ellipse};
 use crate::mcl::estimate::Estimate;
 use crate::visibility::RayTrace;
 use crate::vlm::{NameMatch, Recognition, TokenUsage};
+use ros::{PoseWithCovarianceStamped, RosTime};
 use serde::Serialize;
 
 /// A localization's answer.
@@ -39,6 +40,10 @@ pub struct LocalizationAnswer {
     pub covariance: Covariance,
     /// The 3-σ ellipse of the x–y marginal of `covariance`.
     pub ellipse: Ellipse,
+    /// `x, y, theta` and `covariance` as a `geometry_msgs/msg/PoseWithCovarianceStamped` in
+    /// the `map` frame, for nav2's `/initialpose` (stamp zero: AMCL uses the latest
+    /// transform).
+    pub ros: PoseWithCovarianceStamped,
     /// The modes among the best hypotheses, strongest first (at most five), and how many
     /// there are in all.
     pub modes: Vec<ModeAnswer>,
@@ -190,6 +195,7 @@ impl LocalizationAnswer {
             refined: result.refinement.is_some(),
             covariance,
             ellipse: covariance.ellipse_xy(ELLIPSE_SIGMAS),
+            ros: PoseWithCovarianceStamped::from_pose2(p, covariance.0, RosTime::ZERO),
             modes: est
                 .modes
                 .iter()

@@ -292,3 +292,52 @@ fn the_answer_reports_covariance_modes_and_the_global_pose() {
     let global: Pose2 = serde_json::from_value(json["global"].clone()).unwrap();
     assert!(global.distance_m(&gt) < 0.5);
 }
+
+#[test]
+fn the_answer_carries_the_pose_with_covariance_nav2_takes() {
+    use vlgloc::answer::ros::PoseWithCovarianceStamped;
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let f = &demo_frames()[1];
+    for mode in [Mode::Vision, Mode::Scan, Mode::Fused] {
+        let q = Query {
+            detections: f.detections.clone(),
+            scan: f.scan.clone(),
+            mode: Some(mode),
+            hypotheses: 100_000,
+            heatmap_cell_m: None,
+            ..Default::default()
+        };
+        let answered =
+            vlgloc::answer::localize_and_explain(&map, &prepared, &q, f.ground_truth, None)
+                .unwrap();
+        let json = serde_json::to_value(&answered.answer).unwrap();
+        let ros = &json["ros"];
+        assert_eq!(ros["header"]["frame_id"], "map", "{mode:?}: {ros}");
+        assert_eq!(ros["header"]["stamp"]["sec"], 0);
+        assert_eq!(ros["pose"]["pose"]["position"]["x"], json["x"]);
+        assert_eq!(ros["pose"]["pose"]["position"]["y"], json["y"]);
+        assert_eq!(ros["pose"]["pose"]["position"]["z"], 0.0);
+        let flat = ros["pose"]["covariance"].as_array().unwrap();
+        assert_eq!(flat.len(), 36);
+        // x, y and yaw are axes 0, 1 and 5 of the message's 6 × 6.
+        let cov = &json["covariance"];
+        for (i, a) in [0usize, 1, 5].into_iter().enumerate() {
+            for (j, b) in [0usize, 1, 5].into_iter().enumerate() {
+                assert_eq!(flat[a * 6 + b], cov[i][j], "{mode:?}: ({i}, {j})");
+            }
+        }
+        assert!(
+            flat.iter().any(|v| v.as_f64().unwrap() > 0.0),
+            "{mode:?}: a zero covariance"
+        );
+        let msg: PoseWithCovarianceStamped = serde_json::from_value(ros.clone()).unwrap();
+        let (pose, _) = msg.to_pose2();
+        let theta = json["theta"].as_f64().unwrap();
+        assert!(
+            vlgloc::geometry::wrap_angle(pose.theta - theta).abs() < 1e-12,
+            "{mode:?}: yaw {} vs theta {theta}",
+            pose.theta
+        );
+    }
+}

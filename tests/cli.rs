@@ -281,6 +281,9 @@ fn localize_a_demo_frame() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["mode"], "fused");
     assert!(v["error_m"].as_f64().unwrap() < 0.5, "{v}");
+    assert_eq!(v["ros"]["header"]["frame_id"], "map");
+    assert_eq!(v["ros"]["pose"]["pose"]["position"]["y"], v["y"]);
+    assert_eq!(v["ros"]["pose"]["covariance"][7], v["covariance"][1][1]);
 }
 
 #[test]

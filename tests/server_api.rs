@@ -345,6 +345,11 @@ async fn localize_a_demo_frame() {
     let v: serde_json::Value = r.json().await.unwrap();
     assert_eq!(v["mode"], "fused");
     assert!(v["error_m"].as_f64().unwrap() < 0.3, "{}", v["error_m"]);
+    // The answer as nav2's /initialpose takes it: the pose and its covariance.
+    assert_eq!(v["ros"]["header"]["frame_id"], "map");
+    assert_eq!(v["ros"]["pose"]["pose"]["position"]["x"], v["x"]);
+    assert_eq!(v["ros"]["pose"]["covariance"][0], v["covariance"][0][0]);
+    assert_eq!(v["ros"]["pose"]["covariance"][35], v["covariance"][2][2]);
     assert_eq!(v["cameras"].as_array().unwrap().len(), 3);
     assert_eq!(v["rays"]["estimate"].as_array().unwrap().len(), 30);
     assert_eq!(v["rays"]["ground_truth"].as_array().unwrap().len(), 30);
