@@ -341,3 +341,33 @@ fn the_answer_carries_the_pose_with_covariance_nav2_takes() {
         );
     }
 }
+
+#[test]
+fn a_cancelled_query_stops_in_every_mode() {
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let f = &demo_frames()[0];
+    let cancel = vlgloc::limits::Cancel::new(None);
+    cancel.cancel();
+    for (mode, exhaustive) in [
+        (Mode::Vision, false),
+        (Mode::Scan, false),
+        (Mode::Fused, false),
+        (Mode::Fused, true),
+    ] {
+        let q = Query {
+            detections: f.detections.clone(),
+            scan: f.scan.clone(),
+            mode: Some(mode),
+            hypotheses: 200_000,
+            exhaustive,
+            cancel: cancel.clone(),
+            ..Default::default()
+        };
+        let e = localize(&map.footprints, &prepared, &q).unwrap_err();
+        assert!(
+            e.to_string().contains("was cancelled"),
+            "{mode:?} exhaustive {exhaustive}: {e}"
+        );
+    }
+}

@@ -182,16 +182,26 @@ pub fn localize(
             let vision: Vec<f64> = (0..=max)
                 .map(|v| vision_log_likelihood(v as f64, mean, query.alpha))
                 .collect();
-            let (mut values, mut stats) =
-                bounded_fused_scan(s, &hypotheses, scores, &vision, query.lambda, CANDIDATES);
+            let (mut values, mut stats) = bounded_fused_scan(
+                s,
+                &hypotheses,
+                scores,
+                &vision,
+                query.lambda,
+                CANDIDATES,
+                cancel,
+            );
             cancel.check("the localization")?;
             if display {
                 stats.computed_for_display =
-                    fill_for_display(s, &hypotheses, &mut values, DISPLAY_STRIDE);
+                    fill_for_display(s, &hypotheses, &mut values, DISPLAY_STRIDE, cancel);
             }
             (Some(values), Some(stats))
         }
-        (Some(s), _) => (Some(scan_log_likelihoods_until(s, &hypotheses, cancel)), None),
+        (Some(s), _) => (
+            Some(scan_log_likelihoods_until(s, &hypotheses, cancel)),
+            None,
+        ),
         (None, _) => (None, None),
     };
     cancel.check("the localization")?;

@@ -12,10 +12,15 @@
 //! the K best hypotheses by F — the argmax, the ties at the maximum, and the candidates the
 //! modes, the covariance and the refinement start from — are exactly those of computing
 //! everything (`--exhaustive`). Left-out hypotheses get −∞.
+//!
+//! Both functions stop between chunks once their [`Cancel`] is cancelled, like
+//! [`crate::mcl::scoring::scan_log_likelihoods_until`]; the caller checks it before using the
+//! result.
 
 use crate::geometry::Pose2f;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
+use crate::limits::Cancel;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -41,6 +46,7 @@ pub fn bounded_fused_scan(
     vision: &[f64],
     lambda: f64,
     k: usize,
+    cancel: &Cancel,
 ) -> (Vec<f32>, BoundedStats) {
     let n = hypotheses.len();
     let mut out = vec![f32::NEG_INFINITY; n];
@@ -75,7 +81,7 @@ pub fn bounded_fused_scan(
             continue;
         }
         let bound = fused_log_likelihood(vision[level], hi, lambda);
-        if bound < threshold {
+        if bound < threshold || cancel.is_cancelled() {
             break;
         }
         stats.levels += 1;
@@ -83,9 +89,16 @@ pub fn bounded_fused_scan(
         let values: Vec<f32> = members
             .par_chunks(PAR_CHUNK)
             .flat_map_iter(|chunk| {
+                let cancelled = cancel.is_cancelled();
                 chunk
                     .iter()
-                    .map(|&i| scan_log_likelihood(scan, hypotheses[i as usize]))
+                    .map(|&i| {
+                        if cancelled {
+                            f32::NEG_INFINITY
+                        } else {
+                            scan_log_likelihood(scan, hypotheses[i as usize])
+                        }
+                    })
                     .collect::<Vec<_>>()
             })
             .collect();
@@ -111,6 +124,7 @@ pub fn fill_for_display(
     hypotheses: &[Pose2f],
     values: &mut [f32],
     stride: usize,
+    cancel: &Cancel,
 ) -> usize {
     let stride = stride.max(1);
     values
@@ -119,6 +133,9 @@ pub fn fill_for_display(
         .map(|(c, chunk)| {
             let base = c * PAR_CHUNK * stride;
             let mut filled = 0;
+            if cancel.is_cancelled() {
+                return 0;
+            }
             for off in (0..chunk.len()).step_by(stride) {
                 if chunk[off] == f32::NEG_INFINITY {
                     chunk[off] = scan_log_likelihood(scan, hypotheses[base + off]);
