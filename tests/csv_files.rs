@@ -77,6 +77,11 @@ fn report() -> EvalReport {
         e_rot: 0.023456,
         ties: 3,
         time_ms: 12.34,
+        covariance: Some(vlgloc::mcl::covariance::Covariance::diagonal(
+            0.01, 0.04, 0.0001,
+        )),
+        mahalanobis: Some(1.5),
+        ambiguous: Some(index > 0),
     };
     let frames = vec![
         frame(0, Method::Mcl, 0.5),
@@ -121,7 +126,7 @@ fn results_and_frames_read_back_with_the_csv_crate() {
     let frames = frames_csv(&r);
     assert_eq!(
         frames.lines().nth(2).unwrap(),
-        "\"shop \"\"north\"\", level 2\",\"frame 4, \"\"left\"\"\",4,mcl,2.2500,2.0000,0.12346,1.0000,2.0000,0.10000,1.2500,0.02346,3,12.3"
+        "\"shop \"\"north\"\", level 2\",\"frame 4, \"\"left\"\"\",4,mcl,2.2500,2.0000,0.12346,1.0000,2.0000,0.10000,1.2500,0.02346,3,12.3,0.1000,0.2000,0.01000,1.5000,true"
     );
 
     // Read back with the csv crate directly…
@@ -141,6 +146,14 @@ fn results_and_frames_read_back_with_the_csv_crate() {
     assert_eq!(rows[1].frame, "frame 4, \"left\"");
     assert_eq!(rows[1].dataset, r.dataset);
     assert_eq!((rows[1].x, rows[1].theta, rows[1].ties), (2.25, 0.12346, 3));
+    assert_eq!(
+        (rows[1].sigma_y, rows[1].mahalanobis),
+        (Some(0.2), Some(1.5))
+    );
+    assert_eq!(
+        (rows[0].ambiguous, rows[1].ambiguous),
+        (Some(false), Some(true))
+    );
     let broken = frames.replacen(",3,12.3", ",three,12.3", 2);
     let e = from_csv::<FrameRecord>(&broken, "frames.csv").unwrap_err();
     assert!(e.to_string().starts_with("frames.csv:2: field 13"), "{e}");

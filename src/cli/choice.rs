@@ -165,6 +165,21 @@ impl Choice for Method {
         ),
         (Method::Vo, "vo", "VLG-Loc vision only"),
         (Method::Vs, "vs", "VLG-Loc vision + scan"),
+        (
+            Method::MclRefined,
+            "mcl-refined",
+            "MCL's argmax refined on the continuous pose (the scan-mode answer)",
+        ),
+        (
+            Method::VoRescore,
+            "vo-rescore",
+            "vision only with the rescore estimator (the vision-mode answer)",
+        ),
+        (
+            Method::VsRefined,
+            "vs-refined",
+            "VS's argmax refined on the continuous pose (the fused-mode answer)",
+        ),
     ];
 }
 

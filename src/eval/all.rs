@@ -1,11 +1,16 @@
 //! `vlgloc eval-all`: the whole evaluation in one command, written to `docs/results.md`.
 //!
-//! 1. Simulate the six worlds (`sim`, fixed seeds) and evaluate MCL, CBGL, VO and VS on each.
-//! 2. Import the two CARMEN logs when the data directory has them and evaluate MCL and CBGL.
+//! 1. Simulate the six worlds (`sim`, fixed seeds) and evaluate MCL, CBGL, VO and VS on each
+//!    with the paper's estimators, then the localizer's default answers (refined MCL and VS,
+//!    VO with the `rescore` estimator) on the same frames and hypotheses.
+//! 2. Import the two CARMEN logs when the data directory has them and evaluate MCL and CBGL,
+//!    then refined MCL.
 //! 3. Ablate every label of the retail store (VO without each label in turn).
 //! 4. Sweep the rate at which the recognizer reports `gum` and `chocolate` as `snack`, with
 //!    and without `snack`: where removing the over-abstract label starts to help.
-//! 5. Write the tables, automatic checks of the paper's pattern, timings and figures.
+//! 5. Write the tables (the paper's rows, then the answers' rows), automatic checks of the
+//!    paper's pattern, the answers against their goals and the calibration of their
+//!    covariances, timings and figures (of the paper's methods).
 //!
 //! The section between `<!-- discussion:begin -->` and `<!-- discussion:end -->` of an
 //! existing results file is kept, so the written analysis survives a rerun. Figures linked
@@ -25,6 +30,20 @@ use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The scan methods run on the real logs, and the answer beside them.
+const REAL_METHODS: [Method; 2] = [Method::Mcl, Method::Cbgl];
+const REAL_ANSWERS: [Method; 1] = [Method::MclRefined];
+
+/// The goals of the answers (issue 13): VO rescore at most half the paper's VO median
+/// error on every world, refined MCL's median on the real logs at most 5 cm, and at least
+/// 80% of the frames inside the answer's 3-σ ellipsoid.
+const GOAL_VO_RATIO: f64 = 0.5;
+const GOAL_REAL_MEDIAN_M: f64 = 0.05;
+const GOAL_CALIBRATION: f64 = 0.8;
+
+/// Below the simulated worlds' tables: what their last rows are.
+const ANSWERS_NOTE: &str = "The rows after the paper's four are beyond the paper: the localizer's default answers on the same frames and hypotheses. *MCL refined* and *VLG-Loc (VS) refined* refine the argmax on the continuous pose (Levenberg–Marquardt on the scan's likelihood field, the vision term held at its value); *VLG-Loc (VO) rescore* rescores the near-ties with more rays, walls occluding and a detection model that counts what was not reported (`--estimator rescore`, the vision default). The paper's rows keep its estimators (`--estimator ties`, argmax, `--no-refine`). Goals and the covariances' calibration: [Beyond the paper](#beyond-the-paper-the-answers-a-robot-acts-on).";
 
 const BEGIN: &str = "<!-- discussion:begin -->";
 const END: &str = "<!-- discussion:end -->";
@@ -75,6 +94,62 @@ fn timed<T>(f: impl FnOnce() -> Result<T>) -> Result<Timed<T>> {
     })
 }
 
+/// One dataset's evaluation: the paper's methods, and the localizer's answers on the same
+/// frames and hypotheses.
+struct Evaluated {
+    /// A simulated world, or `None` for a real log.
+    env: Option<Env>,
+    /// The world's name or the log's.
+    name: String,
+    /// Simulating the world, ms.
+    sim_ms: Option<f64>,
+    paper: Timed<EvalReport>,
+    answers: Timed<EvalReport>,
+}
+
+impl Evaluated {
+    /// The column heading: the paper's name of a world, a log's name.
+    fn title(&self) -> &str {
+        self.env.map_or(self.name.as_str(), |e| e.title())
+    }
+
+    /// The paper's methods and the answers in one report (for the tables).
+    fn both(&self) -> EvalReport {
+        let mut r = self.paper.value.clone();
+        r.methods.extend(self.answers.value.methods.iter().cloned());
+        r.frames.extend(self.answers.value.frames.iter().cloned());
+        r
+    }
+}
+
+/// Evaluate `paper` then `answers` on `ds` with one prepared map.
+fn evaluate_both(
+    ds: &Dataset,
+    settings: &EvalSettings,
+    paper: &[Method],
+    answers: &[Method],
+    name: &str,
+    progress: Progress,
+) -> Result<(Timed<EvalReport>, Timed<EvalReport>)> {
+    let all: Vec<Method> = paper.iter().chain(answers).copied().collect();
+    let t = Instant::now();
+    let ev = Evaluator::new(ds, settings.clone(), &all)?;
+    let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
+    let n = all.len();
+    let p = timed(|| ev.run(paper, &[], &|d, f| progress(name, d * paper.len(), f * n)))?;
+    let a = timed(|| {
+        ev.run(answers, &[], &|d, f| {
+            progress(name, f * paper.len() + d * answers.len(), f * n)
+        })
+    })?;
+    // Preparing the map counts towards the paper's run, as when it ran alone.
+    let p = Timed {
+        ms: p.ms + prepare_ms,
+        value: p.value,
+    };
+    Ok((p, a))
+}
+
 /// The snack sweep's result at one confusion rate.
 pub struct SweepPoint {
     pub p: f64,
@@ -96,19 +171,23 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     };
 
     // 1. Simulated worlds.
-    let mut worlds: Vec<(Env, Timed<EvalReport>, f64)> = vec![];
+    let mut worlds: Vec<Evaluated> = vec![];
     for env in Env::PAPER {
         let dir = o.work.join(env.name());
         let sim = timed(|| simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None))?;
         let ds = Dataset::load(&dir)?;
         dataset_overview(&ds)?.write(&dir.join("overview"))?;
         let name = format!("eval {}", env.name());
-        let report = timed(|| {
-            crate::eval::run::evaluate(&ds, &settings, &Method::ALL, &[], &|d, n| {
-                progress(&name, d, n)
-            })
-        })?;
+        let (report, answers) = evaluate_both(
+            &ds,
+            &settings,
+            &Method::ALL,
+            &Method::ANSWERS,
+            &name,
+            progress,
+        )?;
         write_report(&report.value, &dir.join("eval"))?;
+        write_report(&answers.value, &dir.join("eval-answers"))?;
         let (t, r) = cdf_figures(&report.value);
         t.write_svg(&fig_dir.join(format!("cdf_trans_{}.svg", env.name())))?;
         r.write_svg(&fig_dir.join(format!("cdf_rot_{}.svg", env.name())))?;
@@ -117,15 +196,21 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
             fig_dir.join(format!("map_{}.png", env.name())),
         )
         .map_err(|e| Error::io(dir.join("overview.png"), e))?;
-        worlds.push((env, report, sim.ms));
+        worlds.push(Evaluated {
+            env: Some(env),
+            name: env.name().to_string(),
+            sim_ms: Some(sim.ms),
+            paper: report,
+            answers,
+        });
     }
-    let sim_reports: Vec<&EvalReport> = worlds.iter().map(|w| &w.1.value).collect();
+    let sim_reports: Vec<&EvalReport> = worlds.iter().map(|w| &w.paper.value).collect();
     let (bt, br) = bar_figures(&sim_reports, &Method::ALL);
     bt.write(&fig_dir.join("bars_trans"))?;
     br.write(&fig_dir.join("bars_rot"))?;
 
     // 2. Real scans.
-    let mut real: Vec<(String, Timed<EvalReport>)> = vec![];
+    let mut real: Vec<Evaluated> = vec![];
     let mut real_missing = vec![];
     for log in ["intel", "csail"] {
         let path = o
@@ -139,13 +224,16 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
                 let ds = Dataset::load(&dir)?;
                 dataset_overview(&ds)?.write(&dir.join("overview"))?;
                 let name = format!("eval {log}");
-                let methods = [Method::Mcl, Method::Cbgl];
-                let report = timed(|| {
-                    crate::eval::run::evaluate(&ds, &settings, &methods, &[], &|d, n| {
-                        progress(&name, d, n)
-                    })
-                })?;
+                let (report, answers) = evaluate_both(
+                    &ds,
+                    &settings,
+                    &REAL_METHODS,
+                    &REAL_ANSWERS,
+                    &name,
+                    progress,
+                )?;
                 write_report(&report.value, &dir.join("eval"))?;
+                write_report(&answers.value, &dir.join("eval-answers"))?;
                 let (t, _) = cdf_figures(&report.value);
                 t.write_svg(&fig_dir.join(format!("cdf_trans_{log}.svg")))?;
                 std::fs::copy(
@@ -153,7 +241,13 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
                     fig_dir.join(format!("map_{log}.png")),
                 )
                 .map_err(|e| Error::io(dir.join("overview.png"), e))?;
-                real.push((log.to_string(), report));
+                real.push(Evaluated {
+                    env: None,
+                    name: log.to_string(),
+                    sim_ms: None,
+                    paper: report,
+                    answers,
+                });
             }
             None => real_missing.push(log),
         }
@@ -278,8 +372,8 @@ impl Links<'_> {
 
 /// Everything the evaluation measured, for the results file.
 struct Outcome<'a> {
-    worlds: &'a [(Env, Timed<EvalReport>, f64)],
-    real: &'a [(String, Timed<EvalReport>)],
+    worlds: &'a [Evaluated],
+    real: &'a [Evaluated],
     real_missing: &'a [&'a str],
     abl: &'a Timed<AblationReport>,
     sweep: &'a [SweepPoint],
@@ -292,8 +386,8 @@ impl Outcome<'_> {
     fn e_trans(&self, env: Env, m: Method) -> f64 {
         self.worlds
             .iter()
-            .find(|w| w.0 == env)
-            .and_then(|w| w.1.value.summary(m))
+            .find(|w| w.env == Some(env))
+            .and_then(|w| w.paper.value.summary(m))
             .map_or(f64::NAN, |x| x.e_trans.mean)
     }
 }
@@ -320,6 +414,7 @@ fn render(o: &EvalAllOptions, r: &Outcome, fig_dir: &Path) -> String {
         ablation_section(&r.abl.value),
         sensitivity_section(r.sweep),
         pattern_section(r),
+        answers_section(r),
         timings_section(r),
         discussion_section(),
     ]
@@ -350,19 +445,21 @@ fn settings_section(o: &EvalAllOptions) -> String {
 
 /// The tables of the simulated worlds beside the paper's, the bar charts and one row per
 /// world with its size and figures.
-fn simulated_worlds_section(
-    o: &EvalAllOptions,
-    worlds: &[(Env, Timed<EvalReport>, f64)],
-    links: &Links,
-) -> String {
+fn simulated_worlds_section(o: &EvalAllOptions, worlds: &[Evaluated], links: &Links) -> String {
     let mut s = String::new();
-    let reports: Vec<&EvalReport> = worlds.iter().map(|w| &w.1.value).collect();
+    let both: Vec<EvalReport> = worlds.iter().map(Evaluated::both).collect();
+    let reports: Vec<&EvalReport> = both.iter().collect();
+    let rows: Vec<Method> = Method::ALL
+        .iter()
+        .chain(&Method::ANSWERS)
+        .copied()
+        .collect();
     let _ = writeln!(s, "## Simulated worlds\n");
     let _ = writeln!(
         s,
         "Translational error [m] / rotational error [rad], mean ± std (this reproduction):\n"
     );
-    s.push_str(&paper_table(&reports, &Method::ALL));
+    s.push_str(&paper_table(&reports, &rows));
     let _ = writeln!(s, "\nThe paper's table, for comparison:\n");
     s.push_str(PAPER_TABLE);
     let _ = writeln!(
@@ -371,7 +468,8 @@ fn simulated_worlds_section(
         crate::eval::metrics::SUCCESS_TRANS_M,
         crate::eval::metrics::SUCCESS_ROT_RAD
     );
-    s.push_str(&median_table(&reports, &Method::ALL));
+    s.push_str(&median_table(&reports, &rows));
+    let _ = writeln!(s, "\n{ANSWERS_NOTE}");
     let _ = writeln!(
         s,
         "\n![translational error]({}) ![rotational error]({})\n",
@@ -382,7 +480,9 @@ fn simulated_worlds_section(
         s,
         "| world | size | free area | labels (footprints) | map | error CDFs |\n|---|---|---|---|---|---|"
     );
-    for (env, r, _) in worlds {
+    for w in worlds {
+        let Some(env) = &w.env else { continue };
+        let r = &w.paper;
         let ds_dir = o.work.join(env.name());
         let (labels, fps) = crate::map::MapDir::load(&ds_dir.join("map"))
             .map(|m| (m.footprints.labels().len(), m.footprints.footprints.len()))
@@ -405,11 +505,7 @@ fn simulated_worlds_section(
 }
 
 /// The scan-only methods on the CARMEN logs, or why they were skipped.
-fn real_scans_section(
-    real: &[(String, Timed<EvalReport>)],
-    real_missing: &[&str],
-    links: &Links,
-) -> String {
+fn real_scans_section(real: &[Evaluated], real_missing: &[&str], links: &Links) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "\n## Real scans (Radish CARMEN logs)\n");
     if real.is_empty() {
@@ -420,12 +516,15 @@ fn real_scans_section(
         s,
         "Scan-only methods on real sensor noise: the map is built from the corrected poses (mapping with known poses), which are also the ground truth; 180° field of view.\n"
     );
-    let rs: Vec<&EvalReport> = real.iter().map(|r| &r.1.value).collect();
-    s.push_str(&paper_table(&rs, &[Method::Mcl, Method::Cbgl]));
+    let both: Vec<EvalReport> = real.iter().map(Evaluated::both).collect();
+    let rs: Vec<&EvalReport> = both.iter().collect();
+    let rows: Vec<Method> = REAL_METHODS.iter().chain(&REAL_ANSWERS).copied().collect();
+    s.push_str(&paper_table(&rs, &rows));
     s.push('\n');
-    s.push_str(&median_table(&rs, &[Method::Mcl, Method::Cbgl]));
+    s.push_str(&median_table(&rs, &rows));
     let _ = writeln!(s);
-    for (log, r) in real {
+    for e in real {
+        let (log, r) = (&e.name, &e.paper);
         let _ = writeln!(
             s,
             "- `{log}`: {} scans, {:.0} m² free; [map]({}), [CDF]({})",
@@ -605,12 +704,20 @@ fn timings_section(r: &Outcome) -> String {
         "Wall-clock on the 2-core machine (shared with other work, so indicative). \"prepare\": map loading, visibility table, likelihood field and CBGL's distance field and lines. Per-frame times are means. CBGL's rule of thumb (Filotheou et al.): about 10 µs × free area [m²] × rays per query.\n"
     );
     s.push_str("| dataset | sim [s] | prepare [s] | table cell [m] | MCL [ms] | CBGL [ms] | CBGL rule of thumb [ms] | VO [ms] | VS [ms] | total [s] |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    for (env, report, sim_ms) in r.worlds {
-        s.push_str(&timing_row(env.title(), Some(*sim_ms), report, 360));
+    for w in r.worlds {
+        s.push_str(&timing_row(w.title(), w.sim_ms, &w.paper, 360));
     }
-    for (log, report) in r.real {
-        let rays = if log == "csail" { 361 } else { 180 };
-        s.push_str(&timing_row(log, None, report, rays));
+    for e in r.real {
+        let rays = if e.name == "csail" { 361 } else { 180 };
+        s.push_str(&timing_row(&e.name, None, &e.paper, rays));
+    }
+    let _ = writeln!(
+        s,
+        "\nThe answers on the same frames and hypotheses (per-frame means; \"total\" is their run, after the paper's methods):\n"
+    );
+    s.push_str("| dataset | MCL refined [ms] | VO rescore [ms] | VS refined [ms] | total [s] |\n|---|---|---|---|---|\n");
+    for e in r.worlds.iter().chain(r.real) {
+        s.push_str(&answers_timing_row(e.title(), &e.answers));
     }
     let _ = writeln!(
         s,
@@ -640,6 +747,244 @@ fn timing_row(name: &str, sim_ms: Option<f64>, r: &Timed<EvalReport>, rays: usiz
         10e-3 * r.value.free_area_m2 * rays as f64,
         t(Method::Vo),
         t(Method::Vs),
+        r.ms / 1e3
+    )
+}
+
+/// The answers against their goals: VO rescore against the paper's VO, what refinement
+/// does to MCL and VS, and how often the truth lies inside the answer's 3-σ ellipsoid.
+fn answers_section(r: &Outcome) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\n## Beyond the paper: the answers a robot acts on\n");
+    let _ = writeln!(
+        s,
+        "The localizer's default answers (the last rows of the tables above) on the same frames and hypotheses as the paper's methods. Goals: VO with the new estimator at most {GOAL_VO_RATIO}× the paper's VO median e_trans on every world; refined MCL on the real logs with a median e_trans ≤ {GOAL_REAL_MEDIAN_M} m, and the frames within {} m staying within; at least {:.0}% of the frames inside the answer's 3-σ ellipsoid.\n",
+        crate::eval::metrics::SUCCESS_TRANS_M,
+        100.0 * GOAL_CALIBRATION
+    );
+    let median = |e: &Evaluated, m: Method| {
+        e.paper
+            .value
+            .summary(m)
+            .or_else(|| e.answers.value.summary(m))
+            .filter(|x| x.e_trans.n > 0)
+            .map(|x| x.e_trans.median)
+    };
+
+    let _ = writeln!(
+        s,
+        "### VO: the rescore estimator against the paper's average of the ties\n"
+    );
+    s.push_str("| world | VO median e_trans [m] | VO rescore median e_trans [m] | ratio | goal |\n|---|---|---|---|---|\n");
+    let mut vo_ok = true;
+    let mut vo_worlds = 0;
+    for w in r.worlds {
+        let (Some(a), Some(b)) = (median(w, Method::Vo), median(w, Method::VoRescore)) else {
+            continue;
+        };
+        let ratio = b / a;
+        let ok = ratio <= GOAL_VO_RATIO;
+        vo_ok &= ok;
+        vo_worlds += 1;
+        let _ = writeln!(
+            s,
+            "| {} | {a:.2} | {b:.2} | {ratio:.2} | {} |",
+            w.title(),
+            if ok { "✅" } else { "❌" }
+        );
+    }
+
+    let _ = writeln!(s, "\n### Refinement\n");
+    let _ = writeln!(
+        s,
+        "Median e_trans of the sampled argmax and of its refinement; frames within {} m before → after, and how many of those that were within left it.\n",
+        crate::eval::metrics::SUCCESS_TRANS_M
+    );
+    s.push_str(
+        "| dataset | method | median e_trans [m] | within 0.5 m | left |\n|---|---|---|---|---|\n",
+    );
+    let mut real_ok = !r.real.is_empty();
+    for e in r.worlds.iter().chain(r.real) {
+        for (before, after) in [
+            (Method::Mcl, Method::MclRefined),
+            (Method::Vs, Method::VsRefined),
+        ] {
+            let Some(p) = refinement_pair(e, before, after) else {
+                continue;
+            };
+            if e.env.is_none() && after == Method::MclRefined {
+                real_ok &= p.median_after <= GOAL_REAL_MEDIAN_M && p.left == 0;
+            }
+            let _ = writeln!(
+                s,
+                "| {} | {} → {} | {:.3} → {:.3} | {}/{n} → {}/{n} | {} |",
+                e.title(),
+                before.title(),
+                after.title(),
+                p.median_before,
+                p.median_after,
+                p.within_before,
+                p.within_after,
+                p.left,
+                n = p.frames
+            );
+        }
+    }
+
+    let _ = writeln!(s, "\n### Calibration of the covariance\n");
+    let _ = writeln!(
+        s,
+        "Share of frames whose truth lies inside the answer's 3-σ ellipsoid over (x, y, θ), i.e. at Mahalanobis distance ≤ 3 under the answer's `covariance` (θ wrapped); a Gaussian would put 97% inside. Goal ≥ {:.0}%. The covariance is the chosen mode's, so an answer in the wrong mode falls outside it; the answer says when that may be (`ambiguous`), and the second figure is the share among the answers not flagged ambiguous.\n",
+        100.0 * GOAL_CALIBRATION
+    );
+    let columns: Vec<&Evaluated> = r.worlds.iter().chain(r.real).collect();
+    let _ = write!(s, "| method |");
+    for c in &columns {
+        let _ = write!(s, " {} |", c.title());
+    }
+    let _ = write!(s, "\n|---|");
+    for _ in &columns {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    let mut calibrated = vec![];
+    for m in Method::ANSWERS {
+        let _ = write!(s, "| {} |", m.title());
+        for c in &columns {
+            match c.answers.value.summary(m) {
+                Some(x) if x.with_covariance > 0 => {
+                    let share = x.calibration().expect("frames with a covariance");
+                    calibrated.push((m, c.title().to_string(), share));
+                    let _ = write!(
+                        s,
+                        " {:.0}% ({}/{}); {} |",
+                        100.0 * share,
+                        x.inside_3_sigma,
+                        x.with_covariance,
+                        if x.unambiguous > 0 {
+                            format!(
+                                "{:.0}% ({}/{})",
+                                100.0 * x.unambiguous_inside_3_sigma as f64 / x.unambiguous as f64,
+                                x.unambiguous_inside_3_sigma,
+                                x.unambiguous
+                            )
+                        } else {
+                            "— (0)".to_string()
+                        }
+                    );
+                }
+                _ => s.push_str(" — |"),
+            }
+        }
+        s.push('\n');
+    }
+
+    let _ = writeln!(s, "\n### Goals, checked\n");
+    check_goal(
+        &mut s,
+        vo_ok && vo_worlds > 0,
+        &format!("VO rescore within {GOAL_VO_RATIO}× the paper's VO median on every world"),
+        format!("{vo_worlds} worlds; see the first table"),
+    );
+    check_goal(
+        &mut s,
+        real_ok,
+        &format!(
+            "refined MCL on the real logs: median ≤ {GOAL_REAL_MEDIAN_M} m and no frame leaves {} m",
+            crate::eval::metrics::SUCCESS_TRANS_M
+        ),
+        r.real
+            .iter()
+            .filter_map(|e| {
+                refinement_pair(e, Method::Mcl, Method::MclRefined)
+                    .map(|p| format!("{} {:.3} m ({} left)", e.title(), p.median_after, p.left))
+            })
+            .collect::<Vec<_>>()
+            .join(", "),
+    );
+    let short: Vec<String> = calibrated
+        .iter()
+        .filter(|c| c.2 < GOAL_CALIBRATION)
+        .map(|(m, d, share)| format!("{} in {d} {:.0}%", m.title(), 100.0 * share))
+        .collect();
+    check_goal(
+        &mut s,
+        !calibrated.is_empty() && short.is_empty(),
+        &format!(
+            "at least {:.0}% inside the 3-σ ellipsoid for every answer and dataset",
+            100.0 * GOAL_CALIBRATION
+        ),
+        if short.is_empty() {
+            format!("{} (answer, dataset) pairs", calibrated.len())
+        } else {
+            format!("short: {}", short.join(", "))
+        },
+    );
+    s
+}
+
+fn check_goal(s: &mut String, ok: bool, what: &str, evidence: String) {
+    let _ = writeln!(
+        s,
+        "- {} {what} — {evidence}",
+        if ok { "✅ met:" } else { "❌ not met:" }
+    );
+}
+
+/// A paper method's frames against its refinement's, frame by frame.
+struct RefinementPair {
+    frames: usize,
+    median_before: f64,
+    median_after: f64,
+    within_before: usize,
+    within_after: usize,
+    /// Frames within the success distance before refinement and not after.
+    left: usize,
+}
+
+fn refinement_pair(e: &Evaluated, before: Method, after: Method) -> Option<RefinementPair> {
+    let b = e.paper.value.summary(before)?;
+    let a = e.answers.value.summary(after)?;
+    if b.e_trans.n == 0 || a.e_trans.n == 0 {
+        return None;
+    }
+    let within =
+        |f: &crate::eval::run::FrameResult| f.e_trans <= crate::eval::metrics::SUCCESS_TRANS_M;
+    let of = |r: &EvalReport, m: Method| -> Vec<crate::eval::run::FrameResult> {
+        r.frames.iter().filter(|f| f.method == m).cloned().collect()
+    };
+    let (fb, fa) = (of(&e.paper.value, before), of(&e.answers.value, after));
+    let left = fb
+        .iter()
+        .filter(|f| within(f))
+        .filter(|f| {
+            fa.iter()
+                .find(|g| g.index == f.index)
+                .is_some_and(|g| !within(g))
+        })
+        .count();
+    Some(RefinementPair {
+        frames: fb.len(),
+        median_before: b.e_trans.median,
+        median_after: a.e_trans.median,
+        within_before: fb.iter().filter(|f| within(f)).count(),
+        within_after: fa.iter().filter(|f| within(f)).count(),
+        left,
+    })
+}
+
+/// One dataset's row of the answers' timings.
+fn answers_timing_row(name: &str, r: &Timed<EvalReport>) -> String {
+    let t = |m: Method| {
+        r.value
+            .summary(m)
+            .map_or("—".to_string(), |x| format!("{:.0}", x.time_ms_mean))
+    };
+    format!(
+        "| {name} | {} | {} | {} | {:.0} |\n",
+        t(Method::MclRefined),
+        t(Method::VoRescore),
+        t(Method::VsRefined),
         r.ms / 1e3
     )
 }
@@ -674,6 +1019,11 @@ mod tests {
                     e_rot: 0.1 * (k + i) as f64,
                     ties: 1,
                     time_ms: 10.0 * (k + 1) as f64,
+                    covariance: Some(crate::mcl::covariance::Covariance::diagonal(1.0, 1.0, 1.0)),
+                    // Inside the 3-σ ellipsoid on the first frame only, which is the
+                    // unambiguous one.
+                    mahalanobis: Some(1.0 + 3.0 * i as f64),
+                    ambiguous: Some(i > 0),
                 })
             })
             .collect();
@@ -716,26 +1066,36 @@ mod tests {
     }
 
     struct Data {
-        worlds: Vec<(Env, Timed<EvalReport>, f64)>,
-        real: Vec<(String, Timed<EvalReport>)>,
+        worlds: Vec<Evaluated>,
+        real: Vec<Evaluated>,
         abl: Timed<AblationReport>,
         sweep: Vec<SweepPoint>,
     }
 
     fn data() -> Data {
+        // The answers err by 0.3 of the paper's methods' scale (VO rescore: 0.2× VO).
         let worlds = Env::PAPER
             .iter()
             .enumerate()
             .map(|(k, &env)| {
-                let r = report(env.name(), &Method::ALL, 0.5 + k as f64);
-                (env, timed(r, 9000.0), 300.0)
+                let e = 0.5 + k as f64;
+                Evaluated {
+                    env: Some(env),
+                    name: env.name().into(),
+                    sim_ms: Some(300.0),
+                    paper: timed(report(env.name(), &Method::ALL, e), 9000.0),
+                    answers: timed(report(env.name(), &Method::ANSWERS, 0.3 * e), 4000.0),
+                }
             })
             .collect();
-        let scan = [Method::Mcl, Method::Cbgl];
-        let real = vec![(
-            "intel".to_string(),
-            timed(report("intel", &scan, 0.2), 7000.0),
-        )];
+        let real = vec![Evaluated {
+            env: None,
+            name: "intel".into(),
+            sim_ms: None,
+            paper: timed(report("intel", &REAL_METHODS, 0.2), 7000.0),
+            // 0.04 and 0.06 m: median 0.05 m, both within 0.5 m as before.
+            answers: timed(report("intel", &REAL_ANSWERS, 0.04), 2000.0),
+        }];
         let base = report("retail", &[Method::Vo], 1.0);
         let vo = |e: f64| report("retail", &[Method::Vo], e).methods[0].clone();
         let row = |label: &str, e: f64, precision: Option<f64>| AblationRow {
@@ -804,6 +1164,7 @@ mod tests {
             "## Ablation: VLG-Loc (VO) without each label (Retail)",
             "### Sensitivity",
             "## The paper's pattern, checked",
+            "## Beyond the paper: the answers a robot acts on",
             "## Timings",
             "## Discussion",
         ];
@@ -849,12 +1210,73 @@ mod tests {
     fn timing_rows() {
         let d = data();
         assert_eq!(
-            timing_row("UG/UA", Some(300.0), &d.worlds[0].1, 360),
+            timing_row("UG/UA", Some(300.0), &d.worlds[0].paper, 360),
             "| UG/UA | 0.3 | 1.2 | 0.1 | 10 | 20 | 151 | 30 | 40 | 9 |\n"
         );
         assert_eq!(
-            timing_row("intel", None, &d.real[0].1, 180),
+            timing_row("intel", None, &d.real[0].paper, 180),
             "| intel | — | 1.2 | 0.1 | 10 | 20 | 76 | — | — | 7 |\n"
+        );
+    }
+
+    #[test]
+    fn answers_rows_follow_the_papers_rows() {
+        let links = Links {
+            fig_dir: Path::new("docs/results"),
+            out: Path::new("docs/results.md"),
+        };
+        let (o, d) = (options(), data());
+        let s = simulated_worlds_section(&o, &d.worlds, &links);
+        let rows: Vec<&str> = s
+            .lines()
+            .filter(|l| l.starts_with("| ") && !l.starts_with("| method"))
+            .map(|l| l.split(" | ").next().unwrap())
+            .take(7)
+            .collect();
+        assert_eq!(
+            rows,
+            [
+                "| MCL",
+                "| CBGL",
+                "| VLG-Loc (VO)",
+                "| VLG-Loc (VS)",
+                "| MCL refined",
+                "| VLG-Loc (VO) rescore",
+                "| VLG-Loc (VS) refined"
+            ]
+        );
+        // The paper's rows are those of the paper's report alone.
+        let paper: Vec<&EvalReport> = d.worlds.iter().map(|w| &w.paper.value).collect();
+        assert!(s.contains(&paper_table(&paper, &Method::ALL)[..]));
+        let real = real_scans_section(&d.real, &[], &links);
+        assert!(
+            real.contains("| MCL refined | 0.05±0.01 / 0.05±0.05 |\n"),
+            "{real}"
+        );
+    }
+
+    #[test]
+    fn the_answers_section_checks_the_goals() {
+        let d = data();
+        let s = answers_section(&outcome(&d, &[]));
+        // VO: k = 2 of the paper's methods, median 0.5 · 3 · 1.25; rescore k = 1 at 0.3×.
+        assert!(s.contains("| UG/UA | 1.88 | 0.38 | 0.20 | ✅ |\n"), "{s}");
+        assert!(
+            s.contains("| intel | MCL → MCL refined | 0.250 → 0.050 | 2/2 → 2/2 | 0 |\n"),
+            "{s}"
+        );
+        assert!(s.contains("| MCL refined | 50% (1/2); 100% (1/1) |"), "{s}");
+        assert!(s.contains(
+            "- ✅ met: VO rescore within 0.5× the paper's VO median on every world — 6 worlds"
+        ));
+        assert!(s.contains("- ✅ met: refined MCL on the real logs: median ≤ 0.05 m and no frame leaves 0.5 m — intel 0.050 m (0 left)\n"), "{s}");
+        assert!(s.contains("- ❌ not met: at least 80% inside the 3-σ ellipsoid for every answer and dataset — short: MCL refined in UG/UA 50%"), "{s}");
+        // The calibration table has a column per world and log.
+        assert!(
+            s.contains(
+                "| method | UG/UA | UG/DA | DG/UA | DG/DA | Retail | Retail (subst.) | intel |\n"
+            ),
+            "{s}"
         );
     }
 

@@ -59,6 +59,18 @@ pub struct FrameRecord {
     pub ties: usize,
     #[serde(serialize_with = "dec1")]
     pub time_ms: f64,
+    /// Standard deviations of the answer's covariance (empty for CBGL).
+    #[serde(serialize_with = "opt_dec4")]
+    pub sigma_x: Option<f64>,
+    #[serde(serialize_with = "opt_dec4")]
+    pub sigma_y: Option<f64>,
+    #[serde(serialize_with = "opt_dec5")]
+    pub sigma_theta: Option<f64>,
+    /// The truth's Mahalanobis distance from the estimate under that covariance.
+    #[serde(serialize_with = "opt_dec4")]
+    pub mahalanobis: Option<f64>,
+    /// Whether the answer was flagged ambiguous (empty for CBGL).
+    pub ambiguous: Option<bool>,
 }
 
 /// One row of `ablation.csv`: the method without one label.
@@ -110,8 +122,25 @@ impl CsvRecord for ResultsRecord {
 
 impl CsvRecord for FrameRecord {
     const HEADER: &'static [&'static str] = &[
-        "dataset", "frame", "index", "method", "x", "y", "theta", "gt_x", "gt_y", "gt_theta",
-        "e_trans", "e_rot", "ties", "time_ms",
+        "dataset",
+        "frame",
+        "index",
+        "method",
+        "x",
+        "y",
+        "theta",
+        "gt_x",
+        "gt_y",
+        "gt_theta",
+        "e_trans",
+        "e_rot",
+        "ties",
+        "time_ms",
+        "sigma_x",
+        "sigma_y",
+        "sigma_theta",
+        "mahalanobis",
+        "ambiguous",
     ];
 }
 
@@ -149,6 +178,13 @@ fn dec5<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
 fn opt_dec4<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
     match v {
         Some(v) => fixed(*v, 4, s),
+        None => s.serialize_str(""),
+    }
+}
+
+fn opt_dec5<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(v) => fixed(*v, 5, s),
         None => s.serialize_str(""),
     }
 }
@@ -283,6 +319,11 @@ mod tests {
             e_rot: 0.0,
             ties: 1,
             time_ms: 0.0,
+            sigma_x: Some(0.1),
+            sigma_y: None,
+            sigma_theta: None,
+            mahalanobis: Some(f64::INFINITY),
+            ambiguous: Some(true),
         };
         assert_eq!(serde_header(&frame), FrameRecord::HEADER.join(","));
         let ablation = AblationRecord {

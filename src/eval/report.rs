@@ -111,6 +111,11 @@ pub fn frame_records(r: &EvalReport) -> Vec<FrameRecord> {
             e_rot: f.e_rot,
             ties: f.ties,
             time_ms: f.time_ms,
+            sigma_x: f.covariance.map(|c| c.std_devs()[0]),
+            sigma_y: f.covariance.map(|c| c.std_devs()[1]),
+            sigma_theta: f.covariance.map(|c| c.std_devs()[2]),
+            mahalanobis: f.mahalanobis,
+            ambiguous: f.ambiguous,
         })
         .collect()
 }

@@ -6,6 +6,12 @@
 //! vision likelihood alone, the average of the tied maxima) and VS (fused, argmax) all score
 //! exactly that set, through [`crate::localizer::localize`] as `vlgloc localize` would. CBGL
 //! draws its `dl × area` positions from the same space with the same seed.
+//!
+//! The paper's methods use the paper's estimators and sampled answers whatever the
+//! localizer's defaults. [`Method::ANSWERS`] are the localizer's default answers on the same
+//! hypotheses (refined MCL and VS, the `rescore` vision estimator), each frame with its
+//! covariance, so the evaluation also checks how often the truth lies inside the answer's
+//! 3-σ ellipsoid.
 
 use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
 use crate::dataset::format::Dataset;
@@ -14,13 +20,15 @@ use crate::geometry::Pose2;
 use crate::likelihood::Mode;
 use crate::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
 use crate::map::MapDir;
+use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
+use crate::mcl::estimate::Estimator;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// The methods of the paper's table.
+/// The methods of the paper's table, and the localizer's default answers beside them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Scan likelihood alone on the hypotheses, argmax.
     Mcl,
@@ -30,10 +38,19 @@ pub enum Method {
     Vo,
     /// VLG-Loc vision + scan.
     Vs,
+    /// MCL's argmax refined on the continuous pose (the localizer's scan-mode answer).
+    MclRefined,
+    /// Vision only with the `rescore` estimator (the localizer's vision-mode answer).
+    VoRescore,
+    /// VS's argmax refined on the continuous pose (the localizer's fused-mode answer).
+    VsRefined,
 }
 
 impl Method {
+    /// The paper's methods (its table's rows).
     pub const ALL: [Method; 4] = [Method::Mcl, Method::Cbgl, Method::Vo, Method::Vs];
+    /// The localizer's default answers, beyond the paper.
+    pub const ANSWERS: [Method; 3] = [Method::MclRefined, Method::VoRescore, Method::VsRefined];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -41,6 +58,9 @@ impl Method {
             Method::Cbgl => "CBGL",
             Method::Vo => "VLG-Loc (VO)",
             Method::Vs => "VLG-Loc (VS)",
+            Method::MclRefined => "MCL refined",
+            Method::VoRescore => "VLG-Loc (VO) rescore",
+            Method::VsRefined => "VLG-Loc (VS) refined",
         }
     }
 
@@ -50,15 +70,43 @@ impl Method {
             Method::Cbgl => "cbgl",
             Method::Vo => "vo",
             Method::Vs => "vs",
+            Method::MclRefined => "mcl-refined",
+            Method::VoRescore => "vo-rescore",
+            Method::VsRefined => "vs-refined",
+        }
+    }
+
+    /// The paper's method an answer improves on (itself for the paper's methods).
+    pub fn paper_method(self) -> Method {
+        match self {
+            Method::MclRefined => Method::Mcl,
+            Method::VoRescore => Method::Vo,
+            Method::VsRefined => Method::Vs,
+            m => m,
         }
     }
 
     pub fn needs_detections(self) -> bool {
-        matches!(self, Method::Vo | Method::Vs)
+        matches!(self.paper_method(), Method::Vo | Method::Vs)
     }
 
     pub fn needs_scan(self) -> bool {
-        !matches!(self, Method::Vo)
+        !matches!(self.paper_method(), Method::Vo)
+    }
+
+    /// The localizer's mode, estimator and refinement of this method (`None` for CBGL):
+    /// the paper's estimators and sampled answers for its methods, the localizer's
+    /// defaults for the answers.
+    fn localizer_settings(self) -> Option<(Mode, Option<Estimator>, bool)> {
+        match self {
+            Method::Cbgl => None,
+            Method::Mcl => Some((Mode::Scan, Some(Estimator::Argmax), false)),
+            Method::Vo => Some((Mode::Vision, Some(Estimator::Ties), false)),
+            Method::Vs => Some((Mode::Fused, Some(Estimator::Argmax), false)),
+            Method::MclRefined => Some((Mode::Scan, None, true)),
+            Method::VoRescore => Some((Mode::Vision, None, true)),
+            Method::VsRefined => Some((Mode::Fused, None, true)),
+        }
     }
 }
 
@@ -116,6 +164,21 @@ pub struct FrameResult {
     /// Hypotheses tied at the maximum (vision: the tie set averaged).
     pub ties: usize,
     pub time_ms: f64,
+    /// The answer's covariance over (x, y, θ) (every method but CBGL).
+    pub covariance: Option<Covariance>,
+    /// The truth's Mahalanobis distance from the estimate under `covariance` (infinite when
+    /// the covariance is singular).
+    pub mahalanobis: Option<f64>,
+    /// Whether the answer said it may be the wrong one of several modes (every method but
+    /// CBGL).
+    pub ambiguous: Option<bool>,
+}
+
+impl FrameResult {
+    /// Whether the truth lies inside the answer's 3-σ ellipsoid over (x, y, θ).
+    pub fn inside_3_sigma(&self) -> Option<bool> {
+        self.mahalanobis.map(|d| d <= ELLIPSE_SIGMAS)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -126,6 +189,13 @@ pub struct MethodSummary {
     /// Share of frames with e_trans ≤ 0.5 m and e_rot ≤ 0.2 rad.
     pub success_rate: f64,
     pub time_ms_mean: f64,
+    /// Frames with a covariance, and how many of them have the truth inside the answer's
+    /// 3-σ ellipsoid.
+    pub with_covariance: usize,
+    pub inside_3_sigma: usize,
+    /// The same among the frames whose answer was not flagged ambiguous.
+    pub unambiguous: usize,
+    pub unambiguous_inside_3_sigma: usize,
 }
 
 impl MethodSummary {
@@ -140,7 +210,25 @@ impl MethodSummary {
             e_rot: Stats::of(&r),
             success_rate: mine.iter().filter(|f| success(f.e_trans, f.e_rot)).count() as f64 / n,
             time_ms_mean: mine.iter().map(|f| f.time_ms).sum::<f64>() / n,
+            with_covariance: mine.iter().filter(|f| f.covariance.is_some()).count(),
+            inside_3_sigma: mine
+                .iter()
+                .filter(|f| f.inside_3_sigma() == Some(true))
+                .count(),
+            unambiguous: mine
+                .iter()
+                .filter(|f| f.covariance.is_some() && f.ambiguous == Some(false))
+                .count(),
+            unambiguous_inside_3_sigma: mine
+                .iter()
+                .filter(|f| f.ambiguous == Some(false) && f.inside_3_sigma() == Some(true))
+                .count(),
         }
+    }
+
+    /// Share of the frames with a covariance whose truth lies inside the 3-σ ellipsoid.
+    pub fn calibration(&self) -> Option<f64> {
+        (self.with_covariance > 0).then(|| self.inside_3_sigma as f64 / self.with_covariance as f64)
     }
 
     /// The paper's cell: `e_trans mean±std / e_rot mean±std`.
@@ -305,8 +393,8 @@ impl<'a> Evaluator<'a> {
             for &m in &run {
                 let t = Instant::now();
                 let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
-                let (estimate, ties) = match m {
-                    Method::Cbgl => {
+                let (estimate, ties, covariance, ambiguous) = match m.localizer_settings() {
+                    None => {
                         let scan = f
                             .scan
                             .as_ref()
@@ -317,14 +405,9 @@ impl<'a> Evaluator<'a> {
                             .expect("checked")
                             .localize(scan, seed)
                             .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                        (r.pose, 1)
+                        (r.pose, 1, None, None)
                     }
-                    _ => {
-                        let mode = match m {
-                            Method::Mcl => Mode::Scan,
-                            Method::Vo => Mode::Vision,
-                            _ => Mode::Fused,
-                        };
+                    Some((mode, estimator, refine)) => {
                         let query = Query {
                             detections: if m.needs_detections() {
                                 f.detections.clone()
@@ -336,13 +419,8 @@ impl<'a> Evaluator<'a> {
                             hypotheses: self.settings.hypotheses,
                             seed,
                             exclude_labels: exclude_labels.to_vec(),
-                            // The paper's estimators and its sampled answers, whatever the
-                            // localizer's defaults (rescore for vision, refinement).
-                            estimator: Some(match m {
-                                Method::Vo => crate::mcl::estimate::Estimator::Ties,
-                                _ => crate::mcl::estimate::Estimator::Argmax,
-                            }),
-                            refine: false,
+                            estimator,
+                            refine,
                             alpha: self.settings.alpha,
                             lambda: self.settings.lambda,
                             visibility: VisibilityBackend::Fast,
@@ -351,7 +429,12 @@ impl<'a> Evaluator<'a> {
                         };
                         let r = localizer::localize(&self.map.footprints, &self.prepared, &query)
                             .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                        (r.pose(), r.estimate.ties)
+                        (
+                            r.pose(),
+                            r.estimate.ties,
+                            Some(r.covariance()),
+                            Some(r.ambiguous()),
+                        )
                     }
                 };
                 results.push(FrameResult {
@@ -364,6 +447,9 @@ impl<'a> Evaluator<'a> {
                     e_rot: estimate.rotation_error_rad(&truth),
                     ties,
                     time_ms: t.elapsed().as_secs_f64() * 1e3,
+                    covariance,
+                    mahalanobis: covariance.map(|c| c.mahalanobis2(&estimate, &truth).sqrt()),
+                    ambiguous,
                 });
             }
             progress(done + 1, indices.len());
