@@ -158,9 +158,8 @@ impl Query {
         positive("lambda", self.lambda)?;
         positive("sigma_hit_m", self.scan_model.sigma_hit_m)?;
         let r = &self.refine_params;
-        if !(r.tolerance.is_finite() && r.tolerance > 0.0)
-            || !(r.max_shift_m.is_finite() && r.max_shift_m > 0.0)
-        {
+        let positive_finite = |v: f64| v.is_finite() && v > 0.0;
+        if !positive_finite(r.tolerance) || !positive_finite(r.max_shift_m) {
             return Err(Error::invalid(
                 "refine_params: tolerance and max_shift_m must be finite and greater than 0",
             ));

@@ -68,12 +68,10 @@ impl Covariance {
     /// is singular.
     pub fn from_information(h: [[f64; 3]; 3]) -> Option<Covariance> {
         let mut m = invert3(h)?;
-        for i in 0..3 {
-            for j in i + 1..3 {
-                let v = 0.5 * (m[i][j] + m[j][i]);
-                m[i][j] = v;
-                m[j][i] = v;
-            }
+        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+            let v = 0.5 * (m[i][j] + m[j][i]);
+            m[i][j] = v;
+            m[j][i] = v;
         }
         Some(Covariance(m))
     }
@@ -87,7 +85,7 @@ impl Covariance {
     /// of free space: the variance of a uniform cell of side δ in x and y and δ/`metres_per_rad`
     /// in θ, where δ²·δ/`metres_per_rad` is the volume each hypothesis stands for.
     pub fn sampling_floor(area_m2: f64, hypotheses: usize, metres_per_rad: f64) -> Covariance {
-        if hypotheses == 0 || !(area_m2 > 0.0) {
+        if hypotheses == 0 || area_m2.is_nan() || area_m2 <= 0.0 {
             return Covariance::ZERO;
         }
         let volume = area_m2 * std::f64::consts::TAU / hypotheses as f64;
