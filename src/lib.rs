@@ -16,14 +16,16 @@
 //! 7. [`baselines`], [`vlm`], [`sim`], [`dataset`]: CBGL and ICP; recognizers producing L_i
 //!    from camera images (an OpenAI-compatible VLM, Tesseract OCR, replay); simulated worlds,
 //!    sensors and the demo store; evaluation datasets (format, from simulation, from CARMEN).
-//! 8. [`eval`], [`viz`], [`answer`]: the paper's evaluation (runs, metrics, tables, plots,
-//!    ablation), Rerun recordings, and the one answer type of a localization request that
-//!    the CLI and the server share.
+//! 8. [`eval`], [`viz`], [`answer`], [`advisor`]: the paper's evaluation (runs, metrics,
+//!    tables, plots, ablation), Rerun recordings, the one answer type of a localization
+//!    request that the CLI and the server share, and the map advisor (where the robot will
+//!    be lost, and which label edits fix it).
 //! 9. [`server`]: the HTTP API behind the browser editor.
 //!
 //! The `vlgloc` binary (`src/main.rs`, `src/cli/`) sits on top and only parses arguments and
 //! prints.
 
+pub mod advisor;
 pub mod answer;
 pub mod baselines;
 pub mod dataset;

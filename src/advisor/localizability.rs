@@ -1,0 +1,189 @@
+//! [`Localizability`]: how well VLG-Loc's vision-only estimate (the mean of the hypotheses
+//! tied at the maximum S) would find each evaluation pose x*:
+//!
+//! - with *perfect detections* (each camera reports exactly L̄_i(x*)): the tie set, its
+//!   spread and modes, and the error of its mean — one tie set per distinct label signature
+//!   of the grid, answered from the grouped population ([`LabelGroups::ties`]);
+//! - with a *confusion model* ([`Outcomes`]): the expected error over `samples` draws of
+//!   what the cameras report at x*, and the share of draws within [`COVERED_M`]; every
+//!   distinct draw is answered once.
+//!
+//! `coverage` is the share of grid poses whose expected error is at most [`COVERED_M`].
+
+use super::groups::{LabelGroups, Ties};
+use super::outcomes::Outcomes;
+use super::signatures::FootprintSignatures;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// A pose counts as covered when its expected error is at most this, metres.
+pub const COVERED_M: f64 = 0.5;
+
+/// One evaluation pose's prediction.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PoseValue {
+    /// Error of the estimate with perfect detections, metres and radians.
+    pub perfect_error_m: f32,
+    pub perfect_error_rad: f32,
+    /// RMS spread of the tied positions and their modes, with perfect detections.
+    pub spread_m: f32,
+    pub modes: u16,
+    /// Expected error under the confusion model (the perfect one without a model).
+    pub expected_error_m: f32,
+    pub expected_error_rad: f32,
+    /// Share of the model's draws whose error is at most [`COVERED_M`].
+    pub within: f32,
+}
+
+/// Averages over a set of poses.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub poses: usize,
+    /// Share of poses whose expected error is at most [`COVERED_M`].
+    pub coverage: f64,
+    pub mean_expected_error_m: f64,
+    pub mean_expected_error_rad: f64,
+    /// With perfect detections.
+    pub perfect_coverage: f64,
+    pub mean_perfect_error_m: f64,
+    /// Share of poses whose perfect-detection tie set has more than one mode.
+    pub multimodal_share: f64,
+}
+
+impl Summary {
+    fn of(values: &[PoseValue]) -> Summary {
+        let n = values.len().max(1) as f64;
+        let share =
+            |f: &dyn Fn(&PoseValue) -> bool| values.iter().filter(|v| f(v)).count() as f64 / n;
+        let mean = |f: &dyn Fn(&PoseValue) -> f64| values.iter().map(f).sum::<f64>() / n;
+        Summary {
+            poses: values.len(),
+            coverage: share(&|v| v.expected_error_m as f64 <= COVERED_M),
+            mean_expected_error_m: mean(&|v| v.expected_error_m as f64),
+            mean_expected_error_rad: mean(&|v| v.expected_error_rad as f64),
+            perfect_coverage: share(&|v| v.perfect_error_m as f64 <= COVERED_M),
+            mean_perfect_error_m: mean(&|v| v.perfect_error_m as f64),
+            multimodal_share: share(&|v| v.modes > 1),
+        }
+    }
+}
+
+/// The prediction for every evaluation pose.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Localizability {
+    /// Over the grid poses.
+    pub grid: Summary,
+    /// Over the probes, when there are any.
+    pub probes: Option<Summary>,
+    /// Grid poses, then probes ([`FootprintSignatures::pose`]).
+    #[serde(skip)]
+    pub values: Vec<PoseValue>,
+    /// Whether a confusion model was applied (else every value is for perfect detections).
+    pub with_model: bool,
+    pub samples: usize,
+    /// Label groups of the population, distinct label signatures of the poses, distinct draws.
+    pub groups: usize,
+    pub queries: usize,
+    pub draws: usize,
+    pub ms: f64,
+}
+
+/// Predict every evaluation pose of `sigs` under `groups` (one labeling), with the
+/// confusion model `outcomes` when given (`samples` draws per pose).
+pub fn localizability(
+    sigs: &FootprintSignatures,
+    groups: &LabelGroups,
+    outcomes: Option<&Outcomes>,
+    samples: usize,
+) -> Localizability {
+    let t0 = Instant::now();
+    let n = sigs.poses();
+    // Perfect detections: one tie set per distinct label signature.
+    let perfect: Vec<Ties> = (0..groups.queries())
+        .into_par_iter()
+        .map_init(
+            || groups.scratch(),
+            |s, q| groups.ties(groups.query(q), true, s),
+        )
+        .collect();
+    let mut values: Vec<PoseValue> = (0..n)
+        .into_par_iter()
+        .map(|k| {
+            let t = &perfect[groups.pose_query(k)];
+            let (e, r) = t.moments.error_of_mean(sigs.pose(k));
+            PoseValue {
+                perfect_error_m: e as f32,
+                perfect_error_rad: r as f32,
+                spread_m: t.moments.spread_m() as f32,
+                modes: t.modes.min(u16::MAX as u32) as u16,
+                expected_error_m: e as f32,
+                expected_error_rad: r as f32,
+                within: if e <= COVERED_M { 1.0 } else { 0.0 },
+            }
+        })
+        .collect();
+    let mut draws = 0;
+    let samples = samples.max(1);
+    if let Some(o) = outcomes {
+        let stride = groups.n_cameras * groups.words;
+        let observed: Vec<u64> = (0..n * samples)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let mut out = vec![0u64; stride];
+                let mut classes = vec![];
+                o.draw(
+                    sigs,
+                    i / samples,
+                    (i % samples) as u64,
+                    &mut classes,
+                    &mut out,
+                );
+                out
+            })
+            .collect();
+        let mut distinct: HashMap<&[u64], u32> = HashMap::new();
+        let mut keys: Vec<&[u64]> = vec![];
+        let draw_of: Vec<u32> = observed
+            .chunks(stride)
+            .map(|obs| {
+                *distinct.entry(obs).or_insert_with(|| {
+                    keys.push(obs);
+                    (keys.len() - 1) as u32
+                })
+            })
+            .collect();
+        draws = keys.len();
+        let answers: Vec<Ties> = keys
+            .par_iter()
+            .map_init(|| groups.scratch(), |s, obs| groups.ties(obs, false, s))
+            .collect();
+        values.par_iter_mut().enumerate().for_each(|(k, v)| {
+            let truth = sigs.pose(k);
+            let (mut e, mut r, mut within) = (0.0, 0.0, 0usize);
+            for j in 0..samples {
+                let t = &answers[draw_of[k * samples + j] as usize];
+                let (ej, rj) = t.moments.error_of_mean(truth);
+                e += ej;
+                r += rj;
+                within += (ej <= COVERED_M) as usize;
+            }
+            v.expected_error_m = (e / samples as f64) as f32;
+            v.expected_error_rad = (r / samples as f64) as f32;
+            v.within = within as f32 / samples as f32;
+        });
+    }
+    let g = sigs.grid.len();
+    Localizability {
+        grid: Summary::of(&values[..g]),
+        probes: (n > g).then(|| Summary::of(&values[g..])),
+        values,
+        with_model: outcomes.is_some(),
+        samples: if outcomes.is_some() { samples } else { 0 },
+        groups: groups.groups(),
+        queries: groups.queries(),
+        draws,
+        ms: t0.elapsed().as_secs_f64() * 1e3,
+    }
+}
