@@ -34,6 +34,9 @@ pub struct LocalizationAnswer {
     pub hypotheses: usize,
     pub seed: u64,
     pub exclude_labels: Vec<String>,
+    /// How they were excluded; omitted for `unlabel`, the default.
+    #[serde(skip_serializing_if = "localizer::ExcludeMode::is_unlabel")]
+    pub exclude_mode: localizer::ExcludeMode,
     /// Max and mean S over the hypotheses (vision and fused modes).
     pub max_score: Option<u32>,
     pub mean_score: Option<f64>,
@@ -148,6 +151,7 @@ impl LocalizationAnswer {
             hypotheses: result.hypotheses,
             seed: result.seed,
             exclude_labels: query.exclude_labels.clone(),
+            exclude_mode: query.exclude_mode,
             max_score: result.max_score,
             mean_score: result.mean_score,
             score_at_estimate: result.score_at_estimate,

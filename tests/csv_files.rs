@@ -93,6 +93,7 @@ fn report() -> EvalReport {
         title: "Shop".into(),
         settings: Default::default(),
         exclude_labels: vec!["snack".into(), "gum, mint".into()],
+        exclude_mode: Default::default(),
         frames_available: 10,
         frames_used: 2,
         free_area_m2: 50.0,

@@ -58,7 +58,7 @@ impl<T: Choice> TypedValueParser for ChoiceParser<T> {
 
 use vlgloc::eval::run::Method;
 use vlgloc::likelihood::Mode;
-use vlgloc::localizer::VisibilityBackend;
+use vlgloc::localizer::{ExcludeMode, VisibilityBackend};
 use vlgloc::mcl::estimate::Estimator;
 use vlgloc::sim::world::Env;
 use vlgloc::vlm::{BackendKind, Detail, Structured};
@@ -110,6 +110,21 @@ impl Choice for VisibilityBackend {
             VisibilityBackend::Exact,
             "exact",
             "exact ray casting against the polygons (reference; slower)",
+        ),
+    ];
+}
+
+impl Choice for ExcludeMode {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            ExcludeMode::Unlabel,
+            "unlabel",
+            "excluded labels' footprints stay and block the cameras, unlabeled (default)",
+        ),
+        (
+            ExcludeMode::Remove,
+            "remove",
+            "excluded labels' footprints leave the map: rays pass to what lies behind",
         ),
     ];
 }
@@ -220,6 +235,7 @@ mod tests {
         check::<Mode>(3);
         check::<Estimator>(3);
         check::<VisibilityBackend>(2);
+        check::<ExcludeMode>(2);
         check::<Env>(7);
         check::<Method>(4);
         check::<BackendKind>(3);

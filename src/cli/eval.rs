@@ -31,6 +31,14 @@ pub struct EvalArgs {
     /// Labels removed from the detections (the "without snack" ablation). Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
+    /// What excluding a label does to its footprints: unlabel (they still block the
+    /// cameras) or remove (rays pass through them).
+    #[arg(long, value_parser = choice::<vlgloc::localizer::ExcludeMode>(), default_value = "unlabel")]
+    pub exclude_mode: vlgloc::localizer::ExcludeMode,
+    /// Log every frame's vision localization (recognized, predicted at the estimate and at
+    /// the ground truth) to this JSON-lines file, for `vlgloc advise --log`.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
     /// Output directory (default: DATASET/eval).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -76,7 +84,15 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let evaluator = vlgloc::eval::run::Evaluator::new(&ds, settings.clone(), &args.methods)?;
     let n = vlgloc::eval::run::select_frames(ds.frames.len(), settings.frames).len();
     let bar = progress_bar(n as u64, ds.name());
-    let report = evaluator.run(&args.methods, &args.exclude_labels, &|done, _| {
+    let log = args.log.as_ref().map(|p| {
+        vlgloc::advisor::LocalizationLog::new(p, vlgloc::advisor::log::DEFAULT_MAX_LOG_BYTES)
+    });
+    let options = vlgloc::eval::run::RunOptions {
+        exclude_labels: args.exclude_labels.clone(),
+        exclude_mode: args.exclude_mode,
+        log: log.as_ref(),
+    };
+    let report = evaluator.run_with(&args.methods, &options, &|done, _| {
         bar.set_position(done as u64)
     })?;
     bar.finish_and_clear();

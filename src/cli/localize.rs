@@ -95,6 +95,7 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
         hypotheses: args.hypotheses,
         seed: args.seed,
         exclude_labels: args.model.exclude_labels.clone(),
+        exclude_mode: args.model.exclude_mode,
         estimator: args.estimator,
         alpha: args.model.alpha,
         lambda: args.model.lambda,

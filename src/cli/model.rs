@@ -4,7 +4,7 @@ use super::choice::choice;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use vlgloc::localizer::{PrepareOptions, PreparedMap, VisibilityBackend};
+use vlgloc::localizer::{ExcludeMode, PrepareOptions, PreparedMap, VisibilityBackend};
 use vlgloc::map::MapDir;
 use vlgloc::visibility::scene::WallOcclusion;
 
@@ -16,6 +16,10 @@ pub struct ModelArgs {
     /// Labels to drop from the observation (the "without snack" ablation). Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
+    /// What excluding a label does to its footprints: unlabel (they still block the
+    /// cameras) or remove (rays pass through them).
+    #[arg(long, value_parser = choice::<ExcludeMode>(), default_value = "unlabel")]
+    pub exclude_mode: ExcludeMode,
     /// α, slope of the vision likelihood σ(α(S − μ_S)).
     #[arg(long, default_value_t = vlgloc::likelihood::vision::DEFAULT_ALPHA)]
     pub alpha: f64,
@@ -31,7 +35,8 @@ pub struct ModelArgs {
 }
 
 impl ModelArgs {
-    /// Load and prepare the map; `default_visibility` when `--visibility` is absent.
+    /// Load and prepare the map (without the excluded labels' footprints in `remove` mode);
+    /// `default_visibility` when `--visibility` is absent.
     pub fn prepare(
         &self,
         default_visibility: VisibilityBackend,
@@ -43,7 +48,12 @@ impl ModelArgs {
             build_table: visibility == VisibilityBackend::Fast,
             ..Default::default()
         };
-        let prepared = PreparedMap::new(&map, &options)
+        let removed = vlgloc::localizer::removed_footprints(
+            &map.footprints,
+            &self.exclude_labels,
+            self.exclude_mode,
+        )?;
+        let prepared = PreparedMap::with_removed(&map, &options, &removed)
             .with_context(|| format!("preparing map {}", self.map.display()))?;
         Ok((map, prepared, visibility))
     }

@@ -30,6 +30,7 @@ pub fn run(args: ScoreArgs) -> Result<()> {
     let (map, prepared, visibility) = args.model.prepare(VisibilityBackend::Exact)?;
     let query = Query {
         exclude_labels: args.model.exclude_labels.clone(),
+        exclude_mode: args.model.exclude_mode,
         alpha: args.model.alpha,
         lambda: args.model.lambda,
         visibility,

@@ -19,7 +19,7 @@ use crate::eval::plot::dataset_overview;
 use crate::eval::report::{bar_figures, cdf_figures, median_table, paper_table, write_report};
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method};
 use crate::files::write_atomic;
-use crate::sim::sensors::recognizer::{Confusion, PerceptionModel};
+use crate::sim::sensors::recognizer::PerceptionModel;
 use crate::sim::world::Env;
 use crate::{Error, Result};
 use std::fmt::Write as _;
@@ -175,18 +175,11 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
             .work
             .join(format!("retail-snack-{:02}", (p * 100.0).round() as u32));
         let mut params = SimParams::new(Env::Retail, o.seed, o.sim_frames);
-        let mut perception = PerceptionModel::for_env(Env::Retail);
-        perception
-            .confusions
-            .retain(|c| !(c.reported == "snack" && (c.seen == "gum" || c.seen == "chocolate")));
-        for seen in ["gum", "chocolate"] {
-            perception.confusions.push(Confusion {
-                seen: seen.into(),
-                reported: "snack".into(),
-                p,
-            });
-        }
-        params.perception = Some(perception);
+        params.perception = Some(
+            PerceptionModel::for_env(Env::Retail)
+                .with_confusion("gum", "snack", p)
+                .with_confusion("chocolate", "snack", p),
+        );
         simulate(&params, &dir, None)?;
         let ds = Dataset::load(&dir)?;
         let ev = Evaluator::new(&ds, settings.clone(), &[Method::Vo])?;
@@ -682,6 +675,7 @@ mod tests {
             title: dataset.to_uppercase(),
             settings: EvalSettings::default(),
             exclude_labels: vec![],
+            exclude_mode: Default::default(),
             frames_available: 20,
             frames_used: 2,
             free_area_m2: 42.0,

@@ -12,7 +12,9 @@ use crate::dataset::format::Dataset;
 use crate::eval::metrics::{Stats, success};
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
-use crate::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
+use crate::localizer::{
+    self, ExcludeMode, PrepareOptions, PreparedMap, Query, VisibilityBackend, removed_footprints,
+};
 use crate::map::MapDir;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -158,6 +160,9 @@ pub struct EvalReport {
     pub title: String,
     pub settings: EvalSettings,
     pub exclude_labels: Vec<String>,
+    /// How the excluded labels were excluded (omitted when `unlabel`, the default).
+    #[serde(skip_serializing_if = "ExcludeMode::is_unlabel")]
+    pub exclude_mode: ExcludeMode,
     pub frames_available: usize,
     pub frames_used: usize,
     pub free_area_m2: f64,
@@ -190,6 +195,7 @@ pub struct Evaluator<'a> {
     pub map: MapDir,
     pub settings: EvalSettings,
     prepared: PreparedMap,
+    options: PrepareOptions,
     cbgl: Option<Cbgl>,
     table_cell_m: Option<f64>,
     pub prepare_ms: f64,
@@ -241,6 +247,7 @@ impl<'a> Evaluator<'a> {
             map,
             settings,
             prepared,
+            options,
             cbgl,
             table_cell_m: vision.then_some(cell),
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
@@ -272,7 +279,28 @@ impl<'a> Evaluator<'a> {
         exclude_labels: &[String],
         progress: &dyn Fn(usize, usize),
     ) -> Result<EvalReport> {
+        self.run_with(
+            methods,
+            &RunOptions {
+                exclude_labels: exclude_labels.to_vec(),
+                ..Default::default()
+            },
+            progress,
+        )
+    }
+
+    /// [`Self::run`] with an exclude mode (`remove` prepares the map without the excluded
+    /// labels' footprints for this run) and, optionally, a localization log: one record per
+    /// frame of the first vision method run (VO, else VS), with the map's prediction at the
+    /// estimate and at the ground truth (the evidence of [`crate::advisor::evidence`]).
+    pub fn run_with(
+        &self,
+        methods: &[Method],
+        options: &RunOptions,
+        progress: &dyn Fn(usize, usize),
+    ) -> Result<EvalReport> {
         let t0 = Instant::now();
+        let exclude_labels = options.exclude_labels.as_slice();
         let mut run: Vec<Method> = vec![];
         let mut skipped = vec![];
         for &m in methods {
@@ -285,10 +313,25 @@ impl<'a> Evaluator<'a> {
             }
         }
         // Unknown labels are an error before any work.
-        self.map
-            .footprints
-            .label_table()
-            .ids_to_exclude(exclude_labels)?;
+        let labels = self.map.footprints.label_table();
+        labels.ids_to_exclude(exclude_labels)?;
+        let removed =
+            removed_footprints(&self.map.footprints, exclude_labels, options.exclude_mode)?;
+        let without = if removed.is_empty() {
+            None
+        } else {
+            Some(PreparedMap::with_removed(
+                &self.map,
+                &self.options,
+                &removed,
+            )?)
+        };
+        let prepared = without.as_ref().unwrap_or(&self.prepared);
+        let logged = run
+            .iter()
+            .copied()
+            .find(|m| *m == Method::Vo)
+            .or_else(|| run.iter().copied().find(|m| m.needs_detections()));
         let ds = self.dataset;
         let indices = select_frames(ds.frames.len(), self.settings.frames);
         let mut results = vec![];
@@ -336,6 +379,7 @@ impl<'a> Evaluator<'a> {
                             hypotheses: self.settings.hypotheses,
                             seed,
                             exclude_labels: exclude_labels.to_vec(),
+                            exclude_mode: options.exclude_mode,
                             estimator: None,
                             alpha: self.settings.alpha,
                             lambda: self.settings.lambda,
@@ -343,8 +387,20 @@ impl<'a> Evaluator<'a> {
                             heatmap_cell_m: None,
                             ..Default::default()
                         };
-                        let r = localizer::localize(&self.map.footprints, &self.prepared, &query)
+                        let r = localizer::localize(&self.map.footprints, prepared, &query)
                             .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                        if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
+                            log.append(&log_record(
+                                ds,
+                                f,
+                                exclude_labels,
+                                m,
+                                prepared,
+                                &labels,
+                                &r,
+                                truth,
+                            ))?;
+                        }
                         (r.pose(), r.estimate.ties)
                     }
                 };
@@ -367,11 +423,12 @@ impl<'a> Evaluator<'a> {
             title: dataset_title(ds),
             settings: self.settings.clone(),
             exclude_labels: exclude_labels.to_vec(),
+            exclude_mode: options.exclude_mode,
             frames_available: ds.frames.len(),
             frames_used: indices.len(),
             free_area_m2: ds.info.free_area_m2,
             table_cell_m: self.table_cell_m,
-            prepare_ms: self.prepare_ms,
+            prepare_ms: self.prepare_ms + without.as_ref().map_or(0.0, |p| p.prepare_ms),
             methods: run
                 .iter()
                 .map(|&m| MethodSummary::of(m, &results))
@@ -380,6 +437,53 @@ impl<'a> Evaluator<'a> {
             frames: results,
             elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
         })
+    }
+}
+
+/// How one evaluation run treats labels, and where it logs.
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    pub exclude_labels: Vec<String>,
+    pub exclude_mode: ExcludeMode,
+    pub log: Option<&'a crate::advisor::LocalizationLog>,
+}
+
+/// The log record of one frame's vision localization.
+#[allow(clippy::too_many_arguments)]
+fn log_record(
+    ds: &Dataset,
+    f: &crate::dataset::format::FrameRecord,
+    exclude_labels: &[String],
+    m: Method,
+    prepared: &PreparedMap,
+    labels: &crate::map::LabelTable,
+    r: &localizer::Localization,
+    truth: Pose2,
+) -> crate::advisor::LogRecord {
+    let vis = prepared.visibility(VisibilityBackend::Fast);
+    let at_truth = crate::visibility::simulated_labels(vis, &prepared.rays, labels, truth);
+    let names = |ids: &Vec<crate::map::LabelId>| {
+        ids.iter()
+            .map(|&i| labels.name(i).to_string())
+            .collect::<Vec<_>>()
+    };
+    let list = |v: &Vec<Vec<String>>, i: usize| v.get(i).cloned().unwrap_or_default();
+    crate::advisor::LogRecord {
+        t: f.t,
+        source: format!("eval {}", m.name()),
+        map: ds.name().to_string(),
+        frame: Some(f.id.clone()),
+        exclude_labels: exclude_labels.to_vec(),
+        error_m: Some(r.pose().translation_error_m(&truth)),
+        cameras: (0..prepared.rays.cameras.len())
+            .map(|i| crate::advisor::log::CameraLog {
+                recognized: list(&r.recognized, i),
+                unmatched: list(&r.unmatched, i),
+                excluded: list(&r.excluded, i),
+                predicted_at_estimate: list(&r.simulated_at_estimate, i),
+                predicted_at_ground_truth: at_truth.get(i).map(names),
+            })
+            .collect(),
     }
 }
 

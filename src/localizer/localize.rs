@@ -76,6 +76,15 @@ pub fn localize(
         ));
     }
     let excluded = labels.ids_to_exclude(&query.exclude_labels)?;
+    let removed = super::removed_footprints(footprints, &query.exclude_labels, query.exclude_mode)?;
+    if removed != prepared.removed {
+        return Err(Error::invalid(format!(
+            "exclude mode {}: the map was prepared with {} footprint(s) left out of the geometry, the query leaves out {}; prepare it for this exclusion (PreparedMap::with_removed)",
+            query.exclude_mode,
+            prepared.removed.len(),
+            removed.len()
+        )));
+    }
     let needs_vision = matches!(mode, Mode::Vision | Mode::Fused);
     let needs_scan = matches!(mode, Mode::Scan | Mode::Fused);
 

@@ -2,9 +2,11 @@
 //! [`Query`] ([`query`]) resolve the observation, sample the seeded hypotheses, score them,
 //! estimate and build the heatmap ([`localize`]); the evidence for recordings ([`layers`]),
 //! why the answer is what it is ([`explain`]), the terms at given poses ([`pose_scores`]) and
-//! the table's agreement with exact casting ([`agreement`]).
+//! the table's agreement with exact casting ([`agreement`]); what excluding a label means
+//! ([`exclude`]).
 
 pub mod agreement;
+pub mod exclude;
 pub mod explain;
 pub mod layers;
 pub mod localize;
@@ -13,6 +15,7 @@ pub mod prepared;
 pub mod query;
 
 pub use agreement::{Agreement, table_agreement};
+pub use exclude::{ExcludeMode, removed_footprints};
 pub use explain::{Explanation, explain};
 pub use layers::{LAYER_HEATMAP_CELL_M, LAYER_PARTICLES, Layers};
 pub use localize::{Localization, Timings, localize};

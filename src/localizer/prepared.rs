@@ -55,6 +55,8 @@ pub struct PreparedMap {
     /// Extent of the hypothesis region (heatmap bounds).
     pub bounds: Aabb,
     pub n_footprints: usize,
+    /// Footprints left out of the visibility geometry (`remove` exclusions), ascending.
+    pub removed: Vec<crate::map::FootprintIndex>,
     pub prepare_ms: f64,
     /// The last sampled hypothesis set, (H, seed) → poses: reruns with another mode or label
     /// exclusion (ablations) skip resampling.
@@ -63,6 +65,17 @@ pub struct PreparedMap {
 
 impl PreparedMap {
     pub fn new(map: &MapDir, options: &PrepareOptions) -> Result<PreparedMap> {
+        PreparedMap::with_removed(map, options, &[])
+    }
+
+    /// [`PreparedMap::new`] with the footprints `removed` left out of the visibility geometry
+    /// (exclude mode `remove`, [`super::removed_footprints`]); the hypothesis region is the
+    /// same as with them, so both score the same hypotheses.
+    pub fn with_removed(
+        map: &MapDir,
+        options: &PrepareOptions,
+        removed: &[crate::map::FootprintIndex],
+    ) -> Result<PreparedMap> {
         let t0 = Instant::now();
         let scene = match (&options.walls, &map.occupancy) {
             (Some(w), Some(grid)) => Scene::with_walls(&map.footprints, grid, *w)?,
@@ -72,7 +85,11 @@ impl PreparedMap {
                 ));
             }
             (None, _) => Scene::from_footprints(&map.footprints)?,
-        };
+        }
+        .without(removed);
+        let mut removed = removed.to_vec();
+        removed.sort();
+        removed.dedup();
         let exact = Arc::new(ExactVisibility::new(&scene));
         let space = HypothesisSpace::new(map.occupancy.as_ref(), &map.footprints)?;
         let bounds = match &map.occupancy {
@@ -111,6 +128,7 @@ impl PreparedMap {
             space,
             bounds,
             n_footprints: map.footprints.footprints.len(),
+            removed,
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
             last_hypotheses: Default::default(),
         })

@@ -35,6 +35,9 @@ pub struct Query {
     pub seed: u64,
     /// Labels removed from the observation (the paper's "without snack" ablation).
     pub exclude_labels: Vec<String>,
+    /// Whether excluded labels' footprints stay as unlabeled solids (default) or leave the
+    /// geometry; `remove` needs a map prepared without them ([`super::PreparedMap::with_removed`]).
+    pub exclude_mode: super::ExcludeMode,
     /// `ties` for vision, `argmax` for scan and fused when absent.
     pub estimator: Option<Estimator>,
     pub alpha: f64,
@@ -63,6 +66,7 @@ impl Default for Query {
             hypotheses: DEFAULT_HYPOTHESES,
             seed: 0,
             exclude_labels: vec![],
+            exclude_mode: Default::default(),
             estimator: None,
             alpha: DEFAULT_ALPHA,
             lambda: DEFAULT_LAMBDA,

@@ -71,6 +71,17 @@ impl Scene {
         })
     }
 
+    /// The scene without the boundaries of `removed` footprints (their indices stay, so hit
+    /// codes still name footprints of the full map). Walls are unchanged: the removed
+    /// footprints' cells were not walls before either.
+    pub fn without(mut self, removed: &[crate::map::FootprintIndex]) -> Scene {
+        if !removed.is_empty() {
+            self.segments
+                .retain(|s| !removed.iter().any(|f| f.0 == s.owner));
+        }
+        self
+    }
+
     /// Footprints plus wall boundaries from `grid` (see [`WallOcclusion`]).
     pub fn with_walls(
         map: &FootprintMap,

@@ -119,6 +119,35 @@ impl PerceptionModel {
         }
     }
 
+    /// The model with `seen` reported as `reported` at rate `p`, replacing that pair's
+    /// rate if it had one (the sensitivity sweep's knob).
+    pub fn with_confusion(mut self, seen: &str, reported: &str, p: f64) -> Self {
+        self.confusions
+            .retain(|c| !(c.seen == seen && c.reported == reported));
+        self.confusions.push(Confusion {
+            seen: seen.into(),
+            reported: reported.into(),
+            p,
+        });
+        self
+    }
+
+    /// Parse `SEEN=REPORTED:P` (e.g. `gum=snack:0.9`).
+    pub fn parse_confusion(text: &str) -> Result<(String, String, f64)> {
+        let bad = || {
+            Error::invalid(format!(
+                "confusion {text:?}: write SEEN=REPORTED:P, e.g. gum=snack:0.9"
+            ))
+        };
+        let (seen, rest) = text.split_once('=').ok_or_else(bad)?;
+        let (reported, p) = rest.rsplit_once(':').ok_or_else(bad)?;
+        let p: f64 = p.trim().parse().map_err(|_| bad())?;
+        if seen.trim().is_empty() || reported.trim().is_empty() || !(0.0..=1.0).contains(&p) {
+            return Err(bad());
+        }
+        Ok((seen.trim().to_string(), reported.trim().to_string(), p))
+    }
+
     pub fn validate(&self) -> Result<()> {
         for (i, c) in self.confusions.iter().enumerate() {
             if !(0.0..=1.0).contains(&c.p)
@@ -210,5 +239,17 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let d = m.apply(&[vec!["gum".into(), "drink".into()]], &[], &mut rng);
         assert_eq!(d.cameras[0], vec!["drink", "snack", "wooden panel"]);
+    }
+
+    #[test]
+    fn confusion_rates_are_set_from_text() {
+        let (s, r, p) = PerceptionModel::parse_confusion("gum=snack:0.9").unwrap();
+        let m = PerceptionModel::for_env(Env::Retail).with_confusion(&s, &r, p);
+        let gum: Vec<_> = m.confusions.iter().filter(|c| c.seen == "gum").collect();
+        assert_eq!(gum.len(), 1);
+        assert_eq!(gum[0].p, 0.9);
+        for bad in ["gum", "gum=snack", "gum=snack:2", "=snack:0.1"] {
+            assert!(PerceptionModel::parse_confusion(bad).is_err(), "{bad}");
+        }
     }
 }
