@@ -41,6 +41,8 @@ enum Command {
     Ablate(cli::ablate::AblateArgs),
     /// The whole evaluation (six worlds, real logs, ablation) written to docs/results.md.
     EvalAll(cli::eval_all::EvalAllArgs),
+    /// Where on a map the robot will be lost, and which label edits fix it.
+    Advise(cli::advise::AdviseArgs),
     /// Write a map's occupancy grid (map.yaml + image) for nav2's map_server, unchanged.
     ExportRosMap(cli::export_ros_map::ExportRosMapArgs),
 }
@@ -65,6 +67,7 @@ fn main() {
         Command::Ablate(args) => cli::ablate::run(&args),
         Command::EvalAll(args) => cli::eval_all::run(&args),
         Command::ExportRosMap(args) => cli::export_ros_map::run(&args),
+        Command::Advise(args) => cli::advise::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

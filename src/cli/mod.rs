@@ -2,6 +2,7 @@
 //! as flag values, [`model`] and [`recognizer`] hold the options several commands share.
 
 pub mod ablate;
+pub mod advise;
 pub mod check_map;
 pub mod choice;
 pub mod demo_store;

@@ -43,6 +43,14 @@ pub struct SimArgs {
     /// A recognizer without errors (no confusions, no false positives; misses remain).
     #[arg(long)]
     pub perfect_recognizer: bool,
+    /// Set the rate at which the recognizer reports SEEN as REPORTED: `SEEN=REPORTED:P`,
+    /// e.g. `gum=snack:0.9` (replaces the environment's rate for that pair). Repeatable.
+    #[arg(
+        long = "confusion",
+        value_name = "SEEN=REPORTED:P",
+        conflicts_with = "perfect_recognizer"
+    )]
+    pub confusions: Vec<String>,
     /// Exact footprint annotations (no offset, inflation, simplification or missing labels).
     #[arg(long)]
     pub exact_annotations: bool,
@@ -55,7 +63,7 @@ pub struct SimArgs {
 }
 
 impl SimArgs {
-    pub fn params(&self) -> SimParams {
+    pub fn params(&self) -> anyhow::Result<SimParams> {
         let mut p = SimParams::new(self.env, self.seed, self.frames);
         p.layout_seed = self.layout_seed;
         p.resolution_m = self.resolution;
@@ -68,15 +76,24 @@ impl SimArgs {
         if self.perfect_recognizer {
             p.perception = Some(vlgloc::sim::sensors::recognizer::PerceptionModel::perfect());
         }
+        if !self.confusions.is_empty() {
+            use vlgloc::sim::sensors::recognizer::PerceptionModel;
+            let mut m = PerceptionModel::for_env(self.env);
+            for c in &self.confusions {
+                let (seen, reported, rate) = PerceptionModel::parse_confusion(c)?;
+                m = m.with_confusion(&seen, &reported, rate);
+            }
+            p.perception = Some(m);
+        }
         if self.exact_annotations {
             p.annotation = vlgloc::sim::world::AnnotationNoise::none();
         }
-        p
+        Ok(p)
     }
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
-    let s = simulate(&args.params(), &args.out, None)?;
+    let s = simulate(&args.params()?, &args.out, None)?;
     write_overview(&args.out)?;
     if args.json {
         println!(
