@@ -50,6 +50,14 @@ pub struct ServeArgs {
     /// http://192.168.1.5:8080 when the editor is opened from another machine). Repeatable.
     #[arg(long = "rerun-cors", value_name = "ORIGIN")]
     rerun_cors: Vec<String>,
+    /// Append every answered localization (per camera: recognized, predicted at the
+    /// estimate and at the ground truth) to the map's localizations.jsonl, for the
+    /// advisor's confusion model (`vlgloc advise --log`, the editor's Advisor panel).
+    #[arg(long)]
+    log_localizations: bool,
+    /// Bytes of one localization log file; it is then rotated once (localizations.1.jsonl).
+    #[arg(long, default_value_t = vlgloc::advisor::log::DEFAULT_MAX_LOG_BYTES)]
+    max_log_bytes: u64,
 }
 
 /// The caps of [`Limits`], one flag each (README's limits table).
@@ -202,6 +210,8 @@ pub fn run(args: ServeArgs) -> Result<()> {
     config.rerun_web.grpc_port = args.rerun_grpc_port;
     config.rerun_web.web_port = args.rerun_web_port;
     config.rerun_web.cors_origins = args.rerun_cors;
+    config.log_localizations = args.log_localizations;
+    config.max_log_bytes = args.max_log_bytes;
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(vlgloc::server::serve(config))
 }

@@ -5,7 +5,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::{flow, frames, guards, localize, maps, saves, trace};
+use super::{advise, flow, frames, guards, localize, maps, saves, trace};
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::response::Html;
@@ -34,6 +34,7 @@ pub fn router(state: Arc<AppState>) -> Router {
             get(frames::get_frame_file),
         )
         .route("/api/maps/{name}/localize", post(localize::localize))
+        .route("/api/maps/{name}/advise", post(advise::advise))
         .route(
             "/api/{*rest}",
             axum::routing::any(|| async { ApiError::not_found("no such API route") }),

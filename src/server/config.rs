@@ -28,6 +28,11 @@ pub struct ServerConfig {
     /// Ports and bind address of `--rerun web`: loopback unless `--rerun-bind` says
     /// otherwise, whatever `addr` is (the viewer and its gRPC stream have no token).
     pub rerun_web: crate::viz::WebViewerOptions,
+    /// Append every answered localization to `<map>/localizations.jsonl`
+    /// (`--log-localizations`, off by default): the advisor's evidence.
+    pub log_localizations: bool,
+    /// Size cap of one localization log file (it rotates once, so at most twice this).
+    pub max_log_bytes: u64,
 }
 
 impl ServerConfig {
@@ -47,6 +52,8 @@ impl ServerConfig {
                 web_port: 9090,
                 cors_origins: vec![],
             },
+            log_localizations: false,
+            max_log_bytes: crate::advisor::log::DEFAULT_MAX_LOG_BYTES,
         }
     }
 }
@@ -66,6 +73,8 @@ impl std::fmt::Debug for ServerConfig {
             .field("limits", &self.limits)
             .field("rerun", &self.rerun)
             .field("rerun_web", &self.rerun_web)
+            .field("log_localizations", &self.log_localizations)
+            .field("max_log_bytes", &self.max_log_bytes)
             .finish()
     }
 }

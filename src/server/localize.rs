@@ -43,6 +43,10 @@ pub struct LocalizeRequest {
     pub seed: Option<u64>,
     #[serde(default)]
     pub exclude_labels: Vec<String>,
+    /// `unlabel` (default: the excluded labels' footprints still block the cameras) or
+    /// `remove` (they leave the geometry).
+    #[serde(default)]
+    pub exclude_mode: crate::localizer::ExcludeMode,
     /// [x, y, θ] of the true pose, when known: its rays and predicted labels are returned too.
     pub ground_truth: Option<[f64; 3]>,
     /// The map's sample frame the observation comes from, if any: a Rerun recording then
@@ -176,6 +180,7 @@ fn query_for(req: &LocalizeRequest, state: &AppState, cancel: &Cancel) -> Query 
         hypotheses: req.hypotheses.unwrap_or(localizer::DEFAULT_HYPOTHESES),
         seed: req.seed.unwrap_or(0),
         exclude_labels: req.exclude_labels.clone(),
+        exclude_mode: req.exclude_mode,
         estimator: req.estimator,
         visibility: req.visibility.unwrap_or_default(),
         heatmap_cell_m: req.heatmap_cell_m,
@@ -361,22 +366,63 @@ fn check_image(state: &AppState, image: &crate::vlm::CameraImage) -> ApiResult<(
 }
 
 /// The prepared geometry of a map, reused while its geometry is unchanged (relabels keep
-/// it); the flag says whether it was reused.
-fn prepared_for(state: &AppState, name: &str, map: &MapDir) -> ApiResult<(Arc<PreparedMap>, bool)> {
+/// it); the flag says whether it was reused. With footprints `removed` (exclude mode
+/// `remove`) it is kept beside the full one, one such variant per map.
+pub(super) fn prepared_for(
+    state: &AppState,
+    name: &str,
+    map: &MapDir,
+    removed: &[crate::map::FootprintIndex],
+) -> ApiResult<(Arc<PreparedMap>, bool)> {
+    use std::hash::{Hash, Hasher};
     let options = PrepareOptions::default();
-    let key = localizer::geometry_key(map, &options);
-    if let Some((k, p)) = state.prepared.lock().unwrap().get(name)
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    localizer::geometry_key(map, &options).hash(&mut h);
+    removed.hash(&mut h);
+    let key = h.finish();
+    let slot = if removed.is_empty() {
+        name.to_string()
+    } else {
+        format!("{name}\u{0}remove")
+    };
+    if let Some((k, p)) = state.prepared.lock().unwrap().get(&slot)
         && *k == key
     {
         return Ok((p.clone(), true));
     }
-    let p = Arc::new(PreparedMap::new(map, &options)?);
+    let p = Arc::new(PreparedMap::with_removed(map, &options, removed)?);
     state
         .prepared
         .lock()
         .unwrap()
-        .insert(name.to_string(), (key, p.clone()));
+        .insert(slot, (key, p.clone()));
     Ok((p, false))
+}
+
+/// The localization log's record of an answer.
+fn log_record(
+    a: &crate::answer::LocalizationAnswer,
+    frame: Option<&str>,
+) -> crate::advisor::LogRecord {
+    crate::advisor::LogRecord {
+        t: crate::advisor::log::now(),
+        source: "server".into(),
+        map: a.map.clone(),
+        frame: frame.map(str::to_string),
+        exclude_labels: a.exclude_labels.clone(),
+        error_m: a.error_m,
+        cameras: a
+            .cameras
+            .iter()
+            .map(|c| crate::advisor::log::CameraLog {
+                recognized: c.recognized.clone(),
+                unmatched: c.unmatched.clone(),
+                excluded: c.excluded.clone(),
+                predicted_at_estimate: c.predicted_at_estimate.clone(),
+                predicted_at_ground_truth: c.predicted_at_ground_truth.clone(),
+            })
+            .collect(),
+    }
 }
 
 fn run_localization(
@@ -388,7 +434,9 @@ fn run_localization(
     images: Vec<Option<Vec<u8>>>,
     cancel: Cancel,
 ) -> ApiResult<Response> {
-    let (prepared, reused) = prepared_for(state, name, &map)?;
+    let removed =
+        localizer::removed_footprints(&map.footprints, &req.exclude_labels, req.exclude_mode)?;
+    let (prepared, reused) = prepared_for(state, name, &map, &removed)?;
     cancel.check("the localization")?;
     let mut query = query_for(&req, state, &cancel);
     // The default cell, coarser on maps too large for it; a requested one is checked.
@@ -400,6 +448,14 @@ fn run_localization(
     }));
     let gt = req.ground_truth.map(|g| Pose2::new(g[0], g[1], g[2]));
     let answered = localize_and_explain(&map, &prepared, &query, gt, recognition.as_ref())?;
+    if state.config.log_localizations {
+        // Opt-in evidence for the advisor's confusion model; a failed append is reported,
+        // never an error of the localization.
+        let record = log_record(&answered.answer, req.frame.as_deref());
+        if let Err(e) = state.localization_log(name, &map.dir).append(&record) {
+            tracing::warn!("localization log of {name}: {e}");
+        }
+    }
     let heatmap = answered.result.heatmap.as_ref().map(|h| {
         let Aabb { min, max } = h.extent();
         json!({

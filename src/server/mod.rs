@@ -17,13 +17,17 @@
 //! | `GET /api/maps/{name}/frames` and `/frames/{id}` | sample frames: detections, scan, ground truth |
 //! | `GET /api/maps/{name}/frames/{id}/files/{file}` | a frame's file (camera images) |
 //! | `POST /api/maps/{name}/localize` | JSON body or multipart upload; see [`api::LocalizeRequest`] |
+//! | `POST /api/maps/{name}/advise` | the map advisor on the saved or a what-if map; see [`advise::AdviseRequest`] |
 //!
 //! Every request is checked for its Host (421) and, when it changes something, its Origin
 //! (403) ([`guards`]); is admitted or refused with 503 and `Retry-After` ([`flow`]); has a
 //! deadline; and is logged with a request id ([`trace`]). Bound to a non-loopback address,
 //! every request that changes a map needs the edit token (`Authorization: Bearer <token>`,
-//! [`auth`]); reading and localizing do not. The caps are [`crate::limits::Limits`].
+//! [`auth`]); reading, localizing and advising do not. The caps are
+//! [`crate::limits::Limits`]. With `--log-localizations` every answered localization is
+//! appended to the map's `localizations.jsonl` (bounded), the advisor's evidence.
 
+pub mod advise;
 pub mod api;
 pub mod auth;
 pub mod config;

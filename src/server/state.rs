@@ -1,5 +1,6 @@
-//! The server's shared state: per-map save locks, prepared geometry, the admission
-//! semaphores (requests in flight, localizations queued, map jobs), the recorder.
+//! The server's shared state: per-map save locks, prepared geometry and advisor
+//! signatures, the admission semaphores (requests in flight, localizations queued, map
+//! jobs), the recorder, the localization logs.
 
 use super::ServerConfig;
 use crate::localizer::PreparedMap;
@@ -13,6 +14,10 @@ pub struct AppState {
     pub(super) map_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
     /// Prepared geometry per map, keyed by [`crate::localizer::geometry_key`].
     pub(super) prepared: Mutex<HashMap<String, (u64, Arc<PreparedMap>)>>,
+    /// The advisor's signatures per map, keyed by geometry and grid.
+    pub(super) advisor: Mutex<HashMap<String, (u64, Arc<crate::advisor::FootprintSignatures>)>>,
+    /// Localization logs per map (`--log-localizations`).
+    logs: Mutex<HashMap<String, Arc<crate::advisor::LocalizationLog>>>,
     /// Requests being handled (`max_in_flight`); beyond, 503.
     pub(super) in_flight: Arc<Semaphore>,
     /// Admission: permits for localizations running or waiting (`max_queue`).
@@ -39,6 +44,8 @@ impl AppState {
             config,
             map_locks: Default::default(),
             prepared: Default::default(),
+            advisor: Default::default(),
+            logs: Default::default(),
             recorder: None,
         }
     }
@@ -52,6 +59,25 @@ impl AppState {
             )?);
         }
         Ok(self)
+    }
+
+    /// The localization log of map `name` (in its directory `dir`).
+    pub(super) fn localization_log(
+        &self,
+        name: &str,
+        dir: &std::path::Path,
+    ) -> Arc<crate::advisor::LocalizationLog> {
+        self.logs
+            .lock()
+            .unwrap()
+            .entry(name.to_string())
+            .or_insert_with(|| {
+                Arc::new(crate::advisor::LocalizationLog::new(
+                    dir.join(crate::advisor::log::LOG_FILE),
+                    self.config.max_log_bytes,
+                ))
+            })
+            .clone()
     }
 
     pub(super) fn map_lock(&self, name: &str) -> Arc<tokio::sync::Mutex<()>> {
