@@ -117,6 +117,11 @@ export const api = {
     return (await request('POST', `${mapUrl(name)}/localize`, { json: body })).data;
   },
 
+  /** The map advisor on the saved map or, with `footprints`, on unsaved ones (src/server/advise.rs). */
+  async advise(name, body) {
+    return (await request('POST', `${mapUrl(name)}/advise`, { json: body })).data;
+  },
+
   /** Multipart upload: image0..2 files plus optional detections / scan / options parts. */
   async localizeUpload(name, formData) {
     return (await request('POST', `${mapUrl(name)}/localize`, { body: formData })).data;

@@ -37,6 +37,11 @@ export class FootprintDoc extends EventTarget {
     this.version = null;
     /** Snapshot of the last loaded/saved state: unsaved = snapshot() differs from it. */
     this.savedSnapshot = '[]';
+    /**
+     * Labels dropped from recognition (the ablation panel, the advisor's `drop`): not part
+     * of the saved map, but of the undo history, so dropping a label is an undoable edit.
+     */
+    this.excluded = [];
   }
 
   /** Replace everything with a server FeatureCollection at `version`. */
@@ -47,6 +52,8 @@ export class FootprintDoc extends EventTarget {
     this.version = version;
     this.#setFeatures(features);
     this.savedSnapshot = this.snapshot();
+    const labels = new Set(features.map((f) => f?.properties?.label));
+    this.excluded = this.excluded.filter((l) => labels.has(l));
     this.#changed('load');
   }
 
@@ -109,6 +116,23 @@ export class FootprintDoc extends EventTarget {
   restore(snapshot) {
     this.#setFeatures(JSON.parse(snapshot));
     this.#changed('restore');
+  }
+
+  /** The state undo/redo steps through: the features and the labels dropped from recognition. */
+  undoState() {
+    return `${this.snapshot()}\n${JSON.stringify(this.excluded)}`;
+  }
+
+  restoreUndoState(state) {
+    const cut = state.lastIndexOf('\n');
+    this.excluded = JSON.parse(state.slice(cut + 1));
+    this.restore(state.slice(0, cut));
+  }
+
+  /** Drop these labels from recognition (and no others). */
+  setExcluded(labels) {
+    this.excluded = [...new Set(labels)].sort();
+    this.#changed('exclude');
   }
 
   isDirty() {

@@ -34,6 +34,10 @@ export class LocalizePanel {
 
     session.addEventListener('loaded', (e) => this.#onMapLoaded(e.detail.map));
     session.addEventListener('saved', () => this.#renderExcludes());
+    // Exclusions are part of the undo history (the advisor's `drop`, a tick here).
+    doc.addEventListener('change', (e) => {
+      if (e.detail.kind === 'exclude' || e.detail.kind === 'restore') this.#renderExcludes();
+    });
     $('loc-frame').addEventListener('change', () => this.#selectFrame($('loc-frame').value));
     $('loc-run').addEventListener('click', () => this.run());
     $('loc-clear-images').addEventListener('click', () => this.#setImages([]));
@@ -175,20 +179,26 @@ export class LocalizePanel {
 
   #renderExcludes() {
     const box = $('loc-exclude');
-    const was = new Set(this.#excluded());
+    const was = new Set(this.doc.excluded);
     const labels = [...this.doc.labelCounts().keys()];
     box.replaceChildren(
       ...labels.map((l) => {
         const input = el('input', { type: 'checkbox', 'data-testid': 'exclude-checkbox', 'data-label': l, value: l, checked: was.has(l) });
-        input.addEventListener('change', () => this.#renderExcludeCount());
+        input.addEventListener('change', () => {
+          const ticked = [...document.querySelectorAll('#loc-exclude input:checked')].map((i) => i.value);
+          this.doc.setExcluded(ticked);
+          this.session.undo.commit();
+        });
         return el('label', { class: 'exclude' }, input, ' ', l);
       }),
     );
     this.#renderExcludeCount();
   }
 
+  /** The labels dropped from recognition that this panel offers. */
   #excluded() {
-    return [...document.querySelectorAll('#loc-exclude input:checked')].map((i) => i.value);
+    const offered = new Set([...document.querySelectorAll('#loc-exclude input')].map((i) => i.value));
+    return this.doc.excluded.filter((l) => offered.has(l));
   }
 
   #renderExcludeCount() {
@@ -211,6 +221,8 @@ export class LocalizePanel {
     if (estimator) opts.estimator = estimator;
     const excluded = this.#excluded();
     if (excluded.length) opts.exclude_labels = excluded;
+    const excludeMode = $('loc-exclude-mode').value;
+    if (excluded.length && excludeMode !== 'unlabel') opts.exclude_mode = excludeMode;
     const pose = this.frame?.pose;
     if (pose) opts.ground_truth = [pose.x, pose.y, pose.theta];
     // Names the demo frame, so a Rerun recording can show its camera images.
@@ -284,6 +296,7 @@ export class LocalizePanel {
         frame: this.frame?.id ?? null,
         recognizer: req.recognizer,
         excluded: result.exclude_labels || req.opts.exclude_labels || [],
+        excludeMode: result.exclude_mode || 'unlabel',
       };
       this.shown = 'current';
       this.#render();
@@ -384,7 +397,11 @@ export class LocalizePanel {
       el('div', { class: 'line' }, `ties ${r.estimate.ties} · spread ${fmt(r.estimate.tie_spread_m)} m / ${deg(r.estimate.tie_spread_rad)}${r.estimate.modes?.length > 1 ? ` · ${r.estimate.modes.length} modes` : ''}`),
     );
     lines.push(
-      el('div', { class: 'line', 'data-testid': 'loc-excluded' }, `excluded labels: ${run.excluded.length ? run.excluded.join(', ') : 'none'}`),
+      el(
+        'div',
+        { class: 'line', 'data-testid': 'loc-excluded' },
+        `excluded labels: ${run.excluded.length ? run.excluded.join(', ') : 'none'}${run.excluded.length && run.excludeMode !== 'unlabel' ? ` (footprints ${run.excludeMode}d)` : ''}`,
+      ),
     );
     const t = r.timings || {};
     lines.push(el('div', { class: 'line muted' }, `server time ${fmt(t.total_ms, 0)} ms${r.prepare_ms ? ` (map prepared once in ${fmt(r.prepare_ms, 0)} ms)` : ''}`));

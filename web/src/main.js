@@ -1,4 +1,5 @@
-// Entry point: wires the document, map view, editor, panels and session together.
+// Entry point: wires the document, map view, editor, panels (labels, footprint, localize,
+// advisor) and session together.
 // The map to open comes from the URL hash (#map=<name>), else the first map on the server.
 
 import 'ol/ol.css';
@@ -11,6 +12,7 @@ import { Editor } from './editing.js';
 import { LabelPanel } from './labels.js';
 import { FootprintPanel } from './footprint.js';
 import { LocalizePanel } from './localize.js';
+import { AdvisorPanel } from './advisor.js';
 import { Session } from './session.js';
 import { $, el } from './dom.js';
 import { notify } from './messages.js';
@@ -23,6 +25,7 @@ const session = new Session(doc, undo, view, editor);
 const labels = new LabelPanel(doc, view, editor);
 new FootprintPanel(editor, view, doc);
 new LocalizePanel(session, view, doc);
+const advisor = new AdvisorPanel(session, view, doc, editor, undo);
 
 // Toolbar.
 for (const button of document.querySelectorAll('[data-tool]')) {
@@ -110,6 +113,7 @@ window.vlgloc = {
   view,
   editor,
   session,
+  advisor,
   pixelOf: (x, y) => view.pixelOf(x, y),
   featureCount: () => doc.source.getFeatures().length,
   geojson: () => doc.toGeoJSON(),

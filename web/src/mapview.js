@@ -34,6 +34,10 @@ export class MapView extends EventTarget {
 
     this.occupancyLayer = new ImageLayer({ className: 'occupancy-layer' });
     this.heatmapLayer = new ImageLayer({ opacity: 0.6, visible: false });
+    /** The advisor's localizability layer (expected error per position). */
+    this.localizabilityLayer = new ImageLayer({ opacity: 0.55, visible: false, className: 'localizability-layer' });
+    /** Footprint ids highlighted by the advisor. */
+    this.advisorIds = new Set();
     this.footprintLayer = new VectorLayer({
       source: doc.source,
       style: (f, res) => this.#footprintStyle(f, res),
@@ -44,7 +48,7 @@ export class MapView extends EventTarget {
 
     this.map = new Map({
       target,
-      layers: [this.occupancyLayer, this.heatmapLayer, this.footprintLayer, this.resultLayer],
+      layers: [this.occupancyLayer, this.localizabilityLayer, this.heatmapLayer, this.footprintLayer, this.resultLayer],
       controls: defaultControls({ rotate: false, attribution: false }).extend([
         new ScaleLine({ bar: true, steps: 4, text: false, minWidth: 140, units: 'metric' }),
       ]),
@@ -103,6 +107,35 @@ export class MapView extends EventTarget {
     this.map.getView().fit(bufferExtent(e, Math.max(getWidth(e), getHeight(e), 1)), { duration: 250 });
   }
 
+  /** Show the advisor's layer ({png, extent}), or hide it (null). */
+  setLocalizability(layer) {
+    if (!layer || !this.projection) {
+      this.localizabilityLayer.setVisible(false);
+      return;
+    }
+    if (this.localizabilityLayer.get('png') !== layer.png) {
+      this.localizabilityLayer.setSource(
+        new ImageStatic({ url: layer.png, imageExtent: layer.extent, projection: this.projection, interpolate: false }),
+      );
+      this.localizabilityLayer.set('png', layer.png);
+    }
+    this.localizabilityLayer.setVisible(true);
+  }
+
+  setAdvisorHighlight(ids) {
+    this.advisorIds = new Set(ids);
+    this.footprintLayer.changed();
+  }
+
+  fitFeatures(features) {
+    let e = features[0].getGeometry().getExtent().slice();
+    for (const f of features.slice(1)) {
+      const g = f.getGeometry().getExtent();
+      e = [Math.min(e[0], g[0]), Math.min(e[1], g[1]), Math.max(e[2], g[2]), Math.max(e[3], g[3])];
+    }
+    this.map.getView().fit(bufferExtent(e, Math.max(getWidth(e), getHeight(e), 2)), { duration: 250 });
+  }
+
   setHighlight(label) {
     this.highlightLabel = label;
     this.footprintLayer.changed();
@@ -114,8 +147,9 @@ export class MapView extends EventTarget {
   }
 
   #footprintStyle(feature, resolution) {
-    const { label = '' } = feature.get('props') || {};
+    const { label = '', id } = feature.get('props') || {};
     const selected = this.selection.getArray().includes(feature);
+    const advised = this.advisorIds.has(id);
     const hl = this.highlightLabel;
     const dim = hl !== null && label !== hl;
     const strong = hl !== null && label === hl;
@@ -127,9 +161,9 @@ export class MapView extends EventTarget {
     return new Style({
       fill: new Fill({ color: labelColor(label, dim ? 0.15 : strong ? 0.8 : 0.55) }),
       stroke: new Stroke({
-        color: selected ? '#111827' : labelColor(label, dim ? 0.35 : 1),
-        width: selected ? 3 : strong ? 2.5 : 1.5,
-        lineDash: selected ? [6, 4] : undefined,
+        color: selected ? '#111827' : advised ? '#db2777' : labelColor(label, dim ? 0.35 : 1),
+        width: selected ? 3 : advised ? 4 : strong ? 2.5 : 1.5,
+        lineDash: selected ? [6, 4] : advised ? [8, 4] : undefined,
       }),
       text: new Text({
         text: label,
@@ -139,7 +173,7 @@ export class MapView extends EventTarget {
         overflow: true,
         rotation: vertical ? -Math.PI / 2 : 0,
       }),
-      zIndex: selected ? 3 : strong ? 2 : 1,
+      zIndex: selected ? 3 : strong || advised ? 2 : 1,
     });
   }
 

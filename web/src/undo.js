@@ -1,5 +1,5 @@
 // Undo/redo as a stack of document snapshots: every finished edit (draw, vertex move,
-// drag, delete, relabel, rename) commits one. The documents are small (hundreds of
+// drag, delete, relabel, rename, dropping a label from recognition) commits one. The documents are small (hundreds of
 // footprints), so whole snapshots are simpler and safer than inverse operations.
 
 const LIMIT = 200;
@@ -16,13 +16,13 @@ export class UndoStack extends EventTarget {
   reset() {
     this.past = [];
     this.future = [];
-    this.present = this.doc.snapshot();
+    this.present = this.doc.undoState();
     this.#changed();
   }
 
   /** Record the document's current state as one step, if it changed. */
   commit() {
-    const now = this.doc.snapshot();
+    const now = this.doc.undoState();
     if (now === this.present) return false;
     this.past.push(this.present);
     if (this.past.length > LIMIT) this.past.shift();
@@ -44,7 +44,7 @@ export class UndoStack extends EventTarget {
     if (!this.canUndo()) return false;
     this.future.push(this.present);
     this.present = this.past.pop();
-    this.doc.restore(this.present);
+    this.doc.restoreUndoState(this.present);
     this.#changed();
     return true;
   }
@@ -53,7 +53,7 @@ export class UndoStack extends EventTarget {
     if (!this.canRedo()) return false;
     this.past.push(this.present);
     this.present = this.future.pop();
-    this.doc.restore(this.present);
+    this.doc.restoreUndoState(this.present);
     this.#changed();
     return true;
   }
