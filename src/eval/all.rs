@@ -22,7 +22,9 @@ use crate::dataset::from_sim::{SimParams, simulate};
 use crate::eval::ablate::{AblationReport, ablate, ablation_markdown};
 use crate::eval::plot::dataset_overview;
 use crate::eval::report::{bar_figures, cdf_figures, median_table, paper_table, write_report};
-use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method};
+use crate::eval::advisor_check::{AdvisorCheck, check_top_suggestion};
+use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method, RunOptions};
+use crate::localizer::ExcludeMode;
 use crate::files::write_atomic;
 use crate::sim::sensors::recognizer::PerceptionModel;
 use crate::sim::world::Env;
@@ -154,8 +156,14 @@ fn evaluate_both(
 pub struct SweepPoint {
     pub p: f64,
     pub with_snack: crate::eval::run::MethodSummary,
+    /// `snack` excluded, its footprints kept as unlabeled solids (`--exclude-mode unlabel`).
     pub without_snack: crate::eval::run::MethodSummary,
+    /// `snack` excluded with its footprints removed: rays pass to what lies behind
+    /// (`--exclude-mode remove`).
+    pub without_snack_removed: crate::eval::run::MethodSummary,
     pub snack_precision: f64,
+    /// The map advisor on this variant, predicted and replayed.
+    pub advisor: AdvisorCheck,
 }
 
 pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
@@ -277,16 +285,32 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
         simulate(&params, &dir, None)?;
         let ds = Dataset::load(&dir)?;
         let ev = Evaluator::new(&ds, settings.clone(), &[Method::Vo])?;
-        let cb = |d: usize, n: usize| progress("snack sweep", k * 2 * n + d, o.sweep.len() * 2 * n);
-        let with = ev.run(&[Method::Vo], &[], &cb)?;
-        let cb2 =
-            |d: usize, n: usize| progress("snack sweep", k * 2 * n + n + d, o.sweep.len() * 2 * n);
-        let without = ev.run(&[Method::Vo], &["snack".to_string()], &cb2)?;
+        // Four VO runs per rate: as is, without `snack` (unlabel, remove), the advisor's edit.
+        let runs = 4 * o.sweep.len();
+        let step = |j: usize| {
+            move |d: usize, n: usize| progress("snack sweep", (4 * k + j) * n + d, runs * n)
+        };
+        let with = ev.run(&[Method::Vo], &[], &step(0))?;
+        let snack = vec!["snack".to_string()];
+        let without = ev.run(&[Method::Vo], &snack, &step(1))?;
+        let removed = ev.run_with(
+            &[Method::Vo],
+            &RunOptions {
+                exclude_labels: snack,
+                exclude_mode: ExcludeMode::Remove,
+                log: None,
+            },
+            &step(2),
+        )?;
+        let advisor = check_top_suggestion(&ev, &settings, &step(3))?;
+        let vo = |r: &EvalReport| r.summary(Method::Vo).expect("ran").clone();
         sweep.push(SweepPoint {
             p,
-            with_snack: with.summary(Method::Vo).expect("ran").clone(),
-            without_snack: without.summary(Method::Vo).expect("ran").clone(),
+            with_snack: vo(&with),
+            without_snack: vo(&without),
+            without_snack_removed: vo(&removed),
             snack_precision: snack_precision(&ds, &settings),
+            advisor,
         });
     }
     let sweep_ms = t_sweep.elapsed().as_secs_f64() * 1e3;
@@ -549,7 +573,8 @@ fn ablation_section(a: &AblationReport) -> String {
     s
 }
 
-/// The snack sweep: VO with and without `snack` at each confusion rate.
+/// The snack sweep: VO with and without `snack` (both exclude modes) at each confusion rate,
+/// then the advisor's top suggestion on each variant, predicted and replayed.
 fn sensitivity_section(sweep: &[SweepPoint]) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -558,19 +583,77 @@ fn sensitivity_section(sweep: &[SweepPoint]) -> String {
     );
     let _ = writeln!(
         s,
-        "The retail world resimulated with each confusion rate (everything else equal); VO with and without `snack`.\n"
+        "The retail world resimulated with each confusion rate (everything else equal); VO with and without `snack`. *unlabel* (`--exclude-mode unlabel`, the default): `snack` leaves the detections and the prompt, its footprints stay as unlabeled solids that still block the cameras. *remove* (`--exclude-mode remove`): its footprints leave the map too, and rays pass to what lies behind.\n"
     );
-    s.push_str("| P(gum→snack) = P(chocolate→snack) | `snack` reports correct | VO | VO without `snack` | Δ e_trans [m] |\n|---|---|---|---|---|\n");
+    s.push_str("| P(gum→snack) = P(chocolate→snack) | `snack` reports correct | VO | VO without `snack` (unlabel) | Δ e_trans [m] | VO without `snack` (remove) | Δ e_trans [m] |\n|---|---|---|---|---|---|---|\n");
     for p in sweep {
+        let base = p.with_snack.e_trans.mean;
         let _ = writeln!(
             s,
-            "| {:.1} | {:.0}% | {} | {} | {:+.2} |",
+            "| {:.1} | {:.0}% | {} | {} | {:+.2} | {} | {:+.2} |",
             p.p,
             100.0 * p.snack_precision,
             p.with_snack.paper_cell(),
             p.without_snack.paper_cell(),
-            p.without_snack.e_trans.mean - p.with_snack.e_trans.mean
+            p.without_snack.e_trans.mean - base,
+            p.without_snack_removed.paper_cell(),
+            p.without_snack_removed.e_trans.mean - base
         );
+    }
+    s.push_str(&advisor_section(sweep));
+    s
+}
+
+/// The advisor on each sweep variant: its top suggestions, and the covered one's predicted
+/// change of VO's error beside the change measured by replaying it.
+fn advisor_section(sweep: &[SweepPoint]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\n### The map advisor, checked\n");
+    let _ = writeln!(
+        s,
+        "On each variant, `vlgloc advise --dataset <variant> --frames F` (F: the frames evaluated) (its perception settings as the confusion model, 0.25 m × 16 headings, 32 draws per pose) predicts VO's mean e_trans at the evaluated frames' true poses before and after each candidate edit. The top suggestion the evidence covers (a `merge` or a `drop`) is then replayed: a drop as the exclusion (unlabel), a merge as the relabel on the map with the same renaming of the recorded reports; VO runs again on the same frames and hypotheses. A `split` or `label_face` is not replayed: it needs the recognizer's reports of a label it was never asked for.\n"
+    );
+    s.push_str("| P | suggestions (rank order) | replayed | predicted e_trans [m] | measured e_trans [m] | predicted Δ | measured Δ |\n|---|---|---|---|---|---|---|\n");
+    let edit = |kind: &str, labels: &[String]| format!("{kind} {}", labels.join(" / "));
+    for p in sweep {
+        let a = &p.advisor;
+        let ranked: Vec<String> = a.ranked.iter().map(|(k, l)| edit(k, l)).collect();
+        let measured_before = p.with_snack.e_trans.mean;
+        match &a.top {
+            Some(t) => {
+                let measured_after = t.measured_after.as_ref().map(|m| m.e_trans.mean);
+                let _ = writeln!(
+                    s,
+                    "| {:.1} | {} | {} | {:.2} → {:.2} | {:.2} → {} | {:+.2} | {} |",
+                    p.p,
+                    ranked.join("; "),
+                    edit(t.kind, &t.labels),
+                    a.predicted_before_m,
+                    t.predicted_after_m,
+                    measured_before,
+                    measured_after.map_or("—".into(), |m| format!("{m:.2}")),
+                    t.predicted_after_m - a.predicted_before_m,
+                    measured_after.map_or("—".into(), |m| format!("{:+.2}", m - measured_before)),
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {:.1} | {} | none | {:.2} | {:.2} | — | — |",
+                    p.p,
+                    if ranked.is_empty() {
+                        "none".to_string()
+                    } else {
+                        ranked.join("; ")
+                    },
+                    a.predicted_before_m,
+                    measured_before
+                );
+            }
+        }
+    }
+    if let Some(t) = sweep.last().and_then(|p| p.advisor.top.as_ref()) {
+        let _ = writeln!(s, "\nAt P = {:.1} the advisor says: {}", sweep.last().map_or(0.0, |p| p.p), t.sentence);
     }
     s
 }
@@ -665,6 +748,34 @@ fn check_snack(s: &mut String, a: &AblationReport, sweep: &[SweepPoint]) {
             ),
         );
     }
+    let removed_helps = sweep
+        .iter()
+        .find(|p| p.without_snack_removed.e_trans.mean < p.with_snack.e_trans.mean);
+    check(
+        s,
+        removed_helps.is_some(),
+        "removing `snack` (remove: its footprints gone too) helps once it is confused often enough",
+        match removed_helps {
+            Some(p) => format!(
+                "first at P = {:.1} in the sweep (Δ e_trans {:+.2} m)",
+                p.p,
+                p.without_snack_removed.e_trans.mean - p.with_snack.e_trans.mean
+            ),
+            None => "not at any rate of the sweep".into(),
+        },
+    );
+    if let Some(p) = sweep.last() {
+        let finds = p.advisor.ranked.first().is_some_and(|(_, l)| l.iter().any(|l| l == "snack"));
+        check(
+            s,
+            finds,
+            &format!("the advisor finds the `snack` problem by itself (P = {:.1})", p.p),
+            match p.advisor.ranked.first() {
+                Some((k, l)) => format!("its top suggestion: {k} {}", l.join(" / ")),
+                None => "no suggestion".into(),
+            },
+        );
+    }
     match sweep
         .iter()
         .find(|p| p.without_snack.e_trans.mean < p.with_snack.e_trans.mean)
@@ -672,7 +783,7 @@ fn check_snack(s: &mut String, a: &AblationReport, sweep: &[SweepPoint]) {
         Some(p) => check(
             s,
             true,
-            "removing `snack` helps once it is confused often enough",
+            "removing `snack` (unlabel) helps once it is confused often enough",
             format!(
                 "first at P = {:.1} in the sweep (Δ e_trans {:+.2} m, `snack` reports {:.0}% correct)",
                 p.p,
@@ -683,7 +794,7 @@ fn check_snack(s: &mut String, a: &AblationReport, sweep: &[SweepPoint]) {
         None => check(
             s,
             false,
-            "removing `snack` helps once it is confused often enough",
+            "removing `snack` (unlabel) helps once it is confused often enough",
             "not at any rate of the sweep".into(),
         ),
     }
@@ -1116,13 +1227,33 @@ mod tests {
                 p: 0.0,
                 with_snack: vo(1.0),
                 without_snack: vo(1.2),
+                without_snack_removed: vo(1.3),
                 snack_precision: 0.9,
+                advisor: AdvisorCheck {
+                    predicted_before_m: 0.9,
+                    ranked: vec![],
+                    top: None,
+                    advise_ms: 1.0,
+                },
             },
             SweepPoint {
                 p: 0.5,
                 with_snack: vo(1.5),
                 without_snack: vo(1.1),
+                without_snack_removed: vo(1.0),
                 snack_precision: 0.4,
+                advisor: AdvisorCheck {
+                    predicted_before_m: 1.4,
+                    ranked: vec![("drop", vec!["snack".into()])],
+                    top: Some(crate::eval::advisor_check::CheckedSuggestion {
+                        kind: "drop",
+                        labels: vec!["snack".into()],
+                        sentence: "Drop `snack`.".into(),
+                        predicted_after_m: 1.2,
+                        measured_after: Some(vo(1.1)),
+                    }),
+                    advise_ms: 1.0,
+                },
             },
         ];
         Data {

@@ -1,9 +1,11 @@
 //! Evaluation of the paper's experiments on the datasets of [`crate::dataset`]: the methods
 //! run with the paper's error metrics (`run`, `metrics`), the tables, CSV files and plots
-//! (`report`, `records`, `plot`), the label ablation (`ablate`) and the whole evaluation
+//! (`report`, `records`, `plot`), the label ablation (`ablate`), the map advisor's
+//! predictions replayed (`advisor_check`) and the whole evaluation
 //! (`all`). The command-line drivers are in the binary (`src/cli/`).
 
 pub mod ablate;
+pub mod advisor_check;
 pub mod all;
 pub mod metrics;
 pub mod plot;

@@ -297,13 +297,24 @@ impl<'a> Evaluator<'a> {
         settings: EvalSettings,
         methods: &[Method],
     ) -> Result<Evaluator<'a>> {
+        let map = MapDir::load(&dataset.require_map()?)?;
+        Self::with_map(dataset, map, settings, methods)
+    }
+
+    /// [`Self::new`] on `map` instead of the dataset's own (the same map edited, e.g. by an
+    /// advisor suggestion).
+    pub fn with_map(
+        dataset: &'a Dataset,
+        map: MapDir,
+        settings: EvalSettings,
+        methods: &[Method],
+    ) -> Result<Evaluator<'a>> {
         let t0 = Instant::now();
         if settings.hypotheses == 0 {
             return Err(Error::invalid("eval: hypotheses must be at least 1"));
         }
         settings.cbgl.validate()?;
         dataset.require_ground_truth("eval")?;
-        let map = MapDir::load(&dataset.require_map()?)?;
         let vision = methods.iter().any(|m| m.needs_detections())
             && dataset.info.has_detections
             && !map.footprints.is_empty();
@@ -340,6 +351,11 @@ impl<'a> Evaluator<'a> {
             table_cell_m: vision.then_some(cell),
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
         })
+    }
+
+    /// The prepared map the vision methods run on.
+    pub fn prepared(&self) -> &PreparedMap {
+        &self.prepared
     }
 
     /// Why a method cannot run on this dataset, if it cannot.

@@ -137,11 +137,15 @@ export class AdvisorPanel extends EventTarget {
     const stops = a.legend || [];
     legend.replaceChildren(
       el('div', { class: 'legend-title' }, 'Localizability: expected error'),
-      el('div', { class: 'advisor-ramp', style: `background: linear-gradient(90deg, ${stops.map((s) => s.color).join(', ')})` }),
       el(
         'div',
-        { class: 'advisor-ticks' },
-        ...stops.map((s, i) => el('span', { 'data-testid': 'advisor-legend-stop', 'data-error': s.error_m }, `${i === stops.length - 1 ? '≥ ' : ''}${s.error_m} m`)),
+        { class: 'advisor-scale' },
+        el('div', { class: 'advisor-ramp', style: `background: linear-gradient(90deg, ${stops.map((s) => s.color).join(', ')})` }),
+        el(
+          'div',
+          { class: 'advisor-ticks' },
+          ...stops.map((s, i) => el('span', { 'data-testid': 'advisor-legend-stop', 'data-error': s.error_m }, `${i === stops.length - 1 ? '≥ ' : ''}${s.error_m} m`)),
+        ),
       ),
       el('div', { class: 'muted' }, `coverage ${pct(a.coverage)} within ${a.covered_m} m · mean ${a.mean_expected_error_m.toFixed(2)} m`),
     );

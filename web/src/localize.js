@@ -68,7 +68,7 @@ export class LocalizePanel {
     }
     $('loc-result').hidden = true;
     $('result-dock').hidden = true;
-    $('legend-bar').hidden = true;
+    $('map-legend').hidden = true;
     this.#error(null);
     this.#renderExcludes();
     this.#renderSlots();
@@ -344,7 +344,7 @@ export class LocalizePanel {
     this.view.showResult(run.result, $('loc-rays').value);
     this.#applyOpacity();
     const legend = $('map-legend');
-    $('legend-bar').hidden = false;
+    legend.hidden = false;
     const item = (color, text, dashed) =>
       el('div', { class: 'legend-item' }, el('span', { class: `legend-line${dashed ? ' dashed' : ''}`, style: `border-color:${color}` }), text);
     const items = [

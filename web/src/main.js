@@ -60,7 +60,15 @@ editor.addEventListener('selection', (e) => {
   if (e.detail.feature && layout.active !== 'footprint' && !layout.collapsed()) layout.show('footprint');
 });
 
-// The legend bar below the map: collapsible, never over the footprints.
+// The legend bar below the map: the localization's legend and the localizability legend,
+// shown while either is; collapsible, never over the footprints.
+const legendParts = [$('map-legend'), $('advisor-legend')];
+const syncLegendBar = () => {
+  $('legend-bar').hidden = legendParts.every((part) => part.hidden);
+};
+const legendWatch = new MutationObserver(syncLegendBar);
+for (const part of legendParts) legendWatch.observe(part, { attributes: true, attributeFilter: ['hidden'] });
+syncLegendBar();
 $('legend-toggle').addEventListener('click', () => {
   const bar = $('legend-bar');
   const collapsed = !bar.classList.contains('collapsed');

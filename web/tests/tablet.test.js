@@ -81,6 +81,14 @@ for (const size of SIZES) {
     assert.equal(await page.getByTestId('label-panel').isVisible(), false, 'one panel at a time');
     await assertReachable(page, 'loc-run', 'Run localization');
     await assertReachable(page, 'loc-frame');
+    // The advisor: its tab, its primary button, the layer toggle and the coverage figure.
+    await page.getByTestId('sheet-tab-advisor').tap();
+    assert.equal(await page.getByTestId('localize-panel').isVisible(), false, 'one panel at a time');
+    await assertReachable(page, 'advisor-suggest', 'Suggest edits');
+    await assertReachable(page, 'layer-localizability', 'the Localizability toggle');
+    await page.waitForFunction(() => document.getElementById('coverage').dataset.coverage !== undefined, null, { timeout: 60_000 });
+    await assertReachable(page, 'coverage', 'the coverage figure');
+    await page.getByTestId('sheet-tab-localize').tap();
 
     // Selecting a footprint by tapping it brings the footprint tab with the palette.
     const [px, py] = await page.evaluate(() => window.vlgloc.pixelOf(5.4, 1.7)); // gondola-1-south, gum
