@@ -13,6 +13,7 @@ use vlgloc::geometry::Pose2f;
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, VisibilityBackend, localize};
 use vlgloc::map::MapDir;
+use vlgloc::mcl::estimate::Estimator;
 use vlgloc::observation::Detections;
 use vlgloc::visibility::simulated_labels;
 
@@ -33,11 +34,13 @@ fn prepared() -> (MapDir, PreparedMap) {
     (map, p)
 }
 
-/// The localizer's vision-only estimate from `detections` on the advisor's population.
+/// The localizer's vision-only estimate from `detections` on the advisor's population, with
+/// the paper's estimator (the mean of the ties), which the advisor predicts.
 fn vision_estimate(map: &MapDir, p: &PreparedMap, detections: Detections) -> Pose2 {
     let q = Query {
         detections: Some(detections),
         mode: Some(Mode::Vision),
+        estimator: Some(Estimator::Ties),
         hypotheses: POPULATION,
         seed: options().seed,
         heatmap_cell_m: None,

@@ -187,7 +187,7 @@ mod tests {
         assert!((snack.precision.unwrap() - 0.25).abs() < 1e-12);
         // One snack reported beside a drink seen and reported: a false positive in 5 views.
         assert!((m.false_positives["snack"] - 0.2).abs() < 1e-12);
-        assert!(m.false_positives.get("magazine").is_none());
+        assert!(!m.false_positives.contains_key("magazine"));
         assert!(m.source.contains("ground truth"));
     }
 }

@@ -17,7 +17,7 @@ const MIN_POPULATION: usize = 100_000;
 const MAX_POPULATION: usize = 1_000_000;
 
 /// How densely the advisor samples poses. `None` fields follow the map's free area.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridOptions {
     /// Lattice spacing of the grid positions, metres (default 0.25 m; coarser on maps of
@@ -30,17 +30,6 @@ pub struct GridOptions {
     pub population: Option<usize>,
     /// Seed of the population (the localizer's sampler, [`crate::mcl::hypotheses`]).
     pub seed: u64,
-}
-
-impl Default for GridOptions {
-    fn default() -> Self {
-        GridOptions {
-            step_m: None,
-            headings: None,
-            population: None,
-            seed: 0,
-        }
-    }
 }
 
 impl GridOptions {

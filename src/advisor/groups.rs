@@ -92,7 +92,7 @@ impl LabelGroups {
             moments[g].add(m);
             bins[g].extend_from_slice(sigs.bins(s));
         }
-        bins.par_iter_mut().for_each(|b| merge_bins(b));
+        bins.par_iter_mut().for_each(merge_bins);
         let n_labels = labeling.names.len();
         let mut postings = vec![vec![]; c * n_labels];
         for (g, words) in group_sigs.iter().enumerate() {

@@ -164,7 +164,7 @@ mod tests {
     #[test]
     fn uniforms_are_uniform() {
         let n = 100_000;
-        let mean = (0..n).map(|i| uniform(i)).sum::<f64>() / n as f64;
+        let mean = (0..n).map(uniform).sum::<f64>() / n as f64;
         assert!((mean - 0.5).abs() < 0.01, "{mean}");
         assert!((0..n).all(|i| (0.0..1.0).contains(&uniform(i))));
     }

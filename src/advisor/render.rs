@@ -36,18 +36,16 @@ const ALPHA: u8 = 190;
 /// The colour of an expected error.
 pub fn color_of(error_m: f64) -> [u8; 3] {
     let last = LEGEND[LEGEND.len() - 1];
-    if !(error_m < last.error_m) {
+    if error_m.is_nan() || error_m >= last.error_m {
         return last.rgb;
     }
     for w in LEGEND.windows(2) {
         if error_m <= w[1].error_m {
             let t = ((error_m - w[0].error_m) / (w[1].error_m - w[0].error_m)).clamp(0.0, 1.0);
-            let mut c = [0u8; 3];
-            for i in 0..3 {
-                c[i] = (w[0].rgb[i] as f64 + t * (w[1].rgb[i] as f64 - w[0].rgb[i] as f64)).round()
-                    as u8;
-            }
-            return c;
+            let (a, b) = (w[0].rgb, w[1].rgb);
+            return std::array::from_fn(|i| {
+                (a[i] as f64 + t * (b[i] as f64 - a[i] as f64)).round() as u8
+            });
         }
     }
     last.rgb

@@ -153,7 +153,7 @@ pub fn run(args: &AdviseArgs) -> Result<()> {
         vlgloc::files::write_atomic(path, text.as_bytes())?;
     }
     if let Some(rank) = args.apply {
-        apply(&map, &advice, rank, args.out.as_ref().expect("required"))?;
+        apply(&map, &advice, rank, args.out.as_deref().expect("required"))?;
     }
     if args.json {
         println!("{}", serde_json::to_string(&advice)?);
@@ -164,7 +164,7 @@ pub fn run(args: &AdviseArgs) -> Result<()> {
 }
 
 /// Suggestion `rank`'s relabels on a copy of the map in `out`.
-fn apply(map: &MapDir, advice: &advisor::Advice, rank: usize, out: &PathBuf) -> Result<()> {
+fn apply(map: &MapDir, advice: &advisor::Advice, rank: usize, out: &std::path::Path) -> Result<()> {
     let s = advice
         .suggestions
         .iter()

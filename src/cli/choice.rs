@@ -253,11 +253,11 @@ mod tests {
     #[test]
     fn names_are_the_serde_names() {
         check::<Mode>(3);
-        check::<Estimator>(3);
+        check::<Estimator>(4);
         check::<VisibilityBackend>(2);
         check::<ExcludeMode>(2);
         check::<Env>(7);
-        check::<Method>(4);
+        check::<Method>(7);
         check::<BackendKind>(3);
         check::<Detail>(3);
         check::<Structured>(3);

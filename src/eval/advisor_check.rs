@@ -94,7 +94,8 @@ pub fn check_top_suggestion(
                     s.edit.apply_to(&mut map.footprints)?;
                     let mut renamed = ds.clone();
                     rename_reports(&mut renamed.frames, from, into);
-                    let after = Evaluator::with_map(&renamed, map, settings.clone(), &[Method::Vo])?;
+                    let after =
+                        Evaluator::with_map(&renamed, map, settings.clone(), &[Method::Vo])?;
                     Some(summary(after.run(&[Method::Vo], &[], progress)?)?)
                 }
                 Edit::Split { .. } | Edit::LabelFace { .. } => None,
@@ -133,7 +134,11 @@ fn rename_reports(frames: &mut [FrameRecord], from: &[String], into: &str) {
             for cam in &mut d.cameras {
                 let mut renamed: Vec<String> = vec![];
                 for l in cam.drain(..) {
-                    let l = if from.contains(&l) { into.to_string() } else { l };
+                    let l = if from.contains(&l) {
+                        into.to_string()
+                    } else {
+                        l
+                    };
                     if !renamed.contains(&l) {
                         renamed.push(l);
                     }

@@ -20,12 +20,12 @@
 use crate::dataset::format::Dataset;
 use crate::dataset::from_sim::{SimParams, simulate};
 use crate::eval::ablate::{AblationReport, ablate, ablation_markdown};
+use crate::eval::advisor_check::{AdvisorCheck, check_top_suggestion};
 use crate::eval::plot::dataset_overview;
 use crate::eval::report::{bar_figures, cdf_figures, median_table, paper_table, write_report};
-use crate::eval::advisor_check::{AdvisorCheck, check_top_suggestion};
 use crate::eval::run::{EvalReport, EvalSettings, Evaluator, Method, RunOptions};
-use crate::localizer::ExcludeMode;
 use crate::files::write_atomic;
+use crate::localizer::ExcludeMode;
 use crate::sim::sensors::recognizer::PerceptionModel;
 use crate::sim::world::Env;
 use crate::{Error, Result};
@@ -653,7 +653,12 @@ fn advisor_section(sweep: &[SweepPoint]) -> String {
         }
     }
     if let Some(t) = sweep.last().and_then(|p| p.advisor.top.as_ref()) {
-        let _ = writeln!(s, "\nAt P = {:.1} the advisor says: {}", sweep.last().map_or(0.0, |p| p.p), t.sentence);
+        let _ = writeln!(
+            s,
+            "\nAt P = {:.1} the advisor says: {}",
+            sweep.last().map_or(0.0, |p| p.p),
+            t.sentence
+        );
     }
     s
 }
@@ -748,56 +753,50 @@ fn check_snack(s: &mut String, a: &AblationReport, sweep: &[SweepPoint]) {
             ),
         );
     }
-    let removed_helps = sweep
-        .iter()
-        .find(|p| p.without_snack_removed.e_trans.mean < p.with_snack.e_trans.mean);
-    check(
-        s,
-        removed_helps.is_some(),
-        "removing `snack` (remove: its footprints gone too) helps once it is confused often enough",
-        match removed_helps {
-            Some(p) => format!(
-                "first at P = {:.1} in the sweep (Δ e_trans {:+.2} m)",
-                p.p,
-                p.without_snack_removed.e_trans.mean - p.with_snack.e_trans.mean
-            ),
-            None => "not at any rate of the sweep".into(),
-        },
-    );
+    check_exclusion_helps(s, sweep, "unlabel", |p| &p.without_snack);
+    check_exclusion_helps(s, sweep, "remove: its footprints gone too", |p| {
+        &p.without_snack_removed
+    });
     if let Some(p) = sweep.last() {
-        let finds = p.advisor.ranked.first().is_some_and(|(_, l)| l.iter().any(|l| l == "snack"));
+        let top = p.advisor.ranked.first();
         check(
             s,
-            finds,
-            &format!("the advisor finds the `snack` problem by itself (P = {:.1})", p.p),
-            match p.advisor.ranked.first() {
+            top.is_some_and(|(_, l)| l.iter().any(|l| l == "snack")),
+            &format!(
+                "the advisor finds the `snack` problem by itself (P = {:.1})",
+                p.p
+            ),
+            match top {
                 Some((k, l)) => format!("its top suggestion: {k} {}", l.join(" / ")),
                 None => "no suggestion".into(),
             },
         );
     }
-    match sweep
-        .iter()
-        .find(|p| p.without_snack.e_trans.mean < p.with_snack.e_trans.mean)
-    {
-        Some(p) => check(
-            s,
-            true,
-            "removing `snack` (unlabel) helps once it is confused often enough",
-            format!(
+}
+
+/// Whether excluding `snack` (in one exclude mode, `without`) helps at some rate of the sweep.
+fn check_exclusion_helps(
+    s: &mut String,
+    sweep: &[SweepPoint],
+    mode: &str,
+    without: fn(&SweepPoint) -> &crate::eval::run::MethodSummary,
+) {
+    let delta = |p: &SweepPoint| without(p).e_trans.mean - p.with_snack.e_trans.mean;
+    let first = sweep.iter().find(|p| delta(p) < 0.0);
+    check(
+        s,
+        first.is_some(),
+        &format!("removing `snack` ({mode}) helps once it is confused often enough"),
+        match first {
+            Some(p) => format!(
                 "first at P = {:.1} in the sweep (Δ e_trans {:+.2} m, `snack` reports {:.0}% correct)",
                 p.p,
-                p.without_snack.e_trans.mean - p.with_snack.e_trans.mean,
+                delta(p),
                 100.0 * p.snack_precision
             ),
-        ),
-        None => check(
-            s,
-            false,
-            "removing `snack` (unlabel) helps once it is confused often enough",
-            "not at any rate of the sweep".into(),
-        ),
-    }
+            None => "not at any rate of the sweep".into(),
+        },
+    );
 }
 
 fn timings_section(r: &Outcome) -> String {
@@ -1319,7 +1318,23 @@ mod tests {
         let d = data();
         let s = sensitivity_section(&d.sweep);
         assert!(
-            s.ends_with("| 0.5 | 40% | 1.88±0.38 / 0.05±0.05 | 1.38±0.28 / 0.05±0.05 | -0.50 |\n"),
+            s.contains("| 0.5 | 40% | 1.88±0.38 / 0.05±0.05 | 1.38±0.28 / 0.05±0.05 | -0.50 | 1.25±0.25 / 0.05±0.05 | -0.62 |\n"),
+            "{s}"
+        );
+        // The advisor's table: nothing to replay at P = 0; at P = 0.5 its drop, predicted
+        // 1.40 → 1.20 m, measured as VO without snack (1.88 → 1.38 m).
+        assert!(
+            s.contains("| 0.0 | none | none | 0.90 | 1.25 | — | — |\n"),
+            "{s}"
+        );
+        assert!(
+            s.contains(
+                "| 0.5 | drop snack | drop snack | 1.40 → 1.20 | 1.88 → 1.38 | -0.20 | -0.50 |\n"
+            ),
+            "{s}"
+        );
+        assert!(
+            s.ends_with("At P = 0.5 the advisor says: Drop `snack`.\n"),
             "{s}"
         );
         let mut c = String::new();
@@ -1327,7 +1342,9 @@ mod tests {
         assert_eq!(
             c,
             "- ✅ agrees: removing the over-abstract `snack` helps VO (default confusion rates) — Δ e_trans -0.25 m; `snack` reports 40% correct\n\
-             - ✅ agrees: removing `snack` helps once it is confused often enough — first at P = 0.5 in the sweep (Δ e_trans -0.50 m, `snack` reports 40% correct)\n"
+             - ✅ agrees: removing `snack` (unlabel) helps once it is confused often enough — first at P = 0.5 in the sweep (Δ e_trans -0.50 m, `snack` reports 40% correct)\n\
+             - ✅ agrees: removing `snack` (remove: its footprints gone too) helps once it is confused often enough — first at P = 0.5 in the sweep (Δ e_trans -0.62 m, `snack` reports 40% correct)\n\
+             - ✅ agrees: the advisor finds the `snack` problem by itself (P = 0.5) — its top suggestion: drop snack\n"
         );
     }
 

@@ -129,12 +129,13 @@ export class AdvisorPanel extends EventTarget {
   #render() {
     const a = this.current;
     const cov = $('coverage');
-    cov.textContent = `coverage ${pct(a.coverage)}`;
+    cov.replaceChildren(el('span', { class: 'coverage-word' }, 'coverage '), pct(a.coverage));
     cov.dataset.coverage = String(a.coverage);
     cov.title = `Share of poses where VLG-Loc's vision-only estimate is expected within ${a.covered_m} m (${a.model}); mean expected error ${a.mean_expected_error_m.toFixed(2)} m`;
     this.#showLayer();
     const legend = $('advisor-legend');
     const stops = a.legend || [];
+    legend.title = `Localizability: VLG-Loc's expected error per position · coverage ${pct(a.coverage)} within ${a.covered_m} m · mean ${a.mean_expected_error_m.toFixed(2)} m`;
     legend.replaceChildren(
       el('div', { class: 'legend-title' }, 'Localizability: expected error'),
       el(
@@ -147,15 +148,16 @@ export class AdvisorPanel extends EventTarget {
           ...stops.map((s, i) => el('span', { 'data-testid': 'advisor-legend-stop', 'data-error': s.error_m }, `${i === stops.length - 1 ? '≥ ' : ''}${s.error_m} m`)),
         ),
       ),
-      el('div', { class: 'muted' }, `coverage ${pct(a.coverage)} within ${a.covered_m} m · mean ${a.mean_expected_error_m.toFixed(2)} m`),
     );
     this.#renderList();
   }
 
   #showLayer() {
-    const on = $('layer-localizability').checked && !!this.current;
-    this.view.setLocalizability(on ? this.current.layer : null);
-    $('advisor-legend').hidden = !on;
+    // The legend's place is kept from the start (it reads "computing…" until the first
+    // assessment), so the map does not change size under a finger when the answer arrives.
+    const checked = $('layer-localizability').checked;
+    this.view.setLocalizability(checked && this.current ? this.current.layer : null);
+    $('advisor-legend').hidden = !checked;
   }
 
   #stale() {

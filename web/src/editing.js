@@ -492,8 +492,8 @@ export class Editor extends EventTarget {
   #committed() {
     if (this.gesture.multi) {
       // A two-finger gesture never edits: put back what the first finger may have moved.
-      if (this.doc.snapshot() !== this.undo.present) {
-        this.doc.restore(this.undo.present);
+      if (this.doc.undoState() !== this.undo.present) {
+        this.doc.restoreUndoState(this.undo.present);
         this.reselect();
       }
       return;

@@ -52,7 +52,11 @@ const PANELS = [
 ];
 for (const panel of PANELS) layout.add(panel);
 layout.move('result-dock', { desktop: 'map-wrap', tablet: 'localize-panel' });
-layout.addEventListener('resize', () => view.map.updateSize());
+layout.move('advisor-legend', { desktop: 'legend-bar', tablet: 'advisor-panel' });
+layout.addEventListener('resize', () => {
+  view.map.updateSize();
+  syncLegendBar();
+});
 editor.addEventListener('drawn', () => layout.show('footprint'));
 footprintPanel.addEventListener('show', () => layout.show('footprint'));
 editor.addEventListener('problem', (e) => notify(e.detail.text, 'warn'));
@@ -63,11 +67,16 @@ editor.addEventListener('selection', (e) => {
 // The legend bar below the map: the localization's legend and the localizability legend,
 // shown while either is; collapsible, never over the footprints.
 const legendParts = [$('map-legend'), $('advisor-legend')];
+const shown = (part) => $('legend-bar').contains(part) && !part.hidden;
 const syncLegendBar = () => {
-  $('legend-bar').hidden = legendParts.every((part) => part.hidden);
+  // The bar's own `hidden` must not hide the parts while they are measured.
+  const bar = $('legend-bar');
+  bar.hidden = false;
+  bar.hidden = !legendParts.some(shown);
 };
 const legendWatch = new MutationObserver(syncLegendBar);
 for (const part of legendParts) legendWatch.observe(part, { attributes: true, attributeFilter: ['hidden'] });
+window.addEventListener('resize', syncLegendBar);
 syncLegendBar();
 $('legend-toggle').addEventListener('click', () => {
   const bar = $('legend-bar');

@@ -88,7 +88,9 @@ for (const size of SIZES) {
     await assertReachable(page, 'layer-localizability', 'the Localizability toggle');
     await page.waitForFunction(() => document.getElementById('coverage').dataset.coverage !== undefined, null, { timeout: 60_000 });
     await assertReachable(page, 'coverage', 'the coverage figure');
+    assert.ok(await page.getByTestId('advisor-legend').isVisible(), 'the localizability legend is in the Advisor tab');
     await page.getByTestId('sheet-tab-localize').tap();
+    await page.waitForTimeout(300); // the sheet's height changed: let the map take its new size
 
     // Selecting a footprint by tapping it brings the footprint tab with the palette.
     const [px, py] = await page.evaluate(() => window.vlgloc.pixelOf(5.4, 1.7)); // gondola-1-south, gum
