@@ -97,6 +97,22 @@ fn supermarket(c: &mut Criterion) {
         100.0 * a.grid.coverage,
         a.grid.mean_expected_error_m
     );
+    // The whole advice with its suggestions (every candidate reassessed), timed once.
+    let t = Instant::now();
+    let advice = vlgloc::advisor::advise(
+        &market.footprints,
+        &sigs,
+        None,
+        &vlgloc::advisor::AdviseOptions::default(),
+        &vlgloc::limits::Cancel::never(),
+    )
+    .unwrap();
+    eprintln!(
+        "supermarket whole advice (perfect detections): {:.1} s after the signatures, {} candidates, {} suggestions",
+        t.elapsed().as_secs_f64(),
+        advice.stats.candidates,
+        advice.suggestions.len()
+    );
     let mut g = c.benchmark_group("advisor");
     g.sample_size(10).measurement_time(Duration::from_secs(60));
     g.bench_function("signatures_and_assess/supermarket_100m", |b| {

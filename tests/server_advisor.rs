@@ -3,45 +3,20 @@
 
 mod common;
 
+use common::server::{TestServer, start};
 use serde_json::{Value, json};
-use std::net::SocketAddr;
-use std::sync::Arc;
-use vlgloc::server::{AppState, ServerConfig, api};
 
-struct TestServer {
-    base: String,
-    maps: tempfile::TempDir,
-    client: reqwest::Client,
-}
-
-async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
-    let maps = tempfile::tempdir().unwrap();
-    common::copy_dir(&common::demo_store_dir(), &maps.path().join("demo-store"));
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr: SocketAddr = listener.local_addr().unwrap();
-    let mut config = ServerConfig::new(maps.path().to_path_buf(), addr);
-    configure(&mut config);
-    let app = api::router(Arc::new(AppState::new(config)));
-    tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    TestServer {
-        base: format!("http://{addr}"),
-        maps,
-        client: reqwest::Client::new(),
-    }
-}
-
-impl TestServer {
-    async fn post(&self, route: &str, body: &Value) -> (u16, Value) {
-        let r = self
-            .client
-            .post(format!("{}/api/maps/demo-store/{route}", self.base))
-            .json(body)
-            .send()
-            .await
-            .unwrap();
-        let status = r.status().as_u16();
-        (status, r.json().await.unwrap_or(Value::Null))
-    }
+/// POST a JSON body to one of the demo store's routes: the status and the JSON answer.
+async fn post(s: &TestServer, route: &str, body: &Value) -> (u16, Value) {
+    let r = s
+        .client
+        .post(s.url(&format!("/api/maps/demo-store/{route}")))
+        .json(body)
+        .send()
+        .await
+        .unwrap();
+    let status = r.status().as_u16();
+    (status, r.json().await.unwrap_or(Value::Null))
 }
 
 /// Small and quick: a coarse grid and population.
@@ -56,25 +31,31 @@ fn quick(extra: Value) -> Value {
     v
 }
 
+/// A vision-only request from a sample frame, with its ground truth (so the log records
+/// what the map predicts there).
 fn frame_request(id: &str) -> Value {
-    let dir = common::demo_store_dir().join("frames").join(id);
-    let read = |f: &str| {
-        serde_json::from_str::<Value>(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
-    };
-    let pose = read("pose.json");
-    json!({
-        "detections": read("detections.json"),
-        "mode": "vision",
-        "hypotheses": 50000,
-        "ground_truth": [pose["x"], pose["y"], pose["theta"]],
-        "frame": id,
-    })
+    let mut v = common::server::frame_request(id, 50000);
+    let pose: Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            common::demo_store_dir()
+                .join("frames")
+                .join(id)
+                .join("pose.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    v["scan"] = Value::Null;
+    v["mode"] = json!("vision");
+    v["ground_truth"] = json!([pose["x"], pose["y"], pose["theta"]]);
+    v["frame"] = json!(id);
+    v
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn advice_on_the_saved_map_and_on_a_what_if_relabel() {
     let s = start(|_| {}).await;
-    let (status, a) = s.post("advise", &quick(json!({}))).await;
+    let (status, a) = post(&s, "advise", &quick(json!({}))).await;
     assert_eq!(status, 200, "{a}");
     assert_eq!(a["model"], "perfect detections");
     assert!(a["coverage"].as_f64().unwrap() > 0.0);
@@ -103,12 +84,12 @@ async fn advice_on_the_saved_map_and_on_a_what_if_relabel() {
         .rfind(|f| f["properties"]["label"] == "drink")
         .unwrap();
     drink["properties"]["label"] = "beer".into();
-    let (status, b) = s
-        .post(
-            "advise",
-            &quick(json!({"footprints": fc, "suggestions": 0})),
-        )
-        .await;
+    let (status, b) = post(
+        &s,
+        "advise",
+        &quick(json!({"footprints": fc, "suggestions": 0})),
+    )
+    .await;
     assert_eq!(status, 200, "{b}");
     assert_eq!(b["signatures_reused"], true);
     assert_eq!(b["what_if"], true);
@@ -130,13 +111,11 @@ async fn advice_on_the_saved_map_and_on_a_what_if_relabel() {
 #[tokio::test(flavor = "multi_thread")]
 async fn the_log_is_opt_in_and_feeds_the_confusion_model() {
     let off = start(|_| {}).await;
-    let (status, _) = off.post("localize", &frame_request("frame-01")).await;
+    let (status, _) = post(&off, "localize", &frame_request("frame-01")).await;
     assert_eq!(status, 200);
     let log = |s: &TestServer| s.maps.path().join("demo-store/localizations.jsonl");
     assert!(!log(&off).exists(), "no log without --log-localizations");
-    let (status, e) = off
-        .post("advise", &quick(json!({"confusion": "log"})))
-        .await;
+    let (status, e) = post(&off, "advise", &quick(json!({"confusion": "log"}))).await;
     assert_eq!(status, 422, "{e}");
     assert!(
         e["detail"].as_str().unwrap().contains("log-localizations"),
@@ -145,7 +124,7 @@ async fn the_log_is_opt_in_and_feeds_the_confusion_model() {
 
     let s = start(|c| c.log_localizations = true).await;
     for f in ["frame-01", "frame-02", "frame-03"] {
-        let (status, v) = s.post("localize", &frame_request(f)).await;
+        let (status, v) = post(&s, "localize", &frame_request(f)).await;
         assert_eq!(status, 200, "{v}");
     }
     let text = std::fs::read_to_string(log(&s)).unwrap();
@@ -158,12 +137,12 @@ async fn the_log_is_opt_in_and_feeds_the_confusion_model() {
     assert_eq!(records[0]["frame"], "frame-01");
     // frame-01's front camera reports snack while facing gum: logged with the truth.
     assert!(records[0]["cameras"][0]["predicted_at_ground_truth"].is_array());
-    let (status, a) = s
-        .post(
-            "advise",
-            &quick(json!({"confusion": "log", "suggestions": 0})),
-        )
-        .await;
+    let (status, a) = post(
+        &s,
+        "advise",
+        &quick(json!({"confusion": "log", "suggestions": 0})),
+    )
+    .await;
     assert_eq!(status, 200, "{a}");
     assert!(
         a["model"]
@@ -186,33 +165,33 @@ async fn exclude_mode_and_bad_advice_requests() {
     let s = start(|_| {}).await;
     let mut req = frame_request("frame-02");
     req["exclude_labels"] = json!(["snack"]);
-    let (status, unlabel) = s.post("localize", &req).await;
+    let (status, unlabel) = post(&s, "localize", &req).await;
     assert_eq!(status, 200);
     assert!(unlabel.get("exclude_mode").is_none());
     req["exclude_mode"] = "remove".into();
-    let (status, remove) = s.post("localize", &req).await;
+    let (status, remove) = post(&s, "localize", &req).await;
     assert_eq!(status, 200, "{remove}");
     assert_eq!(remove["exclude_mode"], "remove");
     req["exclude_mode"] = "erase".into();
-    let (status, _) = s.post("localize", &req).await;
+    let (status, _) = post(&s, "localize", &req).await;
     assert_eq!(status, 400);
 
-    let (status, e) = s.post("advise", &json!({"confusion": "bogus"})).await;
+    let (status, e) = post(&s, "advise", &json!({"confusion": "bogus"})).await;
     assert_eq!(status, 422, "{e}");
-    let (status, _) = s.post("advise", &json!({"unknown": 1})).await;
+    let (status, _) = post(&s, "advise", &json!({"unknown": 1})).await;
     assert_eq!(status, 400);
-    let (status, e) = s
-        .post(
-            "advise",
-            &quick(json!({"exclude_labels": ["no such label"]})),
-        )
-        .await;
+    let (status, e) = post(
+        &s,
+        "advise",
+        &quick(json!({"exclude_labels": ["no such label"]})),
+    )
+    .await;
     assert_eq!(status, 422, "{e}");
-    let (status, e) = s
-        .post(
-            "advise",
-            &quick(json!({"confusion": {"labels": {"gum": {"recall": 3}}}})),
-        )
-        .await;
+    let (status, e) = post(
+        &s,
+        "advise",
+        &quick(json!({"confusion": {"labels": {"gum": {"recall": 3}}}})),
+    )
+    .await;
     assert_eq!(status, 422, "{e}");
 }

@@ -6,7 +6,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::flow::Deadline;
+use super::flow::{queue_ticket, request_cancel};
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::localize::prepared_for;
 use super::maps::{ApiResult, load_map, map_dir};
@@ -20,7 +20,6 @@ use base64::Engine;
 use serde::Deserialize;
 use serde_json::json;
 use std::sync::Arc;
-use std::time::Instant;
 
 type Shared = Arc<AppState>;
 
@@ -60,22 +59,8 @@ pub(super) async fn advise(
         return Err(unsupported_media_type(media.as_deref(), "application/json"));
     }
     map_dir(&state, &name)?;
-    let Ok(ticket) = state.queue.clone().try_acquire_owned() else {
-        return Err(ApiError::busy(
-            "busy",
-            format!(
-                "{} localizations or advice are running or queued (--max-queue); retry shortly",
-                state.config.limits.max_queue
-            ),
-            2,
-        ));
-    };
-    let deadline = request
-        .extensions()
-        .get::<Deadline>()
-        .map(|d| d.0)
-        .unwrap_or_else(|| Instant::now() + state.config.limits.request_timeout);
-    let cancel = Cancel::new(Some(deadline));
+    let ticket = queue_ticket(&state)?;
+    let cancel = request_cancel(&state, &request);
     let cancel_on_drop = cancel.on_drop();
     let limits = state.config.limits.clone();
     // A what-if document is a footprints file plus a little.

@@ -47,3 +47,30 @@ pub async fn admit(
         .into_response(),
     }
 }
+
+/// A place in the queue of CPU-heavy work (localizations and advice share it), or 503 with
+/// `Retry-After` at once: taken before any of the body is read.
+pub fn queue_ticket(state: &AppState) -> Result<tokio::sync::OwnedSemaphorePermit, ApiError> {
+    state.queue.clone().try_acquire_owned().map_err(|_| {
+        ApiError::busy(
+            "busy",
+            format!(
+                "{} localizations or advice are running or queued (--max-queue); retry shortly",
+                state.config.limits.max_queue
+            ),
+            2,
+        )
+    })
+}
+
+/// The cancellation of a request's blocking work: at its deadline (set by [`admit`]), or
+/// when the guard of [`crate::limits::Cancel::on_drop`] the handler holds is dropped because
+/// the client went away.
+pub fn request_cancel(state: &AppState, request: &Request) -> crate::limits::Cancel {
+    let deadline = request
+        .extensions()
+        .get::<Deadline>()
+        .map(|d| d.0)
+        .unwrap_or_else(|| Instant::now() + state.config.limits.request_timeout);
+    crate::limits::Cancel::new(Some(deadline))
+}

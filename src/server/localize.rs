@@ -7,7 +7,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::flow::Deadline;
+use super::flow::{queue_ticket, request_cancel};
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::maps::{ApiResult, checked_name, load_map, map_dir};
 use crate::Pose2;
@@ -85,23 +85,9 @@ pub(super) async fn localize(
 
     // Admission control before any of the body is read: a bounded number of
     // localizations in flight, the rest refused at once.
-    let Ok(ticket) = state.queue.clone().try_acquire_owned() else {
-        return Err(ApiError::busy(
-            "busy",
-            format!(
-                "{} localizations are running or queued (--max-queue); retry shortly",
-                state.config.limits.max_queue
-            ),
-            2,
-        ));
-    };
-    let deadline = request
-        .extensions()
-        .get::<Deadline>()
-        .map(|d| d.0)
-        .unwrap_or_else(|| Instant::now() + state.config.limits.request_timeout);
+    let ticket = queue_ticket(&state)?;
     // Dropping this future (deadline, client gone) cancels the work it started.
-    let cancel = Cancel::new(Some(deadline));
+    let cancel = request_cancel(&state, &request);
     let cancel_on_drop = cancel.on_drop();
 
     let limits = &state.config.limits;
@@ -142,6 +128,9 @@ pub(super) async fn localize(
     };
     // Recognition holds a queue ticket but not the worker: it waits on the network or on
     // Tesseract, not on the localization cores.
+    let deadline = cancel
+        .deadline()
+        .unwrap_or_else(|| std::time::Instant::now() + state.config.limits.request_timeout);
     let recognition = recognize_uploads(&map, &mut req, images, deadline).await?;
     let worker = state
         .worker
