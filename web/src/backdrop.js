@@ -1,4 +1,4 @@
-// The floor-plan backdrop: import a PNG/JPEG (More → Floor plan backdrop…), show it under
+// The floor-plan backdrop: import a PNG/JPEG or a PDF page (More → Floor plan backdrop…), show it under
 // the footprints, and align it by two or three point pairs: tap a point on the plan as it
 // is shown now, then the map point where it belongs; the server fits the transform
 // (2 pairs: rotation + scale + shift; 3: affine) and stores it in the map directory.
@@ -6,6 +6,7 @@
 import { api, ApiError } from './api.js';
 import { $ } from './dom.js';
 import { notify } from './messages.js';
+import { isPdf, pdfPageToPng } from './pdf.js';
 import Feature from 'ol/Feature.js';
 import Point from 'ol/geom/Point.js';
 import LineString from 'ol/geom/LineString.js';
@@ -69,9 +70,16 @@ export class BackdropPanel {
   async upload(file) {
     if (!file) return;
     try {
+      // A PDF's first page is rendered here and stored as a PNG.
+      let note = '';
+      if (isPdf(file)) {
+        const page = await pdfPageToPng(file, 1);
+        note = ` (page 1 of ${page.pages} of the PDF)`;
+        file = page.file;
+      }
       const { backdrop } = await api.putBackdrop(this.session.name, file);
       this.#show(backdrop);
-      notify(`Backdrop ${file.name} imported (${backdrop.width} × ${backdrop.height} px). Align it by 2–3 points.`, 'ok');
+      notify(`Backdrop ${file.name} imported${note} (${backdrop.width} × ${backdrop.height} px). Align it by 2–3 points.`, 'ok');
     } catch (e) {
       notify(`Backdrop not imported — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
     } finally {

@@ -1,9 +1,10 @@
-// A printable PNG of the labelled map: the whole map as the editor draws it (occupancy
+// A printable PNG (or PDF page) of the labelled map: the whole map as the editor draws it (occupancy
 // grid, backdrop, footprints with their labels) with a scale bar, and a legend beside it —
 // the map's name and version, the date, and every label with its colour and count — to pin
 // up in the back office.
 
 import { labelColor, labelRgb } from './colors.js';
+import { canvasToPdf } from './pdf.js';
 
 const LEGEND_W = 320;
 const ROW_H = 24;
@@ -49,10 +50,11 @@ function scaleBar(ctx, resolution, x, y) {
 }
 
 /**
- * Render and download the PNG. Returns {filename, layout: {width, height, map: [w, h],
- * swatches: [{label, x, y, rgb}]}} (the layout is what the browser tests check).
+ * Render and download the labelled map as a PNG, or with `format: 'pdf'` as one A4 PDF page.
+ * Returns {filename, layout: {width, height, map: [w, h], swatches: [{label, x, y, rgb}]}}
+ * (the layout is what the browser tests check).
  */
-export async function exportPng(view, doc, name, editor) {
+export async function exportPng(view, doc, name, editor, { format = 'png' } = {}) {
   const map = view.map;
   const selection = editor?.selectedAll() ?? [];
   editor?.select(null);
@@ -105,8 +107,11 @@ export async function exportPng(view, doc, name, editor) {
   map.getView().setResolution(before.resolution);
   editor?.setSelection(selection);
 
-  const blob = await new Promise((resolve) => canvas.toBlob(resolve, 'image/png'));
-  const filename = `${name}-labelled-map.png`;
+  const blob =
+    format === 'pdf'
+      ? await canvasToPdf(canvas, `${name} — labelled map`)
+      : await new Promise((resolve) => canvas.toBlob(resolve, 'image/png'));
+  const filename = `${name}-labelled-map.${format}`;
   const a = document.createElement('a');
   a.href = URL.createObjectURL(blob);
   a.download = filename;

@@ -31,15 +31,20 @@ new LocalizePanel(session, view, doc);
 const advisor = new AdvisorPanel(session, view, doc, editor, undo);
 
 const backdrop = new BackdropPanel(session, view, editor);
-$('export-button').addEventListener('click', async () => {
-  try {
-    const out = await exportPng(view, doc, session.name, editor);
-    window.vlgloc.lastExport = out.layout;
-    notify(`Exported ${out.filename} (${out.layout.width} × ${out.layout.height} px) to print.`, 'ok');
-  } catch (e) {
-    notify(`Export failed — ${e.message}`, 'error');
-  }
-});
+for (const [button, format] of [
+  ['export-button', 'png'],
+  ['export-pdf-button', 'pdf'],
+]) {
+  $(button).addEventListener('click', async () => {
+    try {
+      const out = await exportPng(view, doc, session.name, editor, { format });
+      window.vlgloc.lastExport = out.layout;
+      notify(`Exported ${out.filename} (${out.layout.width} × ${out.layout.height} px) to print.`, 'ok');
+    } catch (e) {
+      notify(`Export failed — ${e.message}`, 'error');
+    }
+  });
+}
 
 // The panels: one entry each. On a desktop they sit in their `home` column, on tablets
 // they become the tabs of one sheet (layout.js).

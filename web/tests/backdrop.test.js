@@ -1,6 +1,7 @@
 // The floor-plan backdrop and the printable export: import a PNG plan, align it by two
 // point pairs (tap the plan, tap the map), stored in the map directory and not in the
-// GeoJSON; export the labelled map with its legend as a PNG and read the file back.
+// GeoJSON; a PDF plan (its first page rendered in the browser); export the labelled map with
+// its legend as a PNG or an A4 PDF page and read the file back.
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -145,5 +146,68 @@ test('print / export PNG: the whole map with a legend of every label', T, async 
     { b64: bytes.toString('base64'), points: layout.swatches.map((s) => [s.x, s.y]) },
   );
   layout.swatches.forEach((s, i) => assert.deepEqual(pixels[i], s.rgb, `legend swatch of ${s.label}`));
+  await page.close();
+});
+
+test('a PDF floor plan: its first page is rendered and stored as the backdrop PNG', T, async () => {
+  // A two-page 400 × 280 pt plan with a red square at 40…80 pt on page 1, written by jsPDF.
+  const { jsPDF } = await import('jspdf');
+  const plan = new jsPDF({ unit: 'pt', format: [400, 280], orientation: 'landscape' });
+  plan.setFillColor(255, 0, 0);
+  plan.rect(40, 40, 40, 40, 'F');
+  plan.addPage([400, 280], 'landscape');
+  const buffer = Buffer.from(plan.output('arraybuffer'));
+  const map = env.freshMap('backdrop-pdf');
+  const page = await env.openEditor(map);
+  await page.getByTestId('more-button').click();
+  await page.getByTestId('backdrop-button').click();
+  await page.getByTestId('backdrop-dialog').waitFor({ state: 'visible' });
+  await page.getByTestId('backdrop-file').setInputFiles({ name: 'plan.pdf', mimeType: 'application/pdf', buffer });
+  await page.waitForFunction(() => window.vlgloc.view.backdrop?.width > 0, null, { timeout: 30_000 });
+  const b = await page.evaluate(() => window.vlgloc.view.backdrop);
+  // Rendered at 2 px per pt.
+  assert.deepEqual([b.width, b.height], [800, 560]);
+  const dir = path.join(env.mapsDir, map);
+  const png = fs.readFileSync(path.join(dir, 'backdrop.png'));
+  assert.deepEqual([...png.subarray(1, 4)], [0x50, 0x4e, 0x47], 'stored as a PNG');
+  assert.match(await page.getByTestId('messages').textContent(), /page 1 of 2 of the PDF/);
+  // The red square is where page 1 has it: pixels 80…160, white outside.
+  await page.waitForFunction(() => window.vlgloc.view.backdropImage?.complete && window.vlgloc.view.backdropImage.naturalWidth === 800);
+  const [inside, outside] = await page.evaluate(() => {
+    const img = window.vlgloc.view.backdropImage;
+    const c = document.createElement('canvas');
+    c.width = img.naturalWidth;
+    c.height = img.naturalHeight;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    return [[120, 120], [300, 300]].map(([x, y]) => [...ctx.getImageData(x, y, 1, 1).data.slice(0, 3)]);
+  });
+  assert.deepEqual(inside, [255, 0, 0]);
+  assert.deepEqual(outside, [255, 255, 255]);
+  await page.close();
+});
+
+test('print / export PDF: one A4 page holding the labelled map', T, async () => {
+  const map = env.freshMap('export-pdf');
+  const page = await env.openEditor(map);
+  await page.getByTestId('more-button').click();
+  const download = page.waitForEvent('download');
+  await page.getByTestId('export-pdf-button').click();
+  const file = await download;
+  assert.equal(file.suggestedFilename(), `${map}-labelled-map.pdf`);
+  const saved = path.join(env.tmp, 'export.pdf');
+  await file.saveAs(saved);
+  const bytes = fs.readFileSync(saved);
+  assert.equal(bytes.subarray(0, 5).toString('latin1'), '%PDF-');
+  // Read it back with pdf.js: one landscape A4 page that paints one image.
+  const pdfjs = await import('pdfjs-dist/legacy/build/pdf.mjs');
+  const pdf = await pdfjs.getDocument({ data: new Uint8Array(bytes), disableFontFace: true }).promise;
+  assert.equal(pdf.numPages, 1);
+  const p = await pdf.getPage(1);
+  const [, , w, h] = p.view;
+  assert.ok(near(w, 841.89, 1) && near(h, 595.28, 1), `A4 landscape, got ${w} × ${h} pt`);
+  const ops = await p.getOperatorList();
+  assert.ok(ops.fnArray.includes(pdfjs.OPS.paintImageXObject), 'the page paints the map image');
+  await pdf.destroy();
   await page.close();
 });

@@ -140,6 +140,7 @@ for (const size of SIZES) {
     await page.getByTestId('more-button').tap();
     await assertReachable(page, 'reload-button');
     await assertReachable(page, 'export-button');
+    await assertReachable(page, 'export-pdf-button');
     await page.close();
   });
 }
