@@ -6,7 +6,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::flow::{queue_ticket, request_cancel};
+use super::flow::{on_worker, queue_ticket, request_cancel};
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::localize::prepared_for;
 use super::maps::{ApiResult, load_map, map_dir};
@@ -81,19 +81,11 @@ pub(super) async fn advise(
     if let Some(fc) = &req.footprints {
         map.footprints = geojson::parse_footprints_with(&fc.to_string(), "footprints", &limits)?;
     }
-    let worker = state
-        .worker
-        .clone()
-        .acquire_owned()
-        .await
-        .map_err(|e| ApiError::internal(e.to_string()))?;
     let (state2, cancel2) = (state.clone(), cancel.clone());
-    let answered = tokio::task::spawn_blocking(move || {
-        let _held = (ticket, worker);
+    let answered = on_worker(&state, ticket, move || {
         run_advice(&state2, &name, map, version, req, &cancel2)
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))?;
+    .await?;
     cancel_on_drop.disarm();
     match answered {
         Err(_) if cancel.is_cancelled() => Err(ApiError::busy(

@@ -1,7 +1,9 @@
 //! Admission and deadlines for every request: at most `max_in_flight` requests are handled
 //! at once (the rest get 503 with `Retry-After` at once, not a queue), and each has until
 //! `request_timeout` to answer, then 503. Dropping a request's future on its deadline drops
-//! the [`crate::limits::Cancel`] guards it holds, which stops its blocking work.
+//! the [`crate::limits::Cancel`] guards it holds, which stops its blocking work. The
+//! CPU-heavy routes (localize, advise) also take a place in the bounded queue
+//! ([`queue_ticket`]) before reading their body, and run on the one worker ([`on_worker`]).
 
 use super::AppState;
 use super::error::ApiError;
@@ -73,4 +75,25 @@ pub fn request_cancel(state: &AppState, request: &Request) -> crate::limits::Can
         .map(|d| d.0)
         .unwrap_or_else(|| Instant::now() + state.config.limits.request_timeout);
     crate::limits::Cancel::new(Some(deadline))
+}
+
+/// Run `work` on the blocking pool once it holds the one localization worker (the cores),
+/// keeping the queue `ticket` until it is done.
+pub async fn on_worker<T: Send + 'static>(
+    state: &AppState,
+    ticket: tokio::sync::OwnedSemaphorePermit,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    let worker = state
+        .worker
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    tokio::task::spawn_blocking(move || {
+        let _held = (ticket, worker);
+        work()
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))
 }

@@ -7,7 +7,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::flow::{queue_ticket, request_cancel};
+use super::flow::{on_worker, queue_ticket, request_cancel};
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::maps::{ApiResult, checked_name, load_map, map_dir};
 use crate::Pose2;
@@ -132,19 +132,11 @@ pub(super) async fn localize(
         .deadline()
         .unwrap_or_else(|| std::time::Instant::now() + state.config.limits.request_timeout);
     let recognition = recognize_uploads(&map, &mut req, images, deadline).await?;
-    let worker = state
-        .worker
-        .clone()
-        .acquire_owned()
-        .await
-        .map_err(|e| ApiError::internal(e.to_string()))?;
     let (state2, cancel2) = (state.clone(), cancel.clone());
-    let answered = tokio::task::spawn_blocking(move || {
-        let _held = (ticket, worker);
+    let answered = on_worker(&state, ticket, move || {
         run_localization(&state2, &name, map, req, recognition, image_bytes, cancel2)
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))?;
+    .await?;
     cancel_on_drop.disarm();
     match answered {
         Err(_) if cancel.is_cancelled() => Err(deadline_exceeded(&state)),
