@@ -367,3 +367,37 @@ fn an_eval_recording_has_a_step_per_frame_and_an_error_series_per_method() {
     }
     rrd_verify(&rrd);
 }
+
+#[test]
+fn an_advice_recording_holds_the_map_the_layer_and_the_suggestions() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("advice.rrd");
+    let map = common::demo_store_dir();
+    let out = common::vlgloc_ok(&[
+        "advise",
+        "--map",
+        map.to_str().unwrap(),
+        "--grid-step",
+        "0.5",
+        "--headings",
+        "8",
+        "--population",
+        "60000",
+        "--rerun",
+        &format!("save:{}", path.display()),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("recorded advise-"));
+    let d = decode(&path);
+    assert_eq!(d.recording_ids.len(), 1);
+    assert_eq!(count(&d, "map/occupancy", "EncodedImage:blob"), 1);
+    assert_eq!(count(&d, "map/footprints", "LineStrips2D:strips"), 13);
+    assert_eq!(
+        count(&d, vlgloc::viz::LOCALIZABILITY_ENTITY, "EncodedImage:blob"),
+        1
+    );
+    assert_eq!(
+        count(&d, vlgloc::viz::SUGGESTIONS_ENTITY, "TextDocument:text"),
+        1
+    );
+    rrd_verify(&path);
+}

@@ -72,6 +72,10 @@ pub struct AdviseArgs {
     /// Let walls (occupied cells farther than the margin from every footprint) occlude the cameras.
     #[arg(long, value_name = "MARGIN_M", num_args = 0..=1, default_missing_value = "0.3")]
     walls: Option<f64>,
+    /// Record the advice for the Rerun viewer (the map, the localizability layer, the
+    /// suggestions): save:FILE.rrd, or connect[:URL] to a running viewer.
+    #[arg(long, value_name = "TARGET")]
+    rerun: Option<vlgloc::viz::RerunTarget>,
 }
 
 pub fn run(args: &AdviseArgs) -> Result<()> {
@@ -144,9 +148,16 @@ pub fn run(args: &AdviseArgs) -> Result<()> {
         &vlgloc::limits::Cancel::never(),
     )?;
     bar.finish_and_clear();
-    if let Some(path) = &args.heatmap {
+    if args.heatmap.is_some() || args.rerun.is_some() {
         let png = advisor::render::to_png(&sigs.grid, &advice.localizability.values)?;
-        vlgloc::files::write_atomic(path, &png)?;
+        if let Some(path) = &args.heatmap {
+            vlgloc::files::write_atomic(path, &png)?;
+        }
+        if let Some(target) = &args.rerun {
+            let id = vlgloc::viz::new_recording_id("advise");
+            vlgloc::viz::record_advice(target, &id, &map, &advice, png)?;
+            eprintln!("recorded {id}");
+        }
     }
     if let (Some(path), Some(m)) = (&args.model_out, &advice.confusion) {
         let text = serde_json::to_string_pretty(m)? + "\n";

@@ -16,6 +16,7 @@
 //! | `cameras/<name>/image`, `cameras/<name>/labels` | EncodedImage, TextDocument | what each camera saw and what the map predicts |
 //! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, timings |
 //! | `eval/…` on timeline `frame` | Arrows2D, Scalars | `vlgloc eval`: estimates and errors per method |
+//! | `advisor/localizability`, `advisor/suggestions` | EncodedImage (PNG), TextDocument | `vlgloc advise`: expected error per position, the ranked suggestions |
 //!
 //! Rerun's 2-D views have y pointing down while the map frame has y up; [`to_view`] is the
 //! one place where the y axis is flipped.
@@ -28,6 +29,7 @@ mod record;
 #[cfg(feature = "rerun")]
 pub use record::*;
 
+pub mod advice_record;
 pub mod error;
 pub mod localization_record;
 pub mod recording_id;
@@ -35,6 +37,7 @@ pub mod slots;
 pub mod target;
 pub mod view;
 
+pub use advice_record::{LOCALIZABILITY_ENTITY, SUGGESTIONS_ENTITY, record_advice};
 pub use error::VizError;
 pub use localization_record::LocalizationRecord;
 #[cfg(not(feature = "rerun"))]

@@ -168,7 +168,7 @@ pub fn log_map(rec: &RecordingStream, map: &MapDir) -> Result<(), VizError> {
 
 /// Transform placing an image whose top-left pixel corner is `top_left` (map frame) and
 /// whose pixels are `cell_m` wide.
-fn image_placement(top_left: [f64; 2], cell_m: f64) -> rerun::Transform3D {
+pub(super) fn image_placement(top_left: [f64; 2], cell_m: f64) -> rerun::Transform3D {
     let [x, y] = to_view(top_left);
     rerun::Transform3D::from_translation_scale([x, y, 0.0], rerun::Scale3D::uniform(cell_m as f32))
 }
