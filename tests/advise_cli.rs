@@ -3,19 +3,10 @@
 
 mod common;
 
+use common::ADVISE_FAST as FAST;
+
 use serde_json::Value;
 use std::path::Path;
-
-const FAST: [&str; 8] = [
-    "--grid-step",
-    "0.5",
-    "--headings",
-    "8",
-    "--population",
-    "60000",
-    "--samples",
-    "8",
-];
 
 fn advise(args: &[&str]) -> Value {
     let mut a = vec!["advise"];

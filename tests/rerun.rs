@@ -373,19 +373,10 @@ fn an_advice_recording_holds_the_map_the_layer_and_the_suggestions() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("advice.rrd");
     let map = common::demo_store_dir();
-    let out = common::vlgloc_ok(&[
-        "advise",
-        "--map",
-        map.to_str().unwrap(),
-        "--grid-step",
-        "0.5",
-        "--headings",
-        "8",
-        "--population",
-        "60000",
-        "--rerun",
-        &format!("save:{}", path.display()),
-    ]);
+    let target = format!("save:{}", path.display());
+    let mut args = vec!["advise", "--map", map.to_str().unwrap(), "--rerun", &target];
+    args.extend_from_slice(&common::ADVISE_FAST);
+    let out = common::vlgloc_ok(&args);
     assert!(String::from_utf8_lossy(&out.stderr).contains("recorded advise-"));
     let d = decode(&path);
     assert_eq!(d.recording_ids.len(), 1);

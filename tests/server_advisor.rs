@@ -34,20 +34,9 @@ fn quick(extra: Value) -> Value {
 /// A vision-only request from a sample frame, with its ground truth (so the log records
 /// what the map predicts there).
 fn frame_request(id: &str) -> Value {
-    let mut v = common::server::frame_request(id, 50000);
-    let pose: Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            common::demo_store_dir()
-                .join("frames")
-                .join(id)
-                .join("pose.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
+    let mut v = common::server::frame_request_with_truth(id, 50000);
     v["scan"] = Value::Null;
     v["mode"] = json!("vision");
-    v["ground_truth"] = json!([pose["x"], pose["y"], pose["theta"]]);
     v["frame"] = json!(id);
     v
 }

@@ -2,6 +2,8 @@
 
 mod common;
 
+use common::server::frame_request_with_truth as frame_request;
+
 use common::server::{TestServer, start};
 
 async fn get_map(s: &TestServer) -> (serde_json::Value, String) {
@@ -276,22 +278,6 @@ async fn edits_need_the_token_when_one_is_set() {
 
 async fn localize_json(s: &TestServer, body: &serde_json::Value) -> serde_json::Value {
     s.post_localize(body).await.json().await.unwrap()
-}
-
-fn frame_request(id: &str, hypotheses: usize) -> serde_json::Value {
-    let pose: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            common::demo_store_dir()
-                .join("frames")
-                .join(id)
-                .join("pose.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
-    let mut body = common::server::frame_request(id, hypotheses);
-    body["ground_truth"] = serde_json::json!([pose["x"], pose["y"], pose["theta"]]);
-    body
 }
 
 #[tokio::test(flavor = "multi_thread")]

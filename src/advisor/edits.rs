@@ -208,26 +208,25 @@ impl LabelState {
                 footprint,
                 new_label,
                 ..
-            } => {
-                let k = s.index(footprint)?;
-                s.labels[k] = new_label.clone();
-                s.faces[k].correct_report = new_label.clone();
             }
-            Edit::Drop { label } => {
-                if !s.excluded.contains(label) {
-                    s.excluded.push(label.clone());
-                    s.excluded.sort();
-                }
-            }
-            Edit::LabelFace {
+            | Edit::LabelFace {
                 footprint,
                 new_label,
             } => {
                 let k = s.index(footprint)?;
                 s.labels[k] = new_label.clone();
                 s.faces[k].correct_report = new_label.clone();
-                s.faces[k].recall_per_mille =
-                    Some((mean_recall.clamp(0.0, 1.0) * 1000.0).round() as u16);
+                // A face that had no recognized label gets the recognizer's mean recall.
+                if matches!(edit, Edit::LabelFace { .. }) {
+                    s.faces[k].recall_per_mille =
+                        Some((mean_recall.clamp(0.0, 1.0) * 1000.0).round() as u16);
+                }
+            }
+            Edit::Drop { label } => {
+                if !s.excluded.contains(label) {
+                    s.excluded.push(label.clone());
+                    s.excluded.sort();
+                }
             }
         }
         Ok(s)

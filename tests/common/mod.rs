@@ -7,6 +7,18 @@ use std::path::{Path, PathBuf};
 use vlgloc::map::{Footprint, FootprintMap, MapDir, Polygon};
 use vlgloc::rig::Rig;
 
+/// `vlgloc advise` options that keep a test quick: a coarse grid, a small population, few draws.
+pub const ADVISE_FAST: [&str; 8] = [
+    "--grid-step",
+    "0.5",
+    "--headings",
+    "8",
+    "--population",
+    "60000",
+    "--samples",
+    "8",
+];
+
 pub fn demo_store_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store")
 }

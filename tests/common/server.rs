@@ -70,3 +70,20 @@ pub fn frame_request(id: &str, hypotheses: usize) -> serde_json::Value {
         "hypotheses": hypotheses,
     })
 }
+
+/// [`frame_request`] with the frame's ground truth (`pose.json`), so the answer says its error.
+pub fn frame_request_with_truth(id: &str, hypotheses: usize) -> serde_json::Value {
+    let pose: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            super::demo_store_dir()
+                .join("frames")
+                .join(id)
+                .join("pose.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut body = frame_request(id, hypotheses);
+    body["ground_truth"] = serde_json::json!([pose["x"], pose["y"], pose["theta"]]);
+    body
+}
