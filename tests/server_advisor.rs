@@ -169,6 +169,15 @@ async fn exclude_mode_and_bad_advice_requests() {
     assert_eq!(status, 422, "{e}");
     let (status, _) = post(&s, "advise", &json!({"unknown": 1})).await;
     assert_eq!(status, 400);
+    // A grid a request may not ask for: refused before it is allocated.
+    let (status, e) = post(
+        &s,
+        "advise",
+        &json!({"grid": {"step_m": 0.01, "headings": 360}, "suggestions": 0}),
+    )
+    .await;
+    assert_eq!(status, 422, "{e}");
+    assert!(e["detail"].as_str().unwrap().contains("poses"), "{e}");
     let (status, e) = post(
         &s,
         "advise",

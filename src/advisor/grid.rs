@@ -69,6 +69,9 @@ impl GridOptions {
     }
 }
 
+/// The most grid poses (lattice positions × headings, before the free-space filter).
+pub const MAX_GRID_POSES: usize = 4_000_000;
+
 /// Grid poses: every lattice position inside the hypothesis region, each at every heading.
 /// Pose `k` is position `k / headings` at heading `k % headings`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -91,9 +94,10 @@ impl PoseGrid {
         let b = prepared.bounds;
         let cols = ((b.width() / step_m).ceil() as usize).max(1);
         let rows = ((b.height() / step_m).ceil() as usize).max(1);
-        if cols.saturating_mul(rows) > 50_000_000 {
+        // Bounded before anything is allocated: a request chooses the step and headings.
+        if cols.saturating_mul(rows).saturating_mul(headings) > MAX_GRID_POSES {
             return Err(Error::invalid(format!(
-                "advisor grid of {cols} × {rows} positions is too large: give a coarser step"
+                "advisor grid of {cols} × {rows} positions × {headings} headings is more than {MAX_GRID_POSES} poses: give a coarser step or fewer headings"
             )));
         }
         let mut positions = vec![];
