@@ -32,8 +32,12 @@ enum Command {
     DemoStore(cli::demo_store::DemoStoreArgs),
     /// Generate an evaluation world and a dataset along a trajectory through it.
     Sim(cli::sim::SimArgs),
+    /// Follow the robot through a dataset's frames with a particle filter and its odometry.
+    Track(cli::track::TrackArgs),
     /// Run MCL, CBGL, VLG-Loc VO and VS on a dataset and write the paper's table and plots.
     Eval(cli::eval::EvalArgs),
+    /// Tracking on the simulated worlds and the real logs: the tracking section of docs/results.md.
+    EvalTracking(cli::eval_tracking::EvalTrackingArgs),
     /// Turn recorded data into an evaluation dataset.
     #[command(subcommand)]
     Import(cli::import::ImportCommand),
@@ -60,7 +64,9 @@ fn main() {
         Command::Serve(args) => cli::serve::run(args),
         Command::DemoStore(args) => cli::demo_store::run(args),
         Command::Sim(args) => cli::sim::run(&args),
+        Command::Track(args) => cli::track::run(&args),
         Command::Eval(args) => cli::eval::run(&args),
+        Command::EvalTracking(args) => cli::eval_tracking::run(&args),
         Command::Import(cmd) => cli::import::run(&cmd),
         Command::Ablate(args) => cli::ablate::run(&args),
         Command::EvalAll(args) => cli::eval_all::run(&args),

@@ -165,6 +165,21 @@ impl Choice for Method {
         ),
         (Method::Vo, "vo", "VLG-Loc vision only"),
         (Method::Vs, "vs", "VLG-Loc vision + scan"),
+        (
+            Method::TrackVo,
+            "track-vo",
+            "tracking over the drive with the vision likelihood (particle filter, odometry)",
+        ),
+        (
+            Method::TrackVs,
+            "track-vs",
+            "tracking over the drive with vision and scan fused",
+        ),
+        (
+            Method::TrackMcl,
+            "track-mcl",
+            "tracking over the drive with the scan alone (AMCL on the likelihood field)",
+        ),
     ];
 }
 

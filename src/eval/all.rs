@@ -217,6 +217,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     let md = render(o, &outcome, &fig_dir);
     let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
     let md = keep_discussion(&md, &previous);
+    let md = crate::eval::tracking_results::keep_section(&md, &previous);
     write_atomic(&o.out, md.as_bytes())
 }
 

@@ -1,7 +1,8 @@
 //! Evaluation of the paper's experiments on the datasets of [`crate::dataset`]: the methods
 //! run with the paper's error metrics (`run`, `metrics`), the tables, CSV files and plots
 //! (`report`, `records`, `plot`), the label ablation (`ablate`) and the whole evaluation
-//! (`all`). The command-line drivers are in the binary (`src/cli/`).
+//! (`all`), and tracking over a drive (`tracking`, its results section `tracking_results`). The command-line drivers are in the binary
+//! (`src/cli/`).
 
 pub mod ablate;
 pub mod all;
@@ -10,3 +11,5 @@ pub mod plot;
 pub mod records;
 pub mod report;
 pub mod run;
+pub mod tracking;
+pub mod tracking_results;

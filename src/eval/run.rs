@@ -12,10 +12,15 @@ use crate::dataset::format::Dataset;
 use crate::eval::metrics::{Stats, success};
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
-use crate::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
+use crate::eval::tracking::TrackReport;
+use crate::localizer::{
+    self, PrepareOptions, PreparedMap, Query, TrackingOptions, VisibilityBackend,
+};
 use crate::map::MapDir;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The methods of the paper's table.
@@ -30,10 +35,21 @@ pub enum Method {
     Vo,
     /// VLG-Loc vision + scan.
     Vs,
+    /// Tracking ([`crate::eval::tracking`]) with the vision likelihood alone.
+    #[serde(rename = "track-vo")]
+    TrackVo,
+    /// Tracking with vision and scan fused.
+    #[serde(rename = "track-vs")]
+    TrackVs,
+    /// Tracking with the scan likelihood alone (AMCL on the likelihood field).
+    #[serde(rename = "track-mcl")]
+    TrackMcl,
 }
 
 impl Method {
+    /// The paper's methods (single-shot), the columns of its table.
     pub const ALL: [Method; 4] = [Method::Mcl, Method::Cbgl, Method::Vo, Method::Vs];
+    pub const TRACKING: [Method; 3] = [Method::TrackVo, Method::TrackVs, Method::TrackMcl];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -41,6 +57,9 @@ impl Method {
             Method::Cbgl => "CBGL",
             Method::Vo => "VLG-Loc (VO)",
             Method::Vs => "VLG-Loc (VS)",
+            Method::TrackVo => "tracking (VO)",
+            Method::TrackVs => "tracking (VS)",
+            Method::TrackMcl => "tracking (MCL)",
         }
     }
 
@@ -50,15 +69,31 @@ impl Method {
             Method::Cbgl => "cbgl",
             Method::Vo => "vo",
             Method::Vs => "vs",
+            Method::TrackVo => "track-vo",
+            Method::TrackVs => "track-vs",
+            Method::TrackMcl => "track-mcl",
         }
     }
 
     pub fn needs_detections(self) -> bool {
-        matches!(self, Method::Vo | Method::Vs)
+        matches!(
+            self,
+            Method::Vo | Method::Vs | Method::TrackVo | Method::TrackVs
+        )
     }
 
     pub fn needs_scan(self) -> bool {
-        !matches!(self, Method::Vo)
+        !matches!(self, Method::Vo | Method::TrackVo)
+    }
+
+    /// The likelihood a tracking method weights its particles by (`None`: single-shot).
+    pub fn tracking_mode(self) -> Option<Mode> {
+        match self {
+            Method::TrackVo => Some(Mode::Vision),
+            Method::TrackVs => Some(Mode::Fused),
+            Method::TrackMcl => Some(Mode::Scan),
+            _ => None,
+        }
     }
 }
 
@@ -113,7 +148,7 @@ pub struct FrameResult {
     pub ground_truth: Pose2,
     pub e_trans: f64,
     pub e_rot: f64,
-    /// Hypotheses tied at the maximum (vision: the tie set averaged).
+    /// Hypotheses tied at the maximum (vision: the tie set averaged; tracking: the particles).
     pub ties: usize,
     pub time_ms: f64,
 }
@@ -189,7 +224,7 @@ pub struct Evaluator<'a> {
     pub dataset: &'a Dataset,
     pub map: MapDir,
     pub settings: EvalSettings,
-    prepared: PreparedMap,
+    prepared: Arc<PreparedMap>,
     cbgl: Option<Cbgl>,
     table_cell_m: Option<f64>,
     pub prepare_ms: f64,
@@ -224,7 +259,7 @@ impl<'a> Evaluator<'a> {
             },
             ..Default::default()
         };
-        let prepared = PreparedMap::new(&map, &options)?;
+        let prepared = Arc::new(PreparedMap::new(&map, &options)?);
         let cbgl = if methods.contains(&Method::Cbgl) {
             match &map.occupancy {
                 Some(grid) => Some(Cbgl::new(
@@ -264,6 +299,49 @@ impl<'a> Evaluator<'a> {
         None
     }
 
+    /// The tracking options of the evaluation: `hypotheses` particles at the start and at
+    /// most, the seed, α and λ; the rest [`TrackingOptions`]' defaults.
+    pub fn tracking_options(&self, mode: Mode) -> TrackingOptions {
+        let mut o = TrackingOptions {
+            mode,
+            seed: self.settings.seed,
+            alpha: self.settings.alpha,
+            lambda: self.settings.lambda,
+            ..Default::default()
+        };
+        o.filter.initial_particles = self.settings.hypotheses;
+        o.filter.max_particles = self.settings.hypotheses;
+        o.filter.min_particles = o.filter.min_particles.min(self.settings.hypotheses);
+        o
+    }
+
+    /// Track with `method` over `frames` in order (the dataset's, or a kidnapped drive).
+    pub fn track(
+        &self,
+        method: Method,
+        frames: &[crate::dataset::format::FrameRecord],
+        exclude_labels: &[String],
+        progress: &dyn Fn(usize, usize),
+    ) -> Result<TrackReport> {
+        let mode = method.tracking_mode().ok_or_else(|| {
+            Error::invalid(format!("{method} is not a tracking method"))
+        })?;
+        let mut options = self.tracking_options(mode);
+        options.exclude_labels = exclude_labels.to_vec();
+        let mut done = 0;
+        crate::eval::tracking::track_frames(
+            &format!("{} ({method})", self.dataset.dir.display()),
+            &self.map.footprints,
+            self.prepared.clone(),
+            options,
+            frames,
+            &mut |_, _| {
+                done += 1;
+                progress(done, frames.len())
+            },
+        )
+    }
+
     /// Run `methods` on the selected frames, with `exclude_labels` removed from the
     /// detections. `progress(done, total)` is called after each frame.
     pub fn run(
@@ -291,6 +369,13 @@ impl<'a> Evaluator<'a> {
             .ids_to_exclude(exclude_labels)?;
         let ds = self.dataset;
         let indices = select_frames(ds.frames.len(), self.settings.frames);
+        // Tracking methods follow the drive through every frame up to the last selected
+        // one and are scored at the selected frames.
+        let mut tracked: BTreeMap<Method, TrackReport> = BTreeMap::new();
+        let upto = indices.last().map_or(0, |&i| i + 1);
+        for &m in run.iter().filter(|m| m.tracking_mode().is_some()) {
+            tracked.insert(m, self.track(m, &ds.frames[..upto], exclude_labels, &|_, _| {})?);
+        }
         let mut results = vec![];
         for (done, &i) in indices.iter().enumerate() {
             let f = &ds.frames[i];
@@ -306,6 +391,10 @@ impl<'a> Evaluator<'a> {
                 let t = Instant::now();
                 let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
                 let (estimate, ties) = match m {
+                    Method::TrackVo | Method::TrackVs | Method::TrackMcl => {
+                        let step = &tracked[&m].frames[i].step;
+                        (step.pose, step.particles)
+                    }
                     Method::Cbgl => {
                         let scan = f
                             .scan
@@ -363,7 +452,10 @@ impl<'a> Evaluator<'a> {
                     e_trans: estimate.translation_error_m(&truth),
                     e_rot: estimate.rotation_error_rad(&truth),
                     ties,
-                    time_ms: t.elapsed().as_secs_f64() * 1e3,
+                    time_ms: match tracked.get(&m) {
+                        Some(r) => r.frames[i].step.time_ms,
+                        None => t.elapsed().as_secs_f64() * 1e3,
+                    },
                 });
             }
             progress(done + 1, indices.len());

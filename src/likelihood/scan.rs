@@ -220,13 +220,16 @@ impl ContinuousScan {
 pub struct PreparedScan {
     /// Beam end points in the robot frame, in grid cells.
     endpoints_cells: Vec<[f32; 2]>,
-    log_pz: Vec<f32>,
+    /// Shared by the scans of a session prepared with [`PreparedScan::for_next_scan`].
+    log_pz: std::sync::Arc<[f32]>,
     log_pz_off_map: f32,
     width: usize,
     height: usize,
     inv_resolution: f32,
     origin: [f32; 2],
     origin_yaw: f32,
+    /// What `log_pz` was computed for: the model and the scan's `range_max`.
+    table_for: (ScanModelParams, f64),
 }
 
 impl PreparedScan {
@@ -239,10 +242,48 @@ impl PreparedScan {
             .distance_m
             .iter()
             .map(|&d| pz_of(d as f64).ln() as f32)
-            .collect();
+            .collect::<Vec<f32>>()
+            .into();
+        PreparedScan {
+            endpoints_cells: Self::endpoints(field, scan, params),
+            log_pz,
+            log_pz_off_map: pz_of(field.max_occ_dist_m).ln() as f32,
+            width: field.width,
+            height: field.height,
+            inv_resolution: (1.0 / field.resolution_m) as f32,
+            origin: [field.origin[0] as f32, field.origin[1] as f32],
+            origin_yaw: field.origin[2] as f32,
+            table_for: (*params, scan.range_max),
+        }
+    }
+
+    /// `scan` prepared against the same `field`, reusing this one's log pz table when the
+    /// model and `range_max` are the same (a tracking session's frames): only the beam end
+    /// points are computed. Exactly [`PreparedScan::new`]'s result either way.
+    pub fn for_next_scan(
+        &self,
+        field: &LikelihoodField,
+        scan: &Scan,
+        params: &ScanModelParams,
+    ) -> PreparedScan {
+        if self.table_for != (*params, scan.range_max)
+            || self.width != field.width
+            || self.height != field.height
+        {
+            return PreparedScan::new(field, scan, params);
+        }
+        PreparedScan {
+            endpoints_cells: Self::endpoints(field, scan, params),
+            log_pz: self.log_pz.clone(),
+            table_for: self.table_for,
+            ..*self
+        }
+    }
+
+    fn endpoints(field: &LikelihoodField, scan: &Scan, params: &ScanModelParams) -> Vec<[f32; 2]> {
         let laser = scan.laser_pose();
         let inv_res = 1.0 / field.resolution_m;
-        let endpoints_cells = chosen_beams(scan.ranges.len(), params.max_beams)
+        chosen_beams(scan.ranges.len(), params.max_beams)
             .filter(|&i| scan.is_valid_range(scan.ranges[i]))
             .map(|i| {
                 let r = scan.ranges[i].expect("valid range");
@@ -250,17 +291,7 @@ impl PreparedScan {
                 let p = laser.transform_point([r * a.cos(), r * a.sin()]);
                 [(p[0] * inv_res) as f32, (p[1] * inv_res) as f32]
             })
-            .collect();
-        PreparedScan {
-            endpoints_cells,
-            log_pz,
-            log_pz_off_map: pz_of(field.max_occ_dist_m).ln() as f32,
-            width: field.width,
-            height: field.height,
-            inv_resolution: inv_res as f32,
-            origin: [field.origin[0] as f32, field.origin[1] as f32],
-            origin_yaw: field.origin[2] as f32,
-        }
+            .collect()
     }
 
     /// Number of beams that enter the likelihood.

@@ -2,7 +2,8 @@
 //! [`Query`] ([`query`]) resolve the observation, sample the seeded hypotheses, score them,
 //! estimate and build the heatmap ([`localize`]); the evidence for recordings ([`layers`]),
 //! why the answer is what it is ([`explain`]), the terms at given poses ([`pose_scores`]) and
-//! the table's agreement with exact casting ([`agreement`]).
+//! the table's agreement with exact casting ([`agreement`]); a robot followed frame by frame
+//! with a particle filter over the same likelihoods ([`tracking`]).
 
 pub mod agreement;
 pub mod explain;
@@ -12,6 +13,7 @@ pub mod pose_scores;
 pub mod prepared;
 pub mod query;
 pub mod refinement;
+pub mod tracking;
 
 pub use agreement::{Agreement, table_agreement};
 pub use explain::{Explanation, explain};
@@ -21,3 +23,4 @@ pub use pose_scores::{PoseScore, score_poses};
 pub use prepared::{PrepareOptions, PreparedMap, geometry_key};
 pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
 pub use refinement::Refinement;
+pub use tracking::{TrackFrame, TrackStep, TrackingOptions, TrackingSession};

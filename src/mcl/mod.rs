@@ -1,7 +1,8 @@
 //! Global localization over a fixed set of uniform hypotheses: sample them, score them
 //! under a likelihood (the fused one bounded by the scan term's range, [`bounded`]), find
 //! the modes among the best, pick an estimate with its covariance, refine it on the
-//! continuous pose, and render the likelihood as a heatmap.
+//! continuous pose, and render the likelihood as a heatmap; and track a moving robot with a
+//! particle filter over the same likelihoods ([`tracking`]).
 
 pub mod bounded;
 pub mod covariance;
@@ -12,3 +13,4 @@ pub mod modes;
 pub mod refine;
 pub mod rescore;
 pub mod scoring;
+pub mod tracking;

@@ -16,6 +16,7 @@
 //! | `cameras/<name>/image`, `cameras/<name>/labels` | EncodedImage, TextDocument | what each camera saw and what the map predicts |
 //! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, timings |
 //! | `eval/…` on timeline `frame` | Arrows2D, Scalars | `vlgloc eval`: estimates and errors per method |
+//! | `tracking/…` on timeline `frame` | Points2D, Arrows2D, LineStrips2D, Scalars | `vlgloc track`: particles, estimate and truth with trails, ellipse, error ([`tracking_record`]) |
 //!
 //! Rerun's 2-D views have y pointing down while the map frame has y up; [`to_view`] is the
 //! one place where the y axis is flipped.
@@ -33,6 +34,7 @@ pub mod localization_record;
 pub mod recording_id;
 pub mod slots;
 pub mod target;
+pub mod tracking_record;
 pub mod view;
 
 pub use error::VizError;
@@ -41,5 +43,6 @@ pub use localization_record::LocalizationRecord;
 pub use localization_record::{record_eval, record_localization};
 pub use recording_id::new_recording_id;
 pub use slots::RecordingSlots;
+pub use tracking_record::record_tracking;
 pub use target::{DEFAULT_VIEWER_URL, RerunTarget, ServerRecorder, WebViewerOptions};
 pub use view::to_view;

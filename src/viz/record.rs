@@ -119,7 +119,7 @@ pub fn blueprint(camera_names: &[String], with_eval: bool) -> Blueprint {
     ]))
 }
 
-fn send_blueprint(rec: &RecordingStream, b: &Blueprint) -> Result<(), VizError> {
+pub(super) fn send_blueprint(rec: &RecordingStream, b: &Blueprint) -> Result<(), VizError> {
     let activation = rerun::blueprint::BlueprintActivation {
         make_active: true,
         make_default: true,
@@ -262,7 +262,7 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
 }
 
 /// Points on the `k`-σ ellipse of the answer's x–y covariance, closed.
-fn ellipse_strip(centre: Pose2, e: &crate::mcl::covariance::Ellipse) -> Vec<[f32; 2]> {
+pub(super) fn ellipse_strip(centre: Pose2, e: &crate::mcl::covariance::Ellipse) -> Vec<[f32; 2]> {
     let (s, c) = e.angle_rad.sin_cos();
     (0..=64)
         .map(|k| {
@@ -356,7 +356,7 @@ fn log_pose(
     Ok(())
 }
 
-fn pose_arrow(pose: Pose2, label: &str, [r, g, b]: [u8; 3]) -> rerun::Arrows2D {
+pub(super) fn pose_arrow(pose: Pose2, label: &str, [r, g, b]: [u8; 3]) -> rerun::Arrows2D {
     let [dx, dy] = to_view([pose.theta.cos(), pose.theta.sin()]);
     rerun::Arrows2D::from_vectors([[dx * ARROW_LENGTH_M, dy * ARROW_LENGTH_M]])
         .with_origins([to_view([pose.x, pose.y])])

@@ -4,6 +4,7 @@
 use super::bars::Bars;
 use super::bitmap::Bitmap;
 use super::cdf::Cdf;
+use super::lines::Lines;
 use super::map::MapPlot;
 use super::style::register_font;
 use crate::{Error, Result};
@@ -20,6 +21,7 @@ pub(super) type DrawResult<T, DB> =
 #[derive(Clone, Debug, PartialEq)]
 pub(super) enum Plot {
     Cdf(Cdf),
+    Lines(Lines),
     Bars(Bars),
     Map(MapPlot),
 }
@@ -49,6 +51,7 @@ impl Figure {
     pub fn size(&self) -> (u32, u32) {
         match &self.plot {
             Plot::Cdf(c) => c.size(),
+            Plot::Lines(l) => l.size(),
             Plot::Bars(b) => b.size(),
             Plot::Map(m) => m.size(),
         }
@@ -57,6 +60,7 @@ impl Figure {
     fn title(&self) -> &str {
         match &self.plot {
             Plot::Cdf(c) => &c.title,
+            Plot::Lines(l) => &l.title,
             Plot::Bars(b) => &b.title,
             Plot::Map(m) => &m.title,
         }
@@ -70,6 +74,7 @@ impl Figure {
         root.fill(&WHITE)?;
         match &self.plot {
             Plot::Cdf(c) => c.draw(root),
+            Plot::Lines(l) => l.draw(root),
             Plot::Bars(b) => b.draw(root),
             Plot::Map(m) => m.draw(root, target),
         }

@@ -2,6 +2,7 @@
 //! text is set in the embedded DejaVu Sans, so no system fonts are needed.
 //!
 //! - [`cdf`]: the empirical CDF of an error per method;
+//! - [`lines`]: a value per frame, one line per series (tracking errors);
 //! - [`grouped_bars`]: mean ± std per method and environment, like the paper's table;
 //! - [`map_figure`], [`dataset_overview`]: an occupancy grid with footprints and a
 //!   trajectory.
@@ -13,11 +14,13 @@ mod bars;
 mod bitmap;
 mod cdf;
 mod figure;
+mod lines;
 mod map;
 mod style;
 
 pub use bars::grouped_bars;
 pub use cdf::cdf;
 pub use figure::Figure;
+pub use lines::lines;
 pub use map::{dataset_overview, map_figure};
 pub use style::{PALETTE, Rgb};

@@ -1,0 +1,96 @@
+//! `vlgloc eval-tracking`: track-vo, track-vs and track-mcl on the simulated worlds and the
+//! CARMEN logs, written as the tracking section of docs/results.md.
+
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug, Clone)]
+pub struct EvalTrackingArgs {
+    /// The results file (only its tracking section is rewritten); figures go to a folder of
+    /// the same name beside it.
+    #[arg(long, default_value = "docs/results.md")]
+    pub out: PathBuf,
+    /// Working directory for the datasets (those of `eval-all` are reused when present).
+    #[arg(long, default_value = "target/eval-all")]
+    pub work: PathBuf,
+    #[arg(long, default_value_t = 200)]
+    pub sim_frames: usize,
+    /// Runs per dataset.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Frames per run.
+    #[arg(long, default_value_t = 30)]
+    pub frames: usize,
+    /// Particles at the global start (and at most).
+    #[arg(long, default_value_t = 200_000)]
+    pub particles: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The kidnap: after this frame index, to --kidnap-skip frames further along.
+    #[arg(long, default_value_t = 14)]
+    pub kidnap_at: usize,
+    #[arg(long, default_value_t = 40)]
+    pub kidnap_skip: usize,
+    /// Simulated worlds, comma-separated (default: the paper's six).
+    #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
+    pub worlds: Vec<vlgloc::sim::world::Env>,
+    /// Directory with intel.log.gz and csail.log.gz (default: ../shared/data/radish of the
+    /// source tree); skipped when absent.
+    #[arg(long)]
+    pub carmen_dir: Option<PathBuf>,
+}
+
+pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
+    let carmen_dir = args.carmen_dir.clone().or_else(|| {
+        Some(PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/data/radish"
+        )))
+    });
+    let worlds = if args.worlds.is_empty() {
+        vlgloc::sim::world::Env::PAPER.to_vec()
+    } else {
+        args.worlds.clone()
+    };
+    let command = format!(
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}",
+        args.runs,
+        args.frames,
+        args.particles,
+        args.seed,
+        args.kidnap_at,
+        args.kidnap_skip,
+        if args.worlds.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " --worlds {}",
+                worlds.iter().map(|w| w.name()).collect::<Vec<_>>().join(",")
+            )
+        }
+    );
+    let opts = vlgloc::eval::tracking_results::TrackingResultsOptions {
+        out: args.out.clone(),
+        work: args.work.clone(),
+        sim_frames: args.sim_frames,
+        runs: args.runs,
+        frames: args.frames,
+        particles: args.particles,
+        seed: args.seed,
+        kidnap_at: args.kidnap_at,
+        kidnap_skip: args.kidnap_skip,
+        carmen_dir,
+        worlds,
+        command,
+    };
+    let t0 = std::time::Instant::now();
+    vlgloc::eval::tracking_results::tracking_results(&opts, &|line| {
+        eprintln!("[{:.0} s] {line}", t0.elapsed().as_secs_f64())
+    })?;
+    println!(
+        "wrote the tracking section of {} in {:.1} min",
+        args.out.display(),
+        t0.elapsed().as_secs_f64() / 60.0
+    );
+    Ok(())
+}

@@ -1,0 +1,190 @@
+//! `vlgloc track`: follow the robot through a dataset's frames in order with the particle
+//! filter (their odometry between frames), printing one JSON object per frame or a
+//! progress bar and a summary.
+
+use super::progress::progress_bar;
+use clap::Args;
+use std::path::PathBuf;
+use vlgloc::eval::run::Method;
+use vlgloc::eval::tracking::{TrackReport, TrackedFrame, kidnapped, prepare_for_tracking};
+
+#[derive(Args, Debug, Clone)]
+pub struct TrackArgs {
+    /// The dataset directory (from `vlgloc sim`, `vlgloc import carmen` or `import rosbag`).
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// The likelihood: vo (vision), vs (vision + scan), mcl (scan).
+    #[arg(long, default_value = "vs", value_parser = ["vo", "vs", "mcl"])]
+    pub method: String,
+    /// Track the first N frames (default: all).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Particles at the global start, and the most KLD-sampling may use.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub particles: usize,
+    /// The fewest particles once converged.
+    #[arg(long, default_value_t = 2_000)]
+    pub min_particles: usize,
+    /// Labels removed from the detections. Repeatable.
+    #[arg(long = "exclude-label", value_name = "LABEL")]
+    pub exclude_labels: Vec<String>,
+    /// Teleport the robot after this frame index (a kidnapped-robot test): the frames
+    /// resume --kidnap-skip frames later with odometry that reports no motion across the jump.
+    #[arg(long)]
+    pub kidnap: Option<usize>,
+    #[arg(long, default_value_t = 20)]
+    pub kidnap_skip: usize,
+    /// One JSON object per frame on stdout (the summary goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Record the run for the Rerun viewer on the `frame` timeline: save:FILE.rrd or
+    /// connect[:URL].
+    #[arg(long, value_name = "TARGET")]
+    pub rerun: Option<vlgloc::viz::RerunTarget>,
+}
+
+fn method(name: &str) -> Method {
+    match name {
+        "vo" => Method::TrackVo,
+        "mcl" => Method::TrackMcl,
+        _ => Method::TrackVs,
+    }
+}
+
+fn json_line(f: &TrackedFrame) -> serde_json::Value {
+    let s = &f.step;
+    let mut v = serde_json::json!({
+        "id": s.id,
+        "t": s.t,
+        "x": s.pose.x,
+        "y": s.pose.y,
+        "theta": s.pose.theta,
+        "covariance": s.covariance,
+        "converged": s.converged,
+        "particles": s.particles,
+        "refined": s.refined,
+        "mode_count": s.mode_count,
+        "effective_size": s.effective_size,
+        "injected": s.injected,
+        "warnings": s.warnings,
+        "time_ms": s.time_ms,
+    });
+    if let (Some(e), Some(r)) = (f.e_trans, f.e_rot) {
+        v["error_m"] = e.into();
+        v["error_rad"] = r.into();
+    }
+    v
+}
+
+/// Errors at a few frames along the run, frames to convergence and the final error.
+pub fn summary(r: &TrackReport, kidnap: Option<usize>) -> String {
+    let n = r.frames.len();
+    let mut s = format!(
+        "| frame | error [m] | error [rad] | particles | converged |\n|---|---|---|---|---|\n"
+    );
+    let mut marks: Vec<usize> = [1usize, 2, 3, 5, 10, 20, 50, 100, 200, 500, 1000]
+        .into_iter()
+        .filter(|&k| k <= n)
+        .collect();
+    if let Some(k) = kidnap {
+        marks.extend([k + 1, k + 2, k + 5, k + 10].into_iter().filter(|&i| i <= n));
+    }
+    marks.push(n);
+    marks.sort_unstable();
+    marks.dedup();
+    let cell = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
+    for k in marks.into_iter().filter(|&k| k > 0) {
+        let f = &r.frames[k - 1];
+        s.push_str(&format!(
+            "| {k} ({}) | {} | {} | {} | {} |\n",
+            f.step.id,
+            cell(f.e_trans),
+            cell(f.e_rot),
+            f.step.particles,
+            if f.step.converged { "yes" } else { "no" }
+        ));
+    }
+    let total_ms: f64 = r.frames.iter().map(|f| f.step.time_ms).sum();
+    s.push_str(&format!(
+        "\n{} frames ({}), {:.1} ms per frame; frames to converge (error ≤ 0.5 m for good): {}; final error {}; median after convergence {}\n",
+        n,
+        r.mode,
+        total_ms / n.max(1) as f64,
+        r.frames_to_converge
+            .map_or("not converged".into(), |k| k.to_string()),
+        cell(r.final_e_trans),
+        r.after_convergence
+            .map_or("—".into(), |a| format!("{:.3} m", a.median)),
+    ));
+    if let Some(k) = kidnap {
+        let e: Vec<f64> = r.frames[k + 1..].iter().filter_map(|f| f.e_trans).collect();
+        s.push_str(&format!(
+            "kidnapped after frame {k}: recovered in {}\n",
+            vlgloc::eval::tracking::frames_to_converge(&e, vlgloc::eval::tracking::CONVERGED_M)
+                .map_or("— (not within the run)".into(), |k| format!("{k} frames"))
+        ));
+    }
+    s
+}
+
+pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
+    let ds = vlgloc::dataset::format::Dataset::load(&args.dataset)?;
+    let m = method(&args.method);
+    let mode = m.tracking_mode().expect("a tracking method");
+    let (map, prepared) = prepare_for_tracking(&ds, mode)?;
+    let n = args.frames.unwrap_or(ds.frames.len()).min(ds.frames.len());
+    let mut frames = ds.frames[..n].to_vec();
+    if let Some(k) = args.kidnap {
+        frames = kidnapped(&frames, k, args.kidnap_skip)?;
+    }
+    let mut options = vlgloc::localizer::TrackingOptions {
+        mode,
+        seed: args.seed,
+        exclude_labels: args.exclude_labels.clone(),
+        ..Default::default()
+    };
+    options.filter.initial_particles = args.particles;
+    options.filter.max_particles = args.particles;
+    options.filter.min_particles = args.min_particles;
+    let bar = (!args.json).then(|| progress_bar(frames.len() as u64, ds.name()));
+    let report = vlgloc::eval::tracking::track_frames(
+        &args.dataset.display().to_string(),
+        &map.footprints,
+        prepared,
+        options,
+        &frames,
+        &mut |f, _| {
+            if args.json {
+                println!("{}", json_line(f));
+            }
+            if let Some(bar) = &bar {
+                for w in &f.step.warnings {
+                    bar.println(format!("warning: {w}"));
+                }
+                bar.set_position(f.index as u64 + 1);
+            } else {
+                for w in &f.step.warnings {
+                    eprintln!("warning: {w}");
+                }
+            }
+        },
+    )?;
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    if let Some(target) = &args.rerun {
+        let id = vlgloc::viz::new_recording_id("track");
+        vlgloc::viz::record_tracking(target, &id, &map, &report)
+            .map_err(|e| vlgloc::Error::invalid(e.to_string()))?;
+        eprintln!("recorded {id}");
+    }
+    let text = summary(&report, args.kidnap);
+    if args.json {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
+    }
+    Ok(())
+}

@@ -1,0 +1,434 @@
+//! [`TrackingSession`]: a robot followed frame by frame on one prepared map, with the
+//! particle filter of [`crate::mcl::tracking`] weighted by the global step's likelihoods.
+//!
+//! Per frame: check the frame (time not going back, odometry finite), predict from the
+//! odometry increment since the previous frame (inflated noise, and a warning, without
+//! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision, log p(Z_s|x)
+//! for the scan, their fusion with the same α and λ —, weight, estimate, resample.
+//!
+//! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
+//!   hypotheses drawn once per session), so the vision likelihood means what it means in the
+//!   global step whatever the particles' spread.
+//! - Scan alone: log p(Z_s|x)/T with T = `scan_temperature`. The beams' likelihoods are
+//!   multiplied as if independent, which they are not (neighbouring beams hit the same wall);
+//!   untempered, one frame's weights would keep a handful of particles, and in a symmetric
+//!   hall possibly in the wrong place. Fused mode uses the paper's 1/λ and no other factor.
+//! - The estimate is the heaviest mode among the best particles ([`crate::mcl::modes`]),
+//!   its covariance the weighted covariance of the particles within 1 m and 1 rad of it;
+//!   with a scan it is refined on the continuous likelihood ([`crate::mcl::refine`], within
+//!   `refine_params.max_shift_m`), the covariance then the scan's information plus the
+//!   particles' as a prior. `converged` says that at least `converged_share` of the weight
+//!   lies within `converged_radius_m` and 0.5 rad of the estimate.
+
+use super::{PreparedMap, VisibilityBackend};
+use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use crate::likelihood::Mode;
+use crate::likelihood::fusion::fused_log_likelihood;
+use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
+use crate::likelihood::vision::{ObservationMasks, vision_log_likelihood};
+use crate::map::{FootprintMap, LabelId, LabelTable};
+use crate::mcl::covariance::Covariance;
+use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes};
+use crate::mcl::refine::{RefineParams, refine};
+use crate::mcl::scoring::{consistency_scores, mean_score, scan_log_likelihoods};
+use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter};
+use crate::observation::{Detections, ResolvedDetections, Scan};
+use crate::{Error, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Settings of a tracking session.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackingOptions {
+    pub mode: Mode,
+    pub filter: FilterParams,
+    pub seed: u64,
+    pub alpha: f64,
+    pub lambda: f64,
+    pub scan_model: ScanModelParams,
+    /// Scan mode: the scan's log-likelihood is divided by this.
+    pub scan_temperature: f64,
+    pub visibility: VisibilityBackend,
+    /// Uniform hypotheses whose mean S is μ_S.
+    pub reference: usize,
+    /// Refine the estimate on the scan (scan and fused modes).
+    pub refine: bool,
+    pub refine_params: RefineParams,
+    pub converged_radius_m: f64,
+    pub converged_share: f64,
+    pub exclude_labels: Vec<String>,
+    /// Start from N(pose, covariance) instead of the global hypotheses.
+    #[serde(skip)]
+    pub start: Option<(Pose2, Covariance)>,
+}
+
+impl Default for TrackingOptions {
+    fn default() -> Self {
+        TrackingOptions {
+            mode: Mode::Fused,
+            filter: FilterParams::default(),
+            seed: 0,
+            alpha: crate::likelihood::vision::DEFAULT_ALPHA,
+            lambda: crate::likelihood::fusion::DEFAULT_LAMBDA,
+            scan_model: ScanModelParams::default(),
+            scan_temperature: 10.0,
+            visibility: VisibilityBackend::Fast,
+            reference: 4096,
+            refine: true,
+            refine_params: RefineParams {
+                max_shift_m: 0.5,
+                starts: 1,
+                ..RefineParams::default()
+            },
+            converged_radius_m: 1.0,
+            converged_share: 0.9,
+            exclude_labels: vec![],
+            start: None,
+        }
+    }
+}
+
+impl TrackingOptions {
+    pub fn validate(&self) -> Result<()> {
+        self.filter.validate()?;
+        for (name, v) in [
+            ("alpha", self.alpha),
+            ("lambda", self.lambda),
+            ("scan_temperature", self.scan_temperature),
+            ("converged_radius_m", self.converged_radius_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(format!(
+                    "{name} must be a finite number greater than 0, got {v}"
+                )));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.converged_share) {
+            return Err(Error::invalid("converged_share must lie in [0, 1]"));
+        }
+        if self.reference == 0 {
+            return Err(Error::invalid("reference must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// One frame of a drive: its time, the robot's odometry pose (any odometry frame; only
+/// increments count) and what it observed.
+#[derive(Clone, Copy, Debug)]
+pub struct TrackFrame<'a> {
+    pub id: &'a str,
+    /// Seconds, not decreasing along a session.
+    pub t: f64,
+    pub odometry: Option<Pose2>,
+    pub detections: Option<&'a Detections>,
+    pub scan: Option<&'a Scan>,
+}
+
+/// What one frame gave.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrackStep {
+    pub id: String,
+    pub t: f64,
+    /// The estimate (refined when refined).
+    pub pose: Pose2,
+    /// The particles' estimate before refinement.
+    pub filter_pose: Pose2,
+    pub refined: bool,
+    pub covariance: Covariance,
+    pub converged: bool,
+    /// Particles weighted in this frame.
+    pub particles: usize,
+    /// Particles after resampling (the next frame's).
+    pub particles_next: usize,
+    pub effective_size: f64,
+    pub resampled: bool,
+    /// Global hypotheses injected by the recovery.
+    pub injected: usize,
+    /// Modes among the best particles, and the estimate's share of their weight.
+    pub mode_count: usize,
+    pub share: f64,
+    /// The share of all the weight near the estimate (what `converged` tests).
+    pub share_near: f64,
+    /// The recovery's averages after this frame.
+    pub w_slow: f64,
+    pub w_fast: f64,
+    pub warnings: Vec<String>,
+    pub time_ms: f64,
+}
+
+/// A robot tracked on one map.
+pub struct TrackingSession {
+    prepared: Arc<PreparedMap>,
+    labels: LabelTable,
+    excluded: Vec<LabelId>,
+    options: TrackingOptions,
+    filter: ParticleFilter,
+    reference: Vec<Pose2f>,
+    /// The previous frame's time and odometry.
+    last: Option<(f64, Option<Pose2>)>,
+    scan_table: Option<PreparedScan>,
+    frames: usize,
+}
+
+impl TrackingSession {
+    pub fn new(
+        footprints: &FootprintMap,
+        prepared: Arc<PreparedMap>,
+        options: TrackingOptions,
+    ) -> Result<TrackingSession> {
+        options.validate()?;
+        let labels = footprints.label_table();
+        if labels.footprint_label.len() != prepared.n_footprints {
+            return Err(Error::invalid(
+                "the footprints changed shape since the map was prepared; prepare it again",
+            ));
+        }
+        let excluded = labels.ids_to_exclude(&options.exclude_labels)?;
+        let needs_vision = matches!(options.mode, Mode::Vision | Mode::Fused);
+        let needs_scan = matches!(options.mode, Mode::Scan | Mode::Fused);
+        if needs_vision && footprints.is_empty() {
+            return Err(Error::invalid(format!(
+                "{} tracking needs footprints, and the map has none",
+                options.mode
+            )));
+        }
+        if needs_scan && prepared.field.is_none() {
+            return Err(Error::invalid(format!(
+                "{} tracking needs an occupancy grid (map.yaml) for the scan likelihood",
+                options.mode
+            )));
+        }
+        let filter = match options.start {
+            Some((pose, cov)) => ParticleFilter::around(pose, &cov, options.filter, options.seed)?,
+            None => ParticleFilter::global(&prepared.space, options.filter, options.seed)?,
+        };
+        let reference = prepared
+            .space
+            .sample(options.reference, options.seed ^ 0x5EED_0F5E_7E7E_CE00);
+        Ok(TrackingSession {
+            prepared,
+            labels,
+            excluded,
+            options,
+            filter,
+            reference,
+            last: None,
+            scan_table: None,
+            frames: 0,
+        })
+    }
+
+    pub fn options(&self) -> &TrackingOptions {
+        &self.options
+    }
+
+    pub fn filter(&self) -> &ParticleFilter {
+        &self.filter
+    }
+
+    /// Frames processed so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Follow the robot through one more frame.
+    pub fn step(&mut self, frame: &TrackFrame) -> Result<TrackStep> {
+        let t0 = Instant::now();
+        let at = format!("frame {}", frame.id);
+        let mode = self.options.mode;
+        let mut warnings = vec![];
+        // 1. The frame itself.
+        if !frame.t.is_finite() {
+            return Err(Error::invalid(format!("{at}: time t = {} is not finite", frame.t)));
+        }
+        if let Some(o) = frame.odometry
+            && !o.is_finite()
+        {
+            return Err(Error::invalid(format!(
+                "{at}: field `odometry` is not finite ({}, {}, {})",
+                o.x, o.y, o.theta
+            )));
+        }
+        let motion = match self.last {
+            None => Motion::None,
+            Some((t_prev, _)) if frame.t < t_prev => {
+                return Err(Error::invalid(format!(
+                    "{at}: time goes back (t = {} s after t = {t_prev} s); frames must come in time order",
+                    frame.t
+                )));
+            }
+            Some((_, Some(prev))) if frame.odometry.is_some() => Motion::Odometry(
+                OdometryDelta::between(&prev, &frame.odometry.expect("checked"), &at)?,
+            ),
+            Some((t_prev, prev)) => {
+                warnings.push(format!(
+                    "{at}: no odometry {}; predicted with the motion of an unknown drive over {:.2} s",
+                    if prev.is_none() {
+                        "for the previous frame"
+                    } else {
+                        "for this frame"
+                    },
+                    frame.t - t_prev
+                ));
+                Motion::Unknown {
+                    dt_s: frame.t - t_prev,
+                }
+            }
+        };
+        let needs_vision = matches!(mode, Mode::Vision | Mode::Fused);
+        let needs_scan = matches!(mode, Mode::Scan | Mode::Fused);
+        let resolved = match frame.detections {
+            Some(d) => Some(ResolvedDetections::resolve(
+                d,
+                &self.labels,
+                &self.excluded,
+                self.prepared.rays.cameras.len(),
+            )
+            .map_err(|e| Error::invalid(format!("{at}: field `detections`: {e}")))?),
+            None => None,
+        };
+        if let Some(s) = frame.scan {
+            s.validate(&format!("{at}: field `scan`"))?;
+        }
+        // 2. Predict.
+        self.filter.predict(&motion);
+        // 3. Score.
+        let n = self.filter.len();
+        let mut ll = vec![0.0f64; n];
+        let mut observed = false;
+        if needs_vision {
+            match &resolved {
+                Some(r) if r.labels.iter().any(|l| !l.is_empty()) => {
+                    let masks = ObservationMasks::new(r, &self.labels)?;
+                    let vis = self.prepared.visibility(self.options.visibility);
+                    let rays = &self.prepared.rays;
+                    let mu = mean_score(&consistency_scores(vis, rays, &masks, &self.reference));
+                    let s = consistency_scores(vis, rays, &masks, self.filter.poses());
+                    let alpha = self.options.alpha;
+                    ll.par_iter_mut()
+                        .zip(s.par_iter())
+                        .for_each(|(l, &s)| *l = vision_log_likelihood(s as f64, mu, alpha));
+                    observed = true;
+                }
+                Some(_) => warnings.push(format!(
+                    "{at}: no usable label (no camera reported a map label); the vision term is flat"
+                )),
+                None => warnings.push(format!("{at}: no detections; the vision term is skipped")),
+            }
+        }
+        let mut continuous = None;
+        if needs_scan {
+            match frame.scan {
+                Some(scan) => {
+                    let field = self.prepared.field.as_ref().expect("checked at the start");
+                    let prepared = match &self.scan_table {
+                        Some(prev) => prev.for_next_scan(field, scan, &self.options.scan_model),
+                        None => PreparedScan::new(field, scan, &self.options.scan_model),
+                    };
+                    let s = scan_log_likelihoods(&prepared, self.filter.poses());
+                    let (lambda, temp) = (self.options.lambda, self.options.scan_temperature);
+                    ll.par_iter_mut().zip(s.par_iter()).for_each(|(l, &s)| {
+                        *l = if mode == Mode::Fused {
+                            fused_log_likelihood(*l, s as f64, lambda)
+                        } else {
+                            s as f64 / temp
+                        }
+                    });
+                    self.scan_table = Some(prepared);
+                    continuous = Some(ContinuousScan::new(
+                        scan,
+                        &self.options.scan_model,
+                        self.options.refine_params.max_beams,
+                    ));
+                    observed = true;
+                }
+                None => warnings.push(format!("{at}: no scan; the scan term is skipped")),
+            }
+        }
+        // 4. Weight (a frame without any observation only moves the particles).
+        let (effective_size, weighted) = if observed {
+            let u = self.filter.update(&ll)?;
+            (u.effective_size, u.particles)
+        } else {
+            (self.filter.particles().effective_size(), n)
+        };
+        // 5. Estimate.
+        let log_w: Vec<f64> = self
+            .filter
+            .particles()
+            .weights()
+            .par_iter()
+            .map(|w| w.ln())
+            .collect();
+        let poses = self.filter.poses();
+        let candidates = best_candidates(&log_w, CANDIDATES);
+        let max = candidates.first().map_or(0.0, |&i| log_w[i]);
+        let modes = cluster_modes(poses, &log_w, &candidates, max);
+        let filter_pose = modes
+            .first()
+            .map_or_else(|| self.filter.particles().mean(), |m| m.pose);
+        let particles = self.filter.particles();
+        let near = |p: &Pose2f| {
+            let p = Pose2::from(*p);
+            p.distance_m(&filter_pose) <= 1.0 && wrap_angle(p.theta - filter_pose.theta).abs() <= 1.0
+        };
+        let covariance = Covariance::of_weighted(
+            poses
+                .iter()
+                .zip(particles.weights())
+                .filter(|(p, _)| near(p))
+                .map(|(p, &w)| (Pose2::from(*p), w)),
+            filter_pose,
+        );
+        let share_near = particles.share_near(&filter_pose, self.options.converged_radius_m, 0.5);
+        let (mut pose, mut cov, mut refined) = (filter_pose, covariance, false);
+        if self.options.refine
+            && let (Some(cs), Some(field)) = (&continuous, &self.prepared.field)
+            && cs.beams() > 0
+        {
+            let r = refine(field, cs, filter_pose, &self.options.refine_params, |_| true);
+            if r.log_likelihood > r.start_log_likelihood {
+                pose = r.pose;
+                cov = r.covariance(&covariance).unwrap_or(covariance);
+                refined = true;
+            }
+        }
+        let mode_count = modes.len();
+        let share = modes.first().map_or(0.0, |m| m.weight);
+        // 6. Resample.
+        let r = self.filter.resample(&self.prepared.space);
+        self.last = Some((frame.t, frame.odometry));
+        self.frames += 1;
+        let rec = self.filter.recovery();
+        Ok(TrackStep {
+            id: frame.id.to_string(),
+            t: frame.t,
+            pose,
+            filter_pose,
+            refined,
+            covariance: cov,
+            converged: share_near >= self.options.converged_share,
+            particles: weighted,
+            particles_next: r.particles,
+            effective_size,
+            resampled: r.resampled,
+            injected: r.injected,
+            mode_count,
+            share,
+            share_near,
+            w_slow: rec.w_slow,
+            w_fast: rec.w_fast,
+            warnings,
+            time_ms: t0.elapsed().as_secs_f64() * 1e3,
+        })
+    }
+
+    /// At most `k` particles (every n/k-th) with their weights, for display.
+    pub fn particles_sample(&self, k: usize) -> Vec<(Pose2f, f64)> {
+        self.filter.particles().subsample(k)
+    }
+}

@@ -1,0 +1,536 @@
+//! The particle filter: predict with the odometry motion model, weight by a frame's
+//! likelihood, resample (low variance) when the effective sample size drops, with the count
+//! set by KLD-sampling and global hypotheses injected when the recovery's averages say the
+//! robot is lost.
+//!
+//! The filter does not know the likelihood: the caller scores [`ParticleFilter::poses`] under
+//! its model (vision, scan, fused; [`crate::localizer::tracking`]) and passes the values to
+//! [`ParticleFilter::update`]. Randomness comes from ChaCha8 streams derived from (seed,
+//! update, purpose, chunk), chunks of fixed size, so the filter is a pure function of its seed
+//! and inputs, whatever the thread count.
+
+use super::kld::KldParams;
+use super::motion::{Motion, MotionNoise, UnknownMotion, sample_motion, standard_normal};
+use super::particles::ParticleSet;
+use super::recovery::{Recovery, RecoveryParams};
+use super::resample::low_variance;
+use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use crate::mcl::covariance::Covariance;
+use crate::mcl::hypotheses::HypothesisSpace;
+use crate::{Error, Result};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+const CHUNK: usize = 4096;
+/// Passes of the KLD count search (each at least multiplies the count; 10⁶ is reached from
+/// 2,000 in about four).
+const KLD_PASSES: usize = 8;
+
+/// Settings of the filter.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FilterParams {
+    /// Particles of a global start (uniform over the free space, as the single-shot step).
+    pub initial_particles: usize,
+    pub min_particles: usize,
+    pub max_particles: usize,
+    pub kld: KldParams,
+    pub motion: MotionNoise,
+    /// The prediction's spread for a frame without odometry.
+    pub unknown_motion: UnknownMotion,
+    pub recovery: RecoveryParams,
+    /// Resample when the effective sample size falls below this share of the particles.
+    pub resample_below: f64,
+}
+
+impl Default for FilterParams {
+    fn default() -> Self {
+        FilterParams {
+            initial_particles: 1_000_000,
+            min_particles: 2_000,
+            max_particles: 1_000_000,
+            kld: KldParams::default(),
+            motion: MotionNoise::default(),
+            unknown_motion: UnknownMotion::default(),
+            recovery: RecoveryParams::default(),
+            resample_below: 0.5,
+        }
+    }
+}
+
+impl FilterParams {
+    pub fn validate(&self) -> Result<()> {
+        if self.min_particles == 0
+            || self.min_particles > self.max_particles
+            || self.initial_particles == 0
+            || self.initial_particles > self.max_particles
+        {
+            return Err(Error::invalid(format!(
+                "particle counts must satisfy 1 ≤ min ({}) ≤ max ({}) and 1 ≤ initial ({}) ≤ max",
+                self.min_particles, self.max_particles, self.initial_particles
+            )));
+        }
+        self.motion.validate()?;
+        let k = &self.kld;
+        let r = &self.recovery;
+        let u = &self.unknown_motion;
+        let finite_pos = |v: f64| v.is_finite() && v > 0.0;
+        let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !(finite_pos(k.error) && finite_nonneg(k.z) && finite_pos(k.bin_m) && finite_pos(k.bin_rad))
+        {
+            return Err(Error::invalid(format!("kld settings out of range: {k:?}")));
+        }
+        if !((0.0..=1.0).contains(&r.alpha_slow)
+            && (0.0..=1.0).contains(&r.alpha_fast)
+            && (0.0..=1.0).contains(&r.max_share))
+        {
+            return Err(Error::invalid(format!(
+                "recovery: alpha_slow, alpha_fast and max_share must lie in [0, 1], got {r:?}"
+            )));
+        }
+        if ![u.speed_mps, u.turn_rate_rps, u.min_sigma_m, u.min_sigma_rad]
+            .iter()
+            .all(|&v| finite_nonneg(v))
+        {
+            return Err(Error::invalid(format!(
+                "unknown_motion settings out of range: {u:?}"
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.resample_below) {
+            return Err(Error::invalid(format!(
+                "resample_below must lie in [0, 1], got {}",
+                self.resample_below
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// What one update did.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct UpdateStats {
+    /// Particles weighted.
+    pub particles: usize,
+    /// log of the mean likelihood under the predicted weights.
+    pub log_mean_likelihood: f64,
+    /// The effective sample size after weighting.
+    pub effective_size: f64,
+}
+
+/// What one resampling did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ResampleStats {
+    pub resampled: bool,
+    /// Particles after resampling.
+    pub particles: usize,
+    /// Of which drawn from the global hypotheses (recovery).
+    pub injected: usize,
+    /// Histogram bins the new set occupies (KLD).
+    pub bins: usize,
+}
+
+/// The filter's state.
+#[derive(Clone, Debug)]
+pub struct ParticleFilter {
+    params: FilterParams,
+    particles: ParticleSet,
+    recovery: Recovery,
+    seed: u64,
+    /// Predictions so far (the random streams of each step derive from it).
+    steps: u64,
+}
+
+/// A seed for (seed, step, purpose), SplitMix64-mixed.
+fn derived_seed(seed: u64, step: u64, purpose: u64) -> u64 {
+    let mut z = seed
+        ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ purpose.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+const PURPOSE_PREDICT: u64 = 1;
+const PURPOSE_RESAMPLE: u64 = 2;
+const PURPOSE_INJECT: u64 = 3;
+const PURPOSE_START: u64 = 4;
+
+impl ParticleFilter {
+    /// `initial_particles` uniform hypotheses over `space`, as the single-shot step draws
+    /// them (the same set for the same seed).
+    pub fn global(
+        space: &HypothesisSpace,
+        params: FilterParams,
+        seed: u64,
+    ) -> Result<ParticleFilter> {
+        params.validate()?;
+        let poses = space.sample(params.initial_particles, seed);
+        Ok(ParticleFilter::with(params, ParticleSet::uniform(poses), seed))
+    }
+
+    /// `initial_particles` (at least `min_particles`) drawn from N(`pose`, `covariance`).
+    pub fn around(
+        pose: Pose2,
+        covariance: &Covariance,
+        params: FilterParams,
+        seed: u64,
+    ) -> Result<ParticleFilter> {
+        params.validate()?;
+        if !pose.is_finite() {
+            return Err(Error::invalid(format!(
+                "initial pose ({}, {}, {}) is not finite",
+                pose.x, pose.y, pose.theta
+            )));
+        }
+        let l = cholesky3(&covariance.0).ok_or_else(|| {
+            Error::invalid(
+                "initial covariance must be a finite, symmetric, positive semi-definite 3×3 matrix",
+            )
+        })?;
+        let n = params.initial_particles;
+        let poses: Vec<Pose2f> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .flat_map_iter(|c| {
+                let mut rng = ChaCha8Rng::seed_from_u64(derived_seed(seed, 0, PURPOSE_START));
+                rng.set_stream(c as u64);
+                let m = CHUNK.min(n - c * CHUNK);
+                (0..m)
+                    .map(|_| {
+                        let z = [
+                            standard_normal(&mut rng),
+                            standard_normal(&mut rng),
+                            standard_normal(&mut rng),
+                        ];
+                        let d: Vec<f64> = (0..3)
+                            .map(|i| (0..=i).map(|j| l[i][j] * z[j]).sum())
+                            .collect();
+                        Pose2f::from(Pose2::new(
+                            pose.x + d[0],
+                            pose.y + d[1],
+                            wrap_angle(pose.theta + d[2]),
+                        ))
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        Ok(ParticleFilter::with(params, ParticleSet::uniform(poses), seed))
+    }
+
+    fn with(params: FilterParams, particles: ParticleSet, seed: u64) -> ParticleFilter {
+        ParticleFilter {
+            params,
+            particles,
+            recovery: Recovery::default(),
+            seed,
+            steps: 0,
+        }
+    }
+
+    pub fn params(&self) -> &FilterParams {
+        &self.params
+    }
+
+    pub fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
+
+    pub fn poses(&self) -> &[Pose2f] {
+        self.particles.poses()
+    }
+
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    pub fn recovery(&self) -> &Recovery {
+        &self.recovery
+    }
+
+    /// Move every particle by a noisy copy of `motion`.
+    pub fn predict(&mut self, motion: &Motion) {
+        if matches!(motion, Motion::None) {
+            return;
+        }
+        let seed = derived_seed(self.seed, self.steps, PURPOSE_PREDICT);
+        self.steps += 1;
+        let (noise, unknown) = (self.params.motion, self.params.unknown_motion);
+        self.particles
+            .poses_mut()
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                rng.set_stream(c as u64);
+                for p in chunk {
+                    *p = sample_motion(*p, motion, &noise, &unknown, &mut rng);
+                }
+            });
+    }
+
+    /// Weight the particles by exp(`log_likelihood`) (one value per particle, in the order of
+    /// [`Self::poses`]; finite or −∞) and feed the recovery's averages.
+    pub fn update(&mut self, log_likelihood: &[f64]) -> Result<UpdateStats> {
+        if log_likelihood.len() != self.len() {
+            return Err(Error::invalid(format!(
+                "{} likelihoods for {} particles",
+                log_likelihood.len(),
+                self.len()
+            )));
+        }
+        if let Some(i) = log_likelihood
+            .iter()
+            .position(|v| v.is_nan() || *v == f64::INFINITY)
+        {
+            return Err(Error::invalid(format!(
+                "the likelihood of particle {i} is {} (it must be finite or −∞)",
+                log_likelihood[i]
+            )));
+        }
+        let log_mean = self.particles.reweight(log_likelihood);
+        self.recovery
+            .observe(&self.params.recovery, log_mean.exp());
+        Ok(UpdateStats {
+            particles: self.len(),
+            log_mean_likelihood: log_mean,
+            effective_size: self.particles.effective_size(),
+        })
+    }
+
+    /// Resample when the effective sample size is below `resample_below` of the count, when
+    /// the recovery asks for global hypotheses, or when the count lies outside [min, max].
+    /// The new count is the KLD bound of the bins the new set occupies, found by resampling
+    /// with the bound of the previous pass until it holds (low-variance resampling fixes
+    /// the count before it draws, so the bound is met by iterating rather than by drawing
+    /// one particle at a time as AMCL does).
+    pub fn resample(&mut self, space: &HypothesisSpace) -> ResampleStats {
+        let p = self.params;
+        let n_now = self.len();
+        let share = self.recovery.injection_share(&p.recovery);
+        let ess = self.particles.effective_size();
+        let needed = ess < p.resample_below * n_now as f64
+            || share > 0.0
+            || n_now < p.min_particles
+            || n_now > p.max_particles;
+        if !needed {
+            return ResampleStats {
+                resampled: false,
+                particles: n_now,
+                injected: 0,
+                bins: 0,
+            };
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(derived_seed(self.seed, self.steps, PURPOSE_RESAMPLE));
+        let offset: f64 = rng.random();
+        let mut n = p.min_particles;
+        let mut pass = 0;
+        let (poses, injected, bins) = loop {
+            pass += 1;
+            let injected = ((share * n as f64).round() as usize).min(n);
+            let idx = low_variance(self.particles.weights(), n - injected, offset);
+            let old = self.particles.poses();
+            let mut poses: Vec<Pose2f> = idx.iter().map(|&i| old[i]).collect();
+            if injected > 0 {
+                poses.extend(space.sample(
+                    injected,
+                    derived_seed(self.seed, self.steps, PURPOSE_INJECT + 16 * pass as u64),
+                ));
+            }
+            let bins = p.kld.occupied_bins(&poses);
+            let bound = (p.kld.particles_for_bins(bins).ceil() as usize)
+                .clamp(p.min_particles, p.max_particles);
+            if bound <= n || n >= p.max_particles || pass >= KLD_PASSES {
+                break (poses, injected, bins);
+            }
+            n = bound;
+        };
+        self.particles = ParticleSet::uniform(poses);
+        ResampleStats {
+            resampled: true,
+            particles: self.len(),
+            injected,
+            bins,
+        }
+    }
+}
+
+/// The lower Cholesky factor of a symmetric positive semi-definite 3×3 matrix (zero pivots
+/// allowed: a degenerate direction is not sampled), or `None` when it is not one.
+fn cholesky3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    if m.iter().flatten().any(|v| !v.is_finite()) {
+        return None;
+    }
+    for i in 0..3 {
+        for j in 0..3 {
+            let scale = m[i][i].abs().max(m[j][j].abs()).max(1e-300);
+            if (m[i][j] - m[j][i]).abs() > 1e-9 * scale {
+                return None;
+            }
+        }
+    }
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                let d = m[i][i] - s;
+                if d < -1e-12 * m[i][i].abs().max(1.0) {
+                    return None;
+                }
+                l[i][i] = d.max(0.0).sqrt();
+            } else {
+                l[i][j] = if l[j][j] > 0.0 {
+                    (m[i][j] - s) / l[j][j]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    Some(l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::occupancy::FREE;
+    use crate::map::{FootprintMap, OccupancyGrid};
+
+    fn space() -> HypothesisSpace {
+        let g = OccupancyGrid::new_filled(100, 100, 0.1, [0.0, 0.0, 0.0], FREE);
+        HypothesisSpace::new(Some(&g), &FootprintMap::default()).unwrap()
+    }
+
+    fn params(n: usize) -> FilterParams {
+        FilterParams {
+            initial_particles: n,
+            min_particles: 500,
+            max_particles: n.max(500),
+            ..Default::default()
+        }
+    }
+
+    /// A Gaussian likelihood around `truth` (0.3 m, 0.3 rad).
+    fn likelihood(poses: &[Pose2f], truth: Pose2) -> Vec<f64> {
+        poses
+            .iter()
+            .map(|p| {
+                let p = Pose2::from(*p);
+                let d2 = (p.x - truth.x).powi(2) + (p.y - truth.y).powi(2);
+                let a = wrap_angle(p.theta - truth.theta);
+                -d2 / (2.0 * 0.09) - a * a / (2.0 * 0.09)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_count_falls_from_a_global_start_once_the_likelihood_is_peaked() {
+        let s = space();
+        let mut f = ParticleFilter::global(&s, params(50_000), 1).unwrap();
+        let truth = Pose2::new(5.0, 5.0, 0.3);
+        let ll = likelihood(f.poses(), truth);
+        let u = f.update(&ll).unwrap();
+        assert!(u.effective_size < 0.1 * u.particles as f64);
+        let r = f.resample(&s);
+        assert!(r.resampled);
+        assert!(r.particles < 50_000, "{r:?}");
+        assert!(r.particles >= 500);
+        let m = f.particles().mean();
+        assert!(m.distance_m(&truth) < 0.2, "{m:?}");
+    }
+
+    #[test]
+    fn the_filter_is_a_function_of_its_seed_not_of_the_thread_count() {
+        let s = space();
+        let run = |threads: usize, seed: u64| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut f = ParticleFilter::global(&s, params(20_000), seed).unwrap();
+                    let d = super::super::motion::OdometryDelta::new(0.1, 0.5, -0.1, "t").unwrap();
+                    let mut truth = Pose2::new(3.0, 4.0, 0.0);
+                    for _ in 0..4 {
+                        f.predict(&Motion::Odometry(d));
+                        truth = truth.compose(&d.as_pose());
+                        let ll = likelihood(f.poses(), truth);
+                        f.update(&ll).unwrap();
+                        f.resample(&s);
+                    }
+                    f.poses().to_vec()
+                })
+        };
+        let a = run(1, 9);
+        assert_eq!(a, run(4, 9));
+        assert_ne!(a, run(1, 10));
+    }
+
+    #[test]
+    fn a_collapsed_likelihood_injects_global_hypotheses() {
+        let s = space();
+        let mut f = ParticleFilter::global(&s, params(20_000), 2).unwrap();
+        let truth = Pose2::new(2.0, 2.0, 0.0);
+        for _ in 0..30 {
+            let ll = likelihood(f.poses(), truth);
+            f.update(&ll).unwrap();
+            f.resample(&s);
+        }
+        // The robot is elsewhere now: every particle's likelihood drops.
+        let kidnapped = Pose2::new(8.0, 8.0, 2.0);
+        let mut injected = 0;
+        let mut near = 0.0;
+        for _ in 0..15 {
+            let ll = likelihood(f.poses(), kidnapped);
+            f.update(&ll).unwrap();
+            // The weight the evidence puts near the new pose (injected particles that missed
+            // it weigh nothing).
+            near = f.particles().share_near(&kidnapped, 0.5, 0.5);
+            injected += f.resample(&s).injected;
+        }
+        assert!(injected > 0);
+        assert!(near > 0.9, "{near}");
+    }
+
+    #[test]
+    fn bad_likelihoods_and_settings_are_errors() {
+        let s = space();
+        let mut f = ParticleFilter::global(&s, params(1000), 0).unwrap();
+        let mut ll = vec![0.0; 1000];
+        ll[17] = f64::NAN;
+        let e = f.update(&ll).unwrap_err().to_string();
+        assert!(e.contains("particle 17"), "{e}");
+        assert!(f.update(&[0.0; 3]).is_err());
+        let bad = FilterParams {
+            min_particles: 10,
+            max_particles: 5,
+            ..Default::default()
+        };
+        assert!(ParticleFilter::global(&s, bad, 0).is_err());
+        let not_psd = Covariance::diagonal(-1.0, 1.0, 1.0);
+        assert!(ParticleFilter::around(Pose2::default(), &not_psd, params(1000), 0).is_err());
+    }
+
+    #[test]
+    fn a_start_around_a_pose_follows_its_covariance() {
+        let cov = Covariance([[0.04, 0.01, 0.0], [0.01, 0.09, 0.0], [0.0, 0.0, 0.01]]);
+        let f = ParticleFilter::around(Pose2::new(1.0, 2.0, 3.0), &cov, params(40_000), 5)
+            .unwrap();
+        let m = f.particles().mean();
+        assert!(m.distance_m(&Pose2::new(1.0, 2.0, 3.0)) < 0.01, "{m:?}");
+        let c = Covariance::of_weighted(
+            f.poses().iter().map(|p| (Pose2::from(*p), 1.0)),
+            Pose2::new(1.0, 2.0, 3.0),
+        );
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((c.0[i][j] - cov.0[i][j]).abs() < 0.004, "{i}{j}: {:?}", c.0);
+            }
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! The particle set: poses and normalised weights, the effective sample size, and the
+//! weighted statistics the filter reports.
+//!
+//! Sums over particles run in fixed chunks added in order, so every number is the same
+//! whatever the thread count.
+
+use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use rayon::prelude::*;
+
+/// Chunk of the ordered parallel sums.
+const SUM_CHUNK: usize = 1 << 14;
+
+/// Σ f(i) over `0..n`, in fixed chunks summed in order (deterministic for any thread count).
+pub fn ordered_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    let partial: Vec<f64> = (0..n.div_ceil(SUM_CHUNK))
+        .into_par_iter()
+        .map(|c| (c * SUM_CHUNK..((c + 1) * SUM_CHUNK).min(n)).map(&f).sum())
+        .collect();
+    partial.iter().sum()
+}
+
+/// Poses and their weights (summing to 1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleSet {
+    poses: Vec<Pose2f>,
+    weights: Vec<f64>,
+}
+
+impl ParticleSet {
+    /// Equally weighted particles; `poses` must not be empty.
+    pub fn uniform(poses: Vec<Pose2f>) -> ParticleSet {
+        let w = 1.0 / poses.len().max(1) as f64;
+        let weights = vec![w; poses.len()];
+        ParticleSet { poses, weights }
+    }
+
+    pub fn len(&self) -> usize {
+        self.poses.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.poses.is_empty()
+    }
+
+    pub fn poses(&self) -> &[Pose2f] {
+        &self.poses
+    }
+
+    pub fn poses_mut(&mut self) -> &mut [Pose2f] {
+        &mut self.poses
+    }
+
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// Multiply every weight by exp(`log_likelihood`) and renormalise. Returns the log of
+    /// the mean likelihood under the current weights, log Σ w_i·p_i (the input of the
+    /// recovery's averages); −∞ when every likelihood is 0, and then the weights are left as
+    /// they were. `log_likelihood` must have one finite-or-−∞ entry per particle (checked by
+    /// the caller).
+    pub fn reweight(&mut self, log_likelihood: &[f64]) -> f64 {
+        assert_eq!(log_likelihood.len(), self.poses.len(), "one value per particle");
+        let max = log_likelihood
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        if max == f64::NEG_INFINITY {
+            return f64::NEG_INFINITY;
+        }
+        let mut new: Vec<f64> = self
+            .weights
+            .par_iter()
+            .zip(log_likelihood.par_iter())
+            .map(|(w, ll)| w * (ll - max).exp())
+            .collect();
+        let total = ordered_sum(new.len(), |i| new[i]);
+        if !(total > 0.0) {
+            return f64::NEG_INFINITY;
+        }
+        new.par_iter_mut().for_each(|w| *w /= total);
+        self.weights = new;
+        max + total.ln()
+    }
+
+    /// The effective sample size 1 / Σ w².
+    pub fn effective_size(&self) -> f64 {
+        let s = ordered_sum(self.weights.len(), |i| self.weights[i] * self.weights[i]);
+        if s > 0.0 { 1.0 / s } else { 0.0 }
+    }
+
+    /// The weighted mean pose (θ by circular mean).
+    pub fn mean(&self) -> Pose2 {
+        let x = ordered_sum(self.len(), |i| self.weights[i] * self.poses[i].x as f64);
+        let y = ordered_sum(self.len(), |i| self.weights[i] * self.poses[i].y as f64);
+        let s = ordered_sum(self.len(), |i| {
+            self.weights[i] * (self.poses[i].theta as f64).sin()
+        });
+        let c = ordered_sum(self.len(), |i| {
+            self.weights[i] * (self.poses[i].theta as f64).cos()
+        });
+        Pose2::new(x, y, s.atan2(c))
+    }
+
+    /// The share of the weight within `radius_m` and `radius_rad` of `centre`.
+    pub fn share_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> f64 {
+        ordered_sum(self.len(), |i| {
+            let p = Pose2::from(self.poses[i]);
+            if p.distance_m(centre) <= radius_m
+                && wrap_angle(p.theta - centre.theta).abs() <= radius_rad
+            {
+                self.weights[i]
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// Every `len / k`-th particle (at most `k`, in order), for display.
+    pub fn subsample(&self, k: usize) -> Vec<(Pose2f, f64)> {
+        if k == 0 || self.is_empty() {
+            return vec![];
+        }
+        let step = self.len().div_ceil(k).max(1);
+        (0..self.len())
+            .step_by(step)
+            .map(|i| (self.poses[i], self.weights[i]))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(x: f32) -> Pose2f {
+        Pose2f {
+            x,
+            y: 0.0,
+            theta: 0.0,
+        }
+    }
+
+    #[test]
+    fn reweighting_normalises_and_reports_the_mean_likelihood() {
+        let mut s = ParticleSet::uniform(vec![p(0.0), p(1.0), p(2.0), p(3.0)]);
+        assert!((s.effective_size() - 4.0).abs() < 1e-12);
+        let ll = [0.0, (0.5f64).ln(), f64::NEG_INFINITY, (0.5f64).ln()];
+        let log_mean = s.reweight(&ll);
+        // Mean likelihood (1 + 0.5 + 0 + 0.5) / 4 = 0.5.
+        assert!((log_mean - (0.5f64).ln()).abs() < 1e-12, "{log_mean}");
+        let w = s.weights();
+        assert!((w[0] - 0.5).abs() < 1e-12 && w[2] == 0.0 && (w[3] - 0.25).abs() < 1e-12);
+        assert!((s.effective_size() - 1.0 / (0.25 + 0.0625 * 2.0)).abs() < 1e-9);
+        assert!((s.mean().x - (0.0 * 0.5 + 1.0 * 0.25 + 3.0 * 0.25)).abs() < 1e-9);
+        assert!((s.share_near(&Pose2::new(0.0, 0.0, 0.0), 1.5, 0.1) - 0.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn all_zero_likelihoods_leave_the_weights() {
+        let mut s = ParticleSet::uniform(vec![p(0.0), p(1.0)]);
+        let before = s.clone();
+        assert_eq!(s.reweight(&[f64::NEG_INFINITY; 2]), f64::NEG_INFINITY);
+        assert_eq!(s, before);
+    }
+
+    #[test]
+    fn ordered_sums_do_not_depend_on_the_thread_count() {
+        let v: Vec<f64> = (0..100_000).map(|i| (i as f64 * 0.37).sin()).collect();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| ordered_sum(v.len(), |i| v[i]));
+        let many = rayon::ThreadPoolBuilder::new()
+            .num_threads(7)
+            .build()
+            .unwrap()
+            .install(|| ordered_sum(v.len(), |i| v[i]));
+        assert_eq!(one.to_bits(), many.to_bits());
+    }
+}

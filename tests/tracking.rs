@@ -1,0 +1,172 @@
+//! Tracking (issue 14): the particle filter over the global step's likelihoods, on simulated
+//! drives — convergence, recovery from a kidnap, bad input, determinism across thread counts.
+
+use std::sync::Arc;
+use vlgloc::dataset::format::{Dataset, FrameRecord};
+use vlgloc::dataset::from_sim::{SimParams, simulate};
+use vlgloc::eval::tracking::{
+    TrackReport, frames_to_converge, kidnapped, prepare_for_tracking, track_frame, track_frames,
+};
+use vlgloc::geometry::Pose2;
+use vlgloc::likelihood::Mode;
+use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession};
+use vlgloc::map::MapDir;
+use vlgloc::mcl::tracking::FilterParams;
+use vlgloc::sim::world::Env;
+
+fn drive(env: Env, seed: u64, frames: usize) -> (tempfile::TempDir, Dataset) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join(env.to_string());
+    simulate(&SimParams::new(env, seed, frames), &dir, None).unwrap();
+    let ds = Dataset::load(&dir).unwrap();
+    (tmp, ds)
+}
+
+fn options(mode: Mode, seed: u64) -> TrackingOptions {
+    TrackingOptions {
+        mode,
+        seed,
+        filter: FilterParams {
+            initial_particles: 100_000,
+            max_particles: 100_000,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+fn run(
+    map: &MapDir,
+    prepared: &Arc<PreparedMap>,
+    o: TrackingOptions,
+    frames: &[FrameRecord],
+) -> TrackReport {
+    track_frames("test", &map.footprints, prepared.clone(), o, frames, &mut |_, _| {}).unwrap()
+}
+
+fn print(what: &str, r: &TrackReport) {
+    let e: Vec<String> = r.errors().iter().map(|e| format!("{e:.2}")).collect();
+    eprintln!(
+        "{what}: frames to converge {:?}, final {:.3} m, particles {:?}; errors {}",
+        r.frames_to_converge,
+        r.final_e_trans.unwrap_or(f64::NAN),
+        r.frames.iter().map(|f| f.step.particles).collect::<Vec<_>>(),
+        e.join(" ")
+    );
+}
+
+#[test]
+fn the_filter_converges_on_a_simulated_drive_with_vision_and_scan() {
+    let (_tmp, ds) = drive(Env::Retail, 5, 30);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let r = run(&map, &prepared, options(Mode::Fused, 1), &ds.frames);
+    print("retail fused", &r);
+    let k = r.frames_to_converge.expect("converges");
+    assert!(k <= 10, "took {k} frames");
+    let after = r.after_convergence.unwrap();
+    assert!(after.median <= 0.15, "median after convergence {}", after.median);
+    // The count falls from the global start to the converged band.
+    let last = r.frames.last().unwrap();
+    assert!(last.step.particles < 100_000 / 4, "{}", last.step.particles);
+    assert!(last.step.converged);
+    // The covariance is a covariance.
+    let c = last.step.covariance.0;
+    assert!(c[0][0] > 0.0 && c[1][1] > 0.0 && c[2][2] > 0.0);
+}
+
+#[test]
+fn the_filter_recovers_from_a_kidnap_and_says_how_fast() {
+    let (_tmp, ds) = drive(Env::Retail, 6, 60);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let at = 19;
+    let frames = kidnapped(&ds.frames, at, 15).unwrap();
+    let jump = frames[at]
+        .ground_truth
+        .unwrap()
+        .distance_m(&frames[at + 1].ground_truth.unwrap());
+    let r = run(&map, &prepared, options(Mode::Fused, 2), &frames);
+    print("retail fused, kidnapped", &r);
+    let e = r.errors();
+    assert!(e[at] <= 0.5, "tracking before the kidnap: {}", e[at]);
+    let recover = frames_to_converge(&e[at + 1..], 0.5).expect("recovers");
+    let injected: usize = r.frames[at + 1..].iter().map(|f| f.step.injected).sum();
+    eprintln!(
+        "kidnapped by {jump:.1} m after frame {at}: recovered in {recover} frames, {injected} global hypotheses injected"
+    );
+    assert!(jump > 1.0, "the kidnap moves the robot ({jump} m)");
+    assert!(injected > 0);
+}
+
+#[test]
+fn bad_frames_give_clear_errors_and_missing_odometry_a_warning() {
+    let (_tmp, ds) = drive(Env::Retail, 7, 6);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let mut o = options(Mode::Fused, 3);
+    o.filter.initial_particles = 20_000;
+    let mut s = TrackingSession::new(&map.footprints, prepared.clone(), o.clone()).unwrap();
+    s.step(&track_frame(&ds.frames[0])).unwrap();
+    let mut no_odom = ds.frames[1].clone();
+    no_odom.odometry = None;
+    let step = s.step(&track_frame(&no_odom)).unwrap();
+    assert!(
+        step.warnings.iter().any(|w| w.contains("no odometry")),
+        "{:?}",
+        step.warnings
+    );
+    // The next frame has odometry but the previous has none: predicted the same way.
+    let step = s.step(&track_frame(&ds.frames[2])).unwrap();
+    assert!(step.warnings.iter().any(|w| w.contains("no odometry")));
+    let step = s.step(&track_frame(&ds.frames[3])).unwrap();
+    assert!(step.warnings.is_empty(), "{:?}", step.warnings);
+
+    let mut nan = ds.frames[4].clone();
+    nan.odometry = Some(Pose2::new(f64::NAN, 0.0, 0.0));
+    let e = s.step(&track_frame(&nan)).unwrap_err().to_string();
+    assert!(e.contains(&format!("frame {}", nan.id)) && e.contains("odometry"), "{e}");
+
+    let mut back = ds.frames[4].clone();
+    back.t = ds.frames[0].t - 1.0;
+    let e = s.step(&track_frame(&back)).unwrap_err().to_string();
+    assert!(e.contains("time goes back") && e.contains(&back.id), "{e}");
+
+    let mut inf_t = ds.frames[4].clone();
+    inf_t.t = f64::INFINITY;
+    assert!(s.step(&track_frame(&inf_t)).is_err());
+    // The session is still usable after the refused frames.
+    s.step(&track_frame(&ds.frames[4])).unwrap();
+
+    let bad = TrackingOptions {
+        lambda: 0.0,
+        ..o.clone()
+    };
+    assert!(TrackingSession::new(&map.footprints, prepared.clone(), bad).is_err());
+    let bad = TrackingOptions {
+        exclude_labels: vec!["no such label".into()],
+        ..o
+    };
+    assert!(TrackingSession::new(&map.footprints, prepared, bad).is_err());
+}
+
+#[test]
+fn tracking_is_a_function_of_the_seed_whatever_the_thread_count() {
+    let (_tmp, ds) = drive(Env::Retail, 8, 5);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let go = |threads: usize, seed: u64| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut o = options(Mode::Fused, seed);
+                o.filter.initial_particles = 30_000;
+                run(&map, &prepared, o, &ds.frames)
+                    .frames
+                    .iter()
+                    .map(|f| (f.step.pose, f.step.particles, f.step.covariance))
+                    .collect::<Vec<_>>()
+            })
+    };
+    let a = go(1, 4);
+    assert_eq!(a, go(3, 4));
+    assert_ne!(a, go(1, 5));
+}
