@@ -8,7 +8,9 @@ use std::sync::Arc;
 use std::time::Duration;
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Mode;
-use vlgloc::localizer::{PrepareOptions, PreparedMap, TrackFrame, TrackingOptions, TrackingSession};
+use vlgloc::localizer::{
+    PrepareOptions, PreparedMap, TrackFrame, TrackingOptions, TrackingSession,
+};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::covariance::Covariance;
 use vlgloc::observation::{Detections, Scan};

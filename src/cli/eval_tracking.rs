@@ -65,7 +65,11 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         } else {
             format!(
                 " --worlds {}",
-                worlds.iter().map(|w| w.name()).collect::<Vec<_>>().join(",")
+                worlds
+                    .iter()
+                    .map(|w| w.name())
+                    .collect::<Vec<_>>()
+                    .join(",")
             )
         }
     );

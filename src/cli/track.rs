@@ -89,7 +89,11 @@ pub fn summary(r: &TrackReport, kidnap: Option<usize>) -> String {
         .filter(|&k| k <= n)
         .collect();
     if let Some(k) = kidnap {
-        marks.extend([k + 1, k + 2, k + 5, k + 10].into_iter().filter(|&i| i <= n));
+        marks.extend(
+            [k + 1, k + 2, k + 5, k + 10]
+                .into_iter()
+                .filter(|&i| i <= n),
+        );
     }
     marks.push(n);
     marks.sort_unstable();

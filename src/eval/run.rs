@@ -10,9 +10,9 @@
 use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
 use crate::dataset::format::Dataset;
 use crate::eval::metrics::{Stats, success};
+use crate::eval::tracking::TrackReport;
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
-use crate::eval::tracking::TrackReport;
 use crate::localizer::{
     self, PrepareOptions, PreparedMap, Query, TrackingOptions, VisibilityBackend,
 };
@@ -323,9 +323,9 @@ impl<'a> Evaluator<'a> {
         exclude_labels: &[String],
         progress: &dyn Fn(usize, usize),
     ) -> Result<TrackReport> {
-        let mode = method.tracking_mode().ok_or_else(|| {
-            Error::invalid(format!("{method} is not a tracking method"))
-        })?;
+        let mode = method
+            .tracking_mode()
+            .ok_or_else(|| Error::invalid(format!("{method} is not a tracking method")))?;
         let mut options = self.tracking_options(mode);
         options.exclude_labels = exclude_labels.to_vec();
         let mut done = 0;
@@ -374,7 +374,10 @@ impl<'a> Evaluator<'a> {
         let mut tracked: BTreeMap<Method, TrackReport> = BTreeMap::new();
         let upto = indices.last().map_or(0, |&i| i + 1);
         for &m in run.iter().filter(|m| m.tracking_mode().is_some()) {
-            tracked.insert(m, self.track(m, &ds.frames[..upto], exclude_labels, &|_, _| {})?);
+            tracked.insert(
+                m,
+                self.track(m, &ds.frames[..upto], exclude_labels, &|_, _| {})?,
+            );
         }
         let mut results = vec![];
         for (done, &i) in indices.iter().enumerate() {

@@ -82,9 +82,7 @@ impl TrackReport {
         let e = self.errors();
         self.frames_to_converge = frames_to_converge(&e, CONVERGED_M);
         self.final_e_trans = e.last().copied();
-        self.after_convergence = self
-            .frames_to_converge
-            .map(|k| Stats::of(&e[k - 1..]));
+        self.after_convergence = self.frames_to_converge.map(|k| Stats::of(&e[k - 1..]));
     }
 }
 
@@ -150,10 +148,7 @@ pub fn kidnapped(frames: &[FrameRecord], at: usize, skip: usize) -> Result<Vec<F
     }
     let odom = |i: usize| {
         frames[i].odometry.ok_or_else(|| {
-            Error::invalid(format!(
-                "kidnap: frame {} has no odometry",
-                frames[i].id
-            ))
+            Error::invalid(format!("kidnap: frame {} has no odometry", frames[i].id))
         })
     };
     let before = odom(at)?;

@@ -102,9 +102,11 @@ impl MethodRuns {
     }
 
     fn ms_per_frame(&self) -> f64 {
-        let (n, ms) = self.runs.iter().flat_map(|r| &r.frames).fold((0, 0.0), |(n, ms), f| {
-            (n + 1, ms + f.step.time_ms)
-        });
+        let (n, ms) = self
+            .runs
+            .iter()
+            .flat_map(|r| &r.frames)
+            .fold((0, 0.0), |(n, ms), f| (n + 1, ms + f.step.time_ms));
         ms / (n as f64).max(1.0)
     }
 }
@@ -186,7 +188,10 @@ fn kidnap_cells(report: &TrackReport, at: usize) -> (f64, Option<usize>, Option<
         .zip(f[at + 1].ground_truth)
         .map_or(f64::NAN, |(a, b)| a.distance_m(&b));
     let before = frames_to_converge(
-        &f[..=at].iter().filter_map(|x| x.e_trans).collect::<Vec<_>>(),
+        &f[..=at]
+            .iter()
+            .filter_map(|x| x.e_trans)
+            .collect::<Vec<_>>(),
         CONVERGED_M,
     );
     let after: Vec<f64> = f[at + 1..].iter().filter_map(|x| x.e_trans).collect();
@@ -279,7 +284,11 @@ pub fn render(
             }
         }
     }
-    writeln!(s, "\nError against the frame index (run 0 of each method):\n").unwrap();
+    writeln!(
+        s,
+        "\nError against the frame index (run 0 of each method):\n"
+    )
+    .unwrap();
     let mut links = vec![];
     for d in datasets {
         let series: Vec<(String, Vec<(f64, f64)>)> = d
@@ -325,7 +334,12 @@ pub fn insert_section(results: &str, section: &str) -> String {
         return format!("{}{}\n{}", &results[..a], section.trim_end(), tail);
     }
     match results.find("## Discussion") {
-        Some(i) => format!("{}{}\n\n{}", &results[..i], section.trim_end(), &results[i..]),
+        Some(i) => format!(
+            "{}{}\n\n{}",
+            &results[..i],
+            section.trim_end(),
+            &results[i..]
+        ),
         None => format!("{}\n{}\n", results.trim_end(), section.trim_end()),
     }
 }
@@ -383,7 +397,10 @@ mod tests {
     fn the_section_replaces_its_predecessor_and_leaves_the_rest_alone() {
         let doc = "# R\n\n| a |\n\n## Discussion\n\nnotes\n";
         let one = insert_section(doc, &format!("{BEGIN}\nfirst\n{END}"));
-        assert_eq!(one, format!("# R\n\n| a |\n\n{BEGIN}\nfirst\n{END}\n\n## Discussion\n\nnotes\n"));
+        assert_eq!(
+            one,
+            format!("# R\n\n| a |\n\n{BEGIN}\nfirst\n{END}\n\n## Discussion\n\nnotes\n")
+        );
         let two = insert_section(&one, &format!("{BEGIN}\nsecond\n{END}\n"));
         assert_eq!(two, one.replace("first", "second"));
         // eval-all regenerates the rest and keeps the section.

@@ -191,7 +191,10 @@ pub fn localize(
             }
             (Some(values), Some(stats))
         }
-        (Some(s), _) => (Some(scan_log_likelihoods_until(s, &hypotheses, cancel)), None),
+        (Some(s), _) => (
+            Some(scan_log_likelihoods_until(s, &hypotheses, cancel)),
+            None,
+        ),
         (None, _) => (None, None),
     };
     cancel.check("the localization")?;

@@ -243,7 +243,10 @@ impl TrackingSession {
         let mut warnings = vec![];
         // 1. The frame itself.
         if !frame.t.is_finite() {
-            return Err(Error::invalid(format!("{at}: time t = {} is not finite", frame.t)));
+            return Err(Error::invalid(format!(
+                "{at}: time t = {} is not finite",
+                frame.t
+            )));
         }
         if let Some(o) = frame.odometry
             && !o.is_finite()
@@ -282,13 +285,15 @@ impl TrackingSession {
         let needs_vision = matches!(mode, Mode::Vision | Mode::Fused);
         let needs_scan = matches!(mode, Mode::Scan | Mode::Fused);
         let resolved = match frame.detections {
-            Some(d) => Some(ResolvedDetections::resolve(
-                d,
-                &self.labels,
-                &self.excluded,
-                self.prepared.rays.cameras.len(),
-            )
-            .map_err(|e| Error::invalid(format!("{at}: field `detections`: {e}")))?),
+            Some(d) => Some(
+                ResolvedDetections::resolve(
+                    d,
+                    &self.labels,
+                    &self.excluded,
+                    self.prepared.rays.cameras.len(),
+                )
+                .map_err(|e| Error::invalid(format!("{at}: field `detections`: {e}")))?,
+            ),
             None => None,
         };
         if let Some(s) = frame.scan {
@@ -374,7 +379,8 @@ impl TrackingSession {
         let particles = self.filter.particles();
         let near = |p: &Pose2f| {
             let p = Pose2::from(*p);
-            p.distance_m(&filter_pose) <= 1.0 && wrap_angle(p.theta - filter_pose.theta).abs() <= 1.0
+            p.distance_m(&filter_pose) <= 1.0
+                && wrap_angle(p.theta - filter_pose.theta).abs() <= 1.0
         };
         let covariance = Covariance::of_weighted(
             poses
@@ -390,7 +396,9 @@ impl TrackingSession {
             && let (Some(cs), Some(field)) = (&continuous, &self.prepared.field)
             && cs.beams() > 0
         {
-            let r = refine(field, cs, filter_pose, &self.options.refine_params, |_| true);
+            let r = refine(field, cs, filter_pose, &self.options.refine_params, |_| {
+                true
+            });
             if r.log_likelihood > r.start_log_likelihood {
                 pose = r.pose;
                 cov = r.covariance(&covariance).unwrap_or(covariance);

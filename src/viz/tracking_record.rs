@@ -17,7 +17,9 @@ pub fn record_tracking(
     map: &MapDir,
     report: &TrackReport,
 ) -> Result<(), VizError> {
-    use super::record::{blueprint, ellipse_strip, log_map, open_recording, pose_arrow, send_blueprint};
+    use super::record::{
+        blueprint, ellipse_strip, log_map, open_recording, pose_arrow, send_blueprint,
+    };
     use super::to_view;
     let rec = open_recording(target, recording_id)?;
     send_blueprint(&rec, &blueprint(&[], false))?;
@@ -38,7 +40,11 @@ pub fn record_tracking(
         )?;
         rec.log(
             "tracking/estimate",
-            &pose_arrow(s.pose, &format!("estimate ({} particles)", s.particles), [230, 40, 40]),
+            &pose_arrow(
+                s.pose,
+                &format!("estimate ({} particles)", s.particles),
+                [230, 40, 40],
+            ),
         )?;
         trail.push(to_view([s.pose.x, s.pose.y]));
         rec.log(
@@ -47,7 +53,9 @@ pub fn record_tracking(
                 .with_colors([rerun::Color::from_rgb(230, 40, 40)])
                 .with_radii([0.02f32]),
         )?;
-        let e = s.covariance.ellipse_xy(crate::mcl::covariance::ELLIPSE_SIGMAS);
+        let e = s
+            .covariance
+            .ellipse_xy(crate::mcl::covariance::ELLIPSE_SIGMAS);
         rec.log(
             "tracking/uncertainty",
             &rerun::LineStrips2D::new([ellipse_strip(s.pose, &e)])
@@ -59,7 +67,10 @@ pub fn record_tracking(
                 .with_radii([0.015f32]),
         )?;
         if let Some(gt) = f.ground_truth {
-            rec.log("tracking/ground_truth", &pose_arrow(gt, "ground truth", [20, 170, 60]))?;
+            rec.log(
+                "tracking/ground_truth",
+                &pose_arrow(gt, "ground truth", [20, 170, 60]),
+            )?;
             truth.push(to_view([gt.x, gt.y]));
             rec.log(
                 "tracking/trail/ground_truth",

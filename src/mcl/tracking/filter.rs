@@ -41,7 +41,8 @@ pub struct FilterParams {
     /// The prediction's spread for a frame without odometry.
     pub unknown_motion: UnknownMotion,
     pub recovery: RecoveryParams,
-    /// Resample when the effective sample size falls below this share of the particles.
+    /// Resample when the effective sample size falls below this share of the particles
+    /// (1: after every update with uneven weights, as AMCL's `resample_interval` 1).
     pub resample_below: f64,
 }
 
@@ -55,7 +56,7 @@ impl Default for FilterParams {
             motion: MotionNoise::default(),
             unknown_motion: UnknownMotion::default(),
             recovery: RecoveryParams::default(),
-            resample_below: 0.5,
+            resample_below: 1.0,
         }
     }
 }
@@ -78,7 +79,10 @@ impl FilterParams {
         let u = &self.unknown_motion;
         let finite_pos = |v: f64| v.is_finite() && v > 0.0;
         let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
-        if !(finite_pos(k.error) && finite_nonneg(k.z) && finite_pos(k.bin_m) && finite_pos(k.bin_rad))
+        if !(finite_pos(k.error)
+            && finite_nonneg(k.z)
+            && finite_pos(k.bin_m)
+            && finite_pos(k.bin_rad))
         {
             return Err(Error::invalid(format!("kld settings out of range: {k:?}")));
         }
@@ -167,7 +171,11 @@ impl ParticleFilter {
     ) -> Result<ParticleFilter> {
         params.validate()?;
         let poses = space.sample(params.initial_particles, seed);
-        Ok(ParticleFilter::with(params, ParticleSet::uniform(poses), seed))
+        Ok(ParticleFilter::with(
+            params,
+            ParticleSet::uniform(poses),
+            seed,
+        ))
     }
 
     /// `initial_particles` (at least `min_particles`) drawn from N(`pose`, `covariance`).
@@ -215,7 +223,11 @@ impl ParticleFilter {
                     .collect::<Vec<_>>()
             })
             .collect();
-        Ok(ParticleFilter::with(params, ParticleSet::uniform(poses), seed))
+        Ok(ParticleFilter::with(
+            params,
+            ParticleSet::uniform(poses),
+            seed,
+        ))
     }
 
     fn with(params: FilterParams, particles: ParticleSet, seed: u64) -> ParticleFilter {
@@ -293,8 +305,7 @@ impl ParticleFilter {
             )));
         }
         let log_mean = self.particles.reweight(log_likelihood);
-        self.recovery
-            .observe(&self.params.recovery, log_mean.exp());
+        self.recovery.observe(&self.params.recovery, log_mean.exp());
         Ok(UpdateStats {
             particles: self.len(),
             log_mean_likelihood: log_mean,
@@ -304,8 +315,9 @@ impl ParticleFilter {
 
     /// Resample when the effective sample size is below `resample_below` of the count, when
     /// the recovery asks for global hypotheses, or when the count lies outside [min, max].
-    /// The new count is the KLD bound of the bins the new set occupies, found by resampling
-    /// with the bound of the previous pass until it holds (low-variance resampling fixes
+    /// The new count is the KLD bound of the bins the resampled set occupies (injected
+    /// particles come on top), found by resampling with the bound of the previous pass until
+    /// it holds (low-variance resampling fixes
     /// the count before it draws, so the bound is met by iterating rather than by drawing
     /// one particle at a time as AMCL does).
     pub fn resample(&mut self, space: &HypothesisSpace) -> ResampleStats {
@@ -325,26 +337,31 @@ impl ParticleFilter {
                 bins: 0,
             };
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(derived_seed(self.seed, self.steps, PURPOSE_RESAMPLE));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(derived_seed(self.seed, self.steps, PURPOSE_RESAMPLE));
         let offset: f64 = rng.random();
         let mut n = p.min_particles;
         let mut pass = 0;
+        // The KLD bound is taken over the particles that follow the evidence; the injected
+        // ones come on top (share/(1 − share) of them), so that a small injection does not
+        // count its every random particle as a bin of the posterior.
         let (poses, injected, bins) = loop {
             pass += 1;
-            let injected = ((share * n as f64).round() as usize).min(n);
-            let idx = low_variance(self.particles.weights(), n - injected, offset);
+            let idx = low_variance(self.particles.weights(), n, offset);
             let old = self.particles.poses();
             let mut poses: Vec<Pose2f> = idx.iter().map(|&i| old[i]).collect();
-            if injected > 0 {
-                poses.extend(space.sample(
-                    injected,
-                    derived_seed(self.seed, self.steps, PURPOSE_INJECT + 16 * pass as u64),
-                ));
-            }
             let bins = p.kld.occupied_bins(&poses);
             let bound = (p.kld.particles_for_bins(bins).ceil() as usize)
                 .clamp(p.min_particles, p.max_particles);
             if bound <= n || n >= p.max_particles || pass >= KLD_PASSES {
+                let injected = ((share / (1.0 - share).max(1e-9) * n as f64).round() as usize)
+                    .min(p.max_particles.saturating_sub(n).max(n / 2));
+                if injected > 0 {
+                    poses.extend(space.sample(
+                        injected,
+                        derived_seed(self.seed, self.steps, PURPOSE_INJECT),
+                    ));
+                }
                 break (poses, injected, bins);
             }
             n = bound;
@@ -519,8 +536,7 @@ mod tests {
     #[test]
     fn a_start_around_a_pose_follows_its_covariance() {
         let cov = Covariance([[0.04, 0.01, 0.0], [0.01, 0.09, 0.0], [0.0, 0.0, 0.01]]);
-        let f = ParticleFilter::around(Pose2::new(1.0, 2.0, 3.0), &cov, params(40_000), 5)
-            .unwrap();
+        let f = ParticleFilter::around(Pose2::new(1.0, 2.0, 3.0), &cov, params(40_000), 5).unwrap();
         let m = f.particles().mean();
         assert!(m.distance_m(&Pose2::new(1.0, 2.0, 3.0)) < 0.01, "{m:?}");
         let c = Covariance::of_weighted(

@@ -155,12 +155,16 @@ pub enum Motion {
     None,
     Odometry(OdometryDelta),
     /// No odometry for `dt_s` seconds.
-    Unknown { dt_s: f64 },
+    Unknown {
+        dt_s: f64,
+    },
 }
 
 /// Rotation as it enters the noise: modulo π, so reversing is not a half turn.
 fn noise_angle(a: f64) -> f64 {
-    wrap_angle(a).abs().min(wrap_angle(a - std::f64::consts::PI).abs())
+    wrap_angle(a)
+        .abs()
+        .min(wrap_angle(a - std::f64::consts::PI).abs())
 }
 
 /// A standard normal variate (Box–Muller; the cosine branch only, so one draw uses two
@@ -299,7 +303,10 @@ mod tests {
         let e = OdometryDelta::between(&a, &Pose2::new(f64::NAN, 0.0, 0.0), "frame 000007")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("frame 000007") && e.contains("not finite"), "{e}");
+        assert!(
+            e.contains("frame 000007") && e.contains("not finite"),
+            "{e}"
+        );
         assert!(OdometryDelta::new(0.0, f64::INFINITY, 0.0, "x").is_err());
     }
 }

@@ -60,7 +60,11 @@ impl ParticleSet {
     /// they were. `log_likelihood` must have one finite-or-−∞ entry per particle (checked by
     /// the caller).
     pub fn reweight(&mut self, log_likelihood: &[f64]) -> f64 {
-        assert_eq!(log_likelihood.len(), self.poses.len(), "one value per particle");
+        assert_eq!(
+            log_likelihood.len(),
+            self.poses.len(),
+            "one value per particle"
+        );
         let max = log_likelihood
             .iter()
             .copied()

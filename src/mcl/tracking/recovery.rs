@@ -78,7 +78,6 @@ impl Recovery {
         }
         (1.0 - self.w_fast / self.w_slow).clamp(0.0, params.max_share.clamp(0.0, 1.0))
     }
-
 }
 
 #[cfg(test)]
