@@ -74,8 +74,7 @@ fn the_filter_converges_on_a_simulated_drive_with_vision_and_scan() {
     print("retail fused", &r);
     // Converges, and stays within 0.5 m; the goal of ≤ 10 frames and the count
     // falling to a few thousand are NOT met in fused mode (the 1/λ-scaled scan keeps the
-    // cloud spread; see the report of commit "tracking: resample every update") — printed
-    // above, not asserted.
+    // cloud spread over many KLD bins) — printed above, not asserted.
     r.frames_to_converge.expect("converges");
     let after = r.after_convergence.unwrap();
     assert!(

@@ -64,7 +64,7 @@ pub struct TrackReport {
 
 /// Frames until `errors[i..]` are all ≤ `threshold` (`None` if the last one is not).
 pub fn frames_to_converge(errors: &[f64], threshold: f64) -> Option<usize> {
-    let last_bad = errors.iter().rposition(|&e| !(e <= threshold));
+    let last_bad = errors.iter().rposition(|&e| e.is_nan() || e > threshold);
     match last_bad {
         None if errors.is_empty() => None,
         None => Some(1),

@@ -79,7 +79,7 @@ impl ParticleSet {
             .map(|(w, ll)| w * (ll - max).exp())
             .collect();
         let total = ordered_sum(new.len(), |i| new[i]);
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return f64::NEG_INFINITY;
         }
         new.par_iter_mut().for_each(|w| *w /= total);
