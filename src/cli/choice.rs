@@ -195,6 +195,21 @@ impl Choice for Method {
             "vs-refined",
             "VS's argmax refined on the continuous pose (the fused-mode answer)",
         ),
+        (
+            Method::TrackVo,
+            "track-vo",
+            "tracking over the drive with the vision likelihood (particle filter, odometry)",
+        ),
+        (
+            Method::TrackVs,
+            "track-vs",
+            "tracking over the drive with vision and scan fused",
+        ),
+        (
+            Method::TrackMcl,
+            "track-mcl",
+            "tracking over the drive with the scan alone (AMCL on the likelihood field)",
+        ),
     ];
 }
 

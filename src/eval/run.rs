@@ -16,16 +16,20 @@
 use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
 use crate::dataset::format::Dataset;
 use crate::eval::metrics::{Stats, success};
+use crate::eval::tracking::TrackReport;
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
 use crate::localizer::{
-    self, ExcludeMode, PrepareOptions, PreparedMap, Query, VisibilityBackend, removed_footprints,
+    self, ExcludeMode, PrepareOptions, PreparedMap, Query, TrackingOptions, VisibilityBackend,
+    removed_footprints,
 };
 use crate::map::MapDir;
 use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
 use crate::mcl::estimate::Estimator;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The methods of the paper's table, and the localizer's default answers beside them.
@@ -46,6 +50,15 @@ pub enum Method {
     VoRescore,
     /// VS's argmax refined on the continuous pose (the localizer's fused-mode answer).
     VsRefined,
+    /// Tracking ([`crate::eval::tracking`]) with the vision likelihood alone.
+    #[serde(rename = "track-vo")]
+    TrackVo,
+    /// Tracking with vision and scan fused.
+    #[serde(rename = "track-vs")]
+    TrackVs,
+    /// Tracking with the scan likelihood alone (AMCL on the likelihood field).
+    #[serde(rename = "track-mcl")]
+    TrackMcl,
 }
 
 impl Method {
@@ -53,6 +66,8 @@ impl Method {
     pub const ALL: [Method; 4] = [Method::Mcl, Method::Cbgl, Method::Vo, Method::Vs];
     /// The localizer's default answers, beyond the paper.
     pub const ANSWERS: [Method; 3] = [Method::MclRefined, Method::VoRescore, Method::VsRefined];
+    /// Tracking over the drive, beyond the paper.
+    pub const TRACKING: [Method; 3] = [Method::TrackVo, Method::TrackVs, Method::TrackMcl];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -63,6 +78,9 @@ impl Method {
             Method::MclRefined => "MCL refined",
             Method::VoRescore => "VLG-Loc (VO) rescore",
             Method::VsRefined => "VLG-Loc (VS) refined",
+            Method::TrackVo => "tracking (VO)",
+            Method::TrackVs => "tracking (VS)",
+            Method::TrackMcl => "tracking (MCL)",
         }
     }
 
@@ -75,15 +93,19 @@ impl Method {
             Method::MclRefined => "mcl-refined",
             Method::VoRescore => "vo-rescore",
             Method::VsRefined => "vs-refined",
+            Method::TrackVo => "track-vo",
+            Method::TrackVs => "track-vs",
+            Method::TrackMcl => "track-mcl",
         }
     }
 
-    /// The paper's method an answer improves on (itself for the paper's methods).
+    /// The paper's method an answer improves on (itself for the paper's methods; tracking
+    /// counts as the single-shot method whose likelihood it weights by).
     pub fn paper_method(self) -> Method {
         match self {
-            Method::MclRefined => Method::Mcl,
-            Method::VoRescore => Method::Vo,
-            Method::VsRefined => Method::Vs,
+            Method::MclRefined | Method::TrackMcl => Method::Mcl,
+            Method::VoRescore | Method::TrackVo => Method::Vo,
+            Method::VsRefined | Method::TrackVs => Method::Vs,
             m => m,
         }
     }
@@ -96,18 +118,28 @@ impl Method {
         !matches!(self.paper_method(), Method::Vo)
     }
 
-    /// The localizer's mode, estimator and refinement of this method (`None` for CBGL):
-    /// the paper's estimators and sampled answers for its methods, the localizer's
-    /// defaults for the answers.
+    /// The localizer's mode, estimator and refinement of this method (`None` for CBGL and
+    /// tracking): the paper's estimators and sampled answers for its methods, the
+    /// localizer's defaults for the answers.
     fn localizer_settings(self) -> Option<(Mode, Option<Estimator>, bool)> {
         match self {
-            Method::Cbgl => None,
+            Method::Cbgl | Method::TrackVo | Method::TrackVs | Method::TrackMcl => None,
             Method::Mcl => Some((Mode::Scan, Some(Estimator::Argmax), false)),
             Method::Vo => Some((Mode::Vision, Some(Estimator::Ties), false)),
             Method::Vs => Some((Mode::Fused, Some(Estimator::Argmax), false)),
             Method::MclRefined => Some((Mode::Scan, None, true)),
             Method::VoRescore => Some((Mode::Vision, None, true)),
             Method::VsRefined => Some((Mode::Fused, None, true)),
+        }
+    }
+
+    /// The likelihood a tracking method weights its particles by (`None`: single-shot).
+    pub fn tracking_mode(self) -> Option<Mode> {
+        match self {
+            Method::TrackVo => Some(Mode::Vision),
+            Method::TrackVs => Some(Mode::Fused),
+            Method::TrackMcl => Some(Mode::Scan),
+            _ => None,
         }
     }
 }
@@ -163,7 +195,7 @@ pub struct FrameResult {
     pub ground_truth: Pose2,
     pub e_trans: f64,
     pub e_rot: f64,
-    /// Hypotheses tied at the maximum (vision: the tie set averaged).
+    /// Hypotheses tied at the maximum (vision: the tie set averaged; tracking: the particles).
     pub ties: usize,
     pub time_ms: f64,
     /// The answer's covariance over (x, y, θ) (every method but CBGL).
@@ -282,7 +314,7 @@ pub struct Evaluator<'a> {
     pub dataset: &'a Dataset,
     pub map: MapDir,
     pub settings: EvalSettings,
-    prepared: PreparedMap,
+    prepared: Arc<PreparedMap>,
     options: PrepareOptions,
     cbgl: Option<Cbgl>,
     table_cell_m: Option<f64>,
@@ -329,7 +361,7 @@ impl<'a> Evaluator<'a> {
             },
             ..Default::default()
         };
-        let prepared = PreparedMap::new(&map, &options)?;
+        let prepared = Arc::new(PreparedMap::new(&map, &options)?);
         let cbgl = if methods.contains(&Method::Cbgl) {
             match &map.occupancy {
                 Some(grid) => Some(Cbgl::new(
@@ -373,6 +405,62 @@ impl<'a> Evaluator<'a> {
             return Some("CBGL was not prepared".into());
         }
         None
+    }
+
+    /// The tracking options of the evaluation: `hypotheses` particles at the start and at
+    /// most, the seed, α and λ; the rest [`TrackingOptions`]' defaults.
+    pub fn tracking_options(&self, mode: Mode) -> TrackingOptions {
+        let mut o = TrackingOptions {
+            mode,
+            seed: self.settings.seed,
+            alpha: self.settings.alpha,
+            lambda: self.settings.lambda,
+            ..Default::default()
+        };
+        o.filter.initial_particles = self.settings.hypotheses;
+        o.filter.max_particles = self.settings.hypotheses;
+        o.filter.min_particles = o.filter.min_particles.min(self.settings.hypotheses);
+        o
+    }
+
+    /// Track with `method` over `frames` in order (the dataset's, or a kidnapped drive).
+    pub fn track(
+        &self,
+        method: Method,
+        frames: &[crate::dataset::format::FrameRecord],
+        exclude_labels: &[String],
+        progress: &dyn Fn(usize, usize),
+    ) -> Result<TrackReport> {
+        self.track_on(self.prepared.clone(), method, frames, exclude_labels, progress)
+    }
+
+    /// [`Self::track`] on a given preparation of the map (the map without the removed
+    /// footprints, under `--exclude-mode remove`).
+    fn track_on(
+        &self,
+        prepared: Arc<PreparedMap>,
+        method: Method,
+        frames: &[crate::dataset::format::FrameRecord],
+        exclude_labels: &[String],
+        progress: &dyn Fn(usize, usize),
+    ) -> Result<TrackReport> {
+        let mode = method
+            .tracking_mode()
+            .ok_or_else(|| Error::invalid(format!("{method} is not a tracking method")))?;
+        let mut options = self.tracking_options(mode);
+        options.exclude_labels = exclude_labels.to_vec();
+        let mut done = 0;
+        crate::eval::tracking::track_frames(
+            &format!("{} ({method})", self.dataset.dir.display()),
+            &self.map.footprints,
+            prepared,
+            options,
+            frames,
+            &mut |_, _| {
+                done += 1;
+                progress(done, frames.len())
+            },
+        )
     }
 
     /// Run `methods` on the selected frames, with `exclude_labels` removed from the
@@ -424,11 +512,11 @@ impl<'a> Evaluator<'a> {
         let without = if removed.is_empty() {
             None
         } else {
-            Some(PreparedMap::with_removed(
+            Some(Arc::new(PreparedMap::with_removed(
                 &self.map,
                 &self.options,
                 &removed,
-            )?)
+            )?))
         };
         let prepared = without.as_ref().unwrap_or(&self.prepared);
         let logged = run
@@ -438,6 +526,22 @@ impl<'a> Evaluator<'a> {
             .or_else(|| run.iter().copied().find(|m| m.needs_detections()));
         let ds = self.dataset;
         let indices = select_frames(ds.frames.len(), self.settings.frames);
+        // Tracking methods follow the drive through every frame up to the last selected
+        // one and are scored at the selected frames.
+        let mut tracked: BTreeMap<Method, TrackReport> = BTreeMap::new();
+        let upto = indices.last().map_or(0, |&i| i + 1);
+        for &m in run.iter().filter(|m| m.tracking_mode().is_some()) {
+            tracked.insert(
+                m,
+                self.track_on(
+                    prepared.clone(),
+                    m,
+                    &ds.frames[..upto],
+                    exclude_labels,
+                    &|_, _| {},
+                )?,
+            );
+        }
         let mut results = vec![];
         for (done, &i) in indices.iter().enumerate() {
             let f = &ds.frames[i];
@@ -452,7 +556,17 @@ impl<'a> Evaluator<'a> {
             for &m in &run {
                 let t = Instant::now();
                 let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
+                let tracked_step = tracked.get(&m).map(|r| &r.frames[i].step);
                 let (estimate, ties, covariance, ambiguous) = match m.localizer_settings() {
+                    None if tracked_step.is_some() => {
+                        let step = tracked_step.expect("checked");
+                        (
+                            step.pose,
+                            step.particles,
+                            Some(step.covariance),
+                            Some(step.mode_count > 1),
+                        )
+                    }
                     None => {
                         let scan = f
                             .scan
@@ -518,7 +632,10 @@ impl<'a> Evaluator<'a> {
                     e_trans: estimate.translation_error_m(&truth),
                     e_rot: estimate.rotation_error_rad(&truth),
                     ties,
-                    time_ms: t.elapsed().as_secs_f64() * 1e3,
+                    time_ms: match tracked_step {
+                        Some(step) => step.time_ms,
+                        None => t.elapsed().as_secs_f64() * 1e3,
+                    },
                     covariance,
                     mahalanobis: covariance.map(|c| c.mahalanobis2(&estimate, &truth).sqrt()),
                     ambiguous,
