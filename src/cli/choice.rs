@@ -272,7 +272,7 @@ mod tests {
         check::<VisibilityBackend>(2);
         check::<ExcludeMode>(2);
         check::<Env>(7);
-        check::<Method>(7);
+        check::<Method>(10);
         check::<BackendKind>(3);
         check::<Detail>(3);
         check::<Structured>(3);

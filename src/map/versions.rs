@@ -162,17 +162,20 @@ pub fn save_with_policy(
     let history = map_dir.join(HISTORY_DIR);
     std::fs::create_dir_all(&history).map_err(|e| Error::io(&history, e))?;
     let listed = list(map_dir)?;
+    // History is ordered by its millisecond stamps: two saves within one millisecond must
+    // still sort in the order they were made, so a stamp is always past the newest one.
+    let stamp = now_ms().max(listed.last().map_or(0, |h| h.saved_at_ms + 2));
     // The version being replaced is kept too (the first save of a bundled map has no history).
     if !listed.iter().any(|h| h.version == current_version)
         && map_dir.join(FOOTPRINTS_FILE).exists()
     {
         write_atomic(
-            &history_path(map_dir, &current_version, now_ms().saturating_sub(1)),
+            &history_path(map_dir, &current_version, stamp - 1),
             &old_bytes,
         )?;
     }
     write_atomic(&map_dir.join(FOOTPRINTS_FILE), text.as_bytes())?;
-    write_atomic(&history_path(map_dir, &version, now_ms()), text.as_bytes())?;
+    write_atomic(&history_path(map_dir, &version, stamp), text.as_bytes())?;
     prune(
         map_dir,
         &version,
@@ -280,6 +283,33 @@ fn now_ms() -> u128 {
 mod tests {
     use super::*;
     use crate::map::{Footprint, Polygon};
+
+    #[test]
+    fn saves_within_one_millisecond_keep_their_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let l = Limits::default();
+        let mut map = FootprintMap::new(vec![Footprint::new(
+            "a",
+            "snack",
+            Polygon::rectangle([0.0, 0.0], [1.0, 1.0]),
+        )]);
+        let mut versions = vec![];
+        for i in 0..20 {
+            map.footprints[0].label = format!("label-{i}");
+            let SaveOutcome::Saved { version, .. } =
+                save(dir.path(), &map, &BasedOn::Any, &l).unwrap()
+            else {
+                panic!()
+            };
+            versions.push(version);
+        }
+        let listed: Vec<String> = list(dir.path())
+            .unwrap()
+            .into_iter()
+            .map(|h| h.version)
+            .collect();
+        assert_eq!(listed, versions);
+    }
 
     #[test]
     fn save_detects_conflicts_and_keeps_history() {

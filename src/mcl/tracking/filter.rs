@@ -503,6 +503,9 @@ mod tests {
         let mut injected = 0;
         let mut near = 0.0;
         for _ in 0..15 {
+            // A robot that stands still but is not known to: the missing-odometry spread
+            // (without any spread, copies of an injected particle 0.6 m off never get closer).
+            f.predict(&Motion::Unknown { dt_s: 1.0 });
             let ll = likelihood(f.poses(), kidnapped);
             f.update(&ll).unwrap();
             // The weight the evidence puts near the new pose (injected particles that missed
@@ -511,7 +514,8 @@ mod tests {
             injected += f.resample(&s).injected;
         }
         assert!(injected > 0);
-        assert!(near > 0.9, "{near}");
+        // Most of the weight (the likelihood is 0.3 m wide, the spread 0.2 m a frame).
+        assert!(near > 0.5, "{near}");
     }
 
     #[test]
