@@ -65,6 +65,7 @@ fn batched_table_scores_equal_pose_by_pose_scores() {
         })
         .collect();
     observations.push(Detections {
+        extents: vec![],
         cameras: vec![labels.labels.clone(); 3],
     });
     for (k, d) in observations.iter().enumerate() {

@@ -118,6 +118,7 @@ fn duplicate_labels_count_once_per_camera() {
         vec![vec!["snack"], vec!["drink"], vec!["drink"]]
     );
     let det = Detections {
+        extents: vec![],
         cameras: vec![
             vec!["snack".into(), "snack".into()],
             vec!["drink".into(), "snack".into()],
@@ -166,6 +167,7 @@ fn score_is_invariant_under_consistent_relabeling() {
     let map = footprint_map(fp.clone());
     let prepared = both_backends(&map);
     let det = Detections {
+        extents: vec![],
         cameras: vec![
             vec!["a".into(), "b".into()],
             vec!["c".into()],
@@ -178,6 +180,7 @@ fn score_is_invariant_under_consistent_relabeling() {
         f.label = rename(&f.label);
     }
     let det2 = Detections {
+        extents: vec![],
         cameras: det
             .cameras
             .iter()
@@ -273,6 +276,7 @@ fn localization_is_deterministic_by_seed() {
     let prepared = both_backends(&map);
     let q = Query {
         detections: Some(Detections {
+            extents: vec![],
             cameras: vec![vec!["a".into()], vec!["b".into(), "c".into()], vec![]],
         }),
         hypotheses: 50_000,
@@ -306,6 +310,7 @@ fn excluding_an_unknown_label_is_an_error_and_unknown_detections_are_reported() 
     let prepared = both_backends(&map);
     let q = Query {
         detections: Some(Detections {
+            extents: vec![],
             cameras: vec![vec!["snack".into(), "wooden panel".into()], vec![], vec![]],
         }),
         hypotheses: 2000,

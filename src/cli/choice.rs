@@ -160,6 +160,16 @@ impl Choice for Method {
         ),
         (Method::Vo, "vo", "VLG-Loc vision only"),
         (Method::Vs, "vs", "VLG-Loc vision + scan"),
+        (
+            Method::VoExt,
+            "vo-ext",
+            "VLG-Loc vision only, with each label's extent in the image",
+        ),
+        (
+            Method::VsExt,
+            "vs-ext",
+            "VLG-Loc vision + scan, with each label's extent in the image",
+        ),
     ];
 }
 
@@ -221,7 +231,7 @@ mod tests {
         check::<Estimator>(3);
         check::<VisibilityBackend>(2);
         check::<Env>(7);
-        check::<Method>(4);
+        check::<Method>(6);
         check::<BackendKind>(3);
         check::<Detail>(3);
         check::<Structured>(3);

@@ -85,6 +85,9 @@ struct LimitArgs {
     /// Names per detection list, and labels to exclude.
     #[arg(long, default_value_t = Limits::default().max_names)]
     max_names: usize,
+    /// Extents ({"label", "extent"} entries) per detection list.
+    #[arg(long, default_value_t = Limits::default().max_extents)]
+    max_extents: usize,
     /// Pose hypotheses of one localization.
     #[arg(long, default_value_t = Limits::default().max_hypotheses)]
     max_hypotheses: usize,
@@ -150,6 +153,7 @@ impl LimitArgs {
             max_body_bytes: self.max_body_bytes,
             max_json_bytes: self.max_json_bytes,
             max_names: self.max_names,
+            max_extents: self.max_extents,
             max_hypotheses: self.max_hypotheses,
             max_heatmap_cells: self.max_heatmap_cells,
             max_scan_beams: self.max_scan_beams,

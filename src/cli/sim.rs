@@ -49,6 +49,17 @@ pub struct SimArgs {
     /// Unmapped people around the robot per frame (default: 2 in the stores, else 0).
     #[arg(long)]
     pub people: Option<usize>,
+    /// σ of each end of a reported extent, as a fraction of the image width (default 0.05,
+    /// 0 with --perfect-recognizer).
+    #[arg(long, value_name = "SIGMA")]
+    pub extent_noise: Option<f64>,
+    /// Probability that a reported label comes without its extent (default 0.1, 0 with
+    /// --perfect-recognizer).
+    #[arg(long, value_name = "P")]
+    pub extent_miss: Option<f64>,
+    /// Report labels only, without extents (the paper's observation).
+    #[arg(long, conflicts_with_all = ["extent_noise", "extent_miss"])]
+    pub no_extents: bool,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -70,6 +81,19 @@ impl SimArgs {
         }
         if self.exact_annotations {
             p.annotation = vlgloc::sim::world::AnnotationNoise::none();
+        }
+        if self.no_extents || self.extent_noise.is_some() || self.extent_miss.is_some() {
+            use vlgloc::sim::sensors::recognizer::{ExtentNoise, PerceptionModel};
+            let mut m = p
+                .perception
+                .clone()
+                .unwrap_or_else(|| PerceptionModel::for_env(self.env));
+            let base = m.extents.unwrap_or(ExtentNoise::REALISTIC);
+            m.extents = (!self.no_extents).then(|| ExtentNoise {
+                sigma: self.extent_noise.unwrap_or(base.sigma),
+                p_missing: self.extent_miss.unwrap_or(base.p_missing),
+            });
+            p.perception = Some(m);
         }
         p
     }

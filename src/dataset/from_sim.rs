@@ -4,7 +4,9 @@
 //! Randomness: one seed drives everything except the world layout (fixed per environment,
 //! [`Env::default_layout_seed`]). The annotation noise, the trajectory and each frame's
 //! sensors draw from their own ChaCha8 streams, so changing the number of frames never
-//! changes the earlier frames, and frames are simulated in parallel deterministically.
+//! changes the earlier frames, and frames are simulated in parallel deterministically. The
+//! extents of the detections have a stream of their own, so their noise never changes
+//! which labels are reported.
 
 use crate::dataset::format::{
     self, DatasetInfo, FORMAT, FrameRecord, LidarSettings, MAP_DIR, Source, TRUTH_DIR,
@@ -15,7 +17,7 @@ use crate::map::{FOOTPRINTS_FILE, RIG_FILE, geojson, ros};
 use crate::rig::Rig;
 use crate::sim::sensors::lidar::LidarConfig;
 use crate::sim::sensors::recognizer::PerceptionModel;
-use crate::sim::sensors::true_geometry::{RecognitionModel, TrueSensors, place_people};
+use crate::sim::sensors::true_geometry::{RecognitionModel, TrueSensors, labels_of, place_people};
 use crate::sim::trajectory::{self, TrajectoryParams};
 use crate::sim::world::{self, AnnotationNoise, Env, TrueWorld};
 use crate::{Error, Result};
@@ -176,9 +178,14 @@ pub fn simulate(
                 &mut people_rng,
             );
             let scan = sensors.scan_among(tf.pose, &lidar, &crowd, &mut rng);
-            let visible =
-                sensors.visible(&params.rig, tf.pose, &params.recognition, &crowd, &mut rng);
-            let detections = perception.apply(&visible, &map_labels, &mut rng);
+            let detected =
+                sensors.detected(&params.rig, tf.pose, &params.recognition, &crowd, &mut rng);
+            let visible = labels_of(&detected);
+            // Extents draw from their own stream: the labels are the same with or without.
+            let mut extent_rng = ChaCha8Rng::seed_from_u64(params.seed);
+            extent_rng.set_stream(2_000_000 + i as u64);
+            let detections =
+                perception.apply_with_extents(&detected, &map_labels, &mut rng, &mut extent_rng);
             let id = format!("{i:06}");
             let images = match renderer {
                 Some(r) => Some(r.render(&world, &params.rig, tf.pose, &id, out)?),

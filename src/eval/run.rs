@@ -4,7 +4,8 @@
 //! Per frame i (its index in `frames.jsonl`), the hypotheses are
 //! `HypothesisSpace::sample(H, seed + i)`: MCL (the scan likelihood alone, argmax), VO (the
 //! vision likelihood alone, the average of the tied maxima) and VS (fused, argmax) all score
-//! exactly that set, through [`crate::localizer::localize`] as `vlgloc localize` would. CBGL
+//! exactly that set, as do VO-ext and VS-ext (the same with the detections' extents,
+//! [`crate::likelihood::extent`]; VO and VS ignore extents), through [`crate::localizer::localize`] as `vlgloc localize` would. CBGL
 //! draws its `dl × area` positions from the same space with the same seed.
 
 use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
@@ -30,10 +31,19 @@ pub enum Method {
     Vo,
     /// VLG-Loc vision + scan.
     Vs,
+    /// VO with each label's extent in the image (issue 17).
+    #[serde(rename = "vo-ext")]
+    VoExt,
+    /// VS with each label's extent in the image (issue 17).
+    #[serde(rename = "vs-ext")]
+    VsExt,
 }
 
 impl Method {
+    /// The paper's methods.
     pub const ALL: [Method; 4] = [Method::Mcl, Method::Cbgl, Method::Vo, Method::Vs];
+    /// VO and VS with extents, and the same without.
+    pub const EXTENT: [Method; 4] = [Method::Vo, Method::VoExt, Method::Vs, Method::VsExt];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -41,6 +51,8 @@ impl Method {
             Method::Cbgl => "CBGL",
             Method::Vo => "VLG-Loc (VO)",
             Method::Vs => "VLG-Loc (VS)",
+            Method::VoExt => "VLG-Loc (VO-ext)",
+            Method::VsExt => "VLG-Loc (VS-ext)",
         }
     }
 
@@ -50,15 +62,25 @@ impl Method {
             Method::Cbgl => "cbgl",
             Method::Vo => "vo",
             Method::Vs => "vs",
+            Method::VoExt => "vo-ext",
+            Method::VsExt => "vs-ext",
         }
     }
 
     pub fn needs_detections(self) -> bool {
-        matches!(self, Method::Vo | Method::Vs)
+        matches!(
+            self,
+            Method::Vo | Method::Vs | Method::VoExt | Method::VsExt
+        )
     }
 
     pub fn needs_scan(self) -> bool {
-        !matches!(self, Method::Vo)
+        !matches!(self, Method::Vo | Method::VoExt)
+    }
+
+    /// Whether the method uses the detections' extents (the others ignore them).
+    pub fn uses_extents(self) -> bool {
+        matches!(self, Method::VoExt | Method::VsExt)
     }
 }
 
@@ -80,6 +102,9 @@ pub struct EvalSettings {
     pub cbgl: CbglParams,
     /// Visibility table cell size (`None`: from the free area, see [`auto_table_cell_m`]).
     pub table_cell_m: Option<f64>,
+    /// The extent likelihood's parameters (VO-ext, VS-ext).
+    #[serde(default)]
+    pub extent: crate::likelihood::extent::ExtentParams,
 }
 
 impl Default for EvalSettings {
@@ -92,6 +117,7 @@ impl Default for EvalSettings {
             lambda: crate::likelihood::fusion::DEFAULT_LAMBDA,
             cbgl: CbglParams::default(),
             table_cell_m: None,
+            extent: Default::default(),
         }
     }
 }
@@ -322,7 +348,7 @@ impl<'a> Evaluator<'a> {
                     _ => {
                         let mode = match m {
                             Method::Mcl => Mode::Scan,
-                            Method::Vo => Mode::Vision,
+                            Method::Vo | Method::VoExt => Mode::Vision,
                             _ => Mode::Fused,
                         };
                         let query = Query {
@@ -341,6 +367,10 @@ impl<'a> Evaluator<'a> {
                             lambda: self.settings.lambda,
                             visibility: VisibilityBackend::Fast,
                             heatmap_cell_m: None,
+                            extent: crate::likelihood::extent::ExtentParams {
+                                enabled: m.uses_extents(),
+                                ..self.settings.extent
+                            },
                             ..Default::default()
                         };
                         let r = localizer::localize(&self.map.footprints, &self.prepared, &query)

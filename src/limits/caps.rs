@@ -19,6 +19,10 @@ pub const VERTEX_CAPACITY: usize = u16::MAX as usize - 1;
 /// far from overflow).
 pub const MAX_COORDINATE_M: f64 = 1e8;
 
+/// Rays per camera that extent scoring may cast (`likelihood::extent::ExtentParams`); the
+/// visibility table answers each with one lookup, so this bounds a query's cost per pose.
+pub const MAX_EXTENT_RAYS: usize = 120;
+
 /// The caps. `Limits::default()` is what the command line and the server use unless a
 /// flag says otherwise; [`Limits::validate`] keeps them within what the engine can hold.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -49,6 +53,8 @@ pub struct Limits {
     pub max_json_bytes: usize,
     /// Names in one detection list, and labels to exclude (`--max-names`).
     pub max_names: usize,
+    /// Extents (`{"label", "extent"}` entries) in one detection list (`--max-extents`).
+    pub max_extents: usize,
     /// Pose hypotheses of one localization (`--max-hypotheses`).
     pub max_hypotheses: usize,
     /// Cells of a heatmap (`--max-heatmap-cells`).
@@ -100,6 +106,7 @@ impl Default for Limits {
             max_body_bytes: 40 << 20,
             max_json_bytes: 4 << 20,
             max_names: 1000,
+            max_extents: 64,
             max_hypotheses: 2_000_000,
             max_heatmap_cells: 4_000_000,
             max_scan_beams: 20_000,
@@ -157,6 +164,7 @@ impl Limits {
             ("--max-body-bytes", self.max_body_bytes),
             ("--max-json-bytes", self.max_json_bytes),
             ("--max-names", self.max_names),
+            ("--max-extents", self.max_extents),
             ("--max-hypotheses", self.max_hypotheses),
             ("--max-heatmap-cells", self.max_heatmap_cells),
             ("--max-scan-beams", self.max_scan_beams),
@@ -212,6 +220,19 @@ impl Limits {
         }
         for (i, n) in names.iter().enumerate() {
             self.check_text(&format!("{what}[{i}]"), n.as_ref())?;
+        }
+        Ok(())
+    }
+}
+
+impl Limits {
+    /// One detection list's extents within `--max-extents`.
+    pub fn check_extents(&self, what: &str, extents: usize) -> Result<(), String> {
+        if extents > self.max_extents {
+            return Err(format!(
+                "{what}: {}",
+                too_many(extents, "extents", self.max_extents, "--max-extents")
+            ));
         }
         Ok(())
     }

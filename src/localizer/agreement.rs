@@ -55,6 +55,7 @@ pub fn table_agreement(
         .map(resolve)
         .collect::<Result<Vec<_>>>()?;
     let every_label = Detections {
+        extents: vec![],
         cameras: vec![labels.labels.clone(); n_cameras],
     };
     masks.push(resolve(&every_label)?);

@@ -20,6 +20,8 @@ pub struct Explanation {
     pub ground_truth: Option<Pose2>,
     pub error_m: Option<f64>,
     pub error_rad: Option<f64>,
+    /// The extent rays at the estimate and the ground truth, when extents were used.
+    pub extents: Option<super::extents::ExtentExplanation>,
 }
 
 pub fn explain(
@@ -61,5 +63,12 @@ pub fn explain(
         ground_truth,
         error_m: ground_truth.map(|g| est.translation_error_m(&g)),
         error_rad: ground_truth.map(|g| est.rotation_error_rad(&g)),
+        extents: super::extents::explain_extents(
+            prepared,
+            result.extent.as_ref(),
+            &labels,
+            est,
+            ground_truth,
+        ),
     }
 }

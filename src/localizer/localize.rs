@@ -50,6 +50,8 @@ pub struct Localization {
     /// L̄_i at the estimate, per camera.
     pub simulated_at_estimate: Vec<Vec<String>>,
     pub scan_beams_used: Option<usize>,
+    /// What the extents did, when the detections had extents and they were used.
+    pub extent: Option<super::extents::ExtentOutcome>,
     #[serde(skip)]
     pub heatmap: Option<Heatmap>,
     #[serde(skip)]
@@ -65,6 +67,7 @@ pub fn localize(
     let t_total = Instant::now();
     let mode = query.resolved_mode()?;
     query.check_limits()?;
+    super::extents::check_limits(query)?;
     if let Some(c) = query.heatmap_cell_m {
         Heatmap::dimensions(prepared.bounds, c, query.limits.max_heatmap_cells)?;
     }
@@ -124,6 +127,16 @@ pub fn localize(
     } else {
         (None, 0.0)
     };
+    // Extents: T = D·S + E + C in place of S (localizer::extents); None without extents.
+    let extent = super::extents::score_hypotheses(
+        vis,
+        prepared,
+        &resolved,
+        &labels,
+        query,
+        &hypotheses,
+        scores.as_deref(),
+    )?;
     timings.vision_ms = ms(t);
     let t = Instant::now();
     let scan_ll = prepared_scan
@@ -140,6 +153,7 @@ pub fn localize(
         scan: scan_ll.as_deref(),
         lambda: query.lambda,
     };
+    let terms = super::extents::with_extents(terms, extent.as_ref());
     let ll = terms.all(mode, hypotheses.len());
     let estimator = query.estimator.unwrap_or(match mode {
         Mode::Vision => Estimator::Ties,
@@ -191,6 +205,7 @@ pub fn localize(
         excluded: resolved.excluded.clone(),
         simulated_at_estimate: simulated.iter().map(names).collect(),
         scan_beams_used: prepared_scan.as_ref().map(|s| s.beams_used()),
+        extent: extent.map(|e| super::extents::outcome(e, prepared, &resolved, &labels, est.pose)),
         heatmap,
         layers,
         estimate: est,

@@ -2,10 +2,12 @@
 //! [`Query`] ([`query`]) resolve the observation, sample the seeded hypotheses, score them,
 //! estimate and build the heatmap ([`localize`]); the evidence for recordings ([`layers`]),
 //! why the answer is what it is ([`explain`]), the terms at given poses ([`pose_scores`]) and
-//! the table's agreement with exact casting ([`agreement`]).
+//! the table's agreement with exact casting ([`agreement`]); where in the image each label
+//! is, when the detections say so ([`extents`]).
 
 pub mod agreement;
 pub mod explain;
+pub mod extents;
 pub mod layers;
 pub mod localize;
 pub mod pose_scores;

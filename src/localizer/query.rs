@@ -40,6 +40,9 @@ pub struct Query {
     pub alpha: f64,
     pub lambda: f64,
     pub scan_model: ScanModelParams,
+    /// Where in the image each label is, when the detections say so (issue 17): used unless
+    /// `extent.enabled` is false; detections without extents score as in the paper.
+    pub extent: crate::likelihood::extent::ExtentParams,
     pub visibility: VisibilityBackend,
     /// Heatmap cell size; `None` for no heatmap.
     pub heatmap_cell_m: Option<f64>,
@@ -67,6 +70,7 @@ impl Default for Query {
             alpha: DEFAULT_ALPHA,
             lambda: DEFAULT_LAMBDA,
             scan_model: ScanModelParams::default(),
+            extent: Default::default(),
             visibility: VisibilityBackend::Fast,
             heatmap_cell_m: Some(DEFAULT_HEATMAP_CELL_M),
             layers: false,

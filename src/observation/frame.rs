@@ -158,6 +158,7 @@ mod tests {
             id: "f".into(),
             dir: dir.path().join("f"),
             detections: Some(Detections {
+                extents: vec![],
                 cameras: vec![vec!["snack".into()], vec![], vec![]],
             }),
             scan: None,

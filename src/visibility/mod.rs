@@ -17,7 +17,10 @@ pub mod rays;
 pub mod scene;
 pub mod table;
 
-pub use query::{EachPose, MarkCounter, RayTrace, Visibility, simulated_labels, trace_rays};
+pub use query::{
+    EachPose, EachPoseValues, MarkCounter, RayTrace, RayValueCounter, Visibility, simulated_labels,
+    trace_rays,
+};
 pub use rays::{
     CameraRays, HIT_NONE, HIT_WALL, HitCode, MAX_FOOTPRINTS, RayHit, RigRays, angle_to_turns,
     turns_to_dir,

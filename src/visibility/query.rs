@@ -1,6 +1,7 @@
 //! The one question both visibility implementations answer ([`Visibility`]), scoring many
-//! poses at once ([`MarkCounter`]), and what follows from it: L̄_i(x) ([`simulated_labels`])
-//! and traced rays for display ([`trace_rays`]).
+//! poses at once ([`MarkCounter`] for label sets, [`RayValueCounter`] for a value per ray and
+//! hit), and what follows from it: L̄_i(x) ([`simulated_labels`]) and traced rays for
+//! display ([`trace_rays`]).
 
 use super::{HitCode, RayHit, RigRays, exact};
 use crate::geometry::{Pose2, Pose2f};
@@ -65,6 +66,67 @@ pub trait Visibility: Send + Sync {
             marks,
             stride,
         })
+    }
+
+    /// Σ_r values[r · stride + code_r]: a value for every ray r of `rays` (cameras after each
+    /// other, in rig order) and what it hits, where every code ≥ stride − 1 (walls, nothing)
+    /// reads `values[r · stride + stride − 1]`, which must be 0: a ray that hits no footprint
+    /// carries no value. The extent score of [`crate::likelihood`] is this sum.
+    fn sum_ray_values(
+        &self,
+        rays: &RigRays,
+        pose: Pose2f,
+        values: &[i8],
+        stride: usize,
+        scratch: &mut Vec<HitCode>,
+    ) -> i32 {
+        scratch.resize(rays.total_rays(), 0);
+        self.rig_hits(rays, pose, scratch);
+        scratch
+            .iter()
+            .enumerate()
+            .map(|(r, &h)| values[r * stride + (h as usize).min(stride - 1)] as i32)
+            .sum()
+    }
+
+    /// A counter of [`Self::sum_ray_values`] for the many poses of one query.
+    fn ray_value_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        values: &'a [i8],
+        stride: usize,
+    ) -> Box<dyn RayValueCounter + 'a> {
+        Box::new(EachPoseValues {
+            vis: self,
+            rays,
+            values,
+            stride,
+        })
+    }
+}
+
+/// [`Visibility::sum_ray_values`] for many poses of one query.
+pub trait RayValueCounter: Sync {
+    /// `out[k]` for `poses[k]`: exactly the per-pose sums.
+    fn sum_many(&self, poses: &[Pose2f], out: &mut [i32]);
+}
+
+/// The default [`RayValueCounter`]: [`Visibility::sum_ray_values`] pose by pose.
+pub struct EachPoseValues<'a, V: ?Sized> {
+    pub vis: &'a V,
+    pub rays: &'a RigRays,
+    pub values: &'a [i8],
+    pub stride: usize,
+}
+
+impl<V: Visibility + ?Sized> RayValueCounter for EachPoseValues<'_, V> {
+    fn sum_many(&self, poses: &[Pose2f], out: &mut [i32]) {
+        let mut scratch = Vec::new();
+        for (o, &pose) in out.iter_mut().zip(poses) {
+            *o = self
+                .vis
+                .sum_ray_values(self.rays, pose, self.values, self.stride, &mut scratch);
+        }
     }
 }
 

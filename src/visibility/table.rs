@@ -27,6 +27,10 @@
 //! only when their candidates could add a label, after its loop. It returns exactly what
 //! [`VisibilityTable::count_marked`] returns for each pose.
 //!
+//! **Values per ray** ([`Visibility::ray_value_counter`], the extent score) take the same
+//! read per ray and one lookup into that ray's row of values; a camera's unsure rays are
+//! resolved after its loop, and only those whose candidates carry a value.
+//!
 //! Positions outside the table (camera offsets into shelves, poses outside the region) and
 //! cameras whose max range differs from the table's fall back to exact casting, so the table
 //! never answers for a place it was not built for. Entries are segment ids whose owners are
@@ -35,8 +39,8 @@
 use super::exact::ExactVisibility;
 use super::scene::{Scene, Segment};
 use super::{
-    CameraRays, EachPose, HIT_NONE, HitCode, MarkCounter, RigRays, Visibility, angle_to_turns,
-    turns_to_dir,
+    CameraRays, EachPose, EachPoseValues, HIT_NONE, HitCode, MarkCounter, RayValueCounter, RigRays,
+    Visibility, angle_to_turns, turns_to_dir,
 };
 use crate::geometry::{Aabb, Pose2f};
 use crate::{Error, Result};
@@ -517,6 +521,35 @@ impl Visibility for VisibilityTable {
         }
     }
 
+    fn ray_value_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        values: &'a [i8],
+        stride: usize,
+    ) -> Box<dyn RayValueCounter + 'a> {
+        let applies = rays
+            .cameras
+            .iter()
+            .all(|c| c.offset_m == [0.0, 0.0] && self.covers_range(c.max_range_m))
+            && stride > 0
+            && values.len() == rays.total_rays() * stride;
+        if applies {
+            Box::new(TableValueCounter {
+                table: self,
+                rays,
+                values,
+                stride,
+            })
+        } else {
+            Box::new(EachPoseValues {
+                vis: self,
+                rays,
+                values,
+                stride,
+            })
+        }
+    }
+
     fn rig_hits(&self, rays: &RigRays, pose: Pose2f, out: &mut [HitCode]) {
         let base = self.base_turns(pose.theta);
         let mut k = 0;
@@ -608,6 +641,40 @@ impl VisibilityTable {
             }
         }
         seen
+    }
+
+    /// The values of one camera's unsure rays (`values`: one row of `stride` per ray),
+    /// resolved exactly, skipping those whose every candidate has value 0 (whatever they
+    /// resolve to, a footprint among the candidates or nothing, adds 0).
+    #[cold]
+    #[inline(never)]
+    fn unsure_ray_values(
+        &self,
+        cam: &CameraRays,
+        row: usize,
+        pose: Pose2f,
+        base: u32,
+        values: &[i8],
+        stride: usize,
+    ) -> i32 {
+        let entries = self.row_entries(row);
+        let mut total = 0;
+        for (j, (row_values, &yaw)) in values.chunks_exact(stride).zip(&cam.yaw_turns).enumerate() {
+            let turns = base.wrapping_add(yaw);
+            let e = entries[self.turns_bin(turns)];
+            if e & UNSURE == 0 {
+                continue;
+            }
+            let value = |code: HitCode| row_values[(code as usize).min(stride - 1)] as i32;
+            if let Some(c) = self.candidates_of(row, e)
+                && c.owners.iter().all(|&o| value(o) == 0)
+            {
+                continue;
+            }
+            let angle = pose.theta + cam.yaws_rad[j];
+            total += value(self.resolve(row, e, [pose.x, pose.y], angle, self.turns_dir(turns)));
+        }
+        total
     }
 
     /// The rays of one camera, ray by ray: one table lookup each, exact resolution for unsure
@@ -745,6 +812,65 @@ impl TableCounter<'_> {
                 seen = table.resolve_unsure_rays(cam, row, pose, base, m, seen);
             }
             total += seen.count_ones();
+        }
+        total
+    }
+}
+
+/// The table's [`RayValueCounter`]: for poses in the table, one entry read and one value
+/// lookup per ray; a camera's unsure rays are resolved after its loop, only those whose
+/// candidates carry a value. Exactly [`Visibility::sum_ray_values`] of each pose.
+struct TableValueCounter<'a> {
+    table: &'a VisibilityTable,
+    rays: &'a RigRays,
+    values: &'a [i8],
+    stride: usize,
+}
+
+impl RayValueCounter for TableValueCounter<'_> {
+    fn sum_many(&self, poses: &[Pose2f], out: &mut [i32]) {
+        let mut scratch = Vec::new();
+        for (o, &pose) in out.iter_mut().zip(poses) {
+            *o = match self.table.row([pose.x, pose.y]) {
+                Some(row) => self.sum_in_row(row, pose),
+                None => self.table.sum_ray_values(
+                    self.rays,
+                    pose,
+                    self.values,
+                    self.stride,
+                    &mut scratch,
+                ),
+            };
+        }
+    }
+}
+
+impl TableValueCounter<'_> {
+    /// The sum for a pose in table row `row`: the hot path of extent scoring.
+    #[inline]
+    fn sum_in_row(&self, row: usize, pose: Pose2f) -> i32 {
+        let table = self.table;
+        let entries = table.row_entries(row);
+        let base = table.base_turns(pose.theta);
+        let (stride, last) = (self.stride, self.stride - 1);
+        let mut total = 0i32;
+        let mut first = 0;
+        for cam in &self.rays.cameras {
+            let n = cam.yaw_turns.len();
+            let values = &self.values[first * stride..(first + n) * stride];
+            let mut unsure = 0u16;
+            for (row_values, &yaw) in values.chunks_exact(stride).zip(&cam.yaw_turns) {
+                let e = entries[table.turns_bin(base.wrapping_add(yaw))];
+                unsure |= e & UNSURE;
+                // Unsure entries (high bit) land on the last, zero value and are resolved
+                // below; walls and nothing too, and stay at zero.
+                let code = e as usize;
+                total += row_values[select_unpredictable(code < last, code, last)] as i32;
+            }
+            if unsure != 0 {
+                total += table.unsure_ray_values(cam, row, pose, base, values, stride);
+            }
+            first += n;
         }
         total
     }
@@ -990,6 +1116,45 @@ mod tests {
         // More than 32 labels in one camera's marks: the pose-by-pose path answers.
         let wide = [1 << 40, 2, 0, 0, 1, 0, 3, 4, 0];
         assert!(PackedMarks::new(&table, &rays, &wide, stride).is_none());
+    }
+
+    #[test]
+    fn value_counter_equals_pose_by_pose_sums() {
+        let (table, _) = table_left_of_a();
+        let rig = crate::rig::Rig {
+            cameras: crate::rig::Rig::default()
+                .cameras
+                .into_iter()
+                .map(|c| crate::rig::Camera { rays: 23, ..c })
+                .collect(),
+        };
+        let rays = RigRays::from(&rig);
+        // Two footprints (codes 0, 1) and the zero entry; signed values varying by ray.
+        let stride = 3;
+        let values: Vec<i8> = (0..rays.total_rays())
+            .flat_map(|r| [(r % 3) as i8 - 1, 1 - (r % 2) as i8 * 2, 0])
+            .collect();
+        let poses: Vec<Pose2f> = (0..20_000)
+            .map(|i| {
+                let f = i as f32;
+                Pose2f {
+                    x: -6.0 + (f * 0.618_034).fract() * 9.0,
+                    y: -4.0 + (f * 0.414_214).fract() * 9.5,
+                    theta: -3.2 + (f * 0.732_051).fract() * 6.4,
+                }
+            })
+            .collect();
+        let mut scratch = Vec::new();
+        let expected: Vec<i32> = poses
+            .iter()
+            .map(|&p| table.sum_ray_values(&rays, p, &values, stride, &mut scratch))
+            .collect();
+        assert!(expected.iter().any(|&s| s > 2) && expected.iter().any(|&s| s < -2));
+        let mut out = vec![0; poses.len()];
+        table
+            .ray_value_counter(&rays, &values, stride)
+            .sum_many(&poses, &mut out);
+        assert_eq!(out, expected);
     }
 
     #[test]

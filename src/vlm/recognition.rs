@@ -78,6 +78,7 @@ impl Recognition {
     /// unmatched names (so the localizer reports them the same way as for a detections file).
     pub fn detections(&self) -> Detections {
         Detections {
+            extents: vec![],
             cameras: self
                 .cameras
                 .iter()

@@ -38,6 +38,7 @@ pub fn simulate_detections(
     pose: Pose2,
 ) -> Detections {
     Detections {
+        extents: vec![],
         cameras: simulated_labels(vis, rays, labels, pose)
             .into_iter()
             .map(|ids| {

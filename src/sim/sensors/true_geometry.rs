@@ -11,11 +11,14 @@
 //!   (at the camera's max range) ([`RecognitionModel`]);
 //! - [`place_people`]: unmapped people around the robot who block both.
 //!
-//! What the recognizer then reports is [`super::recognizer::PerceptionModel::apply`].
+//! [`TrueSensors::detected`] also says where in each image an object is (its extent, from
+//! the dense rays that see it). What the recognizer then reports is
+//! [`super::recognizer::PerceptionModel::apply`] (labels) and
+//! [`super::recognizer::PerceptionModel::apply_with_extents`] (labels and extents).
 
 use super::lidar::{LidarConfig, scan_from_ranges};
 use crate::geometry::Pose2;
-use crate::observation::Scan;
+use crate::observation::{Extent, Scan};
 use crate::rig::Rig;
 use crate::sim::world::TrueWorld;
 use crate::visibility::exact::ExactVisibility;
@@ -87,6 +90,9 @@ pub struct SeenObject {
     pub label: String,
     pub apparent_deg: f64,
     pub range_m: f64,
+    /// Where in the image it is: from the first to the last dense ray that sees it, each
+    /// widened by half a ray spacing (0 = the image's left edge).
+    pub extent: Extent,
 }
 
 impl TrueSensors {
@@ -178,7 +184,8 @@ impl TrueSensors {
                 let origin = cam.position(&pose);
                 let rays = ((cam.hfov_deg * model.rays_per_degree).round() as usize).max(2);
                 let step_deg = cam.hfov_deg / (rays - 1) as f64;
-                let mut seen: BTreeMap<usize, (usize, f64)> = BTreeMap::new();
+                // Per solid: rays that see it, nearest range, first and last ray index.
+                let mut seen: BTreeMap<usize, (usize, f64, usize, usize)> = BTreeMap::new();
                 for k in 0..rays {
                     let yaw = pose.theta
                         + (cam.yaw_deg - cam.hfov_deg / 2.0 + k as f64 * step_deg).to_radians();
@@ -195,19 +202,28 @@ impl TrueSensors {
                     {
                         continue;
                     }
-                    let e = seen.entry(r.hit as usize).or_insert((0, f64::INFINITY));
+                    let e = seen
+                        .entry(r.hit as usize)
+                        .or_insert((0, f64::INFINITY, k, k));
                     e.0 += 1;
                     e.1 = e.1.min(r.distance_m as f64);
+                    e.3 = k;
                 }
+                // Ray k looks at image position 1 − k/(rays − 1) (ray 0 at the right edge).
+                let u = |k: f64| (1.0 - k / (rays - 1) as f64).clamp(0.0, 1.0);
                 let mut out: Vec<SeenObject> = seen
                     .into_iter()
-                    .filter_map(|(solid, (n, range))| {
+                    .filter_map(|(solid, (n, range, first, last))| {
                         let label = self.recognizable.get(solid)?.clone()?;
                         let apparent_deg = n as f64 * step_deg;
                         (apparent_deg >= model.min_apparent_deg).then_some(SeenObject {
                             label,
                             apparent_deg,
                             range_m: range,
+                            extent: Extent {
+                                u0: u(last as f64 + 0.5),
+                                u1: u(first as f64 - 0.5),
+                            },
                         })
                     })
                     .collect();
@@ -227,20 +243,42 @@ impl TrueSensors {
         people: &[([f64; 2], f64)],
         rng: &mut impl Rng,
     ) -> Vec<Vec<String>> {
+        labels_of(&self.detected(rig, pose, model, people, rng))
+    }
+
+    /// Per camera, the objects in view that are detected ([`RecognitionModel::p_detect`]),
+    /// sorted by label: what [`TrueSensors::visible`] reports, with each object's extent.
+    /// Draws exactly what `visible` draws.
+    pub fn detected(
+        &self,
+        rig: &Rig,
+        pose: Pose2,
+        model: &RecognitionModel,
+        people: &[([f64; 2], f64)],
+        rng: &mut impl Rng,
+    ) -> Vec<Vec<SeenObject>> {
         self.in_view_among(rig, pose, model, people)
             .into_iter()
             .zip(&rig.cameras)
             .map(|(objs, cam)| {
-                let mut labels: Vec<String> = objs
-                    .into_iter()
+                objs.into_iter()
                     .filter(|o| rng.random::<f64>() < model.p_detect(o.range_m, cam.max_range_m))
-                    .map(|o| o.label)
-                    .collect();
-                labels.dedup();
-                labels
+                    .collect()
             })
             .collect()
     }
+}
+
+/// The distinct labels of each camera's detected objects, sorted.
+pub fn labels_of(detected: &[Vec<SeenObject>]) -> Vec<Vec<String>> {
+    detected
+        .iter()
+        .map(|objs| {
+            let mut labels: Vec<String> = objs.iter().map(|o| o.label.clone()).collect();
+            labels.dedup();
+            labels
+        })
+        .collect()
 }
 
 /// Distance along map yaw `angle` from `origin` to the nearest circle (centre, radius) the

@@ -1,0 +1,267 @@
+//! Extents in a query (issue 17): when the detections say where in the image each label
+//! is and [`Query::extent`] allows it, the vision score of every hypothesis becomes
+//! T = D·S + E + C scored with slope α/D ([`crate::likelihood::extent`]); otherwise nothing
+//! here runs and the query is the paper's. Also what the extents did ([`ExtentOutcome`])
+//! and the extent rays at a pose for display ([`trace_extent_rays`]).
+
+use super::{PreparedMap, Query};
+use crate::geometry::{Pose2, Pose2f};
+use crate::likelihood::extent::{
+    ExtentObservation, ExtentParams, extent_score, fused_alpha, ray_position, score_in_labels,
+};
+use crate::map::LabelTable;
+use crate::mcl::extent_scoring::fused_vision_scores_until;
+use crate::mcl::scoring::{HypothesisScores, mean_score};
+use crate::observation::{Extent, ResolvedDetections};
+use crate::visibility::{RayHit, Visibility};
+use crate::{Error, Result};
+use serde::Serialize;
+
+/// The vision terms of a query with extents: T per hypothesis, μ_T, α/D.
+pub struct ExtentScores {
+    pub scores: Vec<u16>,
+    pub mean: f64,
+    pub alpha: f64,
+    pub observation: ExtentObservation,
+}
+
+/// One reported extent of a map label, by name.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReportedExtent {
+    pub label: String,
+    pub extent: Extent,
+    /// The robot-frame yaws of the extent's left and right edges, radians (the bearings the
+    /// extent stands for).
+    pub yaw_rad: [f64; 2],
+    /// Every report of the label by this camera had an extent (so rays outside them that
+    /// hit it count against a pose).
+    pub complete: bool,
+}
+
+/// What the extents did in a localization.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExtentOutcome {
+    pub params: ExtentParams,
+    /// M, extent rays per camera.
+    pub rays_per_camera: Vec<usize>,
+    /// Per camera, the map labels reported with extents.
+    pub reported: Vec<Vec<ReportedExtent>>,
+    /// Max and mean of S + E/D over the hypotheses (the vision score in labels).
+    pub max_score: f64,
+    pub mean_score: f64,
+    /// E at the estimate (exact casting).
+    pub extent_score_at_estimate: i32,
+    #[serde(skip)]
+    pub observation: ExtentObservation,
+}
+
+/// Refuse extents beyond the query's limits (`--max-extents` per detection list) and
+/// unusable extent parameters, before anything is computed.
+pub fn check_limits(query: &Query) -> Result<()> {
+    query.extent.validate()?;
+    if let Some(d) = &query.detections {
+        for (i, e) in d.extents.iter().enumerate() {
+            let n = e.iter().filter(|x| x.is_some()).count();
+            query
+                .limits
+                .check_extents(&format!("detections.cameras[{i}]"), n)
+                .map_err(Error::invalid)?;
+        }
+    }
+    Ok(())
+}
+
+/// T for every hypothesis when the query has extents to use, else `None` (the paper's
+/// vision score stands). `scores` is S of every hypothesis.
+#[allow(clippy::too_many_arguments)]
+pub fn score_hypotheses<V: Visibility + ?Sized>(
+    vis: &V,
+    prepared: &PreparedMap,
+    resolved: &ResolvedDetections,
+    labels: &LabelTable,
+    query: &Query,
+    hypotheses: &[Pose2f],
+    scores: Option<&[u16]>,
+) -> Result<Option<ExtentScores>> {
+    let Some(scores) = scores else {
+        return Ok(None);
+    };
+    let Some(obs) = ExtentObservation::new(resolved, labels, &prepared.rays, &query.extent)? else {
+        return Ok(None);
+    };
+    obs.check_range(scores.iter().copied().max().unwrap_or(0) as u32)?;
+    let fused = fused_vision_scores_until(vis, &obs, hypotheses, scores, &query.cancel);
+    query.cancel.check("the localization")?;
+    Ok(Some(ExtentScores {
+        mean: mean_score(&fused),
+        alpha: fused_alpha(query.alpha, &obs),
+        scores: fused,
+        observation: obs,
+    }))
+}
+
+/// The query's terms with T, μ_T and α/D in place of S, μ_S and α when it has extents.
+pub fn with_extents<'a>(
+    terms: HypothesisScores<'a>,
+    extents: Option<&'a ExtentScores>,
+) -> HypothesisScores<'a> {
+    match extents {
+        Some(e) => HypothesisScores {
+            scores: Some(&e.scores),
+            mean_score: e.mean,
+            alpha: e.alpha,
+            ..terms
+        },
+        None => terms,
+    }
+}
+
+/// What the extents did, with E at the estimate.
+pub fn outcome(
+    e: ExtentScores,
+    prepared: &PreparedMap,
+    resolved: &ResolvedDetections,
+    labels: &LabelTable,
+    estimate: Pose2,
+) -> ExtentOutcome {
+    let obs = e.observation;
+    let max = e.scores.iter().copied().max().unwrap_or(0);
+    let reported = resolved
+        .extents
+        .iter()
+        .zip(&obs.rays.cameras)
+        .map(|(cam, rays)| {
+            let fov = crate::likelihood::extent::field_of_view(rays);
+            cam.iter()
+                .flat_map(|l| {
+                    l.extents.iter().map(move |x| ReportedExtent {
+                        label: labels.name(l.label).to_string(),
+                        extent: *x,
+                        yaw_rad: fov.map_or([0.0; 2], |(start, h)| {
+                            [start + h * (1.0 - x.u0), start + h * (1.0 - x.u1)]
+                                .map(crate::geometry::wrap_angle)
+                        }),
+                        complete: l.complete,
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    ExtentOutcome {
+        params: obs.params,
+        rays_per_camera: obs.rays.cameras.iter().map(|c| c.yaws_rad.len()).collect(),
+        reported,
+        max_score: score_in_labels(max as f64, &obs),
+        mean_score: score_in_labels(e.mean, &obs),
+        extent_score_at_estimate: extent_score(
+            prepared.exact.as_ref(),
+            &obs,
+            Pose2f::from(estimate),
+            &mut Vec::new(),
+        ),
+        observation: obs,
+    }
+}
+
+/// One extent ray at a pose, for display: where it went, what it hit, and whether that
+/// agrees with the reported extents.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExtentRay {
+    pub camera: usize,
+    /// Its image position (0 = the left edge).
+    pub u: f64,
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub hit: RayHit,
+    /// The label of the hit footprint, if any.
+    pub label: Option<String>,
+    /// The labels whose reported extent (shrunk by the tolerance) holds this ray: what the
+    /// camera says this ray should hit.
+    pub expected: Vec<String>,
+    /// +1 agrees with the extents, −1 contradicts them, 0 says nothing.
+    pub agreement: i8,
+}
+
+/// The extent rays at `pose` with exact casting, and E there (the sum of the agreements).
+pub fn trace_extent_rays(
+    prepared: &PreparedMap,
+    outcome: &ExtentOutcome,
+    labels: &LabelTable,
+    pose: Pose2,
+) -> (Vec<ExtentRay>, i32) {
+    let obs = &outcome.observation;
+    let traces = crate::visibility::trace_rays(&prepared.exact, &obs.rays, labels, pose);
+    let mut first = vec![0; obs.rays.cameras.len()];
+    for i in 1..first.len() {
+        first[i] = first[i - 1] + obs.rays.cameras[i - 1].yaws_rad.len();
+    }
+    let mut total = 0;
+    let rays = traces
+        .into_iter()
+        .enumerate()
+        .map(|(r, t)| {
+            let m = obs.rays.cameras[t.camera].yaws_rad.len();
+            let u = ray_position(r - first[t.camera], m);
+            let h = crate::likelihood::extent::field_of_view(&obs.rays.cameras[t.camera])
+                .map_or(1.0, |(_, h)| h);
+            let tolerance = obs.params.tolerance_deg.to_radians() / h;
+            let expected = outcome
+                .reported
+                .get(t.camera)
+                .map(|reported| {
+                    let mut v: Vec<String> = reported
+                        .iter()
+                        .filter(|x| u >= x.extent.u0 + tolerance && u <= x.extent.u1 - tolerance)
+                        .map(|x| x.label.clone())
+                        .collect();
+                    v.dedup();
+                    v
+                })
+                .unwrap_or_default();
+            let code = match t.hit {
+                RayHit::Footprint(f) => f,
+                RayHit::Wall => crate::visibility::HIT_WALL,
+                RayHit::Nothing => crate::visibility::HIT_NONE,
+            };
+            let agreement = obs.value(r, code);
+            total += agreement as i32;
+            ExtentRay {
+                camera: t.camera,
+                u,
+                from: t.from,
+                to: t.to,
+                hit: t.hit,
+                label: t.label,
+                expected,
+                agreement,
+            }
+        })
+        .collect();
+    (rays, total)
+}
+
+/// The extent rays at the estimate and at the ground truth, for explanations.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExtentExplanation {
+    pub rays_at_estimate: Vec<ExtentRay>,
+    pub rays_at_ground_truth: Option<Vec<ExtentRay>>,
+    /// E at the ground truth (exact casting).
+    pub extent_score_at_ground_truth: Option<i32>,
+}
+
+/// [`ExtentExplanation`] of a localization that used extents.
+pub fn explain_extents(
+    prepared: &PreparedMap,
+    outcome: Option<&ExtentOutcome>,
+    labels: &LabelTable,
+    estimate: Pose2,
+    ground_truth: Option<Pose2>,
+) -> Option<ExtentExplanation> {
+    let o = outcome?;
+    let at_gt = ground_truth.map(|g| trace_extent_rays(prepared, o, labels, g));
+    Some(ExtentExplanation {
+        rays_at_estimate: trace_extent_rays(prepared, o, labels, estimate).0,
+        extent_score_at_ground_truth: at_gt.as_ref().map(|x| x.1),
+        rays_at_ground_truth: at_gt.map(|x| x.0),
+    })
+}
