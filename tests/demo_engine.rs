@@ -168,3 +168,176 @@ fn relabeling_reuses_the_prepared_map() {
     let r = localize(&relabeled, &prepared, &q).unwrap();
     assert!(r.pose().distance_m(&truth) < 1.5);
 }
+
+/// The localization as JSON without its timings (which vary run to run), and its heatmap
+/// values bit for bit.
+fn fingerprint(r: &vlgloc::localizer::Localization) -> (String, Vec<u64>) {
+    let mut v = serde_json::to_value(r).unwrap();
+    v.as_object_mut().unwrap().remove("timings");
+    let heat = r
+        .heatmap
+        .as_ref()
+        .map(|h| h.values.iter().map(|x| x.to_bits()).collect())
+        .unwrap_or_default();
+    (v.to_string(), heat)
+}
+
+#[test]
+fn without_extents_the_scores_are_the_papers_bit_for_bit() {
+    use vlgloc::likelihood::extent::ExtentParams;
+    use vlgloc::likelihood::vision::ObservationMasks;
+    use vlgloc::mcl::heatmap::Heatmap;
+    use vlgloc::mcl::scoring::{HypothesisScores, consistency_scores, mean_score};
+    use vlgloc::observation::ResolvedDetections;
+    use vlgloc::sim::sensors::on_map::simulate_detections_with_extents;
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let labels = map.footprints.label_table();
+    for id in ["frame-01", "frame-04"] {
+        let dir = common::demo_store_dir().join("frames").join(id);
+        let (truth, scan) = frame(id);
+        let plain = Detections::load(&dir.join("detections.json")).unwrap();
+        // The same names as objects without extents, and the same with extents.
+        let objects: Vec<Vec<serde_json::Value>> = plain
+            .cameras
+            .iter()
+            .map(|c| c.iter().map(|n| serde_json::json!({"label": n})).collect())
+            .collect();
+        let as_objects = Detections::from_json_str(
+            &serde_json::json!({ "cameras": objects }).to_string(),
+            "objects",
+        )
+        .unwrap();
+        assert!(!as_objects.has_extents());
+        let located = simulate_detections_with_extents(
+            prepared.exact.as_ref(),
+            &prepared.rays,
+            &labels,
+            truth,
+            30,
+        )
+        .unwrap();
+        assert!(located.has_extents(), "{id}");
+        for mode in [Mode::Vision, Mode::Fused] {
+            let q = |d: &Detections, extent: ExtentParams| Query {
+                detections: Some(d.clone()),
+                scan: Some(scan.clone()),
+                mode: Some(mode),
+                hypotheses: 300_000,
+                seed: 11,
+                extent,
+                ..Default::default()
+            };
+            let on = ExtentParams::default();
+            let off = ExtentParams {
+                enabled: false,
+                ..on
+            };
+            let paper = localize(&map.footprints, &prepared, &q(&plain, on)).unwrap();
+            assert!(paper.extent.is_none());
+            let want = fingerprint(&paper);
+            assert_eq!(
+                fingerprint(&localize(&map.footprints, &prepared, &q(&as_objects, on)).unwrap()),
+                want,
+                "{id} {mode}: objects without extents"
+            );
+            // Extents present but switched off: the names alone, as in the paper.
+            let names_only = located.without_extents();
+            let a = localize(&map.footprints, &prepared, &q(&names_only, on)).unwrap();
+            let b = localize(&map.footprints, &prepared, &q(&located, off)).unwrap();
+            assert!(b.extent.is_none());
+            assert_eq!(fingerprint(&b), fingerprint(&a), "{id} {mode}: extents off");
+        }
+        // And the paper's pipeline computed by hand gives the same heatmap, bit for bit.
+        let resolved =
+            ResolvedDetections::resolve(&plain, &labels, &[], prepared.rays.cameras.len()).unwrap();
+        let masks = ObservationMasks::new(&resolved, &labels).unwrap();
+        let hyps = prepared.hypotheses(300_000, 11);
+        let table = prepared.table.as_ref().unwrap();
+        let s = consistency_scores(table, &prepared.rays, &masks, &hyps);
+        let terms = HypothesisScores {
+            scores: Some(&s),
+            mean_score: mean_score(&s),
+            alpha: vlgloc::likelihood::vision::DEFAULT_ALPHA,
+            scan: None,
+            lambda: vlgloc::likelihood::fusion::DEFAULT_LAMBDA,
+        };
+        let ll = terms.all(Mode::Vision, hyps.len());
+        let heat = Heatmap::max_over_theta(&hyps, &ll, prepared.bounds, 0.1);
+        let q = Query {
+            detections: Some(plain.clone()),
+            mode: Some(Mode::Vision),
+            hypotheses: 300_000,
+            seed: 11,
+            ..Default::default()
+        };
+        let r = localize(&map.footprints, &prepared, &q).unwrap();
+        let got: Vec<u64> = r
+            .heatmap
+            .unwrap()
+            .values
+            .iter()
+            .map(|x| x.to_bits())
+            .collect();
+        let want: Vec<u64> = heat.values.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(got, want, "{id}");
+    }
+}
+
+#[test]
+fn perfect_extents_shrink_the_vision_only_ties() {
+    use vlgloc::sim::sensors::on_map::simulate_detections_with_extents;
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let labels = map.footprints.label_table();
+    let (mut with, mut without) = (vec![], vec![]);
+    for id in [
+        "frame-01", "frame-02", "frame-03", "frame-04", "frame-05", "frame-06",
+    ] {
+        let (truth, _) = frame(id);
+        let located = simulate_detections_with_extents(
+            prepared.exact.as_ref(),
+            &prepared.rays,
+            &labels,
+            truth,
+            30,
+        )
+        .unwrap();
+        let q = |d: Detections| Query {
+            detections: Some(d),
+            mode: Some(Mode::Vision),
+            seed: 5,
+            ..Default::default()
+        };
+        let a = localize(&map.footprints, &prepared, &q(located.without_extents())).unwrap();
+        let b = localize(&map.footprints, &prepared, &q(located.clone())).unwrap();
+        let outcome = b.extent.as_ref().expect("extents were used");
+        assert!(outcome.extent_score_at_estimate > 0, "{id}: {outcome:?}");
+        assert!(
+            b.estimate.tie_spread_m <= a.estimate.tie_spread_m,
+            "{id}: ties spread {:.3} m with extents, {:.3} m without",
+            b.estimate.tie_spread_m,
+            a.estimate.tie_spread_m
+        );
+        without.push(a.pose().distance_m(&truth));
+        with.push(b.pose().distance_m(&truth));
+        eprintln!(
+            "{id}: error {:.3} m / {:.3} m, ties {} / {}, spread {:.3} m / {:.3} m (with / without extents)",
+            with.last().unwrap(),
+            without.last().unwrap(),
+            b.estimate.ties,
+            a.estimate.ties,
+            b.estimate.tie_spread_m,
+            a.estimate.tie_spread_m
+        );
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[2] + v[3]) / 2.0
+    };
+    let (w, wo) = (median(&mut with), median(&mut without));
+    assert!(
+        w < wo,
+        "median error {w:.3} m with extents, {wo:.3} m without"
+    );
+}

@@ -7,8 +7,8 @@ use super::lidar::{LidarConfig, scan_from_ranges};
 use crate::geometry::Pose2;
 use crate::map::grid::cast_grid_ray;
 use crate::map::{LabelTable, OccupancyGrid};
-use crate::observation::{Detections, Scan};
-use crate::visibility::{RigRays, Visibility, simulated_labels};
+use crate::observation::{Detections, Extent, Scan};
+use crate::visibility::{HitCode, RigRays, Visibility, simulated_labels};
 use rand::Rng;
 
 /// Simulate one scan of a laser at the robot's centre (`pose: None` in the scan) at `pose`.
@@ -48,6 +48,68 @@ pub fn simulate_detections(
             })
             .collect(),
     }
+}
+
+/// A perfect recognizer that also says where each label is: the labels of
+/// [`simulate_detections`] (so S is unchanged), each with one extent per run of consecutive
+/// rays, among `rays_per_camera` rays across the camera's field of view
+/// ([`crate::likelihood::extent::extent_rays`]), that hit footprints of that label; a run
+/// spans from its first to its last ray, widened by half a ray spacing on each side. A label
+/// hit by the rig's rays but by none of the dense ones is reported without an extent.
+pub fn simulate_detections_with_extents(
+    vis: &dyn Visibility,
+    rays: &RigRays,
+    labels: &LabelTable,
+    pose: Pose2,
+    rays_per_camera: usize,
+) -> crate::Result<Detections> {
+    let plain = simulate_detections(vis, rays, labels, pose);
+    let dense = crate::likelihood::extent::extent_rays(rays, rays_per_camera)?;
+    let mut hits: Vec<HitCode> = vec![0; dense.total_rays()];
+    vis.rig_hits(&dense, pose.into(), &mut hits);
+    let mut out = Detections::default();
+    let mut first = 0;
+    for (i, (names, cam)) in plain.cameras.iter().zip(&dense.cameras).enumerate() {
+        let m = cam.yaws_rad.len();
+        let cam_hits = &hits[first..first + m];
+        first += m;
+        // Ray k looks at image position 1 − k/(m − 1): ray 0 at the right edge.
+        let u = |k: f64| (1.0 - k / (m - 1) as f64).clamp(0.0, 1.0);
+        let label_at = |k: usize| {
+            crate::visibility::RayHit::from_code(cam_hits[k])
+                .footprint()
+                .map(|f| labels.name(labels.label_of(f)))
+        };
+        for name in names {
+            let mut found = false;
+            let mut k = 0;
+            while k < m {
+                if label_at(k) != Some(name.as_str()) {
+                    k += 1;
+                    continue;
+                }
+                let start = k;
+                while k + 1 < m && label_at(k + 1) == Some(name.as_str()) {
+                    k += 1;
+                }
+                let extent = Extent::new(u(k as f64 + 0.5), u(start as f64 - 0.5))
+                    .map_err(crate::Error::invalid)?;
+                out.push(i, name.clone(), Some(extent));
+                found = true;
+                k += 1;
+            }
+            if !found {
+                out.push(i, name.clone(), None);
+            }
+        }
+        if names.is_empty() {
+            out.cameras.resize(out.cameras.len().max(i + 1), vec![]);
+        }
+    }
+    if out.has_extents() {
+        out.extents.resize(out.cameras.len(), vec![]);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
