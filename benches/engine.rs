@@ -1,7 +1,8 @@
 //! Speed targets of the engine on this machine (see README "Benchmarks"):
 //! vision scores for 1,000,000 hypotheses on the fast path (≤ 50 ms) and its ratio to exact
 //! casting; scan log-likelihood, 60 beams × 1,000,000 hypotheses (≤ 300 ms); map
-//! preprocessing of the demo store (≤ 2 s) and of a 100 m × 100 m supermarket (≤ 60 s, 2 GiB).
+//! preprocessing of the demo store (≤ 2 s) and of a 100 m × 100 m supermarket (≤ 60 s, 2 GiB);
+//! the extent likelihood on top of the set score (≤ 2× the set-only scoring).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -146,5 +147,54 @@ fn preprocessing(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, vision, scan, preprocessing);
+/// The extent likelihood's cost (issue 17: at most 2× the set-only scoring): S alone, and S
+/// followed by T = D·S + E + C, for 1,000,000 hypotheses with frame-01's labels and their
+/// extents from a perfect recognizer at the frame's pose, with the rig's 10 rays per camera
+/// and with 30 extent rays per camera.
+fn extents(c: &mut Criterion) {
+    use vlgloc::likelihood::extent::{ExtentObservation, ExtentParams};
+    use vlgloc::mcl::extent_scoring::fused_vision_scores;
+    use vlgloc::sim::sensors::on_map::simulate_detections_with_extents;
+    let (map, prepared, hyps) = demo();
+    let labels = map.footprints.label_table();
+    let pose: vlgloc::Pose2 =
+        serde_json::from_str(&std::fs::read_to_string(first_frame("pose.json")).unwrap()).unwrap();
+    let det = simulate_detections_with_extents(
+        prepared.exact.as_ref(),
+        &prepared.rays,
+        &labels,
+        pose,
+        30,
+    )
+    .unwrap();
+    let resolved =
+        ResolvedDetections::resolve(&det, &labels, &[], prepared.rays.cameras.len()).unwrap();
+    let masks = ObservationMasks::new(&resolved, &labels).unwrap();
+    let table = prepared.table.as_ref().unwrap();
+    let mut g = c.benchmark_group("extent_scores");
+    g.sample_size(20).measurement_time(Duration::from_secs(10));
+    g.throughput(Throughput::Elements(H as u64));
+    g.bench_function(BenchmarkId::new("set_only", H), |b| {
+        b.iter(|| black_box(consistency_scores(table, &prepared.rays, &masks, &hyps)))
+    });
+    for m in [0, 30] {
+        let params = ExtentParams {
+            rays_per_camera: m,
+            ..Default::default()
+        };
+        let obs = ExtentObservation::new(&resolved, &labels, &prepared.rays, &params)
+            .unwrap()
+            .expect("extents");
+        let name = format!("set_and_extent_{}_rays", obs.rays.cameras[0].yaws_rad.len());
+        g.bench_function(BenchmarkId::new(name, H), |b| {
+            b.iter(|| {
+                let s = consistency_scores(table, &prepared.rays, &masks, &hyps);
+                black_box(fused_vision_scores(table, &obs, &hyps, &s))
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, vision, scan, preprocessing, extents);
 criterion_main!(benches);

@@ -236,6 +236,104 @@ async fn a_request_per_camera_with_model_prompt_image_and_schema() {
 }
 
 #[tokio::test]
+async fn vlm_extents_add_one_instruction_a_schema_and_located_labels() {
+    let answer = r#"{"objects": [{"label": "snack", "extent": [0.1, 0.35]}, {"label": "drink", "extent": [0.6, 0.9]}, {"label": "Drinks", "extent": [0.95, 0.2]}, {"label": "pillar", "extent": [0.0, 0.1]}]}"#;
+    let m = mock(vec![], answer);
+    let url = start(m.clone()).await;
+    let cfg = OpenAiConfig {
+        extents: true,
+        ..config(&url)
+    };
+    let r = recognizer(cfg, None).recognize(&request(1)).await.unwrap();
+    let b = m.body(0);
+    let text = b["messages"][0]["content"][0]["text"].as_str().unwrap();
+    assert_eq!(
+        text,
+        format!(
+            "{} {}",
+            vlm::prompt(&labels()),
+            vlm::prompt::EXTENT_INSTRUCTION
+        )
+    );
+    let items = &b["response_format"]["json_schema"]["schema"]["properties"]["objects"]["items"];
+    assert_eq!(items["properties"]["label"]["enum"], json!(labels()));
+    assert_eq!(items["required"], json!(["label", "extent"]));
+    let c = &r.cameras[0];
+    assert_eq!(c.labels, vec!["drink", "snack"]);
+    assert_eq!(c.unmatched, vec!["pillar"]);
+    let located: Vec<(&str, [f64; 2])> = c
+        .extents
+        .iter()
+        .map(|e| (e.label.as_str(), [e.extent.u0, e.extent.u1]))
+        .collect();
+    assert_eq!(located, vec![("snack", [0.1, 0.35]), ("drink", [0.6, 0.9])]);
+    // The reversed extent is dropped with a note naming the camera and the label; the
+    // label it came with may be elsewhere too.
+    assert_eq!(c.unlocated, vec!["drink"]);
+    assert!(
+        c.notes
+            .iter()
+            .any(|n| n.contains("front") && n.contains("drink") && n.contains("u0")),
+        "{:?}",
+        c.notes
+    );
+    let j = r.to_json();
+    assert_eq!(
+        j["cameras"][0],
+        json!([{"label": "drink", "extent": [0.6, 0.9]}, "drink", {"label": "snack", "extent": [0.1, 0.35]}])
+    );
+    // What `vlgloc recognize` prints is a detections file the localizer reads back.
+    let d = vlgloc::observation::Detections::from_json_str(&j.to_string(), "printed").unwrap();
+    assert!(d.has_extents());
+
+    // Without the flag the prompt is the paper's, verbatim, and extents in an answer (a
+    // model may give them unasked) are kept all the same.
+    let m = mock(vec![], answer);
+    let url = start(m.clone()).await;
+    let r = recognizer(config(&url), None)
+        .recognize(&request(1))
+        .await
+        .unwrap();
+    assert_eq!(
+        m.body(0)["messages"][0]["content"][0]["text"],
+        vlm::prompt(&labels())
+    );
+    assert_eq!(r.cameras[0].extents.len(), 2);
+}
+
+#[test]
+fn replay_keeps_recorded_extents() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("d.json");
+    std::fs::write(
+        &file,
+        r#"{"cameras": [[{"label": "snack", "extent": [0.2, 0.4]}, "drink"], [], [{"label": "gum", "extent": [0.0, 1.0]}]]}"#,
+    )
+    .unwrap();
+    let map = common::demo_store();
+    let rec = vlm::replay::ReplayRecognizer::from_path(&file).unwrap();
+    let req =
+        RecognitionRequest::for_map(&map.footprints, &map.rig, vec![], &["gum".into()]).unwrap();
+    let r = vlm::recognize_blocking(&rec, &req).unwrap();
+    assert_eq!(r.cameras[0].labels, vec!["drink", "snack"]);
+    assert_eq!(r.cameras[0].extents.len(), 1);
+    assert!(r.cameras[2].extents.is_empty(), "gum is excluded");
+    let d = r.detections();
+    assert_eq!(d.cameras[0], vec!["drink", "snack"]);
+    assert_eq!(
+        d.extent(0, 1),
+        Some(vlgloc::observation::Extent { u0: 0.2, u1: 0.4 })
+    );
+    // A file of plain names replays exactly as before.
+    let plain =
+        vlm::replay::ReplayRecognizer::from_path(&common::demo_store_dir().join("frames/frame-02"))
+            .unwrap();
+    let r = vlm::recognize_blocking(&plain, &req).unwrap();
+    assert!(r.cameras.iter().all(|c| c.extents.is_empty()));
+    assert!(!r.detections().has_extents());
+}
+
+#[tokio::test]
 async fn a_429_with_retry_after_is_waited_out() {
     let m = mock(
         vec![Reply::Status(
@@ -745,13 +843,54 @@ fn ocr_reads_the_signs_of_a_rendered_shelf() {
     let r = vlm::recognize_blocking(&ocr, &req).unwrap();
     assert_eq!(r.backend, "ocr");
     assert!(r.model.as_deref().unwrap().starts_with("tesseract"));
-    for (c, (_, label)) in r.cameras.iter().zip(&shots) {
+    // Each label's extent is where its sign is: inside the footprint's extent in the image
+    // (from 640 rays per camera on the map), give or take two columns.
+    let scene = vlgloc::visibility::scene::Scene::from_footprints(&map).unwrap();
+    let vis = vlgloc::visibility::exact::ExactVisibility::new(&scene);
+    let one_camera = vlgloc::rig::Rig {
+        cameras: vec![rig.cameras[0].clone()],
+    };
+    let rays = vlgloc::visibility::RigRays::from(&one_camera);
+    for (c, (pose, label)) in r.cameras.iter().zip(&shots) {
         assert_eq!(
             c.labels,
             vec![label.to_string()],
             "{}: raw {:?}",
             c.camera,
             c.raw
+        );
+        let truth = vlgloc::sim::sensors::on_map::simulate_detections_with_extents(
+            &vis,
+            &rays,
+            &map.label_table(),
+            *pose,
+            640,
+        )
+        .unwrap();
+        let want = (0..truth.cameras[0].len())
+            .filter(|&j| truth.cameras[0][j] == *label)
+            .filter_map(|j| truth.extent(0, j))
+            .next()
+            .unwrap();
+        assert!(!c.extents.is_empty(), "{}: no extent", c.camera);
+        for e in &c.extents {
+            assert_eq!(e.label, *label);
+            let slack = 2.0 / 640.0;
+            assert!(
+                e.extent.u0 >= want.u0 - slack && e.extent.u1 <= want.u1 + slack,
+                "{}: {label} read at {:?}, the footprint spans {want:?}",
+                c.camera,
+                e.extent
+            );
+            eprintln!(
+                "{label}: sign at {:?} within the footprint's {want:?}",
+                e.extent
+            );
+        }
+        assert_eq!(
+            c.unlocated,
+            vec![label.to_string()],
+            "a sign is part of its object"
         );
     }
 }
@@ -850,6 +989,9 @@ fn ocr_precision_recall_on_rendered_frames() {
     let cfg = RenderConfig::default();
     let (mut tp, mut fp, mut fneg, mut unmatched) = (0usize, 0usize, 0usize, 0usize);
     let (mut dtp, mut dfp, mut dfn) = (0usize, 0usize, 0usize);
+    // Extents: how many of the located true labels have their sign's centre on a run of
+    // the 640 rays that hit that label.
+    let (mut located, mut located_ok) = (0usize, 0usize);
     let t = Instant::now();
     for (k, pose) in eval_poses(n).iter().enumerate() {
         let truth = vlgloc::sim::sensors::on_map::simulate_detections(&vis, &rays, &table, *pose);
@@ -869,6 +1011,26 @@ fn ocr_precision_recall_on_rendered_frames() {
             .collect();
         let req = RecognitionRequest::for_map(&store.footprints, &store.rig, images, &[]).unwrap();
         let r = vlm::recognize_blocking(&ocr, &req).unwrap();
+        let runs = vlgloc::sim::sensors::on_map::simulate_detections_with_extents(
+            &vis, &rays, &table, *pose, 640,
+        )
+        .unwrap();
+        for (i, c) in r.cameras.iter().enumerate() {
+            for e in &c.extents {
+                let spans: Vec<vlgloc::observation::Extent> = (0..runs.cameras[i].len())
+                    .filter(|&j| runs.cameras[i][j] == e.label)
+                    .filter_map(|j| runs.extent(i, j))
+                    .collect();
+                if spans.is_empty() {
+                    continue;
+                }
+                located += 1;
+                let c = e.extent.centre();
+                if spans.iter().any(|s| c >= s.u0 - 0.01 && c <= s.u1 + 0.01) {
+                    located_ok += 1;
+                }
+            }
+        }
         for ((c, want), dense_want) in r.cameras.iter().zip(&truth.cameras).zip(&dense.cameras) {
             let hit = c.labels.iter().filter(|l| want.contains(l)).count();
             tp += hit;
@@ -895,6 +1057,15 @@ fn ocr_precision_recall_on_rendered_frames() {
         "  against dense visibility (640 rays per camera): precision {dense_precision:.3} ({dtp}/{}), recall {dense_recall:.3} ({dtp}/{})",
         dtp + dfp,
         dtp + dfn
+    );
+    let located_share = located_ok as f64 / located.max(1) as f64;
+    println!(
+        "  extents: {located_ok} of {located} located true labels have their sign's centre on that label in the image ({:.3})",
+        located_share
+    );
+    assert!(
+        located_share >= 0.9,
+        "extents on their label: {located_share:.3}"
     );
     assert!(precision >= 0.85, "precision {precision:.3}");
     assert!(recall >= 0.5, "recall {recall:.3}");

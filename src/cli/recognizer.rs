@@ -48,6 +48,10 @@ pub struct RecognizerArgs {
     /// Ask for structured output (a JSON schema of the labels): auto falls back when the server rejects it.
     #[arg(long, value_parser = choice::<vlm::Structured>(), default_value = "auto")]
     vlm_structured: vlm::Structured,
+    /// Also ask the model where in the image each label is (its horizontal extent); without
+    /// this flag the prompt is the paper's, verbatim.
+    #[arg(long)]
+    vlm_extents: bool,
     /// Don't read or write the answer cache (also VLGLOC_NO_CACHE=1).
     #[arg(long, env = "VLGLOC_NO_CACHE", action = clap::ArgAction::SetTrue, value_parser = clap::builder::FalseyValueParser::new())]
     no_cache: bool,
@@ -82,6 +86,7 @@ impl RecognizerArgs {
             max_side: self.vlm_max_side,
             jpeg_quality: self.vlm_jpeg_quality,
             structured: self.vlm_structured,
+            extents: self.vlm_extents,
             ..Default::default()
         }
         .with_key_from_env(&self.vlm_key_env);

@@ -64,6 +64,9 @@ pub struct CachedAnswer {
     /// Notes of the original call (e.g. that the server ignored the schema).
     #[serde(default)]
     pub notes: Vec<String>,
+    /// The OCR's words with their extents in the image (absent in other backends' entries).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub words: Vec<super::ocr_words::LocatedWord>,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -142,6 +142,10 @@ pub struct OpenAiConfig {
     /// `temperature` sent with the request (`None` to leave it to the server).
     pub temperature: Option<f64>,
     pub max_tokens: Option<u32>,
+    /// Also ask for each label's horizontal extent in the image (`--vlm-extents`): the
+    /// paper's prompt followed by [`super::prompt::EXTENT_INSTRUCTION`]. Off: the paper's
+    /// prompt verbatim.
+    pub extents: bool,
 }
 
 impl Default for OpenAiConfig {
@@ -163,6 +167,7 @@ impl Default for OpenAiConfig {
             structured: Structured::Auto,
             temperature: Some(0.0),
             max_tokens: Some(300),
+            extents: false,
         }
     }
 }

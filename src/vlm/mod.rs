@@ -14,15 +14,19 @@
 //! Every backend returns a [`Recognition`]: per camera the visible map labels, the names
 //! given that are not map labels (`unmatched`), excluded labels that were reported anyway,
 //! how free-form names were matched to labels ([`matching`]), the raw answer, latency and
-//! token usage where the backend reports it. [`Recognition::detections`] turns it into the
-//! localizer's [`Detections`]; the localizer never knows which backend ran.
+//! token usage where the backend reports it, and where in the image each label was seen
+//! when the backend says so ([`located`]: `openai --vlm-extents`, the OCR's word boxes,
+//! recorded extents). [`Recognition::detections`] turns it into the localizer's
+//! [`Detections`]; the localizer never knows which backend ran.
 
 pub mod cache;
 pub mod config;
 pub mod error;
 pub mod images;
+pub mod located;
 pub mod matching;
 pub mod ocr;
+pub mod ocr_words;
 pub mod openai;
 pub mod parse;
 pub mod prompt;
@@ -30,6 +34,7 @@ pub mod recognition;
 pub mod replay;
 pub mod request;
 
+pub use located::{Located, LocatedLabel};
 pub use matching::{MatchKind, NameMatch};
 
 pub use config::{

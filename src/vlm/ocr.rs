@@ -14,23 +14,30 @@
 //!
 //! Words are matched to labels as consecutive words (a label may wrap onto the next line),
 //! each word exactly, as singular/plural, or within a small edit distance
-//! ([`super::matching`]); the words left over are reported as unmatched.
+//! ([`super::matching`]); the words left over are reported as unmatched. Tesseract's TSV
+//! output gives each word's box ([`super::ocr_words`]), mapped back through the
+//! rectification to the camera image, so every matched label also gets an extent: where
+//! its sign's words are. A sign is part of its object, so the label may extend beyond it
+//! (the extents are reported as partial: `unlocated`).
 
 use super::cache::{AnswerCache, CacheKey, CachedAnswer};
 use super::images;
+use super::located::LocatedLabel;
 use super::matching::{self, LabelMatcher, MatchKind, NameMatch};
+use super::ocr_words::{Band, LocatedWord, WordSource, locate_words, parse_tsv, text_of};
 use super::{
     BoxFuture, CameraRecognition, OcrConfig, Recognition, RecognitionRequest, Recognizer, VlmError,
     VlmResult,
 };
+use crate::observation::Extent;
 use image::{GrayImage, Luma, RgbImage};
 use std::io::Write;
 use std::process::{Command, Stdio};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
-/// Identifies the image preprocessing in cache keys; bump when it changes.
-const PIPELINE: &str = "plates-v1";
+/// Identifies the image preprocessing in cache keys; bump when it changes (v2: word boxes).
+const PIPELINE: &str = "plates-v2-boxes";
 
 pub struct OcrRecognizer {
     cfg: Arc<OcrConfig>,
@@ -99,13 +106,18 @@ impl OcrRecognizer {
                 }
                 .digest();
                 if let Some(hit) = self.cache.as_ref().and_then(|c| c.get(&digest)) {
-                    return Ok((hit.raw, hit.notes, t.elapsed().as_secs_f64() * 1e3, true));
+                    let read = Read {
+                        text: hit.raw,
+                        words: hit.words,
+                        notes: hit.notes,
+                    };
+                    return Ok((read, t.elapsed().as_secs_f64() * 1e3, true));
                 }
                 let cfg = self.cfg.clone();
                 let bytes = img.bytes.clone();
                 let source = img.source.clone();
                 let cam = camera.clone();
-                let (raw, notes) = tokio::task::spawn_blocking(move || {
+                let read = tokio::task::spawn_blocking(move || {
                     let rgb = images::decode(&super::CameraImage::new(source, bytes), &cam, &chk)?;
                     read_image(&cfg, &rgb, &cam)
                 })
@@ -119,31 +131,43 @@ impl OcrRecognizer {
                     c.put(
                         &digest,
                         &CachedAnswer {
-                            raw: raw.clone(),
+                            raw: read.text.clone(),
                             usage: None,
                             latency_ms,
                             backend: "ocr".into(),
                             model: version.clone(),
-                            notes: notes.clone(),
+                            notes: read.notes.clone(),
+                            words: read.words.clone(),
                         },
                     );
                 }
-                Ok::<_, VlmError>((raw, notes, latency_ms, false))
+                Ok::<_, VlmError>((read, latency_ms, false))
             });
         }
         let results = futures_util::future::join_all(calls).await;
         let matcher = LabelMatcher::new(&req.labels, &req.excluded);
         let mut cameras = vec![];
         for (i, r) in results.into_iter().enumerate() {
-            let (raw, notes, latency_ms, cached) = r?;
-            let m = match_text(&raw, &matcher);
+            let (read, latency_ms, cached) = r?;
+            let (m, extents) = if read.words.is_empty() {
+                (match_text(&read.text, &matcher), vec![])
+            } else {
+                match_located_words(&read.words, &matcher)
+            };
+            // A sign is part of its object: the label may also be seen beside it.
+            let mut unlocated: Vec<String> = extents.iter().map(|e| e.label.clone()).collect();
+            unlocated.sort();
+            unlocated.dedup();
+            let notes = read.notes;
             cameras.push(CameraRecognition {
                 camera: req.camera_name(i),
                 labels: m.labels,
                 unmatched: m.unmatched,
                 excluded: m.excluded,
                 corrections: m.corrections,
-                raw,
+                extents,
+                unlocated,
+                raw: read.text,
                 latency_ms,
                 usage: None,
                 cached,
@@ -199,21 +223,26 @@ pub fn tesseract_available() -> bool {
     tesseract_version(std::path::Path::new("tesseract")).is_ok()
 }
 
-/// Run Tesseract on a PNG given on stdin, with page segmentation mode `psm`.
-pub fn run_tesseract(cfg: &OcrConfig, png: &[u8], psm: u32, camera: &str) -> VlmResult<String> {
+/// Run Tesseract on a PNG given on stdin, with page segmentation mode `psm`; its text, or
+/// with `tsv` its TSV output (a row per word with its box).
+pub fn run_tesseract(
+    cfg: &OcrConfig,
+    png: &[u8],
+    psm: u32,
+    camera: &str,
+    tsv: bool,
+) -> VlmResult<String> {
     let err = |detail: String| VlmError::Ocr {
         camera: camera.to_string(),
         detail,
     };
+    let psm = psm.to_string();
+    let mut args = vec!["stdin", "stdout", "--psm", &psm, "-l", &cfg.language];
+    if tsv {
+        args.push("tsv");
+    }
     let mut child = Command::new(&cfg.tesseract)
-        .args([
-            "stdin",
-            "stdout",
-            "--psm",
-            &psm.to_string(),
-            "-l",
-            &cfg.language,
-        ])
+        .args(&args)
         .env("OMP_THREAD_LIMIT", "1")
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -268,16 +297,21 @@ fn read_all(mut r: impl std::io::Read) -> Vec<u8> {
     v
 }
 
+/// What the OCR read in one image: its text, each word with its extent in the image (empty
+/// when unknown, e.g. a cache entry of an older pipeline), and how it was read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Read {
+    pub text: String,
+    pub words: Vec<LocatedWord>,
+    pub notes: Vec<String>,
+}
+
 /// Read the text of one image: the rectified sign plates, else the whole image.
-pub fn read_image(
-    cfg: &OcrConfig,
-    rgb: &RgbImage,
-    camera: &str,
-) -> VlmResult<(String, Vec<String>)> {
+pub fn read_image(cfg: &OcrConfig, rgb: &RgbImage, camera: &str) -> VlmResult<Read> {
     let plates = find_plates(rgb);
     let mut notes = vec![];
     if !plates.is_empty() {
-        let mosaic = mosaic(&plates);
+        let (mosaic, bands) = mosaic(&plates);
         // Debugging aid: VLGLOC_OCR_DEBUG_DIR=DIR writes what Tesseract is given.
         if let Some(dir) = std::env::var_os("VLGLOC_OCR_DEBUG_DIR") {
             let name: String = camera
@@ -287,14 +321,26 @@ pub fn read_image(
             let n = DEBUG_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let _ = mosaic.save(std::path::Path::new(&dir).join(format!("{n:04}-{name}.png")));
         }
-        let text = run_tesseract(cfg, &png_bytes(&mosaic)?, 6, camera)?;
+        let words = parse_tsv(&run_tesseract(cfg, &png_bytes(&mosaic)?, 6, camera, true)?);
         notes.push(format!("read {} sign plate(s)", plates.len()));
-        return Ok((text.trim().to_string(), notes));
+        let source = WordSource::Mosaic {
+            width: rgb.width(),
+            bands: &bands,
+        };
+        return Ok(Read {
+            text: text_of(&words).trim().to_string(),
+            words: locate_words(&words, &source),
+            notes,
+        });
     }
     let gray = image::DynamicImage::ImageRgb8(rgb.clone()).to_luma8();
-    let text = run_tesseract(cfg, &png_bytes(&gray)?, 11, camera)?;
+    let words = parse_tsv(&run_tesseract(cfg, &png_bytes(&gray)?, 11, camera, true)?);
     notes.push("no sign plate found; read the whole image".into());
-    Ok((text.trim().to_string(), notes))
+    Ok(Read {
+        text: text_of(&words).trim().to_string(),
+        words: locate_words(&words, &WordSource::Image { width: rgb.width() }),
+        notes,
+    })
 }
 
 fn png_bytes(img: &GrayImage) -> VlmResult<Vec<u8>> {
@@ -327,6 +373,8 @@ pub struct Plate {
     pub image: GrayImage,
     /// Bounding box in the source image: x0, y0, x1, y1.
     pub bbox: [u32; 4],
+    /// For each column of `image`, the source image column it was sampled at.
+    pub source_x: Vec<f32>,
 }
 
 /// Least-squares line y = a + b·x through points, refitted once without outliers.
@@ -453,10 +501,11 @@ pub fn find_plates(rgb: &RgbImage) -> Vec<Plate> {
         if inside == 0 || (ink as f64) < 0.03 * inside as f64 {
             continue;
         }
-        if let Some(img) = rectify(rgb, x0 as f64 + 1.0, x1 as f64 - 1.0, top, bot) {
+        if let Some((img, source_x)) = rectify(rgb, x0 as f64 + 1.0, x1 as f64 - 1.0, top, bot) {
             plates.push(Plate {
                 image: img,
                 bbox: [x0 as u32, y0 as u32, x1 as u32, y1 as u32],
+                source_x,
             });
         }
     }
@@ -466,14 +515,15 @@ pub fn find_plates(rgb: &RgbImage) -> Vec<Plate> {
 }
 
 /// Resample the plate between columns x0..x1 and the edge lines to PLATE_PX rows, with the
-/// horizontal scale that makes its letters keep their proportions.
+/// horizontal scale that makes its letters keep their proportions; with, for each output
+/// column, the source column it was sampled at.
 fn rectify(
     rgb: &RgbImage,
     x0: f64,
     x1: f64,
     top: (f64, f64),
     bot: (f64, f64),
-) -> Option<GrayImage> {
+) -> Option<(GrayImage, Vec<f32>)> {
     if x1 <= x0 {
         return None;
     }
@@ -524,6 +574,7 @@ fn rectify(
         t * (1.0 - fy) + b * fy
     };
     let mut k = 0usize;
+    let mut source_x = Vec::with_capacity(out_w);
     for j in 0..out_w {
         let uj = j as f64 + 0.5;
         while k + 1 < u.len() - 1 && u[k + 1] < uj {
@@ -531,6 +582,7 @@ fn rectify(
         }
         let span = (u[k + 1] - u[k]).max(1e-9);
         let x = x0 + k as f64 + (uj - u[k]) / span;
+        source_x.push(x as f32);
         let (t, b) = (top.0 + top.1 * x, bot.0 + bot.1 * x);
         for i in 0..out_h {
             let v = (i as f64 + 0.5) / out_h as f64;
@@ -543,34 +595,67 @@ fn rectify(
             );
         }
     }
-    Some(img)
+    Some((img, source_x))
 }
 
-/// Stack the plates into one white image, one per band.
-fn mosaic(plates: &[Plate]) -> GrayImage {
+/// Stack the plates into one white image, one per band; with where each band's columns
+/// came from in the source image.
+fn mosaic(plates: &[Plate]) -> (GrayImage, Vec<Band>) {
     const PAD: u32 = 24;
     let w = plates.iter().map(|p| p.image.width()).max().unwrap_or(1) + 2 * PAD;
     let h = plates.iter().map(|p| p.image.height() + PAD).sum::<u32>() + PAD;
     let mut out = GrayImage::from_pixel(w, h, Luma([255]));
+    let mut bands = Vec::with_capacity(plates.len());
     let mut y = PAD;
     for p in plates {
         image::imageops::overlay(&mut out, &p.image, PAD as i64, y as i64);
+        // A word's box may reach into the padding around its plate.
+        bands.push(Band {
+            top: y.saturating_sub(PAD / 2),
+            height: p.image.height() + PAD,
+            left: PAD,
+            source_x: p.source_x.clone(),
+        });
         y += p.image.height() + PAD;
     }
-    out
+    (out, bands)
 }
 
 /// The outcome of matching OCR text to labels (same shape as [`matching::Matched`]).
 pub fn match_text(text: &str, matcher: &LabelMatcher) -> matching::Matched {
     // Words in reading order, with their line numbers.
-    let mut words: Vec<(String, usize)> = vec![];
+    let mut words: Vec<(String, usize, Option<[f64; 2]>)> = vec![];
     for (line_no, line) in text.lines().enumerate() {
         for w in matching::fold(line).split_whitespace() {
-            words.push((w.to_string(), line_no));
+            words.push((w.to_string(), line_no, None));
         }
     }
+    match_words(&words, matcher).0
+}
+
+/// [`match_text`] on words with their extents in the image: also, per matched map label
+/// (not excluded), the extent its words span, one per occurrence.
+pub fn match_located_words(
+    located: &[LocatedWord],
+    matcher: &LabelMatcher,
+) -> (matching::Matched, Vec<LocatedLabel>) {
+    let mut words: Vec<(String, usize, Option<[f64; 2]>)> = vec![];
+    for w in located {
+        for t in matching::fold(&w.text).split_whitespace() {
+            words.push((t.to_string(), w.line, Some(w.u)));
+        }
+    }
+    match_words(&words, matcher)
+}
+
+/// Match words (folded text, line number, extent) to labels.
+fn match_words(
+    words: &[(String, usize, Option<[f64; 2]>)],
+    matcher: &LabelMatcher,
+) -> (matching::Matched, Vec<LocatedLabel>) {
     let mut used = vec![false; words.len()];
     let mut out = matching::Matched::default();
+    let mut located = vec![];
     // Candidate labels, longest first (so `microwave oven` wins over a label `oven`).
     let mut cands: Vec<(usize, Vec<String>)> = (0..matcher.len())
         .map(|i| {
@@ -591,7 +676,7 @@ pub fn match_text(text: &str, matcher: &LabelMatcher) -> matching::Matched {
         let mut start = 0;
         while start < words.len() {
             // Either the label's words one per OCR word, or all of them run together.
-            let (n, worst) = if let Some(worst) = match_run(&words, &used, start, toks, fuzzy) {
+            let (n, worst) = if let Some(worst) = match_run(words, &used, start, toks, fuzzy) {
                 (toks.len(), worst)
             } else if toks.len() > 1
                 && !used[start]
@@ -608,6 +693,19 @@ pub fn match_text(text: &str, matcher: &LabelMatcher) -> matching::Matched {
                 .collect();
             for u in &mut used[start..start + n] {
                 *u = true;
+            }
+            let span = words[start..start + n]
+                .iter()
+                .filter_map(|w| w.2)
+                .reduce(|a, b| [a[0].min(b[0]), a[1].max(b[1])]);
+            if let Some([u0, u1]) = span
+                && !matcher.is_excluded(*li)
+                && let Ok(extent) = Extent::new(u0, u1)
+            {
+                located.push(LocatedLabel {
+                    label: label.to_string(),
+                    extent,
+                });
             }
             let target = if matcher.is_excluded(*li) {
                 &mut out.excluded
@@ -641,7 +739,7 @@ pub fn match_text(text: &str, matcher: &LabelMatcher) -> matching::Matched {
             g.clear();
         }
     };
-    for (i, (w, line)) in words.iter().enumerate() {
+    for (i, (w, line, _)) in words.iter().enumerate() {
         let keep = !used[i] && w.chars().filter(|c| c.is_alphanumeric()).count() >= 3;
         if !keep || *line != group_line {
             flush(&mut group, &mut out);
@@ -656,7 +754,7 @@ pub fn match_text(text: &str, matcher: &LabelMatcher) -> matching::Matched {
     out.labels.dedup();
     out.excluded.sort();
     out.excluded.dedup();
-    out
+    (out, located)
 }
 
 /// How `word` matches the label word `tok`: `Some(None)` exactly, `Some(Some(kind, d))`
@@ -683,7 +781,7 @@ fn word_match(word: &str, tok: &str, fuzzy: bool) -> Option<WordMatch> {
 
 /// Whether `toks` match the unused words from `start` on; the worst correction if fuzzy.
 fn match_run(
-    words: &[(String, usize)],
+    words: &[(String, usize, Option<[f64; 2]>)],
     used: &[bool],
     start: usize,
     toks: &[String],

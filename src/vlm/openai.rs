@@ -8,7 +8,10 @@
 //! Each request carries the paper's prompt with the label list and the camera's image as a
 //! base64 data URL, and asks for structured output: `response_format` with a JSON schema
 //! whose items are the label enum. Servers that ignore the schema are parsed robustly
-//! ([`super::parse`]), names are matched to labels ([`super::matching`]). 429 and 5xx answers,
+//! ([`super::parse`]), names are matched to labels ([`super::matching`]). With
+//! `--vlm-extents` the prompt gains one instruction ([`super::prompt::EXTENT_INSTRUCTION`])
+//! and the schema's items become `{"label", "extent": [u0, u1]}`; each extent goes with its
+//! label ([`super::located`]). 429 and 5xx answers,
 //! timeouts and connection errors are retried with exponential backoff, honouring
 //! `Retry-After`. The API key goes only into the `Authorization` header (marked sensitive);
 //! it is never logged, and every message derived from a response is redacted.
@@ -166,7 +169,11 @@ impl OpenAiRecognizer {
             body["max_tokens"] = json!(m);
         }
         if structured {
-            body["response_format"] = parse::response_format(labels);
+            body["response_format"] = if self.cfg.extents {
+                parse::response_format_with_extents(labels)
+            } else {
+                parse::response_format(labels)
+            };
         }
         body
     }
@@ -192,7 +199,11 @@ impl OpenAiRecognizer {
                 self.cfg.jpeg_quality,
             )?);
         }
-        let prompt = super::prompt(&req.labels);
+        let prompt = if self.cfg.extents {
+            super::prompt::prompt_with_extents(&req.labels)
+        } else {
+            super::prompt(&req.labels)
+        };
         let deadline = t0 + self.cfg.deadline;
         let semaphore = Arc::new(tokio::sync::Semaphore::new(self.cfg.max_concurrency));
         let mut calls = Vec::with_capacity(uploads.len());
@@ -284,6 +295,7 @@ impl OpenAiRecognizer {
                     backend: "openai".into(),
                     model: self.cfg.model.clone(),
                     notes: answer.notes.clone(),
+                    words: vec![],
                 },
             );
         }
@@ -546,6 +558,8 @@ fn to_camera(camera: &str, a: Answer, cached: bool, matcher: &LabelMatcher) -> C
         }
     }
     let m = matcher.match_all(&parsed.names);
+    let located = super::located::locate(camera, &parsed.names, &parsed.extents, matcher);
+    notes.extend(located.notes);
     if !m.unmatched.is_empty() {
         tracing::warn!(
             "{camera}: names that are not map labels: {}",
@@ -558,6 +572,8 @@ fn to_camera(camera: &str, a: Answer, cached: bool, matcher: &LabelMatcher) -> C
         unmatched: m.unmatched,
         excluded: m.excluded,
         corrections: m.corrections,
+        extents: located.extents,
+        unlocated: located.unlocated,
         raw: a.raw,
         latency_ms: a.latency_ms,
         usage: a.usage,

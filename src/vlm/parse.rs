@@ -2,6 +2,9 @@
 //! JSON schema: JSON (`{"objects": [...]}`, a bare array, or any object holding one array of
 //! strings), JSON inside code fences or surrounded by prose, truncated JSON (its quoted
 //! strings), and free text lists (comma, semicolon, newline or bullet separated; "and").
+//! With `--vlm-extents` each name may come with its horizontal extent `[u0, u1]`: objects
+//! `{"label": …, "extent": [u0, u1]}` (also `name`/`object`, `box`/`bbox`/`x`/`range`), a
+//! map `{"snack": [u0, u1]}`, or text such as `snack [0.1, 0.3]`.
 
 use serde_json::Value;
 
@@ -24,8 +27,14 @@ pub enum AnswerFormat {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParsedAnswer {
     pub names: Vec<String>,
+    /// `extents[j]`: the raw `[u0, u1]` given with `names[j]`, if any (not yet validated);
+    /// empty when no name has one.
+    pub extents: Vec<Option<[f64; 2]>>,
     pub format: AnswerFormat,
 }
+
+/// Names with their raw extents, while reading an answer.
+type Entries = Vec<(String, Option<[f64; 2]>)>;
 
 /// The member name the schema asks for.
 pub const OBJECTS_KEY: &str = "objects";
@@ -53,20 +62,71 @@ pub fn response_format(labels: &[String]) -> Value {
     })
 }
 
-/// Names in a JSON value: an array of strings, an object's `objects` (or its only array
-/// member), or a single string.
-fn names_in_json(v: &Value) -> Option<Vec<String>> {
+/// The `response_format` of a request that also asks for extents (`--vlm-extents`): an
+/// object with one member `objects`, an array of `{"label": <label enum>, "extent": [u0,
+/// u1]}`.
+pub fn response_format_with_extents(labels: &[String]) -> Value {
+    serde_json::json!({
+        "type": "json_schema",
+        "json_schema": {
+            "name": "visible_objects_with_extents",
+            "strict": true,
+            "schema": {
+                "type": "object",
+                "properties": {
+                    OBJECTS_KEY: {
+                        "type": "array",
+                        "items": {
+                            "type": "object",
+                            "properties": {
+                                "label": {"type": "string", "enum": labels},
+                                "extent": {
+                                    "type": "array",
+                                    "items": {"type": "number"},
+                                    "minItems": 2,
+                                    "maxItems": 2,
+                                },
+                            },
+                            "required": ["label", "extent"],
+                            "additionalProperties": false,
+                        },
+                    }
+                },
+                "required": [OBJECTS_KEY],
+                "additionalProperties": false,
+            }
+        }
+    })
+}
+
+/// `[u0, u1]` of two numbers.
+fn pair(v: &Value) -> Option<[f64; 2]> {
+    match v.as_array()?.as_slice() {
+        [a, b] => Some([a.as_f64()?, b.as_f64()?]),
+        _ => None,
+    }
+}
+
+/// Names in a JSON value, each with its extent when given: an array of strings or objects,
+/// an object's `objects` (or its only array member), a map of names to extents, or a single
+/// string.
+fn names_in_json(v: &Value) -> Option<Entries> {
     match v {
         Value::Array(items) => Some(
             items
                 .iter()
                 .filter_map(|i| match i {
-                    Value::String(s) => Some(s.clone()),
-                    // [{"name": "snack"}, ...]
+                    Value::String(s) => Some((s.clone(), None)),
+                    // [{"name": "snack", "extent": [0.1, 0.3]}, ...]
                     Value::Object(o) => ["name", "label", "object"]
                         .iter()
                         .find_map(|k| o.get(*k).and_then(Value::as_str))
-                        .map(str::to_string),
+                        .map(|n| {
+                            let extent = ["extent", "box", "bbox", "x", "range"]
+                                .iter()
+                                .find_map(|k| o.get(*k).and_then(pair));
+                            (n.to_string(), extent)
+                        }),
                     _ => None,
                 })
                 .collect(),
@@ -75,16 +135,71 @@ fn names_in_json(v: &Value) -> Option<Vec<String>> {
             if let Some(v) = o.get(OBJECTS_KEY) {
                 return names_in_json(v);
             }
+            // {"snack": [0.1, 0.3], "drink": [0.5, 0.9]}
+            if !o.is_empty() && o.values().all(|v| pair(v).is_some()) {
+                return Some(o.iter().map(|(k, v)| (k.clone(), pair(v))).collect());
+            }
             let arrays: Vec<&Value> = o.values().filter(|v| v.is_array()).collect();
             match arrays.as_slice() {
                 [one] => names_in_json(one),
                 _ => None,
             }
         }
-        Value::String(s) => Some(vec![s.clone()]),
+        Value::String(s) => Some(vec![(s.clone(), None)]),
         Value::Null => Some(vec![]),
         _ => None,
     }
+}
+
+/// Free text with extents in brackets: `snack [0.1, 0.3], drink [0.5, 0.7]` (the names are
+/// what stands between the brackets); `None` when no bracket holds two numbers.
+fn located_text(text: &str) -> Option<Entries> {
+    let mut out = vec![];
+    let mut rest = text;
+    let mut name_start = 0usize;
+    let mut consumed = 0usize;
+    while let Some(open) = rest.find(['[', '(']) {
+        let close_char = if rest.as_bytes()[open] == b'[' {
+            ']'
+        } else {
+            ')'
+        };
+        let Some(len) = rest[open..].find(close_char) else {
+            break;
+        };
+        let inner = &rest[open + 1..open + len];
+        let nums: Vec<f64> = inner
+            .split([',', ';', '-', '–'])
+            .map(|t| t.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .unwrap_or_default();
+        let at = consumed + open;
+        if nums.len() == 2 {
+            let name = text[name_start..at]
+                .trim()
+                .trim_start_matches([',', ';', '.', '\n'])
+                .trim();
+            let names = text_list(name);
+            if let Some(last) = names.last() {
+                for n in &names[..names.len() - 1] {
+                    out.push((n.clone(), None));
+                }
+                out.push((last.clone(), Some([nums[0], nums[1]])));
+            }
+            name_start = at + len + 1;
+        }
+        consumed += open + len + 1;
+        rest = &text[consumed..];
+    }
+    if out.iter().all(|(_, e)| e.is_none()) {
+        return None;
+    }
+    out.extend(
+        text_list(&text[name_start..])
+            .into_iter()
+            .map(|n| (n, None)),
+    );
+    Some(out)
 }
 
 /// Contents of fenced code blocks (```json … ```).
@@ -111,7 +226,7 @@ fn fenced_blocks(text: &str) -> Vec<&str> {
 }
 
 /// The first balanced `{…}` or `[…]` span that parses as JSON holding names.
-fn embedded_json(text: &str) -> Option<Vec<String>> {
+fn embedded_json(text: &str) -> Option<Entries> {
     let bytes = text.as_bytes();
     for (start, &b) in bytes.iter().enumerate() {
         if b != b'{' && b != b'[' {
@@ -266,17 +381,26 @@ fn split_and(s: &str) -> Vec<&str> {
     }
 }
 
-/// Read the names out of an answer.
+/// Read the names (and any extents) out of an answer.
 pub fn parse_answer(raw: &str) -> ParsedAnswer {
     let text = raw.trim();
-    let done = |names: Vec<String>, format| ParsedAnswer {
-        format: if names.is_empty() {
-            AnswerFormat::Empty
-        } else {
-            format
-        },
-        names,
+    let done = |entries: Entries, format| {
+        let (names, extents): (Vec<String>, Vec<Option<[f64; 2]>>) = entries.into_iter().unzip();
+        ParsedAnswer {
+            format: if names.is_empty() {
+                AnswerFormat::Empty
+            } else {
+                format
+            },
+            extents: if extents.iter().any(Option::is_some) {
+                extents
+            } else {
+                vec![]
+            },
+            names,
+        }
     };
+    let plain = |names: Vec<String>| names.into_iter().map(|n| (n, None)).collect::<Entries>();
     if is_none_answer(text) {
         return done(vec![], AnswerFormat::Empty);
     }
@@ -300,6 +424,13 @@ pub fn parse_answer(raw: &str) -> ParsedAnswer {
             return done(n, AnswerFormat::Json);
         }
     }
+    // `snack [0.1, 0.3], drink [0.5, 0.9]`: prose with extents, no JSON object.
+    if !text.contains('{')
+        && !text.starts_with('[')
+        && let Some(entries) = located_text(text)
+    {
+        return done(entries, AnswerFormat::Text);
+    }
     if let Some(n) = embedded_json(text) {
         return done(n, AnswerFormat::Json);
     }
@@ -310,9 +441,9 @@ pub fn parse_answer(raw: &str) -> ParsedAnswer {
     };
     let t = unfenced.trim();
     if t.starts_with('{') || t.starts_with('[') {
-        return done(quoted_strings(t), AnswerFormat::BrokenJson);
+        return done(plain(quoted_strings(t)), AnswerFormat::BrokenJson);
     }
-    done(text_list(t), AnswerFormat::Text)
+    done(plain(text_list(t)), AnswerFormat::Text)
 }
 
 #[cfg(test)]
@@ -340,6 +471,30 @@ mod tests {
             vec!["rice ball"]
         );
         assert_eq!(names(r#"{"objects": []}"#).1, AnswerFormat::Empty);
+    }
+
+    #[test]
+    fn extents_in_json_and_text() {
+        let p = parse_answer(
+            r#"{"objects": [{"label": "snack", "extent": [0.1, 0.3]}, {"label": "drink", "extent": [0.5, 0.9]}]}"#,
+        );
+        assert_eq!(p.format, AnswerFormat::Schema);
+        assert_eq!(p.names, vec!["snack", "drink"]);
+        assert_eq!(p.extents, vec![Some([0.1, 0.3]), Some([0.5, 0.9])]);
+        let p = parse_answer("```json\n{\"snack\": [0.1, 0.3], \"gum\": [0.6, 0.7]}\n```");
+        assert_eq!(p.names, vec!["snack", "gum"]);
+        assert_eq!(p.extents, vec![Some([0.1, 0.3]), Some([0.6, 0.7])]);
+        let p = parse_answer(r#"[{"name": "bread", "bbox": [0.2, 0.4]}, "gum"]"#);
+        assert_eq!(p.extents, vec![Some([0.2, 0.4]), None]);
+        let p = parse_answer("Visible: snack [0.10, 0.30], drink (0.5, 0.9) and gum");
+        assert_eq!(p.names, vec!["snack", "drink", "gum"]);
+        assert_eq!(p.extents, vec![Some([0.1, 0.3]), Some([0.5, 0.9]), None]);
+        // Without extents nothing changes.
+        let p = parse_answer(r#"{"objects": ["snack"]}"#);
+        assert!(p.extents.is_empty());
+        let p = parse_answer("snack, drink (2 shelves) and gum");
+        assert_eq!(p.names.len(), 3);
+        assert!(p.extents.is_empty());
     }
 
     #[test]

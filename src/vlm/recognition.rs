@@ -1,6 +1,6 @@
 //! What a recognizer reports, and the [`Recognizer`] trait every backend implements.
 
-use super::{NameMatch, RecognitionRequest, VlmError, VlmResult};
+use super::{LocatedLabel, NameMatch, RecognitionRequest, VlmError, VlmResult};
 use crate::observation::Detections;
 use serde::{Deserialize, Serialize};
 use std::future::Future;
@@ -40,6 +40,12 @@ pub struct CameraRecognition {
     pub excluded: Vec<String>,
     /// Names that were matched to a label other than by exact spelling.
     pub corrections: Vec<NameMatch>,
+    /// Where in the image labels of `labels` were seen, when the backend says so, in the
+    /// order given (a label seen twice has two).
+    pub extents: Vec<LocatedLabel>,
+    /// Labels of `extents` that may also be elsewhere in the image (reported also without
+    /// an extent, or, for OCR, located by their sign's text, a part of the object).
+    pub unlocated: Vec<String>,
     /// The backend's answer as received (model text, OCR text, or the recorded list).
     pub raw: String,
     /// Time to get the answer (a cache hit reports the lookup time).
@@ -74,22 +80,41 @@ impl Recognition {
         }
     }
 
-    /// The localizer's input: per camera the recognized labels, then the excluded and
-    /// unmatched names (so the localizer reports them the same way as for a detections file).
-    pub fn detections(&self) -> Detections {
-        Detections {
-            extents: vec![],
-            cameras: self
-                .cameras
-                .iter()
-                .map(|c| {
-                    let mut v = c.labels.clone();
-                    v.extend(c.excluded.iter().cloned());
-                    v.extend(c.unmatched.iter().cloned());
-                    v
-                })
-                .collect(),
+    /// Per camera the recognized labels, each with its extents when it has any (one entry
+    /// per extent, plus a plain one when it may also be elsewhere): the `cameras` of a
+    /// detections file.
+    pub fn labels(&self) -> Detections {
+        let mut d = Detections::default();
+        for (i, c) in self.cameras.iter().enumerate() {
+            d.cameras.resize(d.cameras.len().max(i + 1), vec![]);
+            for l in &c.labels {
+                let mut located = false;
+                for e in c.extents.iter().filter(|e| &e.label == l) {
+                    d.push(i, l.clone(), Some(e.extent));
+                    located = true;
+                }
+                if !located || c.unlocated.contains(l) {
+                    d.push(i, l.clone(), None);
+                }
+            }
         }
+        if d.has_extents() {
+            d.extents.resize(d.cameras.len(), vec![]);
+        }
+        d
+    }
+
+    /// The localizer's input: per camera the recognized labels (with their extents, as in
+    /// [`Recognition::labels`]), then the excluded and unmatched names (so the localizer
+    /// reports them the same way as for a detections file).
+    pub fn detections(&self) -> Detections {
+        let mut d = self.labels();
+        for (i, c) in self.cameras.iter().enumerate() {
+            for name in c.excluded.iter().chain(&c.unmatched) {
+                d.push(i, name.clone(), None);
+            }
+        }
+        d
     }
 
     /// Summed token usage, when any camera reported some.
@@ -101,7 +126,7 @@ impl Recognition {
     }
 
     /// The detections JSON with everything alongside, per camera in rig order:
-    /// `{"cameras": [[labels]], "unmatched": [[…]], "excluded", "corrections", "raw",
+    /// `{"cameras": [[labels, or {"label", "extent"}]], "unmatched": [[…]], "excluded", "corrections", "raw",
     /// "latency_ms", "usage", "cached", "notes", "camera_names", "backend", "model",
     /// "total_latency_ms", "total_usage"}`. Readable by `--detections` (which uses
     /// `cameras`) and by the replay backend (which also reads `unmatched`).
@@ -109,8 +134,9 @@ impl Recognition {
         let per = |f: &dyn Fn(&CameraRecognition) -> serde_json::Value| -> serde_json::Value {
             self.cameras.iter().map(f).collect::<Vec<_>>().into()
         };
+        let mut labels = serde_json::to_value(self.labels()).expect("detections serialise");
         serde_json::json!({
-            "cameras": per(&|c| serde_json::json!(c.labels)),
+            "cameras": labels["cameras"].take(),
             "unmatched": per(&|c| serde_json::json!(c.unmatched)),
             "excluded": per(&|c| serde_json::json!(c.excluded)),
             "corrections": per(&|c| serde_json::json!(c.corrections)),

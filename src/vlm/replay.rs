@@ -1,8 +1,10 @@
 //! The replay recognizer: recorded detections, from a detections JSON (`{"cameras": [...]}`,
 //! optionally with `unmatched`, as `vlgloc recognize` writes it) or a frame directory
 //! holding `detections.json`. Names are matched to the request's labels like a model's
-//! answer, so excluding a label works the same way.
+//! answer, so excluding a label works the same way; recorded extents are replayed with
+//! their labels ([`super::located`]).
 
+use super::located::locate;
 use super::matching::LabelMatcher;
 use super::{
     BoxFuture, CameraRecognition, Recognition, RecognitionRequest, Recognizer, VlmError, VlmResult,
@@ -86,17 +88,36 @@ impl ReplayRecognizer {
                     all.extend(u.iter().cloned());
                 }
                 let m = matcher.match_all(&all);
+                let camera = req.camera_name(i);
+                let extents: Vec<Option<[f64; 2]>> = (0..names.len())
+                    .map(|j| self.detections.extent(i, j).map(<[f64; 2]>::from))
+                    .collect();
+                let located = locate(&camera, names, &extents, &matcher);
+                let raw = if extents.iter().any(Option::is_some) {
+                    let mut one = Detections::new(vec![]);
+                    for (j, name) in all.iter().enumerate() {
+                        one.push(0, name.clone(), self.detections.extent(i, j));
+                    }
+                    serde_json::to_value(&one).expect("detections serialise")["cameras"][0]
+                        .to_string()
+                } else {
+                    serde_json::to_string(&all).expect("strings serialise")
+                };
+                let mut notes = located.notes;
+                notes.push(format!("replayed from {}", self.source.display()));
                 CameraRecognition {
-                    camera: req.camera_name(i),
+                    camera,
                     labels: m.labels,
                     unmatched: m.unmatched,
                     excluded: m.excluded,
                     corrections: m.corrections,
-                    raw: serde_json::to_string(&all).expect("strings serialise"),
+                    extents: located.extents,
+                    unlocated: located.unlocated,
+                    raw,
                     latency_ms: 0.0,
                     usage: None,
                     cached: false,
-                    notes: vec![format!("replayed from {}", self.source.display())],
+                    notes,
                 }
             })
             .collect();
