@@ -148,12 +148,13 @@ fn preprocessing(c: &mut Criterion) {
 }
 
 /// The extent likelihood's cost (issue 17: at most 2× the set-only scoring): S alone, and S
-/// followed by T = D·S + E + C, for 1,000,000 hypotheses with frame-01's labels and their
+/// with T = D·S + E + C, for 1,000,000 hypotheses with frame-01's labels and their
 /// extents from a perfect recognizer at the frame's pose, with the rig's 10 rays per camera
 /// and with 30 extent rays per camera.
 fn extents(c: &mut Criterion) {
     use vlgloc::likelihood::extent::{ExtentObservation, ExtentParams};
-    use vlgloc::mcl::extent_scoring::fused_vision_scores;
+    use vlgloc::limits::Cancel;
+    use vlgloc::mcl::extent_scoring::{fused_vision_scores, vision_and_extent_scores_until};
     use vlgloc::sim::sensors::on_map::simulate_detections_with_extents;
     let (map, prepared, hyps) = demo();
     let labels = map.footprints.label_table();
@@ -185,13 +186,32 @@ fn extents(c: &mut Criterion) {
         let obs = ExtentObservation::new(&resolved, &labels, &prepared.rays, &params)
             .unwrap()
             .expect("extents");
-        let name = format!("set_and_extent_{}_rays", obs.rays.cameras[0].yaws_rad.len());
-        g.bench_function(BenchmarkId::new(name, H), |b| {
-            b.iter(|| {
-                let s = consistency_scores(table, &prepared.rays, &masks, &hyps);
-                black_box(fused_vision_scores(table, &obs, &hyps, &s))
-            })
-        });
+        // What a localization runs: S and E in one pass when the extent rays are the rig's.
+        let m = obs.rays.cameras[0].yaws_rad.len();
+        g.bench_function(
+            BenchmarkId::new(format!("set_and_extent_{m}_rays"), H),
+            |b| {
+                b.iter(|| {
+                    black_box(vision_and_extent_scores_until(
+                        table,
+                        &prepared.rays,
+                        &masks,
+                        &obs,
+                        &hyps,
+                        &Cancel::never(),
+                    ))
+                })
+            },
+        );
+        if m == prepared.rays.cameras[0].yaws_rad.len() {
+            // The same as two passes (S, then E from S), for comparison.
+            g.bench_function(BenchmarkId::new(format!("two_passes_{m}_rays"), H), |b| {
+                b.iter(|| {
+                    let s = consistency_scores(table, &prepared.rays, &masks, &hyps);
+                    black_box(fused_vision_scores(table, &obs, &hyps, &s))
+                })
+            });
+        }
     }
     g.finish();
 }

@@ -52,6 +52,10 @@ pub struct LocalizationAnswer {
     pub prepare_ms: f64,
     /// The recognizer that produced the detections, when images were recognized.
     pub recognition: Option<RecognitionSummary>,
+    /// Where in the image each label was seen and what that did, when the detections had
+    /// extents and they were used: the reported extents with their bearings, S + E/D, and
+    /// the extent rays at the estimate and the ground truth (issue 17).
+    pub extents: Option<localizer::extents::ExtentReport>,
 }
 
 /// One camera of a [`LocalizationAnswer`].
@@ -169,6 +173,7 @@ impl LocalizationAnswer {
                 latency_ms: r.latency_ms,
                 usage: r.total_usage(),
             }),
+            extents: localizer::extents::report(result.extent.as_ref(), why.extents.as_ref()),
         }
     }
 }

@@ -445,6 +445,74 @@ async fn bad_localize_requests_are_explained() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
+async fn localize_with_extents() {
+    use vlgloc::localizer::{PrepareOptions, PreparedMap};
+    let s = start(|_| {}).await;
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let mut req = frame_request("frame-02", 200_000);
+    let truth = &req["ground_truth"];
+    let pose = vlgloc::Pose2::new(
+        truth[0].as_f64().unwrap(),
+        truth[1].as_f64().unwrap(),
+        truth[2].as_f64().unwrap(),
+    );
+    let located = vlgloc::sim::sensors::on_map::simulate_detections_with_extents(
+        prepared.exact.as_ref(),
+        &prepared.rays,
+        &map.footprints.label_table(),
+        pose,
+        30,
+    )
+    .unwrap();
+    req["mode"] = serde_json::json!("vision");
+    req["detections"] = serde_json::to_value(&located).unwrap();
+    assert!(req["detections"].to_string().contains("\"extent\""));
+    let v = localize_json(&s, &req).await;
+    let x = &v["extents"];
+    assert!(x.is_object(), "{v}");
+    assert_eq!(x["rays_per_camera"], serde_json::json!([10, 10, 10]));
+    assert_eq!(x["rays_at_estimate"].as_array().unwrap().len(), 30);
+    assert!(
+        x["extent_score_at_ground_truth"].as_i64().unwrap() > 0,
+        "{x}"
+    );
+    let first = &x["reported"][0][0];
+    assert!(
+        first["label"].is_string() && first["extent"].is_array() && first["yaw_rad"].is_array()
+    );
+    assert!(v["error_m"].as_f64().unwrap() < 0.5, "{}", v["error_m"]);
+
+    // Switched off: the labels alone, exactly as without extents.
+    req["extent"] = serde_json::json!({"enabled": false});
+    let off = localize_json(&s, &req).await;
+    assert!(off["extents"].is_null());
+    let mut plain = req.clone();
+    plain["detections"] = serde_json::to_value(located.without_extents()).unwrap();
+    plain.as_object_mut().unwrap().remove("extent");
+    let p = localize_json(&s, &plain).await;
+    for k in ["x", "y", "theta", "score", "max_score", "mean_score"] {
+        assert_eq!(off[k], p[k], "{k}");
+    }
+
+    // An invalid extent names the camera and the label.
+    let r = post_localize(
+        &s,
+        &serde_json::json!({"detections": {"cameras": [[], [{"label": "drink", "extent": [0.8, 0.3]}], []]}}),
+    )
+    .await;
+    assert_eq!(r.status(), 400);
+    let v: serde_json::Value = r.json().await.unwrap();
+    let detail = v["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("camera 1") && detail.contains("drink"),
+        "{detail}"
+    );
+    let r = post_localize(&s, &serde_json::json!({"extent": {"tolerance_deg": -1}, "detections": {"cameras": [["snack"], [], []]}})).await;
+    assert_eq!(r.status(), 422);
+}
+
+#[tokio::test(flavor = "multi_thread")]
 async fn serves_the_editor_and_json_404s_beside_it() {
     let web = tempfile::tempdir().unwrap();
     std::fs::write(

@@ -1,5 +1,5 @@
-//! `vlgloc eval`: MCL, CBGL, VLG-Loc VO and VS on a dataset; writes the paper's table and
-//! plots.
+//! `vlgloc eval`: MCL, CBGL, VLG-Loc VO and VS (and VO-ext, VS-ext with the detections'
+//! extents) on a dataset; writes the paper's table and plots.
 
 use super::choice::choice;
 use super::progress::progress_bar;
@@ -50,6 +50,9 @@ pub struct EvalArgs {
     /// method): save:FILE.rrd or connect[:URL].
     #[arg(long, value_name = "TARGET")]
     pub rerun: Option<vlgloc::viz::RerunTarget>,
+    /// The extent likelihood of vo-ext and vs-ext (the other methods ignore extents).
+    #[command(flatten)]
+    pub extent: super::model::ExtentArgs,
 }
 
 impl EvalArgs {
@@ -65,6 +68,7 @@ impl EvalArgs {
                 ..Default::default()
             },
             table_cell_m: self.table_cell,
+            extent: self.extent.params(),
             ..Default::default()
         }
     }

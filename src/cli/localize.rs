@@ -2,7 +2,7 @@
 //! text or as the [`LocalizationAnswer`] JSON the server also returns.
 
 use super::choice::choice;
-use super::model::ModelArgs;
+use super::model::{ExtentArgs, ModelArgs};
 use super::recognizer::{RecognizerArgs, run_recognizer};
 use anyhow::{Result, bail};
 use clap::Args;
@@ -19,7 +19,10 @@ use vlgloc::vlm::{self, BackendKind};
 pub struct LocalizeArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Detections JSON: {"cameras": [[labels of camera 0], ...]} in rig order.
+    #[command(flatten)]
+    extent: ExtentArgs,
+    /// Detections JSON: {"cameras": [[labels of camera 0], ...]} in rig order; an entry may
+    /// be {"label": L, "extent": [u0, u1]} (where in the image, 0 = left edge).
     #[arg(long)]
     detections: Option<PathBuf>,
     /// Laser scan JSON (sensor_msgs/LaserScan fields).
@@ -98,6 +101,7 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
         estimator: args.estimator,
         alpha: args.model.alpha,
         lambda: args.model.lambda,
+        extent: args.extent.params(),
         visibility,
         heatmap_cell_m: args.heatmap.as_ref().map(|_| args.heatmap_cell),
         layers: args.rerun.is_some(),
@@ -220,6 +224,20 @@ fn print_answer(a: &LocalizationAnswer) {
             list(&cam.recognized),
             list(&cam.unmatched),
             list(&cam.predicted_at_estimate)
+        );
+    }
+    if let Some(x) = &a.extents {
+        println!(
+            "extents: S + E/D max {:.2} (mean {:.2}), E at estimate {}{} · τ {}°, {} rays per camera, D {}",
+            x.outcome.max_score,
+            x.outcome.mean_score,
+            x.outcome.extent_score_at_estimate,
+            x.rays
+                .extent_score_at_ground_truth
+                .map_or(String::new(), |e| format!(", at ground truth {e}")),
+            x.outcome.params.tolerance_deg,
+            x.outcome.rays_per_camera.first().copied().unwrap_or(0),
+            x.outcome.params.rays_per_label
         );
     }
     let t = &a.timings;

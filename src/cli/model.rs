@@ -30,6 +30,34 @@ pub struct ModelArgs {
     pub walls: Option<f64>,
 }
 
+/// The extent likelihood's options (detections that say where in the image each label is).
+#[derive(Args, Clone, Debug)]
+pub struct ExtentArgs {
+    /// Score the labels only, as in the paper, even when the detections carry extents.
+    #[arg(long)]
+    pub ignore_extents: bool,
+    /// τ, degrees: rays within τ of a reported extent's edge say nothing (imprecise extents).
+    #[arg(long, value_name = "DEG", default_value_t = vlgloc::likelihood::extent::DEFAULT_TOLERANCE_DEG)]
+    pub extent_tolerance: f64,
+    /// Extent rays per camera across its field of view (0: the rig's rays).
+    #[arg(long, value_name = "M", default_value_t = vlgloc::likelihood::extent::DEFAULT_RAYS_PER_CAMERA)]
+    pub extent_rays: usize,
+    /// D: how many agreeing extent rays are worth one label of S.
+    #[arg(long, value_name = "D", default_value_t = vlgloc::likelihood::extent::DEFAULT_RAYS_PER_LABEL)]
+    pub extent_rays_per_label: u16,
+}
+
+impl ExtentArgs {
+    pub fn params(&self) -> vlgloc::likelihood::extent::ExtentParams {
+        vlgloc::likelihood::extent::ExtentParams {
+            enabled: !self.ignore_extents,
+            tolerance_deg: self.extent_tolerance,
+            rays_per_camera: self.extent_rays,
+            rays_per_label: self.extent_rays_per_label,
+        }
+    }
+}
+
 impl ModelArgs {
     /// Load and prepare the map; `default_visibility` when `--visibility` is absent.
     pub fn prepare(

@@ -24,10 +24,13 @@
 //! extents in the detections (or [`ExtentParams::enabled`] off) nothing of this runs and the
 //! scores are the paper's, bit for bit.
 
+use super::vision::ObservationMasks;
 use crate::geometry::Pose2f;
 use crate::map::LabelTable;
 use crate::observation::{LabelExtents, ResolvedDetections};
-use crate::visibility::{CameraRays, HitCode, RayValueCounter, RigRays, Visibility};
+use crate::visibility::{
+    CameraRays, HitCode, MarkValueCounter, RayValueCounter, RigRays, Visibility,
+};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -258,6 +261,20 @@ pub fn extent_counter<'a, V: Visibility + ?Sized>(
     obs: &'a ExtentObservation,
 ) -> Box<dyn RayValueCounter + 'a> {
     vis.ray_value_counter(&obs.rays, &obs.values, obs.stride)
+}
+
+/// S(x) and E(x) together for the many poses of one query whose extent rays are the rig's
+/// rays (`rays`): `count_and_sum_many` gives exactly [`super::vision::consistency_score`]
+/// and [`extent_score`] of each pose, reading each ray's hit once where the implementation
+/// can.
+pub fn vision_and_extent_counter<'a, V: Visibility + ?Sized>(
+    vis: &'a V,
+    rays: &'a RigRays,
+    masks: &'a ObservationMasks,
+    obs: &'a ExtentObservation,
+) -> Box<dyn MarkValueCounter + 'a> {
+    let (marks, stride) = masks.marks();
+    vis.mark_value_counter(rays, marks, stride, &obs.values, obs.stride)
 }
 
 /// T(x) = D·S(x) + E(x) + C: the vision score with extents, in units of 1/D label,

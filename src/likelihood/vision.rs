@@ -55,6 +55,14 @@ impl ObservationMasks {
     }
 }
 
+impl ObservationMasks {
+    /// The masks, camera-major, and their stride (footprints + 1), for counters that
+    /// score S(x) together with another term ([`super::extent`]).
+    pub fn marks(&self) -> (&[u64], usize) {
+        (&self.masks, self.n_footprints + 1)
+    }
+}
+
 /// S(x) = Σ_i |L_i ∩ L̄_i(x)|, the consistency score of pose x.
 #[inline]
 pub fn consistency_score<V: Visibility + ?Sized>(

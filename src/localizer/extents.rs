@@ -9,9 +9,10 @@ use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::extent::{
     ExtentObservation, ExtentParams, extent_score, fused_alpha, ray_position, score_in_labels,
 };
+use crate::likelihood::vision::ObservationMasks;
 use crate::map::LabelTable;
-use crate::mcl::extent_scoring::fused_vision_scores_until;
-use crate::mcl::scoring::{HypothesisScores, mean_score};
+use crate::mcl::extent_scoring::vision_and_extent_scores_until;
+use crate::mcl::scoring::{HypothesisScores, consistency_scores_until, mean_score};
 use crate::observation::{Extent, ResolvedDetections};
 use crate::visibility::{RayHit, Visibility};
 use crate::{Error, Result};
@@ -71,33 +72,36 @@ pub fn check_limits(query: &Query) -> Result<()> {
     Ok(())
 }
 
-/// T for every hypothesis when the query has extents to use, else `None` (the paper's
-/// vision score stands). `scores` is S of every hypothesis.
-#[allow(clippy::too_many_arguments)]
-pub fn score_hypotheses<V: Visibility + ?Sized>(
+/// S of every hypothesis and, when the query has extents to use, T (else `None`: the
+/// paper's vision score stands, and S is computed exactly as the paper's pipeline does).
+/// With extents, S and E are scored in one pass over the rays where they share them.
+pub fn vision_scores<V: Visibility + ?Sized>(
     vis: &V,
     prepared: &PreparedMap,
     resolved: &ResolvedDetections,
     labels: &LabelTable,
+    masks: &ObservationMasks,
     query: &Query,
     hypotheses: &[Pose2f],
-    scores: Option<&[u16]>,
-) -> Result<Option<ExtentScores>> {
-    let Some(scores) = scores else {
-        return Ok(None);
-    };
+) -> Result<(Vec<u16>, Option<ExtentScores>)> {
     let Some(obs) = ExtentObservation::new(resolved, labels, &prepared.rays, &query.extent)? else {
-        return Ok(None);
+        let s = consistency_scores_until(vis, &prepared.rays, masks, hypotheses, &query.cancel);
+        return Ok((s, None));
     };
-    obs.check_range(scores.iter().copied().max().unwrap_or(0) as u32)?;
-    let fused = fused_vision_scores_until(vis, &obs, hypotheses, scores, &query.cancel);
+    // S is at most the number of labels reported.
+    obs.check_range(resolved.labels.iter().map(Vec::len).sum::<usize>() as u32)?;
+    let (s, t) =
+        vision_and_extent_scores_until(vis, &prepared.rays, masks, &obs, hypotheses, &query.cancel);
     query.cancel.check("the localization")?;
-    Ok(Some(ExtentScores {
-        mean: mean_score(&fused),
-        alpha: fused_alpha(query.alpha, &obs),
-        scores: fused,
-        observation: obs,
-    }))
+    Ok((
+        s,
+        Some(ExtentScores {
+            mean: mean_score(&t),
+            alpha: fused_alpha(query.alpha, &obs),
+            scores: t,
+            observation: obs,
+        }),
+    ))
 }
 
 /// The query's terms with T, μ_T and α/D in place of S, μ_S and α when it has extents.
@@ -247,6 +251,27 @@ pub struct ExtentExplanation {
     pub rays_at_ground_truth: Option<Vec<ExtentRay>>,
     /// E at the ground truth (exact casting).
     pub extent_score_at_ground_truth: Option<i32>,
+}
+
+/// Everything about the extents of one localization, for its answer: what they did
+/// ([`ExtentOutcome`]) and the extent rays at the estimate and the ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExtentReport {
+    #[serde(flatten)]
+    pub outcome: ExtentOutcome,
+    #[serde(flatten)]
+    pub rays: ExtentExplanation,
+}
+
+/// The [`ExtentReport`] of a localization that used extents.
+pub fn report(
+    outcome: Option<&ExtentOutcome>,
+    explanation: Option<&ExtentExplanation>,
+) -> Option<ExtentReport> {
+    Some(ExtentReport {
+        outcome: outcome?.clone(),
+        rays: explanation?.clone(),
+    })
 }
 
 /// [`ExtentExplanation`] of a localization that used extents.

@@ -10,9 +10,7 @@ use crate::likelihood::vision::ObservationMasks;
 use crate::map::{FootprintMap, LabelId};
 use crate::mcl::estimate::{Estimate, Estimator, estimate};
 use crate::mcl::heatmap::Heatmap;
-use crate::mcl::scoring::{
-    HypothesisScores, consistency_scores_until, mean_score, scan_log_likelihoods_until,
-};
+use crate::mcl::scoring::{HypothesisScores, mean_score, scan_log_likelihoods_until};
 use crate::observation::ResolvedDetections;
 use crate::visibility::simulated_labels;
 use crate::{Error, Result};
@@ -118,25 +116,26 @@ pub fn localize(
 
     let vis = prepared.visibility(query.visibility);
     let t = Instant::now();
+    let mut extent = None;
     let (scores, mean) = if needs_vision {
         let masks = ObservationMasks::new(&resolved, &labels)?;
-        let s = consistency_scores_until(vis, &prepared.rays, &masks, &hypotheses, cancel);
+        // S; with extents also T = D·S + E + C, which replaces S below (localizer::extents).
+        let (s, e) = super::extents::vision_scores(
+            vis,
+            prepared,
+            &resolved,
+            &labels,
+            &masks,
+            query,
+            &hypotheses,
+        )?;
+        extent = e;
         cancel.check("the localization")?;
         let m = mean_score(&s);
         (Some(s), m)
     } else {
         (None, 0.0)
     };
-    // Extents: T = D·S + E + C in place of S (localizer::extents); None without extents.
-    let extent = super::extents::score_hypotheses(
-        vis,
-        prepared,
-        &resolved,
-        &labels,
-        query,
-        &hypotheses,
-        scores.as_deref(),
-    )?;
     timings.vision_ms = ms(t);
     let t = Instant::now();
     let scan_ll = prepared_scan

@@ -58,6 +58,13 @@ pub struct LocalizeRequest {
     /// when `OPENAI_API_KEY` or `VLGLOC_VLM_URL` is set, else ocr) when images arrive
     /// without detections.
     pub recognizer: Option<crate::vlm::BackendKind>,
+    /// The extent likelihood's parameters (`{"enabled", "tolerance_deg", "rays_per_camera",
+    /// "rays_per_label"}`, each optional), used when the detections say where in the image
+    /// each label is; `{"enabled": false}` scores the labels only, as in the paper.
+    pub extent: Option<crate::likelihood::extent::ExtentParams>,
+    /// Ask the openai recognizer for each label's extent too (default: the server's
+    /// `VLGLOC_VLM_EXTENTS`).
+    pub vlm_extents: Option<bool>,
 }
 
 pub(super) async fn localize(
@@ -179,6 +186,7 @@ fn query_for(req: &LocalizeRequest, state: &AppState, cancel: &Cancel) -> Query 
         estimator: req.estimator,
         visibility: req.visibility.unwrap_or_default(),
         heatmap_cell_m: req.heatmap_cell_m,
+        extent: req.extent.unwrap_or_default(),
         layers: state.recorder.is_some(),
         limits: state.config.limits.clone(),
         cancel: cancel.clone(),
@@ -206,6 +214,9 @@ async fn recognize_uploads(
     let mut config = RecognizerConfig::from_env().map_err(|e| vlm_error(e, None))?;
     if let Some(b) = req.recognizer {
         config.backend = b;
+    }
+    if let Some(e) = req.vlm_extents {
+        config.openai.extents = e;
     }
     // The recognizer's own deadline ends a moment before the request's, so that its
     // timeout error (which says what happened) is what the client gets.

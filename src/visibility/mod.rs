@@ -9,6 +9,8 @@
 //!   (the fast path; see its docs for the approximation).
 //!
 //! Both work on the same [`scene::Scene`] of boundary segments, optionally including walls.
+//! [`table_values`] holds the table's counters of a value per ray (the extent score), alone
+//! or in one pass with the label marks.
 //! Hits are footprint indices, never labels, so relabeling needs no recomputation.
 
 pub mod exact;
@@ -16,10 +18,11 @@ pub mod query;
 pub mod rays;
 pub mod scene;
 pub mod table;
+pub mod table_values;
 
 pub use query::{
-    EachPose, EachPoseValues, MarkCounter, RayTrace, RayValueCounter, Visibility, simulated_labels,
-    trace_rays,
+    EachPose, EachPoseValues, MarkCounter, MarkValueCounter, RayTrace, RayValueCounter, TwoPasses,
+    Visibility, simulated_labels, trace_rays,
 };
 pub use rays::{
     CameraRays, HIT_NONE, HIT_WALL, HitCode, MAX_FOOTPRINTS, RayHit, RigRays, angle_to_turns,

@@ -1,6 +1,6 @@
 //! The one question both visibility implementations answer ([`Visibility`]), scoring many
 //! poses at once ([`MarkCounter`] for label sets, [`RayValueCounter`] for a value per ray and
-//! hit), and what follows from it: L̄_i(x) ([`simulated_labels`]) and traced rays for
+//! hit, [`MarkValueCounter`] for both), and what follows from it: L̄_i(x) ([`simulated_labels`]) and traced rays for
 //! display ([`trace_rays`]).
 
 use super::{HitCode, RayHit, RigRays, exact};
@@ -89,6 +89,22 @@ pub trait Visibility: Send + Sync {
             .sum()
     }
 
+    /// A counter of [`Self::count_marked`] and [`Self::sum_ray_values`] of the same `rays`
+    /// for the many poses of one query (the consistency and extent scores together).
+    fn mark_value_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        marks: &'a [u64],
+        marks_stride: usize,
+        values: &'a [i8],
+        values_stride: usize,
+    ) -> Box<dyn MarkValueCounter + 'a> {
+        Box::new(TwoPasses {
+            marks: self.mark_counter(rays, marks, marks_stride),
+            values: self.ray_value_counter(rays, values, values_stride),
+        })
+    }
+
     /// A counter of [`Self::sum_ray_values`] for the many poses of one query.
     fn ray_value_counter<'a>(
         &'a self,
@@ -102,6 +118,27 @@ pub trait Visibility: Send + Sync {
             values,
             stride,
         })
+    }
+}
+
+/// [`Visibility::count_marked`] and [`Visibility::sum_ray_values`] of the same rays for many
+/// poses of one query, in one pass where the implementation can.
+pub trait MarkValueCounter: Sync {
+    /// `counts[k]` (saturated at `u16::MAX`) and `sums[k]` for `poses[k]`: exactly the
+    /// per-pose counts and sums.
+    fn count_and_sum_many(&self, poses: &[Pose2f], counts: &mut [u16], sums: &mut [i32]);
+}
+
+/// The default [`MarkValueCounter`]: a [`MarkCounter`] pass, then a [`RayValueCounter`] pass.
+pub struct TwoPasses<'a> {
+    pub marks: Box<dyn MarkCounter + 'a>,
+    pub values: Box<dyn RayValueCounter + 'a>,
+}
+
+impl MarkValueCounter for TwoPasses<'_> {
+    fn count_and_sum_many(&self, poses: &[Pose2f], counts: &mut [u16], sums: &mut [i32]) {
+        self.marks.count_many(poses, counts);
+        self.values.sum_many(poses, sums);
     }
 }
 

@@ -28,8 +28,8 @@
 //! [`VisibilityTable::count_marked`] returns for each pose.
 //!
 //! **Values per ray** ([`Visibility::ray_value_counter`], the extent score) take the same
-//! read per ray and one lookup into that ray's row of values; a camera's unsure rays are
-//! resolved after its loop, and only those whose candidates carry a value.
+//! read per ray and one lookup into that ray's row of values, alone or together with the
+//! marks in one pass ([`Visibility::mark_value_counter`]); see [`super::table_values`].
 //!
 //! Positions outside the table (camera offsets into shelves, poses outside the region) and
 //! cameras whose max range differs from the table's fall back to exact casting, so the table
@@ -39,8 +39,8 @@
 use super::exact::ExactVisibility;
 use super::scene::{Scene, Segment};
 use super::{
-    CameraRays, EachPose, EachPoseValues, HIT_NONE, HitCode, MarkCounter, RayValueCounter, RigRays,
-    Visibility, angle_to_turns, turns_to_dir,
+    CameraRays, EachPose, HIT_NONE, HitCode, MarkCounter, MarkValueCounter, RayValueCounter,
+    RigRays, Visibility, angle_to_turns, turns_to_dir,
 };
 use crate::geometry::{Aabb, Pose2f};
 use crate::{Error, Result};
@@ -55,7 +55,7 @@ const BUILD_TILE_M: f64 = 1.0;
 /// Side of the blocks of cells that share one list of candidate sets, metres.
 const CANDIDATE_BLOCK_M: f64 = 1.0;
 /// High bit of an entry: the low 15 bits index [`Candidates`] to resolve exactly.
-const UNSURE: u16 = 0x8000;
+pub(super) const UNSURE: u16 = 0x8000;
 /// Unsure entry whose candidate set did not get an index: cast exactly.
 const CAST_EXACTLY: u16 = 0x7FFF;
 /// Segment ids are u16 with one value kept for "no segment".
@@ -111,9 +111,9 @@ pub struct VisibilityTable {
 /// The segments an unsure entry is resolved against (ids, `segments.len()` for none) and
 /// their owners ([`HIT_NONE`] for none), so scoring can tell which labels a ray could add.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Candidates {
+pub(super) struct Candidates {
     segments: [u16; 3],
-    owners: [HitCode; 3],
+    pub(super) owners: [HitCode; 3],
 }
 
 impl VisibilityTable {
@@ -381,7 +381,7 @@ impl VisibilityTable {
 
     /// Row of the cell containing `p`, if the table covers it.
     #[inline]
-    fn row(&self, p: [f32; 2]) -> Option<usize> {
+    pub(super) fn row(&self, p: [f32; 2]) -> Option<usize> {
         let cx = (p[0] - self.origin[0]) * self.inv_cell;
         let cy = (p[1] - self.origin[1]) * self.inv_cell;
         // Truncation is floor for the non-negative values that pass this test.
@@ -397,14 +397,14 @@ impl VisibilityTable {
 
     /// The entries of one row, bin by bin.
     #[inline]
-    fn row_entries(&self, row: usize) -> &[u16] {
+    pub(super) fn row_entries(&self, row: usize) -> &[u16] {
         let nb = self.bins as usize;
         &self.entries[row * nb..(row + 1) * nb]
     }
 
     /// The candidate set of unsure entry `e` in `row`, or `None` when it casts exactly.
     #[inline]
-    fn candidates_of(&self, row: usize, e: u16) -> Option<&Candidates> {
+    pub(super) fn candidates_of(&self, row: usize, e: u16) -> Option<&Candidates> {
         let local = e & !UNSURE;
         if local == CAST_EXACTLY {
             return None;
@@ -416,28 +416,28 @@ impl VisibilityTable {
     /// Position of heading `angle_rad` in the bin circle, in turns (2⁻³²) and shifted by half
     /// a bin, so that adding a ray's yaw in turns and [`Self::turns_bin`] give the nearest bin.
     #[inline]
-    fn base_turns(&self, angle_rad: f32) -> u32 {
+    pub(super) fn base_turns(&self, angle_rad: f32) -> u32 {
         // Bin 0 is at −π.
         angle_to_turns(angle_rad as f64 + PI).wrapping_add(self.half_bin_turns)
     }
 
     /// Unit direction of a shifted position from [`Self::base_turns`].
     #[inline]
-    fn turns_dir(&self, turns: u32) -> [f32; 2] {
+    pub(super) fn turns_dir(&self, turns: u32) -> [f32; 2] {
         turns_to_dir(turns.wrapping_sub(self.half_bin_turns) ^ (1 << 31))
     }
 
     /// The bin containing `turns` (a shifted position from [`Self::base_turns`]): ⌊turns·B/2³²⌋,
     /// always below B.
     #[inline]
-    fn turns_bin(&self, turns: u32) -> usize {
+    pub(super) fn turns_bin(&self, turns: u32) -> usize {
         ((turns as u64 * self.bins as u64) >> 32) as usize
     }
 
     /// Exact answer for an unsure entry `e` and the actual ray (`dir` its unit direction):
     /// the nearest of its candidate segments that the ray crosses within range.
     #[cold]
-    fn resolve(
+    pub(super) fn resolve(
         &self,
         row: usize,
         e: u16,
@@ -470,14 +470,21 @@ impl VisibilityTable {
 
     /// Labels (as `marks` bits) an unsure entry could contribute, whatever it resolves to.
     #[inline]
-    fn possible_marks(&self, row: usize, e: u16, marks: &[u64]) -> u64 {
+    pub(super) fn possible_marks(&self, row: usize, e: u16, marks: &[u64]) -> u64 {
         match self.candidates_of(row, e) {
             Some(c) => c.owners.iter().fold(0, |acc, &o| acc | mark_of(marks, o)),
             None => u64::MAX,
         }
     }
 
-    fn covers_range(&self, max_range_m: f32) -> bool {
+    /// Test hook: with one block, clearing the flag makes the counters conservative (every
+    /// unsure ray might add a mark), the per-block path.
+    #[cfg(test)]
+    pub(super) fn set_global_candidates(&mut self, global: bool) {
+        self.global_candidates = global;
+    }
+
+    pub(super) fn covers_range(&self, max_range_m: f32) -> bool {
         (max_range_m - self.max_range_m).abs() <= 1e-6 * self.max_range_m
     }
 }
@@ -527,27 +534,25 @@ impl Visibility for VisibilityTable {
         values: &'a [i8],
         stride: usize,
     ) -> Box<dyn RayValueCounter + 'a> {
-        let applies = rays
-            .cameras
-            .iter()
-            .all(|c| c.offset_m == [0.0, 0.0] && self.covers_range(c.max_range_m))
-            && stride > 0
-            && values.len() == rays.total_rays() * stride;
-        if applies {
-            Box::new(TableValueCounter {
-                table: self,
-                rays,
-                values,
-                stride,
-            })
-        } else {
-            Box::new(EachPoseValues {
-                vis: self,
-                rays,
-                values,
-                stride,
-            })
-        }
+        super::table_values::value_counter(self, rays, values, stride)
+    }
+
+    fn mark_value_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        marks: &'a [u64],
+        marks_stride: usize,
+        values: &'a [i8],
+        values_stride: usize,
+    ) -> Box<dyn MarkValueCounter + 'a> {
+        super::table_values::mark_value_counter(
+            self,
+            rays,
+            marks,
+            marks_stride,
+            values,
+            values_stride,
+        )
     }
 
     fn rig_hits(&self, rays: &RigRays, pose: Pose2f, out: &mut [HitCode]) {
@@ -643,40 +648,6 @@ impl VisibilityTable {
         seen
     }
 
-    /// The values of one camera's unsure rays (`values`: one row of `stride` per ray),
-    /// resolved exactly, skipping those whose every candidate has value 0 (whatever they
-    /// resolve to, a footprint among the candidates or nothing, adds 0).
-    #[cold]
-    #[inline(never)]
-    fn unsure_ray_values(
-        &self,
-        cam: &CameraRays,
-        row: usize,
-        pose: Pose2f,
-        base: u32,
-        values: &[i8],
-        stride: usize,
-    ) -> i32 {
-        let entries = self.row_entries(row);
-        let mut total = 0;
-        for (j, (row_values, &yaw)) in values.chunks_exact(stride).zip(&cam.yaw_turns).enumerate() {
-            let turns = base.wrapping_add(yaw);
-            let e = entries[self.turns_bin(turns)];
-            if e & UNSURE == 0 {
-                continue;
-            }
-            let value = |code: HitCode| row_values[(code as usize).min(stride - 1)] as i32;
-            if let Some(c) = self.candidates_of(row, e)
-                && c.owners.iter().all(|&o| value(o) == 0)
-            {
-                continue;
-            }
-            let angle = pose.theta + cam.yaws_rad[j];
-            total += value(self.resolve(row, e, [pose.x, pose.y], angle, self.turns_dir(turns)));
-        }
-        total
-    }
-
     /// The rays of one camera, ray by ray: one table lookup each, exact resolution for unsure
     /// entries, exact casting where the table does not apply.
     #[inline]
@@ -707,7 +678,7 @@ impl VisibilityTable {
 }
 
 /// Codes a table entry can hold: every u16.
-const ENTRY_CODES: usize = 1 << 16;
+pub(super) const ENTRY_CODES: usize = 1 << 16;
 
 /// One query's marks laid out for the table's hot loop: per camera, one u64 for every
 /// possible entry, so a ray is a single lookup and OR, with no clamp and no branch. The low
@@ -716,15 +687,15 @@ const ENTRY_CODES: usize = 1 << 16;
 /// table cannot tell: per-block indices, or cast exactly). After a camera's rays, high bits
 /// not among the low ones say an unsure ray might add a label, and only then are the unsure
 /// rays resolved. 512 KiB per camera, of which scoring touches a few lines.
-struct PackedMarks {
-    per_camera: Vec<u64>,
+pub(super) struct PackedMarks {
+    pub(super) per_camera: Vec<u64>,
 }
 
 impl PackedMarks {
     /// `None` when the hot loop does not apply: a camera off the robot's origin or with
     /// another range than the table's (the pose-by-pose path handles those), more than 32
     /// labels observed by one camera, or marks that are not one stride per camera.
-    fn new(
+    pub(super) fn new(
         table: &VisibilityTable,
         rays: &RigRays,
         marks: &[u64],
@@ -817,70 +788,11 @@ impl TableCounter<'_> {
     }
 }
 
-/// The table's [`RayValueCounter`]: for poses in the table, one entry read and one value
-/// lookup per ray; a camera's unsure rays are resolved after its loop, only those whose
-/// candidates carry a value. Exactly [`Visibility::sum_ray_values`] of each pose.
-struct TableValueCounter<'a> {
-    table: &'a VisibilityTable,
-    rays: &'a RigRays,
-    values: &'a [i8],
-    stride: usize,
-}
-
-impl RayValueCounter for TableValueCounter<'_> {
-    fn sum_many(&self, poses: &[Pose2f], out: &mut [i32]) {
-        let mut scratch = Vec::new();
-        for (o, &pose) in out.iter_mut().zip(poses) {
-            *o = match self.table.row([pose.x, pose.y]) {
-                Some(row) => self.sum_in_row(row, pose),
-                None => self.table.sum_ray_values(
-                    self.rays,
-                    pose,
-                    self.values,
-                    self.stride,
-                    &mut scratch,
-                ),
-            };
-        }
-    }
-}
-
-impl TableValueCounter<'_> {
-    /// The sum for a pose in table row `row`: the hot path of extent scoring.
-    #[inline]
-    fn sum_in_row(&self, row: usize, pose: Pose2f) -> i32 {
-        let table = self.table;
-        let entries = table.row_entries(row);
-        let base = table.base_turns(pose.theta);
-        let (stride, last) = (self.stride, self.stride - 1);
-        let mut total = 0i32;
-        let mut first = 0;
-        for cam in &self.rays.cameras {
-            let n = cam.yaw_turns.len();
-            let values = &self.values[first * stride..(first + n) * stride];
-            let mut unsure = 0u16;
-            for (row_values, &yaw) in values.chunks_exact(stride).zip(&cam.yaw_turns) {
-                let e = entries[table.turns_bin(base.wrapping_add(yaw))];
-                unsure |= e & UNSURE;
-                // Unsure entries (high bit) land on the last, zero value and are resolved
-                // below; walls and nothing too, and stay at zero.
-                let code = e as usize;
-                total += row_values[select_unpredictable(code < last, code, last)] as i32;
-            }
-            if unsure != 0 {
-                total += table.unsure_ray_values(cam, row, pose, base, values, stride);
-            }
-            first += n;
-        }
-        total
-    }
-}
-
 /// The bits of hit code `code` in one camera's `marks`; every code past the footprints (wall,
 /// nothing) maps to the last, empty entry. Rays hitting nothing are common and random, so
 /// the clamp is branchless.
 #[inline(always)]
-fn mark_of(marks: &[u64], code: HitCode) -> u64 {
+pub(super) fn mark_of(marks: &[u64], code: HitCode) -> u64 {
     let (code, last) = (code as usize, marks.len() - 1);
     marks[select_unpredictable(code < last, code, last)]
 }
@@ -992,7 +904,7 @@ impl SegmentTiles {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::map::{Footprint, FootprintMap, Polygon};
     use crate::visibility::CameraRays;
@@ -1013,7 +925,7 @@ mod tests {
     };
 
     /// The table over the region above box b and left of box a.
-    fn table_left_of_a() -> (VisibilityTable, Arc<ExactVisibility>) {
+    pub(in crate::visibility) fn table_left_of_a() -> (VisibilityTable, Arc<ExactVisibility>) {
         let (scene, exact) = two_boxes();
         let region = |p: [f64; 2]| p[1] > -3.0 && p[0] < 1.9;
         let config = TableConfig::default();
@@ -1116,45 +1028,6 @@ mod tests {
         // More than 32 labels in one camera's marks: the pose-by-pose path answers.
         let wide = [1 << 40, 2, 0, 0, 1, 0, 3, 4, 0];
         assert!(PackedMarks::new(&table, &rays, &wide, stride).is_none());
-    }
-
-    #[test]
-    fn value_counter_equals_pose_by_pose_sums() {
-        let (table, _) = table_left_of_a();
-        let rig = crate::rig::Rig {
-            cameras: crate::rig::Rig::default()
-                .cameras
-                .into_iter()
-                .map(|c| crate::rig::Camera { rays: 23, ..c })
-                .collect(),
-        };
-        let rays = RigRays::from(&rig);
-        // Two footprints (codes 0, 1) and the zero entry; signed values varying by ray.
-        let stride = 3;
-        let values: Vec<i8> = (0..rays.total_rays())
-            .flat_map(|r| [(r % 3) as i8 - 1, 1 - (r % 2) as i8 * 2, 0])
-            .collect();
-        let poses: Vec<Pose2f> = (0..20_000)
-            .map(|i| {
-                let f = i as f32;
-                Pose2f {
-                    x: -6.0 + (f * 0.618_034).fract() * 9.0,
-                    y: -4.0 + (f * 0.414_214).fract() * 9.5,
-                    theta: -3.2 + (f * 0.732_051).fract() * 6.4,
-                }
-            })
-            .collect();
-        let mut scratch = Vec::new();
-        let expected: Vec<i32> = poses
-            .iter()
-            .map(|&p| table.sum_ray_values(&rays, p, &values, stride, &mut scratch))
-            .collect();
-        assert!(expected.iter().any(|&s| s > 2) && expected.iter().any(|&s| s < -2));
-        let mut out = vec![0; poses.len()];
-        table
-            .ray_value_counter(&rays, &values, stride)
-            .sum_many(&poses, &mut out);
-        assert_eq!(out, expected);
     }
 
     #[test]

@@ -281,6 +281,8 @@ impl RecognizerConfig {
         if let Some(m) = var("VLGLOC_VLM_MODEL") {
             c.openai.model = m;
         }
+        // Ask the model for each label's extent too (`--vlm-extents`).
+        c.openai.extents = var("VLGLOC_VLM_EXTENTS").is_some_and(|v| v != "0");
         let key_env = var("VLGLOC_VLM_KEY_ENV").unwrap_or_else(|| DEFAULT_KEY_ENV.into());
         c.openai = c.openai.with_key_from_env(&key_env);
         if var("VLGLOC_NO_CACHE").is_some_and(|v| v != "0") {
