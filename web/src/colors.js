@@ -41,6 +41,13 @@ export const RAY_COLORS = {
   none: '#9ca3af', // hit a wall or nothing within range
 };
 
+/** Extent-ray colours: does what the ray hits agree with where the camera saw each label? */
+export const EXTENT_RAY_COLORS = {
+  agree: '#16a34a', // hits a label inside that label's reported extent
+  contradict: '#dc2626', // hits a label the camera located elsewhere in the image
+  silent: '#9ca3af', // says nothing: another label, a wall, nothing, or near an extent's edge
+};
+
 export const POSE_COLORS = {
   estimate: '#2563eb',
   ground_truth: '#f59e0b',

@@ -6,7 +6,7 @@
 
 import { api, ApiError } from './api.js';
 import { $, el, chips } from './dom.js';
-import { RAY_COLORS, POSE_COLORS } from './colors.js';
+import { RAY_COLORS, EXTENT_RAY_COLORS, POSE_COLORS, labelColor } from './colors.js';
 import { rayStatus } from './mapview.js';
 
 const IMAGE_RE = /\.(png|jpe?g)$/i;
@@ -215,6 +215,8 @@ export class LocalizePanel {
     if (pose) opts.ground_truth = [pose.x, pose.y, pose.theta];
     // Names the demo frame, so a Rerun recording can show its camera images.
     if (this.frame?.id) opts.frame = this.frame.id;
+    // Extents (where in the image each label is) are used when the detections have them.
+    if (!$('loc-use-extents').checked) opts.extent = { enabled: false };
 
     let detections = null;
     if (recognizer === 'replay') {
@@ -230,6 +232,7 @@ export class LocalizePanel {
     const scan = $('loc-use-scan').checked && this.frame?.scan ? this.frame.scan : null;
     const recognizes = recognizer === 'ocr' || recognizer === 'openai';
     if (recognizes) opts.recognizer = recognizer;
+    if (recognizer === 'openai' && $('loc-vlm-extents').checked) opts.vlm_extents = true;
     // Dropped images win; otherwise a recognizer reads the demo frame's own images.
     const sources = this.cameras.map((cam, i) => this.images[i]?.file ?? (recognizes ? this.#frameImage(i, cam.name) : null));
     const images = sources.filter(Boolean).length;
@@ -312,6 +315,11 @@ export class LocalizePanel {
     $('loc-result').hidden = false;
     $('result-dock').hidden = false;
     const run = this.current;
+    // Extent rays can be shown when this run used extents.
+    const select = $('loc-rays');
+    for (const o of select.querySelectorAll('option[data-extents]')) o.hidden = !run.result.extents;
+    if (!run.result.extents && select.value.startsWith('extents_')) select.value = 'estimate';
+    else if (run.result.extents && select.value === 'estimate') select.value = 'extents_estimate';
     this.#renderSummary(run);
     this.#renderCameras(run);
     this.#renderCompare();
@@ -333,14 +341,24 @@ export class LocalizePanel {
     legend.hidden = false;
     const item = (color, text, dashed) =>
       el('div', { class: 'legend-item' }, el('span', { class: `legend-line${dashed ? ' dashed' : ''}`, style: `border-color:${color}` }), text);
+    const extentRays = $('loc-rays').value.startsWith('extents_');
+    const rayItems = extentRays
+      ? [
+          item(EXTENT_RAY_COLORS.agree, 'extent ray hits a label where the camera saw it'),
+          item(EXTENT_RAY_COLORS.contradict, 'extent ray hits a label the camera saw elsewhere'),
+          item(EXTENT_RAY_COLORS.silent, 'says nothing (other label, wall, edge of an extent)', true),
+        ]
+      : [
+          item(RAY_COLORS.match, 'ray hits a recognized label'),
+          item(RAY_COLORS.miss, 'ray hits a label not recognized'),
+          run.excluded.length ? item(RAY_COLORS.excluded, 'ray hits an excluded label') : null,
+          item(RAY_COLORS.none, 'wall / nothing', true),
+        ];
     const items = [
       el('div', { class: 'legend-title' }, `showing: ${this.shown === 'previous' && this.previous ? 'previous' : 'current'} run${run.excluded.length ? ` (without ${run.excluded.join(', ')})` : ''}`),
       item(POSE_COLORS.estimate, 'estimate'),
       run.result.ground_truth ? item(POSE_COLORS.ground_truth, 'ground truth') : null,
-      item(RAY_COLORS.match, 'ray hits a recognized label'),
-      item(RAY_COLORS.miss, 'ray hits a label not recognized'),
-      run.excluded.length ? item(RAY_COLORS.excluded, 'ray hits an excluded label') : null,
-      item(RAY_COLORS.none, 'wall / nothing', true),
+      ...rayItems,
       el('div', { class: 'legend-heat' }, el('span', { class: 'ramp' }), 'heatmap: likelihood (max over θ), low → high'),
     ];
     legend.replaceChildren(...items.filter(Boolean));
@@ -380,6 +398,18 @@ export class LocalizePanel {
             (r.score_at_ground_truth !== null && r.score_at_ground_truth !== undefined ? ` · at ground truth ${r.score_at_ground_truth}` : ''),
         ),
       );
+    if (r.extents) {
+      const x = r.extents;
+      lines.push(
+        el(
+          'div',
+          { class: 'line', 'data-testid': 'loc-extents' },
+          `extents: S + E/D max ${fmt(x.max_score, 2)} (mean ${fmt(x.mean_score, 2)}) · E at estimate ${x.extent_score_at_estimate}` +
+            (x.extent_score_at_ground_truth !== null && x.extent_score_at_ground_truth !== undefined ? ` · at ground truth ${x.extent_score_at_ground_truth}` : '') +
+            ` · τ ${x.params.tolerance_deg}°`,
+        ),
+      );
+    }
     lines.push(
       el('div', { class: 'line' }, `ties ${r.estimate.ties} · spread ${fmt(r.estimate.tie_spread_m)} m / ${deg(r.estimate.tie_spread_rad)}${r.estimate.modes?.length > 1 ? ` · ${r.estimate.modes.length} modes` : ''}`),
     );
@@ -415,10 +445,32 @@ export class LocalizePanel {
         const thumb = run.thumbs[i]
           ? el('img', { src: run.thumbs[i], alt: `${cam.name} camera image`, 'data-testid': `camera-${i}-thumb` })
           : el('div', { class: 'placeholder', 'data-testid': `camera-${i}-thumb` }, 'no image');
+        // Where in the image each label was seen: a band over the thumbnail per extent.
+        const extents = r.extents?.reported?.[i] || [];
+        const bands = extents.map((x) => {
+          const [u0, u1] = x.extent;
+          const band = el(
+            'div',
+            {
+              class: 'extent',
+              'data-testid': `camera-${i}-extent`,
+              'data-label': x.label,
+              'data-u0': u0,
+              'data-u1': u1,
+              title: `${x.label}: [${fmt(u0, 2)}, ${fmt(u1, 2)}] of the image width, bearings ${deg(x.yaw_rad[0])} to ${deg(x.yaw_rad[1])}`,
+              style: `left:${(100 * u0).toFixed(2)}%;width:${Math.max(0.5, 100 * (u1 - u0)).toFixed(2)}%;border-color:${labelColor(x.label)};background:${labelColor(x.label, 0.25)}`,
+            },
+            el('span', {}, x.label),
+          );
+          // Hovering a band picks out the extent rays that fall in it.
+          band.addEventListener('mouseenter', () => this.view.highlightExtent(i, x.label));
+          band.addEventListener('mouseleave', () => this.view.highlightExtent(null, null));
+          return band;
+        });
         return el(
           'div',
           { class: 'camera', 'data-testid': `camera-${i}`, 'data-camera': cam.name, 'data-wrong': wrongAtGt.length || wrongAtEst.length ? 'true' : 'false' },
-          el('div', { class: 'thumb' }, thumb),
+          el('div', { class: 'thumb' }, thumb, ...bands),
           el(
             'div',
             { class: 'cam-body' },

@@ -17,7 +17,7 @@ import { Style, Fill, Stroke, Text, Circle as CircleStyle } from 'ol/style.js';
 import { defaults as defaultControls, ScaleLine } from 'ol/control.js';
 import { getHeight, getWidth, buffer as bufferExtent, isEmpty as isEmptyExtent } from 'ol/extent.js';
 import Collection from 'ol/Collection.js';
-import { labelColor, RAY_COLORS, POSE_COLORS } from './colors.js';
+import { labelColor, RAY_COLORS, EXTENT_RAY_COLORS, POSE_COLORS } from './colors.js';
 
 export class MapView extends EventTarget {
   /**
@@ -168,12 +168,15 @@ export class MapView extends EventTarget {
 
   /**
    * Draw a localization result: heatmap, rays (from `rayKind`: estimate | ground_truth |
-   * none) coloured by whether their hit label was recognized, and the pose arrows.
+   * extents_estimate | extents_ground_truth | none) coloured by whether their hit label was
+   * recognized (extent rays: whether it agrees with where the camera saw it), and the pose
+   * arrows.
    */
   showResult(result, rayKind = 'estimate') {
     this.resultSource.clear();
     this.setHeatmap(result.heatmap);
-    const rays = rayKind === 'none' ? null : result.rays?.[rayKind];
+    if (rayKind.startsWith('extents_')) this.#addExtentRays(result.extents?.[`rays_at_${rayKind.slice(8)}`]);
+    const rays = rayKind === 'none' || rayKind.startsWith('extents_') ? null : result.rays?.[rayKind];
     for (const ray of rays || []) {
       const status = rayStatus(ray, result.cameras);
       const f = new Feature({ geometry: new LineString([ray.from, ray.to]) });
@@ -187,6 +190,37 @@ export class MapView extends EventTarget {
     }
     if (result.ground_truth) this.#addPose(result.ground_truth, 'ground_truth');
     this.#addPose(result.estimate.pose, 'estimate');
+  }
+
+  /** The extent rays, coloured by agreement, each knowing which extents it falls in. */
+  #addExtentRays(rays) {
+    for (const ray of rays || []) {
+      const status = extentRayStatus(ray);
+      const f = new Feature({ geometry: new LineString([ray.from, ray.to]) });
+      f.setProperties({ kind: 'extent-ray', status, camera: ray.camera, u: ray.u, label: ray.label ?? null, expected: ray.expected || [] });
+      f.setStyle(
+        new Style({
+          stroke: new Stroke({ color: EXTENT_RAY_COLORS[status], width: status === 'silent' ? 1 : 1.8, lineDash: status === 'silent' ? [3, 4] : undefined }),
+        }),
+      );
+      this.resultSource.addFeature(f);
+    }
+  }
+
+  /**
+   * Pick out the extent rays of camera `camera` that fall in an extent of `label` (what the
+   * camera says those rays should hit); `null` restores every ray.
+   */
+  highlightExtent(camera, label) {
+    for (const f of this.resultSource.getFeatures()) {
+      if (f.get('kind') !== 'extent-ray') continue;
+      const status = f.get('status');
+      const on = camera === null || (f.get('camera') === camera && f.get('expected').includes(label));
+      f.set('highlighted', camera !== null && on);
+      const color = on ? EXTENT_RAY_COLORS[status] : 'rgba(156, 163, 175, 0.25)';
+      const width = camera !== null && on ? 3.5 : status === 'silent' ? 1 : 1.8;
+      f.setStyle(new Style({ stroke: new Stroke({ color, width, lineDash: status === 'silent' && !(camera !== null && on) ? [3, 4] : undefined }) }));
+    }
   }
 
   #addPose(pose, kind) {
@@ -222,6 +256,11 @@ export class MapView extends EventTarget {
       this.resultSource.addFeature(f);
     }
   }
+}
+
+/** agree | contradict | silent for one extent ray (its `agreement`: +1, −1, 0). */
+export function extentRayStatus(ray) {
+  return ray.agreement > 0 ? 'agree' : ray.agreement < 0 ? 'contradict' : 'silent';
 }
 
 /** match | miss | excluded | none for one ray, given the per-camera result. */

@@ -231,3 +231,71 @@ test('upload three camera images: the OCR recognizer runs on the server, replay 
   await env.screenshot(page, 'localize-upload-replay');
   await page.close();
 });
+
+test('extents: a band per label on each thumbnail, extent rays on the map, hover picks them out', T, async () => {
+  const map = env.freshMap('extents');
+  const page = await env.openEditor(map);
+  await pickFrame(page, 'frame-02');
+  await page.getByTestId('loc-mode').selectOption('vision');
+  // frame-02's labels, each placed in the image: camera i's j-th label at [0.2 + 0.25j, 0.6 + 0.25j].
+  const cameras = frameDetections(map, 'frame-02').map((labels) =>
+    labels.map((label, j) => ({ label, extent: [Math.min(0.2 + 0.25 * j, 0.9), Math.min(0.6 + 0.25 * j, 1)] })),
+  );
+  await page.locator('#loc-detections-box summary').click();
+  await page.getByTestId('loc-detections').fill(JSON.stringify({ cameras }));
+  const { req, res } = await run(page);
+  assert.equal(res.status(), 200, await res.text());
+  assert.deepEqual(req.postDataJSON().detections.cameras, cameras, 'the extents are sent as given');
+  assert.equal(req.postDataJSON().extent, undefined, 'extents are used by default');
+  const answer = await res.json();
+  assert.ok(answer.extents, 'the answer reports the extents');
+  assert.match(await page.getByTestId('loc-extents').textContent(), /S \+ E\/D max/);
+
+  // Each reported extent is a band over its camera's thumbnail, where the camera saw it.
+  for (let i = 0; i < 3; i++) {
+    const reported = answer.extents.reported[i];
+    const bands = page.getByTestId(`camera-${i}-extent`);
+    assert.equal(await bands.count(), reported.length, `camera ${i}: one band per extent`);
+    for (let k = 0; k < reported.length; k++) {
+      const b = bands.nth(k);
+      assert.equal(await b.getAttribute('data-label'), reported[k].label);
+      assert.equal(Number(await b.getAttribute('data-u0')), reported[k].extent[0]);
+      const box = await b.boundingBox();
+      const thumb = await page.getByTestId(`camera-${i}-thumb`).boundingBox();
+      const left = (box.x - thumb.x) / thumb.width;
+      assert.ok(Math.abs(left - reported[k].extent[0]) < 0.01, `camera ${i} band ${k} at ${left}`);
+    }
+  }
+
+  // The map shows the extent rays at the estimate, coloured by agreement.
+  assert.equal(await page.getByTestId('loc-rays').inputValue(), 'extents_estimate');
+  const rays = await page.evaluate(() =>
+    window.vlgloc.view.resultSource
+      .getFeatures()
+      .filter((f) => f.get('kind') === 'extent-ray')
+      .map((f) => f.get('status')),
+  );
+  assert.equal(rays.length, answer.extents.rays_at_estimate.length);
+  assert.ok(rays.every((s) => ['agree', 'contradict', 'silent'].includes(s)));
+  assert.match(await page.getByTestId('map-legend').textContent(), /where the camera saw it/);
+
+  // Hovering a band picks out the rays that fall in that label's extent.
+  const label = answer.extents.reported[0][0].label;
+  const expected = answer.extents.rays_at_estimate.filter((r) => r.camera === 0 && r.expected.includes(label)).length;
+  assert.ok(expected > 0, 'some rays fall in the extent');
+  await page.getByTestId('camera-0-extent').first().hover();
+  const lit = await page.evaluate(() => window.vlgloc.view.resultSource.getFeatures().filter((f) => f.get('highlighted')).length);
+  assert.equal(lit, expected);
+  await env.screenshot(page, 'localize-extents');
+  await page.mouse.move(0, 0);
+
+  // Switched off: the labels alone, as in the paper; no bands, the usual rays.
+  await page.getByTestId('loc-use-extents').uncheck();
+  const off = await run(page);
+  assert.deepEqual(off.req.postDataJSON().extent, { enabled: false });
+  const plain = await off.res.json();
+  assert.equal(plain.extents, null);
+  assert.equal(await page.getByTestId('camera-0-extent').count(), 0);
+  assert.equal(await page.getByTestId('loc-rays').inputValue(), 'estimate');
+  await page.close();
+});
