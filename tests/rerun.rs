@@ -165,6 +165,57 @@ fn a_localization_recording_holds_every_layer() {
 }
 
 #[test]
+fn extents_are_logged_on_the_camera_images_and_as_rays() {
+    let map = MapDir::load(&common::demo_store_dir()).unwrap();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let (mut query, images, gt) = frame_inputs(&map, "frame-02");
+    let located = vlgloc::sim::sensors::on_map::simulate_detections_with_extents(
+        prepared.exact.as_ref(),
+        &prepared.rays,
+        &map.footprints.label_table(),
+        gt,
+        30,
+    )
+    .unwrap();
+    query.detections = Some(located);
+    let result = localizer::localize(&map.footprints, &prepared, &query).unwrap();
+    let why = localizer::explain(&map.footprints, &prepared, &result, Some(gt));
+    let reported = result
+        .extent
+        .as_ref()
+        .expect("extents used")
+        .reported
+        .clone();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("extents.rrd");
+    let record = LocalizationRecord {
+        map: &map,
+        query: &query,
+        result: &result,
+        explanation: &why,
+        images,
+        recognizer: "detections file".into(),
+    };
+    record_localization(&RerunTarget::Save(path.clone()), "rec-extents", &record).unwrap();
+    let d = decode(&path);
+    let rays = prepared.rays.total_rays();
+    for at in ["estimate", "ground_truth"] {
+        let e = format!("localization/rays/extents/{at}");
+        assert_eq!(count(&d, &e, "LineStrips2D:strips"), rays, "{e}");
+        assert_eq!(count(&d, &e, "LineStrips2D:colors"), rays, "{e}");
+    }
+    let mut boxes = 0;
+    for (cam, extents) in map.rig.cameras.iter().zip(&reported) {
+        let e = format!("cameras/{}/image/extents", cam.name);
+        assert_eq!(count(&d, &e, "Boxes2D:half_sizes"), extents.len(), "{e}");
+        assert_eq!(count(&d, &e, "Boxes2D:labels"), extents.len(), "{e}");
+        boxes += extents.len();
+    }
+    assert!(boxes > 0);
+    rrd_verify(&path);
+}
+
+#[test]
 fn concurrent_recordings_never_mix() {
     let map = Arc::new(MapDir::load(&common::demo_store_dir()).unwrap());
     let prepared = Arc::new(PreparedMap::new(&map, &PrepareOptions::default()).unwrap());

@@ -5,6 +5,7 @@ use super::{LocalizationRecord, RerunTarget, VizError, to_view};
 use crate::eval::run::EvalReport;
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
+use crate::localizer::extents::{ExtentRay, ReportedExtent};
 use crate::map::MapDir;
 use crate::mcl::heatmap::{Heatmap, colour_ramp};
 use crate::visibility::{RayHit, RayTrace};
@@ -232,12 +233,31 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
             &r.result.recognized,
         )?;
     }
+    if let Some(x) = &r.explanation.extents {
+        log_extent_rays(
+            rec,
+            "localization/rays/extents/estimate",
+            &x.rays_at_estimate,
+        )?;
+        if let Some(rays) = &x.rays_at_ground_truth {
+            log_extent_rays(rec, "localization/rays/extents/ground_truth", rays)?;
+        }
+    }
+    let reported = r.result.extent.as_ref().map(|x| &x.reported);
     for (i, name) in names.iter().enumerate() {
         if let Some(Some(bytes)) = r.images.get(i) {
             rec.log(
                 format!("cameras/{name}/image"),
                 &rerun::EncodedImage::from_file_contents(bytes.clone()),
             )?;
+            if let Some(extents) = reported.and_then(|x| x.get(i)).filter(|x| !x.is_empty()) {
+                log_image_extents(
+                    rec,
+                    &format!("cameras/{name}/image/extents"),
+                    bytes,
+                    extents,
+                )?;
+            }
         }
         rec.log(
             format!("cameras/{name}/labels"),
@@ -318,6 +338,70 @@ fn log_rays(
     Ok(())
 }
 
+/// The extent rays, coloured by whether what they hit agrees with the reported extents:
+/// green where the camera said the label is, red where it said the label is elsewhere, grey
+/// where they say nothing.
+fn log_extent_rays(
+    rec: &RecordingStream,
+    entity: &str,
+    rays: &[ExtentRay],
+) -> Result<(), VizError> {
+    let colour = |r: &ExtentRay| match r.agreement {
+        1.. => rerun::Color::from_rgb(30, 180, 70),
+        ..=-1 => rerun::Color::from_rgb(220, 40, 40),
+        0 => rerun::Color::from_unmultiplied_rgba(150, 150, 150, 110),
+    };
+    rec.log(
+        entity,
+        &rerun::LineStrips2D::new(rays.iter().map(|t| [to_view(t.from), to_view(t.to)]))
+            .with_colors(rays.iter().map(colour))
+            .with_labels(rays.iter().map(|t| {
+                let expected = t.expected.join("|");
+                match &t.label {
+                    Some(l) if expected.is_empty() => l.clone(),
+                    Some(l) => format!("{l} (extent: {expected})"),
+                    None => expected,
+                }
+            }))
+            .with_radii([0.008f32])
+            .with_draw_order(36.0),
+    )?;
+    Ok(())
+}
+
+/// Each reported extent as a box over the camera image, the full image height, labelled.
+fn log_image_extents(
+    rec: &RecordingStream,
+    entity: &str,
+    jpeg: &[u8],
+    extents: &[ReportedExtent],
+) -> Result<(), VizError> {
+    let Ok((w, h)) = image::ImageReader::new(std::io::Cursor::new(jpeg))
+        .with_guessed_format()
+        .map_err(|_| ())
+        .and_then(|r| r.into_dimensions().map_err(|_| ()))
+    else {
+        return Ok(());
+    };
+    let (w, h) = (w as f32, h as f32);
+    rec.log(
+        entity,
+        &rerun::Boxes2D::from_mins_and_sizes(
+            extents.iter().map(|e| [e.extent.u0 as f32 * w, 0.0]),
+            extents
+                .iter()
+                .map(|e| [(e.extent.width() as f32 * w).max(1.0), h]),
+        )
+        .with_labels(extents.iter().map(|e| e.label.clone()))
+        .with_colors(extents.iter().map(|e| {
+            let [r, g, b] = crate::sim::render::label_color(&e.label);
+            rerun::Color::from_rgb(r, g, b)
+        }))
+        .with_radii([2.0f32]),
+    )?;
+    Ok(())
+}
+
 fn list(labels: Option<&Vec<String>>) -> String {
     match labels {
         Some(l) if !l.is_empty() => l.join(", "),
@@ -343,6 +427,27 @@ fn camera_markdown(r: &LocalizationRecord, i: usize, name: &str) -> String {
         list(res.unmatched.get(i)),
         list(res.excluded.get(i)),
     ));
+    if let Some(reported) = res.extent.as_ref().and_then(|x| x.reported.get(i))
+        && !reported.is_empty()
+    {
+        let items: Vec<String> = reported
+            .iter()
+            .map(|e| {
+                format!(
+                    "{} [{:.2}, {:.2}] ({:.1}° to {:.1}°)",
+                    e.label,
+                    e.extent.u0,
+                    e.extent.u1,
+                    e.yaw_rad[0].to_degrees(),
+                    e.yaw_rad[1].to_degrees()
+                )
+            })
+            .collect();
+        md.push_str(&format!(
+            "- extents (image fraction, 0 = left edge; robot-frame bearings): {}\n",
+            items.join("; ")
+        ));
+    }
     md
 }
 
@@ -378,6 +483,26 @@ fn settings_markdown(r: &LocalizationRecord) -> String {
         md.push_str(&format!("max S = {s}, mean S = {m:.3}"));
         if let Some(gt) = r.explanation.score_at_ground_truth {
             md.push_str(&format!(", S at the ground truth = {gt}"));
+        }
+        md.push_str("\n\n");
+    }
+    if let Some(x) = &res.extent {
+        md.push_str(&format!(
+            "**Extents** τ = {}°, {} rays per camera, D = {}: max S + E/D = {:.2} (mean {:.2}), E at the estimate = {}",
+            x.params.tolerance_deg,
+            x.rays_per_camera.first().copied().unwrap_or(0),
+            x.params.rays_per_label,
+            x.max_score,
+            x.mean_score,
+            x.extent_score_at_estimate
+        ));
+        if let Some(e) = r
+            .explanation
+            .extents
+            .as_ref()
+            .and_then(|e| e.extent_score_at_ground_truth)
+        {
+            md.push_str(&format!(", at the ground truth = {e}"));
         }
         md.push_str("\n\n");
     }
