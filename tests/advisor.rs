@@ -56,6 +56,7 @@ fn names(map: &MapDir, sets: Vec<Vec<vlgloc::map::LabelId>>) -> Detections {
             .into_iter()
             .map(|s| s.into_iter().map(|l| t.name(l).to_string()).collect())
             .collect(),
+        extents: vec![],
     }
 }
 

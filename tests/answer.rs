@@ -200,7 +200,7 @@ fn no_usable_label_is_a_warning_and_ambiguous() {
         vec![vec!["spaceship".to_string()], vec![], vec![]],
     ] {
         let q = Query {
-            detections: Some(vlgloc::observation::Detections { cameras }),
+            detections: Some(vlgloc::observation::Detections::new(cameras)),
             hypotheses: 50_000,
             heatmap_cell_m: None,
             ..Default::default()

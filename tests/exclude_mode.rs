@@ -20,13 +20,11 @@ fn row() -> vlgloc::map::MapDir {
 }
 
 fn detections(front: &[&str]) -> Detections {
-    Detections {
-        cameras: vec![
-            front.iter().map(|s| s.to_string()).collect(),
-            vec![],
-            vec![],
-        ],
-    }
+    Detections::new(vec![
+        front.iter().map(|s| s.to_string()).collect(),
+        vec![],
+        vec![],
+    ])
 }
 
 #[test]

@@ -276,6 +276,7 @@ mod tests {
             p_false_positive: 0.1,
             false_positive_mapped_share: 0.5,
             unmapped_names: vec![],
+            extents: None,
         };
         let m = ConfusionModel::from_perception(&p, None, &labels(&["gum", "snack"]));
         m.validate().unwrap();

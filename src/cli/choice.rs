@@ -210,6 +210,16 @@ impl Choice for Method {
             "track-mcl",
             "tracking over the drive with the scan alone (AMCL on the likelihood field)",
         ),
+        (
+            Method::VoExt,
+            "vo-ext",
+            "VLG-Loc vision only, with each label's extent in the image",
+        ),
+        (
+            Method::VsExt,
+            "vs-ext",
+            "VLG-Loc vision + scan, with each label's extent in the image",
+        ),
     ];
 }
 
@@ -272,7 +282,7 @@ mod tests {
         check::<VisibilityBackend>(2);
         check::<ExcludeMode>(2);
         check::<Env>(7);
-        check::<Method>(10);
+        check::<Method>(12);
         check::<BackendKind>(3);
         check::<Detail>(3);
         check::<Structured>(3);

@@ -127,23 +127,32 @@ fn summary(r: crate::eval::run::EvalReport) -> Result<MethodSummary> {
 }
 
 /// Every report of a label in `from` renamed `into` (once per camera): what the recognizer
-/// says when asked for the merged vocabulary.
+/// says when asked for the merged vocabulary. A report with an extent keeps it (the merged
+/// label is then seen in each of those places); a repeat without one is dropped.
 fn rename_reports(frames: &mut [FrameRecord], from: &[String], into: &str) {
     for f in frames {
-        if let Some(d) = &mut f.detections {
-            for cam in &mut d.cameras {
-                let mut renamed: Vec<String> = vec![];
-                for l in cam.drain(..) {
-                    let l = if from.contains(&l) {
-                        into.to_string()
-                    } else {
-                        l
-                    };
-                    if !renamed.contains(&l) {
-                        renamed.push(l);
-                    }
+        let Some(d) = &mut f.detections else {
+            continue;
+        };
+        for (c, cam) in d.cameras.iter_mut().enumerate() {
+            let extents = d.extents.get(c).cloned();
+            let mut names: Vec<String> = vec![];
+            let mut kept_extents = vec![];
+            for (j, l) in cam.drain(..).enumerate() {
+                let l = if from.contains(&l) {
+                    into.to_string()
+                } else {
+                    l
+                };
+                let extent = extents.as_ref().and_then(|e| e.get(j).copied().flatten());
+                if extent.is_some() || !names.contains(&l) {
+                    names.push(l);
+                    kept_extents.push(extent);
                 }
-                *cam = renamed;
+            }
+            *cam = names;
+            if let Some(e) = d.extents.get_mut(c) {
+                *e = kept_extents;
             }
         }
     }
@@ -164,11 +173,24 @@ mod tests {
                 vec!["gum".into(), "snack".into(), "drink".into()],
                 vec!["chocolate".into()],
             ],
+            extents: vec![],
         });
         let mut frames = vec![f];
         rename_reports(&mut frames, &["gum".into(), "chocolate".into()], "snack");
         let cams = &frames[0].detections.as_ref().unwrap().cameras;
         assert_eq!(cams[0], vec!["snack".to_string(), "drink".to_string()]);
         assert_eq!(cams[1], vec!["snack".to_string()]);
+
+        // With extents, each placed report stays where it was seen.
+        let e = |u0, u1| Some(crate::observation::Extent { u0, u1 });
+        frames[0].detections = Some(Detections {
+            cameras: vec![vec!["gum".into(), "snack".into(), "gum".into()]],
+            extents: vec![vec![e(0.1, 0.2), e(0.5, 0.6), None]],
+        });
+        rename_reports(&mut frames, &["gum".into()], "snack");
+        let d = frames[0].detections.as_ref().unwrap();
+        assert_eq!(d.cameras[0], vec!["snack".to_string(), "snack".to_string()]);
+        assert_eq!(d.extents[0], vec![e(0.1, 0.2), e(0.5, 0.6)]);
+        assert!(d.validate().is_ok());
     }
 }

@@ -4,7 +4,8 @@
 //! Per frame i (its index in `frames.jsonl`), the hypotheses are
 //! `HypothesisSpace::sample(H, seed + i)`: MCL (the scan likelihood alone, argmax), VO (the
 //! vision likelihood alone, the average of the tied maxima) and VS (fused, argmax) all score
-//! exactly that set, through [`crate::localizer::localize`] as `vlgloc localize` would. CBGL
+//! exactly that set, as do VO-ext and VS-ext (the same with the detections' extents,
+//! [`crate::likelihood::extent`]; VO and VS ignore extents), through [`crate::localizer::localize`] as `vlgloc localize` would. CBGL
 //! draws its `dl × area` positions from the same space with the same seed.
 //!
 //! The paper's methods use the paper's estimators and sampled answers whatever the
@@ -51,14 +52,15 @@ pub enum Method {
     /// VS's argmax refined on the continuous pose (the localizer's fused-mode answer).
     VsRefined,
     /// Tracking ([`crate::eval::tracking`]) with the vision likelihood alone.
-    #[serde(rename = "track-vo")]
     TrackVo,
     /// Tracking with vision and scan fused.
-    #[serde(rename = "track-vs")]
     TrackVs,
     /// Tracking with the scan likelihood alone (AMCL on the likelihood field).
-    #[serde(rename = "track-mcl")]
     TrackMcl,
+    /// VO with each label's extent in the image (issue 17).
+    VoExt,
+    /// VS with each label's extent in the image (issue 17).
+    VsExt,
 }
 
 impl Method {
@@ -66,6 +68,8 @@ impl Method {
     pub const ALL: [Method; 4] = [Method::Mcl, Method::Cbgl, Method::Vo, Method::Vs];
     /// The localizer's default answers, beyond the paper.
     pub const ANSWERS: [Method; 3] = [Method::MclRefined, Method::VoRescore, Method::VsRefined];
+    /// VO and VS with extents, and the same without.
+    pub const EXTENT: [Method; 4] = [Method::Vo, Method::VoExt, Method::Vs, Method::VsExt];
     /// Tracking over the drive, beyond the paper.
     pub const TRACKING: [Method; 3] = [Method::TrackVo, Method::TrackVs, Method::TrackMcl];
 
@@ -81,6 +85,8 @@ impl Method {
             Method::TrackVo => "tracking (VO)",
             Method::TrackVs => "tracking (VS)",
             Method::TrackMcl => "tracking (MCL)",
+            Method::VoExt => "VLG-Loc (VO-ext)",
+            Method::VsExt => "VLG-Loc (VS-ext)",
         }
     }
 
@@ -96,6 +102,8 @@ impl Method {
             Method::TrackVo => "track-vo",
             Method::TrackVs => "track-vs",
             Method::TrackMcl => "track-mcl",
+            Method::VoExt => "vo-ext",
+            Method::VsExt => "vs-ext",
         }
     }
 
@@ -104,8 +112,8 @@ impl Method {
     pub fn paper_method(self) -> Method {
         match self {
             Method::MclRefined | Method::TrackMcl => Method::Mcl,
-            Method::VoRescore | Method::TrackVo => Method::Vo,
-            Method::VsRefined | Method::TrackVs => Method::Vs,
+            Method::VoRescore | Method::TrackVo | Method::VoExt => Method::Vo,
+            Method::VsRefined | Method::TrackVs | Method::VsExt => Method::Vs,
             m => m,
         }
     }
@@ -130,6 +138,9 @@ impl Method {
             Method::MclRefined => Some((Mode::Scan, None, true)),
             Method::VoRescore => Some((Mode::Vision, None, true)),
             Method::VsRefined => Some((Mode::Fused, None, true)),
+            // The paper's estimators, on the score with extents.
+            Method::VoExt => Some((Mode::Vision, Some(Estimator::Ties), false)),
+            Method::VsExt => Some((Mode::Fused, Some(Estimator::Argmax), false)),
         }
     }
 
@@ -141,6 +152,11 @@ impl Method {
             Method::TrackMcl => Some(Mode::Scan),
             _ => None,
         }
+    }
+
+    /// Whether the method uses the detections' extents (the others ignore them).
+    pub fn uses_extents(self) -> bool {
+        matches!(self, Method::VoExt | Method::VsExt)
     }
 }
 
@@ -162,6 +178,9 @@ pub struct EvalSettings {
     pub cbgl: CbglParams,
     /// Visibility table cell size (`None`: from the free area, see [`auto_table_cell_m`]).
     pub table_cell_m: Option<f64>,
+    /// The extent likelihood's parameters (VO-ext, VS-ext).
+    #[serde(default)]
+    pub extent: crate::likelihood::extent::ExtentParams,
 }
 
 impl Default for EvalSettings {
@@ -174,6 +193,7 @@ impl Default for EvalSettings {
             lambda: crate::likelihood::fusion::DEFAULT_LAMBDA,
             cbgl: CbglParams::default(),
             table_cell_m: None,
+            extent: Default::default(),
         }
     }
 }
@@ -605,6 +625,10 @@ impl<'a> Evaluator<'a> {
                             lambda: self.settings.lambda,
                             visibility: VisibilityBackend::Fast,
                             heatmap_cell_m: None,
+                            extent: crate::likelihood::extent::ExtentParams {
+                                enabled: m.uses_extents(),
+                                ..self.settings.extent
+                            },
                             ..Default::default()
                         };
                         let r = localizer::localize(&self.map.footprints, prepared, &query)

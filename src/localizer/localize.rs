@@ -17,9 +17,7 @@ use crate::mcl::estimate::{Estimate, EstimateOptions, Estimator, Rescored, estim
 use crate::mcl::heatmap::Heatmap;
 use crate::mcl::modes::CANDIDATES;
 use crate::mcl::rescore::{rescore, rescore_candidates};
-use crate::mcl::scoring::{
-    HypothesisScores, consistency_scores_until, mean_score, scan_log_likelihoods_until,
-};
+use crate::mcl::scoring::{HypothesisScores, mean_score, scan_log_likelihoods_until};
 use crate::observation::ResolvedDetections;
 use crate::visibility::simulated_labels;
 use crate::{Error, Result};
@@ -74,6 +72,8 @@ pub struct Localization {
     /// L̄_i at the estimate, per camera.
     pub simulated_at_estimate: Vec<Vec<String>>,
     pub scan_beams_used: Option<usize>,
+    /// What the extents did, when the detections had extents and they were used.
+    pub extent: Option<super::extents::ExtentOutcome>,
     #[serde(skip)]
     pub heatmap: Option<Heatmap>,
     #[serde(skip)]
@@ -90,6 +90,7 @@ pub fn localize(
     query.validate()?;
     let mode = query.resolved_mode()?;
     query.check_limits()?;
+    super::extents::check_limits(query)?;
     if let Some(c) = query.heatmap_cell_m {
         Heatmap::dimensions(prepared.bounds, c, query.limits.max_heatmap_cells)?;
     }
@@ -173,23 +174,40 @@ pub fn localize(
     } else {
         None
     };
+    let mut extent = None;
     let (scores, mean) = match &masks {
         Some(masks) => {
-            let s = consistency_scores_until(vis, &prepared.rays, masks, &hypotheses, cancel);
+            // S; with extents also T = D·S + E + C (localizer::extents).
+            let (s, e) = super::extents::vision_scores(
+                vis,
+                prepared,
+                &resolved,
+                &labels,
+                masks,
+                query,
+                &hypotheses,
+            )?;
+            extent = e;
             cancel.check("the localization")?;
             let m = mean_score(&s);
             (Some(s), m)
         }
         None => (None, 0.0),
     };
+    // The vision term's scores, mean and slope: S, μ_S and α (the paper's), or with extents
+    // T, μ_T and α/D, which replace them everywhere below.
+    let (vision_scores, vision_mean, vision_alpha) = match &extent {
+        Some(e) => (Some(e.scores.as_slice()), e.mean, e.alpha),
+        None => (scores.as_deref(), mean, query.alpha),
+    };
     timings.vision_ms = ms(t);
     let t = Instant::now();
     let display = query.heatmap_cell_m.is_some() || query.layers;
-    let (scan_ll, bounded) = match (&prepared_scan, &scores) {
+    let (scan_ll, bounded) = match (&prepared_scan, vision_scores) {
         (Some(s), Some(scores)) if mode == Mode::Fused && !query.exhaustive => {
             let max = scores.par_iter().copied().max().unwrap_or(0);
             let vision: Vec<f64> = (0..=max)
-                .map(|v| vision_log_likelihood(v as f64, mean, query.alpha))
+                .map(|v| vision_log_likelihood(v as f64, vision_mean, vision_alpha))
                 .collect();
             let (mut values, mut stats) = bounded_fused_scan(
                 s,
@@ -218,25 +236,28 @@ pub fn localize(
 
     let t = Instant::now();
     let terms = HypothesisScores {
-        scores: scores.as_deref(),
-        mean_score: mean,
-        alpha: query.alpha,
+        scores: vision_scores,
+        mean_score: vision_mean,
+        alpha: vision_alpha,
         scan: scan_ll.as_deref(),
         lambda: query.lambda,
     };
     let ll = terms.all(mode, hypotheses.len());
+    // Vision: the rescore stage scores label sets with more rays; with extents the paper's
+    // tie average over T is the default, since rescoring sets would drop the extents.
     let estimator = query.estimator.unwrap_or(match mode {
+        Mode::Vision if extent.is_some() => Estimator::Ties,
         Mode::Vision => Estimator::Rescore,
         Mode::Scan | Mode::Fused => Estimator::Argmax,
     });
     // Fused: the modes weigh candidates by the untempered p(Z|x)·p(Z_s|x).
     let untempered = |i: usize| {
-        let v = scores.as_ref().map_or(0.0, |s| {
-            vision_log_likelihood(s[i] as f64, mean, query.alpha)
+        let v = vision_scores.map_or(0.0, |s| {
+            vision_log_likelihood(s[i] as f64, vision_mean, vision_alpha)
         });
         v + scan_ll.as_ref().map_or(0.0, |s| s[i] as f64)
     };
-    let rescored = match (estimator, &scores) {
+    let rescored = match (estimator, vision_scores) {
         (Estimator::Rescore, Some(scores)) => {
             let p = &query.rescore;
             let candidates = rescore_candidates(scores, p.levels, p.max_candidates);
@@ -290,11 +311,16 @@ pub fn localize(
         (Some(_), Some(scan), Some(field)) if query.refine => {
             let continuous =
                 ContinuousScan::new(scan, &query.scan_model, query.refine_params.max_beams);
+            // The vision term held during refinement: S, or T with extents.
             let score_at = |p: crate::geometry::Pose2f| -> u32 {
                 let masks = masks.as_ref().expect("vision masks");
-                consistency_score(vis, &prepared.rays, masks, p, &mut Vec::new())
+                let s = consistency_score(vis, &prepared.rays, masks, p, &mut Vec::new());
+                match &extent {
+                    Some(e) => super::extents::fused_score_at(vis, e, s, p),
+                    None => s,
+                }
             };
-            let vision_of = |s: u32| vision_log_likelihood(s as f64, mean, query.alpha);
+            let vision_of = |s: u32| vision_log_likelihood(s as f64, vision_mean, vision_alpha);
             let inputs = RefineInputs {
                 mode,
                 field,
@@ -365,6 +391,7 @@ pub fn localize(
         excluded: resolved.excluded.clone(),
         simulated_at_estimate: simulated.iter().map(names).collect(),
         scan_beams_used: prepared_scan.as_ref().map(|s| s.beams_used()),
+        extent: extent.map(|e| super::extents::outcome(e, prepared, &resolved, &labels, answer)),
         heatmap,
         layers,
         estimate: est,

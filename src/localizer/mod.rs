@@ -3,12 +3,14 @@
 //! estimate and build the heatmap ([`localize`]); the evidence for recordings ([`layers`]),
 //! why the answer is what it is ([`explain`]), the terms at given poses ([`pose_scores`]) and
 //! the table's agreement with exact casting ([`agreement`]); what excluding a label means
-//! ([`exclude`]); a robot followed frame by frame with a particle filter over the same
+//! ([`exclude`]); where in the image each label is, when the detections say so
+//! ([`extents`]); a robot followed frame by frame with a particle filter over the same
 //! likelihoods ([`tracking`]).
 
 pub mod agreement;
 pub mod exclude;
 pub mod explain;
+pub mod extents;
 pub mod layers;
 pub mod localize;
 pub mod pose_scores;

@@ -7,6 +7,7 @@
 pub mod bounded;
 pub mod covariance;
 pub mod estimate;
+pub mod extent_scoring;
 pub mod heatmap;
 pub mod hypotheses;
 pub mod modes;

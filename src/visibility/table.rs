@@ -27,6 +27,10 @@
 //! only when their candidates could add a label, after its loop. It returns exactly what
 //! [`VisibilityTable::count_marked`] returns for each pose.
 //!
+//! **Values per ray** ([`Visibility::ray_value_counter`], the extent score) take the same
+//! read per ray and one lookup into that ray's row of values, alone or together with the
+//! marks in one pass ([`Visibility::mark_value_counter`]); see [`super::table_values`].
+//!
 //! Positions outside the table (camera offsets into shelves, poses outside the region) and
 //! cameras whose max range differs from the table's fall back to exact casting, so the table
 //! never answers for a place it was not built for. Entries are segment ids whose owners are
@@ -35,8 +39,8 @@
 use super::exact::ExactVisibility;
 use super::scene::{Scene, Segment};
 use super::{
-    CameraRays, EachPose, HIT_NONE, HitCode, MarkCounter, RigRays, Visibility, angle_to_turns,
-    turns_to_dir,
+    CameraRays, EachPose, HIT_NONE, HitCode, MarkCounter, MarkValueCounter, RayValueCounter,
+    RigRays, Visibility, angle_to_turns, turns_to_dir,
 };
 use crate::geometry::{Aabb, Pose2f};
 use crate::{Error, Result};
@@ -51,7 +55,7 @@ const BUILD_TILE_M: f64 = 1.0;
 /// Side of the blocks of cells that share one list of candidate sets, metres.
 const CANDIDATE_BLOCK_M: f64 = 1.0;
 /// High bit of an entry: the low 15 bits index [`Candidates`] to resolve exactly.
-const UNSURE: u16 = 0x8000;
+pub(super) const UNSURE: u16 = 0x8000;
 /// Unsure entry whose candidate set did not get an index: cast exactly.
 const CAST_EXACTLY: u16 = 0x7FFF;
 /// Segment ids are u16 with one value kept for "no segment".
@@ -107,9 +111,9 @@ pub struct VisibilityTable {
 /// The segments an unsure entry is resolved against (ids, `segments.len()` for none) and
 /// their owners ([`HIT_NONE`] for none), so scoring can tell which labels a ray could add.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Candidates {
+pub(super) struct Candidates {
     segments: [u16; 3],
-    owners: [HitCode; 3],
+    pub(super) owners: [HitCode; 3],
 }
 
 impl VisibilityTable {
@@ -377,7 +381,7 @@ impl VisibilityTable {
 
     /// Row of the cell containing `p`, if the table covers it.
     #[inline]
-    fn row(&self, p: [f32; 2]) -> Option<usize> {
+    pub(super) fn row(&self, p: [f32; 2]) -> Option<usize> {
         let cx = (p[0] - self.origin[0]) * self.inv_cell;
         let cy = (p[1] - self.origin[1]) * self.inv_cell;
         // Truncation is floor for the non-negative values that pass this test.
@@ -393,14 +397,14 @@ impl VisibilityTable {
 
     /// The entries of one row, bin by bin.
     #[inline]
-    fn row_entries(&self, row: usize) -> &[u16] {
+    pub(super) fn row_entries(&self, row: usize) -> &[u16] {
         let nb = self.bins as usize;
         &self.entries[row * nb..(row + 1) * nb]
     }
 
     /// The candidate set of unsure entry `e` in `row`, or `None` when it casts exactly.
     #[inline]
-    fn candidates_of(&self, row: usize, e: u16) -> Option<&Candidates> {
+    pub(super) fn candidates_of(&self, row: usize, e: u16) -> Option<&Candidates> {
         let local = e & !UNSURE;
         if local == CAST_EXACTLY {
             return None;
@@ -412,28 +416,28 @@ impl VisibilityTable {
     /// Position of heading `angle_rad` in the bin circle, in turns (2⁻³²) and shifted by half
     /// a bin, so that adding a ray's yaw in turns and [`Self::turns_bin`] give the nearest bin.
     #[inline]
-    fn base_turns(&self, angle_rad: f32) -> u32 {
+    pub(super) fn base_turns(&self, angle_rad: f32) -> u32 {
         // Bin 0 is at −π.
         angle_to_turns(angle_rad as f64 + PI).wrapping_add(self.half_bin_turns)
     }
 
     /// Unit direction of a shifted position from [`Self::base_turns`].
     #[inline]
-    fn turns_dir(&self, turns: u32) -> [f32; 2] {
+    pub(super) fn turns_dir(&self, turns: u32) -> [f32; 2] {
         turns_to_dir(turns.wrapping_sub(self.half_bin_turns) ^ (1 << 31))
     }
 
     /// The bin containing `turns` (a shifted position from [`Self::base_turns`]): ⌊turns·B/2³²⌋,
     /// always below B.
     #[inline]
-    fn turns_bin(&self, turns: u32) -> usize {
+    pub(super) fn turns_bin(&self, turns: u32) -> usize {
         ((turns as u64 * self.bins as u64) >> 32) as usize
     }
 
     /// Exact answer for an unsure entry `e` and the actual ray (`dir` its unit direction):
     /// the nearest of its candidate segments that the ray crosses within range.
     #[cold]
-    fn resolve(
+    pub(super) fn resolve(
         &self,
         row: usize,
         e: u16,
@@ -466,14 +470,21 @@ impl VisibilityTable {
 
     /// Labels (as `marks` bits) an unsure entry could contribute, whatever it resolves to.
     #[inline]
-    fn possible_marks(&self, row: usize, e: u16, marks: &[u64]) -> u64 {
+    pub(super) fn possible_marks(&self, row: usize, e: u16, marks: &[u64]) -> u64 {
         match self.candidates_of(row, e) {
             Some(c) => c.owners.iter().fold(0, |acc, &o| acc | mark_of(marks, o)),
             None => u64::MAX,
         }
     }
 
-    fn covers_range(&self, max_range_m: f32) -> bool {
+    /// Test hook: with one block, clearing the flag makes the counters conservative (every
+    /// unsure ray might add a mark), the per-block path.
+    #[cfg(test)]
+    pub(super) fn set_global_candidates(&mut self, global: bool) {
+        self.global_candidates = global;
+    }
+
+    pub(super) fn covers_range(&self, max_range_m: f32) -> bool {
         (max_range_m - self.max_range_m).abs() <= 1e-6 * self.max_range_m
     }
 }
@@ -515,6 +526,33 @@ impl Visibility for VisibilityTable {
                 stride,
             }),
         }
+    }
+
+    fn ray_value_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        values: &'a [i8],
+        stride: usize,
+    ) -> Box<dyn RayValueCounter + 'a> {
+        super::table_values::value_counter(self, rays, values, stride)
+    }
+
+    fn mark_value_counter<'a>(
+        &'a self,
+        rays: &'a RigRays,
+        marks: &'a [u64],
+        marks_stride: usize,
+        values: &'a [i8],
+        values_stride: usize,
+    ) -> Box<dyn MarkValueCounter + 'a> {
+        super::table_values::mark_value_counter(
+            self,
+            rays,
+            marks,
+            marks_stride,
+            values,
+            values_stride,
+        )
     }
 
     fn rig_hits(&self, rays: &RigRays, pose: Pose2f, out: &mut [HitCode]) {
@@ -640,7 +678,7 @@ impl VisibilityTable {
 }
 
 /// Codes a table entry can hold: every u16.
-const ENTRY_CODES: usize = 1 << 16;
+pub(super) const ENTRY_CODES: usize = 1 << 16;
 
 /// One query's marks laid out for the table's hot loop: per camera, one u64 for every
 /// possible entry, so a ray is a single lookup and OR, with no clamp and no branch. The low
@@ -649,15 +687,15 @@ const ENTRY_CODES: usize = 1 << 16;
 /// table cannot tell: per-block indices, or cast exactly). After a camera's rays, high bits
 /// not among the low ones say an unsure ray might add a label, and only then are the unsure
 /// rays resolved. 512 KiB per camera, of which scoring touches a few lines.
-struct PackedMarks {
-    per_camera: Vec<u64>,
+pub(super) struct PackedMarks {
+    pub(super) per_camera: Vec<u64>,
 }
 
 impl PackedMarks {
     /// `None` when the hot loop does not apply: a camera off the robot's origin or with
     /// another range than the table's (the pose-by-pose path handles those), more than 32
     /// labels observed by one camera, or marks that are not one stride per camera.
-    fn new(
+    pub(super) fn new(
         table: &VisibilityTable,
         rays: &RigRays,
         marks: &[u64],
@@ -754,7 +792,7 @@ impl TableCounter<'_> {
 /// nothing) maps to the last, empty entry. Rays hitting nothing are common and random, so
 /// the clamp is branchless.
 #[inline(always)]
-fn mark_of(marks: &[u64], code: HitCode) -> u64 {
+pub(super) fn mark_of(marks: &[u64], code: HitCode) -> u64 {
     let (code, last) = (code as usize, marks.len() - 1);
     marks[select_unpredictable(code < last, code, last)]
 }
@@ -866,7 +904,7 @@ impl SegmentTiles {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::map::{Footprint, FootprintMap, Polygon};
     use crate::visibility::CameraRays;
@@ -887,7 +925,7 @@ mod tests {
     };
 
     /// The table over the region above box b and left of box a.
-    fn table_left_of_a() -> (VisibilityTable, Arc<ExactVisibility>) {
+    pub(in crate::visibility) fn table_left_of_a() -> (VisibilityTable, Arc<ExactVisibility>) {
         let (scene, exact) = two_boxes();
         let region = |p: [f64; 2]| p[1] > -3.0 && p[0] < 1.9;
         let config = TableConfig::default();

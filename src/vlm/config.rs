@@ -142,6 +142,10 @@ pub struct OpenAiConfig {
     /// `temperature` sent with the request (`None` to leave it to the server).
     pub temperature: Option<f64>,
     pub max_tokens: Option<u32>,
+    /// Also ask for each label's horizontal extent in the image (`--vlm-extents`): the
+    /// paper's prompt followed by [`super::prompt::EXTENT_INSTRUCTION`]. Off: the paper's
+    /// prompt verbatim.
+    pub extents: bool,
 }
 
 impl Default for OpenAiConfig {
@@ -163,6 +167,7 @@ impl Default for OpenAiConfig {
             structured: Structured::Auto,
             temperature: Some(0.0),
             max_tokens: Some(300),
+            extents: false,
         }
     }
 }
@@ -276,6 +281,8 @@ impl RecognizerConfig {
         if let Some(m) = var("VLGLOC_VLM_MODEL") {
             c.openai.model = m;
         }
+        // Ask the model for each label's extent too (`--vlm-extents`).
+        c.openai.extents = var("VLGLOC_VLM_EXTENTS").is_some_and(|v| v != "0");
         let key_env = var("VLGLOC_VLM_KEY_ENV").unwrap_or_else(|| DEFAULT_KEY_ENV.into());
         c.openai = c.openai.with_key_from_env(&key_env);
         if var("VLGLOC_NO_CACHE").is_some_and(|v| v != "0") {

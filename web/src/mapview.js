@@ -21,7 +21,7 @@ import Collection from 'ol/Collection.js';
 import DragPan from 'ol/interaction/DragPan.js';
 import { defaults as defaultInteractions } from 'ol/interaction/defaults.js';
 import { noModifierKeys, primaryAction } from 'ol/events/condition.js';
-import { labelColor, RAY_COLORS, POSE_COLORS, UNCERTAINTY_COLORS } from './colors.js';
+import { labelColor, RAY_COLORS, EXTENT_RAY_COLORS, POSE_COLORS, UNCERTAINTY_COLORS } from './colors.js';
 
 export class MapView extends EventTarget {
   /**
@@ -277,12 +277,15 @@ export class MapView extends EventTarget {
 
   /**
    * Draw a localization result: heatmap, rays (from `rayKind`: estimate | ground_truth |
-   * none) coloured by whether their hit label was recognized, and the pose arrows.
+   * extents_estimate | extents_ground_truth | none) coloured by whether their hit label was
+   * recognized (extent rays: whether it agrees with where the camera saw it), and the pose
+   * arrows.
    */
   showResult(result, rayKind = 'estimate') {
     this.resultSource.clear();
     this.setHeatmap(result.heatmap);
-    const rays = rayKind === 'none' ? null : result.rays?.[rayKind];
+    if (rayKind.startsWith('extents_')) this.#addExtentRays(result.extents?.[`rays_at_${rayKind.slice(8)}`]);
+    const rays = rayKind === 'none' || rayKind.startsWith('extents_') ? null : result.rays?.[rayKind];
     for (const ray of rays || []) {
       const status = rayStatus(ray, result.cameras);
       const f = new Feature({ geometry: new LineString([ray.from, ray.to]) });
@@ -360,6 +363,37 @@ export class MapView extends EventTarget {
     this.resultSource.addFeature(f);
   }
 
+  /** The extent rays, coloured by agreement, each knowing which extents it falls in. */
+  #addExtentRays(rays) {
+    for (const ray of rays || []) {
+      const status = extentRayStatus(ray);
+      const f = new Feature({ geometry: new LineString([ray.from, ray.to]) });
+      f.setProperties({ kind: 'extent-ray', status, camera: ray.camera, u: ray.u, label: ray.label ?? null, expected: ray.expected || [] });
+      f.setStyle(
+        new Style({
+          stroke: new Stroke({ color: EXTENT_RAY_COLORS[status], width: status === 'silent' ? 1 : 1.8, lineDash: status === 'silent' ? [3, 4] : undefined }),
+        }),
+      );
+      this.resultSource.addFeature(f);
+    }
+  }
+
+  /**
+   * Pick out the extent rays of camera `camera` that fall in an extent of `label` (what the
+   * camera says those rays should hit); `null` restores every ray.
+   */
+  highlightExtent(camera, label) {
+    for (const f of this.resultSource.getFeatures()) {
+      if (f.get('kind') !== 'extent-ray') continue;
+      const status = f.get('status');
+      const on = camera === null || (f.get('camera') === camera && f.get('expected').includes(label));
+      f.set('highlighted', camera !== null && on);
+      const color = on ? EXTENT_RAY_COLORS[status] : 'rgba(156, 163, 175, 0.25)';
+      const width = camera !== null && on ? 3.5 : status === 'silent' ? 1 : 1.8;
+      f.setStyle(new Style({ stroke: new Stroke({ color, width, lineDash: status === 'silent' && !(camera !== null && on) ? [3, 4] : undefined }) }));
+    }
+  }
+
   #addPose(pose, kind) {
     const color = POSE_COLORS[kind];
     const len = 0.7;
@@ -412,6 +446,11 @@ export function ellipseRing(c, e, n = 64) {
     ring.push([c.x + cos * u - sin * v, c.y + sin * u + cos * v]);
   }
   return ring;
+}
+
+/** agree | contradict | silent for one extent ray (its `agreement`: +1, −1, 0). */
+export function extentRayStatus(ray) {
+  return ray.agreement > 0 ? 'agree' : ray.agreement < 0 ? 'contradict' : 'silent';
 }
 
 /** match | miss | excluded | none for one ray, given the per-camera result. */
