@@ -8,7 +8,9 @@
 //! 3. Ablate every label of the retail store (VO without each label in turn).
 //! 4. Sweep the rate at which the recognizer reports `gum` and `chocolate` as `snack`, with
 //!    and without `snack`: where removing the over-abstract label starts to help.
-//! 5. Write the tables (the paper's rows, then the answers' rows), automatic checks of the
+//! 5. Measure the extent likelihood: VO-ext and VS-ext on each world, and VO-ext over a
+//!    sweep of the extent noise ([`crate::eval::extent_results`]).
+//! 6. Write the tables (the paper's rows, then the answers' rows), automatic checks of the
 //!    paper's pattern, the answers against their goals and the calibration of their
 //!    covariances, timings and figures (of the paper's methods).
 //!
@@ -315,6 +317,23 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     }
     let sweep_ms = t_sweep.elapsed().as_secs_f64() * 1e3;
 
+    // 5. Extents.
+    let mut extents = vec![];
+    for w in &worlds {
+        let Some(env) = w.env else { continue };
+        let name = format!("extents {}", env.name());
+        extents.push(crate::eval::extent_results::measure_world(
+            env,
+            &o.work.join(env.name()),
+            &w.paper.value,
+            &o.work,
+            o.seed,
+            o.sim_frames,
+            &settings,
+            &|d, n| progress(&name, d, n),
+        )?);
+    }
+
     let total_ms = t_all.elapsed().as_secs_f64() * 1e3;
     let outcome = Outcome {
         worlds: &worlds,
@@ -323,6 +342,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
         abl: &abl,
         sweep: &sweep,
         sweep_ms,
+        extents: &extents,
         total_ms,
     };
     let md = render(o, &outcome, &fig_dir);
@@ -396,6 +416,7 @@ struct Outcome<'a> {
     abl: &'a Timed<AblationReport>,
     sweep: &'a [SweepPoint],
     sweep_ms: f64,
+    extents: &'a [crate::eval::extent_results::WorldExtents],
     total_ms: f64,
 }
 
@@ -433,6 +454,7 @@ fn render(o: &EvalAllOptions, r: &Outcome, fig_dir: &Path) -> String {
         sensitivity_section(r.sweep),
         pattern_section(r),
         answers_section(r),
+        crate::eval::extent_results::extents_section(r.extents),
         timings_section(r),
         discussion_section(),
     ]
@@ -1272,6 +1294,7 @@ mod tests {
             abl: &d.abl,
             sweep: &d.sweep,
             sweep_ms: 60_000.0,
+            extents: &[],
             total_ms: 600_000.0,
         }
     }
@@ -1290,6 +1313,7 @@ mod tests {
             "### Sensitivity",
             "## The paper's pattern, checked",
             "## Beyond the paper: the answers a robot acts on",
+            "## Beyond the paper: where in the image (extents)",
             "## Timings",
             "## Discussion",
         ];

@@ -173,20 +173,26 @@ impl Detections {
     /// Add a name to camera `camera`'s list (cameras up to it are created), keeping
     /// `extents` in step with `cameras`.
     pub fn push(&mut self, camera: usize, name: String, extent: Option<Extent>) {
-        while self.cameras.len() <= camera {
-            self.cameras.push(vec![]);
-        }
+        self.ensure_cameras(camera + 1);
         if extent.is_some() && self.extents.is_empty() {
             self.extents = self.cameras.iter().map(|c| vec![None; c.len()]).collect();
+        }
+        if !self.extents.is_empty() {
+            self.extents[camera].push(extent);
+        }
+        self.cameras[camera].push(name);
+    }
+
+    /// At least `n` cameras (the new ones seeing nothing), `extents` kept in step.
+    pub fn ensure_cameras(&mut self, n: usize) {
+        while self.cameras.len() < n {
+            self.cameras.push(vec![]);
         }
         if !self.extents.is_empty() {
             while self.extents.len() < self.cameras.len() {
                 self.extents.push(vec![]);
             }
-            self.extents[camera].resize(self.cameras[camera].len(), None);
-            self.extents[camera].push(extent);
         }
-        self.cameras[camera].push(name);
     }
 
     /// The same names without any extent (what the paper's method sees).

@@ -49,7 +49,7 @@ pub struct ExtentNoise {
 impl ExtentNoise {
     /// What we call realistic for a VLM asked for each label's horizontal extent: each end
     /// off by σ = 5 % of the image width (4.4° of an 87° camera), one extent in ten missing.
-    /// An assumption, not a measurement (see docs/results-extents.md).
+    /// An assumption, not a measurement (see docs/results.md, "where in the image").
     pub const REALISTIC: ExtentNoise = ExtentNoise {
         sigma: 0.05,
         p_missing: 0.1,
@@ -282,7 +282,9 @@ impl PerceptionModel {
         };
         let mut out = Detections::default();
         for (i, (cam, objects)) in traced.iter().zip(detected).enumerate() {
-            out.cameras.push(vec![]);
+            // Through `ensure_cameras`, so that a camera that reports nothing after one
+            // that reported an extent keeps `extents` in step with `cameras`.
+            out.ensure_cameras(i + 1);
             for (name, sources) in cam {
                 let seen: Vec<&SeenObject> = objects
                     .iter()
@@ -397,6 +399,27 @@ mod tests {
         for bad in ["gum", "gum=snack", "gum=snack:2", "=snack:0.1"] {
             assert!(PerceptionModel::parse_confusion(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_camera_that_sees_nothing_keeps_the_extents_in_step() {
+        let obj = SeenObject {
+            label: "drink".into(),
+            apparent_deg: 10.0,
+            range_m: 2.0,
+            extent: Extent { u0: 0.1, u1: 0.2 },
+        };
+        let m = PerceptionModel {
+            p_false_positive: 0.0,
+            extents: Some(ExtentNoise::PERFECT),
+            ..Default::default()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut ext_rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let d = m.apply_with_extents(&[vec![obj], vec![], vec![]], &[], &mut rng, &mut ext_rng);
+        assert_eq!(d.cameras.len(), 3);
+        assert_eq!(d.extents.len(), 3);
+        assert!(d.validate().is_ok());
     }
 
     #[test]
