@@ -134,6 +134,16 @@ struct LimitArgs {
     /// Seconds one request may take, recognition included; then 503.
     #[arg(long, default_value_t = Limits::default().request_timeout.as_secs_f64())]
     request_timeout: f64,
+    /// Tracking sessions open at once; beyond, creating one answers 503.
+    #[arg(long, default_value_t = Limits::default().max_sessions)]
+    max_sessions: usize,
+    /// Particles all tracking sessions may hold together (each reserves its maximum);
+    /// beyond, 503.
+    #[arg(long, default_value_t = Limits::default().max_session_particles)]
+    max_session_particles: usize,
+    /// Seconds without a frame after which a tracking session is closed.
+    #[arg(long, default_value_t = Limits::default().session_idle_timeout.as_secs_f64())]
+    session_idle_timeout: f64,
     /// Saved versions kept per map besides the current one.
     #[arg(long, default_value_t = Limits::default().history_keep)]
     history_keep: usize,
@@ -174,6 +184,9 @@ impl LimitArgs {
             max_recordings: self.max_recordings,
             header_timeout: seconds("--header-timeout", self.header_timeout)?,
             request_timeout: seconds("--request-timeout", self.request_timeout)?,
+            max_sessions: self.max_sessions,
+            max_session_particles: self.max_session_particles,
+            session_idle_timeout: seconds("--session-idle-timeout", self.session_idle_timeout)?,
             history_keep: self.history_keep,
             history_max_age: seconds(
                 "--history-max-age-days",

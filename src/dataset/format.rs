@@ -36,6 +36,23 @@ pub const FRAMES_FILE: &str = "frames.jsonl";
 pub const MAP_DIR: &str = "map";
 pub const TRUTH_DIR: &str = "truth";
 pub const FORMAT: &str = "vlgloc-dataset/1";
+/// A map's recorded drives: datasets in `maps/<name>/drives/<drive>/` whose `map` is the map
+/// directory (`../..`), replayed by the editor as tracking sessions.
+pub const DRIVES_DIR: &str = "drives";
+
+/// The drives of the map in `map_dir` (sub-directories of [`DRIVES_DIR`] with a
+/// [`DATASET_FILE`]), sorted.
+pub fn map_drives(map_dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(map_dir.join(DRIVES_DIR))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().join(DATASET_FILE).is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
 
 /// The LiDAR settings as stored (the fields of [`LidarConfig`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

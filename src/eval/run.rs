@@ -431,7 +431,13 @@ impl<'a> Evaluator<'a> {
         exclude_labels: &[String],
         progress: &dyn Fn(usize, usize),
     ) -> Result<TrackReport> {
-        self.track_on(self.prepared.clone(), method, frames, exclude_labels, progress)
+        self.track_on(
+            self.prepared.clone(),
+            method,
+            frames,
+            exclude_labels,
+            progress,
+        )
     }
 
     /// [`Self::track`] on a given preparation of the map (the map without the removed

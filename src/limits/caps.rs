@@ -79,6 +79,15 @@ pub struct Limits {
     /// Time one request may take, recognition included; then 503 (`--request-timeout`,
     /// seconds).
     pub request_timeout: Duration,
+    /// Tracking sessions open at once; beyond, creating one answers 503 (`--max-sessions`).
+    pub max_sessions: usize,
+    /// Particles all open tracking sessions may hold together (each reserves its maximum,
+    /// about 60 bytes a particle while it steps); one session at most this; beyond, 503
+    /// (`--max-session-particles`).
+    pub max_session_particles: usize,
+    /// A tracking session that receives no frame for this long is closed
+    /// (`--session-idle-timeout`, seconds).
+    pub session_idle_timeout: Duration,
     // --- history ---------------------------------------------------------------------
     /// Saved versions kept per map besides the current one (`--history-keep`).
     pub history_keep: usize,
@@ -112,6 +121,9 @@ impl Default for Limits {
             max_recordings: 2,
             header_timeout: Duration::from_secs(10),
             request_timeout: Duration::from_secs(60),
+            max_sessions: 16,
+            max_session_particles: 4_000_000,
+            session_idle_timeout: Duration::from_secs(300),
             history_keep: 200,
             history_max_age: Duration::from_secs(365 * 24 * 3600),
         }
@@ -166,6 +178,8 @@ impl Limits {
             ("--max-in-flight", self.max_in_flight),
             ("--max-queue", self.max_queue),
             ("--max-map-jobs", self.max_map_jobs),
+            ("--max-sessions", self.max_sessions),
+            ("--max-session-particles", self.max_session_particles),
             ("--history-keep", self.history_keep),
         ] {
             range(flag, v, 1, usize::MAX)?;
@@ -173,6 +187,7 @@ impl Limits {
         for (flag, d) in [
             ("--header-timeout", self.header_timeout),
             ("--request-timeout", self.request_timeout),
+            ("--session-idle-timeout", self.session_idle_timeout),
             ("--history-max-age-days", self.history_max_age),
         ] {
             if d.is_zero() {

@@ -5,7 +5,9 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::{advise, auth, backdrops, flow, frames, guards, localize, maps, saves, trace};
+use super::{
+    advise, auth, backdrops, drives, flow, frames, guards, localize, maps, saves, sessions, trace,
+};
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::response::Html;
@@ -46,6 +48,17 @@ pub fn router(state: Arc<AppState>) -> Router {
         )
         .route("/api/maps/{name}/localize", post(localize::localize))
         .route("/api/maps/{name}/advise", post(advise::advise))
+        .route("/api/maps/{name}/drives", get(drives::list_drives))
+        .route("/api/maps/{name}/drives/{drive}", get(drives::get_drive))
+        .route("/api/maps/{name}/sessions", post(sessions::create))
+        .route(
+            "/api/maps/{name}/sessions/{id}",
+            get(sessions::summary).delete(sessions::delete),
+        )
+        .route(
+            "/api/maps/{name}/sessions/{id}/frames",
+            post(sessions::frame),
+        )
         .route(
             "/api/{*rest}",
             axum::routing::any(|| async { ApiError::not_found("no such API route") }),
@@ -78,11 +91,14 @@ async fn healthz(
     axum::extract::State(state): axum::extract::State<Arc<AppState>>,
 ) -> axum::Json<serde_json::Value> {
     let l = &state.config.limits;
+    let sessions = state.sessions.usage();
     axum::Json(json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
         "localizations_queued": l.max_queue.saturating_sub(state.queue.available_permits()),
         "requests_in_flight": l.max_in_flight.saturating_sub(state.in_flight.available_permits()),
+        "tracking_sessions": sessions.sessions,
+        "tracking_particles_reserved": sessions.particles,
     }))
 }
 

@@ -181,7 +181,7 @@ fn query_for(req: &LocalizeRequest, state: &AppState, cancel: &Cancel) -> Query 
 /// Run the recognizer on uploaded images when they came without detections, or when a
 /// recognizer was asked for; the request's detections become its answer. Everything
 /// happens before `deadline`.
-async fn recognize_uploads(
+pub(super) async fn recognize_uploads(
     map: &MapDir,
     req: &mut LocalizeRequest,
     images: Vec<crate::vlm::CameraImage>,
@@ -257,11 +257,39 @@ fn vlm_error(e: crate::vlm::VlmError, endpoint: Option<&crate::vlm::OpenAiConfig
 
 async fn read_multipart(
     state: &AppState,
-    mut mp: Multipart,
+    mp: Multipart,
 ) -> ApiResult<(LocalizeRequest, Vec<crate::vlm::CameraImage>)> {
+    let upload = read_upload(state, mp).await?;
+    let mut req = match &upload.options {
+        Some(text) => serde_json::from_str::<LocalizeRequest>(text)
+            .map_err(|e| ApiError::bad_request(format!("options: {e}")))?,
+        None => LocalizeRequest::default(),
+    };
+    req.detections = upload.detections.or(req.detections);
+    req.scan = upload.scan.or(req.scan);
+    Ok((req, upload.images))
+}
+
+/// The parts of a multipart upload: the `options` JSON (left to the route to parse), the
+/// `detections` and `scan` parts, and the camera images in rig order.
+pub(super) struct Upload {
+    pub options: Option<String>,
+    pub detections: Option<Detections>,
+    pub scan: Option<Scan>,
+    pub images: Vec<crate::vlm::CameraImage>,
+}
+
+/// Read a multipart upload (image0..imageN, detections, scan, options) within the limits:
+/// the localize route's, and a tracking session's frames.
+pub(super) async fn read_upload(state: &AppState, mut mp: Multipart) -> ApiResult<Upload> {
     let limits = &state.config.limits;
     let max_parts = limits.max_cameras + 3;
-    let mut req = LocalizeRequest::default();
+    let mut upload = Upload {
+        options: None,
+        detections: None,
+        scan: None,
+        images: vec![],
+    };
     let mut images: Vec<(Option<usize>, usize, crate::vlm::CameraImage)> = vec![];
     let mut parts = 0;
     while let Some(mut field) = mp
@@ -307,19 +335,11 @@ async fn read_multipart(
             })
         };
         match name.as_str() {
-            "options" => {
-                let opts: LocalizeRequest = serde_json::from_str(text()?)
-                    .map_err(|e| ApiError::bad_request(format!("options: {e}")))?;
-                req = LocalizeRequest {
-                    detections: req.detections.or(opts.detections),
-                    scan: req.scan.or(opts.scan),
-                    ..opts
-                };
-            }
+            "options" => upload.options = Some(text()?.to_string()),
             "detections" => {
-                req.detections = Some(Detections::from_json_str(text()?, "detections")?)
+                upload.detections = Some(Detections::from_json_str(text()?, "detections")?)
             }
-            "scan" => req.scan = Some(Scan::from_json_str(text()?, "scan")?),
+            "scan" => upload.scan = Some(Scan::from_json_str(text()?, "scan")?),
             n if is_image => {
                 let image = crate::vlm::CameraImage::new(n, bytes);
                 check_image(state, &image)?;
@@ -336,7 +356,8 @@ async fn read_multipart(
         }
     }
     images.sort_by_key(|(index, order, _)| (index.unwrap_or(usize::MAX), *order));
-    Ok((req, images.into_iter().map(|(_, _, img)| img).collect()))
+    upload.images = images.into_iter().map(|(_, _, img)| img).collect();
+    Ok(upload)
 }
 
 /// The recognizers' image check (JPEG, PNG or WebP within the size limits), answered as

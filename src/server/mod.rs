@@ -21,13 +21,17 @@
 //! | `GET /api/maps/{name}/frames/{id}/files/{file}` | a frame's file (camera images) |
 //! | `POST /api/maps/{name}/localize` | JSON body or multipart upload; see [`api::LocalizeRequest`] |
 //! | `POST /api/maps/{name}/advise` | the map advisor on the saved or a what-if map; see [`advise::AdviseRequest`] |
+//! | `GET /api/maps/{name}/drives` and `/drives/{drive}` | recorded drives (datasets in `<map>/drives/`): frames with time, odometry, detections, scan, ground truth |
+//! | `POST /api/maps/{name}/sessions` | open a tracking session (201 with its id); see [`sessions`] |
+//! | `POST /api/maps/{name}/sessions/{id}/frames` | one frame (JSON or multipart with images): the estimate, covariance, particles |
+//! | `GET`, `DELETE /api/maps/{name}/sessions/{id}` | a session's summary; close it (204) |
 //!
 //! Every request is checked for its Host (421) and, when it changes something, its Origin
 //! (403) ([`guards`]); is admitted or refused with 503 and `Retry-After` ([`flow`]); has a
 //! deadline; and is logged with a request id ([`trace`]). Bound to a non-loopback address,
 //! every request that changes a map needs the edit token (`Authorization: Bearer <token>`,
 //! [`auth`]), or the label-only token, whose saves may change labels only (403
-//! `label_only` otherwise); reading, localizing and advising need neither. The caps are
+//! `label_only` otherwise); reading, localizing, advising and tracking need neither. The caps are
 //! [`crate::limits::Limits`]. With `--log-localizations` every answered localization is
 //! appended to the map's `localizations.jsonl` (bounded), the advisor's evidence.
 
@@ -36,6 +40,7 @@ pub mod api;
 pub mod auth;
 pub mod backdrops;
 pub mod config;
+pub mod drives;
 pub mod error;
 pub mod flow;
 pub mod frames;
@@ -45,6 +50,8 @@ pub mod maps;
 pub mod preconditions;
 pub mod saves;
 pub mod serve;
+pub mod session_store;
+pub mod sessions;
 pub mod state;
 pub mod trace;
 

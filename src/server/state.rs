@@ -1,6 +1,6 @@
 //! The server's shared state: per-map save locks, prepared geometry and advisor
 //! signatures, the admission semaphores (requests in flight, localizations queued, map
-//! jobs), the recorder, the localization logs.
+//! jobs), the recorder, the localization logs, the tracking sessions.
 
 use super::ServerConfig;
 use crate::localizer::PreparedMap;
@@ -30,6 +30,8 @@ pub struct AppState {
     pub recorder: Option<crate::viz::ServerRecorder>,
     /// Recordings being written (`max_recordings`).
     pub(super) recording_slots: crate::viz::RecordingSlots,
+    /// Tracking sessions (`max_sessions`, `max_session_particles`, `session_idle_timeout`).
+    pub(super) sessions: Arc<super::session_store::SessionStore>,
 }
 
 impl AppState {
@@ -41,6 +43,7 @@ impl AppState {
             worker: Arc::new(Semaphore::new(1)),
             map_jobs: Arc::new(Semaphore::new(l.max_map_jobs.max(1))),
             recording_slots: crate::viz::RecordingSlots::new(l.max_recordings),
+            sessions: Arc::new(super::session_store::SessionStore::new(l)),
             config,
             map_locks: Default::default(),
             prepared: Default::default(),
