@@ -150,6 +150,34 @@ export const api = {
     return (await request('POST', `${mapUrl(name)}/advise`, { json: body })).data;
   },
 
+  /** The map's recorded drives: [{name, frames, has_odometry, …}]. */
+  async drives(name) {
+    return (await request('GET', `${mapUrl(name)}/drives`)).data.drives;
+  },
+
+  /** One drive with its frames [{id, t, odometry, detections, scan, ground_truth}]. */
+  async drive(name, drive) {
+    return (await request('GET', `${mapUrl(name)}/drives/${enc(drive)}`)).data;
+  },
+
+  /** Open a tracking session (src/server/sessions.rs): {id, method, particles, expires_after_s}. */
+  async createSession(name, body) {
+    return (await request('POST', `${mapUrl(name)}/sessions`, { json: body })).data;
+  },
+
+  /** One frame of a tracking session: the estimate, covariance, particle sample. */
+  async sessionFrame(name, id, body) {
+    return (await request('POST', `${mapUrl(name)}/sessions/${enc(id)}/frames`, { json: body })).data;
+  },
+
+  async deleteSession(name, id) {
+    return (await request('DELETE', `${mapUrl(name)}/sessions/${enc(id)}`)).status;
+  },
+
+  sessionUrl(name, id) {
+    return `${mapUrl(name)}/sessions/${enc(id)}`;
+  },
+
   /** Multipart upload: image0..2 files plus optional detections / scan / options parts. */
   async localizeUpload(name, formData) {
     return (await request('POST', `${mapUrl(name)}/localize`, { body: formData })).data;

@@ -1,5 +1,5 @@
 // Entry point: wires the document, map view, editor, panels (labels, footprint, localize,
-// advisor) and session together.
+// track, advisor) and session together.
 // The map to open comes from the URL hash (#map=<name>), else the first map on the server.
 
 import 'ol/ol.css';
@@ -13,6 +13,7 @@ import { LabelPanel } from './labels.js';
 import { FootprintPanel } from './footprint.js';
 import { LocalizePanel } from './localize.js';
 import { AdvisorPanel } from './advisor.js';
+import { TrackPanel } from './track.js';
 import { Session } from './session.js';
 import { Layout } from './layout.js';
 import { BackdropPanel } from './backdrop.js';
@@ -28,6 +29,7 @@ const session = new Session(doc, undo, view, editor);
 const labels = new LabelPanel(doc, view, editor);
 const footprintPanel = new FootprintPanel(editor, view, doc);
 new LocalizePanel(session, view, doc);
+const track = new TrackPanel(session, view);
 const advisor = new AdvisorPanel(session, view, doc, editor, undo);
 
 const backdrop = new BackdropPanel(session, view, editor);
@@ -53,6 +55,7 @@ const PANELS = [
   { id: 'labels', title: 'Labels', section: 'label-panel', home: 'left-panel' },
   { id: 'footprint', title: 'Footprint', section: 'footprint-panel', home: 'right-panel' },
   { id: 'localize', title: 'Localize', section: 'localize-panel', home: 'right-panel' },
+  { id: 'track', title: 'Track', section: 'track-panel', home: 'right-panel' },
   { id: 'advisor', title: 'Advisor', section: 'advisor-panel', home: 'right-panel' },
 ];
 for (const panel of PANELS) layout.add(panel);
@@ -204,6 +207,7 @@ window.vlgloc = {
   layout,
   backdrop,
   advisor,
+  track,
   pixelOf: (x, y) => view.pixelOf(x, y),
   featureCount: () => doc.source.getFeatures().length,
   geojson: () => doc.toGeoJSON(),

@@ -52,6 +52,11 @@ export class MapView extends EventTarget {
     });
     this.resultSource = new VectorSource();
     this.resultLayer = new VectorLayer({ source: this.resultSource });
+    /** A tracking replay (track.js): particles, the two trails, the ellipse, the poses. */
+    this.particleSource = new VectorSource();
+    this.particleLayer = new VectorLayer({ source: this.particleSource, className: 'particle-layer', style: PARTICLE_STYLE });
+    this.trackSource = new VectorSource();
+    this.trackLayer = new VectorLayer({ source: this.trackSource, className: 'track-layer' });
 
     this.map = new Map({
       target,
@@ -61,6 +66,8 @@ export class MapView extends EventTarget {
         this.localizabilityLayer,
         this.heatmapLayer,
         this.footprintLayer,
+        this.particleLayer,
+        this.trackLayer,
         this.resultLayer,
       ],
       controls: defaultControls({ rotate: false, attribution: false }).extend([
@@ -303,20 +310,8 @@ export class MapView extends EventTarget {
 
   /** The answer's 3-σ ellipse (x–y marginal of its covariance), orange when ambiguous. */
   #addEllipse(result) {
-    const e = result.ellipse;
-    if (!e || !Number.isFinite(e.semi_major_m) || !Number.isFinite(e.semi_minor_m)) return;
-    const ring = ellipseRing(answerPose(result), e);
-    const color = result.ambiguous ? UNCERTAINTY_COLORS.ambiguous : UNCERTAINTY_COLORS.ellipse;
-    const f = new Feature({ geometry: new Polygon([ring]) });
-    f.setProperties({ kind: 'uncertainty', semi_major_m: e.semi_major_m, semi_minor_m: e.semi_minor_m, ambiguous: !!result.ambiguous });
-    f.setStyle(
-      new Style({
-        fill: new Fill({ color: result.ambiguous ? 'rgba(234,88,12,0.10)' : 'rgba(37,99,235,0.10)' }),
-        stroke: new Stroke({ color, width: 2, lineDash: result.ambiguous ? [6, 4] : undefined }),
-        zIndex: 8,
-      }),
-    );
-    this.resultSource.addFeature(f);
+    const f = ellipseFeature(result);
+    if (f) this.resultSource.addFeature(f);
   }
 
   /** The modes among the best hypotheses: a ring per mode sized by its share, labelled. */
@@ -361,38 +356,102 @@ export class MapView extends EventTarget {
   }
 
   #addPose(pose, kind) {
-    const color = POSE_COLORS[kind];
-    const len = 0.7;
-    const { x, y, theta } = pose;
-    const c = Math.cos(theta);
-    const s = Math.sin(theta);
-    const tip = [x + len * c, y + len * s];
-    const back = [x + (len - 0.25) * c, y + (len - 0.25) * s];
-    const n = [-s * 0.14, c * 0.14];
-    const shaft = new Feature({ geometry: new LineString([[x, y], back]) });
-    const head = new Feature({ geometry: new Polygon([[tip, [back[0] + n[0], back[1] + n[1]], [back[0] - n[0], back[1] - n[1]], tip]]) });
-    const dot = new Feature({ geometry: new Point([x, y]) });
-    const outline = new Stroke({ color: '#ffffff', width: 6 });
-    shaft.setStyle([new Style({ stroke: outline, zIndex: 10 }), new Style({ stroke: new Stroke({ color, width: 3.5 }), zIndex: 11 })]);
-    head.setStyle(new Style({ fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 1.5 }), zIndex: 12 }));
-    dot.setStyle(
-      new Style({
-        image: new CircleStyle({ radius: 6, fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 2 }) }),
-        text: new Text({
-          text: kind === 'estimate' ? 'estimate' : 'ground truth',
-          offsetY: kind === 'estimate' ? -16 : 16,
-          font: 'bold 12px system-ui, sans-serif',
-          fill: new Fill({ color }),
-          stroke: new Stroke({ color: '#ffffff', width: 3 }),
-        }),
-        zIndex: 13,
+    for (const f of poseFeatures(pose, kind)) this.resultSource.addFeature(f);
+  }
+
+  /**
+   * Draw a tracking replay's state: `particles` ([[x, y, θ, w], …], a subsample), the
+   * estimate's `trail` and the ground truth's `truth` ([[x, y], …]), and the last step's
+   * 3-σ ellipse and pose arrows (`step`: a frame answer; `step.ground_truth` when known).
+   */
+  showTrack({ particles = [], trail = [], truth = [], step = null }) {
+    this.particleSource.clear();
+    this.particleSource.addFeatures(
+      particles.map((p) => {
+        const f = new Feature({ geometry: new Point([p[0], p[1]]) });
+        f.set('kind', 'particle');
+        return f;
       }),
     );
-    for (const f of [shaft, head, dot]) {
+    this.trackSource.clear();
+    const line = (points, kind, color, dash) => {
+      if (points.length < 2) return;
+      const f = new Feature({ geometry: new LineString(points) });
       f.set('kind', kind);
-      this.resultSource.addFeature(f);
-    }
+      f.setStyle([
+        new Style({ stroke: new Stroke({ color: '#ffffff', width: 5 }), zIndex: 6 }),
+        new Style({ stroke: new Stroke({ color, width: 2.5, lineDash: dash }), zIndex: 7 }),
+      ]);
+      this.trackSource.addFeature(f);
+    };
+    line(truth, 'truth-trail', POSE_COLORS.ground_truth, [6, 4]);
+    line(trail, 'estimate-trail', POSE_COLORS.estimate, undefined);
+    if (!step) return;
+    const e = ellipseFeature(step);
+    if (e) this.trackSource.addFeature(e);
+    if (step.ground_truth) this.trackSource.addFeatures(poseFeatures(step.ground_truth, 'ground_truth'));
+    this.trackSource.addFeatures(poseFeatures(answerPose(step), 'estimate'));
   }
+
+  clearTrack() {
+    this.particleSource.clear();
+    this.trackSource.clear();
+  }
+}
+
+const PARTICLE_STYLE = new Style({
+  image: new CircleStyle({ radius: 1.8, fill: new Fill({ color: 'rgba(220, 38, 38, 0.55)' }) }),
+});
+
+/** The 3-σ ellipse (x–y marginal of a covariance) of an answer or a tracking step, or null. */
+export function ellipseFeature(result) {
+  const e = result.ellipse;
+  if (!e || !Number.isFinite(e.semi_major_m) || !Number.isFinite(e.semi_minor_m)) return null;
+  const ring = ellipseRing(answerPose(result), e);
+  const color = result.ambiguous ? UNCERTAINTY_COLORS.ambiguous : UNCERTAINTY_COLORS.ellipse;
+  const f = new Feature({ geometry: new Polygon([ring]) });
+  f.setProperties({ kind: 'uncertainty', semi_major_m: e.semi_major_m, semi_minor_m: e.semi_minor_m, ambiguous: !!result.ambiguous });
+  f.setStyle(
+    new Style({
+      fill: new Fill({ color: result.ambiguous ? 'rgba(234,88,12,0.10)' : 'rgba(37,99,235,0.10)' }),
+      stroke: new Stroke({ color, width: 2, lineDash: result.ambiguous ? [6, 4] : undefined }),
+      zIndex: 8,
+    }),
+  );
+  return f;
+}
+
+/** A pose arrow with its dot and name (`kind`: estimate | ground_truth). */
+export function poseFeatures(pose, kind) {
+  const color = POSE_COLORS[kind];
+  const len = 0.7;
+  const { x, y, theta } = pose;
+  const c = Math.cos(theta);
+  const s = Math.sin(theta);
+  const tip = [x + len * c, y + len * s];
+  const back = [x + (len - 0.25) * c, y + (len - 0.25) * s];
+  const n = [-s * 0.14, c * 0.14];
+  const shaft = new Feature({ geometry: new LineString([[x, y], back]) });
+  const head = new Feature({ geometry: new Polygon([[tip, [back[0] + n[0], back[1] + n[1]], [back[0] - n[0], back[1] - n[1]], tip]]) });
+  const dot = new Feature({ geometry: new Point([x, y]) });
+  const outline = new Stroke({ color: '#ffffff', width: 6 });
+  shaft.setStyle([new Style({ stroke: outline, zIndex: 10 }), new Style({ stroke: new Stroke({ color, width: 3.5 }), zIndex: 11 })]);
+  head.setStyle(new Style({ fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 1.5 }), zIndex: 12 }));
+  dot.setStyle(
+    new Style({
+      image: new CircleStyle({ radius: 6, fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 2 }) }),
+      text: new Text({
+        text: kind === 'estimate' ? 'estimate' : 'ground truth',
+        offsetY: kind === 'estimate' ? -16 : 16,
+        font: 'bold 12px system-ui, sans-serif',
+        fill: new Fill({ color }),
+        stroke: new Stroke({ color: '#ffffff', width: 3 }),
+      }),
+      zIndex: 13,
+    }),
+  );
+  for (const f of [shaft, head, dot]) f.set('kind', kind);
+  return [shaft, head, dot];
 }
 
 /** The answer's pose (refined when the server refined it). */

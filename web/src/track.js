@@ -1,0 +1,200 @@
+// The Track panel: replay a recorded drive (a dataset in the map's drives/) or the map's
+// sample frames in order as a tracking session on the server — Play, Pause, Step, Reset —
+// and watch the particle filter: the particles (a subsample) over the map, the estimate's
+// trail against the ground truth's, the 3-σ ellipse, and a status line. The session is
+// opened on the first step and deleted on Reset, on a change of source or method, on
+// another map, and when the page goes away.
+
+import { api, ApiError } from './api.js';
+import { $, el } from './dom.js';
+
+/** Particles drawn per frame. */
+const PARTICLES_SHOWN = 1000;
+/** Pause between frames while playing, ms. */
+const PLAY_DELAY_MS = 250;
+
+const fmt = (v, d = 2) => (v === null || v === undefined || Number.isNaN(v) ? '—' : Number(v).toFixed(d));
+
+export class TrackPanel {
+  /**
+   * @param {import('./session.js').Session} session
+   * @param {import('./mapview.js').MapView} view
+   */
+  constructor(session, view) {
+    this.session = session;
+    this.view = view;
+    this.sources = []; // [{value, label}]
+    this.frames = []; // the chosen source's frames, as frame requests
+    this.sampleFrames = [];
+    this.id = null; // the server's session id
+    this.index = 0;
+    this.playing = false;
+    this.busy = false;
+    this.trail = [];
+    this.truth = [];
+    this.last = null;
+
+    session.addEventListener('loaded', (e) => this.#onMapLoaded(e.detail.map));
+    $('track-source').addEventListener('change', () => this.#load());
+    $('track-method').addEventListener('change', () => this.reset());
+    $('track-particles').addEventListener('change', () => this.reset());
+    $('track-play').addEventListener('click', () => this.play());
+    $('track-pause').addEventListener('click', () => this.pause());
+    $('track-step').addEventListener('click', () => this.step());
+    $('track-reset').addEventListener('click', () => this.reset());
+    // Leaving the page closes the session (keepalive lets the request outlive the page).
+    window.addEventListener('pagehide', () => {
+      if (this.id) fetch(api.sessionUrl(this.session.name, this.id), { method: 'DELETE', keepalive: true }).catch(() => {});
+    });
+  }
+
+  async #onMapLoaded(map) {
+    await this.reset();
+    let drives = [];
+    try {
+      drives = await api.drives(map.name);
+    } catch {
+      drives = [];
+    }
+    try {
+      this.sampleFrames = await api.frames(map.name);
+    } catch {
+      this.sampleFrames = [];
+    }
+    this.sources = [
+      ...drives.filter((d) => !d.error).map((d) => ({ value: `drive:${d.name}`, label: `drive ${d.name} (${d.frames} frames${d.has_odometry ? ', odometry' : ''})` })),
+      ...(this.sampleFrames.length ? [{ value: 'frames', label: `sample frames in order (${this.sampleFrames.length}, no odometry)` }] : []),
+    ];
+    $('track-source').replaceChildren(
+      ...(this.sources.length ? this.sources.map((s) => el('option', { value: s.value }, s.label)) : [el('option', { value: '' }, '— no drives or frames —')]),
+    );
+    // Vision needs footprints, the scan needs the grid: offer what the map allows.
+    const grid = !!map.grid;
+    for (const o of $('track-method').options) o.disabled = !grid && o.value !== 'vo';
+    $('track-method').value = grid ? 'vs' : 'vo';
+    await this.#load();
+  }
+
+  /** Load the chosen source's frames (and start over). */
+  async #load() {
+    await this.reset();
+    const value = $('track-source').value;
+    this.frames = [];
+    try {
+      if (value.startsWith('drive:')) {
+        const d = await api.drive(this.session.name, value.slice('drive:'.length));
+        this.frames = d.frames.map((f) => ({ id: f.id, t: f.t, odometry: f.odometry, detections: f.detections, scan: f.scan, ground_truth: f.ground_truth }));
+      } else if (value === 'frames') {
+        // No odometry: the server predicts with inflated noise and says so.
+        this.frames = this.sampleFrames.map((f, i) => ({ id: f.id, t: i, detections: f.detections, scan: f.scan, ground_truth: f.pose }));
+      }
+    } catch (e) {
+      this.#error(`Could not load ${value} — ${e instanceof ApiError ? e.describe() : e.message}`);
+    }
+    this.#render();
+  }
+
+  async play() {
+    if (this.playing) return;
+    this.playing = true;
+    this.#render();
+    while (this.playing && this.index < this.frames.length) {
+      const ok = await this.step();
+      if (!ok) break;
+      if (this.playing) await new Promise((r) => setTimeout(r, PLAY_DELAY_MS));
+    }
+    this.playing = false;
+    this.#render();
+  }
+
+  pause() {
+    this.playing = false;
+    this.#render();
+  }
+
+  /** Send the next frame; false when there is none or it failed. */
+  async step() {
+    if (this.busy || this.index >= this.frames.length) return false;
+    this.busy = true;
+    this.#error(null);
+    this.#render();
+    try {
+      if (!this.id) {
+        const created = await api.createSession(this.session.name, {
+          method: $('track-method').value,
+          particles: Number($('track-particles').value),
+        });
+        this.id = created.id;
+        $('track-panel').dataset.session = this.id;
+      }
+      const frame = this.frames[this.index];
+      const r = await api.sessionFrame(this.session.name, this.id, { ...frame, particles_max: PARTICLES_SHOWN });
+      this.index += 1;
+      this.last = r;
+      this.trail.push([r.x, r.y]);
+      if (r.ground_truth) this.truth.push([r.ground_truth.x, r.ground_truth.y]);
+      this.view.showTrack({ particles: r.particle_sample, trail: this.trail, truth: this.truth, step: r });
+      return true;
+    } catch (e) {
+      this.playing = false;
+      const gone = e instanceof ApiError && e.status === 404 && /^session_/.test(e.code || '');
+      if (gone) this.id = null;
+      this.#error(`${gone ? 'The session is gone — ' : ''}${e instanceof ApiError ? e.describe() : e.message}${gone ? ' (Reset to start again)' : ''}`);
+      return false;
+    } finally {
+      this.busy = false;
+      this.#render();
+    }
+  }
+
+  /** Stop, close the server's session, clear the drawing. */
+  async reset() {
+    this.playing = false;
+    const id = this.id;
+    this.id = null;
+    delete $('track-panel').dataset.session;
+    this.index = 0;
+    this.trail = [];
+    this.truth = [];
+    this.last = null;
+    this.view.clearTrack();
+    this.#error(null);
+    this.#render();
+    if (id) await api.deleteSession(this.session.name, id).catch(() => {});
+  }
+
+  #error(text) {
+    $('track-error').hidden = !text;
+    $('track-error').textContent = text || '';
+  }
+
+  #render() {
+    const n = this.frames.length;
+    const done = this.index >= n;
+    $('track-play').disabled = this.playing || done || !n;
+    $('track-pause').disabled = !this.playing;
+    $('track-step').disabled = this.playing || this.busy || done || !n;
+    $('track-reset').disabled = !this.index && !this.id;
+    const status = $('track-status');
+    const r = this.last;
+    status.dataset.frame = String(this.index);
+    status.dataset.frames = String(n);
+    status.dataset.playing = String(this.playing);
+    if (!r) {
+      status.textContent = n ? `frame 0/${n} · press Play or Step` : 'nothing to replay on this map';
+      delete status.dataset.error;
+      delete status.dataset.converged;
+      $('track-warnings').replaceChildren();
+      return;
+    }
+    status.dataset.error = r.error_m ?? '';
+    status.dataset.converged = String(r.converged);
+    status.replaceChildren(
+      el('strong', {}, `frame ${this.index}/${n}`),
+      ` · error ${fmt(r.error_m)} m, ${fmt(r.error_rad === undefined ? undefined : (r.error_rad * 180) / Math.PI, 1)}° · ${r.particles.toLocaleString('en')} particles · ${r.mode_count} modes · `,
+      el('span', { class: r.converged ? 'ok' : 'muted' }, r.converged ? 'converged' : 'not converged'),
+      ` · ${fmt(r.time_ms, 0)} ms`,
+    );
+    $('track-warnings').replaceChildren(...(r.warnings || []).map((w) => el('li', {}, w)));
+  }
+}

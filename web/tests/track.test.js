@@ -1,0 +1,115 @@
+// Track-panel tests in headless Chromium against a real `vlgloc serve` on a copy of the
+// demo store: replay the bundled drive (retail-walk) as a tracking session — particles over
+// the map, the trails growing, the error falling under a bound, Pause stopping, Reset
+// deleting the session — and the sample frames in order (no odometry: warnings shown).
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startEnv } from './harness.js';
+
+let env;
+before(async () => {
+  env = await startEnv();
+});
+after(async () => {
+  await env?.stop();
+});
+
+const T = { timeout: 180_000 };
+
+const layerCounts = (page) =>
+  page.evaluate(() => {
+    const v = window.vlgloc.view;
+    const kinds = {};
+    for (const f of v.trackSource.getFeatures()) kinds[f.get('kind')] = (kinds[f.get('kind')] || 0) + 1;
+    const trail = v.trackSource.getFeatures().find((f) => f.get('kind') === 'estimate-trail');
+    const truth = v.trackSource.getFeatures().find((f) => f.get('kind') === 'truth-trail');
+    return {
+      particles: v.particleSource.getFeatures().length,
+      kinds,
+      trail: trail ? trail.getGeometry().getCoordinates().length : 0,
+      truth: truth ? truth.getGeometry().getCoordinates().length : 0,
+    };
+  });
+
+const status = (page) =>
+  page.evaluate(() => {
+    const s = document.getElementById('track-status');
+    return { frame: Number(s.dataset.frame), frames: Number(s.dataset.frames), error: s.dataset.error === undefined ? null : Number(s.dataset.error), converged: s.dataset.converged, playing: s.dataset.playing, text: s.textContent };
+  });
+
+async function openTrack(page) {
+  await page.waitForSelector('[data-testid=track-source] option[value="drive:retail-walk"]', { state: 'attached' });
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frames) === 40);
+  await page.getByTestId('track-particles').selectOption('20000');
+}
+
+test('replay the demo drive: step, play, pause; particles, trails, ellipse, error under a bound', T, async () => {
+  const map = env.freshMap('track');
+  const page = await env.openEditor(map);
+  await openTrack(page);
+  assert.equal(await page.getByTestId('track-method').inputValue(), 'vs');
+
+  // Step: the session is created, the first frame answered and drawn.
+  const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
+  await page.getByTestId('track-step').click();
+  const res = await created;
+  assert.equal(res.status(), 201);
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
+  let c = await layerCounts(page);
+  assert.ok(c.particles > 100 && c.particles <= 1000, `particles drawn: ${c.particles}`);
+  assert.ok(c.kinds.uncertainty === 1, `the 3-σ ellipse is drawn: ${JSON.stringify(c.kinds)}`);
+  assert.ok(c.kinds.estimate > 0 && c.kinds.ground_truth > 0, JSON.stringify(c.kinds));
+  const id = await page.getByTestId('track-panel').getAttribute('data-session');
+  assert.match(id, /^[0-9a-f]{32}$/);
+
+  // Play to frame ≥ 12, then pause: stepping stops.
+  await page.getByTestId('track-play').click();
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) >= 12, null, { timeout: 90_000 });
+  await page.getByTestId('track-pause').click();
+  await page.waitForFunction(() => document.getElementById('track-status').dataset.playing === 'false');
+  await page.waitForTimeout(300); // a frame in flight when Pause was pressed lands
+  const paused = (await status(page)).frame;
+  await page.waitForTimeout(1500);
+  assert.equal((await status(page)).frame, paused, 'no frame is sent while paused');
+  c = await layerCounts(page);
+  assert.equal(c.trail, paused, 'the estimate trail has a point per frame');
+  assert.equal(c.truth, paused, 'the ground-truth trail too');
+  const s = await status(page);
+  assert.match(s.text, new RegExp(`frame ${paused}/40`));
+  assert.match(s.text, /particles/);
+  assert.ok(s.error !== null && s.error < 0.5, `error after ${paused} frames: ${s.error} m (${s.text})`);
+  await env.screenshot(page, 'track-drive');
+
+  // Step once more by hand.
+  await page.getByTestId('track-step').click();
+  await page.waitForFunction((n) => Number(document.getElementById('track-status').dataset.frame) === n + 1, paused);
+
+  // Reset deletes the session on the server and clears the drawing.
+  const deleted = page.waitForResponse((r) => r.request().method() === 'DELETE' && r.url().includes(`/sessions/${id}`));
+  await page.getByTestId('track-reset').click();
+  assert.equal((await deleted).status(), 204);
+  c = await layerCounts(page);
+  assert.equal(c.particles, 0);
+  assert.equal(c.trail, 0);
+  const gone = await env.api('GET', `/api/maps/${map}/sessions/${id}`);
+  assert.equal(gone.status, 404);
+  assert.equal((await status(page)).frame, 0);
+  await page.close();
+});
+
+test('replay the sample frames in order: no odometry, warnings shown, nothing crashes', T, async () => {
+  const map = env.freshMap('track-frames');
+  const page = await env.openEditor(map);
+  await openTrack(page);
+  await page.getByTestId('track-source').selectOption('frames');
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frames) >= 5);
+  for (let i = 1; i <= 2; i++) {
+    await page.getByTestId('track-step').click();
+    await page.waitForFunction((n) => Number(document.getElementById('track-status').dataset.frame) === n, i);
+  }
+  const warnings = await page.locator('[data-testid=track-warnings] li').allTextContents();
+  assert.ok(warnings.some((w) => /no odometry/.test(w)), `warnings: ${warnings}`);
+  assert.equal(await page.getByTestId('track-error').isVisible(), false);
+  await page.close();
+});
