@@ -89,6 +89,13 @@ for (const size of SIZES) {
     await page.waitForFunction(() => document.getElementById('coverage').dataset.coverage !== undefined, null, { timeout: 60_000 });
     await assertReachable(page, 'coverage', 'the coverage figure');
     assert.ok(await page.getByTestId('advisor-legend').isVisible(), 'the localizability legend is in the Advisor tab');
+    // The Track panel: its tab, the source and the Play button.
+    await page.getByTestId('sheet-tab-track').tap();
+    assert.equal(await page.getByTestId('advisor-panel').isVisible(), false, 'one panel at a time');
+    await assertReachable(page, 'track-source');
+    await assertReachable(page, 'track-play', 'Play');
+    await assertReachable(page, 'track-reset', 'Reset');
+    assert.ok((await mapShare(page)) >= 0.5, 'the map keeps half the screen with the Track tab open');
     await page.getByTestId('sheet-tab-localize').tap();
     await page.waitForTimeout(300); // the sheet's height changed: let the map take its new size
 
@@ -167,7 +174,7 @@ test('a phone in landscape (844 × 390): one row of tool icons, controls reachab
   const map = env.freshMap('phone');
   const page = await env.openEditor(map, { viewport: { width: 844, height: 390 } });
   assert.equal(await page.evaluate(() => document.body.dataset.layout), 'tablet');
-  for (const id of ['save-button', 'history-button', 'more-button', 'tool-select', 'tool-rectangle', 'tool-rotated', 'tool-polygon', 'tool-multi', 'undo', 'redo', 'sheet-tab-localize'])
+  for (const id of ['save-button', 'history-button', 'more-button', 'tool-select', 'tool-rectangle', 'tool-rotated', 'tool-polygon', 'tool-multi', 'undo', 'redo', 'sheet-tab-localize', 'sheet-tab-track'])
     await assertReachable(page, id);
   const top = await page.evaluate(() => document.getElementById('topbar').getBoundingClientRect().height);
   assert.ok(top < 70, `the top bar is one row (${top} px)`);
