@@ -324,7 +324,6 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
         let name = format!("extents {}", env.name());
         extents.push(crate::eval::extent_results::measure_world(
             env,
-            &o.work.join(env.name()),
             &w.paper.value,
             &o.work,
             o.seed,

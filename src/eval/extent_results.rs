@@ -60,11 +60,10 @@ pub struct WorldExtents {
     pub ms: f64,
 }
 
-/// Measure the extents on `env`, whose dataset is in `dataset_dir` and whose paper's run
-/// is `paper`; the resimulated copies go to `work/<env>-extent-<level>`.
+/// Measure the extents on `env`, whose dataset is `work/<env>` and whose paper's run is
+/// `paper`; the resimulated copies go to `work/<env>-extent-<level>`.
 pub fn measure_world(
     env: Env,
-    dataset_dir: &Path,
     paper: &EvalReport,
     work: &Path,
     seed: u64,
@@ -78,7 +77,7 @@ pub fn measure_world(
             .cloned()
             .ok_or_else(|| Error::invalid(format!("extents on {}: {m} did not run", env.name())))
     };
-    let ds = Dataset::load(dataset_dir)?;
+    let ds = Dataset::load(&work.join(env.name()))?;
     let steps = LEVELS.len();
     let ev = Evaluator::new(&ds, settings.clone(), &[Method::VoExt, Method::VsExt])?;
     let realistic = ev.run(&[Method::VoExt, Method::VsExt], &[], &|d, n| {
