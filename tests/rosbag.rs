@@ -701,3 +701,52 @@ fn the_command_lists_a_bag_and_refuses_a_missing_out() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--out DIR"));
 }
+
+#[test]
+fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ds");
+    let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
+    let p = RosbagParams {
+        scan_topic: Some("/scan".into()),
+        odom_topic: Some("/odom".into()),
+        ground_truth_topic: Some("/ground_truth".into()),
+        map: Some(repo().join("maps/demo-store")),
+        ..Default::default()
+    };
+    import(&bag, &out, &p, &|_, _| {}).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+        .args(["track", "--dataset"])
+        .arg(&out)
+        .args(["--method", "mcl", "--particles", "20000", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let lines: Vec<Value> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let ids: Vec<&str> = lines.iter().map(|l| l["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["000000", "000001", "000002"]);
+    for l in &lines {
+        // Odometry came from the bag: no frame is predicted as an unknown drive.
+        let warnings = l["warnings"].as_array().unwrap();
+        assert!(
+            !warnings
+                .iter()
+                .any(|w| w.as_str().unwrap().contains("odometry")),
+            "{l}"
+        );
+        assert!(l["error_m"].as_f64().unwrap().is_finite(), "{l}");
+        let c = l["covariance"].as_array().unwrap();
+        assert_eq!(c.len(), 3);
+        assert!(c[0][0].as_f64().unwrap() >= 0.0);
+    }
+    // The particle count adapts after the global start.
+    assert_eq!(lines[0]["particles"], 20000);
+}

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use vlgloc::map::MapDir;
 use vlgloc::vlm::{self, BackendKind, CameraImage, RecognitionRequest, RecognizerConfig};
 
-#[derive(Args)]
+#[derive(Args, Debug, Clone)]
 pub struct RecognizerArgs {
     /// Recognizer backend. Default: openai when OPENAI_API_KEY (or --vlm-key-env's variable)
     /// or a --vlm-url is set, else ocr.

@@ -3,6 +3,7 @@
 //! progress bar and a summary.
 
 use super::progress::progress_bar;
+use super::recognizer::{RecognizerArgs, run_recognizer};
 use clap::Args;
 use std::path::PathBuf;
 use vlgloc::eval::run::Method;
@@ -27,6 +28,13 @@ pub struct TrackArgs {
     /// The fewest particles once converged.
     #[arg(long, default_value_t = 2_000)]
     pub min_particles: usize,
+    /// α, the slope of the vision likelihood σ(α(S − μ_S)).
+    #[arg(long, default_value_t = vlgloc::likelihood::vision::DEFAULT_ALPHA)]
+    pub alpha: f64,
+    /// λ of the fused likelihood log p_v + (1/λ) log p_s (default: the tracking filter's,
+    /// not the global step's; see `localizer::tracking`).
+    #[arg(long)]
+    pub lambda: Option<f64>,
     /// Labels removed from the detections. Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
@@ -36,6 +44,12 @@ pub struct TrackArgs {
     pub kidnap: Option<usize>,
     #[arg(long, default_value_t = 20)]
     pub kidnap_skip: usize,
+    /// Recognize the camera images of frames that have images but no detections (a bag
+    /// imported by `import rosbag`) with the recognizer below, before tracking.
+    #[arg(long)]
+    pub recognize: bool,
+    #[command(flatten)]
+    pub recognizer: RecognizerArgs,
     /// One JSON object per frame on stdout (the summary goes to stderr).
     #[arg(long)]
     pub json: bool,
@@ -133,6 +147,44 @@ pub fn summary(r: &TrackReport, kidnap: Option<usize>) -> String {
     s
 }
 
+/// Detections for the frames with images and none (the images' paths are relative to the
+/// dataset directory).
+fn recognize_frames(
+    args: &TrackArgs,
+    ds: &vlgloc::dataset::format::Dataset,
+    map: &vlgloc::map::MapDir,
+    frames: &mut [vlgloc::dataset::format::FrameRecord],
+) -> anyhow::Result<()> {
+    let config = args.recognizer.config(None)?;
+    let todo: Vec<usize> = (0..frames.len())
+        .filter(|&i| frames[i].detections.is_none() && frames[i].images.is_some())
+        .collect();
+    if todo.is_empty() {
+        eprintln!("--recognize: every frame has detections or no images; nothing to recognize");
+        return Ok(());
+    }
+    let bar = (!args.json).then(|| progress_bar(todo.len() as u64, "recognize"));
+    for (k, &i) in todo.iter().enumerate() {
+        let paths: Vec<PathBuf> = frames[i]
+            .images
+            .iter()
+            .flatten()
+            .map(|p| ds.dir.join(p))
+            .collect();
+        let r = run_recognizer(&config, map, &paths, &args.exclude_labels)
+            .map_err(|e| anyhow::anyhow!("frame {}: {e:#}", frames[i].id))?;
+        frames[i].detections = Some(r.detections());
+        if let Some(bar) = &bar {
+            bar.set_position(k as u64 + 1);
+        }
+    }
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    eprintln!("recognized {} frames with {:?}", todo.len(), config.backend);
+    Ok(())
+}
+
 pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let ds = vlgloc::dataset::format::Dataset::load(&args.dataset)?;
     let m = method(&args.method);
@@ -140,6 +192,9 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let (map, prepared) = prepare_for_tracking(&ds, mode)?;
     let n = args.frames.unwrap_or(ds.frames.len()).min(ds.frames.len());
     let mut frames = ds.frames[..n].to_vec();
+    if args.recognize {
+        recognize_frames(args, &ds, &map, &mut frames)?;
+    }
     if let Some(k) = args.kidnap {
         frames = kidnapped(&frames, k, args.kidnap_skip)?;
     }
@@ -147,8 +202,12 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         mode,
         seed: args.seed,
         exclude_labels: args.exclude_labels.clone(),
+        alpha: args.alpha,
         ..Default::default()
     };
+    if let Some(l) = args.lambda {
+        options.lambda = l;
+    }
     options.filter.initial_particles = args.particles;
     options.filter.max_particles = args.particles;
     options.filter.min_particles = args.min_particles;

@@ -54,7 +54,7 @@ impl TryFrom<DetectionsIn> for Detections {
     fn try_from(d: DetectionsIn) -> std::result::Result<Detections, String> {
         let mut out = Detections::default();
         for (i, cam) in d.cameras.iter().enumerate() {
-            out.cameras.push(vec![]);
+            out.ensure_cameras(i + 1);
             for (j, entry) in cam.iter().enumerate() {
                 let (name, extent) = parse_entry(entry)
                     .map_err(|why| format!("cameras[{i}][{j}] (camera {i}): {why}"))?;
@@ -356,6 +356,18 @@ mod tests {
         assert!(!r.has_extents());
         let e = ResolvedDetections::resolve(&d, &t, &[], 3).unwrap_err();
         assert!(e.to_string().contains("rig has 3"), "{e}");
+    }
+
+    #[test]
+    fn cameras_that_see_nothing_after_an_extent_read_back() {
+        // What the simulator writes when the last cameras report nothing.
+        let text = r#"{"cameras": [[{"label": "drink", "extent": [0.1, 0.3]}], [], []]}"#;
+        let d = Detections::from_json_str(text, "detections.json").unwrap();
+        assert_eq!(d.cameras.len(), 3);
+        assert_eq!(d.extents.len(), 3);
+        assert!(d.validate().is_ok());
+        let back = serde_json::to_string(&d).unwrap();
+        assert_eq!(Detections::from_json_str(&back, "again").unwrap(), d);
     }
 
     #[test]
