@@ -187,3 +187,35 @@ fn tracking_is_a_function_of_the_seed_whatever_the_thread_count() {
     assert_eq!(a, go(3, 4));
     assert_ne!(a, go(1, 5));
 }
+
+#[test]
+fn a_recording_whose_stamps_go_back_is_replayed_with_a_warning() {
+    // The session refuses time going back (above); a recorded dataset is replayed with no
+    // time passing at that frame, as the CARMEN logs need (intel has such a frame).
+    let (_tmp, ds) = drive(Env::Retail, 7, 5);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let mut o = options(Mode::Fused, 3);
+    o.filter.initial_particles = 20_000;
+    let mut frames = ds.frames.clone();
+    frames[3].t = frames[2].t - 0.5;
+    let r = track_frames(
+        "drive",
+        &map.footprints,
+        prepared,
+        o,
+        &frames,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(r.frames.len(), 5);
+    let w = &r.frames[3].step.warnings;
+    assert!(
+        w.iter().any(|w| w.contains("before the previous frame")),
+        "{w:?}"
+    );
+    assert!(
+        r.frames[4].step.warnings.is_empty(),
+        "{:?}",
+        r.frames[4].step.warnings
+    );
+}

@@ -99,10 +99,25 @@ pub fn track_frames(
     let mode = options.mode;
     let mut session = TrackingSession::new(footprints, prepared, options)?;
     let mut out = vec![];
+    let mut last_t = f64::NEG_INFINITY;
     for (index, f) in frames.iter().enumerate() {
-        let step = session
-            .step(&track_frame(f))
+        // A recording whose stamps go back a little (the CARMEN logs do) is replayed with no
+        // time passing at that frame: its odometry increment still says how the robot moved.
+        let mut frame = track_frame(f);
+        let back = frame.t < last_t;
+        if back {
+            frame.t = last_t;
+        }
+        let mut step = session
+            .step(&frame)
             .map_err(|e| Error::invalid(format!("{name}: {e}")))?;
+        if back {
+            step.warnings.push(format!(
+                "frame {}: its time {} s is before the previous frame's ({last_t} s); replayed with no time passing",
+                f.id, f.t
+            ));
+        }
+        last_t = frame.t;
         let e_trans = f.ground_truth.map(|g| step.pose.translation_error_m(&g));
         let e_rot = f.ground_truth.map(|g| step.pose.rotation_error_rad(&g));
         let tracked = TrackedFrame {

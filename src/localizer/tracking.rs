@@ -13,6 +13,8 @@
 //!   multiplied as if independent, which they are not (neighbouring beams hit the same wall);
 //!   untempered, one frame's weights would keep a handful of particles, and in a symmetric
 //!   hall possibly in the wrong place. Fused mode uses the paper's 1/λ and no other factor.
+//! - A particle outside the free space (in a wall, a footprint, off the map) gets weight 0
+//!   in every observed frame: the map constrains where the robot can be.
 //! - The estimate is the heaviest mode among the best particles ([`crate::mcl::modes`]),
 //!   its covariance the weighted covariance of the particles within 1 m and 1 rad of it;
 //!   with a scan it is refined on the continuous likelihood ([`crate::mcl::refine`], within
@@ -353,6 +355,19 @@ impl TrackingSession {
                 }
                 None => warnings.push(format!("{at}: no scan; the scan term is skipped")),
             }
+        }
+        // The robot stands in free space: a particle the motion carried into a wall, into a
+        // footprint or off the map cannot be where the robot is, whatever the likelihoods
+        // say (with the paper's α and λ they barely tell it from a good one).
+        if observed {
+            let space = &self.prepared.space;
+            ll.par_iter_mut()
+                .zip(self.filter.poses().par_iter())
+                .for_each(|(l, p)| {
+                    if !space.contains([p.x as f64, p.y as f64]) {
+                        *l = f64::NEG_INFINITY;
+                    }
+                });
         }
         // 4. Weight (a frame without any observation only moves the particles).
         let (effective_size, weighted) = if observed {
