@@ -709,6 +709,10 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
     let p = RosbagParams {
         scan_topic: Some("/scan".into()),
+        image_topics: ["front", "left", "right"]
+            .iter()
+            .map(|c| format!("/camera/{c}/image/compressed"))
+            .collect(),
         odom_topic: Some("/odom".into()),
         ground_truth_topic: Some("/ground_truth".into()),
         map: Some(repo().join("maps/demo-store")),
@@ -749,4 +753,25 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     }
     // The particle count adapts after the global start.
     assert_eq!(lines[0]["particles"], 20000);
+
+    // With the bag's camera images read by OCR, vision and scan together find the robot.
+    if !vlgloc::vlm::ocr::tesseract_available() {
+        eprintln!("skipped the OCR part: tesseract is not installed");
+        return;
+    }
+    let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+        .args(["track", "--dataset"])
+        .arg(&out)
+        .args(["--method", "vs", "--particles", "200000", "--json"])
+        .args(["--recognize", "--backend", "ocr", "--no-cache"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("recognized 3 frames"), "{stderr}");
+    let last: Value = serde_json::from_str(
+        String::from_utf8(run.stdout).unwrap().lines().last().unwrap(),
+    )
+    .unwrap();
+    assert!(last["error_m"].as_f64().unwrap() < 0.2, "{last}");
 }

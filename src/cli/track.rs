@@ -186,15 +186,20 @@ fn recognize_frames(
 }
 
 pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
-    let ds = vlgloc::dataset::format::Dataset::load(&args.dataset)?;
+    let mut ds = vlgloc::dataset::format::Dataset::load(&args.dataset)?;
     let m = method(&args.method);
     let mode = m.tracking_mode().expect("a tracking method");
-    let (map, prepared) = prepare_for_tracking(&ds, mode)?;
     let n = args.frames.unwrap_or(ds.frames.len()).min(ds.frames.len());
-    let mut frames = ds.frames[..n].to_vec();
+    ds.frames.truncate(n);
     if args.recognize {
+        let map = vlgloc::map::MapDir::load(&ds.require_map()?)?;
+        let mut frames = std::mem::take(&mut ds.frames);
         recognize_frames(args, &ds, &map, &mut frames)?;
+        ds.info.has_detections |= frames.iter().any(|f| f.detections.is_some());
+        ds.frames = frames;
     }
+    let (map, prepared) = prepare_for_tracking(&ds, mode)?;
+    let mut frames = ds.frames.clone();
     if let Some(k) = args.kidnap {
         frames = kidnapped(&frames, k, args.kidnap_skip)?;
     }
