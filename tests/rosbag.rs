@@ -601,12 +601,9 @@ fn the_listing_suggests_a_command() {
     }
 }
 
-#[test]
-fn the_demo_store_bag_gives_back_its_sample_frames() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("ds");
-    let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
-    let p = RosbagParams {
+/// The demo-store bag's topics, imported onto the demo store.
+fn demo_store_params() -> RosbagParams {
+    RosbagParams {
         scan_topic: Some("/scan".into()),
         image_topics: ["front", "left", "right"]
             .iter()
@@ -616,7 +613,15 @@ fn the_demo_store_bag_gives_back_its_sample_frames() {
         ground_truth_topic: Some("/ground_truth".into()),
         map: Some(repo().join("maps/demo-store")),
         ..Default::default()
-    };
+    }
+}
+
+#[test]
+fn the_demo_store_bag_gives_back_its_sample_frames() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ds");
+    let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
+    let p = demo_store_params();
     let s = import(&bag, &out, &p, &|_, _| {}).unwrap();
     assert_eq!(s.frames, 3);
     let ds = Dataset::load(&out).unwrap();
@@ -707,17 +712,7 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("ds");
     let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
-    let p = RosbagParams {
-        scan_topic: Some("/scan".into()),
-        image_topics: ["front", "left", "right"]
-            .iter()
-            .map(|c| format!("/camera/{c}/image/compressed"))
-            .collect(),
-        odom_topic: Some("/odom".into()),
-        ground_truth_topic: Some("/ground_truth".into()),
-        map: Some(repo().join("maps/demo-store")),
-        ..Default::default()
-    };
+    let p = demo_store_params();
     import(&bag, &out, &p, &|_, _| {}).unwrap();
     let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
         .args(["track", "--dataset"])
@@ -762,7 +757,8 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
         .args(["track", "--dataset"])
         .arg(&out)
-        .args(["--method", "vs", "--particles", "200000", "--json"])
+        // The README's command (10⁶ particles at the start).
+        .args(["--method", "vs", "--json"])
         .args(["--recognize", "--backend", "ocr", "--no-cache"])
         .output()
         .unwrap();
@@ -770,7 +766,11 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     assert!(run.status.success(), "{stderr}");
     assert!(stderr.contains("recognized 3 frames"), "{stderr}");
     let last: Value = serde_json::from_str(
-        String::from_utf8(run.stdout).unwrap().lines().last().unwrap(),
+        String::from_utf8(run.stdout)
+            .unwrap()
+            .lines()
+            .last()
+            .unwrap(),
     )
     .unwrap();
     assert!(last["error_m"].as_f64().unwrap() < 0.2, "{last}");

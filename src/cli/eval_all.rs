@@ -30,12 +30,7 @@ pub struct EvalAllArgs {
 }
 
 pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
-    let carmen_dir = args.carmen_dir.clone().or_else(|| {
-        Some(PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data/radish"
-        )))
-    });
+    let carmen_dir = args.carmen_dir.clone().or_else(default_carmen_dir);
     let mut command = format!(
         "vlgloc eval-all --frames {} --hypotheses {} --seed {}",
         args.frames, args.hypotheses, args.seed
@@ -90,4 +85,13 @@ pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64() / 60.0
     );
     Ok(())
+}
+
+/// Where the CARMEN logs are when `--carmen-dir` is not given: `../shared/data/radish` of the
+/// source tree (skipped when absent).
+pub fn default_carmen_dir() -> Option<PathBuf> {
+    Some(PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/data/radish"
+    )))
 }

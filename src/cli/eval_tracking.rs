@@ -41,12 +41,10 @@ pub struct EvalTrackingArgs {
 }
 
 pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
-    let carmen_dir = args.carmen_dir.clone().or_else(|| {
-        Some(PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data/radish"
-        )))
-    });
+    let carmen_dir = args
+        .carmen_dir
+        .clone()
+        .or_else(super::eval_all::default_carmen_dir);
     let worlds = if args.worlds.is_empty() {
         vlgloc::sim::world::Env::PAPER.to_vec()
     } else {

@@ -153,6 +153,20 @@ pub fn is_json(media_type: &str) -> bool {
         || (media_type.starts_with("application/") && media_type.ends_with("+json"))
 }
 
+/// Whether a request that takes JSON or camera images is a multipart upload; 415 when it is
+/// neither (the localize and tracking-frame routes).
+pub fn json_or_multipart(headers: &HeaderMap) -> Result<bool, ApiError> {
+    let media = media_type(headers);
+    let is_multipart = media.as_deref() == Some("multipart/form-data");
+    if !is_multipart && !media.as_deref().is_some_and(is_json) {
+        return Err(unsupported_media_type(
+            media.as_deref(),
+            "application/json or multipart/form-data",
+        ));
+    }
+    Ok(is_multipart)
+}
+
 /// 415 naming what the route takes.
 pub fn unsupported_media_type(got: Option<&str>, wanted: &str) -> ApiError {
     ApiError::new(

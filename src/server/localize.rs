@@ -8,7 +8,7 @@
 use super::AppState;
 use super::error::ApiError;
 use super::flow::{on_worker, queue_ticket, request_cancel};
-use super::guards::{is_json, media_type, unsupported_media_type};
+use super::guards::json_or_multipart;
 use super::maps::{ApiResult, checked_name, load_map, map_dir};
 use crate::Pose2;
 use crate::answer::localize_and_explain;
@@ -80,14 +80,7 @@ pub(super) async fn localize(
     Path(name): Path<String>,
     request: Request,
 ) -> ApiResult<Response> {
-    let media = media_type(request.headers());
-    let is_multipart = media.as_deref() == Some("multipart/form-data");
-    if !is_multipart && !media.as_deref().is_some_and(is_json) {
-        return Err(unsupported_media_type(
-            media.as_deref(),
-            "application/json or multipart/form-data",
-        ));
-    }
+    let is_multipart = json_or_multipart(request.headers())?;
     map_dir(&state, &name)?;
 
     // Admission control before any of the body is read: a bounded number of

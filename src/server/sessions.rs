@@ -25,7 +25,7 @@
 use super::AppState;
 use super::error::ApiError;
 use super::flow::{on_worker, queue_ticket};
-use super::guards::{is_json, media_type, unsupported_media_type};
+use super::guards::{is_json, json_or_multipart, media_type, unsupported_media_type};
 use super::localize::{LocalizeRequest, prepared_for, read_upload, recognize_uploads};
 use super::maps::{ApiResult, load_map, map_dir};
 use super::session_store::{Closed, Full, Lookup, Session};
@@ -447,14 +447,7 @@ pub(super) async fn frame(
     Path((name, id)): Path<(String, String)>,
     request: Request,
 ) -> ApiResult<Response> {
-    let media = media_type(request.headers());
-    let is_multipart = media.as_deref() == Some("multipart/form-data");
-    if !is_multipart && !media.as_deref().is_some_and(is_json) {
-        return Err(unsupported_media_type(
-            media.as_deref(),
-            "application/json or multipart/form-data",
-        ));
-    }
+    let is_multipart = json_or_multipart(request.headers())?;
     map_dir(&state, &name)?;
     let session = open_session(&state, &name, &id)?;
     let ticket = queue_ticket(&state)?;
