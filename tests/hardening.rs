@@ -548,15 +548,7 @@ async fn if_match_follows_rfc_9110() {
         .unwrap();
     assert_eq!(r.status(), 400);
     // A stale restore is a 412 too.
-    let h: Value = s
-        .client
-        .get(s.url("/api/maps/demo-store/history"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let h: Value = s.get_json("/api/maps/demo-store/history").await;
     let first = h["versions"][0]["version"].as_str().unwrap().to_string();
     let r = s
         .client

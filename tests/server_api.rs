@@ -63,15 +63,7 @@ async fn save_and_load_round_trip_preserves_unknown_properties() {
     let disk = vlgloc::map::MapDir::load(&s.map_dir()).unwrap();
     assert_eq!(disk.footprints.footprints[0].label, "mint");
     // History has both versions, and restoring the first brings "mint" back out.
-    let h: serde_json::Value = s
-        .client
-        .get(s.url("/api/maps/demo-store/history"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let h: serde_json::Value = s.get_json("/api/maps/demo-store/history").await;
     let versions: Vec<&str> = h["versions"]
         .as_array()
         .unwrap()
@@ -164,15 +156,7 @@ async fn concurrent_saves_have_exactly_one_winner_and_lose_nothing() {
         .unwrap()
         .to_string();
     assert!(label.starts_with("edit-"));
-    let h: serde_json::Value = s
-        .client
-        .get(s.url("/api/maps/demo-store/history"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let h: serde_json::Value = s.get_json("/api/maps/demo-store/history").await;
     assert!(
         h["versions"]
             .as_array()

@@ -215,15 +215,7 @@ async fn sessions_beyond_the_caps_are_refused_with_503() {
     let (status, v, _) = post(&s, "/sessions", &json!({"particles": 20000})).await;
     assert_eq!(status, 422, "{v}");
     assert!(v["detail"].as_str().unwrap().contains("`particles`"), "{v}");
-    let health: Value = s
-        .client
-        .get(s.url("/healthz"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let health: Value = s.get_json("/healthz").await;
     assert_eq!(health["tracking_sessions"], 2);
     assert_eq!(health["tracking_particles_reserved"], 10_000);
 }

@@ -199,7 +199,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         ds.frames = frames;
     }
     let (map, prepared) = prepare_for_tracking(&ds, mode)?;
-    let mut frames = ds.frames.clone();
+    let mut frames = std::mem::take(&mut ds.frames);
     if let Some(k) = args.kidnap {
         frames = kidnapped(&frames, k, args.kidnap_skip)?;
     }

@@ -46,6 +46,18 @@ pub async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
 }
 
 impl TestServer {
+    /// GET `path` and parse the JSON answer.
+    pub async fn get_json(&self, path: &str) -> serde_json::Value {
+        self.client
+            .get(self.url(path))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap()
+    }
+
     /// `POST /api/maps/demo-store/localize` with a JSON body.
     pub async fn post_localize(&self, body: &serde_json::Value) -> reqwest::Response {
         self.client
