@@ -413,6 +413,16 @@ impl VisibilityTable {
             .get(self.candidate_base[row] as usize + local as usize)
     }
 
+    /// The candidate set of local unsure index `local` when candidates are indexed across
+    /// the whole table (one block), as [`PackedMarks`] lays them out; `None` when they are
+    /// per block or the entry casts exactly.
+    pub(super) fn global_candidate(&self, local: usize) -> Option<&Candidates> {
+        if !self.global_candidates || local == CAST_EXACTLY as usize {
+            return None;
+        }
+        self.candidates.get(local)
+    }
+
     /// Position of heading `angle_rad` in the bin circle, in turns (2⁻³²) and shifted by half
     /// a bin, so that adding a ray's yaw in turns and [`Self::turns_bin`] give the nearest bin.
     #[inline]

@@ -6,8 +6,12 @@
 //! Per ray the hot loop reads the entry and looks its value up in the ray's row of values
 //! (walls, nothing and unsure entries land on the row's last, zero entry). A camera's unsure
 //! rays are resolved after its loop, each once, and only when that can change something: its
-//! candidates could add an unseen mark, or one of them carries a value. Both counters return
-//! exactly the pose-by-pose [`Visibility::count_marked`] and [`Visibility::sum_ray_values`].
+//! candidates could add an unseen mark, or one of them carries a value. In the one-pass
+//! counter both questions come from the packed marks' single lookup per ray: bit 63 of an
+//! unsure entry says one of its candidates carries a value on some ray of the camera
+//! ([`pack_value_bits`]), so a camera whose unsure rays can change neither is not revisited.
+//! Both counters return exactly the pose-by-pose [`Visibility::count_marked`] and
+//! [`Visibility::sum_ray_values`].
 
 use super::table::{ENTRY_CODES, PackedMarks, UNSURE, VisibilityTable, mark_of};
 use super::{
@@ -60,8 +64,11 @@ pub(super) fn mark_value_counter<'a>(
     values: &'a [i8],
     values_stride: usize,
 ) -> Box<dyn MarkValueCounter + 'a> {
+    // Bit 63 of the packed marks is the value bit, so the one pass needs bit 31 free.
     let packed = PackedMarks::new(table, rays, marks, marks_stride)
-        .filter(|_| applies(table, rays, values, values_stride));
+        .filter(|_| applies(table, rays, values, values_stride))
+        .filter(|_| marks.iter().all(|&m| m & VALUE_BIT_IN_MARKS == 0))
+        .map(|packed| pack_value_bits(table, rays, packed, values, values_stride));
     match packed {
         Some(packed) => Box::new(TableMarkValueCounter {
             table,
@@ -82,6 +89,49 @@ pub(super) fn mark_value_counter<'a>(
             values: value_counter(table, rays, values, values_stride),
         }),
     }
+}
+
+/// Bit of [`PackedMarks`]' unsure entries (in their "could add" half) set when a candidate
+/// carries a value on some ray of the camera, or when the table cannot name the candidates.
+const VALUE_BIT: u64 = 1 << 63;
+/// The mark bit that [`VALUE_BIT`] takes over: the one pass applies when no camera uses it
+/// (31 observed labels per camera at most).
+const VALUE_BIT_IN_MARKS: u64 = VALUE_BIT >> 32;
+
+/// `packed` with [`VALUE_BIT`] on every unsure entry whose resolution could add a value:
+/// one of its candidates has a non-zero value on one of the camera's rays. Unsure entries
+/// the table holds no candidates for already have every could-add bit set.
+fn pack_value_bits(
+    table: &VisibilityTable,
+    rays: &RigRays,
+    mut packed: PackedMarks,
+    values: &[i8],
+    stride: usize,
+) -> PackedMarks {
+    let mut first = 0;
+    for (cam, per_entry) in rays
+        .cameras
+        .iter()
+        .zip(packed.per_camera.chunks_exact_mut(ENTRY_CODES))
+    {
+        let n = cam.yaw_turns.len();
+        let rows = &values[first * stride..(first + n) * stride];
+        first += n;
+        let carries_value = |code: HitCode| {
+            rows.chunks_exact(stride)
+                .any(|row_values| value_of(row_values, code as usize) != 0)
+        };
+        for (local, p) in per_entry[UNSURE as usize..].iter_mut().enumerate() {
+            let relevant = match table.global_candidate(local) {
+                Some(c) => c.owners.iter().any(|&o| carries_value(o)),
+                None => true,
+            };
+            if relevant {
+                *p |= VALUE_BIT;
+            }
+        }
+    }
+    packed
 }
 
 /// The value of hit `code` in one ray's row of values; every code past the footprints
@@ -251,18 +301,18 @@ impl TableMarkValueCounter<'_> {
             let n = cam.yaw_turns.len();
             let values = &self.values[first * stride..(first + n) * stride];
             first += n;
-            let (mut bits, mut unsure, mut sum) = (0u64, 0u16, 0i32);
+            let (mut bits, mut sum) = (0u64, 0i32);
             for (row_values, &yaw) in values.chunks_exact(stride).zip(&cam.yaw_turns) {
                 let bin = table.turns_bin(base.wrapping_add(yaw));
                 debug_assert!(bin < entries.len());
                 // SAFETY: turns_bin is ⌊turns·B/2³²⌋ < B = entries.len().
                 let e = unsafe { *entries.get_unchecked(bin) };
                 bits |= packed[e as usize];
-                unsure |= e & UNSURE;
                 sum += value_of(row_values, e as usize);
             }
             let mut seen = bits & u32::MAX as u64;
-            if unsure != 0 {
+            let could_add = (bits >> 32) & !VALUE_BIT_IN_MARKS;
+            if could_add & !seen != 0 || bits & VALUE_BIT != 0 {
                 let (s, v) =
                     resolve_unsure(table, cam, row, pose, base, Some(m), seen, values, stride);
                 seen = s;
