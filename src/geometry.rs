@@ -60,6 +60,23 @@ pub fn wrap_angle(phi: f64) -> f64 {
     phi.sin().atan2(phi.cos())
 }
 
+/// φ wrapped into (−π, π] by adding or subtracting one turn: the sum or difference of
+/// angles already wrapped, on a million particles, without [`wrap_angle`]'s atan2. Angles
+/// more than a turn out are wrapped by [`wrap_angle`].
+#[inline]
+pub fn wrap_angle_near(phi: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if phi > PI && phi < 3.0 * PI {
+        phi - TAU
+    } else if phi <= -PI && phi > -3.0 * PI {
+        phi + TAU
+    } else if phi.abs() <= PI {
+        phi
+    } else {
+        wrap_angle(phi)
+    }
+}
+
 /// Circular mean of angles with weights; `None` when the weighted resultant vanishes
 /// (angles spread uniformly), where no mean direction exists.
 pub fn circular_mean(angles_and_weights: impl IntoIterator<Item = (f64, f64)>) -> Option<f64> {
@@ -166,6 +183,24 @@ mod tests {
         assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
         assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_near_wrap_agrees_with_the_paper_wrap() {
+        for k in -4000..=4000 {
+            let phi = k as f64 * 0.0025 * PI; // −10π … 10π
+            let (a, b) = (wrap_angle_near(phi), wrap_angle(phi));
+            assert!(a > -PI && a <= PI, "{phi} → {a}");
+            // Equal up to rounding, except at ±π, which both may name.
+            let d = (a - b).abs();
+            assert!(
+                d < 1e-12 || (d - 2.0 * PI).abs() < 1e-12,
+                "{phi}: {a} vs {b}"
+            );
+        }
+        assert_eq!(wrap_angle_near(0.5), 0.5);
+        assert_eq!(wrap_angle_near(PI + 0.5), 0.5 - PI);
+        assert!(wrap_angle_near(f64::NAN).is_nan());
     }
 
     #[test]

@@ -344,12 +344,18 @@ pub fn scan_log_likelihood(scan: &PreparedScan, pose: Pose2f) -> f32 {
     let gy0 = (-sy * dx + cy * dy) * scan.inv_resolution;
     let (s, c) = (pose.theta - scan.origin_yaw).sin_cos();
     let (w, h) = (scan.width as f32, scan.height as f32);
+    let log_pz = &scan.log_pz[..scan.width * scan.height];
     let mut log_p = 0.0f32;
     for e in &scan.endpoints_cells {
         let gx = gx0 + c * e[0] - s * e[1];
         let gy = gy0 + s * e[0] + c * e[1];
         log_p += if gx >= 0.0 && gy >= 0.0 && gx < w && gy < h {
-            scan.log_pz[gy as usize * scan.width + gx as usize]
+            // SAFETY: 0 ≤ gx < width and 0 ≤ gy < height, so both truncate to in-range
+            // integers (as `as` would) and the cell index is below width·height.
+            unsafe {
+                let (ix, iy) = (gx.to_int_unchecked::<u32>(), gy.to_int_unchecked::<u32>());
+                *log_pz.get_unchecked(iy as usize * scan.width + ix as usize)
+            }
         } else {
             scan.log_pz_off_map
         };

@@ -23,7 +23,7 @@
 //!   lies within `converged_radius_m` and 0.5 rad of the estimate.
 
 use super::{PreparedMap, VisibilityBackend};
-use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Mode;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
@@ -315,10 +315,15 @@ impl TrackingSession {
                     let rays = &self.prepared.rays;
                     let mu = mean_score(&consistency_scores(vis, rays, &masks, &self.reference));
                     let s = consistency_scores(vis, rays, &masks, self.filter.poses());
+                    // S takes few values: each one's log-likelihood once, then a lookup.
                     let alpha = self.options.alpha;
+                    let top = s.par_iter().copied().max().unwrap_or(0);
+                    let by_score: Vec<f64> = (0..=top)
+                        .map(|v| vision_log_likelihood(v as f64, mu, alpha))
+                        .collect();
                     ll.par_iter_mut()
                         .zip(s.par_iter())
-                        .for_each(|(l, &s)| *l = vision_log_likelihood(s as f64, mu, alpha));
+                        .for_each(|(l, &s)| *l = by_score[s as usize]);
                     observed = true;
                 }
                 Some(_) => warnings.push(format!(
@@ -392,19 +397,7 @@ impl TrackingSession {
             .first()
             .map_or_else(|| self.filter.particles().mean(), |m| m.pose);
         let particles = self.filter.particles();
-        let near = |p: &Pose2f| {
-            let p = Pose2::from(*p);
-            p.distance_m(&filter_pose) <= 1.0
-                && wrap_angle(p.theta - filter_pose.theta).abs() <= 1.0
-        };
-        let covariance = Covariance::of_weighted(
-            poses
-                .iter()
-                .zip(particles.weights())
-                .filter(|(p, _)| near(p))
-                .map(|(p, &w)| (Pose2::from(*p), w)),
-            filter_pose,
-        );
+        let covariance = particles.covariance_near(&filter_pose, 1.0, 1.0);
         let share_near = particles.share_near(&filter_pose, self.options.converged_radius_m, 0.5);
         let (mut pose, mut cov, mut refined) = (filter_pose, covariance, false);
         if self.options.refine

@@ -10,7 +10,7 @@
 //! and inputs, whatever the thread count.
 
 use super::kld::KldParams;
-use super::motion::{Motion, MotionNoise, UnknownMotion, sample_motion, standard_normal};
+use super::motion::{Motion, MotionNoise, MotionSampler, UnknownMotion, standard_normal};
 use super::particles::ParticleSet;
 use super::recovery::{Recovery, RecoveryParams};
 use super::resample::low_variance;
@@ -271,7 +271,7 @@ impl ParticleFilter {
         }
         let seed = derived_seed(self.seed, self.steps, PURPOSE_PREDICT);
         self.steps += 1;
-        let (noise, unknown) = (self.params.motion, self.params.unknown_motion);
+        let sampler = MotionSampler::new(motion, &self.params.motion, &self.params.unknown_motion);
         self.particles
             .poses_mut()
             .par_chunks_mut(CHUNK)
@@ -280,7 +280,7 @@ impl ParticleFilter {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(c as u64);
                 for p in chunk {
-                    *p = sample_motion(*p, motion, &noise, &unknown, &mut rng);
+                    *p = sampler.sample(*p, &mut rng);
                 }
             });
     }

@@ -21,9 +21,10 @@
 //! Gaussian noise of σ = speed × Δt in position and turn rate × Δt in heading (with floors),
 //! which covers any motion the robot can make in that time.
 
-use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use crate::geometry::{Pose2, Pose2f, wrap_angle, wrap_angle_near};
 use crate::{Error, Result};
 use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 /// AMCL's four noise parameters (nav2 names in brackets).
@@ -167,16 +168,82 @@ fn noise_angle(a: f64) -> f64 {
         .min(wrap_angle(a - std::f64::consts::PI).abs())
 }
 
-/// A standard normal variate (Box–Muller; the cosine branch only, so one draw uses two
-/// uniforms and the stream stays simple to reproduce).
+/// A standard normal variate (rand_distr's ziggurat).
 #[inline]
 pub fn standard_normal(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    rng.sample(StandardNormal)
 }
 
-/// Move one particle by a noisy copy of `motion`.
+/// One frame's motion ready to apply to many particles: the noise spreads depend on the
+/// motion only, so they are computed once ([`MotionSampler::new`]) and each particle costs
+/// three normal draws and one rotation ([`MotionSampler::sample`]).
+#[derive(Clone, Copy, Debug)]
+pub enum MotionSampler {
+    Stay,
+    Odometry {
+        delta: OdometryDelta,
+        /// σ of δ_rot1, δ_trans and δ_rot2.
+        sigma: [f64; 3],
+    },
+    Unknown {
+        sigma_m: f64,
+        sigma_rad: f64,
+    },
+}
+
+impl MotionSampler {
+    pub fn new(motion: &Motion, noise: &MotionNoise, unknown: &UnknownMotion) -> MotionSampler {
+        match *motion {
+            Motion::None => MotionSampler::Stay,
+            Motion::Odometry(d) => {
+                let (r1, r2) = (noise_angle(d.rot1), noise_angle(d.rot2));
+                let t2 = d.trans * d.trans;
+                let s_rot1 = (noise.rot_from_rot * r1 * r1 + noise.rot_from_trans * t2).sqrt();
+                let s_trans = (noise.trans_from_trans * t2
+                    + noise.trans_from_rot * (r1 * r1 + r2 * r2))
+                    .sqrt();
+                let s_rot2 = (noise.rot_from_rot * r2 * r2 + noise.rot_from_trans * t2).sqrt();
+                MotionSampler::Odometry {
+                    delta: d,
+                    sigma: [s_rot1, s_trans, s_rot2],
+                }
+            }
+            Motion::Unknown { dt_s } => MotionSampler::Unknown {
+                sigma_m: (unknown.speed_mps * dt_s).max(unknown.min_sigma_m),
+                sigma_rad: (unknown.turn_rate_rps * dt_s).max(unknown.min_sigma_rad),
+            },
+        }
+    }
+
+    /// Move one particle by a noisy copy of the motion.
+    #[inline]
+    pub fn sample(&self, pose: Pose2f, rng: &mut impl Rng) -> Pose2f {
+        let p = Pose2::from(pose);
+        let moved = match *self {
+            MotionSampler::Stay => return pose,
+            MotionSampler::Odometry { delta: d, sigma } => {
+                let rot1 = d.rot1 - sigma[0] * standard_normal(rng);
+                let trans = d.trans - sigma[1] * standard_normal(rng);
+                let rot2 = d.rot2 - sigma[2] * standard_normal(rng);
+                let heading = p.theta + rot1;
+                let (sin, cos) = heading.sin_cos();
+                Pose2::new(
+                    p.x + trans * cos,
+                    p.y + trans * sin,
+                    wrap_angle_near(heading + rot2),
+                )
+            }
+            MotionSampler::Unknown { sigma_m, sigma_rad } => Pose2::new(
+                p.x + sigma_m * standard_normal(rng),
+                p.y + sigma_m * standard_normal(rng),
+                wrap_angle_near(p.theta + sigma_rad * standard_normal(rng)),
+            ),
+        };
+        moved.into()
+    }
+}
+
+/// Move one particle by a noisy copy of `motion` (one particle's [`MotionSampler`]).
 pub fn sample_motion(
     pose: Pose2f,
     motion: &Motion,
@@ -184,38 +251,7 @@ pub fn sample_motion(
     unknown: &UnknownMotion,
     rng: &mut impl Rng,
 ) -> Pose2f {
-    let p = Pose2::from(pose);
-    let moved = match *motion {
-        Motion::None => return pose,
-        Motion::Odometry(d) => {
-            let r1 = noise_angle(d.rot1);
-            let r2 = noise_angle(d.rot2);
-            let t2 = d.trans * d.trans;
-            let s_rot1 = (noise.rot_from_rot * r1 * r1 + noise.rot_from_trans * t2).sqrt();
-            let s_trans =
-                (noise.trans_from_trans * t2 + noise.trans_from_rot * (r1 * r1 + r2 * r2)).sqrt();
-            let s_rot2 = (noise.rot_from_rot * r2 * r2 + noise.rot_from_trans * t2).sqrt();
-            let rot1 = d.rot1 - s_rot1 * standard_normal(rng);
-            let trans = d.trans - s_trans * standard_normal(rng);
-            let rot2 = d.rot2 - s_rot2 * standard_normal(rng);
-            let heading = p.theta + rot1;
-            Pose2::new(
-                p.x + trans * heading.cos(),
-                p.y + trans * heading.sin(),
-                wrap_angle(heading + rot2),
-            )
-        }
-        Motion::Unknown { dt_s } => {
-            let s_xy = (unknown.speed_mps * dt_s).max(unknown.min_sigma_m);
-            let s_th = (unknown.turn_rate_rps * dt_s).max(unknown.min_sigma_rad);
-            Pose2::new(
-                p.x + s_xy * standard_normal(rng),
-                p.y + s_xy * standard_normal(rng),
-                wrap_angle(p.theta + s_th * standard_normal(rng)),
-            )
-        }
-    };
-    moved.into()
+    MotionSampler::new(motion, noise, unknown).sample(pose, rng)
 }
 
 #[cfg(test)]

@@ -4,7 +4,8 @@
 //! Sums over particles run in fixed chunks added in order, so every number is the same
 //! whatever the thread count.
 
-use crate::geometry::{Pose2, Pose2f, wrap_angle};
+use crate::geometry::{Pose2, Pose2f, wrap_angle_near};
+use crate::mcl::covariance::Covariance;
 use rayon::prelude::*;
 
 /// Chunk of the ordered parallel sums.
@@ -12,11 +13,26 @@ const SUM_CHUNK: usize = 1 << 14;
 
 /// Σ f(i) over `0..n`, in fixed chunks summed in order (deterministic for any thread count).
 pub fn ordered_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
-    let partial: Vec<f64> = (0..n.div_ceil(SUM_CHUNK))
+    ordered_sums(n, |i| [f(i)])[0]
+}
+
+/// [`ordered_sum`] of `N` sums in one pass.
+pub fn ordered_sums<const N: usize>(n: usize, f: impl Fn(usize) -> [f64; N] + Sync) -> [f64; N] {
+    let add = |mut a: [f64; N], b: [f64; N]| {
+        for (a, b) in a.iter_mut().zip(b) {
+            *a += b;
+        }
+        a
+    };
+    let partial: Vec<[f64; N]> = (0..n.div_ceil(SUM_CHUNK))
         .into_par_iter()
-        .map(|c| (c * SUM_CHUNK..((c + 1) * SUM_CHUNK).min(n)).map(&f).sum())
+        .map(|c| {
+            (c * SUM_CHUNK..((c + 1) * SUM_CHUNK).min(n))
+                .map(&f)
+                .fold([0.0; N], add)
+        })
         .collect();
-    partial.iter().sum()
+    partial.into_iter().fold([0.0; N], add)
 }
 
 /// Poses and their weights (summing to 1).
@@ -106,18 +122,55 @@ impl ParticleSet {
         Pose2::new(x, y, s.atan2(c))
     }
 
+    /// Particle `i`'s offset from `centre` (θ wrapped) when it lies within `radius_m` and
+    /// `radius_rad` of it.
+    #[inline]
+    fn offset_near(
+        &self,
+        i: usize,
+        centre: &Pose2,
+        radius_m: f64,
+        radius_rad: f64,
+    ) -> Option<[f64; 3]> {
+        let p = self.poses[i];
+        let (dx, dy) = (p.x as f64 - centre.x, p.y as f64 - centre.y);
+        let dth = wrap_angle_near(p.theta as f64 - centre.theta);
+        (dx * dx + dy * dy <= radius_m * radius_m && dth.abs() <= radius_rad)
+            .then_some([dx, dy, dth])
+    }
+
     /// The share of the weight within `radius_m` and `radius_rad` of `centre`.
     pub fn share_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> f64 {
         ordered_sum(self.len(), |i| {
-            let p = Pose2::from(self.poses[i]);
-            if p.distance_m(centre) <= radius_m
-                && wrap_angle(p.theta - centre.theta).abs() <= radius_rad
-            {
-                self.weights[i]
-            } else {
-                0.0
-            }
+            self.offset_near(i, centre, radius_m, radius_rad)
+                .map_or(0.0, |_| self.weights[i])
         })
+    }
+
+    /// The weighted covariance about `centre` of the particles within `radius_m` and
+    /// `radius_rad` of it (the chosen mode's spread), zero when none is.
+    pub fn covariance_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> Covariance {
+        let [w, xx, xy, xt, yy, yt, tt] = ordered_sums(self.len(), |i| {
+            match self.offset_near(i, centre, radius_m, radius_rad) {
+                Some([x, y, t]) => {
+                    let w = self.weights[i];
+                    [
+                        w,
+                        w * x * x,
+                        w * x * y,
+                        w * x * t,
+                        w * y * y,
+                        w * y * t,
+                        w * t * t,
+                    ]
+                }
+                None => [0.0; 7],
+            }
+        });
+        if w <= 0.0 {
+            return Covariance::ZERO;
+        }
+        Covariance([[xx, xy, xt], [xy, yy, yt], [xt, yt, tt]].map(|row| row.map(|v| v / w)))
     }
 
     /// Every `len / k`-th particle (at most `k`, in order), for display.
@@ -158,6 +211,60 @@ mod tests {
         assert!((s.effective_size() - 1.0 / (0.25 + 0.0625 * 2.0)).abs() < 1e-9);
         assert!((s.mean().x - (0.0 * 0.5 + 1.0 * 0.25 + 3.0 * 0.25)).abs() < 1e-9);
         assert!((s.share_near(&Pose2::new(0.0, 0.0, 0.0), 1.5, 0.1) - 0.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_covariance_near_a_pose_is_the_weighted_one_of_the_particles_near_it() {
+        // Particles around (1, 2, π) on both sides of the ±π cut, and far ones it must skip.
+        let poses: Vec<Pose2f> = (0..50_000)
+            .map(|i| {
+                let f = i as f32;
+                let far = i % 7 == 0;
+                Pose2f {
+                    x: 1.0 + (f * 0.618_034).fract() - 0.5 + if far { 5.0 } else { 0.0 },
+                    y: 2.0 + (f * 0.414_214).fract() * 0.6 - 0.3,
+                    theta: crate::geometry::wrap_angle(
+                        std::f64::consts::PI + (f as f64 * 0.732_051).fract() * 0.8 - 0.4,
+                    ) as f32,
+                }
+            })
+            .collect();
+        let mut s = ParticleSet::uniform(poses.clone());
+        let ll: Vec<f64> = (0..poses.len()).map(|i| -((i % 13) as f64) * 0.1).collect();
+        s.reweight(&ll);
+        let centre = Pose2::new(1.0, 2.0, std::f64::consts::PI);
+        let near = |p: &Pose2f| {
+            let p = Pose2::from(*p);
+            p.distance_m(&centre) <= 1.0
+                && crate::geometry::wrap_angle(p.theta - centre.theta).abs() <= 1.0
+        };
+        let want = Covariance::of_weighted(
+            poses
+                .iter()
+                .zip(s.weights())
+                .filter(|(p, _)| near(p))
+                .map(|(p, &w)| (Pose2::from(*p), w)),
+            centre,
+        );
+        let got = s.covariance_near(&centre, 1.0, 1.0);
+        for (r, (g, w)) in got.0.iter().zip(want.0.iter()).enumerate() {
+            for c in 0..3 {
+                assert!(
+                    (g[c] - w[c]).abs() < 1e-12,
+                    "[{r}][{c}]: {} vs {}",
+                    g[c],
+                    w[c]
+                );
+            }
+        }
+        assert!(
+            got.0[2][2] > 0.01 && got.0[2][2] < 0.1,
+            "θ spread across the cut"
+        );
+        assert_eq!(
+            ParticleSet::uniform(poses).covariance_near(&Pose2::new(50.0, 0.0, 0.0), 1.0, 1.0),
+            Covariance::ZERO
+        );
     }
 
     #[test]
