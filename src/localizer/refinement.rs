@@ -17,7 +17,8 @@ pub struct Refinement {
     /// The refined pose (the answer).
     pub pose: Pose2,
     /// Its covariance: the inverse of the scan's information at the refined pose (with a
-    /// weak prior at the refinement's reach), plus the inputs' floor.
+    /// weak prior at the refinement's reach), plus the inputs' floor, plus b·bᵀ when the
+    /// vision term held the refinement back (b: the way on to the scan's own optimum).
     pub covariance: Covariance,
     /// Which start won (an index into `starts`; 0 is the global estimate).
     pub chosen: usize,
@@ -90,7 +91,7 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
     let prior = Covariance::diagonal(reach * reach, reach * reach, 1.0);
     let winner = &refined[chosen].0;
     let covariance = winner
-        .covariance(&prior)
+        .covariance_with_hold(inputs.field, inputs.scan, inputs.params, &prior)
         .unwrap_or(prior)
         .plus(&inputs.floor);
     Some(Refinement {

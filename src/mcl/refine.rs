@@ -74,6 +74,31 @@ impl Refined {
         }
         Covariance::from_information(h)
     }
+
+    /// [`Self::covariance`], and when the vision term held the refinement back (a step the
+    /// scan wanted was refused, [`Self::rejected_by_vision`]) plus b·bᵀ, b the way on from
+    /// the held pose to the scan's own optimum: the answer sits at the edge of the vision
+    /// term's tie region, not at the scan's optimum, and the scan's information says
+    /// nothing of how far the truth may be, which can be anywhere up to where the scan
+    /// alone would go.
+    pub fn covariance_with_hold(
+        &self,
+        field: &LikelihoodField,
+        scan: &ContinuousScan,
+        params: &RefineParams,
+        prior: &Covariance,
+    ) -> Option<Covariance> {
+        let cov = self.covariance(prior)?;
+        if self.rejected_by_vision == 0 {
+            return Some(cov);
+        }
+        let free = refine(field, scan, self.pose, params, |_| true);
+        Some(cov.plus(&Covariance::of_offset([
+            free.pose.x - self.pose.x,
+            free.pose.y - self.pose.y,
+            wrap_angle(free.pose.theta - self.pose.theta),
+        ])))
+    }
 }
 
 /// Refine `start` by Levenberg–Marquardt on `scan`'s continuous likelihood; `admit(pose)`
@@ -241,6 +266,25 @@ mod tests {
         assert!(r.rejected_by_vision > 0);
         let none = refine(&field, &cs, start, &RefineParams::default(), |_| false);
         assert_eq!(none.pose, start);
+        // Held 0.1 m short of the truth: the scan's information alone puts the truth far
+        // outside 3 σ; with the way on to the scan's optimum it is inside.
+        let params = RefineParams::default();
+        let scan_only = r.covariance(&Covariance::ZERO).unwrap();
+        assert!(!scan_only.contains(&r.pose, &truth, 3.0), "{scan_only:?}");
+        let held = r
+            .covariance_with_hold(&field, &cs, &params, &Covariance::ZERO)
+            .unwrap();
+        assert!(held.contains(&r.pose, &truth, 3.0), "{held:?}");
+        assert!(
+            held.std_devs()[0] > 0.05 && held.std_devs()[0] < 0.2,
+            "{held:?}"
+        );
+        // Not held: the same covariance as before.
+        let free = refine(&field, &cs, start, &params, |_| true);
+        assert_eq!(
+            free.covariance_with_hold(&field, &cs, &params, &Covariance::ZERO),
+            free.covariance(&Covariance::ZERO)
+        );
     }
 
     #[test]
