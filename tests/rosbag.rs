@@ -616,14 +616,20 @@ fn demo_store_params() -> RosbagParams {
     }
 }
 
-#[test]
-fn the_demo_store_bag_gives_back_its_sample_frames() {
+/// The demo-store bag imported into a fresh temporary `ds` folder: (the folder's guard, the
+/// dataset's path, the import's frame count).
+fn import_demo_store_bag() -> (tempfile::TempDir, PathBuf, usize) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("ds");
     let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
-    let p = demo_store_params();
-    let s = import(&bag, &out, &p, &|_, _| {}).unwrap();
-    assert_eq!(s.frames, 3);
+    let s = import(&bag, &out, &demo_store_params(), &|_, _| {}).unwrap();
+    (tmp, out, s.frames)
+}
+
+#[test]
+fn the_demo_store_bag_gives_back_its_sample_frames() {
+    let (_tmp, out, frames) = import_demo_store_bag();
+    assert_eq!(frames, 3);
     let ds = Dataset::load(&out).unwrap();
     for (f, n) in ds.frames.iter().zip([3, 4, 5]) {
         let src = repo().join(format!("maps/demo-store/frames/frame-0{n}"));
@@ -709,11 +715,7 @@ fn the_command_lists_a_bag_and_refuses_a_missing_out() {
 
 #[test]
 fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("ds");
-    let bag = Bag::open(&fixtures().join("demo-store")).unwrap();
-    let p = demo_store_params();
-    import(&bag, &out, &p, &|_, _| {}).unwrap();
+    let (_tmp, out, _) = import_demo_store_bag();
     let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
         .args(["track", "--dataset"])
         .arg(&out)

@@ -27,12 +27,14 @@ use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Mode;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
-use crate::likelihood::vision::{ObservationMasks, vision_log_likelihood};
+use crate::likelihood::vision::ObservationMasks;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes};
 use crate::mcl::refine::{RefineParams, refine};
-use crate::mcl::scoring::{consistency_scores, mean_score, scan_log_likelihoods};
+use crate::mcl::scoring::{
+    consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
+};
 use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter};
 use crate::observation::{Detections, ResolvedDetections, Scan};
 use crate::{Error, Result};
@@ -315,12 +317,7 @@ impl TrackingSession {
                     let rays = &self.prepared.rays;
                     let mu = mean_score(&consistency_scores(vis, rays, &masks, &self.reference));
                     let s = consistency_scores(vis, rays, &masks, self.filter.poses());
-                    // S takes few values: each one's log-likelihood once, then a lookup.
-                    let alpha = self.options.alpha;
-                    let top = s.par_iter().copied().max().unwrap_or(0);
-                    let by_score: Vec<f64> = (0..=top)
-                        .map(|v| vision_log_likelihood(v as f64, mu, alpha))
-                        .collect();
+                    let by_score = vision_log_likelihood_by_score(&s, mu, self.options.alpha);
                     ll.par_iter_mut()
                         .zip(s.par_iter())
                         .for_each(|(l, &s)| *l = by_score[s as usize]);

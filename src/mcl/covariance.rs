@@ -94,12 +94,12 @@ impl Covariance {
         Covariance::diagonal(delta * delta / 12.0, delta * delta / 12.0, dt * dt / 12.0)
     }
 
-    /// Element-wise sum (independent contributions).
     /// b·bᵀ of an offset b = (dx, dy, dθ): the spread of an error that may reach b.
     pub fn of_offset(b: [f64; 3]) -> Covariance {
         Covariance(b.map(|bi| b.map(|bj| bi * bj)))
     }
 
+    /// Element-wise sum (independent contributions).
     pub fn plus(&self, other: &Covariance) -> Covariance {
         let mut m = self.0;
         for (i, row) in m.iter_mut().enumerate() {

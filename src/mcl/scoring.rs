@@ -50,6 +50,16 @@ pub fn mean_score(scores: &[u16]) -> f64 {
     scores.par_iter().map(|&s| s as u64).sum::<u64>() as f64 / scores.len() as f64
 }
 
+/// log σ(α(S − μ_S)) for every S from 0 to the largest of `scores`, indexed by S. It takes
+/// one value per distinct S (a few dozen): tabulated once, it spares evaluating exp and log
+/// for each of a million hypotheses or particles, with the same values.
+pub fn vision_log_likelihood_by_score(scores: &[u16], mean_score: f64, alpha: f64) -> Vec<f64> {
+    let max = scores.par_iter().copied().max().unwrap_or(0);
+    (0..=max)
+        .map(|v| vision_log_likelihood(v as f64, mean_score, alpha))
+        .collect()
+}
+
 /// log p(Z_s|x) for every hypothesis.
 pub fn scan_log_likelihoods(scan: &PreparedScan, hypotheses: &[Pose2f]) -> Vec<f32> {
     scan_log_likelihoods_until(scan, hypotheses, &Cancel::never())
@@ -95,14 +105,9 @@ impl HypothesisScores<'_> {
 
     /// Every hypothesis' log-likelihood under `mode`, exactly [`Self::log_likelihood`] of each.
     pub fn all(&self, mode: Mode, n: usize) -> Vec<f64> {
-        // log σ(α(S − μ_S)) takes one value per distinct S (a few dozen): tabulate it once
-        // rather than evaluating exp and log a million times.
         let vision: Vec<f64> = match self.scores {
             Some(s) if mode != Mode::Scan => {
-                let max = s.par_iter().copied().max().unwrap_or(0);
-                (0..=max)
-                    .map(|v| vision_log_likelihood(v as f64, self.mean_score, self.alpha))
-                    .collect()
+                vision_log_likelihood_by_score(s, self.mean_score, self.alpha)
             }
             _ => vec![],
         };
