@@ -777,6 +777,7 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
         })
         .collect();
     assert_eq!(errors.len(), 3);
-    // Found by the second frame; the third may jump to another shelf's mode (README).
-    assert!(errors[1] < 0.2, "{errors:?}");
+    // Found at the first frame and followed through the bag's 3 m and 6.6 m jumps (seeds 0–7
+    // alike, README).
+    assert!(errors.iter().all(|&e| e < 0.2), "{errors:?}");
 }

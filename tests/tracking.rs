@@ -72,10 +72,10 @@ fn the_filter_converges_on_a_simulated_drive_with_vision_and_scan() {
     let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
     let r = run(&map, &prepared, options(Mode::Fused, 1), &ds.frames);
     print("retail fused", &r);
-    // Converges, and stays within 0.5 m; the goal of ≤ 10 frames and the count
-    // falling to a few thousand are NOT met in fused mode (the 1/λ-scaled scan keeps the
-    // cloud spread over many KLD bins) — printed above, not asserted.
-    r.frames_to_converge.expect("converges");
+    // Converges within 10 frames (the goal; with the global step's λ = 1500 the scan
+    // weighed nothing and this drive took longer) and stays within 0.5 m.
+    let k = r.frames_to_converge.expect("converges");
+    assert!(k <= 10, "converged after {k} frames");
     let after = r.after_convergence.unwrap();
     assert!(
         after.median <= 0.15,
@@ -102,13 +102,22 @@ fn the_filter_recovers_from_a_kidnap_and_says_how_fast() {
     print("retail fused, kidnapped", &r);
     let e = r.errors();
     assert!(e[at] <= 0.5, "tracking before the kidnap: {}", e[at]);
+    assert!(jump > 1.0, "the kidnap moves the robot ({jump} m)");
+    assert!(
+        e[at + 1] > 0.5,
+        "the kidnap leaves the filter lost: {}",
+        e[at + 1]
+    );
     let recover = frames_to_converge(&e[at + 1..], 0.5).expect("recovers");
+    // Here the lost cloud settles on the store's twin 2.3 m off, which explains the scan and
+    // the labels almost as well, so the mean likelihood does not collapse and the recovery
+    // injects nothing: the spread of the cloud finds the robot. Injection itself is tested in
+    // `mcl::tracking::filter` and counted in docs/results.md's kidnapped-robot rows.
     let injected: usize = r.frames[at + 1..].iter().map(|f| f.step.injected).sum();
     eprintln!(
         "kidnapped by {jump:.1} m after frame {at}: recovered in {recover} frames, {injected} global hypotheses injected"
     );
-    assert!(jump > 1.0, "the kidnap moves the robot ({jump} m)");
-    assert!(injected > 0);
+    assert!(recover <= 15, "recovered after {recover} frames");
 }
 
 #[test]

@@ -31,6 +31,12 @@ pub struct EvalTrackingArgs {
     pub kidnap_at: usize,
     #[arg(long, default_value_t = 40)]
     pub kidnap_skip: usize,
+    /// λ of fused tracking (default: the tracking filter's, see `localizer::tracking`).
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// The estimate's mode-switch ratio (default: the tracking filter's).
+    #[arg(long)]
+    pub mode_switch_ratio: Option<f64>,
     /// Simulated worlds, comma-separated (default: the paper's six).
     #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
     pub worlds: Vec<vlgloc::sim::world::Env>,
@@ -51,13 +57,17 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         args.worlds.clone()
     };
     let command = format!(
-        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}",
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}",
         args.runs,
         args.frames,
         args.particles,
         args.seed,
         args.kidnap_at,
         args.kidnap_skip,
+        args.lambda
+            .map_or(String::new(), |l| format!(" --lambda {l}")),
+        args.mode_switch_ratio
+            .map_or(String::new(), |r| format!(" --mode-switch-ratio {r}")),
         if args.worlds.is_empty() {
             String::new()
         } else {
@@ -81,6 +91,8 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         seed: args.seed,
         kidnap_at: args.kidnap_at,
         kidnap_skip: args.kidnap_skip,
+        lambda: args.lambda,
+        mode_switch_ratio: args.mode_switch_ratio,
         carmen_dir,
         worlds,
         command,

@@ -35,6 +35,10 @@ pub struct TrackArgs {
     /// not the global step's; see `localizer::tracking`).
     #[arg(long)]
     pub lambda: Option<f64>,
+    /// Another mode takes the estimate from the one the robot is being tracked in only when
+    /// it outweighs it this many times (1: the heaviest mode every frame).
+    #[arg(long, default_value_t = vlgloc::localizer::TrackingOptions::default().mode_switch_ratio)]
+    pub mode_switch_ratio: f64,
     /// Labels removed from the detections. Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
@@ -208,6 +212,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         seed: args.seed,
         exclude_labels: args.exclude_labels.clone(),
         alpha: args.alpha,
+        mode_switch_ratio: args.mode_switch_ratio,
         ..Default::default()
     };
     if let Some(l) = args.lambda {

@@ -181,6 +181,12 @@ pub struct EvalSettings {
     /// The extent likelihood's parameters (VO-ext, VS-ext).
     #[serde(default)]
     pub extent: crate::likelihood::extent::ExtentParams,
+    /// Fused tracking's λ and the estimate's mode-switch ratio (`None`: those of
+    /// [`TrackingOptions`]; tracking does not use `lambda`, the global step's).
+    #[serde(default)]
+    pub tracking_lambda: Option<f64>,
+    #[serde(default)]
+    pub mode_switch_ratio: Option<f64>,
 }
 
 impl Default for EvalSettings {
@@ -194,6 +200,8 @@ impl Default for EvalSettings {
             cbgl: CbglParams::default(),
             table_cell_m: None,
             extent: Default::default(),
+            tracking_lambda: None,
+            mode_switch_ratio: None,
         }
     }
 }
@@ -428,18 +436,23 @@ impl<'a> Evaluator<'a> {
     }
 
     /// The tracking options of the evaluation: `hypotheses` particles at the start and at
-    /// most, the seed, α and λ; the rest [`TrackingOptions`]' defaults.
+    /// most, the seed, α, tracking's λ and mode-switch ratio when set; the rest
+    /// [`TrackingOptions`]' defaults.
     pub fn tracking_options(&self, mode: Mode) -> TrackingOptions {
         let mut o = TrackingOptions {
             mode,
             seed: self.settings.seed,
             alpha: self.settings.alpha,
-            lambda: self.settings.lambda,
             ..Default::default()
         };
         o.filter.initial_particles = self.settings.hypotheses;
         o.filter.max_particles = self.settings.hypotheses;
         o.filter.min_particles = o.filter.min_particles.min(self.settings.hypotheses);
+        o.lambda = self.settings.tracking_lambda.unwrap_or(o.lambda);
+        o.mode_switch_ratio = self
+            .settings
+            .mode_switch_ratio
+            .unwrap_or(o.mode_switch_ratio);
         o
     }
 

@@ -4,7 +4,8 @@
 //! Per frame: check the frame (time not going back, odometry finite), predict from the
 //! odometry increment since the previous frame (inflated noise, and a warning, without
 //! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision, log p(Z_s|x)
-//! for the scan, their fusion with the same α and λ —, weight, estimate, resample.
+//! for the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
+//! resample.
 //!
 //! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
 //!   hypotheses drawn once per session), so the vision likelihood means what it means in the
@@ -12,12 +13,21 @@
 //! - Scan alone: log p(Z_s|x)/T with T = `scan_temperature`. The beams' likelihoods are
 //!   multiplied as if independent, which they are not (neighbouring beams hit the same wall);
 //!   untempered, one frame's weights would keep a handful of particles, and in a symmetric
-//!   hall possibly in the wrong place. Fused mode uses the paper's 1/λ and no other factor.
+//!   hall possibly in the wrong place.
+//! - Fused: log σ(α(S − μ_S)) + log p(Z_s|x)/λ with λ = [`TRACKING_LAMBDA`] = 30, not the
+//!   global step's 1500 (the paper's). There the scan is a tie-breaker among the maximum-S
+//!   hypotheses, which is all an argmax needs; in a filter a tie-breaker weighs nothing, and
+//!   fused tracking is vision tracking with a refined estimate. Of λ = 30, 100 and 1500, 30
+//!   converged within 10 frames in every run on the worlds where the single-shot method is
+//!   right (docs/results.md, discussion of tracking). `--lambda` sets it.
 //! - A particle outside the free space (in a wall, a footprint, off the map) gets weight 0
 //!   in every observed frame: the map constrains where the robot can be.
-//! - The estimate is the heaviest mode among the best particles ([`crate::mcl::modes`]),
-//!   its covariance the weighted covariance of the particles within 1 m and 1 rad of it;
-//!   with a scan it is refined on the continuous likelihood ([`crate::mcl::refine`], within
+//! - The estimate is a mode of the best particles ([`crate::mcl::modes`]): the one the
+//!   previous estimate, moved by the odometry, lies in, unless another outweighs it
+//!   `mode_switch_ratio` times; else the heaviest. With flat likelihoods the heaviest of a
+//!   few modes changes from frame to frame, and a robot cannot act on an estimate that jumps
+//!   between aisles. Its covariance is the weighted covariance of the particles within 1 m
+//!   and 1 rad of it; with a scan it is refined on the continuous likelihood ([`crate::mcl::refine`], within
 //!   `refine_params.max_shift_m`), the covariance then the scan's information plus the
 //!   particles' as a prior. `converged` says that at least `converged_share` of the weight
 //!   lies within `converged_radius_m` and 0.5 rad of the estimate.
@@ -30,7 +40,7 @@ use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
 use crate::likelihood::vision::ObservationMasks;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
-use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes};
+use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::scoring::{
     consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
@@ -42,6 +52,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
+
+/// The scan-only filter's temperature T: log p(Z_s|x)/T.
+pub const SCAN_TEMPERATURE: f64 = 10.0;
+/// λ of fused tracking (not the global step's; see the module's documentation).
+pub const TRACKING_LAMBDA: f64 = 30.0;
 
 /// Settings of a tracking session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -63,6 +78,9 @@ pub struct TrackingOptions {
     pub refine_params: RefineParams,
     pub converged_radius_m: f64,
     pub converged_share: f64,
+    /// Another mode takes the estimate from the tracked one when it outweighs it this many
+    /// times (1: the heaviest mode every frame).
+    pub mode_switch_ratio: f64,
     pub exclude_labels: Vec<String>,
     /// Start from N(pose, covariance) instead of the global hypotheses.
     #[serde(skip)]
@@ -76,9 +94,9 @@ impl Default for TrackingOptions {
             filter: FilterParams::default(),
             seed: 0,
             alpha: crate::likelihood::vision::DEFAULT_ALPHA,
-            lambda: crate::likelihood::fusion::DEFAULT_LAMBDA,
+            lambda: TRACKING_LAMBDA,
             scan_model: ScanModelParams::default(),
-            scan_temperature: 10.0,
+            scan_temperature: SCAN_TEMPERATURE,
             visibility: VisibilityBackend::Fast,
             reference: 4096,
             refine: true,
@@ -89,6 +107,7 @@ impl Default for TrackingOptions {
             },
             converged_radius_m: 1.0,
             converged_share: 0.9,
+            mode_switch_ratio: 10.0,
             exclude_labels: vec![],
             start: None,
         }
@@ -109,6 +128,12 @@ impl TrackingOptions {
                     "{name} must be a finite number greater than 0, got {v}"
                 )));
             }
+        }
+        if !(self.mode_switch_ratio.is_finite() && self.mode_switch_ratio >= 1.0) {
+            return Err(Error::invalid(format!(
+                "mode_switch_ratio must be a finite number of at least 1, got {}",
+                self.mode_switch_ratio
+            )));
         }
         if !(0.0..=1.0).contains(&self.converged_share) {
             return Err(Error::invalid("converged_share must lie in [0, 1]"));
@@ -176,6 +201,8 @@ pub struct TrackingSession {
     last: Option<(f64, Option<Pose2>)>,
     scan_table: Option<PreparedScan>,
     frames: usize,
+    /// The previous frame's estimate (before refinement).
+    last_estimate: Option<Pose2>,
 }
 
 impl TrackingSession {
@@ -223,6 +250,7 @@ impl TrackingSession {
             last: None,
             scan_table: None,
             frames: 0,
+            last_estimate: None,
         })
     }
 
@@ -390,10 +418,15 @@ impl TrackingSession {
         let candidates = best_candidates(&log_w, CANDIDATES);
         let max = candidates.first().map_or(0.0, |&i| log_w[i]);
         let modes = cluster_modes(poses, &log_w, &candidates, max);
-        let filter_pose = modes
-            .first()
-            .map_or_else(|| self.filter.particles().mean(), |m| m.pose);
         let particles = self.filter.particles();
+        // The mode the previous estimate, moved by the odometry, lies in keeps the estimate.
+        let tracked = self.last_estimate.map(|p| match &motion {
+            Motion::Odometry(d) => p.compose(&d.as_pose()),
+            _ => p,
+        });
+        let chosen = tracked_mode(&modes, tracked.as_ref(), self.options.mode_switch_ratio)
+            .map(|i| &modes[i]);
+        let filter_pose = chosen.map_or_else(|| particles.mean(), |m| m.pose);
         let covariance = particles.covariance_near(&filter_pose, 1.0, 1.0);
         let share_near = particles.share_near(&filter_pose, self.options.converged_radius_m, 0.5);
         let (mut pose, mut cov, mut refined) = (filter_pose, covariance, false);
@@ -411,10 +444,11 @@ impl TrackingSession {
             }
         }
         let mode_count = modes.len();
-        let share = modes.first().map_or(0.0, |m| m.weight);
+        let share = chosen.map_or(0.0, |m| m.weight);
         // 6. Resample.
         let r = self.filter.resample(&self.prepared.space);
         self.last = Some((frame.t, frame.odometry));
+        self.last_estimate = Some(filter_pose);
         self.frames += 1;
         let rec = self.filter.recovery();
         Ok(TrackStep {

@@ -156,6 +156,28 @@ pub fn is_ambiguous(modes: &[LikelihoodMode], chosen: usize) -> bool {
     1.0 - share >= AMBIGUOUS_SHARE
 }
 
+/// The mode a tracked estimate stays in: the one `tracked` (the previous estimate moved by
+/// the odometry) lies in, unless another mode (`modes` heaviest first) outweighs it
+/// `switch_ratio` times; else, or without `tracked`, the heaviest. Hysteresis, so that an
+/// estimate over flat likelihoods does not jump between close modes from frame to frame.
+pub fn tracked_mode(
+    modes: &[LikelihoodMode],
+    tracked: Option<&Pose2>,
+    switch_ratio: f64,
+) -> Option<usize> {
+    let best = modes.first()?;
+    let held = tracked.and_then(|t| {
+        modes.iter().position(|m| {
+            m.pose.distance_m(t) <= MODE_RADIUS_M
+                && wrap_angle(m.pose.theta - t.theta).abs() <= MODE_RADIUS_RAD
+        })
+    });
+    Some(
+        held.filter(|&i| modes[i].weight * switch_ratio >= best.weight)
+            .unwrap_or(0),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -233,5 +255,35 @@ mod tests {
         );
         assert_eq!(one.len(), 1);
         assert!(!is_ambiguous(&one, 0));
+    }
+
+    #[test]
+    fn a_tracked_mode_keeps_the_estimate_until_another_outweighs_it() {
+        let mode = |x: f64, weight: f64| LikelihoodMode {
+            pose: Pose2::new(x, 0.0, 0.0),
+            weight,
+            members: 1,
+            best: Pose2::new(x, 0.0, 0.0),
+            max_log_likelihood: 0.0,
+            covariance: Covariance::ZERO,
+            member_indices: vec![],
+        };
+        let modes = [mode(0.0, 0.6), mode(3.0, 0.3), mode(6.0, 0.1)];
+        let near_second = Pose2::new(3.2, 0.1, 0.2);
+        assert_eq!(tracked_mode(&modes, None, 10.0), Some(0));
+        assert_eq!(tracked_mode(&modes, Some(&near_second), 10.0), Some(1));
+        // 0.6 outweighs 0.3 more than 1.5 times: the heaviest takes over.
+        assert_eq!(tracked_mode(&modes, Some(&near_second), 1.5), Some(0));
+        // 1: always the heaviest.
+        assert_eq!(
+            tracked_mode(&modes, Some(&Pose2::new(6.0, 0.0, 0.0)), 1.0),
+            Some(0)
+        );
+        // Tracked, but facing elsewhere (more than the mode radius in θ): not in that mode.
+        assert_eq!(
+            tracked_mode(&modes, Some(&Pose2::new(3.0, 0.0, 1.0)), 10.0),
+            Some(0)
+        );
+        assert_eq!(tracked_mode(&[], Some(&near_second), 10.0), None);
     }
 }

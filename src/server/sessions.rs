@@ -239,6 +239,7 @@ pub(super) async fn create(
     let seed: Option<u64> = f.take("seed")?;
     let alpha: Option<f64> = f.take("alpha")?;
     let lambda: Option<f64> = f.take("lambda")?;
+    let mode_switch_ratio: Option<f64> = f.take("mode_switch_ratio")?;
     let exclude_labels: Option<Vec<String>> = f.take("exclude_labels")?;
     let exclude_labels = exclude_labels.unwrap_or_default();
     limits
@@ -282,7 +283,9 @@ pub(super) async fn create(
             )));
         }
     };
-    f.finish("method, particles, min_particles, seed, alpha, lambda, exclude_labels, start")?;
+    f.finish(
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, exclude_labels, start",
+    )?;
     let (map, version) = load_map(&state, &name).await?;
     let (mode, method) = match method.as_deref() {
         None if map.occupancy.is_none() => (Mode::Vision, "vo"),
@@ -303,6 +306,7 @@ pub(super) async fn create(
     };
     options.alpha = alpha.unwrap_or(options.alpha);
     options.lambda = lambda.unwrap_or(options.lambda);
+    options.mode_switch_ratio = mode_switch_ratio.unwrap_or(options.mode_switch_ratio);
     options.filter.initial_particles = particles;
     options.filter.max_particles = particles;
     options.filter.min_particles = min_particles;
