@@ -27,8 +27,8 @@
 //!   `mode_switch_ratio` times; else the heaviest. With flat likelihoods the heaviest of a
 //!   few modes changes from frame to frame, and a robot cannot act on an estimate that jumps
 //!   between aisles. Its covariance is the weighted covariance of the particles within 1 m
-//!   and 1 rad of it; with a scan it is refined on the continuous likelihood ([`crate::mcl::refine`], within
-//!   `refine_params.max_shift_m`), the covariance then the scan's information plus the
+//!   and 1 rad of it; with a scan it is refined on the continuous likelihood
+//!   ([`crate::mcl::refine`], within `refine_params.max_shift_m`), the covariance then the scan's information plus the
 //!   particles' as a prior. `converged` says that at least `converged_share` of the weight
 //!   lies within `converged_radius_m` and 0.5 rad of the estimate.
 

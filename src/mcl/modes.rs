@@ -90,6 +90,11 @@ pub fn best_candidates(ll: &[f64], k: usize) -> Vec<usize> {
     order
 }
 
+/// Whether `b` lies within a mode's radius of `a` (in position and heading).
+fn within_mode_radius(a: &Pose2, b: &Pose2) -> bool {
+    a.distance_m(b) <= MODE_RADIUS_M && wrap_angle(a.theta - b.theta).abs() <= MODE_RADIUS_RAD
+}
+
 /// Greedy clustering of `candidates` (best first) into modes, heaviest first. Weights are
 /// exp(log p − `max`).
 pub fn cluster_modes(
@@ -113,10 +118,10 @@ pub fn cluster_weighted(
     let mut clusters: Vec<(Pose2, Vec<(usize, f64)>)> = vec![];
     for (i, w) in members {
         let p: Pose2 = hypotheses[i].into();
-        match clusters.iter_mut().find(|(seed, _)| {
-            seed.distance_m(&p) <= MODE_RADIUS_M
-                && wrap_angle(seed.theta - p.theta).abs() <= MODE_RADIUS_RAD
-        }) {
+        match clusters
+            .iter_mut()
+            .find(|(seed, _)| within_mode_radius(seed, &p))
+        {
             Some((_, m)) => m.push((i, w)),
             None => clusters.push((p, vec![(i, w)])),
         }
@@ -166,12 +171,7 @@ pub fn tracked_mode(
     switch_ratio: f64,
 ) -> Option<usize> {
     let best = modes.first()?;
-    let held = tracked.and_then(|t| {
-        modes.iter().position(|m| {
-            m.pose.distance_m(t) <= MODE_RADIUS_M
-                && wrap_angle(m.pose.theta - t.theta).abs() <= MODE_RADIUS_RAD
-        })
-    });
+    let held = tracked.and_then(|t| modes.iter().position(|m| within_mode_radius(&m.pose, t)));
     Some(
         held.filter(|&i| modes[i].weight * switch_ratio >= best.weight)
             .unwrap_or(0),
