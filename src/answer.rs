@@ -36,8 +36,13 @@ pub struct LocalizationAnswer {
     pub global: Pose2,
     /// Whether `x, y, theta` were refined on the continuous pose.
     pub refined: bool,
-    /// Covariance of `x, y, theta`: row-major 3×3 over (x, y, θ) in m², m·rad, rad².
+    /// Covariance of `x, y, theta`: row-major 3×3 over (x, y, θ) in m², m·rad, rad². The
+    /// answer's mode's; when `ambiguous` (argmax and refined answers), plus the other modes'
+    /// second moment about the answer weighted by their shares, so it spans the places the
+    /// robot may be.
     pub covariance: Covariance,
+    /// The answer's mode's covariance alone (equal to `covariance` unless `ambiguous`).
+    pub mode_covariance: Covariance,
     /// The 3-σ ellipse of the x–y marginal of `covariance`.
     pub ellipse: Ellipse,
     /// `x, y, theta` and `covariance` as a `geometry_msgs/msg/PoseWithCovarianceStamped` in
@@ -201,6 +206,7 @@ impl LocalizationAnswer {
             global: result.global_pose(),
             refined: result.refinement.is_some(),
             covariance,
+            mode_covariance: result.mode_covariance(),
             ellipse: covariance.ellipse_xy(ELLIPSE_SIGMAS),
             ros: PoseWithCovarianceStamped::from_pose2(p, covariance.0, RosTime::ZERO),
             modes: est

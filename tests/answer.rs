@@ -10,6 +10,7 @@ use vlgloc::dataset::from_sim::{SimParams, simulate};
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{Localization, PrepareOptions, PreparedMap, Query, localize};
 use vlgloc::map::MapDir;
+use vlgloc::mcl::estimate::Estimator;
 use vlgloc::observation::SampleFrame;
 use vlgloc::sim::world::Env;
 
@@ -147,10 +148,12 @@ fn refinement_moves_the_sampled_answer_towards_the_truth() {
         .unwrap();
         assert!(unrefined.refinement.is_none());
         assert_eq!(unrefined.pose(), r.global_pose());
-        // The refined covariance is finite, positive and tighter than the sampled one.
-        let c = r.covariance();
+        // The refined mode's covariance is finite, positive and tighter than the sampled
+        // mode's (an ambiguous answer's covariance spans its other modes as well).
+        let c = r.mode_covariance();
         assert!(c.is_finite() && c.std_devs().iter().all(|s| *s > 0.0));
-        assert!(c.0[0][0] < unrefined.covariance().0[0][0] + 1e-12);
+        assert!(c.0[0][0] < unrefined.mode_covariance().0[0][0] + 1e-12);
+        assert!(r.covariance().is_finite());
     }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -270,6 +273,7 @@ fn the_answer_reports_covariance_modes_and_the_global_pose() {
         "global",
         "refined",
         "covariance",
+        "mode_covariance",
         "ellipse",
         "modes",
         "mode_count",
@@ -291,6 +295,83 @@ fn the_answer_reports_covariance_modes_and_the_global_pose() {
     let gt: Pose2 = f.ground_truth.unwrap();
     let global: Pose2 = serde_json::from_value(json["global"].clone()).unwrap();
     assert!(global.distance_m(&gt) < 0.5);
+}
+
+/// An ambiguous answer's covariance spans its modes: every mode carrying at least 1/9 of the
+/// weight lies inside the answer's 3-σ ellipsoid (Σ ⪰ w·d·dᵀ gives a squared Mahalanobis
+/// distance ≤ 1/w); an unambiguous answer's is its mode's.
+fn assert_covariance_spans_the_modes(r: &Localization, what: &str) -> bool {
+    let (cov, own) = (r.covariance(), r.mode_covariance());
+    let one_mode = r.refinement.is_some() || r.estimate.estimator != Estimator::Rescore;
+    if !r.ambiguous() || r.chosen_mode().is_none() || !one_mode {
+        assert_eq!(cov, own, "{what}");
+        return false;
+    }
+    for (k, m) in r.estimate.modes.iter().enumerate() {
+        if m.weight >= 1.0 / 9.0 {
+            assert!(
+                cov.contains(&r.pose(), &m.pose, 3.0),
+                "{what}: mode {k} (share {:.2}) at {:?} outside the 3-σ ellipsoid of {:?} ({cov:?})",
+                m.weight,
+                m.pose,
+                r.pose()
+            );
+        }
+    }
+    for i in 0..3 {
+        assert!(
+            cov.0[i][i] >= own.0[i][i] * (1.0 - 1e-9),
+            "{what}: {cov:?} vs {own:?}"
+        );
+    }
+    true
+}
+
+#[test]
+fn an_ambiguous_answer_has_a_covariance_over_its_modes() {
+    // A hall of identical columns, scan only: twins everywhere.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("ug-ua");
+    simulate(&SimParams::new(Env::UgUa, 6, 3), &dir, None).unwrap();
+    let ds = Dataset::load(&dir).unwrap();
+    let map = MapDir::load(&ds.map_dir()).unwrap();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let mut ambiguous = 0;
+    for (i, f) in ds.frames.iter().enumerate() {
+        // Scan alone, fused, and vision alone (`rescore`, whose covariance spans its
+        // candidates by construction).
+        for (detections, scan) in [
+            (None, f.scan.clone()),
+            (f.detections.clone(), f.scan.clone()),
+            (f.detections.clone(), None),
+        ] {
+            let q = Query {
+                detections,
+                scan,
+                hypotheses: 200_000,
+                seed: i as u64,
+                heatmap_cell_m: None,
+                ..Default::default()
+            };
+            let r = localize(&map.footprints, &prepared, &q).unwrap();
+            ambiguous +=
+                assert_covariance_spans_the_modes(&r, &format!("UG/UA frame {i}")) as usize;
+        }
+    }
+    assert!(ambiguous > 0, "no ambiguous answer in the symmetric hall");
+    let map = common::demo_store();
+    let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    for (i, f) in demo_frames().iter().enumerate() {
+        let q = Query {
+            detections: f.detections.clone(),
+            scan: f.scan.clone(),
+            hypotheses: 200_000,
+            heatmap_cell_m: None,
+            ..Default::default()
+        };
+        let r = localize(&map.footprints, &prepared, &q).unwrap();
+        assert_covariance_spans_the_modes(&r, &format!("demo frame {i}"));
+    }
 }
 
 #[test]

@@ -81,6 +81,7 @@ fn report() -> EvalReport {
             0.01, 0.04, 0.0001,
         )),
         mahalanobis: Some(1.5),
+        mode_mahalanobis: Some(4.5),
         ambiguous: Some(index > 0),
     };
     let frames = vec![

@@ -959,7 +959,7 @@ fn answers_section(r: &Outcome) -> String {
     let _ = writeln!(s, "\n### Calibration of the covariance\n");
     let _ = writeln!(
         s,
-        "Share of frames whose truth lies inside the answer's 3-σ ellipsoid over (x, y, θ), i.e. at Mahalanobis distance ≤ 3 under the answer's `covariance` (θ wrapped); a Gaussian would put 97% inside. Goal ≥ {:.0}%. The covariance is the chosen mode's, so an answer in the wrong mode falls outside it; the answer says when that may be (`ambiguous`), and the second figure is the share among the answers not flagged ambiguous.\n",
+        "Share of frames whose truth lies inside the answer's 3-σ ellipsoid over (x, y, θ), i.e. at Mahalanobis distance ≤ 3 under the answer's `covariance` (θ wrapped); a Gaussian would put 97% inside. Goal ≥ {:.0}%. The covariance is the answer's mode's unless the answer is flagged `ambiguous`; then (argmax and refined answers; rescore's covariance spans its candidates already) the other modes among the best 2,000 hypotheses add their second moment about the answer, weighted by their shares, so an answer in the wrong one of the modes can still be honest about its error. The second figure is the share under the mode's covariance alone (the covariance before ambiguous answers spanned their modes), the third the share among the answers not flagged ambiguous.\n",
         100.0 * GOAL_CALIBRATION
     );
     let columns: Vec<&Evaluated> = r.worlds.iter().chain(r.real).collect();
@@ -982,10 +982,11 @@ fn answers_section(r: &Outcome) -> String {
                     calibrated.push((m, c.title().to_string(), share));
                     let _ = write!(
                         s,
-                        " {:.0}% ({}/{}); {} |",
+                        " {:.0}% ({}/{}); {:.0}%; {} |",
                         100.0 * share,
                         x.inside_3_sigma,
                         x.with_covariance,
+                        100.0 * x.inside_3_sigma_of_mode as f64 / x.with_covariance as f64,
                         if x.unambiguous > 0 {
                             format!(
                                 "{:.0}% ({}/{})",
@@ -1148,6 +1149,8 @@ mod tests {
                     // Inside the 3-σ ellipsoid on the first frame only, which is the
                     // unambiguous one.
                     mahalanobis: Some(1.0 + 3.0 * i as f64),
+                    // Under the mode's covariance alone, outside on both.
+                    mode_mahalanobis: Some(4.0 + i as f64),
                     ambiguous: Some(i > 0),
                 })
             })
@@ -1431,7 +1434,10 @@ mod tests {
             s.contains("| intel | MCL → MCL refined | 0.250 → 0.050 | 2/2 → 2/2 | 0 |\n"),
             "{s}"
         );
-        assert!(s.contains("| MCL refined | 50% (1/2); 100% (1/1) |"), "{s}");
+        assert!(
+            s.contains("| MCL refined | 50% (1/2); 0%; 100% (1/1) |"),
+            "{s}"
+        );
         assert!(s.contains(
             "- ✅ met: VO rescore within 0.5× the paper's VO median on every world — 6 worlds"
         ));

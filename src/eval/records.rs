@@ -69,6 +69,9 @@ pub struct FrameRecord {
     /// The truth's Mahalanobis distance from the estimate under that covariance.
     #[serde(serialize_with = "opt_dec4")]
     pub mahalanobis: Option<f64>,
+    /// … under the covariance of the answer's mode alone.
+    #[serde(serialize_with = "opt_dec4")]
+    pub mode_mahalanobis: Option<f64>,
     /// Whether the answer was flagged ambiguous (empty for CBGL).
     pub ambiguous: Option<bool>,
 }
@@ -140,6 +143,7 @@ impl CsvRecord for FrameRecord {
         "sigma_y",
         "sigma_theta",
         "mahalanobis",
+        "mode_mahalanobis",
         "ambiguous",
     ];
 }
@@ -323,6 +327,7 @@ mod tests {
             sigma_y: None,
             sigma_theta: None,
             mahalanobis: Some(f64::INFINITY),
+            mode_mahalanobis: None,
             ambiguous: Some(true),
         };
         assert_eq!(serde_header(&frame), FrameRecord::HEADER.join(","));

@@ -115,6 +115,7 @@ pub fn frame_records(r: &EvalReport) -> Vec<FrameRecord> {
             sigma_y: f.covariance.map(|c| c.std_devs()[1]),
             sigma_theta: f.covariance.map(|c| c.std_devs()[2]),
             mahalanobis: f.mahalanobis,
+            mode_mahalanobis: f.mode_mahalanobis,
             ambiguous: f.ambiguous,
         })
         .collect()

@@ -231,6 +231,9 @@ pub struct FrameResult {
     /// The truth's Mahalanobis distance from the estimate under `covariance` (infinite when
     /// the covariance is singular).
     pub mahalanobis: Option<f64>,
+    /// The same under the covariance of the answer's mode alone (differs from
+    /// `mahalanobis` only for ambiguous answers, whose covariance spans their modes).
+    pub mode_mahalanobis: Option<f64>,
     /// Whether the answer said it may be the wrong one of several modes (every method but
     /// CBGL).
     pub ambiguous: Option<bool>,
@@ -255,6 +258,8 @@ pub struct MethodSummary {
     /// 3-σ ellipsoid.
     pub with_covariance: usize,
     pub inside_3_sigma: usize,
+    /// … inside the 3-σ ellipsoid of the answer's mode's covariance alone.
+    pub inside_3_sigma_of_mode: usize,
     /// The same among the frames whose answer was not flagged ambiguous.
     pub unambiguous: usize,
     pub unambiguous_inside_3_sigma: usize,
@@ -276,6 +281,10 @@ impl MethodSummary {
             inside_3_sigma: mine
                 .iter()
                 .filter(|f| f.inside_3_sigma() == Some(true))
+                .count(),
+            inside_3_sigma_of_mode: mine
+                .iter()
+                .filter(|f| f.mode_mahalanobis.is_some_and(|d| d <= ELLIPSE_SIGMAS))
                 .count(),
             unambiguous: mine
                 .iter()
@@ -596,76 +605,79 @@ impl<'a> Evaluator<'a> {
                 let t = Instant::now();
                 let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
                 let tracked_step = tracked.get(&m).map(|r| &r.frames[i].step);
-                let (estimate, ties, covariance, ambiguous) = match m.localizer_settings() {
-                    None if tracked_step.is_some() => {
-                        let step = tracked_step.expect("checked");
-                        (
-                            step.pose,
-                            step.particles,
-                            Some(step.covariance),
-                            Some(step.mode_count > 1),
-                        )
-                    }
-                    None => {
-                        let scan = f
-                            .scan
-                            .as_ref()
-                            .ok_or_else(|| Error::invalid(format!("{}: no scan", at())))?;
-                        let r = self
-                            .cbgl
-                            .as_ref()
-                            .expect("checked")
-                            .localize(scan, seed)
-                            .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                        (r.pose, 1, None, None)
-                    }
-                    Some((mode, estimator, refine)) => {
-                        let query = Query {
-                            detections: if m.needs_detections() {
-                                f.detections.clone()
-                            } else {
-                                None
-                            },
-                            scan: if m.needs_scan() { f.scan.clone() } else { None },
-                            mode: Some(mode),
-                            hypotheses: self.settings.hypotheses,
-                            seed,
-                            exclude_labels: exclude_labels.to_vec(),
-                            exclude_mode: options.exclude_mode,
-                            estimator,
-                            refine,
-                            alpha: self.settings.alpha,
-                            lambda: self.settings.lambda,
-                            visibility: VisibilityBackend::Fast,
-                            heatmap_cell_m: None,
-                            extent: crate::likelihood::extent::ExtentParams {
-                                enabled: m.uses_extents(),
-                                ..self.settings.extent
-                            },
-                            ..Default::default()
-                        };
-                        let r = localizer::localize(&self.map.footprints, prepared, &query)
-                            .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                        if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
-                            log.append(&log_record(
-                                ds,
-                                f,
-                                exclude_labels,
-                                m,
-                                prepared,
-                                &labels,
-                                &r,
-                                truth,
-                            ))?;
+                let (estimate, ties, covariance, mode_covariance, ambiguous) =
+                    match m.localizer_settings() {
+                        None if tracked_step.is_some() => {
+                            let step = tracked_step.expect("checked");
+                            (
+                                step.pose,
+                                step.particles,
+                                Some(step.covariance),
+                                Some(step.covariance),
+                                Some(step.mode_count > 1),
+                            )
                         }
-                        (
-                            r.pose(),
-                            r.estimate.ties,
-                            Some(r.covariance()),
-                            Some(r.ambiguous()),
-                        )
-                    }
-                };
+                        None => {
+                            let scan = f
+                                .scan
+                                .as_ref()
+                                .ok_or_else(|| Error::invalid(format!("{}: no scan", at())))?;
+                            let r = self
+                                .cbgl
+                                .as_ref()
+                                .expect("checked")
+                                .localize(scan, seed)
+                                .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                            (r.pose, 1, None, None, None)
+                        }
+                        Some((mode, estimator, refine)) => {
+                            let query = Query {
+                                detections: if m.needs_detections() {
+                                    f.detections.clone()
+                                } else {
+                                    None
+                                },
+                                scan: if m.needs_scan() { f.scan.clone() } else { None },
+                                mode: Some(mode),
+                                hypotheses: self.settings.hypotheses,
+                                seed,
+                                exclude_labels: exclude_labels.to_vec(),
+                                exclude_mode: options.exclude_mode,
+                                estimator,
+                                refine,
+                                alpha: self.settings.alpha,
+                                lambda: self.settings.lambda,
+                                visibility: VisibilityBackend::Fast,
+                                heatmap_cell_m: None,
+                                extent: crate::likelihood::extent::ExtentParams {
+                                    enabled: m.uses_extents(),
+                                    ..self.settings.extent
+                                },
+                                ..Default::default()
+                            };
+                            let r = localizer::localize(&self.map.footprints, prepared, &query)
+                                .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                            if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
+                                log.append(&log_record(
+                                    ds,
+                                    f,
+                                    exclude_labels,
+                                    m,
+                                    prepared,
+                                    &labels,
+                                    &r,
+                                    truth,
+                                ))?;
+                            }
+                            (
+                                r.pose(),
+                                r.estimate.ties,
+                                Some(r.covariance()),
+                                Some(r.mode_covariance()),
+                                Some(r.ambiguous()),
+                            )
+                        }
+                    };
                 results.push(FrameResult {
                     frame: f.id.clone(),
                     index: i,
@@ -681,6 +693,8 @@ impl<'a> Evaluator<'a> {
                     },
                     covariance,
                     mahalanobis: covariance.map(|c| c.mahalanobis2(&estimate, &truth).sqrt()),
+                    mode_mahalanobis: mode_covariance
+                        .map(|c| c.mahalanobis2(&estimate, &truth).sqrt()),
                     ambiguous,
                 });
             }

@@ -2,7 +2,7 @@
 //! hypotheses, score them, estimate, and build the heatmap.
 
 use super::layers::{Layers, build_layers};
-use super::refinement::{RefineInputs, Refinement, answer_mode, refine_estimate};
+use super::refinement::{AnswerMode, RefineInputs, Refinement, answer_mode, refine_estimate};
 use super::{PreparedMap, Query};
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
@@ -58,6 +58,10 @@ pub struct Localization {
     /// carry a sizeable share of the weight (modes whose refinements meet count as one), or
     /// nothing tells the hypotheses apart.
     pub ambiguous: bool,
+    /// The answer's covariance ([`Localization::covariance`]).
+    pub covariance: Covariance,
+    /// Its mode's alone ([`Localization::mode_covariance`]).
+    pub mode_covariance: Covariance,
     pub hypotheses: usize,
     pub seed: u64,
     /// Max and mean S over the hypotheses (vision and fused modes).
@@ -364,14 +368,27 @@ pub fn localize(
             .collect::<Vec<_>>()
     };
     let answer = refinement.as_ref().map_or(est.pose, |r| r.pose);
-    let (chosen_mode, ambiguous) = match &refinement {
+    let answer_mode = match &refinement {
         Some(r) => answer_mode(
             &est,
             r,
             est.ties == hypotheses.len() && hypotheses.len() > 1,
         ),
-        None => (est.chosen_mode, est.ambiguous),
+        None => AnswerMode {
+            chosen: est.chosen_mode,
+            ambiguous: est.ambiguous,
+            same_optimum: est.chosen_mode.into_iter().collect(),
+        },
     };
+    let (chosen_mode, ambiguous) = (answer_mode.chosen, answer_mode.ambiguous);
+    let mode_covariance = refinement.as_ref().map_or(est.covariance, |r| r.covariance);
+    let covariance = answer_covariance(
+        &est,
+        &answer_mode,
+        answer,
+        mode_covariance,
+        options.sampling_floor,
+    );
     let simulated = simulated_labels(vis, &prepared.rays, &labels, answer);
     let score_at_estimate = needs_vision.then(|| {
         crate::likelihood::vision::consistency_score_of_sets(&resolved.labels, &simulated)
@@ -400,8 +417,51 @@ pub fn localize(
         warnings,
         chosen_mode,
         ambiguous,
+        covariance,
+        mode_covariance,
         timings,
     })
+}
+
+/// The answer's covariance: its mode's (`mode_covariance`) unless the answer is ambiguous
+/// and answers one mode (`argmax`, `cluster`, refined); then its mode's plus the other
+/// modes' second moment about the answer weighted by their shares,
+/// Σ = Σ_own + Σ_k w_k (Σ_k + d_k d_kᵀ) over every other mode k (members' covariance
+/// floored by the sampling resolution, d_k from the answer; [`Covariance::of_mixture`]).
+/// That is the error's second moment under the modes with the answer's own counted in
+/// full, so it is never tighter than its mode's. An answer in the wrong one of two twins is
+/// then still honest about its error, and nav2's AMCL, initialised from it, spreads over
+/// both. `ties` and `rescore` average over every candidate, and their covariance, the
+/// candidates' about that average, spans the modes already.
+fn answer_covariance(
+    est: &crate::mcl::estimate::Estimate,
+    answer_mode: &AnswerMode,
+    answer: crate::geometry::Pose2,
+    mode_covariance: Covariance,
+    floor: Covariance,
+) -> Covariance {
+    use crate::mcl::estimate::Estimator;
+    let one_mode = matches!(est.estimator, Estimator::Argmax | Estimator::Cluster);
+    if !answer_mode.ambiguous || answer_mode.chosen.is_none() || !one_mode {
+        return mode_covariance;
+    }
+    // The reported modes are among every mode's moments, with the same centres.
+    let own: Vec<_> = answer_mode
+        .same_optimum
+        .iter()
+        .map(|&k| est.modes[k].pose)
+        .collect();
+    let others = || {
+        est.mode_moments
+            .iter()
+            .filter(|(_, centre, _)| !own.contains(centre))
+    };
+    let share: f64 = others().map(|(w, _, _)| w).sum();
+    let spread = Covariance::of_mixture(
+        others().map(|&(w, centre, c)| (w, centre, c.plus(&floor))),
+        answer,
+    );
+    mode_covariance.plus(&spread.scaled(share))
 }
 
 /// Heatmaps in bounded fused mode: the scan term of every this-many-th hypothesis is
@@ -428,11 +488,16 @@ impl Localization {
         self.estimate.pose
     }
 
-    /// The answer's covariance over (x, y, θ).
+    /// The answer's covariance over (x, y, θ): its mode's, or when the answer is ambiguous
+    /// every mode's mixture about it.
     pub fn covariance(&self) -> Covariance {
-        self.refinement
-            .as_ref()
-            .map_or(self.estimate.covariance, |r| r.covariance)
+        self.covariance
+    }
+
+    /// The covariance of the answer's mode alone: the refinement's, else the global
+    /// estimate's.
+    pub fn mode_covariance(&self) -> Covariance {
+        self.mode_covariance
     }
 
     /// The mode the answer lies in (an index into `estimate.modes`): the global estimate's,

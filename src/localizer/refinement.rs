@@ -107,9 +107,18 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
 const SAME_OPTIMUM_M: f64 = 0.1;
 const SAME_OPTIMUM_RAD: f64 = 0.05;
 
+/// The mode a refined answer lies in.
+pub(crate) struct AnswerMode {
+    /// An index into the estimate's modes.
+    pub chosen: Option<usize>,
+    pub ambiguous: bool,
+    /// The modes whose refinements reached the winner's optimum (the chosen one among them).
+    pub same_optimum: Vec<usize>,
+}
+
 /// The mode of the refined answer and whether it is ambiguous: the modes whose refinements
 /// reached the winner's optimum count as one mode, with their shares summed.
-pub(crate) fn answer_mode(est: &Estimate, r: &Refinement, all_tie: bool) -> (Option<usize>, bool) {
+pub(crate) fn answer_mode(est: &Estimate, r: &Refinement, all_tie: bool) -> AnswerMode {
     let mode_of_start = |k: usize| -> Option<usize> {
         if k == 0 {
             est.chosen_mode
@@ -135,5 +144,9 @@ pub(crate) fn answer_mode(est: &Estimate, r: &Refinement, all_tie: bool) -> (Opt
     } else {
         all_tie || 1.0 - share >= crate::mcl::modes::AMBIGUOUS_SHARE
     };
-    (chosen, ambiguous)
+    AnswerMode {
+        chosen,
+        ambiguous,
+        same_optimum: merged,
+    }
 }

@@ -64,6 +64,28 @@ impl Covariance {
         Covariance(m)
     }
 
+    /// The second moment about `about` of a mixture of components (weight ≥ 0, centre,
+    /// covariance): Σ w_k (C_k + d_k d_kᵀ) / Σ w_k with d_k = centre_k − `about` (θ wrapped).
+    /// The law of total covariance, taken about the answer instead of the mixture's mean:
+    /// what the error of answering `about` may be when the truth can lie in any component.
+    /// Zero when the weights vanish.
+    pub fn of_mixture(
+        components: impl IntoIterator<Item = (f64, Pose2, Covariance)>,
+        about: Pose2,
+    ) -> Covariance {
+        let mut m = Covariance::ZERO;
+        let mut w_total = 0.0;
+        for (w, centre, c) in components {
+            let offset = Covariance::of_offset(residual(&centre, &about));
+            m = m.plus(&c.plus(&offset).scaled(w));
+            w_total += w;
+        }
+        if w_total <= 0.0 {
+            return Covariance::ZERO;
+        }
+        m.scaled(1.0 / w_total)
+    }
+
     /// The inverse of an information (negative Hessian) matrix, symmetrised; `None` when it
     /// is singular.
     pub fn from_information(h: [[f64; 3]; 3]) -> Option<Covariance> {
@@ -233,6 +255,28 @@ mod tests {
                 .is_none()
         );
         assert_eq!(Covariance::ZERO.mahalanobis2(&est, &truth), f64::INFINITY);
+    }
+
+    #[test]
+    fn a_mixture_about_the_answer_covers_the_other_modes() {
+        let answer = Pose2::new(0.0, 0.0, 0.0);
+        let own = Covariance::diagonal(0.01, 0.01, 0.001);
+        let twin = Pose2::new(4.0, 0.0, std::f64::consts::PI);
+        let mix = Covariance::of_mixture([(0.6, answer, own), (0.4, twin, own)], answer);
+        // 0.6·0.01 + 0.4·(0.01 + 16) along x; π² · 0.4 + 0.001 in θ.
+        assert!((mix.0[0][0] - (0.01 + 0.4 * 16.0)).abs() < 1e-12, "{mix:?}");
+        assert!((mix.0[1][1] - 0.01).abs() < 1e-12);
+        let pi2 = std::f64::consts::PI.powi(2);
+        assert!((mix.0[2][2] - (0.001 + 0.4 * pi2)).abs() < 1e-9);
+        // The twin is inside the answer's 3-σ ellipsoid under the mixture, not under its own.
+        assert!(mix.contains(&answer, &twin, 3.0));
+        assert!(!own.contains(&answer, &twin, 3.0));
+        // One component is that component's covariance; no weight, no covariance.
+        assert_eq!(Covariance::of_mixture([(2.0, answer, own)], answer), own);
+        assert_eq!(
+            Covariance::of_mixture([(0.0, twin, own)], answer),
+            Covariance::ZERO
+        );
     }
 
     #[test]

@@ -57,6 +57,10 @@ pub struct Estimate {
     pub modes: Vec<LikelihoodMode>,
     /// How many modes the best hypotheses form.
     pub mode_count: usize,
+    /// Every mode's share, centre and covariance (reported or not), heaviest first: what
+    /// an ambiguous answer's covariance spans.
+    #[serde(skip)]
+    pub mode_moments: Vec<(f64, Pose2, Covariance)>,
     /// The mode the estimate lies in (an index into `modes`); `None` for `ties`, which
     /// averages every tied hypothesis whatever its mode.
     pub chosen_mode: Option<usize>,
@@ -229,6 +233,10 @@ pub fn estimate(
         };
     // Report the strongest modes, and the chosen one even when it is weaker.
     let mode_count = modes.len();
+    let mode_moments = modes
+        .iter()
+        .map(|m| (m.weight, m.pose, m.covariance))
+        .collect();
     let mut reported: Vec<LikelihoodMode> = vec![];
     let mut chosen_reported = None;
     for (k, m) in modes.into_iter().enumerate() {
@@ -247,6 +255,7 @@ pub fn estimate(
         tie_spread_m,
         tie_spread_rad,
         mode_count,
+        mode_moments,
         chosen_mode: chosen_reported,
         covariance: covariance.plus(&options.sampling_floor),
         ambiguous,

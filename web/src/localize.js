@@ -426,7 +426,7 @@ export class LocalizePanel {
         el(
           'div',
           { class: 'verdict warn', 'data-testid': 'loc-ambiguous' },
-          '⚠ ambiguous: another place explains the observation about as well — do not trust this pose without checking',
+          '⚠ ambiguous: another place explains the observation about as well; the ellipse spans those places — do not trust this pose without checking',
         ),
       );
     for (const w of r.warnings || []) lines.push(el('div', { class: 'verdict warn', 'data-testid': 'loc-warning' }, `⚠ ${w}`));
