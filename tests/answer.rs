@@ -23,6 +23,17 @@ fn demo_frames() -> Vec<SampleFrame> {
     dirs.iter().map(|d| SampleFrame::load(d).unwrap()).collect()
 }
 
+/// A fused query of a sample frame's labels and scan, without a heatmap.
+fn fused_query(f: &SampleFrame, hypotheses: usize) -> Query {
+    Query {
+        detections: f.detections.clone(),
+        scan: f.scan.clone(),
+        hypotheses,
+        heatmap_cell_m: None,
+        ..Default::default()
+    }
+}
+
 /// Everything the global step answers, for comparing two runs.
 fn global_answer(r: &Localization) -> String {
     format!(
@@ -69,24 +80,17 @@ fn bounded_fusion_equals_exhaustive_on_every_demo_frame() {
     for f in demo_frames() {
         for seed in [0, 7] {
             let q = Query {
-                detections: f.detections.clone(),
-                scan: f.scan.clone(),
-                hypotheses: 300_000,
                 seed,
-                heatmap_cell_m: None,
-                ..Default::default()
+                ..fused_query(&f, 300_000)
             };
             assert_bounded_is_exhaustive(&map, &prepared, &q, &format!("{} seed {seed}", f.id));
         }
         // Without refinement too (the paper's answer), and with a heatmap (computed for
         // display on a strided subset, which must not change the estimate).
         let q = Query {
-            detections: f.detections.clone(),
-            scan: f.scan.clone(),
-            hypotheses: 300_000,
             refine: false,
             heatmap_cell_m: Some(0.1),
-            ..Default::default()
+            ..fused_query(&f, 300_000)
         };
         assert_bounded_is_exhaustive(&map, &prepared, &q, &format!("{} unrefined", f.id));
     }
@@ -258,13 +262,7 @@ fn the_answer_reports_covariance_modes_and_the_global_pose() {
     let map = common::demo_store();
     let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
     let f = &demo_frames()[2];
-    let q = Query {
-        detections: f.detections.clone(),
-        scan: f.scan.clone(),
-        hypotheses: 200_000,
-        heatmap_cell_m: None,
-        ..Default::default()
-    };
+    let q = fused_query(f, 200_000);
     let answered =
         vlgloc::answer::localize_and_explain(&map, &prepared, &q, f.ground_truth, None).unwrap();
     let json = serde_json::to_value(&answered.answer).unwrap();
@@ -362,14 +360,7 @@ fn an_ambiguous_answer_has_a_covariance_over_its_modes() {
     let map = common::demo_store();
     let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
     for (i, f) in demo_frames().iter().enumerate() {
-        let q = Query {
-            detections: f.detections.clone(),
-            scan: f.scan.clone(),
-            hypotheses: 200_000,
-            heatmap_cell_m: None,
-            ..Default::default()
-        };
-        let r = localize(&map.footprints, &prepared, &q).unwrap();
+        let r = localize(&map.footprints, &prepared, &fused_query(f, 200_000)).unwrap();
         assert_covariance_spans_the_modes(&r, &format!("demo frame {i}"));
     }
 }

@@ -128,7 +128,7 @@ fn results_and_frames_read_back_with_the_csv_crate() {
     let frames = frames_csv(&r);
     assert_eq!(
         frames.lines().nth(2).unwrap(),
-        "\"shop \"\"north\"\", level 2\",\"frame 4, \"\"left\"\"\",4,mcl,2.2500,2.0000,0.12346,1.0000,2.0000,0.10000,1.2500,0.02346,3,12.3,0.1000,0.2000,0.01000,1.5000,true"
+        "\"shop \"\"north\"\", level 2\",\"frame 4, \"\"left\"\"\",4,mcl,2.2500,2.0000,0.12346,1.0000,2.0000,0.10000,1.2500,0.02346,3,12.3,0.1000,0.2000,0.01000,1.5000,4.5000,true"
     );
 
     // Read back with the csv crate directly…
