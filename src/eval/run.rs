@@ -605,79 +605,76 @@ impl<'a> Evaluator<'a> {
                 let t = Instant::now();
                 let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
                 let tracked_step = tracked.get(&m).map(|r| &r.frames[i].step);
-                let (estimate, ties, covariance, mode_covariance, ambiguous) =
-                    match m.localizer_settings() {
-                        None if tracked_step.is_some() => {
-                            let step = tracked_step.expect("checked");
-                            (
-                                step.pose,
-                                step.particles,
-                                Some(step.covariance),
-                                Some(step.covariance),
-                                Some(step.mode_count > 1),
-                            )
+                let (estimate, ties, covariances, ambiguous) = match m.localizer_settings() {
+                    None if tracked_step.is_some() => {
+                        let step = tracked_step.expect("checked");
+                        (
+                            step.pose,
+                            step.particles,
+                            Some((step.covariance, step.covariance)),
+                            Some(step.mode_count > 1),
+                        )
+                    }
+                    None => {
+                        let scan = f
+                            .scan
+                            .as_ref()
+                            .ok_or_else(|| Error::invalid(format!("{}: no scan", at())))?;
+                        let r = self
+                            .cbgl
+                            .as_ref()
+                            .expect("checked")
+                            .localize(scan, seed)
+                            .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                        (r.pose, 1, None, None)
+                    }
+                    Some((mode, estimator, refine)) => {
+                        let query = Query {
+                            detections: if m.needs_detections() {
+                                f.detections.clone()
+                            } else {
+                                None
+                            },
+                            scan: if m.needs_scan() { f.scan.clone() } else { None },
+                            mode: Some(mode),
+                            hypotheses: self.settings.hypotheses,
+                            seed,
+                            exclude_labels: exclude_labels.to_vec(),
+                            exclude_mode: options.exclude_mode,
+                            estimator,
+                            refine,
+                            alpha: self.settings.alpha,
+                            lambda: self.settings.lambda,
+                            visibility: VisibilityBackend::Fast,
+                            heatmap_cell_m: None,
+                            extent: crate::likelihood::extent::ExtentParams {
+                                enabled: m.uses_extents(),
+                                ..self.settings.extent
+                            },
+                            ..Default::default()
+                        };
+                        let r = localizer::localize(&self.map.footprints, prepared, &query)
+                            .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                        if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
+                            log.append(&log_record(
+                                ds,
+                                f,
+                                exclude_labels,
+                                m,
+                                prepared,
+                                &labels,
+                                &r,
+                                truth,
+                            ))?;
                         }
-                        None => {
-                            let scan = f
-                                .scan
-                                .as_ref()
-                                .ok_or_else(|| Error::invalid(format!("{}: no scan", at())))?;
-                            let r = self
-                                .cbgl
-                                .as_ref()
-                                .expect("checked")
-                                .localize(scan, seed)
-                                .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                            (r.pose, 1, None, None, None)
-                        }
-                        Some((mode, estimator, refine)) => {
-                            let query = Query {
-                                detections: if m.needs_detections() {
-                                    f.detections.clone()
-                                } else {
-                                    None
-                                },
-                                scan: if m.needs_scan() { f.scan.clone() } else { None },
-                                mode: Some(mode),
-                                hypotheses: self.settings.hypotheses,
-                                seed,
-                                exclude_labels: exclude_labels.to_vec(),
-                                exclude_mode: options.exclude_mode,
-                                estimator,
-                                refine,
-                                alpha: self.settings.alpha,
-                                lambda: self.settings.lambda,
-                                visibility: VisibilityBackend::Fast,
-                                heatmap_cell_m: None,
-                                extent: crate::likelihood::extent::ExtentParams {
-                                    enabled: m.uses_extents(),
-                                    ..self.settings.extent
-                                },
-                                ..Default::default()
-                            };
-                            let r = localizer::localize(&self.map.footprints, prepared, &query)
-                                .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                            if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
-                                log.append(&log_record(
-                                    ds,
-                                    f,
-                                    exclude_labels,
-                                    m,
-                                    prepared,
-                                    &labels,
-                                    &r,
-                                    truth,
-                                ))?;
-                            }
-                            (
-                                r.pose(),
-                                r.estimate.ties,
-                                Some(r.covariance()),
-                                Some(r.mode_covariance()),
-                                Some(r.ambiguous()),
-                            )
-                        }
-                    };
+                        (
+                            r.pose(),
+                            r.estimate.ties,
+                            Some((r.covariance(), r.mode_covariance())),
+                            Some(r.ambiguous()),
+                        )
+                    }
+                };
                 results.push(FrameResult {
                     frame: f.id.clone(),
                     index: i,
@@ -691,10 +688,10 @@ impl<'a> Evaluator<'a> {
                         Some(step) => step.time_ms,
                         None => t.elapsed().as_secs_f64() * 1e3,
                     },
-                    covariance,
-                    mahalanobis: covariance.map(|c| c.mahalanobis2(&estimate, &truth).sqrt()),
-                    mode_mahalanobis: mode_covariance
-                        .map(|c| c.mahalanobis2(&estimate, &truth).sqrt()),
+                    covariance: covariances.map(|c| c.0),
+                    mahalanobis: covariances.map(|c| c.0.mahalanobis2(&estimate, &truth).sqrt()),
+                    mode_mahalanobis: covariances
+                        .map(|c| c.1.mahalanobis2(&estimate, &truth).sqrt()),
                     ambiguous,
                 });
             }

@@ -434,13 +434,12 @@ pub fn localize(
 /// both. `ties` and `rescore` average over every candidate, and their covariance, the
 /// candidates' about that average, spans the modes already.
 fn answer_covariance(
-    est: &crate::mcl::estimate::Estimate,
+    est: &Estimate,
     answer_mode: &AnswerMode,
-    answer: crate::geometry::Pose2,
+    answer: Pose2,
     mode_covariance: Covariance,
     floor: Covariance,
 ) -> Covariance {
-    use crate::mcl::estimate::Estimator;
     let one_mode = matches!(est.estimator, Estimator::Argmax | Estimator::Cluster);
     if !answer_mode.ambiguous || answer_mode.chosen.is_none() || !one_mode {
         return mode_covariance;
