@@ -2,7 +2,7 @@
 //! Radish logs when the shared data is present.
 
 use std::path::PathBuf;
-use vlgloc::dataset::carmen::{ImportParams, import, parse_log, read_log};
+use vlgloc::dataset::carmen::{ImportParams, ODOMETRY_IS_REFERENCE, import, parse_log, read_log};
 use vlgloc::dataset::format::Dataset;
 
 const LOG: &str = "# CARMEN Logfile
@@ -117,6 +117,27 @@ fn a_synthetic_log_becomes_a_dataset_with_a_map() {
     assert_eq!((s.messages, s.frames, s.beams), (40, 40, 180));
     let ds = Dataset::load(&out).unwrap();
     assert!(!ds.info.has_detections);
+    // Its odometry fields are its poses, as in the Radish corrected logs: said, and no
+    // odometry noise is declared for it (tracking then uses nav2's defaults).
+    assert!(s.odometry_is_reference);
+    assert!(ds.info.notes.iter().any(|n| n == ODOMETRY_IS_REFERENCE));
+    assert_eq!(ds.odometry_noise(), None);
+    // Odometry in its own frame (shifted by 1 m) is not the reference.
+    let shifted: String = std::fs::read_to_string(&log_path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut f: Vec<String> = l.split(' ').map(String::from).collect();
+            if f[0] == "FLASER" {
+                let odom_x = 2 + 180 + 3;
+                f[odom_x] = format!("{}", f[odom_x].parse::<f64>().unwrap() + 1.0);
+            }
+            f.join(" ") + "\n"
+        })
+        .collect();
+    std::fs::write(&log_path, shifted).unwrap();
+    let s2 = import(&log_path, &tmp.path().join("ds2"), &ImportParams::default()).unwrap();
+    assert!(!s2.odometry_is_reference);
     let map = vlgloc::map::MapDir::load(&ds.map_dir()).unwrap();
     let grid = map.occupancy.unwrap();
     // The wall the robot faces is occupied, the corridor free.
@@ -172,9 +193,13 @@ fn the_real_radish_logs_parse() {
     let intel = read_log(&dir.join("intel.log.gz")).unwrap();
     assert_eq!(intel.len(), 910);
     assert!(intel.iter().all(|m| m.ranges.len() == 180));
+    // The corrected logs' odometry fields are their corrected poses (what the import warns
+    // about): tracking on them has error-free odometry.
+    assert!(intel.iter().all(|m| m.odometry == m.pose));
     if dir.join("csail.log.gz").exists() {
         let csail = read_log(&dir.join("csail.log.gz")).unwrap();
         assert_eq!(csail.len(), 406);
         assert!(csail.iter().all(|m| m.ranges.len() == 361));
+        assert!(csail.iter().all(|m| m.odometry == m.pose));
     }
 }

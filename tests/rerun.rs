@@ -93,6 +93,75 @@ fn count(d: &Decoded, entity: &str, component: &str) -> usize {
         .unwrap_or(0)
 }
 
+/// The strings logged to `entity`'s `component` (e.g. a TextDocument's text).
+fn texts(path: &Path, entity: &str, component: &str) -> Vec<String> {
+    use rerun::external::arrow::array::{AsArray, StringArray};
+    let file = std::fs::File::open(path).unwrap();
+    let mut out = vec![];
+    for msg in DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
+        if let LogMsg::ArrowMsg(_, arrow) = &msg.unwrap() {
+            let chunk = Chunk::from_arrow_msg(arrow).expect("a chunk");
+            if chunk.entity_path().to_string() != format!("/{entity}") {
+                continue;
+            }
+            for (id, column) in chunk.components().0.iter() {
+                if id.as_str() == component {
+                    let values: &StringArray = column.list_array.values().as_string();
+                    out.extend(values.iter().flatten().map(String::from));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
+    use vlgloc::dataset::format::Dataset;
+    use vlgloc::eval::tracking::{motion_noise_for, prepare_for_tracking, track_frames};
+    let ds = Dataset::load(&common::demo_store_dir().join("drives/retail-walk")).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Scan).unwrap();
+    let mut options = localizer::TrackingOptions {
+        mode: vlgloc::likelihood::Mode::Scan,
+        ..Default::default()
+    };
+    options.filter.initial_particles = 20_000;
+    options.filter.max_particles = 20_000;
+    options.filter.motion = motion_noise_for(None, &ds).0;
+    let frames = &ds.frames[..6];
+    let report = track_frames(
+        "retail-walk",
+        &map.footprints,
+        prepared,
+        options,
+        frames,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("track.rrd");
+    vlgloc::viz::record_tracking(&RerunTarget::Save(path.clone()), "rec-track", &map, &report)
+        .unwrap();
+    let d = decode(&path);
+    assert_eq!(d.recording_ids, BTreeSet::from(["rec-track".to_string()]));
+    // Per frame: an estimate arrow, an ellipse, a particle cloud, the error.
+    assert_eq!(count(&d, "tracking/estimate", "Arrows2D:vectors"), 6);
+    assert_eq!(count(&d, "tracking/uncertainty", "LineStrips2D:strips"), 6);
+    assert_eq!(
+        count(&d, "tracking/error/translation_m", "Scalars:scalars"),
+        6
+    );
+    assert!(count(&d, "tracking/particles", "Points2D:positions") >= 6);
+    // Once: the method and the drive's odometry noise the filter predicted with.
+    let settings = texts(&path, "tracking/settings", "TextDocument:text");
+    assert_eq!(settings.len(), 1, "{settings:?}");
+    assert!(
+        settings[0].contains("scan") && settings[0].contains("α1–α4 = 0.0081, 0.0009, 0.0081, 0"),
+        "{}",
+        settings[0]
+    );
+}
+
 #[test]
 fn a_localization_recording_holds_every_layer() {
     let map = MapDir::load(&common::demo_store_dir()).unwrap();

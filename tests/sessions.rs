@@ -99,13 +99,24 @@ fn as_request(f: &Value) -> Value {
 async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
     let s = start(|_| {}).await;
     let frames = drive(&s).await;
+    // The simulated drive declares its odometry noise (its errors at 3 σ, in AMCL's α's);
+    // the session models its motion with it, as the editor asks when it replays the drive.
+    let (_, list) = get(&s, "/drives").await;
+    let noise = list["drives"][0]["odometry_noise"].clone();
+    let alpha = |k: &str| noise[k].as_f64().unwrap();
+    assert!(
+        (alpha("trans_from_trans") - 0.0081).abs() < 1e-12,
+        "{noise}"
+    );
+    assert!((alpha("rot_from_trans") - 0.0009).abs() < 1e-12, "{noise}");
     let (status, created, _) = post(
         &s,
         "/sessions",
-        &json!({"method": "vs", "particles": 30000, "seed": 1}),
+        &json!({"method": "vs", "particles": 30000, "seed": 1, "motion_noise": noise}),
     )
     .await;
     assert_eq!(status, 201, "{created}");
+    assert_eq!(created["motion_noise"], noise);
     assert_eq!(created["method"], "vs");
     assert_eq!(created["particles"], 30000);
     assert!(created["expires_after_s"].as_f64().unwrap() > 0.0);
@@ -233,6 +244,9 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
             "`min_particles`",
         ),
         (json!({"alpha": -1.0}), "alpha"),
+        (json!({"motion_noise": {"alpha1": -0.1}}), "`motion_noise`"),
+        (json!({"motion_noise": {"alpha5": 0.1}}), "`motion_noise`"),
+        (json!({"motion_noise": "0.1,0.1,0.1,0.1"}), "`motion_noise`"),
         (
             json!({"exclude_labels": ["no such label"]}),
             "no such label",

@@ -5,13 +5,14 @@ use std::sync::Arc;
 use vlgloc::dataset::format::{Dataset, FrameRecord};
 use vlgloc::dataset::from_sim::{SimParams, simulate};
 use vlgloc::eval::tracking::{
-    TrackReport, frames_to_converge, kidnapped, prepare_for_tracking, track_frame, track_frames,
+    MotionNoiseSource, TrackReport, frames_to_converge, kidnapped, motion_noise_for,
+    prepare_for_tracking, track_frame, track_frames,
 };
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession};
 use vlgloc::map::MapDir;
-use vlgloc::mcl::tracking::FilterParams;
+use vlgloc::mcl::tracking::{FilterParams, MotionNoise};
 use vlgloc::sim::world::Env;
 
 fn drive(env: Env, seed: u64, frames: usize) -> (tempfile::TempDir, Dataset) {
@@ -86,6 +87,55 @@ fn the_filter_converges_on_a_simulated_drive_with_vision_and_scan() {
     // The covariance is a covariance.
     let c = last.step.covariance.0;
     assert!(c[0][0] > 0.0 && c[1][1] > 0.0 && c[2][2] > 0.0);
+}
+
+#[test]
+fn a_simulated_drive_declares_its_odometry_noise_and_scan_tracking_uses_it() {
+    let (_tmp, ds) = drive(Env::Retail, 5, 30);
+    // The simulator's odometry errors (σ 3% of the translation and of the turn, 0.01 rad
+    // per metre) at 3 σ, in AMCL's α's; what `track`, the eval and the editor use.
+    let (noise, source) = motion_noise_for(None, &ds);
+    assert_eq!(source, MotionNoiseSource::Dataset);
+    let want = [0.0081, 0.0009, 0.0081, 0.0];
+    for (a, w) in noise.alphas().iter().zip(want) {
+        assert!((a - w).abs() < 1e-12, "{:?}", noise.alphas());
+    }
+    // Given noise wins; a dataset without a declaration gets nav2's defaults.
+    let given = MotionNoise::from_alphas([0.1; 4]);
+    assert_eq!(motion_noise_for(Some(given), &ds).0, given);
+    let mut undeclared = ds.clone();
+    undeclared.info.odometry_noise = None;
+    undeclared.info.trajectory = None;
+    assert_eq!(
+        motion_noise_for(None, &undeclared),
+        (MotionNoise::default(), MotionNoiseSource::Nav2Defaults)
+    );
+    // A declaration that is not a noise is refused naming the file and the field.
+    let info = ds.dir.join("dataset.json");
+    let text = std::fs::read_to_string(&info).unwrap();
+    assert!(
+        text.contains("\"odometry_noise\""),
+        "the simulator writes it"
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["odometry_noise"]["rot_from_rot"] = (-1.0).into();
+    std::fs::write(&info, v.to_string()).unwrap();
+    let e = Dataset::load(&ds.dir).unwrap_err().to_string();
+    assert!(
+        e.contains("dataset.json") && e.contains("odometry_noise") && e.contains("rot_from_rot"),
+        "{e}"
+    );
+    std::fs::write(&info, text).unwrap();
+    // The store's twin aisles look alike to the scan; a motion model as good as the
+    // odometry carries the evidence of the first frames on to the next.
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Scan).unwrap();
+    let mut o = options(Mode::Scan, 1);
+    o.filter.motion = noise;
+    let r = run(&map, &prepared, o, &ds.frames);
+    print("retail scan, the drive's odometry noise", &r);
+    assert_eq!(r.motion_noise, noise);
+    let k = r.frames_to_converge.expect("converges");
+    assert!(k <= 10, "converged after {k} frames");
 }
 
 #[test]

@@ -37,6 +37,10 @@ pub struct EvalTrackingArgs {
     /// The estimate's mode-switch ratio (default: the tracking filter's).
     #[arg(long)]
     pub mode_switch_ratio: Option<f64>,
+    /// The motion noise on every dataset, nav2's alpha1…alpha4 (default: each dataset's
+    /// declared odometry noise, else nav2's 0.2 each; see `vlgloc track --help`).
+    #[arg(long, value_name = "A1,A2,A3,A4")]
+    pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
     /// Simulated worlds, comma-separated (default: the paper's six).
     #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
     pub worlds: Vec<vlgloc::sim::world::Env>,
@@ -57,7 +61,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         args.worlds.clone()
     };
     let command = format!(
-        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}",
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}",
         args.runs,
         args.frames,
         args.particles,
@@ -68,6 +72,10 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
             .map_or(String::new(), |l| format!(" --lambda {l}")),
         args.mode_switch_ratio
             .map_or(String::new(), |r| format!(" --mode-switch-ratio {r}")),
+        args.odom_alpha.map_or(String::new(), |n| {
+            let [a1, a2, a3, a4] = n.alphas();
+            format!(" --odom-alpha {a1},{a2},{a3},{a4}")
+        }),
         if args.worlds.is_empty() {
             String::new()
         } else {
@@ -93,6 +101,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         kidnap_skip: args.kidnap_skip,
         lambda: args.lambda,
         mode_switch_ratio: args.mode_switch_ratio,
+        odometry_noise: args.odom_alpha,
         carmen_dir,
         worlds,
         command,

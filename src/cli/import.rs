@@ -96,6 +96,12 @@ pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
                 s.free_area_m2,
                 a.out.display()
             );
+            if s.odometry_is_reference {
+                eprintln!(
+                    "warning: {}",
+                    vlgloc::dataset::carmen::ODOMETRY_IS_REFERENCE
+                );
+            }
             Ok(())
         }
     }

@@ -39,6 +39,12 @@ pub struct TrackArgs {
     /// it outweighs it this many times (1: the heaviest mode every frame).
     #[arg(long, default_value_t = vlgloc::localizer::TrackingOptions::default().mode_switch_ratio)]
     pub mode_switch_ratio: f64,
+    /// The odometry motion model's noise, nav2's alpha1…alpha4 (rotation from rotation,
+    /// rotation from translation, translation from translation, translation from rotation;
+    /// variances per squared increment). Default: the dataset's declared odometry noise (a
+    /// simulated drive declares its own), else nav2's 0.2 each.
+    #[arg(long, value_name = "A1,A2,A3,A4")]
+    pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
     /// Labels removed from the detections. Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
@@ -221,6 +227,9 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     options.filter.initial_particles = args.particles;
     options.filter.max_particles = args.particles;
     options.filter.min_particles = args.min_particles;
+    let (noise, source) = vlgloc::eval::tracking::motion_noise_for(args.odom_alpha, &ds);
+    options.filter.motion = noise;
+    eprintln!("motion noise: {noise} ({source})");
     let bar = (!args.json).then(|| progress_bar(frames.len() as u64, ds.name()));
     let report = vlgloc::eval::tracking::track_frames(
         &args.dataset.display().to_string(),

@@ -4,7 +4,11 @@
 //! A log holds one message per line; `#` lines are comments. Only `FLASER` lines are used:
 //! `FLASER n r_1 … r_n x y θ odom_x odom_y odom_θ ipc_timestamp hostname logger_timestamp`,
 //! where in a *corrected* log `x y θ` is the corrected laser pose (the ground truth) and
-//! `odom_*` the raw odometry. Other messages (`ODOM`, `PARAM`, `NEFF`, …) are skipped.
+//! `odom_*` the odometry. In the Radish corrected logs `odom_*` equals `x y θ` in every line
+//! (the raw odometry was replaced too); the import says so in a note and in its summary,
+//! since tracking on such a log has error-free odometry. Other messages (`ODOM`, `PARAM`,
+//! `NEFF`, …) are skipped: their stamps are not those of the scans (CSAIL's are rounded to
+//! 10⁴ s, Intel's include zeros), so they cannot be matched to the scans.
 //!
 //! The beams carry no angles. They span `fov_deg` (180° unless told otherwise) centred
 //! straight ahead, evenly spaced from −fov/2: an even count is spaced fov/n (180 beams: 1°,
@@ -292,12 +296,18 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
     Ok(grid)
 }
 
+/// The note of a log whose odometry fields are its corrected poses.
+pub const ODOMETRY_IS_REFERENCE: &str = "the log's odom_x odom_y odom_theta equal its corrected pose in every FLASER line: the frames' odometry is the reference trajectory's, without error (tracking on it does not test odometry drift)";
+
 /// What an import produced.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ImportSummary {
     pub messages: usize,
     pub frames: usize,
     pub beams: usize,
+    /// Every scan's `odom_*` equals its corrected pose (as in the Radish corrected logs):
+    /// the dataset's odometry is then the reference trajectory's, without error.
+    pub odometry_is_reference: bool,
     pub width: usize,
     pub height: usize,
     pub free_area_m2: f64,
@@ -357,6 +367,23 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
         .collect();
     let free_area_m2 = format::free_area_m2(&grid);
     let (a0, inc) = p.beam_angles(beams);
+    let odometry_is_reference = messages.iter().all(|m| {
+        (m.odometry.x - m.pose.x).abs() < 1e-9
+            && (m.odometry.y - m.pose.y).abs() < 1e-9
+            && (m.odometry.theta - m.pose.theta).abs() < 1e-9
+    });
+    let mut notes = vec![format!(
+        "imported from {}: {} FLASER scans of {beams} beams (angle_min {:.4} rad, increment {:.6} rad), ground truth = corrected laser poses; map by mapping with known poses at {} m; readings ≥ {} m are no return",
+        log.display(),
+        messages.len(),
+        a0,
+        inc,
+        p.resolution_m,
+        p.range_max_m
+    )];
+    if odometry_is_reference {
+        notes.push(ODOMETRY_IS_REFERENCE.into());
+    }
     let info = DatasetInfo {
         format: FORMAT.into(),
         name: name.clone(),
@@ -379,25 +406,19 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
         perception: None,
         annotation: None,
         trajectory: None,
+        odometry_noise: None,
         truth: None,
         frames: frames.len(),
         has_detections: false,
         free_area_m2,
-        notes: vec![format!(
-            "imported from {}: {} FLASER scans of {beams} beams (angle_min {:.4} rad, increment {:.6} rad), ground truth = corrected laser poses; map by mapping with known poses at {} m; readings ≥ {} m are no return",
-            log.display(),
-            messages.len(),
-            a0,
-            inc,
-            p.resolution_m,
-            p.range_max_m
-        )],
+        notes,
     };
     format::write(out, &info, &frames)?;
     Ok(ImportSummary {
         messages: messages.len(),
         frames: frames.len(),
         beams,
+        odometry_is_reference,
         width: grid.width,
         height: grid.height,
         free_area_m2,

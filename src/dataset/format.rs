@@ -19,6 +19,7 @@
 //! robot's pose in its odometry frame (only the increments between frames mean anything).
 
 use crate::geometry::Pose2;
+use crate::mcl::tracking::MotionNoise;
 use crate::observation::{Detections, Scan};
 use crate::rig::Rig;
 use crate::sim::sensors::lidar::LidarConfig;
@@ -149,6 +150,11 @@ pub struct DatasetInfo {
     pub annotation: Option<AnnotationNoise>,
     #[serde(default)]
     pub trajectory: Option<TrajectoryParams>,
+    /// AMCL's α's for this recording's odometry (what `vlgloc track` models its motion
+    /// with); `None`: those of the simulated `trajectory` when there is one
+    /// ([`Dataset::odometry_noise`]), else nav2's defaults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometry_noise: Option<MotionNoise>,
     /// The true world (`truth/world.json`), for simulated data.
     #[serde(default)]
     pub truth: Option<String>,
@@ -193,6 +199,17 @@ pub struct Dataset {
 }
 
 impl Dataset {
+    /// The odometry noise this dataset declares: `odometry_noise`, else its simulated
+    /// trajectory's ([`TrajectoryParams::odometry_noise`]); `None` when it declares none.
+    pub fn odometry_noise(&self) -> Option<MotionNoise> {
+        self.info.odometry_noise.or_else(|| {
+            self.info
+                .trajectory
+                .as_ref()
+                .map(TrajectoryParams::odometry_noise)
+        })
+    }
+
     pub fn load(dir: &Path) -> Result<Dataset> {
         let info_path = dir.join(DATASET_FILE);
         if !info_path.exists() {
@@ -209,6 +226,14 @@ impl Dataset {
                 info_path.display().to_string(),
                 format!("field `format` is {:?}, expected {FORMAT:?}", info.format),
             ));
+        }
+        if let Some(n) = &info.odometry_noise {
+            n.validate().map_err(|e| {
+                Error::format(
+                    info_path.display().to_string(),
+                    format!("field `odometry_noise`: {e}"),
+                )
+            })?;
         }
         info.lidar.validate().map_err(|e| {
             Error::format(

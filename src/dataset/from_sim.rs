@@ -236,6 +236,7 @@ pub fn simulate(
         perception: Some(perception),
         annotation: Some(params.annotation),
         trajectory: Some(params.trajectory.clone()),
+        odometry_noise: Some(params.trajectory.odometry_noise()),
         truth: Some(format!("{TRUTH_DIR}/world.json")),
         frames: frames.len(),
         has_detections: true,

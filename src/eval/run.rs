@@ -187,6 +187,10 @@ pub struct EvalSettings {
     pub tracking_lambda: Option<f64>,
     #[serde(default)]
     pub mode_switch_ratio: Option<f64>,
+    /// Tracking's motion noise (`None`: the dataset's declared odometry noise, else nav2's
+    /// defaults; [`crate::eval::tracking::motion_noise_for`]).
+    #[serde(default)]
+    pub odometry_noise: Option<crate::mcl::tracking::MotionNoise>,
 }
 
 impl Default for EvalSettings {
@@ -202,6 +206,7 @@ impl Default for EvalSettings {
             extent: Default::default(),
             tracking_lambda: None,
             mode_switch_ratio: None,
+            odometry_noise: None,
         }
     }
 }
@@ -445,8 +450,8 @@ impl<'a> Evaluator<'a> {
     }
 
     /// The tracking options of the evaluation: `hypotheses` particles at the start and at
-    /// most, the seed, α, tracking's λ and mode-switch ratio when set; the rest
-    /// [`TrackingOptions`]' defaults.
+    /// most, the seed, α, tracking's λ and mode-switch ratio when set, the motion noise of
+    /// [`Self::motion_noise`]; the rest [`TrackingOptions`]' defaults.
     pub fn tracking_options(&self, mode: Mode) -> TrackingOptions {
         let mut o = TrackingOptions {
             mode,
@@ -462,7 +467,18 @@ impl<'a> Evaluator<'a> {
             .settings
             .mode_switch_ratio
             .unwrap_or(o.mode_switch_ratio);
+        o.filter.motion = self.motion_noise().0;
         o
+    }
+
+    /// Tracking's motion noise on this dataset, and where it came from.
+    pub fn motion_noise(
+        &self,
+    ) -> (
+        crate::mcl::tracking::MotionNoise,
+        crate::eval::tracking::MotionNoiseSource,
+    ) {
+        crate::eval::tracking::motion_noise_for(self.settings.odometry_noise, self.dataset)
     }
 
     /// Track with `method` over `frames` in order (the dataset's, or a kidnapped drive).

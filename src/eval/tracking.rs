@@ -13,6 +13,7 @@ use crate::geometry::Pose2;
 use crate::likelihood::Mode;
 use crate::localizer::{PreparedMap, TrackFrame, TrackStep, TrackingOptions, TrackingSession};
 use crate::map::MapDir;
+use crate::mcl::tracking::MotionNoise;
 use crate::{Error, Result};
 use serde::Serialize;
 use std::sync::Arc;
@@ -53,6 +54,8 @@ pub const DISPLAY_PARTICLES: usize = 500;
 pub struct TrackReport {
     pub dataset: String,
     pub mode: Mode,
+    /// The motion model's noise the run predicted with.
+    pub motion_noise: MotionNoise,
     pub frames: Vec<TrackedFrame>,
     /// Frames until the error is ≤ 0.5 m for good (see the module).
     pub frames_to_converge: Option<usize>,
@@ -96,7 +99,7 @@ pub fn track_frames(
     on_step: &mut dyn FnMut(&TrackedFrame, &TrackingSession),
 ) -> Result<TrackReport> {
     let t0 = Instant::now();
-    let mode = options.mode;
+    let (mode, motion_noise) = (options.mode, options.filter.motion);
     let mut session = TrackingSession::new(footprints, prepared, options)?;
     let mut out = vec![];
     let mut last_t = f64::NEG_INFINITY;
@@ -138,6 +141,7 @@ pub fn track_frames(
     let mut report = TrackReport {
         dataset: name.to_string(),
         mode,
+        motion_noise,
         frames: out,
         frames_to_converge: None,
         final_e_trans: None,
@@ -185,6 +189,43 @@ pub fn kidnapped(frames: &[FrameRecord], at: usize, skip: usize) -> Result<Vec<F
 fn inverse(p: &Pose2) -> Pose2 {
     let (s, c) = p.theta.sin_cos();
     Pose2::new(-(c * p.x + s * p.y), s * p.x - c * p.y, -p.theta)
+}
+
+/// Where a run's motion noise came from ([`motion_noise_for`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionNoiseSource {
+    /// Given by the user (`--odom-alpha`, a session's `motion_noise`).
+    Given,
+    /// The dataset's declared odometry noise ([`Dataset::odometry_noise`]).
+    Dataset,
+    /// nav2's defaults: the dataset declares none.
+    Nav2Defaults,
+}
+
+impl std::fmt::Display for MotionNoiseSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MotionNoiseSource::Given => "given",
+            MotionNoiseSource::Dataset => "the dataset's odometry noise",
+            MotionNoiseSource::Nav2Defaults => {
+                "nav2's defaults; the dataset declares no odometry noise"
+            }
+        })
+    }
+}
+
+/// The motion model's noise for a run over `ds`: `given`, else the dataset's declared
+/// odometry noise, else nav2's defaults (0.2 each, for odometry nobody measured).
+pub fn motion_noise_for(
+    given: Option<MotionNoise>,
+    ds: &Dataset,
+) -> (MotionNoise, MotionNoiseSource) {
+    match (given, ds.odometry_noise()) {
+        (Some(n), _) => (n, MotionNoiseSource::Given),
+        (None, Some(n)) => (n, MotionNoiseSource::Dataset),
+        (None, None) => (MotionNoise::default(), MotionNoiseSource::Nav2Defaults),
+    }
 }
 
 /// A dataset's map loaded and prepared for tracking (the visibility table only when a

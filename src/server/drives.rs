@@ -43,6 +43,9 @@ fn summary(name: &str, ds: &Dataset, map: &std::path::Path) -> Value {
         "has_odometry": n > 0 && ds.frames.iter().all(|f| f.odometry.is_some()),
         "has_ground_truth": n > 0 && ds.frames.iter().all(|f| f.ground_truth.is_some()),
         "has_detections": ds.info.has_detections,
+        // What a session replaying the drive should model its motion with (null: nav2's
+        // defaults).
+        "odometry_noise": ds.odometry_noise(),
         "on_this_map": on_this_map(ds, map),
         "notes": ds.info.notes,
     })

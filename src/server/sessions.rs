@@ -34,6 +34,7 @@ use crate::answer::ros::{PoseWithCovarianceStamped, RosTime};
 use crate::likelihood::Mode;
 use crate::localizer::{Query, TrackFrame, TrackingOptions, TrackingSession};
 use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
+use crate::mcl::tracking::MotionNoise;
 use crate::observation::{Detections, Scan};
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
 use axum::http::StatusCode;
@@ -240,6 +241,11 @@ pub(super) async fn create(
     let alpha: Option<f64> = f.take("alpha")?;
     let lambda: Option<f64> = f.take("lambda")?;
     let mode_switch_ratio: Option<f64> = f.take("mode_switch_ratio")?;
+    let motion_noise: Option<MotionNoise> = f.take("motion_noise")?;
+    if let Some(n) = &motion_noise {
+        n.validate()
+            .map_err(|e| ApiError::invalid(format!("field `motion_noise`: {e}")))?;
+    }
     let exclude_labels: Option<Vec<String>> = f.take("exclude_labels")?;
     let exclude_labels = exclude_labels.unwrap_or_default();
     limits
@@ -284,7 +290,7 @@ pub(super) async fn create(
         }
     };
     f.finish(
-        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, exclude_labels, start",
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, exclude_labels, start",
     )?;
     let (map, version) = load_map(&state, &name).await?;
     let (mode, method) = match method.as_deref() {
@@ -310,6 +316,7 @@ pub(super) async fn create(
     options.filter.initial_particles = particles;
     options.filter.max_particles = particles;
     options.filter.min_particles = min_particles;
+    options.filter.motion = motion_noise.unwrap_or(options.filter.motion);
     options.validate()?;
     let reservation = state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
@@ -323,6 +330,7 @@ pub(super) async fn create(
         };
         ApiError::busy("too_many_sessions", detail, retry)
     })?;
+    let motion_noise = options.filter.motion;
     let state2 = state.clone();
     let name2 = name.clone();
     let created = on_worker(&state, ticket, move || -> ApiResult<String> {
@@ -345,6 +353,7 @@ pub(super) async fn create(
         "method": method,
         "particles": particles,
         "min_particles": min_particles,
+        "motion_noise": motion_noise,
         "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
     });
     Ok((StatusCode::CREATED, axum::Json(body)).into_response())

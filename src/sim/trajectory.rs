@@ -11,6 +11,7 @@
 use crate::geometry::{Pose2, wrap_angle};
 use crate::map::grid::squared_distance_transform;
 use crate::map::{FootprintMap, OccupancyGrid};
+use crate::mcl::tracking::MotionNoise;
 use crate::sim::noise::standard_normal;
 use crate::{Error, Result};
 use rand::{Rng, RngExt};
@@ -46,7 +47,27 @@ impl Default for TrajectoryParams {
     }
 }
 
+/// How many standard deviations of the drive's odometry error the filter's motion model
+/// covers ([`TrajectoryParams::odometry_noise`]).
+pub const ODOMETRY_NOISE_SIGMAS: f64 = 3.0;
+
 impl TrajectoryParams {
+    /// AMCL's α's for this drive's odometry: the variances of its errors at
+    /// [`ODOMETRY_NOISE_SIGMAS`] σ — α1 = (3 σ_rot)², α2 = (3 σ_rot/m)², α3 = (3 σ_trans)²,
+    /// α4 = 0 (the simulated translation error does not grow with turning). Above the
+    /// errors' own variances, as one sets a robot's AMCL α's above its measured odometry
+    /// noise: AMCL splits a turn into two rotations, each with its own noise, where the
+    /// simulator draws one error for the whole turn.
+    pub fn odometry_noise(&self) -> MotionNoise {
+        let k = ODOMETRY_NOISE_SIGMAS;
+        MotionNoise::from_alphas([
+            (k * self.odom_rot_sigma).powi(2),
+            (k * self.odom_rot_per_m_sigma).powi(2),
+            (k * self.odom_trans_sigma).powi(2),
+            0.0,
+        ])
+    }
+
     pub fn validate(&self) -> Result<()> {
         let [a, b] = self.frame_interval_s;
         let ok = self.clearance_m >= 0.0

@@ -2,7 +2,8 @@
 //! (`tracking/particles`), the estimate and the ground truth (`tracking/estimate`,
 //! `tracking/ground_truth`), their trails so far (`tracking/trail/{estimate,ground_truth}`),
 //! the 3-σ covariance ellipse (`tracking/uncertainty`) and the error and particle count as
-//! time series (`tracking/error/translation_m`, `tracking/particles_count`). Only
+//! time series (`tracking/error/translation_m`, `tracking/particles_count`); once, the
+//! method and the motion model's noise (`tracking/settings`). Only
 //! conversions of what the filter computed; no tracking math here.
 
 use super::{RerunTarget, VizError};
@@ -24,6 +25,13 @@ pub fn record_tracking(
     let rec = open_recording(target, recording_id)?;
     send_blueprint(&rec, &blueprint(&[], false))?;
     log_map(&rec, map)?;
+    rec.log_static(
+        "tracking/settings",
+        &rerun::TextDocument::from_markdown(format!(
+            "**{}** tracking of `{}`\n\nmotion model: AMCL's differential drive, {}",
+            report.mode, report.dataset, report.motion_noise
+        )),
+    )?;
     let (mut trail, mut truth) = (vec![], vec![]);
     for f in &report.frames {
         rec.set_time_sequence("frame", f.index as i64);

@@ -80,10 +80,14 @@ export class TrackPanel {
     await this.reset();
     const value = $('track-source').value;
     this.frames = [];
+    // The drive's declared odometry noise (a simulated drive knows its own); null: the
+    // server's default (nav2's).
+    this.motionNoise = null;
     try {
       if (value.startsWith('drive:')) {
         const d = await api.drive(this.session.name, value.slice('drive:'.length));
         this.frames = d.frames.map((f) => ({ id: f.id, t: f.t, odometry: f.odometry, detections: f.detections, scan: f.scan, ground_truth: f.ground_truth }));
+        this.motionNoise = d.odometry_noise ?? null;
       } else if (value === 'frames') {
         // No odometry: the server predicts with inflated noise and says so.
         this.frames = this.sampleFrames.map((f, i) => ({ id: f.id, t: i, detections: f.detections, scan: f.scan, ground_truth: f.pose }));
@@ -123,8 +127,10 @@ export class TrackPanel {
         const created = await api.createSession(this.session.name, {
           method: $('track-method').value,
           particles: Number($('track-particles').value),
+          ...(this.motionNoise ? { motion_noise: this.motionNoise } : {}),
         });
         this.id = created.id;
+        this.noise = created.motion_noise;
         $('track-panel').dataset.session = this.id;
       }
       const frame = this.frames[this.index];
@@ -194,6 +200,7 @@ export class TrackPanel {
       ` · error ${fmt(r.error_m)} m, ${fmt(r.error_rad === undefined ? undefined : (r.error_rad * 180) / Math.PI, 1)}° · ${r.particles.toLocaleString('en')} particles · ${r.mode_count} modes · `,
       el('span', { class: r.converged ? 'ok' : 'muted' }, r.converged ? 'converged' : 'not converged'),
       ` · ${fmt(r.time_ms, 0)} ms`,
+      this.noise ? el('span', { class: 'muted', id: 'track-noise' }, ` · odometry noise α1–α4 ${[this.noise.rot_from_rot, this.noise.rot_from_trans, this.noise.trans_from_trans, this.noise.trans_from_rot].join(', ')}${this.motionNoise ? " (the drive's)" : " (nav2's defaults)"}`) : '',
     );
     $('track-warnings').replaceChildren(...(r.warnings || []).map((w) => el('li', {}, w)));
   }

@@ -55,7 +55,13 @@ test('replay the demo drive: step, play, pause; particles, trails, ellipse, erro
   await page.getByTestId('track-step').click();
   const res = await created;
   assert.equal(res.status(), 201);
+  // The session models the drive's own odometry noise (the simulator's errors at 3 σ), not
+  // nav2's defaults, and the status line says which.
+  const asked = res.request().postDataJSON();
+  assert.equal(asked.motion_noise?.trans_from_trans, 0.0081, JSON.stringify(asked));
+  assert.deepEqual((await res.json()).motion_noise, asked.motion_noise);
   await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
+  assert.match(await page.locator('#track-noise').textContent(), /odometry noise α1–α4 0\.0081, 0\.0009, 0\.0081, 0 \(the drive's\)/);
   let c = await layerCounts(page);
   assert.ok(c.particles > 100 && c.particles <= 1000, `particles drawn: ${c.particles}`);
   assert.ok(c.kinds.uncertainty === 1, `the 3-σ ellipse is drawn: ${JSON.stringify(c.kinds)}`);

@@ -872,6 +872,7 @@ pub fn import(
         perception: None,
         annotation: None,
         trajectory: None,
+        odometry_noise: None,
         truth: None,
         frames: frames.len(),
         has_detections: false,

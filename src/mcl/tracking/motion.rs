@@ -27,17 +27,22 @@ use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-/// AMCL's four noise parameters (nav2 names in brackets).
+/// AMCL's four noise parameters (nav2 names in brackets, accepted as aliases in JSON).
+/// They are variances per squared increment: σ_trans² = α3·δ_trans² + α4·(δ_rot1² + δ_rot2²).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MotionNoise {
     /// Rotation noise from rotation (`alpha1`).
+    #[serde(alias = "alpha1")]
     pub rot_from_rot: f64,
     /// Rotation noise from translation (`alpha2`).
+    #[serde(alias = "alpha2")]
     pub rot_from_trans: f64,
     /// Translation noise from translation (`alpha3`).
+    #[serde(alias = "alpha3")]
     pub trans_from_trans: f64,
     /// Translation noise from rotation (`alpha4`).
+    #[serde(alias = "alpha4")]
     pub trans_from_rot: f64,
 }
 
@@ -53,6 +58,26 @@ impl Default for MotionNoise {
 }
 
 impl MotionNoise {
+    /// From nav2's `alpha1`…`alpha4`, in that order.
+    pub fn from_alphas([a1, a2, a3, a4]: [f64; 4]) -> MotionNoise {
+        MotionNoise {
+            rot_from_rot: a1,
+            rot_from_trans: a2,
+            trans_from_trans: a3,
+            trans_from_rot: a4,
+        }
+    }
+
+    /// nav2's `alpha1`…`alpha4`.
+    pub fn alphas(&self) -> [f64; 4] {
+        [
+            self.rot_from_rot,
+            self.rot_from_trans,
+            self.trans_from_trans,
+            self.trans_from_rot,
+        ]
+    }
+
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
             ("rot_from_rot", self.rot_from_rot),
@@ -67,6 +92,36 @@ impl MotionNoise {
             }
         }
         Ok(())
+    }
+}
+
+/// `A1,A2,A3,A4`: nav2's `alpha1`…`alpha4` (the command line's `--odom-alpha`).
+impl std::str::FromStr for MotionNoise {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<MotionNoise> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let alphas: [f64; 4] = parts
+            .iter()
+            .map(|p| p.parse::<f64>())
+            .collect::<std::result::Result<Vec<f64>, _>>()
+            .ok()
+            .and_then(|v| v.try_into().ok())
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "motion noise {s:?}: expected four numbers A1,A2,A3,A4 (nav2's alpha1…alpha4)"
+                ))
+            })?;
+        let noise = MotionNoise::from_alphas(alphas);
+        noise.validate()?;
+        Ok(noise)
+    }
+}
+
+impl std::fmt::Display for MotionNoise {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [a1, a2, a3, a4] = self.alphas();
+        write!(f, "α1–α4 = {a1}, {a2}, {a3}, {a4}")
     }
 }
 
@@ -295,6 +350,25 @@ mod tests {
         .into();
         let want = start.compose(&step);
         assert!(moved.distance_m(&want) < 1e-5, "{moved:?} vs {want:?}");
+    }
+
+    #[test]
+    fn motion_noise_parses_four_alphas_and_names_what_is_wrong() {
+        let n: MotionNoise = "0.01, 0.002,0.03,0".parse().unwrap();
+        assert_eq!(n.alphas(), [0.01, 0.002, 0.03, 0.0]);
+        for bad in ["0.1,0.1,0.1", "0.1,0.1,0.1,0.1,0.1", "a,0.1,0.1,0.1", ""] {
+            let e = bad.parse::<MotionNoise>().unwrap_err().to_string();
+            assert!(e.contains("four numbers"), "{bad:?}: {e}");
+        }
+        let e = "0.1,-0.1,0.1,0.1"
+            .parse::<MotionNoise>()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("rot_from_trans"), "{e}");
+        let n: MotionNoise =
+            serde_json::from_str(r#"{"alpha1": 0.1, "alpha2": 0.2, "alpha3": 0.3, "alpha4": 0.4}"#)
+                .unwrap();
+        assert_eq!(n.alphas(), [0.1, 0.2, 0.3, 0.4]);
     }
 
     #[test]
