@@ -144,6 +144,10 @@ async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
         assert_eq!(v["id"], f["id"]);
         assert_eq!(v["map_changed"], false);
         assert!(v["warnings"].as_array().unwrap().is_empty(), "{v}");
+        assert_eq!(
+            v["extents"], false,
+            "the drive's detections carry no extents"
+        );
     }
     eprintln!("errors along the drive [m]: {errors:.3?}");
     let mut last: Vec<f64> = errors[10..].to_vec();
@@ -247,6 +251,8 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
         (json!({"motion_noise": {"alpha1": -0.1}}), "`motion_noise`"),
         (json!({"motion_noise": {"alpha5": 0.1}}), "`motion_noise`"),
         (json!({"motion_noise": "0.1,0.1,0.1,0.1"}), "`motion_noise`"),
+        (json!({"extent": {"rays_per_label": 0}}), "`extent`"),
+        (json!({"extent": {"tolerance": 4}}), "`extent`"),
         (
             json!({"exclude_labels": ["no such label"]}),
             "no such label",

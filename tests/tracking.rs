@@ -224,6 +224,58 @@ fn bad_frames_give_clear_errors_and_missing_odometry_a_warning() {
 }
 
 #[test]
+fn extents_in_the_detections_weigh_the_particles_unless_turned_off() {
+    // A simulated drive's detections carry extents (the simulator's realistic noise).
+    let (_tmp, ds) = drive(Env::Retail, 9, 4);
+    assert!(
+        ds.frames
+            .iter()
+            .any(|f| f.detections.as_ref().is_some_and(|d| d
+                .extents
+                .iter()
+                .flatten()
+                .any(|e| e.is_some()))),
+        "the drive has extents"
+    );
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let with = run(&map, &prepared, options(Mode::Vision, 3), &ds.frames);
+    let mut o = options(Mode::Vision, 3);
+    o.extent.enabled = false;
+    let without = run(&map, &prepared, o, &ds.frames);
+    assert!(with.frames.iter().all(|f| f.step.extents));
+    assert!(without.frames.iter().all(|f| !f.step.extents));
+    // Where in the image adds information: the first frame's weights differ.
+    let (a, b) = (
+        with.frames[0].step.effective_size,
+        without.frames[0].step.effective_size,
+    );
+    assert!((a - b).abs() > 1.0, "effective sizes {a} and {b}");
+    // Bad extent parameters are refused naming the field.
+    let mut bad = options(Mode::Vision, 3);
+    bad.extent.rays_per_label = 0;
+    let e = TrackingSession::new(&map.footprints, prepared.clone(), bad)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("rays_per_label"), "{e}");
+    // The eval's track-vo scores label sets, as the paper; track-vo-ext extents too.
+    use vlgloc::eval::run::{EvalSettings, Evaluator, Method};
+    let settings = EvalSettings {
+        hypotheses: 20_000,
+        ..Default::default()
+    };
+    let ev = Evaluator::new(&ds, settings, &[Method::TrackVo, Method::TrackVoExt]).unwrap();
+    let vo = ev
+        .track(Method::TrackVo, &ds.frames, &[], &|_, _| {})
+        .unwrap();
+    let vo_ext = ev
+        .track(Method::TrackVoExt, &ds.frames, &[], &|_, _| {})
+        .unwrap();
+    assert!(vo.frames.iter().all(|f| !f.step.extents));
+    assert!(vo_ext.frames.iter().all(|f| f.step.extents));
+}
+
+#[test]
 fn tracking_is_a_function_of_the_seed_whatever_the_thread_count() {
     let (_tmp, ds) = drive(Env::Retail, 8, 5);
     let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();

@@ -211,6 +211,16 @@ impl Choice for Method {
             "tracking over the drive with the scan alone (AMCL on the likelihood field)",
         ),
         (
+            Method::TrackVoExt,
+            "track-vo-ext",
+            "tracking with the vision likelihood, each label's extent in the image too",
+        ),
+        (
+            Method::TrackVsExt,
+            "track-vs-ext",
+            "tracking with vision (extents too) and scan fused",
+        ),
+        (
             Method::VoExt,
             "vo-ext",
             "VLG-Loc vision only, with each label's extent in the image",
@@ -282,7 +292,7 @@ mod tests {
         check::<VisibilityBackend>(2);
         check::<ExcludeMode>(2);
         check::<Env>(7);
-        check::<Method>(12);
+        check::<Method>(14);
         check::<BackendKind>(3);
         check::<Detail>(3);
         check::<Structured>(3);

@@ -2,6 +2,7 @@
 //! filter (their odometry between frames), printing one JSON object per frame or a
 //! progress bar and a summary.
 
+use super::model::ExtentArgs;
 use super::progress::progress_bar;
 use super::recognizer::{RecognizerArgs, run_recognizer};
 use clap::Args;
@@ -45,6 +46,10 @@ pub struct TrackArgs {
     /// simulated drive declares its own), else nav2's 0.2 each.
     #[arg(long, value_name = "A1,A2,A3,A4")]
     pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
+    /// Where in the image each label was seen (the detections' extents, when they carry
+    /// them): scored as the global step scores them, T = D·S + E + C.
+    #[command(flatten)]
+    pub extent: ExtentArgs,
     /// Labels removed from the detections. Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
@@ -89,6 +94,7 @@ fn json_line(f: &TrackedFrame) -> serde_json::Value {
         "converged": s.converged,
         "particles": s.particles,
         "refined": s.refined,
+        "extents": s.extents,
         "mode_count": s.mode_count,
         "effective_size": s.effective_size,
         "injected": s.injected,
@@ -135,10 +141,16 @@ pub fn summary(r: &TrackReport, kidnap: Option<usize>) -> String {
         ));
     }
     let total_ms: f64 = r.frames.iter().map(|f| f.step.time_ms).sum();
+    let with_extents = r.frames.iter().filter(|f| f.step.extents).count();
     s.push_str(&format!(
-        "\n{} frames ({}), {:.1} ms per frame; frames to converge (error ≤ 0.5 m for good): {}; final error {}; median after convergence {}\n",
+        "\n{} frames ({}{}), {:.1} ms per frame; frames to converge (error ≤ 0.5 m for good): {}; final error {}; median after convergence {}\n",
         n,
         r.mode,
+        if with_extents > 0 {
+            format!("; {with_extents} with the labels' extents")
+        } else {
+            String::new()
+        },
         total_ms / n.max(1) as f64,
         r.frames_to_converge
             .map_or("not converged".into(), |k| k.to_string()),
@@ -219,6 +231,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         exclude_labels: args.exclude_labels.clone(),
         alpha: args.alpha,
         mode_switch_ratio: args.mode_switch_ratio,
+        extent: args.extent.params(),
         ..Default::default()
     };
     if let Some(l) = args.lambda {

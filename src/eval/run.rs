@@ -57,6 +57,10 @@ pub enum Method {
     TrackVs,
     /// Tracking with the scan likelihood alone (AMCL on the likelihood field).
     TrackMcl,
+    /// Tracking with the vision likelihood scoring each label's extent in the image too.
+    TrackVoExt,
+    /// Tracking with vision (extents too) and scan fused.
+    TrackVsExt,
     /// VO with each label's extent in the image (issue 17).
     VoExt,
     /// VS with each label's extent in the image (issue 17).
@@ -71,7 +75,13 @@ impl Method {
     /// VO and VS with extents, and the same without.
     pub const EXTENT: [Method; 4] = [Method::Vo, Method::VoExt, Method::Vs, Method::VsExt];
     /// Tracking over the drive, beyond the paper.
-    pub const TRACKING: [Method; 3] = [Method::TrackVo, Method::TrackVs, Method::TrackMcl];
+    pub const TRACKING: [Method; 5] = [
+        Method::TrackVo,
+        Method::TrackVoExt,
+        Method::TrackVs,
+        Method::TrackVsExt,
+        Method::TrackMcl,
+    ];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -85,6 +95,8 @@ impl Method {
             Method::TrackVo => "tracking (VO)",
             Method::TrackVs => "tracking (VS)",
             Method::TrackMcl => "tracking (MCL)",
+            Method::TrackVoExt => "tracking (VO-ext)",
+            Method::TrackVsExt => "tracking (VS-ext)",
             Method::VoExt => "VLG-Loc (VO-ext)",
             Method::VsExt => "VLG-Loc (VS-ext)",
         }
@@ -102,6 +114,8 @@ impl Method {
             Method::TrackVo => "track-vo",
             Method::TrackVs => "track-vs",
             Method::TrackMcl => "track-mcl",
+            Method::TrackVoExt => "track-vo-ext",
+            Method::TrackVsExt => "track-vs-ext",
             Method::VoExt => "vo-ext",
             Method::VsExt => "vs-ext",
         }
@@ -112,8 +126,8 @@ impl Method {
     pub fn paper_method(self) -> Method {
         match self {
             Method::MclRefined | Method::TrackMcl => Method::Mcl,
-            Method::VoRescore | Method::TrackVo | Method::VoExt => Method::Vo,
-            Method::VsRefined | Method::TrackVs | Method::VsExt => Method::Vs,
+            Method::VoRescore | Method::TrackVo | Method::VoExt | Method::TrackVoExt => Method::Vo,
+            Method::VsRefined | Method::TrackVs | Method::VsExt | Method::TrackVsExt => Method::Vs,
             m => m,
         }
     }
@@ -131,7 +145,12 @@ impl Method {
     /// localizer's defaults for the answers.
     fn localizer_settings(self) -> Option<(Mode, Option<Estimator>, bool)> {
         match self {
-            Method::Cbgl | Method::TrackVo | Method::TrackVs | Method::TrackMcl => None,
+            Method::Cbgl
+            | Method::TrackVo
+            | Method::TrackVs
+            | Method::TrackMcl
+            | Method::TrackVoExt
+            | Method::TrackVsExt => None,
             Method::Mcl => Some((Mode::Scan, Some(Estimator::Argmax), false)),
             Method::Vo => Some((Mode::Vision, Some(Estimator::Ties), false)),
             Method::Vs => Some((Mode::Fused, Some(Estimator::Argmax), false)),
@@ -147,8 +166,8 @@ impl Method {
     /// The likelihood a tracking method weights its particles by (`None`: single-shot).
     pub fn tracking_mode(self) -> Option<Mode> {
         match self {
-            Method::TrackVo => Some(Mode::Vision),
-            Method::TrackVs => Some(Mode::Fused),
+            Method::TrackVo | Method::TrackVoExt => Some(Mode::Vision),
+            Method::TrackVs | Method::TrackVsExt => Some(Mode::Fused),
             Method::TrackMcl => Some(Mode::Scan),
             _ => None,
         }
@@ -156,7 +175,10 @@ impl Method {
 
     /// Whether the method uses the detections' extents (the others ignore them).
     pub fn uses_extents(self) -> bool {
-        matches!(self, Method::VoExt | Method::VsExt)
+        matches!(
+            self,
+            Method::VoExt | Method::VsExt | Method::TrackVoExt | Method::TrackVsExt
+        )
     }
 }
 
@@ -513,6 +535,11 @@ impl<'a> Evaluator<'a> {
             .ok_or_else(|| Error::invalid(format!("{method} is not a tracking method")))?;
         let mut options = self.tracking_options(mode);
         options.exclude_labels = exclude_labels.to_vec();
+        // track-vo and track-vs score label sets, as the paper; the -ext ones extents too.
+        options.extent = crate::likelihood::extent::ExtentParams {
+            enabled: method.uses_extents(),
+            ..self.settings.extent
+        };
         let mut done = 0;
         crate::eval::tracking::track_frames(
             &format!("{} ({method})", self.dataset.dir.display()),

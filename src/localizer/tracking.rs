@@ -35,11 +35,14 @@
 use super::{PreparedMap, VisibilityBackend};
 use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Mode;
+use crate::likelihood::extent::{ExtentObservation, ExtentParams, fused_alpha};
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
 use crate::likelihood::vision::ObservationMasks;
+use crate::limits::Cancel;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
+use crate::mcl::extent_scoring::vision_and_extent_scores_until;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::scoring::{
@@ -82,6 +85,9 @@ pub struct TrackingOptions {
     /// times (1: the heaviest mode every frame).
     pub mode_switch_ratio: f64,
     pub exclude_labels: Vec<String>,
+    /// The extent likelihood: used when the detections carry extents and it is enabled, as
+    /// in the global step.
+    pub extent: ExtentParams,
     /// Start from N(pose, covariance) instead of the global hypotheses.
     #[serde(skip)]
     pub start: Option<(Pose2, Covariance)>,
@@ -109,6 +115,7 @@ impl Default for TrackingOptions {
             converged_share: 0.9,
             mode_switch_ratio: 10.0,
             exclude_labels: vec![],
+            extent: ExtentParams::default(),
             start: None,
         }
     }
@@ -138,6 +145,7 @@ impl TrackingOptions {
         if !(0.0..=1.0).contains(&self.converged_share) {
             return Err(Error::invalid("converged_share must lie in [0, 1]"));
         }
+        self.extent.validate()?;
         if self.reference == 0 {
             return Err(Error::invalid("reference must be at least 1"));
         }
@@ -167,6 +175,8 @@ pub struct TrackStep {
     /// The particles' estimate before refinement.
     pub filter_pose: Pose2,
     pub refined: bool,
+    /// The vision term scored the detections' extents (T), not only their labels (S).
+    pub extents: bool,
     pub covariance: Covariance,
     pub converged: bool,
     /// Particles weighted in this frame.
@@ -337,19 +347,43 @@ impl TrackingSession {
         let n = self.filter.len();
         let mut ll = vec![0.0f64; n];
         let mut observed = false;
+        let mut extents = false;
         if needs_vision {
             match &resolved {
                 Some(r) if r.labels.iter().any(|l| !l.is_empty()) => {
                     let masks = ObservationMasks::new(r, &self.labels)?;
                     let vis = self.prepared.visibility(self.options.visibility);
                     let rays = &self.prepared.rays;
-                    let mu = mean_score(&consistency_scores(vis, rays, &masks, &self.reference));
-                    let s = consistency_scores(vis, rays, &masks, self.filter.poses());
-                    let by_score = vision_log_likelihood_by_score(&s, mu, self.options.alpha);
+                    let extent = ExtentObservation::new(r, &self.labels, rays, &self.options.extent)
+                        .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
+                    // S and the paper's slope, or with extents T = D·S + E + C and α/D, as
+                    // the global step scores them (localizer::extents).
+                    let (s, mu, alpha) = match &extent {
+                        None => (
+                            consistency_scores(vis, rays, &masks, self.filter.poses()),
+                            mean_score(&consistency_scores(vis, rays, &masks, &self.reference)),
+                            self.options.alpha,
+                        ),
+                        Some(obs) => {
+                            obs.check_range(r.labels.iter().map(Vec::len).sum::<usize>() as u32)
+                                .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
+                            let never = Cancel::never();
+                            let t_of = |poses: &[Pose2f]| {
+                                vision_and_extent_scores_until(vis, rays, &masks, obs, poses, &never).1
+                            };
+                            (
+                                t_of(self.filter.poses()),
+                                mean_score(&t_of(&self.reference)),
+                                fused_alpha(self.options.alpha, obs),
+                            )
+                        }
+                    };
+                    let by_score = vision_log_likelihood_by_score(&s, mu, alpha);
                     ll.par_iter_mut()
                         .zip(s.par_iter())
                         .for_each(|(l, &s)| *l = by_score[s as usize]);
                     observed = true;
+                    extents = extent.is_some();
                 }
                 Some(_) => warnings.push(format!(
                     "{at}: no usable label (no camera reported a map label); the vision term is flat"
@@ -457,6 +491,7 @@ impl TrackingSession {
             pose,
             filter_pose,
             refined,
+            extents,
             covariance: cov,
             converged: share_near >= self.options.converged_share,
             particles: weighted,

@@ -32,6 +32,7 @@ use super::session_store::{Closed, Full, Lookup, Session};
 use crate::Pose2;
 use crate::answer::ros::{PoseWithCovarianceStamped, RosTime};
 use crate::likelihood::Mode;
+use crate::likelihood::extent::ExtentParams;
 use crate::localizer::{Query, TrackFrame, TrackingOptions, TrackingSession};
 use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
 use crate::mcl::tracking::MotionNoise;
@@ -242,6 +243,11 @@ pub(super) async fn create(
     let lambda: Option<f64> = f.take("lambda")?;
     let mode_switch_ratio: Option<f64> = f.take("mode_switch_ratio")?;
     let motion_noise: Option<MotionNoise> = f.take("motion_noise")?;
+    let extent: Option<ExtentParams> = f.take("extent")?;
+    if let Some(e) = &extent {
+        e.validate()
+            .map_err(|e| ApiError::invalid(format!("field `extent`: {e}")))?;
+    }
     if let Some(n) = &motion_noise {
         n.validate()
             .map_err(|e| ApiError::invalid(format!("field `motion_noise`: {e}")))?;
@@ -290,7 +296,7 @@ pub(super) async fn create(
         }
     };
     f.finish(
-        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, exclude_labels, start",
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, exclude_labels, start",
     )?;
     let (map, version) = load_map(&state, &name).await?;
     let (mode, method) = match method.as_deref() {
@@ -317,6 +323,7 @@ pub(super) async fn create(
     options.filter.max_particles = particles;
     options.filter.min_particles = min_particles;
     options.filter.motion = motion_noise.unwrap_or(options.filter.motion);
+    options.extent = extent.unwrap_or(options.extent);
     options.validate()?;
     let reservation = state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
@@ -580,6 +587,7 @@ fn step(
         "covariance": step.covariance,
         "ellipse": step.covariance.ellipse_xy(ELLIPSE_SIGMAS),
         "refined": step.refined,
+        "extents": step.extents,
         "converged": step.converged,
         "particles": step.particles,
         "particles_next": step.particles_next,
