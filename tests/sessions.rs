@@ -99,7 +99,7 @@ fn as_request(f: &Value) -> Value {
 async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
     let s = start(|_| {}).await;
     let frames = drive(&s).await;
-    // The simulated drive declares its odometry noise (its errors at 3 σ, in AMCL's α's);
+    // The simulated drive declares its odometry noise (the simulator's σ's at 3 σ, in AMCL's α's);
     // the session models its motion with it, as the editor asks when it replays the drive.
     let (_, list) = get(&s, "/drives").await;
     let noise = list["drives"][0]["odometry_noise"].clone();

@@ -92,7 +92,7 @@ fn the_filter_converges_on_a_simulated_drive_with_vision_and_scan() {
 #[test]
 fn a_simulated_drive_declares_its_odometry_noise_and_scan_tracking_uses_it() {
     let (_tmp, ds) = drive(Env::Retail, 5, 30);
-    // The simulator's odometry errors (σ 3% of the translation and of the turn, 0.01 rad
+    // The simulator's odometry noise parameters (σ 3% of the translation and of the turn, 0.01 rad
     // per metre) at 3 σ, in AMCL's α's; what `track`, the eval and the editor use.
     let (noise, source) = motion_noise_for(None, &ds);
     assert_eq!(source, MotionNoiseSource::Dataset);

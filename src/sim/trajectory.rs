@@ -47,17 +47,20 @@ impl Default for TrajectoryParams {
     }
 }
 
-/// How many standard deviations of the drive's odometry error the filter's motion model
-/// covers ([`TrajectoryParams::odometry_noise`]).
+/// How many of the simulator's odometry σ's the declared motion model covers
+/// ([`TrajectoryParams::odometry_noise`]).
 pub const ODOMETRY_NOISE_SIGMAS: f64 = 3.0;
 
 impl TrajectoryParams {
-    /// AMCL's α's for this drive's odometry: the variances of its errors at
-    /// [`ODOMETRY_NOISE_SIGMAS`] σ — α1 = (3 σ_rot)², α2 = (3 σ_rot/m)², α3 = (3 σ_trans)²,
-    /// α4 = 0 (the simulated translation error does not grow with turning). Above the
-    /// errors' own variances, as one sets a robot's AMCL α's above its measured odometry
-    /// noise: AMCL splits a turn into two rotations, each with its own noise, where the
-    /// simulator draws one error for the whole turn.
+    /// AMCL's α's for this drive's odometry: the simulator's noise parameters at
+    /// [`ODOMETRY_NOISE_SIGMAS`] σ, taken per frame increment — α1 = (3 σ_rot)²,
+    /// α2 = (3 σ_rot/m)², α3 = (3 σ_trans)², α4 = 0 (the simulated translation error does not
+    /// grow with turning). A generous model, as one sets a robot's AMCL α's above its measured
+    /// noise: the simulator draws these errors every 0.1 s step, so over a frame's 10–20 steps
+    /// they partly cancel, and a frame's increment errs by about a quarter of σ (a median 0.7%
+    /// of its translation); the declaration covers that at about 10 σ. The parameters'
+    /// variances themselves (about 4 σ per frame) converged no better and recovered from
+    /// fewer kidnaps (docs/results.md, discussion of tracking).
     pub fn odometry_noise(&self) -> MotionNoise {
         let k = ODOMETRY_NOISE_SIGMAS;
         MotionNoise::from_alphas([

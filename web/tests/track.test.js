@@ -55,7 +55,7 @@ test('replay the demo drive: step, play, pause; particles, trails, ellipse, erro
   await page.getByTestId('track-step').click();
   const res = await created;
   assert.equal(res.status(), 201);
-  // The session models the drive's own odometry noise (the simulator's errors at 3 σ), not
+  // The session models the drive's own odometry noise (the simulator's σ's at 3 σ), not
   // nav2's defaults, and the status line says which.
   const asked = res.request().postDataJSON();
   assert.equal(asked.motion_noise?.trans_from_trans, 0.0081, JSON.stringify(asked));
