@@ -1,7 +1,8 @@
 //! The tracking section of `docs/results.md` (`vlgloc eval-tracking`): `track-vo`,
-//! `track-vo-ext`, `track-vs`, `track-vs-ext` and `track-mcl` on the six simulated worlds of `eval-all` (the same seeds, so
-//! the same worlds and drives) and `track-mcl` on the two CARMEN logs with their own
-//! odometry, several runs per dataset, and a kidnapped-robot row.
+//! `track-vo-ext`, `track-vs`, `track-vs-ext` and `track-mcl` on the six simulated worlds of
+//! `eval-all` (the same seeds, so the same worlds and drives) and `track-mcl` on the two
+//! CARMEN logs with their odometry fields (their reference poses), several runs per dataset,
+//! and a kidnapped-robot row. Each dataset's motion noise is its declared one, else nav2's.
 //!
 //! Run r of a dataset starts at frame r·⌊N/R⌋ of its drive from the global hypotheses
 //! (filter seed = seed + r) and follows `frames` frames. Per method: the share of runs that

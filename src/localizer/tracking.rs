@@ -3,8 +3,9 @@
 //!
 //! Per frame: check the frame (time not going back, odometry finite), predict from the
 //! odometry increment since the previous frame (inflated noise, and a warning, without
-//! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision, log p(Z_s|x)
-//! for the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
+//! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision (with extents in
+//! the detections T(x) = D·S + E + C and slope α/D, as the global step), log p(Z_s|x) for
+//! the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
 //! resample.
 //!
 //! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
