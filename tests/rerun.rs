@@ -152,11 +152,15 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
         6
     );
     assert!(count(&d, "tracking/particles", "Points2D:positions") >= 6);
-    // Once: the method and the drive's odometry noise the filter predicted with.
+    // Per frame, how many global hypotheses a lost filter injected.
+    assert_eq!(count(&d, "tracking/injected_count", "Scalars:scalars"), 6);
+    // Once: the method, the drive's odometry noise the filter predicted with, the recovery.
     let settings = texts(&path, "tracking/settings", "TextDocument:text");
     assert_eq!(settings.len(), 1, "{settings:?}");
     assert!(
-        settings[0].contains("scan") && settings[0].contains("α1–α4 = 0.0081, 0.0009, 0.0081, 0"),
+        settings[0].contains("scan")
+            && settings[0].contains("α1–α4 = 0.0081, 0.0009, 0.0081, 0")
+            && settings[0].contains("from 100000 uniform global hypotheses (sensor resetting)"),
         "{}",
         settings[0]
     );

@@ -117,6 +117,8 @@ async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
     .await;
     assert_eq!(status, 201, "{created}");
     assert_eq!(created["motion_noise"], noise);
+    // A lost filter draws its global hypotheses from 100,000 scored by the frame.
+    assert_eq!(created["recovery_proposals"], 100_000);
     assert_eq!(created["method"], "vs");
     assert_eq!(created["particles"], 30000);
     assert!(created["expires_after_s"].as_f64().unwrap() > 0.0);
@@ -252,6 +254,11 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
         (json!({"motion_noise": {"alpha5": 0.1}}), "`motion_noise`"),
         (json!({"motion_noise": "0.1,0.1,0.1,0.1"}), "`motion_noise`"),
         (json!({"extent": {"rays_per_label": 0}}), "`extent`"),
+        (json!({"recovery_proposals": -1}), "`recovery_proposals`"),
+        (
+            json!({"recovery_proposals": 100_000_000_000u64}),
+            "`recovery_proposals`",
+        ),
         (json!({"extent": {"tolerance": 4}}), "`extent`"),
         (
             json!({"exclude_labels": ["no such label"]}),

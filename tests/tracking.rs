@@ -12,7 +12,7 @@ use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession};
 use vlgloc::map::MapDir;
-use vlgloc::mcl::tracking::{FilterParams, MotionNoise};
+use vlgloc::mcl::tracking::{FilterParams, MotionNoise, RecoveryParams};
 use vlgloc::sim::world::Env;
 
 fn drive(env: Env, seed: u64, frames: usize) -> (tempfile::TempDir, Dataset) {
@@ -329,4 +329,32 @@ fn a_recording_whose_stamps_go_back_is_replayed_with_a_warning() {
         "{:?}",
         r.frames[4].step.warnings
     );
+}
+
+#[test]
+fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() {
+    // Scan tracking in the distinct-geometry hall, kidnapped by 7.6 m: AMCL's uniform draw
+    // of a few hundred global hypotheses a frame needs 7 frames to land one near the robot;
+    // drawn by the scan's likelihood from 100,000 uniform ones (the default), 2.
+    let (_tmp, ds) = drive(Env::DgUa, 3, 60);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Scan).unwrap();
+    let at = 19;
+    let frames = kidnapped(&ds.frames, at, 15).unwrap();
+    let recover = |proposals: usize| {
+        let mut o = options(Mode::Scan, 2);
+        o.filter.motion = motion_noise_for(None, &ds).0;
+        o.filter.recovery.proposals = proposals;
+        let r = run(&map, &prepared, o, &frames);
+        let e = r.errors();
+        assert!(e[at] <= 0.5 && e[at + 1] > 5.0, "{e:?}");
+        let scored: usize = r.frames[at + 1..].iter().map(|f| f.step.proposals).sum();
+        (frames_to_converge(&e[at + 1..], 0.5), scored)
+    };
+    let default = RecoveryParams::default().proposals;
+    let (by_likelihood, scored) = recover(default);
+    let (uniform, none) = recover(0);
+    eprintln!("recovered in {by_likelihood:?} frames ({scored} scored) against {uniform:?}");
+    assert!(scored >= default && none == 0, "{scored} {none}");
+    assert!(by_likelihood.is_some_and(|k| k <= 3), "{by_likelihood:?}");
+    assert!(uniform.is_none_or(|k| k > 3), "{uniform:?}");
 }

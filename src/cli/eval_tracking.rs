@@ -41,6 +41,11 @@ pub struct EvalTrackingArgs {
     /// declared odometry noise, else nav2's 0.2 each; see `vlgloc track --help`).
     #[arg(long, value_name = "A1,A2,A3,A4")]
     pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
+    /// Global hypotheses a lost filter scores by the frame's likelihood to draw the
+    /// injected ones from (default: the tracking filter's; 0: uniformly, as AMCL; see
+    /// `vlgloc track --help`).
+    #[arg(long, value_name = "N")]
+    pub recovery_proposals: Option<usize>,
     /// Simulated worlds, comma-separated (default: the paper's six).
     #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
     pub worlds: Vec<vlgloc::sim::world::Env>,
@@ -61,7 +66,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         args.worlds.clone()
     };
     let command = format!(
-        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}",
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}",
         args.runs,
         args.frames,
         args.particles,
@@ -76,6 +81,8 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
             let [a1, a2, a3, a4] = n.alphas();
             format!(" --odom-alpha {a1},{a2},{a3},{a4}")
         }),
+        args.recovery_proposals
+            .map_or(String::new(), |m| format!(" --recovery-proposals {m}")),
         if args.worlds.is_empty() {
             String::new()
         } else {
@@ -102,6 +109,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         lambda: args.lambda,
         mode_switch_ratio: args.mode_switch_ratio,
         odometry_noise: args.odom_alpha,
+        recovery_proposals: args.recovery_proposals,
         carmen_dir,
         worlds,
         command,

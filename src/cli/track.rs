@@ -46,6 +46,11 @@ pub struct TrackArgs {
     /// simulated drive declares its own), else nav2's 0.2 each.
     #[arg(long, value_name = "A1,A2,A3,A4")]
     pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
+    /// When the filter is lost (AMCL's w_fast below w_slow), the global hypotheses it
+    /// injects are drawn by the frame's likelihood from this many uniform ones (sensor
+    /// resetting); 0 draws them uniformly, as AMCL.
+    #[arg(long, value_name = "N", default_value_t = vlgloc::mcl::tracking::RecoveryParams::default().proposals)]
+    pub recovery_proposals: usize,
     /// Where in the image each label was seen (the detections' extents, when they carry
     /// them): scored as the global step scores them, T = D·S + E + C.
     #[command(flatten)]
@@ -98,6 +103,7 @@ fn json_line(f: &TrackedFrame) -> serde_json::Value {
         "mode_count": s.mode_count,
         "effective_size": s.effective_size,
         "injected": s.injected,
+        "proposals": s.proposals,
         "warnings": s.warnings,
         "time_ms": s.time_ms,
     });
@@ -240,6 +246,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     options.filter.initial_particles = args.particles;
     options.filter.max_particles = args.particles;
     options.filter.min_particles = args.min_particles;
+    options.filter.recovery.proposals = args.recovery_proposals;
     let (noise, source) = vlgloc::eval::tracking::motion_noise_for(args.odom_alpha, &ds);
     options.filter.motion = noise;
     eprintln!("motion noise: {noise} ({source})");

@@ -213,6 +213,10 @@ pub struct EvalSettings {
     /// defaults; [`crate::eval::tracking::motion_noise_for`]).
     #[serde(default)]
     pub odometry_noise: Option<crate::mcl::tracking::MotionNoise>,
+    /// Global hypotheses a lost tracking filter scores to draw its injected ones from
+    /// (`None`: [`crate::mcl::tracking::RecoveryParams`]' default; 0: uniformly, as AMCL).
+    #[serde(default)]
+    pub recovery_proposals: Option<usize>,
 }
 
 impl Default for EvalSettings {
@@ -229,6 +233,7 @@ impl Default for EvalSettings {
             tracking_lambda: None,
             mode_switch_ratio: None,
             odometry_noise: None,
+            recovery_proposals: None,
         }
     }
 }
@@ -490,6 +495,9 @@ impl<'a> Evaluator<'a> {
             .mode_switch_ratio
             .unwrap_or(o.mode_switch_ratio);
         o.filter.motion = self.motion_noise().0;
+        if let Some(m) = self.settings.recovery_proposals {
+            o.filter.recovery.proposals = m;
+        }
         o
     }
 

@@ -13,7 +13,7 @@ use crate::geometry::Pose2;
 use crate::likelihood::Mode;
 use crate::localizer::{PreparedMap, TrackFrame, TrackStep, TrackingOptions, TrackingSession};
 use crate::map::MapDir;
-use crate::mcl::tracking::MotionNoise;
+use crate::mcl::tracking::{MotionNoise, RecoveryParams};
 use crate::{Error, Result};
 use serde::Serialize;
 use std::sync::Arc;
@@ -56,6 +56,8 @@ pub struct TrackReport {
     pub mode: Mode,
     /// The motion model's noise the run predicted with.
     pub motion_noise: MotionNoise,
+    /// The recovery's settings (when and how global hypotheses are injected).
+    pub recovery: RecoveryParams,
     pub frames: Vec<TrackedFrame>,
     /// Frames until the error is ≤ 0.5 m for good (see the module).
     pub frames_to_converge: Option<usize>,
@@ -99,7 +101,8 @@ pub fn track_frames(
     on_step: &mut dyn FnMut(&TrackedFrame, &TrackingSession),
 ) -> Result<TrackReport> {
     let t0 = Instant::now();
-    let (mode, motion_noise) = (options.mode, options.filter.motion);
+    let (mode, motion_noise, recovery) =
+        (options.mode, options.filter.motion, options.filter.recovery);
     let mut session = TrackingSession::new(footprints, prepared, options)?;
     let mut out = vec![];
     let mut last_t = f64::NEG_INFINITY;
@@ -142,6 +145,7 @@ pub fn track_frames(
         dataset: name.to_string(),
         mode,
         motion_noise,
+        recovery,
         frames: out,
         frames_to_converge: None,
         final_e_trans: None,

@@ -6,7 +6,9 @@
 //! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision (with extents in
 //! the detections T(x) = D·S + E + C and slope α/D, as the global step), log p(Z_s|x) for
 //! the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
-//! resample.
+//! resample. The frame's likelihood is prepared once (`FrameLikelihood`): it scores the
+//! particles and, when the filter is lost, the global hypotheses it draws its injected ones
+//! from (sensor resetting, [`crate::mcl::tracking::recovery`]).
 //!
 //! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
 //!   hypotheses drawn once per session), so the vision likelihood means what it means in the
@@ -44,13 +46,15 @@ use crate::limits::Cancel;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::extent_scoring::vision_and_extent_scores_until;
+use crate::mcl::hypotheses::HypothesisSpace;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::scoring::{
     consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
 };
-use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter};
+use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
 use crate::observation::{Detections, ResolvedDetections, Scan};
+use crate::visibility::{RigRays, Visibility};
 use crate::{Error, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -188,6 +192,9 @@ pub struct TrackStep {
     pub resampled: bool,
     /// Global hypotheses injected by the recovery.
     pub injected: usize,
+    /// Global hypotheses scored by the frame's likelihood to draw the injected ones from
+    /// (0 when none were injected, or drawn uniformly).
+    pub proposals: usize,
     /// Modes among the best particles, and the estimate's share of their weight.
     pub mode_count: usize,
     pub share: f64,
@@ -344,10 +351,9 @@ impl TrackingSession {
         }
         // 2. Predict.
         self.filter.predict(&motion);
-        // 3. Score.
+        // 3. Score: the frame's likelihood, prepared once, on the particles.
         let n = self.filter.len();
-        let mut ll = vec![0.0f64; n];
-        let mut observed = false;
+        let mut vision = None;
         let mut extents = false;
         if needs_vision {
             match &resolved {
@@ -357,34 +363,24 @@ impl TrackingSession {
                     let rays = &self.prepared.rays;
                     let extent = ExtentObservation::new(r, &self.labels, rays, &self.options.extent)
                         .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
-                    // S and the paper's slope, or with extents T = D·S + E + C and α/D, as
-                    // the global step scores them (localizer::extents).
-                    let (s, mu, alpha) = match &extent {
-                        None => (
-                            consistency_scores(vis, rays, &masks, self.filter.poses()),
-                            mean_score(&consistency_scores(vis, rays, &masks, &self.reference)),
-                            self.options.alpha,
-                        ),
-                        Some(obs) => {
-                            obs.check_range(r.labels.iter().map(Vec::len).sum::<usize>() as u32)
-                                .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
-                            let never = Cancel::never();
-                            let t_of = |poses: &[Pose2f]| {
-                                vision_and_extent_scores_until(vis, rays, &masks, obs, poses, &never).1
-                            };
-                            (
-                                t_of(self.filter.poses()),
-                                mean_score(&t_of(&self.reference)),
-                                fused_alpha(self.options.alpha, obs),
-                            )
-                        }
+                    if let Some(obs) = &extent {
+                        obs.check_range(r.labels.iter().map(Vec::len).sum::<usize>() as u32)
+                            .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
+                    }
+                    let mut term = VisionTerm {
+                        vis,
+                        rays,
+                        masks,
+                        alpha: match &extent {
+                            None => self.options.alpha,
+                            Some(obs) => fused_alpha(self.options.alpha, obs),
+                        },
+                        extent,
+                        mu: 0.0,
                     };
-                    let by_score = vision_log_likelihood_by_score(&s, mu, alpha);
-                    ll.par_iter_mut()
-                        .zip(s.par_iter())
-                        .for_each(|(l, &s)| *l = by_score[s as usize]);
-                    observed = true;
-                    extents = extent.is_some();
+                    term.mu = mean_score(&term.scores(&self.reference));
+                    extents = term.extent.is_some();
+                    vision = Some(term);
                 }
                 Some(_) => warnings.push(format!(
                     "{at}: no usable label (no camera reported a map label); the vision term is flat"
@@ -393,47 +389,38 @@ impl TrackingSession {
             }
         }
         let mut continuous = None;
+        let mut scan_table = None;
         if needs_scan {
             match frame.scan {
                 Some(scan) => {
                     let field = self.prepared.field.as_ref().expect("checked at the start");
-                    let prepared = match &self.scan_table {
+                    scan_table = Some(match &self.scan_table {
                         Some(prev) => prev.for_next_scan(field, scan, &self.options.scan_model),
                         None => PreparedScan::new(field, scan, &self.options.scan_model),
-                    };
-                    let s = scan_log_likelihoods(&prepared, self.filter.poses());
-                    let (lambda, temp) = (self.options.lambda, self.options.scan_temperature);
-                    ll.par_iter_mut().zip(s.par_iter()).for_each(|(l, &s)| {
-                        *l = if mode == Mode::Fused {
-                            fused_log_likelihood(*l, s as f64, lambda)
-                        } else {
-                            s as f64 / temp
-                        }
                     });
-                    self.scan_table = Some(prepared);
                     continuous = Some(ContinuousScan::new(
                         scan,
                         &self.options.scan_model,
                         self.options.refine_params.max_beams,
                     ));
-                    observed = true;
                 }
                 None => warnings.push(format!("{at}: no scan; the scan term is skipped")),
             }
         }
-        // The robot stands in free space: a particle the motion carried into a wall, into a
-        // footprint or off the map cannot be where the robot is, whatever the likelihoods
-        // say (with the paper's α and λ they barely tell it from a good one).
-        if observed {
-            let space = &self.prepared.space;
-            ll.par_iter_mut()
-                .zip(self.filter.poses().par_iter())
-                .for_each(|(l, p)| {
-                    if !space.contains([p.x as f64, p.y as f64]) {
-                        *l = f64::NEG_INFINITY;
-                    }
-                });
-        }
+        let likelihood = FrameLikelihood {
+            vision,
+            scan: scan_table.as_ref(),
+            mode,
+            lambda: self.options.lambda,
+            scan_temperature: self.options.scan_temperature,
+            space: &self.prepared.space,
+        };
+        let observed = likelihood.observes();
+        let ll = if observed {
+            likelihood.log_likelihoods(self.filter.poses())
+        } else {
+            vec![]
+        };
         // 4. Weight (a frame without any observation only moves the particles).
         let (effective_size, weighted) = if observed {
             let u = self.filter.update(&ll)?;
@@ -480,8 +467,15 @@ impl TrackingSession {
         }
         let mode_count = modes.len();
         let share = chosen.map_or(0.0, |m| m.weight);
-        // 6. Resample.
-        let r = self.filter.resample(&self.prepared.space);
+        // 6. Resample; a lost filter draws its global hypotheses from this frame's
+        // likelihood (sensor resetting).
+        let score = |poses: &[Pose2f]| likelihood.log_likelihoods(poses);
+        let r = self
+            .filter
+            .resample_with(&self.prepared.space, observed.then_some(&score as Scorer));
+        if let Some(t) = scan_table {
+            self.scan_table = Some(t);
+        }
         self.last = Some((frame.t, frame.odometry));
         self.last_estimate = Some(filter_pose);
         self.frames += 1;
@@ -500,6 +494,7 @@ impl TrackingSession {
             effective_size,
             resampled: r.resampled,
             injected: r.injected,
+            proposals: r.proposals,
             mode_count,
             share,
             share_near,
@@ -513,5 +508,89 @@ impl TrackingSession {
     /// At most `k` particles (every n/k-th) with their weights, for display.
     pub fn particles_sample(&self, k: usize) -> Vec<(Pose2f, f64)> {
         self.filter.particles().subsample(k)
+    }
+}
+
+/// The vision term of one frame: S(x), or T(x) with extents, and the slope of its sigmoid.
+struct VisionTerm<'a> {
+    vis: &'a dyn Visibility,
+    rays: &'a RigRays,
+    masks: ObservationMasks,
+    extent: Option<ExtentObservation>,
+    /// μ_S (μ_T) over the session's reference sample.
+    mu: f64,
+    alpha: f64,
+}
+
+impl VisionTerm<'_> {
+    /// S, or with extents T = D·S + E + C (as the global step scores them,
+    /// `localizer::extents`).
+    fn scores(&self, poses: &[Pose2f]) -> Vec<u16> {
+        match &self.extent {
+            None => consistency_scores(self.vis, self.rays, &self.masks, poses),
+            Some(obs) => {
+                vision_and_extent_scores_until(
+                    self.vis,
+                    self.rays,
+                    &self.masks,
+                    obs,
+                    poses,
+                    &Cancel::never(),
+                )
+                .1
+            }
+        }
+    }
+}
+
+/// One frame's log-likelihood, prepared once and evaluated on any poses: the particles,
+/// and the global hypotheses a lost filter draws from.
+struct FrameLikelihood<'a> {
+    vision: Option<VisionTerm<'a>>,
+    scan: Option<&'a PreparedScan>,
+    mode: Mode,
+    lambda: f64,
+    scan_temperature: f64,
+    space: &'a HypothesisSpace,
+}
+
+impl FrameLikelihood<'_> {
+    /// Whether the frame observed anything (else it only moves the particles).
+    fn observes(&self) -> bool {
+        self.vision.is_some() || self.scan.is_some()
+    }
+
+    /// log σ(α(S − μ_S)), log p(Z_s|x)/T or their fusion, per pose; −∞ outside the free
+    /// space.
+    fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
+        let mut ll = vec![0.0f64; poses.len()];
+        if let Some(v) = &self.vision {
+            let s = v.scores(poses);
+            let by_score = vision_log_likelihood_by_score(&s, v.mu, v.alpha);
+            ll.par_iter_mut()
+                .zip(s.par_iter())
+                .for_each(|(l, &s)| *l = by_score[s as usize]);
+        }
+        if let Some(scan) = self.scan {
+            let s = scan_log_likelihoods(scan, poses);
+            let (lambda, temp, fused) =
+                (self.lambda, self.scan_temperature, self.mode == Mode::Fused);
+            ll.par_iter_mut().zip(s.par_iter()).for_each(|(l, &s)| {
+                *l = if fused {
+                    fused_log_likelihood(*l, s as f64, lambda)
+                } else {
+                    s as f64 / temp
+                }
+            });
+        }
+        // The robot stands in free space: a particle the motion carried into a wall, into a
+        // footprint or off the map cannot be where the robot is, whatever the likelihoods
+        // say (with the paper's α and λ they barely tell it from a good one).
+        ll.par_iter_mut().zip(poses.par_iter()).for_each(|(l, p)| {
+            if !self.space.contains([p.x as f64, p.y as f64]) {
+                *l = f64::NEG_INFINITY;
+            }
+        });
+        ll
     }
 }

@@ -35,7 +35,7 @@ use crate::likelihood::Mode;
 use crate::likelihood::extent::ExtentParams;
 use crate::localizer::{Query, TrackFrame, TrackingOptions, TrackingSession};
 use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
-use crate::mcl::tracking::MotionNoise;
+use crate::mcl::tracking::{MotionNoise, RecoveryParams};
 use crate::observation::{Detections, Scan};
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
 use axum::http::StatusCode;
@@ -244,6 +244,16 @@ pub(super) async fn create(
     let mode_switch_ratio: Option<f64> = f.take("mode_switch_ratio")?;
     let motion_noise: Option<MotionNoise> = f.take("motion_noise")?;
     let extent: Option<ExtentParams> = f.take("extent")?;
+    let recovery_proposals: Option<usize> = f.take("recovery_proposals")?;
+    let recovery_proposals = match recovery_proposals {
+        Some(m) if m > per_session => {
+            return Err(ApiError::invalid(format!(
+                "field `recovery_proposals`: {m}; it must be 0..={per_session} (--max-session-particles, --max-hypotheses)"
+            )));
+        }
+        Some(m) => m,
+        None => RecoveryParams::default().proposals.min(per_session),
+    };
     if let Some(e) = &extent {
         e.validate()
             .map_err(|e| ApiError::invalid(format!("field `extent`: {e}")))?;
@@ -296,7 +306,7 @@ pub(super) async fn create(
         }
     };
     f.finish(
-        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, exclude_labels, start",
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, exclude_labels, start",
     )?;
     let (map, version) = load_map(&state, &name).await?;
     let (mode, method) = match method.as_deref() {
@@ -324,6 +334,7 @@ pub(super) async fn create(
     options.filter.min_particles = min_particles;
     options.filter.motion = motion_noise.unwrap_or(options.filter.motion);
     options.extent = extent.unwrap_or(options.extent);
+    options.filter.recovery.proposals = recovery_proposals;
     options.validate()?;
     let reservation = state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
@@ -361,6 +372,7 @@ pub(super) async fn create(
         "particles": particles,
         "min_particles": min_particles,
         "motion_noise": motion_noise,
+        "recovery_proposals": recovery_proposals,
         "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
     });
     Ok((StatusCode::CREATED, axum::Json(body)).into_response())
@@ -597,6 +609,7 @@ fn step(
         "effective_size": step.effective_size,
         "resampled": step.resampled,
         "injected": step.injected,
+        "proposals": step.proposals,
         "warnings": warnings,
         "time_ms": step.time_ms,
         "ros": PoseWithCovarianceStamped::from_pose2(p, step.covariance.0, RosTime::ZERO),

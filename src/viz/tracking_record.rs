@@ -2,8 +2,9 @@
 //! (`tracking/particles`), the estimate and the ground truth (`tracking/estimate`,
 //! `tracking/ground_truth`), their trails so far (`tracking/trail/{estimate,ground_truth}`),
 //! the 3-σ covariance ellipse (`tracking/uncertainty`) and the error and particle count as
-//! time series (`tracking/error/translation_m`, `tracking/particles_count`); once, the
-//! method and the motion model's noise (`tracking/settings`). Only
+//! time series (`tracking/error/translation_m`, `tracking/particles_count`, and the global
+//! hypotheses a lost filter injected, `tracking/injected_count`); once, the method, the
+//! motion model's noise and the recovery's settings (`tracking/settings`). Only
 //! conversions of what the filter computed; no tracking math here.
 
 use super::{RerunTarget, VizError};
@@ -28,8 +29,11 @@ pub fn record_tracking(
     rec.log_static(
         "tracking/settings",
         &rerun::TextDocument::from_markdown(format!(
-            "**{}** tracking of `{}`\n\nmotion model: AMCL's differential drive, {}",
-            report.mode, report.dataset, report.motion_noise
+            "**{}** tracking of `{}`\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}",
+            report.mode,
+            report.dataset,
+            report.motion_noise,
+            report.recovery
         )),
     )?;
     let (mut trail, mut truth) = (vec![], vec![]);
@@ -93,6 +97,10 @@ pub fn record_tracking(
         rec.log(
             "tracking/particles_count",
             &rerun::Scalars::single(s.particles as f64),
+        )?;
+        rec.log(
+            "tracking/injected_count",
+            &rerun::Scalars::single(s.injected as f64),
         )?;
     }
     rec.flush_blocking()

@@ -200,6 +200,11 @@ export class TrackPanel {
       ` · error ${fmt(r.error_m)} m, ${fmt(r.error_rad === undefined ? undefined : (r.error_rad * 180) / Math.PI, 1)}° · ${r.particles.toLocaleString('en')} particles · ${r.mode_count} modes · `,
       el('span', { class: r.converged ? 'ok' : 'muted' }, r.converged ? 'converged' : 'not converged'),
       ` · ${fmt(r.time_ms, 0)} ms`,
+      // A lost filter (AMCL's w_fast below w_slow) injects global hypotheses: say so, and
+      // whether they were drawn by this frame's likelihood (sensor resetting) or uniformly.
+      r.injected > 0
+        ? el('span', { class: 'warn', id: 'track-injected' }, ` · lost: ${r.injected.toLocaleString('en')} global hypotheses injected${r.proposals ? `, drawn by this frame's likelihood from ${r.proposals.toLocaleString('en')}` : ', drawn uniformly'}`)
+        : '',
       this.noise ? el('span', { class: 'muted', id: 'track-noise' }, ` · odometry noise α1–α4 ${[this.noise.rot_from_rot, this.noise.rot_from_trans, this.noise.trans_from_trans, this.noise.trans_from_rot].join(', ')}${this.motionNoise ? " (the drive's)" : " (nav2's defaults)"}`) : '',
     );
     $('track-warnings').replaceChildren(...(r.warnings || []).map((w) => el('li', {}, w)));

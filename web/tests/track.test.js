@@ -104,6 +104,34 @@ test('replay the demo drive: step, play, pause; particles, trails, ellipse, erro
   await page.close();
 });
 
+test('a lost filter says it injects global hypotheses, and how it drew them', T, async () => {
+  const map = env.freshMap('track-lost');
+  const page = await env.openEditor(map);
+  await openTrack(page);
+  // The demo drive is never lost; the server's real answer to the second frame is marked
+  // as a lost filter's, as a kidnapped robot's would be.
+  let n = 0;
+  await page.route('**/sessions/*/frames', async (route) => {
+    const res = await route.fetch();
+    const body = await res.json();
+    n += 1;
+    if (n === 2) Object.assign(body, { injected: 1234, proposals: 100000 });
+    await route.fulfill({ response: res, json: body });
+  });
+  for (let i = 1; i <= 3; i++) {
+    await page.getByTestId('track-step').click();
+    await page.waitForFunction((k) => Number(document.getElementById('track-status').dataset.frame) === k, i);
+    const lost = page.locator('#track-injected');
+    if (i === 2) {
+      assert.equal(await lost.textContent(), " · lost: 1,234 global hypotheses injected, drawn by this frame's likelihood from 100,000");
+      assert.equal(await lost.getAttribute('class'), 'warn');
+    } else {
+      assert.equal(await lost.count(), 0, `frame ${i} was not lost`);
+    }
+  }
+  await page.close();
+});
+
 test('replay the sample frames in order: no odometry, warnings shown, nothing crashes', T, async () => {
   const map = env.freshMap('track-frames');
   const page = await env.openEditor(map);

@@ -1,7 +1,7 @@
 //! The particle filter: predict with the odometry motion model, weight by a frame's
 //! likelihood, resample (low variance) when the effective sample size drops, with the count
 //! set by KLD-sampling and global hypotheses injected when the recovery's averages say the
-//! robot is lost.
+//! robot is lost (drawn by the frame's likelihood when the caller passes a [`Scorer`]).
 //!
 //! The filter does not know the likelihood: the caller scores [`ParticleFilter::poses`] under
 //! its model (vision, scan, fused; [`crate::localizer::tracking`]) and passes the values to
@@ -24,6 +24,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 const CHUNK: usize = 4096;
+
+/// The frame's log-likelihood of any poses (finite or −∞, one per pose), for drawing a lost
+/// filter's global hypotheses ([`ParticleFilter::resample_with`]).
+pub type Scorer<'a> = &'a (dyn Fn(&[Pose2f]) -> Vec<f64> + Sync);
+
 /// Passes of the KLD count search (each at least multiplies the count; 10⁶ is reached from
 /// 2,000 in about four).
 const KLD_PASSES: usize = 8;
@@ -131,6 +136,9 @@ pub struct ResampleStats {
     pub particles: usize,
     /// Of which drawn from the global hypotheses (recovery).
     pub injected: usize,
+    /// Global hypotheses scored to draw the injected ones from (sensor resetting; 0 when
+    /// they were drawn uniformly or none were injected).
+    pub proposals: usize,
     /// Histogram bins the new set occupies (KLD).
     pub bins: usize,
 }
@@ -144,6 +152,8 @@ pub struct ParticleFilter {
     seed: u64,
     /// Predictions so far (the random streams of each step derive from it).
     steps: u64,
+    /// Particles at the end of the set injected by the last resampling (not yet weighed).
+    injected_tail: usize,
 }
 
 /// A seed for (seed, step, purpose), SplitMix64-mixed.
@@ -160,6 +170,7 @@ const PURPOSE_PREDICT: u64 = 1;
 const PURPOSE_RESAMPLE: u64 = 2;
 const PURPOSE_INJECT: u64 = 3;
 const PURPOSE_START: u64 = 4;
+const PURPOSE_PROPOSE: u64 = 5;
 
 impl ParticleFilter {
     /// `initial_particles` uniform hypotheses over `space`, as the single-shot step draws
@@ -237,6 +248,7 @@ impl ParticleFilter {
             recovery: Recovery::default(),
             seed,
             steps: 0,
+            injected_tail: 0,
         }
     }
 
@@ -304,8 +316,21 @@ impl ParticleFilter {
                 log_likelihood[i]
             )));
         }
+        // The recovery hears how well the particles that follow the evidence explain the
+        // frame, not the global hypotheses injected last time: those explain it badly by
+        // construction, and counting them would keep a found robot injecting.
+        let tracked = self.len() - self.injected_tail.min(self.len());
+        let signal = if self.injected_tail > 0 {
+            Some(
+                self.particles
+                    .log_mean_likelihood_of_first(tracked, log_likelihood),
+            )
+        } else {
+            None
+        };
         let log_mean = self.particles.reweight(log_likelihood);
-        self.recovery.observe(&self.params.recovery, log_mean.exp());
+        self.recovery
+            .observe(&self.params.recovery, signal.unwrap_or(log_mean).exp());
         Ok(UpdateStats {
             particles: self.len(),
             log_mean_likelihood: log_mean,
@@ -320,7 +345,15 @@ impl ParticleFilter {
     /// it holds (low-variance resampling fixes
     /// the count before it draws, so the bound is met by iterating rather than by drawing
     /// one particle at a time as AMCL does).
-    pub fn resample(&mut self, space: &HypothesisSpace) -> ResampleStats {
+    ///
+    /// The injected particles are drawn uniformly over `space`, as AMCL's, unless `score`
+    /// gives the frame's log-likelihood and `recovery.proposals` > 0: then they are drawn
+    /// (low variance) by that likelihood from `proposals` uniform global hypotheses.
+    pub fn resample_with(
+        &mut self,
+        space: &HypothesisSpace,
+        score: Option<Scorer<'_>>,
+    ) -> ResampleStats {
         let p = self.params;
         let n_now = self.len();
         let share = self.recovery.injection_share(&p.recovery);
@@ -330,10 +363,12 @@ impl ParticleFilter {
             || n_now < p.min_particles
             || n_now > p.max_particles;
         if !needed {
+            self.injected_tail = 0;
             return ResampleStats {
                 resampled: false,
                 particles: n_now,
                 injected: 0,
+                proposals: 0,
                 bins: 0,
             };
         }
@@ -345,7 +380,7 @@ impl ParticleFilter {
         // The KLD bound is taken over the particles that follow the evidence; the injected
         // ones come on top (share/(1 − share) of them), so that a small injection does not
         // count its every random particle as a bin of the posterior.
-        let (poses, injected, bins) = loop {
+        let (poses, injected, proposals, bins) = loop {
             pass += 1;
             let idx = low_variance(self.particles.weights(), n, offset);
             let old = self.particles.poses();
@@ -356,23 +391,69 @@ impl ParticleFilter {
             if bound <= n || n >= p.max_particles || pass >= KLD_PASSES {
                 let injected = ((share / (1.0 - share).max(1e-9) * n as f64).round() as usize)
                     .min(p.max_particles.saturating_sub(n).max(n / 2));
+                let mut proposals = 0;
                 if injected > 0 {
-                    poses.extend(space.sample(
-                        injected,
-                        derived_seed(self.seed, self.steps, PURPOSE_INJECT),
-                    ));
+                    let (drawn, scored) = self.injected(space, injected, score);
+                    poses.extend(drawn);
+                    proposals = scored;
                 }
-                break (poses, injected, bins);
+                break (poses, injected, proposals, bins);
             }
             n = bound;
         };
         self.particles = ParticleSet::uniform(poses);
+        self.injected_tail = injected;
         ResampleStats {
             resampled: true,
             particles: self.len(),
             injected,
+            proposals,
             bins,
         }
+    }
+
+    /// [`Self::resample_with`] drawing injected particles uniformly (AMCL).
+    pub fn resample(&mut self, space: &HypothesisSpace) -> ResampleStats {
+        self.resample_with(space, None)
+    }
+
+    /// `k` global hypotheses for a lost filter, and how many were scored to draw them.
+    /// Drawn by the frame's likelihood from `recovery.proposals` uniform ones (sensor
+    /// resetting, Lenser & Veloso 2000): a uniform draw of a few thousand seldom lands
+    /// within the likelihood's basin of a map's true pose, and a filter with a tight motion
+    /// model never moves a near miss closer. Uniformly when there is no likelihood, or when
+    /// it is −∞ everywhere.
+    fn injected(
+        &self,
+        space: &HypothesisSpace,
+        k: usize,
+        score: Option<Scorer<'_>>,
+    ) -> (Vec<Pose2f>, usize) {
+        let seed = derived_seed(self.seed, self.steps, PURPOSE_INJECT);
+        let m = self.params.recovery.proposals;
+        if let Some(score) = score
+            && m > 0
+        {
+            let candidates = space.sample(m, seed);
+            let ll: Vec<f64> = score(&candidates)
+                .into_iter()
+                .map(|l| if l.is_nan() { f64::NEG_INFINITY } else { l })
+                .collect();
+            if ll.len() == candidates.len() {
+                let mut set = ParticleSet::uniform(candidates);
+                if set.reweight(&ll).is_finite() {
+                    let mut rng = ChaCha8Rng::seed_from_u64(derived_seed(
+                        self.seed,
+                        self.steps,
+                        PURPOSE_PROPOSE,
+                    ));
+                    let idx = low_variance(set.weights(), k, rng.random());
+                    let drawn = idx.iter().map(|&i| set.poses()[i]).collect();
+                    return (drawn, m);
+                }
+            }
+        }
+        (space.sample(k, seed), 0)
     }
 }
 
@@ -516,6 +597,81 @@ mod tests {
         assert!(injected > 0);
         // Most of the weight (the likelihood is 0.3 m wide, the spread 0.2 m a frame).
         assert!(near > 0.5, "{near}");
+    }
+
+    #[test]
+    fn a_lost_filter_draws_its_global_hypotheses_from_the_frames_likelihood() {
+        let s = space();
+        let truth = Pose2::new(2.0, 2.0, 0.0);
+        let kidnapped = Pose2::new(8.0, 8.0, 2.0);
+        // Converge, then lose the robot: the first frame after the kidnap asks for injection.
+        let lost = |seed| {
+            let mut f = ParticleFilter::global(&s, params(20_000), seed).unwrap();
+            for _ in 0..30 {
+                let ll = likelihood(f.poses(), truth);
+                f.update(&ll).unwrap();
+                f.resample(&s);
+            }
+            // A few frames of evidence elsewhere bring w_fast below w_slow.
+            for _ in 0..3 {
+                let ll = likelihood(f.poses(), kidnapped);
+                f.update(&ll).unwrap();
+            }
+            let share = f.recovery().injection_share(&f.params().recovery);
+            assert!(share > 0.0, "{:?}", f.recovery());
+            f
+        };
+        let near = |f: &ParticleFilter, injected: usize| {
+            let poses = f.poses();
+            poses[poses.len() - injected..]
+                .iter()
+                .filter(|p| Pose2::from(**p).distance_m(&kidnapped) < 0.5)
+                .count() as f64
+                / injected as f64
+        };
+        let score = |poses: &[Pose2f]| likelihood(poses, kidnapped);
+        let mut f = lost(3);
+        let r = f.resample_with(&s, Some(&score));
+        assert!(r.injected > 0, "{r:?}");
+        assert_eq!(r.proposals, f.params().recovery.proposals);
+        let drawn = near(&f, r.injected);
+        // AMCL's uniform draw over the 10 m × 10 m space puts about π·0.5²/100 ≈ 0.8% there.
+        let mut g = lost(3);
+        let u = g.resample(&s);
+        assert_eq!(u.proposals, 0);
+        let uniform = near(&g, u.injected);
+        assert!(drawn > 0.5 && uniform < 0.05, "{drawn} {uniform}");
+        // Without proposals, or where the likelihood is −∞ everywhere, it is AMCL's.
+        let none = |poses: &[Pose2f]| vec![f64::NEG_INFINITY; poses.len()];
+        let mut h = lost(3);
+        let n = h.resample_with(&s, Some(&none));
+        assert_eq!((n.proposals, h.poses()), (0, g.poses()));
+    }
+
+    #[test]
+    fn a_found_robot_stops_the_injection() {
+        let s = space();
+        let mut f = ParticleFilter::global(&s, params(20_000), 4).unwrap();
+        let truth = Pose2::new(2.0, 2.0, 0.0);
+        let kidnapped = Pose2::new(8.0, 8.0, 2.0);
+        let mut injected = vec![];
+        for k in 0..60 {
+            f.predict(&Motion::Unknown { dt_s: 1.0 });
+            let at = if k < 30 { truth } else { kidnapped };
+            let ll = likelihood(f.poses(), at);
+            f.update(&ll).unwrap();
+            // Uniform injection (AMCL's), whose particles explain the frame worst.
+            injected.push(f.resample(&s).injected);
+        }
+        let near = f.particles().share_near(&kidnapped, 0.5, 0.5);
+        assert!(near > 0.5, "{near}");
+        // The recovery hears the particles that follow the evidence: once they have found
+        // the robot, the injected ones (which explain the frame badly by construction) do
+        // not keep the mean likelihood down. 14 are injected after frame 40 here; hearing
+        // every particle, 220, through frame 53.
+        assert!(injected[30..40].iter().any(|&k| k > 0), "{injected:?}");
+        let late: usize = injected[40..].iter().sum();
+        assert!(late <= 50, "{late} injected after frame 40: {injected:?}");
     }
 
     #[test]

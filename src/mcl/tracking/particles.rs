@@ -103,6 +103,28 @@ impl ParticleSet {
         max + total.ln()
     }
 
+    /// log of the mean likelihood of the first `k` particles under their weights,
+    /// Σ_{i<k} w_i·p_i / Σ_{i<k} w_i (−∞ when they weigh nothing or explain nothing).
+    pub fn log_mean_likelihood_of_first(&self, k: usize, log_likelihood: &[f64]) -> f64 {
+        let k = k.min(self.len()).min(log_likelihood.len());
+        let max = log_likelihood[..k]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        if max == f64::NEG_INFINITY {
+            return f64::NEG_INFINITY;
+        }
+        let [weighted, total] = ordered_sums(k, |i| {
+            let w = self.weights[i];
+            [w * (log_likelihood[i] - max).exp(), w]
+        });
+        if weighted > 0.0 && total > 0.0 {
+            max + (weighted / total).ln()
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+
     /// The effective sample size 1 / Σ w².
     pub fn effective_size(&self) -> f64 {
         let s = ordered_sum(self.weights.len(), |i| self.weights[i] * self.weights[i]);
@@ -196,6 +218,19 @@ mod tests {
             y: 0.0,
             theta: 0.0,
         }
+    }
+
+    #[test]
+    fn the_mean_likelihood_of_the_first_particles_ignores_the_rest() {
+        let s = ParticleSet::uniform(vec![p(0.0), p(1.0), p(2.0), p(3.0)]);
+        let ll = [(0.8f64).ln(), (0.4f64).ln(), f64::NEG_INFINITY, 0.0];
+        // (0.8 + 0.4 + 0) / 3 over the first three; the fourth does not count.
+        let m = s.log_mean_likelihood_of_first(3, &ll);
+        assert!((m - (0.4f64).ln()).abs() < 1e-12, "{m}");
+        assert_eq!(
+            s.log_mean_likelihood_of_first(1, &[f64::NEG_INFINITY; 4]),
+            f64::NEG_INFINITY
+        );
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! Recovery from a kidnap: AMCL's short- and long-term averages of the measurement
 //! likelihood (*Probabilistic Robotics*, Table 8.3, "Augmented MCL").
 //!
-//! Each update feeds the mean likelihood of the particles, w_avg = Σ w_i·p(z|x_i) under the
-//! predicted weights: w_slow += α_slow·(w_avg − w_slow), w_fast += α_fast·(w_avg − w_fast).
+//! Each update feeds the mean likelihood of the particles that follow the evidence,
+//! w_avg = Σ w_i·p(z|x_i) / Σ w_i under the predicted weights over all but those injected by
+//! the last resampling: w_slow += α_slow·(w_avg − w_slow), w_fast += α_fast·(w_avg − w_fast).
 //! When the short-term average falls below the long-term one, the next resampling replaces
 //! a share max(0, 1 − w_fast/w_slow) of the particles by uniform global hypotheses, at most
 //! `max_share` (½), so that the rest keeps following the evidence.
@@ -19,6 +20,17 @@
 //!   kidnap in the first few hundred frames is never noticed.
 //! - AMCL divides w_avg once more by the particle count, which makes it depend on the
 //!   KLD-adapted count; this one does not.
+//! - w_avg leaves out the particles injected by the last resampling (Thrun et al. and AMCL
+//!   average over all): they explain the frame badly by construction, so with them a
+//!   share s injected lowers w_avg by about (1 − s) and w_fast stays below w_slow for
+//!   tens of frames after the robot is found, injecting and scoring proposals all along.
+//! - The injected hypotheses are drawn by the frame's likelihood from `proposals` uniform
+//!   ones (sensor resetting, Lenser & Veloso 2000), not uniformly: AMCL's uniform draw of a
+//!   few thousand seldom lands within the likelihood's basin around the true pose (about
+//!   one particle in 10⁴ of a store's free space lies within 0.5 m and 0.2 rad of it), and
+//!   with a motion model as tight as the odometry a near miss never moves closer. The
+//!   injected particles then stand for p(x | z_t) alone, the rest for the filter's
+//!   posterior; the next frames weigh both. `proposals: 0` is AMCL's.
 
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +42,10 @@ pub struct RecoveryParams {
     pub alpha_fast: f64,
     /// The largest share of a resampling drawn from the global hypotheses.
     pub max_share: f64,
+    /// Uniform global hypotheses scored by the frame's likelihood when the filter injects;
+    /// the injected particles are drawn from them by that likelihood (sensor resetting,
+    /// Lenser & Veloso 2000). 0: drawn uniformly, as AMCL.
+    pub proposals: usize,
 }
 
 impl Default for RecoveryParams {
@@ -38,6 +54,26 @@ impl Default for RecoveryParams {
             alpha_slow: 0.001,
             alpha_fast: 0.1,
             max_share: 0.5,
+            proposals: 100_000,
+        }
+    }
+}
+
+impl std::fmt::Display for RecoveryParams {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "α_slow = {}, α_fast = {}, at most {:.0}% injected, ",
+            self.alpha_slow,
+            self.alpha_fast,
+            self.max_share * 100.0
+        )?;
+        match self.proposals {
+            0 => write!(f, "drawn uniformly (AMCL)"),
+            m => write!(
+                f,
+                "drawn by the frame's likelihood from {m} uniform global hypotheses (sensor resetting)"
+            ),
         }
     }
 }
