@@ -159,10 +159,11 @@ fn the_filter_recovers_from_a_kidnap_and_says_how_fast() {
         e[at + 1]
     );
     let recover = frames_to_converge(&e[at + 1..], 0.5).expect("recovers");
-    // Here the lost cloud settles on the store's twin 2.3 m off, which explains the scan and
-    // the labels almost as well, so the mean likelihood does not collapse and the recovery
-    // injects nothing: the spread of the cloud finds the robot. Injection itself is tested in
-    // `mcl::tracking::filter` and counted in docs/results.md's kidnapped-robot rows.
+    // Here the lost cloud settles on a twin in the store, which explains the scan and the
+    // labels almost as well, so the mean likelihood hardly falls and the recovery injects
+    // little (135 global hypotheses over the 15 frames): mostly the spread of the cloud
+    // finds the robot. Injection itself is tested in `mcl::tracking::filter` and below, and
+    // counted in docs/results.md's kidnapped-robot rows.
     let injected: usize = r.frames[at + 1..].iter().map(|f| f.step.injected).sum();
     eprintln!(
         "kidnapped by {jump:.1} m after frame {at}: recovered in {recover} frames, {injected} global hypotheses injected"
@@ -333,7 +334,7 @@ fn a_recording_whose_stamps_go_back_is_replayed_with_a_warning() {
 
 #[test]
 fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() {
-    // Scan tracking in the distinct-geometry hall, kidnapped by 7.6 m: AMCL's uniform draw
+    // Scan tracking in the distinct-geometry hall, 7.6 m off right after the kidnap: AMCL's uniform draw
     // of a few hundred global hypotheses a frame needs 7 frames to land one near the robot;
     // drawn by the scan's likelihood from 100,000 uniform ones (the default), 2.
     let (_tmp, ds) = drive(Env::DgUa, 3, 60);
