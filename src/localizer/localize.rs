@@ -277,7 +277,7 @@ pub fn localize(
                 vis,
                 &rays,
                 &resolved.labels,
-                &labels.footprint_label,
+                &labels.footprint_labels_excluding(&excluded),
                 &p.model,
                 &poses,
             );

@@ -9,6 +9,12 @@ use std::collections::BTreeMap;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct LabelId(pub u16);
 
+impl LabelId {
+    /// No label: what [`LabelTable::footprint_labels_excluding`] gives an excluded
+    /// footprint (it still blocks the rays, but nobody can report it).
+    pub const NONE: LabelId = LabelId(u16::MAX);
+}
+
 /// Index of a footprint in [`FootprintMap::footprints`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct FootprintIndex(pub u16);
@@ -250,6 +256,20 @@ impl LabelTable {
 
     pub fn label_of(&self, f: FootprintIndex) -> LabelId {
         self.footprint_label[f.0 as usize]
+    }
+
+    /// Each footprint's label, [`LabelId::NONE`] for those whose label is in `excluded`.
+    pub fn footprint_labels_excluding(&self, excluded: &[LabelId]) -> Vec<LabelId> {
+        self.footprint_label
+            .iter()
+            .map(|l| {
+                if excluded.contains(l) {
+                    LabelId::NONE
+                } else {
+                    *l
+                }
+            })
+            .collect()
     }
 
     /// Resolve the names of labels to exclude (`--exclude-label`), rejecting ones the map

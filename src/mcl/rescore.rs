@@ -99,7 +99,9 @@ pub fn rescore_candidates(scores: &[u16], levels: u16, max: usize) -> Vec<usize>
 }
 
 /// log L of each candidate under the detection model: `observed[i]` are camera i's reported
-/// labels, `footprint_label[f]` footprint f's label; `vis` should let walls occlude.
+/// labels, `footprint_label[f]` footprint f's label ([`LabelId::NONE`]: an excluded label,
+/// which blocks the rays but is neither expected nor reported); `vis` should let walls
+/// occlude.
 pub fn rescore(
     vis: &ExactVisibility,
     rays: &RigRays,
@@ -118,7 +120,9 @@ pub fn rescore(
                 let o = cam.origin(pose);
                 for &yaw in &cam.yaws_rad {
                     let r = vis.cast(o, pose.theta + yaw, cam.max_range_m);
-                    if let Some(&l) = footprint_label.get(r.hit as usize) {
+                    if let Some(&l) = footprint_label.get(r.hit as usize)
+                        && l != LabelId::NONE
+                    {
                         match seen.iter_mut().find(|s| s.0 == l) {
                             Some(s) => s.1 = s.1.min(r.distance_m),
                             None => seen.push((l, r.distance_m)),
@@ -219,6 +223,22 @@ mod tests {
         );
         assert!(s[0] < s[1], "{s:?}");
         assert_eq!(s[1], 0.0);
+        // "a" excluded (`--exclude-label a`): nobody can report it, so its being 3 m ahead
+        // unreported is no evidence against the pose.
+        let a_excluded = labels.footprint_labels_excluding(&[id("a")]);
+        let excluded = rescore(
+            &vis,
+            &rays,
+            &none,
+            &a_excluded,
+            &model,
+            &[facing_a, elsewhere],
+        );
+        assert!(excluded[0] > s[0], "{excluded:?} against {s:?}");
+        assert_eq!(excluded[1], 0.0);
+        let both = labels.footprint_labels_excluding(&[id("a"), id("b")]);
+        let excluded = rescore(&vis, &rays, &none, &both, &model, &[facing_a, elsewhere]);
+        assert_eq!(excluded, vec![0.0, 0.0]);
     }
 
     #[test]
