@@ -1,6 +1,7 @@
 //! Speed of one tracking update (issue 14): predict, score (vision + scan, fused), weight,
 //! estimate with refinement, resample — 5,000 particles (target ≤ 5 ms) and 1,000,000 (target:
-//! the cost of one global query), on the demo store with frame-01's observation.
+//! the cost of one global query), on the demo store with frame-01's observation; and vision
+//! alone at 5,000 under the paper's score and under the camera model.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::path::Path;
@@ -9,7 +10,7 @@ use std::time::Duration;
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Mode;
 use vlgloc::localizer::{
-    PrepareOptions, PreparedMap, TrackFrame, TrackingOptions, TrackingSession,
+    PrepareOptions, PreparedMap, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
 };
 use vlgloc::map::MapDir;
 use vlgloc::mcl::covariance::Covariance;
@@ -25,9 +26,23 @@ fn update(c: &mut Criterion) {
     let truth: Pose2 =
         serde_json::from_str(&std::fs::read_to_string(frame.join("pose.json")).unwrap()).unwrap();
     let mut g = c.benchmark_group("tracking_update");
-    for n in [5_000usize, 1_000_000] {
+    // (bench name, mode, vision likelihood, particles).
+    let cases = [
+        ("fused_vision_scan", Mode::Fused, None, 5_000usize),
+        ("fused_vision_scan", Mode::Fused, None, 1_000_000),
+        // Vision alone: the paper's score against the camera model (vision alone's default).
+        (
+            "vision_score",
+            Mode::Vision,
+            Some(VisionLikelihood::Score),
+            5_000,
+        ),
+        ("vision_detection", Mode::Vision, None, 5_000),
+    ];
+    for (name, mode, vision_likelihood, n) in cases {
         let mut o = TrackingOptions {
-            mode: Mode::Fused,
+            mode,
+            vision_likelihood,
             start: Some((truth, Covariance::diagonal(0.09, 0.09, 0.04))),
             ..Default::default()
         };
@@ -42,7 +57,7 @@ fn update(c: &mut Criterion) {
         } else {
             g.sample_size(50).measurement_time(Duration::from_secs(10));
         }
-        g.bench_with_input(BenchmarkId::new("fused_vision_scan", n), &n, |b, _| {
+        g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
             b.iter(|| {
                 k += 1;
                 // The robot stands still: every update scores the same observation.
@@ -51,7 +66,7 @@ fn update(c: &mut Criterion) {
                     t: k as f64,
                     odometry: Some(Pose2::new(0.0, 0.0, 0.0)),
                     detections: Some(&det),
-                    scan: Some(&scan),
+                    scan: (mode == Mode::Fused).then_some(&scan),
                 };
                 let step = s.step(&f).unwrap();
                 assert_eq!(step.particles, n);

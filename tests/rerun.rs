@@ -120,9 +120,9 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
     use vlgloc::dataset::format::Dataset;
     use vlgloc::eval::tracking::{motion_noise_for, prepare_for_tracking, track_frames};
     let ds = Dataset::load(&common::demo_store_dir().join("drives/retail-walk")).unwrap();
-    let (map, prepared) = prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Scan).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Vision).unwrap();
     let mut options = localizer::TrackingOptions {
-        mode: vlgloc::likelihood::Mode::Scan,
+        mode: vlgloc::likelihood::Mode::Vision,
         ..Default::default()
     };
     options.filter.initial_particles = 20_000;
@@ -154,13 +154,16 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
     assert!(count(&d, "tracking/particles", "Points2D:positions") >= 6);
     // Per frame, how many global hypotheses a lost filter injected.
     assert_eq!(count(&d, "tracking/injected_count", "Scalars:scalars"), 6);
-    // Once: the method, the drive's odometry noise the filter predicted with, the recovery.
+    // Once: the method, the drive's odometry noise the filter predicted with, the recovery,
+    // the vision likelihood (vision alone's default: the camera model).
     let settings = texts(&path, "tracking/settings", "TextDocument:text");
     assert_eq!(settings.len(), 1, "{settings:?}");
     assert!(
-        settings[0].contains("scan")
+        settings[0].contains("**vision** tracking")
             && settings[0].contains("α1–α4 = 0.0081, 0.0009, 0.0081, 0")
-            && settings[0].contains("from 100000 uniform global hypotheses (sensor resetting)"),
+            && settings[0].contains("from 100000 uniform global hypotheses (sensor resetting)")
+            && settings[0]
+                .contains("vision likelihood: detection: the rescore estimator's camera model"),
         "{}",
         settings[0]
     );

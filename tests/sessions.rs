@@ -119,6 +119,8 @@ async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
     assert_eq!(created["motion_noise"], noise);
     // A lost filter draws its global hypotheses from 100,000 scored by the frame.
     assert_eq!(created["recovery_proposals"], 100_000);
+    // Fused tracking weighs the labels by the paper's score (the scan makes it precise).
+    assert_eq!(created["vision_likelihood"], "score");
     assert_eq!(created["method"], "vs");
     assert_eq!(created["particles"], 30000);
     assert!(created["expires_after_s"].as_f64().unwrap() > 0.0);
@@ -150,6 +152,7 @@ async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
             v["extents"], false,
             "the drive's detections carry no extents"
         );
+        assert_eq!(v["vision_likelihood"], "score");
     }
     eprintln!("errors along the drive [m]: {errors:.3?}");
     let mut last: Vec<f64> = errors[10..].to_vec();
@@ -260,6 +263,7 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
             "`recovery_proposals`",
         ),
         (json!({"extent": {"tolerance": 4}}), "`extent`"),
+        (json!({"vision_likelihood": "sharp"}), "`vision_likelihood`"),
         (
             json!({"exclude_labels": ["no such label"]}),
             "no such label",

@@ -10,7 +10,7 @@ use vlgloc::eval::tracking::{
 };
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Mode;
-use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession};
+use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession, VisionLikelihood};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::tracking::{FilterParams, MotionNoise, RecoveryParams};
 use vlgloc::sim::world::Env;
@@ -358,4 +358,41 @@ fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() 
     assert!(scored >= default && none == 0, "{scored} {none}");
     assert!(by_likelihood.is_some_and(|k| k <= 3), "{by_likelihood:?}");
     assert!(uniform.is_none_or(|k| k > 3), "{uniform:?}");
+}
+
+#[test]
+fn vision_alone_is_weighed_by_the_camera_model_and_follows_the_robot_closer_than_the_score() {
+    // σ(α(S − μ_S)) ties every pose that sees the reported labels and more, so a filter on
+    // it spreads over the tie region; the camera model (walls occluding, a label close in
+    // view that was not reported counting against) tells those poses apart.
+    let (_tmp, ds) = drive(Env::DgDa, 2, 30);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let follow = |v: Option<VisionLikelihood>| {
+        let mut o = options(Mode::Vision, 4);
+        o.filter.initial_particles = 30_000;
+        o.filter.max_particles = 30_000;
+        o.filter.motion = motion_noise_for(None, &ds).0;
+        o.vision_likelihood = v;
+        // The label sets alone (the drive's detections carry extents, which the score
+        // would weigh, and then it is vision alone's default).
+        o.extent.enabled = false;
+        let r = run(&map, &prepared, o, &ds.frames);
+        print(&format!("dg-da vision, {v:?}"), &r);
+        let mut late = r.errors()[15..].to_vec();
+        late.sort_by(f64::total_cmp);
+        (r.frames[0].step.vision_likelihood, late[late.len() / 2])
+    };
+    let (default, by_model) = follow(None);
+    let (score, by_score) = follow(Some(VisionLikelihood::Score));
+    assert_eq!(
+        default,
+        Some(VisionLikelihood::Detection),
+        "vision alone's default"
+    );
+    assert_eq!(score, Some(VisionLikelihood::Score));
+    eprintln!(
+        "median error over frames 16–30: {by_model:.3} m by the camera model, {by_score:.3} m by the score"
+    );
+    assert!(by_model <= 0.3, "{by_model}");
+    assert!(by_model < by_score, "{by_model} against {by_score}");
 }

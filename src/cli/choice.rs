@@ -58,7 +58,7 @@ impl<T: Choice> TypedValueParser for ChoiceParser<T> {
 
 use vlgloc::eval::run::Method;
 use vlgloc::likelihood::Mode;
-use vlgloc::localizer::{ExcludeMode, VisibilityBackend};
+use vlgloc::localizer::{ExcludeMode, VisibilityBackend, VisionLikelihood};
 use vlgloc::mcl::estimate::Estimator;
 use vlgloc::sim::world::Env;
 use vlgloc::vlm::{BackendKind, Detail, Structured};
@@ -100,6 +100,21 @@ impl Choice for Estimator {
             Estimator::Rescore,
             "rescore",
             "vision: the near-ties rescored with more rays, walls and what was not reported",
+        ),
+    ];
+}
+
+impl Choice for VisionLikelihood {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            VisionLikelihood::Score,
+            "score",
+            "log σ(α(S − μ_S)) over the rig's rays, as the global step (the paper's)",
+        ),
+        (
+            VisionLikelihood::Detection,
+            "detection",
+            "the rescore estimator's camera model: more rays, walls, what was not reported",
         ),
     ];
 }

@@ -46,6 +46,10 @@ pub struct EvalTrackingArgs {
     /// `vlgloc track --help`).
     #[arg(long, value_name = "N")]
     pub recovery_proposals: Option<usize>,
+    /// The vision likelihood of every vision method (default: each method's; see `vlgloc
+    /// track --help`).
+    #[arg(long, value_parser = super::choice::choice::<vlgloc::localizer::VisionLikelihood>())]
+    pub vision_likelihood: Option<vlgloc::localizer::VisionLikelihood>,
     /// Simulated worlds, comma-separated (default: the paper's six).
     #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
     pub worlds: Vec<vlgloc::sim::world::Env>,
@@ -66,7 +70,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         args.worlds.clone()
     };
     let command = format!(
-        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}",
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}{}",
         args.runs,
         args.frames,
         args.particles,
@@ -83,6 +87,8 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         }),
         args.recovery_proposals
             .map_or(String::new(), |m| format!(" --recovery-proposals {m}")),
+        args.vision_likelihood
+            .map_or(String::new(), |v| format!(" --vision-likelihood {v}")),
         if args.worlds.is_empty() {
             String::new()
         } else {
@@ -110,6 +116,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         mode_switch_ratio: args.mode_switch_ratio,
         odometry_noise: args.odom_alpha,
         recovery_proposals: args.recovery_proposals,
+        vision_likelihood: args.vision_likelihood,
         carmen_dir,
         worlds,
         command,

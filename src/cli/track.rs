@@ -51,6 +51,15 @@ pub struct TrackArgs {
     /// resetting); 0 draws them uniformly, as AMCL.
     #[arg(long, value_name = "N", default_value_t = vlgloc::mcl::tracking::RecoveryParams::default().proposals)]
     pub recovery_proposals: usize,
+    /// How the vision term weighs the reported label sets: `detection` (the `rescore`
+    /// estimator's camera model: 30 rays per camera, walls occluding, a label close in view
+    /// that was not reported counting against the pose) or `score` (log σ(α(S − μ_S)), the
+    /// paper's). Default: detection for vo on label sets; score for vs (the scan makes it
+    /// precise, at a tenth of the cost or less) and for detections with extents (the score weighs
+    /// them; detection does not). Detection costs about 5 µs a particle: a global start from
+    /// 10⁶ particles takes seconds for its first frame, after which the count falls.
+    #[arg(long, value_parser = super::choice::choice::<vlgloc::localizer::VisionLikelihood>())]
+    pub vision_likelihood: Option<vlgloc::localizer::VisionLikelihood>,
     /// Where in the image each label was seen (the detections' extents, when they carry
     /// them): scored as the global step scores them, T = D·S + E + C.
     #[command(flatten)]
@@ -100,6 +109,7 @@ fn json_line(f: &TrackedFrame) -> serde_json::Value {
         "particles": s.particles,
         "refined": s.refined,
         "extents": s.extents,
+        "vision_likelihood": s.vision_likelihood,
         "mode_count": s.mode_count,
         "effective_size": s.effective_size,
         "injected": s.injected,
@@ -238,6 +248,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         alpha: args.alpha,
         mode_switch_ratio: args.mode_switch_ratio,
         extent: args.extent.params(),
+        vision_likelihood: args.vision_likelihood,
         ..Default::default()
     };
     if let Some(l) = args.lambda {

@@ -217,6 +217,10 @@ pub struct EvalSettings {
     /// (`None`: [`crate::mcl::tracking::RecoveryParams`]' default; 0: uniformly, as AMCL).
     #[serde(default)]
     pub recovery_proposals: Option<usize>,
+    /// Tracking's vision likelihood (`None`: the mode's default,
+    /// [`TrackingOptions::vision_likelihood_for`]).
+    #[serde(default)]
+    pub vision_likelihood: Option<crate::localizer::VisionLikelihood>,
 }
 
 impl Default for EvalSettings {
@@ -234,6 +238,7 @@ impl Default for EvalSettings {
             mode_switch_ratio: None,
             odometry_noise: None,
             recovery_proposals: None,
+            vision_likelihood: None,
         }
     }
 }
@@ -498,6 +503,7 @@ impl<'a> Evaluator<'a> {
         if let Some(m) = self.settings.recovery_proposals {
             o.filter.recovery.proposals = m;
         }
+        o.vision_likelihood = self.settings.vision_likelihood;
         o
     }
 

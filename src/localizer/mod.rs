@@ -28,4 +28,4 @@ pub use pose_scores::{PoseScore, score_poses};
 pub use prepared::{PrepareOptions, PreparedMap, geometry_key};
 pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
 pub use refinement::Refinement;
-pub use tracking::{TrackFrame, TrackStep, TrackingOptions, TrackingSession};
+pub use tracking::{TrackFrame, TrackStep, TrackingOptions, TrackingSession, VisionLikelihood};

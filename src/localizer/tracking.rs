@@ -10,6 +10,16 @@
 //! particles and, when the filter is lost, the global hypotheses it draws its injected ones
 //! from (sensor resetting, [`crate::mcl::tracking::recovery`]).
 //!
+//! - Vision alone on label sets is weighed by the `rescore` estimator's camera model instead
+//!   ([`VisionLikelihood::Detection`], [`crate::mcl::rescore`]): 30 rays per camera with walls
+//!   occluding, each label in view reported with a probability that falls with range, an
+//!   unreported label close by counting against the pose. σ(α(S − μ_S)) counts agreements
+//!   only, so every pose that sees the reported labels and more ties, and a filter on it
+//!   spreads over the tie region, about a metre across; the detection model tells those
+//!   poses apart (docs/results.md, discussion item 16). Its log L is centred on its mean over
+//!   512 of the reference poses (as S on μ_S), and the recovery's averages hear log σ of it
+//!   (`FrameLikelihood::weights_and_heard`). An update costs about 20× the score's
+//!   (docs/benchmarks.md), so fused tracking, which the scan makes precise, keeps the score.
 //! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
 //!   hypotheses drawn once per session), so the vision likelihood means what it means in the
 //!   global step whatever the particles' spread.
@@ -49,11 +59,13 @@ use crate::mcl::extent_scoring::vision_and_extent_scores_until;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
 use crate::mcl::refine::{RefineParams, refine};
+use crate::mcl::rescore::{DetectionModel, RescoreParams, rescore};
 use crate::mcl::scoring::{
     consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
 };
 use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
 use crate::observation::{Detections, ResolvedDetections, Scan};
+use crate::visibility::exact::ExactVisibility;
 use crate::visibility::{RigRays, Visibility};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -65,6 +77,40 @@ use std::time::Instant;
 pub const SCAN_TEMPERATURE: f64 = 10.0;
 /// λ of fused tracking (not the global step's; see the module's documentation).
 pub const TRACKING_LAMBDA: f64 = 30.0;
+
+/// How tracking's vision term weighs a frame's reported label sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VisionLikelihood {
+    /// log σ(α(S − μ_S)) over the rig's rays, as the global step (the paper's likelihood);
+    /// with extents, T(x) in place of S(x).
+    Score,
+    /// The `rescore` estimator's camera model ([`crate::mcl::rescore`]): more rays per
+    /// camera, walls occluding, and a label the map puts close in view that the camera did
+    /// not report counts against the pose. Label sets only: extents are not scored.
+    Detection,
+}
+
+impl VisionLikelihood {
+    /// One line for a reader (the Rerun recording's settings).
+    pub fn describe(&self) -> &'static str {
+        match self {
+            VisionLikelihood::Score => "score: log σ(α(S − μ_S)) over the rig's rays (the paper's)",
+            VisionLikelihood::Detection => {
+                "detection: the rescore estimator's camera model (walls occluding; a label close in view that was not reported counts against the pose)"
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for VisionLikelihood {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            VisionLikelihood::Score => "score",
+            VisionLikelihood::Detection => "detection",
+        })
+    }
+}
 
 /// Settings of a tracking session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -93,6 +139,15 @@ pub struct TrackingOptions {
     /// The extent likelihood: used when the detections carry extents and it is enabled, as
     /// in the global step.
     pub extent: ExtentParams,
+    /// The vision term's likelihood; `None`: [`VisionLikelihood::Detection`] for vision
+    /// alone on label sets, [`VisionLikelihood::Score`] when fused with the scan (which
+    /// makes the estimate precise) or when the detections carry extents (which the score
+    /// weighs).
+    pub vision_likelihood: Option<VisionLikelihood>,
+    /// Rays per camera of [`VisionLikelihood::Detection`].
+    pub detection_rays_per_camera: usize,
+    /// The camera model of [`VisionLikelihood::Detection`].
+    pub detection_model: DetectionModel,
     /// Start from N(pose, covariance) instead of the global hypotheses.
     #[serde(skip)]
     pub start: Option<(Pose2, Covariance)>,
@@ -121,6 +176,9 @@ impl Default for TrackingOptions {
             mode_switch_ratio: 10.0,
             exclude_labels: vec![],
             extent: ExtentParams::default(),
+            vision_likelihood: None,
+            detection_rays_per_camera: RescoreParams::default().rays_per_camera,
+            detection_model: DetectionModel::default(),
             start: None,
         }
     }
@@ -154,9 +212,31 @@ impl TrackingOptions {
         if self.reference == 0 {
             return Err(Error::invalid("reference must be at least 1"));
         }
+        if !(2..=MAX_DETECTION_RAYS).contains(&self.detection_rays_per_camera) {
+            return Err(Error::invalid(format!(
+                "detection_rays_per_camera must lie in 2..={MAX_DETECTION_RAYS}, got {}",
+                self.detection_rays_per_camera
+            )));
+        }
         Ok(())
     }
+
+    /// The vision likelihood a frame is weighed by (`extents`: its detections carry
+    /// extents the score would weigh).
+    pub fn vision_likelihood_for(&self, extents: bool) -> VisionLikelihood {
+        self.vision_likelihood.unwrap_or(match self.mode {
+            Mode::Vision if !extents => VisionLikelihood::Detection,
+            _ => VisionLikelihood::Score,
+        })
+    }
 }
+
+/// Reference poses (of the session's uniform sample) whose mean log L centres
+/// [`VisionLikelihood::Detection`].
+const DETECTION_REFERENCE: usize = 512;
+
+/// The most rays per camera [`VisionLikelihood::Detection`] casts.
+pub const MAX_DETECTION_RAYS: usize = 360;
 
 /// One frame of a drive: its time, the robot's odometry pose (any odometry frame; only
 /// increments count) and what it observed.
@@ -182,6 +262,8 @@ pub struct TrackStep {
     pub refined: bool,
     /// The vision term scored the detections' extents (T), not only their labels (S).
     pub extents: bool,
+    /// The vision likelihood that weighed this frame (`None`: no vision term).
+    pub vision_likelihood: Option<VisionLikelihood>,
     pub covariance: Covariance,
     pub converged: bool,
     /// Particles weighted in this frame.
@@ -377,9 +459,23 @@ impl TrackingSession {
                         },
                         extent,
                         mu: 0.0,
+                        detection: None,
                     };
-                    term.mu = mean_score(&term.scores(&self.reference));
                     extents = term.extent.is_some();
+                    if self.options.vision_likelihood_for(extents) == VisionLikelihood::Detection
+                    {
+                        term.detection = Some(DetectionTerm::new(
+                            &self.prepared,
+                            &self.labels,
+                            &self.excluded,
+                            &self.options,
+                            r,
+                            &self.reference[..self.reference.len().min(DETECTION_REFERENCE)],
+                        ));
+                        extents = false;
+                    } else {
+                        term.mu = mean_score(&term.scores(&self.reference));
+                    }
                     vision = Some(term);
                 }
                 Some(_) => warnings.push(format!(
@@ -416,14 +512,18 @@ impl TrackingSession {
             space: &self.prepared.space,
         };
         let observed = likelihood.observes();
-        let ll = if observed {
-            likelihood.log_likelihoods(self.filter.poses())
+        let vision_likelihood = likelihood.vision.as_ref().map(|v| match v.detection {
+            Some(_) => VisionLikelihood::Detection,
+            None => VisionLikelihood::Score,
+        });
+        let (ll, heard) = if observed {
+            likelihood.weights_and_heard(self.filter.poses())
         } else {
-            vec![]
+            (vec![], None)
         };
         // 4. Weight (a frame without any observation only moves the particles).
         let (effective_size, weighted) = if observed {
-            let u = self.filter.update(&ll)?;
+            let u = self.filter.update_heard(&ll, heard.as_deref())?;
             (u.effective_size, u.particles)
         } else {
             (self.filter.particles().effective_size(), n)
@@ -487,6 +587,7 @@ impl TrackingSession {
             filter_pose,
             refined,
             extents,
+            vision_likelihood,
             covariance: cov,
             converged: share_near >= self.options.converged_share,
             particles: weighted,
@@ -520,6 +621,65 @@ struct VisionTerm<'a> {
     /// μ_S (μ_T) over the session's reference sample.
     mu: f64,
     alpha: f64,
+    /// [`VisionLikelihood::Detection`]: weighs the poses in place of the score.
+    detection: Option<DetectionTerm<'a>>,
+}
+
+/// [`VisionLikelihood::Detection`] for one frame: log L of the reported label sets under
+/// the rescore estimator's camera model, untempered.
+struct DetectionTerm<'a> {
+    vis: &'a ExactVisibility,
+    rays: RigRays,
+    observed: Vec<Vec<LabelId>>,
+    footprint_label: Vec<LabelId>,
+    model: DetectionModel,
+    /// The mean log L over a uniform reference sample, subtracted as μ_S is from S: the
+    /// weights do not change, but log L's scale does with how many labels are in view, and
+    /// the recovery's averages (w_slow, w_fast) compare frames; uncentred, a frame that sees
+    /// more labels looked like a lost robot.
+    mean_reference: f64,
+}
+
+impl<'a> DetectionTerm<'a> {
+    fn new(
+        prepared: &'a PreparedMap,
+        labels: &LabelTable,
+        excluded: &[LabelId],
+        options: &TrackingOptions,
+        detections: &ResolvedDetections,
+        reference: &[Pose2f],
+    ) -> DetectionTerm<'a> {
+        let mut rig = prepared.rig.clone();
+        for c in &mut rig.cameras {
+            c.rays = options.detection_rays_per_camera;
+        }
+        let mut term = DetectionTerm {
+            // Walls occlude the cameras when the map has a grid, as in the rescore estimator.
+            vis: prepared.occluded.as_deref().unwrap_or(&prepared.exact),
+            rays: RigRays::from(&rig),
+            observed: detections.labels.clone(),
+            footprint_label: labels.footprint_labels_excluding(excluded),
+            model: options.detection_model,
+            mean_reference: 0.0,
+        };
+        let l = term.log_likelihoods(reference);
+        term.mean_reference = l.iter().sum::<f64>() / l.len().max(1) as f64;
+        term
+    }
+
+    /// log L − its reference mean, per pose.
+    fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
+        let mut l = rescore(
+            self.vis,
+            &self.rays,
+            &self.observed,
+            &self.footprint_label,
+            &self.model,
+            poses,
+        );
+        l.par_iter_mut().for_each(|v| *v -= self.mean_reference);
+        l
+    }
 }
 
 impl VisionTerm<'_> {
@@ -560,11 +720,36 @@ impl FrameLikelihood<'_> {
         self.vision.is_some() || self.scan.is_some()
     }
 
-    /// log σ(α(S − μ_S)), log p(Z_s|x)/T or their fusion, per pose; −∞ outside the free
-    /// space.
+    /// log σ(α(S − μ_S)) (or the detection model's log L), log p(Z_s|x)/T or their fusion,
+    /// per pose; −∞ outside the free space.
     fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
+        self.score(poses, false).0
+    }
+
+    /// [`Self::log_likelihoods`], and what the recovery's averages hear when that differs
+    /// (`None`: the same). The detection model's centred log L, d, is unbounded, and how far
+    /// the robot's place stands above a typical one changes with how many labels are in
+    /// view, by orders of magnitude in e^d; averaged as it is, frames that see less looked
+    /// like a lost robot. The recovery hears log σ(d) instead, bounded as the score's
+    /// σ(α(S − μ_S)): the chance that a pose is the robot's rather than a typical one.
+    fn weights_and_heard(&self, poses: &[Pose2f]) -> (Vec<f64>, Option<Vec<f64>>) {
+        self.score(poses, true)
+    }
+
+    fn score(&self, poses: &[Pose2f], heard: bool) -> (Vec<f64>, Option<Vec<f64>>) {
         let mut ll = vec![0.0f64; poses.len()];
-        if let Some(v) = &self.vision {
+        // ln(1 + e^d) per pose: log σ(d) = d − ln(1 + e^d).
+        let mut softplus: Option<Vec<f64>> = None;
+        if let Some(d) = self.vision.as_ref().and_then(|v| v.detection.as_ref()) {
+            ll = d.log_likelihoods(poses);
+            if heard {
+                softplus = Some(
+                    ll.par_iter()
+                        .map(|&d| d.max(0.0) + (-d.abs()).exp().ln_1p())
+                        .collect(),
+                );
+            }
+        } else if let Some(v) = &self.vision {
             let s = v.scores(poses);
             let by_score = vision_log_likelihood_by_score(&s, v.mu, v.alpha);
             ll.par_iter_mut()
@@ -591,6 +776,12 @@ impl FrameLikelihood<'_> {
                 *l = f64::NEG_INFINITY;
             }
         });
-        ll
+        let heard = softplus.map(|sp| {
+            ll.par_iter()
+                .zip(sp.par_iter())
+                .map(|(l, s)| l - s)
+                .collect()
+        });
+        (ll, heard)
     }
 }

@@ -33,7 +33,7 @@ use crate::Pose2;
 use crate::answer::ros::{PoseWithCovarianceStamped, RosTime};
 use crate::likelihood::Mode;
 use crate::likelihood::extent::ExtentParams;
-use crate::localizer::{Query, TrackFrame, TrackingOptions, TrackingSession};
+use crate::localizer::{Query, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood};
 use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
 use crate::mcl::tracking::{MotionNoise, RecoveryParams};
 use crate::observation::{Detections, Scan};
@@ -245,6 +245,7 @@ pub(super) async fn create(
     let motion_noise: Option<MotionNoise> = f.take("motion_noise")?;
     let extent: Option<ExtentParams> = f.take("extent")?;
     let recovery_proposals: Option<usize> = f.take("recovery_proposals")?;
+    let vision_likelihood: Option<VisionLikelihood> = f.take("vision_likelihood")?;
     let recovery_proposals = match recovery_proposals {
         Some(m) if m > per_session => {
             return Err(ApiError::invalid(format!(
@@ -306,7 +307,7 @@ pub(super) async fn create(
         }
     };
     f.finish(
-        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, exclude_labels, start",
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, exclude_labels, start",
     )?;
     let (map, version) = load_map(&state, &name).await?;
     let (mode, method) = match method.as_deref() {
@@ -335,7 +336,10 @@ pub(super) async fn create(
     options.filter.motion = motion_noise.unwrap_or(options.filter.motion);
     options.extent = extent.unwrap_or(options.extent);
     options.filter.recovery.proposals = recovery_proposals;
+    options.vision_likelihood = vision_likelihood;
     options.validate()?;
+    // What weighs the label sets (null for the scan alone); with extents, the frames say.
+    let vision_likelihood = (mode != Mode::Scan).then(|| options.vision_likelihood_for(false));
     let reservation = state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
         let detail = match full {
@@ -373,6 +377,7 @@ pub(super) async fn create(
         "min_particles": min_particles,
         "motion_noise": motion_noise,
         "recovery_proposals": recovery_proposals,
+        "vision_likelihood": vision_likelihood,
         "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
     });
     Ok((StatusCode::CREATED, axum::Json(body)).into_response())
@@ -600,6 +605,7 @@ fn step(
         "ellipse": step.covariance.ellipse_xy(ELLIPSE_SIGMAS),
         "refined": step.refined,
         "extents": step.extents,
+        "vision_likelihood": step.vision_likelihood,
         "converged": step.converged,
         "particles": step.particles,
         "particles_next": step.particles_next,

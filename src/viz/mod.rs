@@ -17,7 +17,7 @@
 //! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, timings |
 //! | `eval/…` on timeline `frame` | Arrows2D, Scalars | `vlgloc eval`: estimates and errors per method |
 //! | `advisor/localizability`, `advisor/suggestions` | EncodedImage (PNG), TextDocument | `vlgloc advise`: expected error per position, the ranked suggestions |
-//! | `tracking/…` on timeline `frame` | Points2D, Arrows2D, LineStrips2D, Scalars, TextDocument | `vlgloc track`: particles, estimate and truth with trails, ellipse, error, the global hypotheses a lost filter injected (`tracking/injected_count`), the motion noise and the recovery (`tracking/settings`) ([`tracking_record`]) |
+//! | `tracking/…` on timeline `frame` | Points2D, Arrows2D, LineStrips2D, Scalars, TextDocument | `vlgloc track`: particles, estimate and truth with trails, ellipse, error, the global hypotheses a lost filter injected (`tracking/injected_count`), the motion noise, the recovery and the vision likelihood (`tracking/settings`) ([`tracking_record`]) |
 //!
 //! Rerun's 2-D views have y pointing down while the map frame has y up; [`to_view`] is the
 //! one place where the y axis is flipped.

@@ -4,7 +4,8 @@
 //! the 3-σ covariance ellipse (`tracking/uncertainty`) and the error and particle count as
 //! time series (`tracking/error/translation_m`, `tracking/particles_count`, and the global
 //! hypotheses a lost filter injected, `tracking/injected_count`); once, the method, the
-//! motion model's noise and the recovery's settings (`tracking/settings`). Only
+//! motion model's noise, the recovery's settings and the vision likelihood
+//! (`tracking/settings`). Only
 //! conversions of what the filter computed; no tracking math here.
 
 use super::{RerunTarget, VizError};
@@ -29,11 +30,19 @@ pub fn record_tracking(
     rec.log_static(
         "tracking/settings",
         &rerun::TextDocument::from_markdown(format!(
-            "**{}** tracking of `{}`\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}",
+            "**{}** tracking of `{}`\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}{}",
             report.mode,
             report.dataset,
             report.motion_noise,
-            report.recovery
+            report.recovery,
+            report
+                .frames
+                .iter()
+                .find_map(|f| f.step.vision_likelihood)
+                .map_or(String::new(), |v| format!(
+                    "\n\nvision likelihood: {}",
+                    v.describe()
+                ))
         )),
     )?;
     let (mut trail, mut truth) = (vec![], vec![]);

@@ -38,6 +38,7 @@ export class TrackPanel {
     $('track-source').addEventListener('change', () => this.#load());
     $('track-method').addEventListener('change', () => this.reset());
     $('track-particles').addEventListener('change', () => this.reset());
+    $('track-vision').addEventListener('change', () => this.reset());
     $('track-play').addEventListener('click', () => this.play());
     $('track-pause').addEventListener('click', () => this.pause());
     $('track-step').addEventListener('click', () => this.step());
@@ -128,6 +129,7 @@ export class TrackPanel {
           method: $('track-method').value,
           particles: Number($('track-particles').value),
           ...(this.motionNoise ? { motion_noise: this.motionNoise } : {}),
+          ...($('track-vision').value && !$('track-vision').disabled ? { vision_likelihood: $('track-vision').value } : {}),
         });
         this.id = created.id;
         this.noise = created.motion_noise;
@@ -181,6 +183,8 @@ export class TrackPanel {
     $('track-pause').disabled = !this.playing;
     $('track-step').disabled = this.playing || this.busy || done || !n;
     $('track-reset').disabled = !this.index && !this.id;
+    // The scan alone has no vision term to weigh.
+    $('track-vision').disabled = $('track-method').value === 'mcl';
     const status = $('track-status');
     const r = this.last;
     status.dataset.frame = String(this.index);
@@ -204,6 +208,9 @@ export class TrackPanel {
       // whether they were drawn by this frame's likelihood (sensor resetting) or uniformly.
       r.injected > 0
         ? el('span', { class: 'warn', id: 'track-injected' }, ` · lost: ${r.injected.toLocaleString('en')} global hypotheses injected${r.proposals ? `, drawn by this frame's likelihood from ${r.proposals.toLocaleString('en')}` : ', drawn uniformly'}`)
+        : '',
+      r.vision_likelihood
+        ? el('span', { class: 'muted', id: 'track-vision-used' }, ` · vision: ${r.vision_likelihood === 'detection' ? 'camera model (detection)' : `the paper's score S${r.extents ? ' with extents' : ''}`}`)
         : '',
       this.noise ? el('span', { class: 'muted', id: 'track-noise' }, ` · odometry noise α1–α4 ${[this.noise.rot_from_rot, this.noise.rot_from_trans, this.noise.trans_from_trans, this.noise.trans_from_rot].join(', ')}${this.motionNoise ? " (the drive's)" : " (nav2's defaults)"}`) : '',
     );

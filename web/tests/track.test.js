@@ -104,6 +104,43 @@ test('replay the demo drive: step, play, pause; particles, trails, ellipse, erro
   await page.close();
 });
 
+test('vision alone is weighed by the camera model unless the paper\'s score is chosen; the status line says which', T, async () => {
+  const map = env.freshMap('track-vision');
+  const page = await env.openEditor(map);
+  await openTrack(page);
+  const session = async () => {
+    const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
+    await page.getByTestId('track-step').click();
+    const res = await created;
+    assert.equal(res.status(), 201);
+    await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
+    return { asked: res.request().postDataJSON(), answer: await res.json(), used: (await page.locator('#track-vision-used').count()) ? await page.locator('#track-vision-used').textContent() : null };
+  };
+  // vo with the method's default: the server picks the camera model and says so.
+  await page.getByTestId('track-method').selectOption('vo');
+  let s = await session();
+  assert.equal(s.asked.vision_likelihood, undefined, JSON.stringify(s.asked));
+  assert.equal(s.answer.vision_likelihood, 'detection');
+  assert.equal(s.used, ' · vision: camera model (detection)');
+  await page.getByTestId('track-status').scrollIntoViewIfNeeded();
+  await env.screenshot(page, 'track-vision');
+  // The paper's score, asked for: a new session weighed by S.
+  await page.getByTestId('track-vision').selectOption('score');
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 0);
+  s = await session();
+  assert.equal(s.asked.vision_likelihood, 'score');
+  assert.equal(s.answer.vision_likelihood, 'score');
+  assert.equal(s.used, " · vision: the paper's score S");
+  // The scan alone has no vision term: the choice is disabled and the status line silent.
+  await page.getByTestId('track-method').selectOption('mcl');
+  assert.equal(await page.getByTestId('track-vision').isDisabled(), true);
+  s = await session();
+  assert.equal(s.asked.vision_likelihood, undefined, 'a disabled choice is not sent');
+  assert.equal(s.answer.vision_likelihood, null);
+  assert.equal(s.used, null);
+  await page.close();
+});
+
 test('a lost filter says it injects global hypotheses, and how it drew them', T, async () => {
   const map = env.freshMap('track-lost');
   const page = await env.openEditor(map);

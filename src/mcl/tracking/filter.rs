@@ -300,6 +300,26 @@ impl ParticleFilter {
     /// Weight the particles by exp(`log_likelihood`) (one value per particle, in the order of
     /// [`Self::poses`]; finite or −∞) and feed the recovery's averages.
     pub fn update(&mut self, log_likelihood: &[f64]) -> Result<UpdateStats> {
+        self.update_heard(log_likelihood, None)
+    }
+
+    /// [`Self::update`], the recovery's averages hearing `heard` (one value per particle)
+    /// instead of `log_likelihood`: a likelihood whose scale changes from frame to frame
+    /// while the robot is found would otherwise look like a lost robot to them.
+    pub fn update_heard(
+        &mut self,
+        log_likelihood: &[f64],
+        heard: Option<&[f64]>,
+    ) -> Result<UpdateStats> {
+        if let Some(h) = heard
+            && h.len() != log_likelihood.len()
+        {
+            return Err(Error::invalid(format!(
+                "{} heard likelihoods for {} particles",
+                h.len(),
+                log_likelihood.len()
+            )));
+        }
         if log_likelihood.len() != self.len() {
             return Err(Error::invalid(format!(
                 "{} likelihoods for {} particles",
@@ -320,10 +340,10 @@ impl ParticleFilter {
         // frame, not the global hypotheses injected last time: those explain it badly by
         // construction, and counting them would keep a found robot injecting.
         let tracked = self.len() - self.injected_tail.min(self.len());
-        let signal = if self.injected_tail > 0 {
+        let signal = if self.injected_tail > 0 || heard.is_some() {
             Some(
                 self.particles
-                    .log_mean_likelihood_of_first(tracked, log_likelihood),
+                    .log_mean_likelihood_of_first(tracked, heard.unwrap_or(log_likelihood)),
             )
         } else {
             None
@@ -675,6 +695,40 @@ mod tests {
     }
 
     #[test]
+    fn the_recovery_hears_the_likelihood_it_is_given_not_the_scale_of_the_weights() {
+        let s = space();
+        let truth = Pose2::new(2.0, 2.0, 0.0);
+        let run = |heard: bool| {
+            let mut f = ParticleFilter::global(&s, params(20_000), 4).unwrap();
+            let mut late = 0;
+            for k in 0..30 {
+                f.predict(&Motion::Unknown { dt_s: 1.0 });
+                let ll = likelihood(f.poses(), truth);
+                // Every other frame explains the observation e^8 times less everywhere (a
+                // frame with more labels in view, under the detection model): the same
+                // weights, a mean likelihood that swings.
+                let swung: Vec<f64> = ll.iter().map(|l| l - 8.0 * (k % 2) as f64).collect();
+                match heard {
+                    true => f.update_heard(&swung, Some(&ll)),
+                    false => f.update(&swung),
+                }
+                .unwrap();
+                let injected = f.resample(&s).injected;
+                if k >= 10 {
+                    late += injected;
+                }
+            }
+            (late, f.particles().share_near(&truth, 0.5, 0.5))
+        };
+        let (deaf, _) = run(false);
+        let (heard, near) = run(true);
+        eprintln!("injected after frame 10: {deaf} hearing the weights' scale, {heard} not");
+        assert!(deaf > 100, "{deaf}");
+        assert_eq!(heard, 0);
+        assert!(near > 0.5, "{near}");
+    }
+
+    #[test]
     fn bad_likelihoods_and_settings_are_errors() {
         let s = space();
         let mut f = ParticleFilter::global(&s, params(1000), 0).unwrap();
@@ -683,6 +737,11 @@ mod tests {
         let e = f.update(&ll).unwrap_err().to_string();
         assert!(e.contains("particle 17"), "{e}");
         assert!(f.update(&[0.0; 3]).is_err());
+        let e = f
+            .update_heard(&[0.0; 1000], Some(&[0.0; 3]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("3 heard likelihoods for 1000"), "{e}");
         let bad = FilterParams {
             min_particles: 10,
             max_particles: 5,
