@@ -311,14 +311,21 @@ impl ParticleFilter {
         log_likelihood: &[f64],
         heard: Option<&[f64]>,
     ) -> Result<UpdateStats> {
-        if let Some(h) = heard
-            && h.len() != log_likelihood.len()
-        {
-            return Err(Error::invalid(format!(
-                "{} heard likelihoods for {} particles",
-                h.len(),
-                log_likelihood.len()
-            )));
+        if let Some(h) = heard {
+            if h.len() != log_likelihood.len() {
+                return Err(Error::invalid(format!(
+                    "{} heard likelihoods for {} particles",
+                    h.len(),
+                    log_likelihood.len()
+                )));
+            }
+            // As for the weights' likelihoods below: a NaN or +∞ would poison the averages.
+            if let Some(i) = h.iter().position(|v| v.is_nan() || *v == f64::INFINITY) {
+                return Err(Error::invalid(format!(
+                    "the heard likelihood of particle {i} is {} (it must be finite or −∞)",
+                    h[i]
+                )));
+            }
         }
         if log_likelihood.len() != self.len() {
             return Err(Error::invalid(format!(
@@ -742,6 +749,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("3 heard likelihoods for 1000"), "{e}");
+        let mut heard = vec![0.0; 1000];
+        heard[5] = f64::INFINITY;
+        let e = f
+            .update_heard(&[0.0; 1000], Some(&heard))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("heard likelihood of particle 5"), "{e}");
         let bad = FilterParams {
             min_particles: 10,
             max_particles: 5,
