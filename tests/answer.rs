@@ -325,15 +325,21 @@ fn assert_covariance_spans_the_modes(r: &Localization, what: &str) -> bool {
     true
 }
 
-#[test]
-fn an_ambiguous_answer_has_a_covariance_over_its_modes() {
-    // A hall of identical columns, scan only: twins everywhere.
+/// A simulated hall of identical columns (UG/UA, six frames): twins everywhere.
+fn ug_ua_hall() -> (tempfile::TempDir, Dataset, MapDir, PreparedMap) {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("ug-ua");
     simulate(&SimParams::new(Env::UgUa, 6, 3), &dir, None).unwrap();
     let ds = Dataset::load(&dir).unwrap();
     let map = MapDir::load(&ds.map_dir()).unwrap();
     let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    (tmp, ds, map, prepared)
+}
+
+#[test]
+fn an_ambiguous_answer_has_a_covariance_over_its_modes() {
+    // A hall of identical columns, scan only: twins everywhere.
+    let (_tmp, ds, map, prepared) = ug_ua_hall();
     let mut ambiguous = 0;
     for (i, f) in ds.frames.iter().enumerate() {
         // Scan alone, fused, and vision alone (`rescore`, whose covariance spans its
@@ -363,6 +369,75 @@ fn an_ambiguous_answer_has_a_covariance_over_its_modes() {
         let r = localize(&map.footprints, &prepared, &fused_query(f, 200_000)).unwrap();
         assert_covariance_spans_the_modes(&r, &format!("demo frame {i}"));
     }
+}
+
+#[test]
+fn twins_the_refinement_finds_equally_likely_share_the_weight_equally() {
+    // A hall of identical columns, scan alone: the best sample of one twin may come closer
+    // to its peak than the other's (97% against 3% of the sampled weight), but refined, the
+    // twins reach the same log-likelihood, and the answer must say it could be either.
+    let (_tmp, ds, map, prepared) = ug_ua_hall();
+    let mut twins = 0;
+    for (i, f) in ds.frames.iter().enumerate() {
+        let q = Query {
+            scan: f.scan.clone(),
+            hypotheses: 200_000,
+            seed: i as u64,
+            heatmap_cell_m: None,
+            ..Default::default()
+        };
+        let r = localize(&map.footprints, &prepared, &q).unwrap();
+        let refinement = r.refinement.as_ref().expect("scan answers are refined");
+        let mode_of_start = |k: usize| {
+            if k == 0 {
+                r.estimate.chosen_mode
+            } else {
+                let start = refinement.starts[k].start;
+                r.estimate.modes.iter().position(|m| m.best == start)
+            }
+        };
+        // The optima the starts reached, with the modes that reached each.
+        let starts = &refinement.starts;
+        let mut optima: Vec<(usize, Vec<usize>)> = vec![];
+        for k in 0..starts.len() {
+            let Some(mode) = mode_of_start(k) else {
+                continue;
+            };
+            let same = |o: &&mut (usize, Vec<usize>)| {
+                let (p, q) = (starts[o.0].pose, starts[k].pose);
+                p.distance_m(&q) <= 0.1
+                    && vlgloc::geometry::wrap_angle(p.theta - q.theta).abs() <= 0.05
+            };
+            match optima.iter_mut().find(|o| same(o)) {
+                Some(o) if !o.1.contains(&mode) => o.1.push(mode),
+                Some(_) => {}
+                None => optima.push((k, vec![mode])),
+            }
+        }
+        let share =
+            |modes: &[usize]| -> f64 { modes.iter().map(|&m| r.estimate.modes[m].weight).sum() };
+        for (a, (ka, ma)) in optima.iter().enumerate() {
+            for (kb, mb) in &optima[a + 1..] {
+                let (pa, pb) = (&starts[*ka], &starts[*kb]);
+                let apart = pa.pose.distance_m(&pb.pose) > 1.0;
+                let equal = (pa.log_likelihood - pb.log_likelihood).abs() < 0.1;
+                let (wa, wb) = (share(ma), share(mb));
+                if apart && equal {
+                    twins += 1;
+                    assert!(
+                        wa < 3.0 * wb && wb < 3.0 * wa,
+                        "frame {i}: twins {:?} and {:?} refined to log-likelihoods {:.3} and {:.3} carry shares {wa:.3} and {wb:.3}",
+                        pa.pose,
+                        pb.pose,
+                        pa.log_likelihood,
+                        pb.log_likelihood
+                    );
+                    assert!(r.ambiguous(), "frame {i}: twins, yet not ambiguous");
+                }
+            }
+        }
+    }
+    assert!(twins > 0, "no twins refined in the symmetric hall");
 }
 
 #[test]

@@ -2,7 +2,9 @@
 //! hypotheses, score them, estimate, and build the heatmap.
 
 use super::layers::{Layers, build_layers};
-use super::refinement::{AnswerMode, RefineInputs, Refinement, answer_mode, refine_estimate};
+use super::refinement::{
+    AnswerMode, RefineInputs, Refinement, answer_mode, refine_estimate, refined_optima,
+};
 use super::{PreparedMap, Query};
 use crate::geometry::Pose2;
 use crate::likelihood::Mode;
@@ -341,6 +343,10 @@ pub fn localize(
         }
         _ => None,
     };
+    if let Some(r) = &refinement {
+        let optima = refined_optima(&est, r);
+        est.reweigh_modes(&optima);
+    }
     timings.refine_ms = ms(t);
 
     let t = Instant::now();

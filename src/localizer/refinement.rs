@@ -7,7 +7,7 @@ use crate::likelihood::Mode;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, LikelihoodField};
 use crate::mcl::covariance::Covariance;
-use crate::mcl::estimate::Estimate;
+use crate::mcl::estimate::{Estimate, RefinedOptimum};
 use crate::mcl::refine::{RefineParams, Refined, refine};
 use serde::Serialize;
 
@@ -25,9 +25,22 @@ pub struct Refinement {
     /// Every start refined: the global estimate first, then the best member of each of the
     /// next strongest modes.
     pub starts: Vec<Refined>,
+    /// Each start's log mass by Laplace's approximation, ℓ* + ½ ln det Σ* (ℓ*: the query's
+    /// log-likelihood at the refined pose, log p_v + log p_s when fused, with log p_s
+    /// counted over [`INDEPENDENT_BEAMS`] beams; Σ*: the inverse of its information with the
+    /// weak prior): what the modes' shares become
+    /// ([`crate::mcl::estimate::Estimate::reweigh_modes`]).
+    pub log_masses: Vec<f64>,
     /// Beams the refinement used.
     pub beams: usize,
 }
+
+/// Beams of a scan counted as independent when the refined optima are weighed against each
+/// other. The scan's likelihood multiplies every beam's as if independent, but neighbouring
+/// beams see the same surfaces and share the map's errors (an unmapped shelf corrupts a run
+/// of them), so a gap of ℓ nats over n beams is worth ℓ·30/n: AMCL's default `max_beams`,
+/// the count its likelihood field is meant to be used with.
+pub const INDEPENDENT_BEAMS: f64 = 30.0;
 
 /// What the refinement needs of the query.
 pub(crate) struct RefineInputs<'a> {
@@ -61,7 +74,13 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
             starts.push(m.best);
         }
     }
-    let refined: Vec<(Refined, f64)> = starts
+    // A weak prior keeps a direction the scan cannot see (a long corridor) at the
+    // refinement's reach rather than infinite; the scan's own information dominates
+    // wherever it constrains the pose.
+    let reach = inputs.params.max_shift_m;
+    let prior = Covariance::diagonal(reach * reach, reach * reach, 1.0);
+    let beam_temper = (INDEPENDENT_BEAMS / inputs.scan.beams() as f64).min(1.0);
+    let refined: Vec<(Refined, f64, f64)> = starts
         .iter()
         .map(|&start| {
             let s0 = inputs.score_at.map(|f| f(start.into()));
@@ -72,23 +91,23 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
                 (Some(f), Some(s0)) => f((*p).into()) >= s0,
                 _ => true,
             });
-            let objective = match (inputs.mode, s0) {
-                (Mode::Fused, Some(s0)) => {
-                    fused_log_likelihood((inputs.vision_of)(s0), r.log_likelihood, inputs.lambda)
-                }
-                _ => r.log_likelihood,
+            let vision = match (inputs.mode, s0) {
+                (Mode::Fused, Some(s0)) => Some((inputs.vision_of)(s0)),
+                _ => None,
             };
-            (r, objective)
+            let objective = vision.map_or(r.log_likelihood, |v| {
+                fused_log_likelihood(v, r.log_likelihood, inputs.lambda)
+            });
+            let log_mass = vision.unwrap_or(0.0)
+                + r.log_likelihood * beam_temper
+                + r.covariance(&prior)
+                    .map_or(f64::NEG_INFINITY, |c| 0.5 * c.determinant().ln());
+            (r, objective, log_mass)
         })
         .collect();
     let chosen = (0..refined.len())
         .max_by(|&a, &b| refined[a].1.total_cmp(&refined[b].1).then(b.cmp(&a)))
         .expect("at least the global estimate");
-    // A weak prior keeps a direction the scan cannot see (a long corridor) at the
-    // refinement's reach rather than infinite; the scan's own information dominates
-    // wherever it constrains the pose.
-    let reach = inputs.params.max_shift_m;
-    let prior = Covariance::diagonal(reach * reach, reach * reach, 1.0);
     let winner = &refined[chosen].0;
     let covariance = winner
         .covariance_with_hold(inputs.field, inputs.scan, inputs.params, &prior)
@@ -98,7 +117,8 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
         pose: winner.pose,
         covariance,
         chosen,
-        starts: refined.into_iter().map(|(r, _)| r).collect(),
+        log_masses: refined.iter().map(|(_, _, m)| *m).collect(),
+        starts: refined.into_iter().map(|(r, _, _)| r).collect(),
         beams: inputs.scan.beams(),
     })
 }
@@ -116,25 +136,60 @@ pub(crate) struct AnswerMode {
     pub same_optimum: Vec<usize>,
 }
 
+/// The reported mode start `k` of `r` began in: the global estimate's for start 0, else the
+/// mode whose best member it is.
+fn mode_of_start(est: &Estimate, r: &Refinement, k: usize) -> Option<usize> {
+    if k == 0 {
+        est.chosen_mode
+    } else {
+        est.modes.iter().position(|m| m.best == r.starts[k].start)
+    }
+}
+
+/// Whether starts `a` and `b` of `r` refined to the same optimum.
+fn same_optimum(r: &Refinement, a: usize, b: usize) -> bool {
+    let (p, q) = (r.starts[a].pose, r.starts[b].pose);
+    p.distance_m(&q) <= SAME_OPTIMUM_M
+        && crate::geometry::wrap_angle(p.theta - q.theta).abs() <= SAME_OPTIMUM_RAD
+}
+
+/// The distinct optima the starts of `r` reached, each with the modes that reached it and
+/// the largest of their log masses: what [`Estimate::reweigh_modes`] weighs the modes by.
+pub(crate) fn refined_optima(est: &Estimate, r: &Refinement) -> Vec<RefinedOptimum> {
+    let mut optima: Vec<(usize, RefinedOptimum)> = vec![];
+    for k in 0..r.starts.len() {
+        let Some(mode) = mode_of_start(est, r, k) else {
+            continue;
+        };
+        match optima
+            .iter_mut()
+            .find(|(first, _)| same_optimum(r, *first, k))
+        {
+            Some((_, o)) => {
+                if !o.modes.contains(&mode) {
+                    o.modes.push(mode);
+                }
+                o.log_mass = o.log_mass.max(r.log_masses[k]);
+            }
+            None => optima.push((
+                k,
+                RefinedOptimum {
+                    modes: vec![mode],
+                    log_mass: r.log_masses[k],
+                },
+            )),
+        }
+    }
+    optima.into_iter().map(|(_, o)| o).collect()
+}
+
 /// The mode of the refined answer and whether it is ambiguous: the modes whose refinements
 /// reached the winner's optimum count as one mode, with their shares summed.
 pub(crate) fn answer_mode(est: &Estimate, r: &Refinement, all_tie: bool) -> AnswerMode {
-    let mode_of_start = |k: usize| -> Option<usize> {
-        if k == 0 {
-            est.chosen_mode
-        } else {
-            est.modes.iter().position(|m| m.best == r.starts[k].start)
-        }
-    };
-    let chosen = mode_of_start(r.chosen);
-    let winner = r.starts[r.chosen].pose;
+    let chosen = mode_of_start(est, r, r.chosen);
     let mut merged: Vec<usize> = (0..r.starts.len())
-        .filter(|&k| {
-            let p = r.starts[k].pose;
-            p.distance_m(&winner) <= SAME_OPTIMUM_M
-                && crate::geometry::wrap_angle(p.theta - winner.theta).abs() <= SAME_OPTIMUM_RAD
-        })
-        .filter_map(mode_of_start)
+        .filter(|&k| same_optimum(r, k, r.chosen))
+        .filter_map(|k| mode_of_start(est, r, k))
         .collect();
     merged.sort_unstable();
     merged.dedup();

@@ -139,15 +139,25 @@ impl Covariance {
         Covariance(m)
     }
 
-    /// Squared Mahalanobis distance of `truth` from `estimate` (θ wrapped); infinite when
-    /// the covariance is singular.
+    /// Squared Mahalanobis distance of `truth` from `estimate`; infinite when the
+    /// covariance is singular. θ lives on a circle, so the residual's heading is taken as
+    /// the nearest of its turns, δθ + 2πk for k ∈ {−1, 0, 1}, to the ellipsoid: a heading
+    /// error of π is as much −π as +π, and an answer whose covariance spans a twin turned
+    /// half a turn (whose offset wrapped to −3.10 rad while the truth's wrapped to +3.14)
+    /// holds that twin. For a covariance much tighter than a turn only k = 0 matters.
     pub fn mahalanobis2(&self, estimate: &Pose2, truth: &Pose2) -> f64 {
         let r = residual(truth, estimate);
         match self.information() {
-            Some(inv) => (0..3)
-                .map(|i| (0..3).map(|j| r[i] * inv[i][j] * r[j]).sum::<f64>())
-                .sum::<f64>()
-                .max(0.0),
+            Some(inv) => [-1.0, 0.0, 1.0]
+                .map(|k: f64| {
+                    let r = [r[0], r[1], r[2] + k * std::f64::consts::TAU];
+                    (0..3)
+                        .map(|i| (0..3).map(|j| r[i] * inv[i][j] * r[j]).sum::<f64>())
+                        .sum::<f64>()
+                        .max(0.0)
+                })
+                .into_iter()
+                .fold(f64::INFINITY, f64::min),
             None => f64::INFINITY,
         }
     }
@@ -178,6 +188,14 @@ impl Covariance {
 
     pub fn is_finite(&self) -> bool {
         self.0.iter().flatten().all(|v| v.is_finite())
+    }
+
+    /// The determinant: the squared volume of the 1-σ ellipsoid, up to a constant.
+    pub fn determinant(&self) -> f64 {
+        let m = &self.0;
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     }
 }
 
@@ -217,6 +235,30 @@ pub fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_heading_error_of_half_a_turn_is_measured_on_the_circle() {
+        // A covariance spanning a twin turned by −3.10 rad (x, y and θ correlated): the
+        // truth at that twin, whose heading residual wraps to +3.14 instead, is inside.
+        let answer = Pose2::new(0.0, 0.0, 0.0);
+        let d = [2.0, 1.0, -3.10];
+        let cov =
+            Covariance::diagonal(1e-4, 1e-4, 1e-4).plus(&Covariance::of_offset(d).scaled(0.5));
+        let twin = Pose2::new(2.0, 1.0, std::f64::consts::PI - 1e-4);
+        assert!(wrap_angle(twin.theta - answer.theta) > 3.0);
+        assert!(
+            cov.mahalanobis2(&answer, &twin) < 9.0,
+            "{}",
+            cov.mahalanobis2(&answer, &twin)
+        );
+        assert!(cov.contains(&answer, &Pose2::new(2.0, 1.0, -3.10), 3.0));
+        // Nothing changes for a tight covariance: the other turns are far away.
+        let tight = Covariance::diagonal(0.01, 0.01, 0.01);
+        let near = Pose2::new(0.1, 0.0, 0.1);
+        assert!((tight.mahalanobis2(&answer, &near) - 2.0).abs() < 1e-9);
+        assert!(!tight.contains(&answer, &Pose2::new(0.0, 0.0, 3.1), 3.0));
+        assert!((Covariance::diagonal(2.0, 3.0, 4.0).determinant() - 24.0).abs() < 1e-12);
+    }
 
     #[test]
     fn weighted_covariance_wraps_headings() {

@@ -263,6 +263,84 @@ pub fn estimate(
     })
 }
 
+/// An optimum that refinement reached on the continuous pose: the reported modes whose
+/// refinements reached it, and its log mass (see [`Estimate::reweigh_modes`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefinedOptimum {
+    /// Indices into [`Estimate::modes`].
+    pub modes: Vec<usize>,
+    /// The log of the likelihood's mass about the optimum, e.g. by Laplace's approximation
+    /// ℓ* + ½ ln det Σ* (ℓ*: the log-likelihood at the refined pose, Σ*: the inverse of its
+    /// information). Only differences between optima matter.
+    pub log_mass: f64,
+}
+
+impl Estimate {
+    /// Re-weigh the modes that refinement polished by the masses of the optima they reached.
+    ///
+    /// A mode's sampled share sums the likelihood of the hypotheses that happened to fall in
+    /// it; when the likelihood is far narrower than the sampling spacing (a scan: a few
+    /// centimetres, against ~0.1 m between hypotheses), that sum says more about how close
+    /// its best sample came to the peak than about the peak. Two twins of a symmetric hall
+    /// that refine to the same log-likelihood can carry 97% and 3% of the sampled weight.
+    /// The refined optima's Laplace masses replace it: the share the refined modes hold
+    /// together is kept and split among their optima in proportion to their masses (within an
+    /// optimum, in proportion to the sampled shares); the other modes keep theirs. The
+    /// reported modes are then heaviest first again, `chosen_mode` following its mode.
+    pub fn reweigh_modes(&mut self, optima: &[RefinedOptimum]) {
+        let moment_of = |m: &LikelihoodMode| {
+            self.mode_moments
+                .iter()
+                .position(|(_, centre, _)| *centre == m.pose)
+        };
+        let groups: Vec<(Vec<(usize, usize)>, f64)> = optima
+            .iter()
+            .map(|o| {
+                let members = o
+                    .modes
+                    .iter()
+                    .filter_map(|&k| Some((k, moment_of(self.modes.get(k)?)?)))
+                    .collect();
+                (members, o.log_mass)
+            })
+            .filter(|(members, lm): &(Vec<_>, f64)| !members.is_empty() && lm.is_finite())
+            .collect();
+        if groups.len() < 2 {
+            return;
+        }
+        let share_of = |members: &[(usize, usize)]| -> f64 {
+            members.iter().map(|&(_, j)| self.mode_moments[j].0).sum()
+        };
+        let held: f64 = groups.iter().map(|(m, _)| share_of(m)).sum();
+        let top = groups
+            .iter()
+            .map(|(_, lm)| *lm)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let total_mass: f64 = groups.iter().map(|(_, lm)| (lm - top).exp()).sum();
+        let mut new_share: Vec<(usize, usize, f64)> = vec![];
+        for (members, lm) in &groups {
+            let group_share = held * (lm - top).exp() / total_mass;
+            let sampled = share_of(members);
+            for &(k, j) in members {
+                let part = if sampled > 0.0 {
+                    self.mode_moments[j].0 / sampled
+                } else {
+                    1.0 / members.len() as f64
+                };
+                new_share.push((k, j, group_share * part));
+            }
+        }
+        for (k, j, w) in new_share {
+            self.mode_moments[j].0 = w;
+            self.modes[k].weight = w;
+        }
+        let chosen = self.chosen_mode.map(|k| self.modes[k].pose);
+        self.modes.sort_by(|a, b| b.weight.total_cmp(&a.weight));
+        self.mode_moments.sort_by(|a, b| b.0.total_cmp(&a.0));
+        self.chosen_mode = chosen.and_then(|c| self.modes.iter().position(|m| m.pose == c));
+    }
+}
+
 /// The mode holding hypothesis `i` (else the mode nearest `pose`).
 fn mode_of(modes: &[LikelihoodMode], i: usize, pose: &Pose2) -> Option<usize> {
     modes
@@ -297,6 +375,7 @@ pub fn mean_pose(poses: impl Iterator<Item = (Pose2, f64)> + Clone) -> Pose2 {
 mod tests {
     use super::*;
     use crate::geometry::wrap_angle;
+    use crate::mcl::modes::is_ambiguous;
 
     fn p(x: f32, y: f32, theta: f32) -> Pose2f {
         Pose2f { x, y, theta }
@@ -332,5 +411,66 @@ mod tests {
         assert!((e.pose.x - 1.095).abs() < 1e-3, "{:?}", e.pose);
         assert_eq!(e.modes.len(), 2);
         assert_eq!(e.modes[0].members, 20);
+    }
+
+    #[test]
+    fn refined_optima_re_weigh_the_modes_they_polished() {
+        // Three modes: the sampled weights favour the first (0.90) over its twin (0.06); a
+        // third (0.04) was not refined.
+        let mut h = vec![];
+        let mut ll = vec![];
+        for (x, theta, l, n) in [(1.0, 0.0, 0.0, 9), (5.0, 3.0, -2.0, 5), (9.0, 1.0, -2.5, 5)] {
+            for k in 0..n {
+                h.push(p(x + 0.01 * k as f32, 1.0, theta));
+                ll.push(l);
+            }
+        }
+        let mut e = estimate(&h, &ll, &EstimateOptions::new(Estimator::Argmax)).unwrap();
+        assert_eq!(e.modes.len(), 3);
+        let sampled: Vec<f64> = e.modes.iter().map(|m| m.weight).collect();
+        assert!(sampled[0] > 0.85 && sampled[1] < 0.1, "{sampled:?}");
+        let (first, twin, third) = (e.modes[0].pose, e.modes[1].pose, e.modes[2].pose);
+        assert_eq!(e.chosen_mode, Some(0));
+        // Refined, the twin's optimum is e times the first's.
+        e.reweigh_modes(&[
+            RefinedOptimum {
+                modes: vec![0],
+                log_mass: -10.0,
+            },
+            RefinedOptimum {
+                modes: vec![1],
+                log_mass: -9.0,
+            },
+        ]);
+        let held = sampled[0] + sampled[1];
+        let share = |pose: Pose2| e.modes.iter().find(|m| m.pose == pose).unwrap().weight;
+        let e1 = std::f64::consts::E;
+        assert!((share(twin) - held * e1 / (1.0 + e1)).abs() < 1e-12);
+        assert!((share(first) - held / (1.0 + e1)).abs() < 1e-12);
+        assert_eq!(share(third), sampled[2]);
+        // Heaviest first again, the chosen mode followed, the moments agree.
+        assert_eq!(e.modes[0].pose, twin);
+        assert_eq!(e.chosen_mode.map(|k| e.modes[k].pose), Some(first));
+        assert!(e.mode_moments.windows(2).all(|w| w[0].0 >= w[1].0));
+        let total: f64 = e.mode_moments.iter().map(|m| m.0).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        assert!(is_ambiguous(&e.modes, e.chosen_mode.unwrap()));
+        // One optimum alone, or a non-finite mass, changes nothing.
+        let before = e.clone();
+        e.reweigh_modes(&[RefinedOptimum {
+            modes: vec![0, 1],
+            log_mass: 0.0,
+        }]);
+        e.reweigh_modes(&[
+            RefinedOptimum {
+                modes: vec![0],
+                log_mass: f64::NAN,
+            },
+            RefinedOptimum {
+                modes: vec![1],
+                log_mass: 0.0,
+            },
+        ]);
+        assert_eq!(e, before);
     }
 }
