@@ -360,6 +360,33 @@ fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() 
     assert!(uniform.is_none_or(|k| k > 3), "{uniform:?}");
 }
 
+/// Vision alone over `ds` from 30,000 uniform particles (filter seed 4), weighed by `v`
+/// (`None`: the default), with or without the detections' extents: the vision likelihood
+/// that weighed the first frame, and the median error over frames 16–30.
+fn follow_by_vision(
+    ds: &Dataset,
+    map: &MapDir,
+    prepared: &Arc<PreparedMap>,
+    v: Option<VisionLikelihood>,
+    extents: bool,
+) -> (Option<VisionLikelihood>, f64) {
+    let mut o = options(Mode::Vision, 4);
+    o.filter.initial_particles = 30_000;
+    o.filter.max_particles = 30_000;
+    o.filter.motion = motion_noise_for(None, ds).0;
+    o.vision_likelihood = v;
+    o.extent.enabled = extents;
+    let r = run(map, prepared, o, &ds.frames);
+    print(
+        &format!("{} vision, {v:?}, extents {extents}", ds.info.name),
+        &r,
+    );
+    assert!(r.frames.iter().all(|f| f.step.extents == extents));
+    let mut late = r.errors()[15..].to_vec();
+    late.sort_by(f64::total_cmp);
+    (r.frames[0].step.vision_likelihood, late[late.len() / 2])
+}
+
 #[test]
 fn vision_alone_is_weighed_by_the_camera_model_and_follows_the_robot_closer_than_the_score() {
     // σ(α(S − μ_S)) ties every pose that sees the reported labels and more, so a filter on
@@ -367,21 +394,8 @@ fn vision_alone_is_weighed_by_the_camera_model_and_follows_the_robot_closer_than
     // view that was not reported counting against) tells those poses apart.
     let (_tmp, ds) = drive(Env::DgDa, 2, 30);
     let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
-    let follow = |v: Option<VisionLikelihood>| {
-        let mut o = options(Mode::Vision, 4);
-        o.filter.initial_particles = 30_000;
-        o.filter.max_particles = 30_000;
-        o.filter.motion = motion_noise_for(None, &ds).0;
-        o.vision_likelihood = v;
-        // The label sets alone (the drive's detections carry extents, which the score
-        // would weigh, and then it is vision alone's default).
-        o.extent.enabled = false;
-        let r = run(&map, &prepared, o, &ds.frames);
-        print(&format!("dg-da vision, {v:?}"), &r);
-        let mut late = r.errors()[15..].to_vec();
-        late.sort_by(f64::total_cmp);
-        (r.frames[0].step.vision_likelihood, late[late.len() / 2])
-    };
+    // The label sets alone (the drive's detections carry extents).
+    let follow = |v| follow_by_vision(&ds, &map, &prepared, v, false);
     let (default, by_model) = follow(None);
     let (score, by_score) = follow(Some(VisionLikelihood::Score));
     assert_eq!(
@@ -392,6 +406,24 @@ fn vision_alone_is_weighed_by_the_camera_model_and_follows_the_robot_closer_than
     assert_eq!(score, Some(VisionLikelihood::Score));
     eprintln!(
         "median error over frames 16–30: {by_model:.3} m by the camera model, {by_score:.3} m by the score"
+    );
+    assert!(by_model <= 0.3, "{by_model}");
+    assert!(by_model < by_score, "{by_model} against {by_score}");
+}
+
+#[test]
+fn vision_with_extents_adds_the_extent_term_to_the_camera_model_and_follows_closer() {
+    // The drive's realistic extents: the camera model plus (α/D)(E − μ_E) against the
+    // score's σ((α/D)(T − μ_T)), which still ties the poses that see more than was reported.
+    let (_tmp, ds) = drive(Env::DgDa, 2, 30);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let follow = |v, extents| follow_by_vision(&ds, &map, &prepared, v, extents);
+    let (default, by_model) = follow(None, true);
+    let (_, by_score) = follow(Some(VisionLikelihood::Score), true);
+    let (_, by_labels) = follow(None, false);
+    assert_eq!(default, Some(VisionLikelihood::Detection));
+    eprintln!(
+        "median error over frames 16–30: {by_model:.3} m by the camera model with extents, {by_score:.3} m by the score with extents, {by_labels:.3} m by the camera model on the labels"
     );
     assert!(by_model <= 0.3, "{by_model}");
     assert!(by_model < by_score, "{by_model} against {by_score}");

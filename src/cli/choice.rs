@@ -114,7 +114,7 @@ impl Choice for VisionLikelihood {
         (
             VisionLikelihood::Detection,
             "detection",
-            "the rescore estimator's camera model: more rays, walls, what was not reported",
+            "the rescore estimator's camera model: more rays, walls, what was not reported (plus the extent term)",
         ),
     ];
 }

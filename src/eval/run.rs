@@ -218,7 +218,7 @@ pub struct EvalSettings {
     #[serde(default)]
     pub recovery_proposals: Option<usize>,
     /// Tracking's vision likelihood (`None`: the mode's default,
-    /// [`TrackingOptions::vision_likelihood_for`]).
+    /// [`TrackingOptions::resolved_vision_likelihood`]).
     #[serde(default)]
     pub vision_likelihood: Option<crate::localizer::VisionLikelihood>,
 }

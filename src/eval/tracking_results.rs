@@ -231,11 +231,11 @@ fn vision_likelihood_text(v: Option<crate::localizer::VisionLikelihood>) -> Stri
     );
     match v {
         None => format!(
-            "track-vo weighs the reported label sets by {detection}, track-vs by the paper's σ(α(S − μ_S)) with the same α as above (discussion item 16; `--vision-likelihood score` weighs track-vo so too)"
+            "track-vo weighs the reported label sets by {detection}, and track-vo-ext so too with the score's extent term (α/D)(E − μ_E) added; track-vs by the paper's σ(α(S − μ_S)) with the same α as above (discussion items 16 and 17; `--vision-likelihood score` weighs track-vo so too)"
         ),
         Some(VisionLikelihood::Score) => "track-vo and track-vs weigh the reported label sets by the paper's σ(α(S − μ_S)) with the same α as above".to_string(),
         Some(VisionLikelihood::Detection) => format!(
-            "every vision method weighs the reported label sets by {detection}, the -ext ones too (it does not score extents)"
+            "every vision method weighs the reported label sets by {detection}, the -ext ones with the score's extent term (α/D)(E − μ_E) added"
         ),
     }
 }

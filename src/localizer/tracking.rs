@@ -87,7 +87,8 @@ pub enum VisionLikelihood {
     Score,
     /// The `rescore` estimator's camera model ([`crate::mcl::rescore`]): more rays per
     /// camera, walls occluding, and a label the map puts close in view that the camera did
-    /// not report counts against the pose. Label sets only: extents are not scored.
+    /// not report counts against the pose. With extents, plus the extent term of the score,
+    /// (α/D)(E − μ_E): where in the image each label was seen.
     Detection,
 }
 
@@ -97,7 +98,7 @@ impl VisionLikelihood {
         match self {
             VisionLikelihood::Score => "score: log σ(α(S − μ_S)) over the rig's rays (the paper's)",
             VisionLikelihood::Detection => {
-                "detection: the rescore estimator's camera model (walls occluding; a label close in view that was not reported counts against the pose)"
+                "detection: the rescore estimator's camera model (walls occluding; a label close in view that was not reported counts against the pose), plus the extent term with extents"
             }
         }
     }
@@ -140,9 +141,8 @@ pub struct TrackingOptions {
     /// in the global step.
     pub extent: ExtentParams,
     /// The vision term's likelihood; `None`: [`VisionLikelihood::Detection`] for vision
-    /// alone on label sets, [`VisionLikelihood::Score`] when fused with the scan (which
-    /// makes the estimate precise) or when the detections carry extents (which the score
-    /// weighs).
+    /// alone, [`VisionLikelihood::Score`] when fused with the scan (which makes the estimate
+    /// precise).
     pub vision_likelihood: Option<VisionLikelihood>,
     /// Rays per camera of [`VisionLikelihood::Detection`].
     pub detection_rays_per_camera: usize,
@@ -221,11 +221,10 @@ impl TrackingOptions {
         Ok(())
     }
 
-    /// The vision likelihood a frame is weighed by (`extents`: its detections carry
-    /// extents the score would weigh).
-    pub fn vision_likelihood_for(&self, extents: bool) -> VisionLikelihood {
+    /// The vision likelihood the frames are weighed by: the option, else the mode's default.
+    pub fn resolved_vision_likelihood(&self) -> VisionLikelihood {
         self.vision_likelihood.unwrap_or(match self.mode {
-            Mode::Vision if !extents => VisionLikelihood::Detection,
+            Mode::Vision => VisionLikelihood::Detection,
             _ => VisionLikelihood::Score,
         })
     }
@@ -260,7 +259,8 @@ pub struct TrackStep {
     /// The particles' estimate before refinement.
     pub filter_pose: Pose2,
     pub refined: bool,
-    /// The vision term scored the detections' extents (T), not only their labels (S).
+    /// The vision term scored the detections' extents (T, or the camera model plus E), not
+    /// only their labels.
     pub extents: bool,
     /// The vision likelihood that weighed this frame (`None`: no vision term).
     pub vision_likelihood: Option<VisionLikelihood>,
@@ -462,17 +462,22 @@ impl TrackingSession {
                         detection: None,
                     };
                     extents = term.extent.is_some();
-                    if self.options.vision_likelihood_for(extents) == VisionLikelihood::Detection
+                    if self.options.resolved_vision_likelihood() == VisionLikelihood::Detection
                     {
+                        let reference =
+                            &self.reference[..self.reference.len().min(DETECTION_REFERENCE)];
                         term.detection = Some(DetectionTerm::new(
                             &self.prepared,
                             &self.labels,
                             &self.excluded,
                             &self.options,
                             r,
-                            &self.reference[..self.reference.len().min(DETECTION_REFERENCE)],
+                            reference,
                         ));
-                        extents = false;
+                        if term.extent.is_some() {
+                            let e = term.extent_scores(reference);
+                            term.mu = e.iter().sum::<f64>() / e.len().max(1) as f64;
+                        }
                     } else {
                         term.mu = mean_score(&term.scores(&self.reference));
                     }
@@ -683,22 +688,41 @@ impl<'a> DetectionTerm<'a> {
 }
 
 impl VisionTerm<'_> {
+    /// S and T = D·S + E + C per pose, for the extents `obs`.
+    fn label_and_extent_scores(
+        &self,
+        obs: &ExtentObservation,
+        poses: &[Pose2f],
+    ) -> (Vec<u16>, Vec<u16>) {
+        vision_and_extent_scores_until(
+            self.vis,
+            self.rays,
+            &self.masks,
+            obs,
+            poses,
+            &Cancel::never(),
+        )
+    }
+
+    /// E + C = T − D·S per pose (with extents; else zeros).
+    fn extent_scores(&self, poses: &[Pose2f]) -> Vec<f64> {
+        let Some(obs) = &self.extent else {
+            return vec![0.0; poses.len()];
+        };
+        let (s, t) = self.label_and_extent_scores(obs, poses);
+        let d = obs.rays_per_label as f64;
+        s.par_iter()
+            .zip(t.par_iter())
+            .map(|(&s, &t)| t as f64 - d * s as f64)
+            .collect()
+    }
+
     /// S, or with extents T = D·S + E + C (as the global step scores them,
     /// `localizer::extents`).
     fn scores(&self, poses: &[Pose2f]) -> Vec<u16> {
         match &self.extent {
             None => consistency_scores(self.vis, self.rays, &self.masks, poses),
-            Some(obs) => {
-                vision_and_extent_scores_until(
-                    self.vis,
-                    self.rays,
-                    &self.masks,
-                    obs,
-                    poses,
-                    &Cancel::never(),
-                )
-                .1
-            }
+            Some(obs) => self.label_and_extent_scores(obs, poses).1,
         }
     }
 }
@@ -740,8 +764,19 @@ impl FrameLikelihood<'_> {
         let mut ll = vec![0.0f64; poses.len()];
         // ln(1 + e^d) per pose: log σ(d) = d − ln(1 + e^d).
         let mut softplus: Option<Vec<f64>> = None;
-        if let Some(d) = self.vision.as_ref().and_then(|v| v.detection.as_ref()) {
+        if let Some((v, d)) = self
+            .vision
+            .as_ref()
+            .and_then(|v| Some((v, v.detection.as_ref()?)))
+        {
             ll = d.log_likelihoods(poses);
+            if v.extent.is_some() {
+                let e = v.extent_scores(poses);
+                let (alpha, mu) = (v.alpha, v.mu);
+                ll.par_iter_mut()
+                    .zip(e.par_iter())
+                    .for_each(|(l, &e)| *l += alpha * (e - mu));
+            }
             if heard {
                 softplus = Some(
                     ll.par_iter()

@@ -338,8 +338,8 @@ pub(super) async fn create(
     options.filter.recovery.proposals = recovery_proposals;
     options.vision_likelihood = vision_likelihood;
     options.validate()?;
-    // What weighs the label sets (null for the scan alone); with extents, the frames say.
-    let vision_likelihood = (mode != Mode::Scan).then(|| options.vision_likelihood_for(false));
+    // What weighs the detections (null for the scan alone).
+    let vision_likelihood = (mode != Mode::Scan).then(|| options.resolved_vision_likelihood());
     let reservation = state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
         let detail = match full {
