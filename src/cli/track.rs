@@ -55,11 +55,10 @@ pub struct TrackArgs {
     /// estimator's camera model: 30 rays per camera, walls occluding, a label close in view
     /// that was not reported counting against the pose) or `score` (log σ(α(S − μ_S)), the
     /// paper's). With extents, score weighs T = D·S + E + C in place of S and detection adds
-    /// the extent term (α/D)(E − μ_E). Default: detection
-    /// for vo; score for vs (the scan makes it precise, at a tenth of the cost or less).
-    /// Detection costs about 5 µs a particle: a global
-    /// start from 10⁶ particles takes seconds for its first frame, after which the count
-    /// falls.
+    /// the extent term (α/D)(E − μ_E). Default: detection for vo; score for vs (the scan
+    /// makes it precise, at a tenth of the cost or less). Detection costs about 5 µs a
+    /// particle: a global start from 10⁶ particles takes seconds for its first frame, after
+    /// which the count falls.
     #[arg(long, value_parser = super::choice::choice::<vlgloc::localizer::VisionLikelihood>())]
     pub vision_likelihood: Option<vlgloc::localizer::VisionLikelihood>,
     /// Where in the image each label was seen (the detections' extents, when they carry

@@ -623,7 +623,8 @@ struct VisionTerm<'a> {
     rays: &'a RigRays,
     masks: ObservationMasks,
     extent: Option<ExtentObservation>,
-    /// μ_S (μ_T) over the session's reference sample.
+    /// μ_S (μ_T) over the session's reference sample; under the camera model with extents,
+    /// μ_E, the mean of E + C over its reference poses.
     mu: f64,
     alpha: f64,
     /// [`VisionLikelihood::Detection`]: weighs the poses in place of the score.
