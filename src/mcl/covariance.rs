@@ -192,10 +192,8 @@ impl Covariance {
 
     /// The determinant: the squared volume of the 1-σ ellipsoid, up to a constant.
     pub fn determinant(&self) -> f64 {
-        let m = &self.0;
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        let cof = cofactors(&self.0);
+        (0..3).map(|j| self.0[0][j] * cof[0][j]).sum()
     }
 }
 
@@ -208,15 +206,20 @@ fn residual(p: &Pose2, centre: &Pose2) -> [f64; 3] {
     ]
 }
 
-/// The inverse of a 3×3 matrix by cofactors; `None` when (numerically) singular.
-pub fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+/// The signed cofactors of a 3×3 matrix (its adjugate, transposed).
+fn cofactors(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     let c =
         |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
-    let cof = [
+    [
         [c(1, 2, 1, 2), -c(1, 2, 0, 2), c(1, 2, 0, 1)],
         [-c(0, 2, 1, 2), c(0, 2, 0, 2), -c(0, 2, 0, 1)],
         [c(0, 1, 1, 2), -c(0, 1, 0, 2), c(0, 1, 0, 1)],
-    ];
+    ]
+}
+
+/// The inverse of a 3×3 matrix by cofactors; `None` when (numerically) singular.
+pub fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let cof = cofactors(&m);
     let det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2];
     let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
     if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-15 * scale * scale * scale {
