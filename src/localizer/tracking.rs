@@ -35,12 +35,16 @@
 //!   right (docs/results.md, discussion of tracking). `--lambda` sets it.
 //! - A particle outside the free space (in a wall, a footprint, off the map) gets weight 0
 //!   in every observed frame: the map constrains where the robot can be.
-//! - The estimate is a mode of the best particles ([`crate::mcl::modes`]): the one the
-//!   previous estimate, moved by the odometry, lies in, unless another outweighs it
+//! - The estimate comes from a mode of the best particles ([`crate::mcl::modes`]): the one
+//!   the previous estimate, moved by the odometry, lies in, unless another outweighs it
 //!   `mode_switch_ratio` times; else the heaviest. With flat likelihoods the heaviest of a
 //!   few modes changes from frame to frame, and a robot cannot act on an estimate that jumps
-//!   between aisles. Its covariance is the weighted covariance of the particles within 1 m
-//!   and 1 rad of it; with a scan it is refined on the continuous likelihood
+//!   between aisles. The estimate is the weighted mean of the particles within 1 m and 1 rad
+//!   of that mode (`ESTIMATE_WINDOW_M`), not the mode's own mean: a mode gathers the best
+//!   particles within 0.5 m of its best one, and under vision's flat likelihoods the cloud
+//!   is wider than that, so the mode's mean leans toward wherever its best particle fell
+//!   (docs/results.md, discussion item 18). Its covariance is the weighted covariance of the
+//!   particles within 1 m and 1 rad of it; with a scan it is refined on the continuous likelihood
 //!   ([`crate::mcl::refine`], within `refine_params.max_shift_m`), the covariance then the scan's information plus the
 //!   particles' as a prior. `converged` says that at least `converged_share` of the weight
 //!   lies within `converged_radius_m` and 0.5 rad of the estimate.
@@ -77,6 +81,10 @@ use std::time::Instant;
 pub const SCAN_TEMPERATURE: f64 = 10.0;
 /// λ of fused tracking (not the global step's; see the module's documentation).
 pub const TRACKING_LAMBDA: f64 = 30.0;
+/// The particles within this distance and heading of the chosen mode give the estimate
+/// (their weighted mean) and its covariance.
+pub const ESTIMATE_WINDOW_M: f64 = 1.0;
+pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
 
 /// How tracking's vision term weighs a frame's reported label sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -553,8 +561,15 @@ impl TrackingSession {
         });
         let chosen = tracked_mode(&modes, tracked.as_ref(), self.options.mode_switch_ratio)
             .map(|i| &modes[i]);
-        let filter_pose = chosen.map_or_else(|| particles.mean(), |m| m.pose);
-        let covariance = particles.covariance_near(&filter_pose, 1.0, 1.0);
+        // The estimate is the weighted mean of the particles near the chosen mode, the same
+        // window whose spread is the covariance: the mode's own mean leans toward its seed,
+        // the best particle, which under flat likelihoods is a noisy place.
+        let filter_pose = chosen.map_or_else(
+            || particles.mean(),
+            |m| particles.mean_near(&m.pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD),
+        );
+        let covariance =
+            particles.covariance_near(&filter_pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD);
         let share_near = particles.share_near(&filter_pose, self.options.converged_radius_m, 0.5);
         let (mut pose, mut cov, mut refined) = (filter_pose, covariance, false);
         if self.options.refine

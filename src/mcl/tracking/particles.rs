@@ -169,6 +169,28 @@ impl ParticleSet {
         })
     }
 
+    /// The weighted mean of the particles within `radius_m` and `radius_rad` of `centre`
+    /// (θ by the mean of the wrapped offsets), or `centre` when none is.
+    pub fn mean_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> Pose2 {
+        let [w, x, y, t] = ordered_sums(self.len(), |i| {
+            match self.offset_near(i, centre, radius_m, radius_rad) {
+                Some([x, y, t]) => {
+                    let w = self.weights[i];
+                    [w, w * x, w * y, w * t]
+                }
+                None => [0.0; 4],
+            }
+        });
+        if w <= 0.0 {
+            return *centre;
+        }
+        Pose2::new(
+            centre.x + x / w,
+            centre.y + y / w,
+            wrap_angle_near(centre.theta + t / w),
+        )
+    }
+
     /// The weighted covariance about `centre` of the particles within `radius_m` and
     /// `radius_rad` of it (the chosen mode's spread), zero when none is.
     pub fn covariance_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> Covariance {
@@ -300,6 +322,36 @@ mod tests {
             ParticleSet::uniform(poses).covariance_near(&Pose2::new(50.0, 0.0, 0.0), 1.0, 1.0),
             Covariance::ZERO
         );
+    }
+
+    #[test]
+    fn the_mean_near_a_pose_is_the_weighted_mean_of_the_particles_near_it() {
+        // Near (0, 0, π): two on either side of the ±π cut and one 0.4 m off, weighted
+        // 1 : 1 : 2; one 3 m away that must not count.
+        let q = |x: f32, theta: f64| Pose2f {
+            x,
+            y: 0.0,
+            theta: crate::geometry::wrap_angle(theta) as f32,
+        };
+        let pi = std::f64::consts::PI;
+        let mut s = ParticleSet::uniform(vec![
+            q(0.0, pi - 0.1),
+            q(0.0, pi + 0.1),
+            q(0.4, pi + 0.2),
+            q(3.0, pi),
+        ]);
+        s.reweight(&[0.0, 0.0, (2.0f64).ln(), (8.0f64).ln()]);
+        let m = s.mean_near(&Pose2::new(0.0, 0.0, pi), 1.0, 1.0);
+        assert!((m.x - 0.2).abs() < 1e-6, "{m:?}");
+        assert!(m.y.abs() < 1e-12);
+        // θ offsets −0.1, +0.1, +0.2 weighed 1, 1, 2: +0.1 past π, wrapped.
+        assert!(
+            (crate::geometry::wrap_angle(m.theta - (pi + 0.1))).abs() < 1e-6,
+            "{m:?}"
+        );
+        // Nothing near: the centre itself.
+        let far = Pose2::new(50.0, 0.0, 0.0);
+        assert_eq!(s.mean_near(&far, 1.0, 1.0), far);
     }
 
     #[test]
