@@ -264,6 +264,11 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
         ),
         (json!({"extent": {"tolerance": 4}}), "`extent`"),
         (json!({"vision_likelihood": "sharp"}), "`vision_likelihood`"),
+        (json!({"detection_temperature": 0}), "detection_temperature"),
+        (
+            json!({"detection_temperature": "hot"}),
+            "`detection_temperature`",
+        ),
         (
             json!({"exclude_labels": ["no such label"]}),
             "no such label",

@@ -428,3 +428,41 @@ fn vision_with_extents_adds_the_extent_term_to_the_camera_model_and_follows_clos
     assert!(by_model <= 0.3, "{by_model}");
     assert!(by_model < by_score, "{by_model} against {by_score}");
 }
+
+#[test]
+fn the_camera_models_temperature_flattens_each_frames_weights() {
+    // A label's report and its errors persist over consecutive frames, so vision alone
+    // divides the camera model's log L by T: one frame keeps more of the particles, and
+    // T = 0 or NaN is refused by name.
+    let (_tmp, ds) = drive(Env::DgDa, 2, 3);
+    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let first_frame_ess = |t: f64| {
+        let mut o = options(Mode::Vision, 4);
+        o.filter.initial_particles = 20_000;
+        o.filter.max_particles = 20_000;
+        o.detection_temperature = t;
+        run(&map, &prepared, o, &ds.frames[..1]).frames[0]
+            .step
+            .effective_size
+    };
+    let (untempered, tempered) = (first_frame_ess(1.0), first_frame_ess(3.0));
+    eprintln!(
+        "first frame's effective sample size: {untempered:.0} untempered, {tempered:.0} at T = 3"
+    );
+    assert!(
+        tempered > 1.5 * untempered,
+        "{tempered} against {untempered}"
+    );
+    assert_eq!(
+        TrackingOptions::default().detection_temperature,
+        vlgloc::localizer::tracking::DETECTION_TEMPERATURE
+    );
+    for bad in [0.0, f64::NAN, -3.0] {
+        let o = TrackingOptions {
+            detection_temperature: bad,
+            ..Default::default()
+        };
+        let e = o.validate().unwrap_err().to_string();
+        assert!(e.contains("detection_temperature"), "{e}");
+    }
+}

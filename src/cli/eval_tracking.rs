@@ -50,6 +50,10 @@ pub struct EvalTrackingArgs {
     /// track --help`).
     #[arg(long, value_parser = super::choice::choice::<vlgloc::localizer::VisionLikelihood>())]
     pub vision_likelihood: Option<vlgloc::localizer::VisionLikelihood>,
+    /// The camera model's temperature T in vision-only tracking, log L/T (default: the
+    /// tracking filter's; see `vlgloc track --help`).
+    #[arg(long, value_name = "T")]
+    pub detection_temperature: Option<f64>,
     /// Simulated worlds, comma-separated (default: the paper's six).
     #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
     pub worlds: Vec<vlgloc::sim::world::Env>,
@@ -70,7 +74,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         args.worlds.clone()
     };
     let command = format!(
-        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}{}",
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}{}{}",
         args.runs,
         args.frames,
         args.particles,
@@ -89,6 +93,8 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
             .map_or(String::new(), |m| format!(" --recovery-proposals {m}")),
         args.vision_likelihood
             .map_or(String::new(), |v| format!(" --vision-likelihood {v}")),
+        args.detection_temperature
+            .map_or(String::new(), |t| format!(" --detection-temperature {t}")),
         if args.worlds.is_empty() {
             String::new()
         } else {
@@ -117,6 +123,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         odometry_noise: args.odom_alpha,
         recovery_proposals: args.recovery_proposals,
         vision_likelihood: args.vision_likelihood,
+        detection_temperature: args.detection_temperature,
         carmen_dir,
         worlds,
         command,

@@ -61,6 +61,13 @@ pub struct TrackArgs {
     /// which the count falls.
     #[arg(long, value_parser = super::choice::choice::<vlgloc::localizer::VisionLikelihood>())]
     pub vision_likelihood: Option<vlgloc::localizer::VisionLikelihood>,
+    /// The camera model's temperature T (with `--vision-likelihood detection`): each frame's
+    /// log L is divided by T, because a label's report, and whatever makes it wrong at a
+    /// pose, persists over consecutive frames. The default suits frames about a metre apart
+    /// (docs/results.md, discussion item 19); raise it for a higher frame rate. 1:
+    /// untempered.
+    #[arg(long, value_name = "T", default_value_t = vlgloc::localizer::tracking::DETECTION_TEMPERATURE)]
+    pub detection_temperature: f64,
     /// Where in the image each label was seen (the detections' extents, when they carry
     /// them): scored as the global step scores them, T = D·S + E + C.
     #[command(flatten)]
@@ -250,6 +257,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         mode_switch_ratio: args.mode_switch_ratio,
         extent: args.extent.params(),
         vision_likelihood: args.vision_likelihood,
+        detection_temperature: args.detection_temperature,
         ..Default::default()
     };
     if let Some(l) = args.lambda {

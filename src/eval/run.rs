@@ -221,6 +221,10 @@ pub struct EvalSettings {
     /// [`TrackingOptions::resolved_vision_likelihood`]).
     #[serde(default)]
     pub vision_likelihood: Option<crate::localizer::VisionLikelihood>,
+    /// The camera model's temperature in vision-only tracking (`None`:
+    /// [`crate::localizer::tracking::DETECTION_TEMPERATURE`]).
+    #[serde(default)]
+    pub detection_temperature: Option<f64>,
 }
 
 impl Default for EvalSettings {
@@ -239,6 +243,7 @@ impl Default for EvalSettings {
             odometry_noise: None,
             recovery_proposals: None,
             vision_likelihood: None,
+            detection_temperature: None,
         }
     }
 }
@@ -504,6 +509,10 @@ impl<'a> Evaluator<'a> {
             o.filter.recovery.proposals = m;
         }
         o.vision_likelihood = self.settings.vision_likelihood;
+        o.detection_temperature = self
+            .settings
+            .detection_temperature
+            .unwrap_or(o.detection_temperature);
         o
     }
 

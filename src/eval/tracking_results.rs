@@ -63,6 +63,8 @@ pub struct TrackingResultsOptions {
     pub recovery_proposals: Option<usize>,
     /// Tracking's vision likelihood on every vision method (`None`: each mode's default).
     pub vision_likelihood: Option<crate::localizer::VisionLikelihood>,
+    /// The camera model's temperature in vision-only tracking (`None`: the default).
+    pub detection_temperature: Option<f64>,
     pub carmen_dir: Option<PathBuf>,
     /// Which simulated worlds (default: the paper's six).
     pub worlds: Vec<Env>,
@@ -150,6 +152,7 @@ pub fn track_dataset(
         odometry_noise: o.odometry_noise,
         recovery_proposals: o.recovery_proposals,
         vision_likelihood: o.vision_likelihood,
+        detection_temperature: o.detection_temperature,
         ..Default::default()
     };
     let mut evaluator = Evaluator::new(ds, settings, methods)?;
@@ -223,11 +226,16 @@ fn kidnap_cells(report: &TrackReport, at: usize) -> (f64, Option<usize>, Option<
 }
 
 /// What the vision methods' likelihood was, for the section's preamble.
-fn vision_likelihood_text(v: Option<crate::localizer::VisionLikelihood>) -> String {
+fn vision_likelihood_text(
+    v: Option<crate::localizer::VisionLikelihood>,
+    temperature: Option<f64>,
+) -> String {
     use crate::localizer::VisionLikelihood;
-    let rays = crate::localizer::TrackingOptions::default().detection_rays_per_camera;
+    let defaults = crate::localizer::TrackingOptions::default();
+    let rays = defaults.detection_rays_per_camera;
+    let t = temperature.unwrap_or(defaults.detection_temperature);
     let detection = format!(
-        "the `rescore` estimator's camera model ({rays} rays per camera, walls occluding, a label close in view that was not reported counting against the pose)"
+        "the `rescore` estimator's camera model ({rays} rays per camera, walls occluding, a label close in view that was not reported counting against the pose; its log L divided by T = {t}, discussion item 19)"
     );
     match v {
         None => format!(
@@ -297,7 +305,7 @@ pub fn render(
                 "drawn by the frame's likelihood from {m} uniform ones (sensor resetting; `--recovery-proposals 0` draws them uniformly, as AMCL)"
             ),
         },
-        vision_likelihood_text(o.vision_likelihood),
+        vision_likelihood_text(o.vision_likelihood, o.detection_temperature),
         tracking.scan_temperature,
         o.lambda.unwrap_or(tracking.lambda),
         crate::likelihood::fusion::DEFAULT_LAMBDA,

@@ -17,8 +17,9 @@
 //!   only, so every pose that sees the reported labels and more ties, and a filter on it
 //!   spreads over the tie region, about a metre across; the detection model tells those
 //!   poses apart (docs/results.md, discussion item 16). Its log L is centred on its mean over
-//!   512 of the reference poses (as S on μ_S), and the recovery's averages hear log σ of it
-//!   (`FrameLikelihood::weights_and_heard`). An update costs about 20× the score's
+//!   512 of the reference poses (as S on μ_S) and divided by [`DETECTION_TEMPERATURE`] (a
+//!   label's report and its errors persist over consecutive frames; discussion item 19), and
+//!   the recovery's averages hear log σ of it (`FrameLikelihood::weights_and_heard`). An update costs about 20× the score's
 //!   (docs/benchmarks.md), so fused tracking, which the scan makes precise, keeps the score.
 //! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
 //!   hypotheses drawn once per session), so the vision likelihood means what it means in the
@@ -85,6 +86,13 @@ pub const TRACKING_LAMBDA: f64 = 30.0;
 /// (their weighted mean) and its covariance.
 pub const ESTIMATE_WINDOW_M: f64 = 1.0;
 pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
+/// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
+/// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
+/// drives off UG/UA (docs/results.md, discussion item 19), and whatever makes its report
+/// wrong at a pose — a person in front of it, a footprint drawn off, a confusion — stays
+/// with it; multiplied frame by frame as if independent, its evidence counts about three
+/// times.
+pub const DETECTION_TEMPERATURE: f64 = 3.0;
 
 /// How tracking's vision term weighs a frame's reported label sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -106,7 +114,7 @@ impl VisionLikelihood {
         match self {
             VisionLikelihood::Score => "score: log σ(α(S − μ_S)) over the rig's rays (the paper's)",
             VisionLikelihood::Detection => {
-                "detection: the rescore estimator's camera model (walls occluding; a label close in view that was not reported counts against the pose), plus the extent term with extents"
+                "detection: the rescore estimator's camera model (walls occluding; a label close in view that was not reported counts against the pose; log L divided by the detection temperature, 3 by default), plus the extent term with extents"
             }
         }
     }
@@ -156,6 +164,8 @@ pub struct TrackingOptions {
     pub detection_rays_per_camera: usize,
     /// The camera model of [`VisionLikelihood::Detection`].
     pub detection_model: DetectionModel,
+    /// [`VisionLikelihood::Detection`]'s log L is divided by this (T; 1: untempered).
+    pub detection_temperature: f64,
     /// Start from N(pose, covariance) instead of the global hypotheses.
     #[serde(skip)]
     pub start: Option<(Pose2, Covariance)>,
@@ -187,6 +197,7 @@ impl Default for TrackingOptions {
             vision_likelihood: None,
             detection_rays_per_camera: RescoreParams::default().rays_per_camera,
             detection_model: DetectionModel::default(),
+            detection_temperature: DETECTION_TEMPERATURE,
             start: None,
         }
     }
@@ -199,6 +210,7 @@ impl TrackingOptions {
             ("alpha", self.alpha),
             ("lambda", self.lambda),
             ("scan_temperature", self.scan_temperature),
+            ("detection_temperature", self.detection_temperature),
             ("converged_radius_m", self.converged_radius_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
@@ -647,7 +659,7 @@ struct VisionTerm<'a> {
 }
 
 /// [`VisionLikelihood::Detection`] for one frame: log L of the reported label sets under
-/// the rescore estimator's camera model, untempered.
+/// the rescore estimator's camera model, centred and divided by `temperature`.
 struct DetectionTerm<'a> {
     vis: &'a ExactVisibility,
     rays: RigRays,
@@ -659,6 +671,7 @@ struct DetectionTerm<'a> {
     /// the recovery's averages (w_slow, w_fast) compare frames; uncentred, a frame that sees
     /// more labels looked like a lost robot.
     mean_reference: f64,
+    temperature: f64,
 }
 
 impl<'a> DetectionTerm<'a> {
@@ -682,23 +695,29 @@ impl<'a> DetectionTerm<'a> {
             footprint_label: labels.footprint_labels_excluding(excluded),
             model: options.detection_model,
             mean_reference: 0.0,
+            temperature: options.detection_temperature,
         };
-        let l = term.log_likelihoods(reference);
+        let l = term.untempered(reference);
         term.mean_reference = l.iter().sum::<f64>() / l.len().max(1) as f64;
         term
     }
 
-    /// log L − its reference mean, per pose.
-    fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
-        let mut l = rescore(
+    fn untempered(&self, poses: &[Pose2f]) -> Vec<f64> {
+        rescore(
             self.vis,
             &self.rays,
             &self.observed,
             &self.footprint_label,
             &self.model,
             poses,
-        );
-        l.par_iter_mut().for_each(|v| *v -= self.mean_reference);
+        )
+    }
+
+    /// (log L − its reference mean)/T, per pose.
+    fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
+        let mut l = self.untempered(poses);
+        let (mean, t) = (self.mean_reference, self.temperature);
+        l.par_iter_mut().for_each(|v| *v = (*v - mean) / t);
         l
     }
 }

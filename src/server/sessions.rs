@@ -246,6 +246,7 @@ pub(super) async fn create(
     let extent: Option<ExtentParams> = f.take("extent")?;
     let recovery_proposals: Option<usize> = f.take("recovery_proposals")?;
     let vision_likelihood: Option<VisionLikelihood> = f.take("vision_likelihood")?;
+    let detection_temperature: Option<f64> = f.take("detection_temperature")?;
     let recovery_proposals = match recovery_proposals {
         Some(m) if m > per_session => {
             return Err(ApiError::invalid(format!(
@@ -307,7 +308,7 @@ pub(super) async fn create(
         }
     };
     f.finish(
-        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, exclude_labels, start",
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, detection_temperature, exclude_labels, start",
     )?;
     let (map, version) = load_map(&state, &name).await?;
     let (mode, method) = match method.as_deref() {
@@ -337,6 +338,7 @@ pub(super) async fn create(
     options.extent = extent.unwrap_or(options.extent);
     options.filter.recovery.proposals = recovery_proposals;
     options.vision_likelihood = vision_likelihood;
+    options.detection_temperature = detection_temperature.unwrap_or(options.detection_temperature);
     options.validate()?;
     // What weighs the detections (null for the scan alone).
     let vision_likelihood = (mode != Mode::Scan).then(|| options.resolved_vision_likelihood());
