@@ -121,6 +121,7 @@ async fn a_session_follows_the_drive_to_the_truth_and_is_gone_once_deleted() {
     assert_eq!(created["recovery_proposals"], 100_000);
     // Fused tracking weighs the labels by the paper's score (the scan makes it precise).
     assert_eq!(created["vision_likelihood"], "score");
+    assert_eq!(created["detection_temperature"], Value::Null);
     assert_eq!(created["method"], "vs");
     assert_eq!(created["particles"], 30000);
     assert!(created["expires_after_s"].as_f64().unwrap() > 0.0);
@@ -288,6 +289,17 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
         let detail = v["detail"].as_str().unwrap();
         assert!(detail.contains(field), "{body}: {detail}");
     }
+    // Vision alone echoes the camera model's temperature it was given.
+    let (status, v, _) = post(
+        &s,
+        "/sessions",
+        &json!({"method": "vo", "particles": 3000, "detection_temperature": 4.5}),
+    )
+    .await;
+    assert_eq!(status, 201, "{v}");
+    assert_eq!(v["vision_likelihood"], "detection");
+    assert_eq!(v["detection_temperature"], 4.5);
+    assert_eq!(delete(&s, v["id"].as_str().unwrap()).await, 204);
     let id = create(
         &s,
         json!({"particles": 5000, "start": {"pose": frames[0]["ground_truth"], "covariance": [0.25, 0, 0, 0, 0.25, 0, 0, 0, 0.1]}}),

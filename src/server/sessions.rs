@@ -342,6 +342,9 @@ pub(super) async fn create(
     options.validate()?;
     // What weighs the detections (null for the scan alone).
     let vision_likelihood = (mode != Mode::Scan).then(|| options.resolved_vision_likelihood());
+    // The camera model's temperature, when it weighs the detections.
+    let detection_temperature = (vision_likelihood == Some(VisionLikelihood::Detection))
+        .then_some(options.detection_temperature);
     let reservation = state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
         let detail = match full {
@@ -380,6 +383,7 @@ pub(super) async fn create(
         "motion_noise": motion_noise,
         "recovery_proposals": recovery_proposals,
         "vision_likelihood": vision_likelihood,
+        "detection_temperature": detection_temperature,
         "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
     });
     Ok((StatusCode::CREATED, axum::Json(body)).into_response())

@@ -133,6 +133,7 @@ export class TrackPanel {
         });
         this.id = created.id;
         this.noise = created.motion_noise;
+        this.temperature = created.detection_temperature;
         $('track-panel').dataset.session = this.id;
       }
       const frame = this.frames[this.index];
@@ -210,7 +211,7 @@ export class TrackPanel {
         ? el('span', { class: 'warn', id: 'track-injected' }, ` · lost: ${r.injected.toLocaleString('en')} global hypotheses injected${r.proposals ? `, drawn by this frame's likelihood from ${r.proposals.toLocaleString('en')}` : ', drawn uniformly'}`)
         : '',
       r.vision_likelihood
-        ? el('span', { class: 'muted', id: 'track-vision-used' }, ` · vision: ${r.vision_likelihood === 'detection' ? 'camera model (detection)' : "the paper's score S"}${r.extents ? ' with extents' : ''}`)
+        ? el('span', { class: 'muted', id: 'track-vision-used' }, ` · vision: ${r.vision_likelihood === 'detection' ? `camera model (detection${this.temperature ? `, log L ÷ ${this.temperature}` : ''})` : "the paper's score S"}${r.extents ? ' with extents' : ''}`)
         : '',
       this.noise ? el('span', { class: 'muted', id: 'track-noise' }, ` · odometry noise α1–α4 ${[this.noise.rot_from_rot, this.noise.rot_from_trans, this.noise.trans_from_trans, this.noise.trans_from_rot].join(', ')}${this.motionNoise ? " (the drive's)" : " (nav2's defaults)"}`) : '',
     );

@@ -121,7 +121,8 @@ test('vision alone is weighed by the camera model unless the paper\'s score is c
   let s = await session();
   assert.equal(s.asked.vision_likelihood, undefined, JSON.stringify(s.asked));
   assert.equal(s.answer.vision_likelihood, 'detection');
-  assert.equal(s.used, ' · vision: camera model (detection)');
+  assert.equal(s.answer.detection_temperature, 3);
+  assert.equal(s.used, ' · vision: camera model (detection, log L ÷ 3)');
   await page.getByTestId('track-status').scrollIntoViewIfNeeded();
   await env.screenshot(page, 'track-vision');
   // The paper's score, asked for: a new session weighed by S.
@@ -130,6 +131,7 @@ test('vision alone is weighed by the camera model unless the paper\'s score is c
   s = await session();
   assert.equal(s.asked.vision_likelihood, 'score');
   assert.equal(s.answer.vision_likelihood, 'score');
+  assert.equal(s.answer.detection_temperature, null);
   assert.equal(s.used, " · vision: the paper's score S");
   // The scan alone has no vision term: the choice is disabled and the status line silent.
   await page.getByTestId('track-method').selectOption('mcl');
