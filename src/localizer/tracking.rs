@@ -19,8 +19,9 @@
 //!   poses apart (docs/results.md, discussion item 16). Its log L is centred on its mean over
 //!   512 of the reference poses (as S on μ_S) and divided by [`DETECTION_TEMPERATURE`] (a
 //!   label's report and its errors persist over consecutive frames; discussion item 19), and
-//!   the recovery's averages hear log σ of it (`FrameLikelihood::weights_and_heard`). An update costs about 20× the score's
-//!   (docs/benchmarks.md), so fused tracking, which the scan makes precise, keeps the score.
+//!   the recovery's averages hear log σ of it (`FrameLikelihood::weights_and_heard`). An
+//!   update costs about 20× the score's (docs/benchmarks.md), so fused tracking, which the
+//!   scan makes precise, keeps the score.
 //! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
 //!   hypotheses drawn once per session), so the vision likelihood means what it means in the
 //!   global step whatever the particles' spread.
@@ -45,9 +46,9 @@
 //!   particles within 0.5 m of its best one, and under vision's flat likelihoods the cloud
 //!   is wider than that, so the mode's mean leans toward wherever its best particle fell
 //!   (docs/results.md, discussion item 18). Its covariance is the weighted covariance of the
-//!   particles within 1 m and 1 rad of it; with a scan it is refined on the continuous likelihood
-//!   ([`crate::mcl::refine`], within `refine_params.max_shift_m`), the covariance then the scan's information plus the
-//!   particles' as a prior. `converged` says that at least `converged_share` of the weight
+//!   particles within 1 m and 1 rad of it; with a scan it is refined on the continuous
+//!   likelihood ([`crate::mcl::refine`], within `refine_params.max_shift_m`), the covariance
+//!   then the scan's information plus the particles' as a prior. `converged` says that at least `converged_share` of the weight
 //!   lies within `converged_radius_m` and 0.5 rad of the estimate.
 
 use super::{PreparedMap, VisibilityBackend};
@@ -85,6 +86,7 @@ pub const TRACKING_LAMBDA: f64 = 30.0;
 /// The particles within this distance and heading of the chosen mode give the estimate
 /// (their weighted mean) and its covariance.
 pub const ESTIMATE_WINDOW_M: f64 = 1.0;
+/// The heading half of that window.
 pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
 /// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
 /// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
