@@ -61,11 +61,11 @@ pub struct TrackArgs {
     /// which the count falls.
     #[arg(long, value_parser = super::choice::choice::<vlgloc::localizer::VisionLikelihood>())]
     pub vision_likelihood: Option<vlgloc::localizer::VisionLikelihood>,
-    /// The temperature T of the camera model (`--vision-likelihood detection`, vo's default):
-    /// each frame's log L is divided by T, because a label's report, and whatever makes it wrong at a
-    /// pose, persists over consecutive frames. The default suits frames about a metre apart
-    /// (docs/results.md, discussion item 19); raise it for a higher frame rate. 1:
-    /// untempered.
+    /// The temperature T of the camera model (`--vision-likelihood detection`, vo's
+    /// default): each frame's log L is divided by T, because a label's report, and whatever
+    /// makes it wrong at a pose, persists over consecutive frames. The default suits frames
+    /// about a metre apart (docs/results.md, discussion item 19); raise it for a higher frame
+    /// rate. 1: untempered.
     #[arg(long, value_name = "T", default_value_t = vlgloc::localizer::tracking::DETECTION_TEMPERATURE)]
     pub detection_temperature: f64,
     /// Where in the image each label was seen (the detections' extents, when they carry
