@@ -339,3 +339,81 @@ fn the_no_cache_variable_takes_1_and_0() {
         );
     }
 }
+
+#[test]
+fn track_starts_around_a_given_pose_or_the_first_ground_truth() {
+    let drive = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store/drives/retail-walk");
+    let drive = drive.to_str().unwrap();
+    let base = [
+        "track",
+        "--dataset",
+        drive,
+        "--method",
+        "mcl",
+        "--frames",
+        "3",
+        "--particles",
+        "3000",
+        "--min-particles",
+        "1000",
+        "--json",
+    ];
+    let with = |extra: &[&str]| vlgloc(&[&base[..], extra].concat());
+    // At the first frame's ground truth (8.825, 5.125, −0.50904), nav2's σ's: the scan holds
+    // the robot from the first frame on.
+    let o = with(&["--start", "truth"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(
+            "start: around (8.825 m, 5.125 m, -0.509 rad), σ 0.500 m, 0.500 m, 0.262 rad"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    let errors: Vec<f64> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["error_m"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(errors.len(), 3);
+    assert!(errors.iter().all(|&e| e < 0.1), "errors {errors:?}");
+    // A pose and σ's of its own.
+    let o = with(&["--start", "8.9,5.0,-0.4", "--start-sigma", "0.2,0.2,0.1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(
+            "start: around (8.900 m, 5.000 m, -0.400 rad), σ 0.200 m, 0.200 m, 0.100 rad"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    // Without --start the run is global, and says so.
+    let o = with(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("start: the global hypotheses"),
+        "{}",
+        stderr(&o)
+    );
+    // Bad values are named.
+    assert_clear_error(
+        &with(&["--start", "1,2"]),
+        &["--start", "2 numbers, expected 3"],
+    );
+    assert_clear_error(
+        &with(&["--start", "1,nan,0"]),
+        &["--start", "not a finite number"],
+    );
+    assert_clear_error(
+        &with(&["--start", "here"]),
+        &["--start", "X,Y,THETA or `truth`"],
+    );
+    assert_clear_error(
+        &with(&["--start", "truth", "--start-sigma", "0.5,-1,0.1"]),
+        &["--start-sigma", "negative"],
+    );
+    assert_clear_error(&with(&["--start-sigma", "0.5,0.5,0.1"]), &["--start"]);
+}

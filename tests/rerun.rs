@@ -118,16 +118,10 @@ fn texts(path: &Path, entity: &str, component: &str) -> Vec<String> {
 #[test]
 fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
     use vlgloc::dataset::format::Dataset;
-    use vlgloc::eval::tracking::{motion_noise_for, prepare_for_tracking, track_frames};
+    use vlgloc::eval::tracking::{prepare_for_tracking, track_frames};
     let ds = Dataset::load(&common::demo_store_dir().join("drives/retail-walk")).unwrap();
     let (map, prepared) = prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Vision).unwrap();
-    let mut options = localizer::TrackingOptions {
-        mode: vlgloc::likelihood::Mode::Vision,
-        ..Default::default()
-    };
-    options.filter.initial_particles = 20_000;
-    options.filter.max_particles = 20_000;
-    options.filter.motion = motion_noise_for(None, &ds).0;
+    let options = report_options(&ds);
     let frames = &ds.frames[..6];
     let report = track_frames(
         "retail-walk",
@@ -163,10 +157,64 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
             && settings[0].contains("α1–α4 = 0.0081, 0.0009, 0.0081, 0")
             && settings[0].contains("from 100000 uniform global hypotheses (sensor resetting)")
             && settings[0]
-                .contains("vision likelihood: detection: the rescore estimator's camera model"),
+                .contains("vision likelihood: detection: the rescore estimator's camera model")
+            && settings[0].contains("start: the global hypotheses"),
         "{}",
         settings[0]
     );
+    assert_eq!(
+        count(&d, "tracking/start/ellipse", "LineStrips2D:strips"),
+        0
+    );
+
+    // Started around the first ground truth: the start's arrow and 3-σ ellipse, once, and
+    // the settings say where.
+    let mut options = report_options(&ds);
+    let truth = ds.frames[0].ground_truth.unwrap();
+    options.start = Some((
+        truth,
+        localizer::tracking::start_covariance(localizer::tracking::START_SIGMA),
+    ));
+    let report = track_frames(
+        "retail-walk",
+        &map.footprints,
+        prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Vision)
+            .unwrap()
+            .1,
+        options,
+        &ds.frames[..2],
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let path = dir.path().join("track-started.rrd");
+    vlgloc::viz::record_tracking(&RerunTarget::Save(path.clone()), "rec-start", &map, &report)
+        .unwrap();
+    let d = decode(&path);
+    assert_eq!(
+        count(&d, "tracking/start/ellipse", "LineStrips2D:strips"),
+        1
+    );
+    assert_eq!(count(&d, "tracking/start/pose", "Arrows2D:vectors"), 1);
+    let settings = texts(&path, "tracking/settings", "TextDocument:text");
+    assert!(
+        settings[0].contains(
+            "start: around (8.825 m, 5.125 m, -0.509 rad), σ 0.500 m, 0.500 m, 0.262 rad"
+        ),
+        "{}",
+        settings[0]
+    );
+}
+
+/// Vision tracking of the demo drive with 20,000 particles and its declared odometry noise.
+fn report_options(ds: &vlgloc::dataset::format::Dataset) -> localizer::TrackingOptions {
+    let mut options = localizer::TrackingOptions {
+        mode: vlgloc::likelihood::Mode::Vision,
+        ..Default::default()
+    };
+    options.filter.initial_particles = 20_000;
+    options.filter.max_particles = 20_000;
+    options.filter.motion = vlgloc::eval::tracking::motion_noise_for(None, ds).0;
+    options
 }
 
 #[test]

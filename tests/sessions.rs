@@ -282,6 +282,15 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
             json!({"start": {"pose": {"x": "NaN", "y": 1, "theta": 0}, "covariance": [1, 0, 0, 0, 1, 0, 0, 0, 1]}}),
             "`start.pose`",
         ),
+        (
+            json!({"start": {"covariance": [1, 0, 0, 0, 1, 0, 0, 0, 1]}}),
+            "`pose`",
+        ),
+        (
+            json!({"start": {"pose": {"x": 1, "y": 1, "theta": 0}, "sigma": 1}}),
+            "`sigma`",
+        ),
+        (json!({"start": [1, 1, 0]}), "`start`"),
         (json!({"particle": 1000}), "`particle`"),
     ] {
         let (status, v, _) = post(&s, "/sessions", &body).await;
@@ -299,6 +308,29 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
     assert_eq!(status, 201, "{v}");
     assert_eq!(v["vision_likelihood"], "detection");
     assert_eq!(v["detection_temperature"], 4.5);
+    assert_eq!(delete(&s, v["id"].as_str().unwrap()).await, 204);
+    // A start without a covariance gets nav2's initial one, and the 201 echoes the start;
+    // a global start echoes null.
+    let (status, v, _) = post(
+        &s,
+        "/sessions",
+        &json!({"particles": 3000, "start": {"pose": {"x": 8.0, "y": 5.0, "theta": 0.5}}}),
+    )
+    .await;
+    assert_eq!(status, 201, "{v}");
+    assert_eq!(
+        v["start"]["pose"],
+        json!({"x": 8.0, "y": 5.0, "theta": 0.5})
+    );
+    let a = (std::f64::consts::PI / 12.0).powi(2);
+    assert_eq!(
+        v["start"]["covariance"],
+        json!([[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, a]])
+    );
+    assert_eq!(delete(&s, v["id"].as_str().unwrap()).await, 204);
+    let (status, v, _) = post(&s, "/sessions", &json!({"particles": 3000})).await;
+    assert_eq!(status, 201, "{v}");
+    assert_eq!(v["start"], Value::Null);
     assert_eq!(delete(&s, v["id"].as_str().unwrap()).await, 204);
     let id = create(
         &s,

@@ -23,7 +23,7 @@ pub struct TrackArgs {
     pub frames: Option<usize>,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Particles at the global start, and the most KLD-sampling may use.
+    /// Particles at the start, and the most KLD-sampling may use.
     #[arg(long, default_value_t = 1_000_000)]
     pub particles: usize,
     /// The fewest particles once converged.
@@ -75,6 +75,15 @@ pub struct TrackArgs {
     /// Labels removed from the detections. Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
+    /// Start around a pose instead of over the whole map (nav2's initial pose): `X,Y,THETA`
+    /// in the map frame (metres, radians), or `truth`, the first frame's ground truth.
+    /// Default: the global hypotheses, uniform over the free space.
+    #[arg(long, value_name = "X,Y,THETA|truth", value_parser = parse_start)]
+    pub start: Option<Start>,
+    /// σ of the start's x, y (metres) and θ (radians), uncorrelated. Default: nav2's initial
+    /// covariance, 0.5, 0.5, π/12.
+    #[arg(long, value_name = "SX,SY,STHETA", requires = "start", value_parser = parse_sigma)]
+    pub start_sigma: Option<[f64; 3]>,
     /// Teleport the robot after this frame index (a kidnapped-robot test): the frames
     /// resume --kidnap-skip frames later with odometry that reports no motion across the jump.
     #[arg(long)]
@@ -94,6 +103,76 @@ pub struct TrackArgs {
     /// connect[:URL].
     #[arg(long, value_name = "TARGET")]
     pub rerun: Option<vlgloc::viz::RerunTarget>,
+}
+
+/// Where `--start` puts the filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Start {
+    Pose(vlgloc::geometry::Pose2),
+    /// The first tracked frame's ground truth.
+    Truth,
+}
+
+fn three_numbers(s: &str, what: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{what}: {e}"))?;
+    let v: [f64; 3] = v
+        .try_into()
+        .map_err(|v: Vec<f64>| format!("{what}: {} numbers, expected 3", v.len()))?;
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(format!("{what}: {x} is not a finite number")),
+        None => Ok(v),
+    }
+}
+
+fn parse_start(s: &str) -> Result<Start, String> {
+    if s.trim() == "truth" {
+        return Ok(Start::Truth);
+    }
+    let [x, y, theta] = three_numbers(s, "expected X,Y,THETA or `truth`")?;
+    Ok(Start::Pose(vlgloc::geometry::Pose2::new(x, y, theta)))
+}
+
+fn parse_sigma(s: &str) -> Result<[f64; 3], String> {
+    let v = three_numbers(s, "expected SX,SY,STHETA")?;
+    match v.iter().find(|x| **x < 0.0) {
+        Some(x) => Err(format!("σ {x} is negative")),
+        None => Ok(v),
+    }
+}
+
+/// The start's pose and covariance (`None`: global).
+fn start_of(
+    args: &TrackArgs,
+    frames: &[vlgloc::dataset::format::FrameRecord],
+) -> anyhow::Result<Option<(vlgloc::geometry::Pose2, vlgloc::mcl::covariance::Covariance)>> {
+    let Some(start) = args.start else {
+        return Ok(None);
+    };
+    let pose = match start {
+        Start::Pose(p) => p,
+        Start::Truth => {
+            let first = frames
+                .first()
+                .ok_or_else(|| anyhow::anyhow!("--start truth: the dataset has no frames"))?;
+            first.ground_truth.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--start truth: frame {} has no ground truth; give the pose as X,Y,THETA",
+                    first.id
+                )
+            })?
+        }
+    };
+    let sigma = args
+        .start_sigma
+        .unwrap_or(vlgloc::localizer::tracking::START_SIGMA);
+    Ok(Some((
+        pose,
+        vlgloc::localizer::tracking::start_covariance(sigma),
+    )))
 }
 
 fn method(name: &str) -> Method {
@@ -258,6 +337,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         extent: args.extent.params(),
         vision_likelihood: args.vision_likelihood,
         detection_temperature: args.detection_temperature,
+        start: start_of(args, &frames)?,
         ..Default::default()
     };
     if let Some(l) = args.lambda {
@@ -270,6 +350,10 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let (noise, source) = vlgloc::eval::tracking::motion_noise_for(args.odom_alpha, &ds);
     options.filter.motion = noise;
     eprintln!("motion noise: {noise} ({source})");
+    eprintln!(
+        "start: {}",
+        vlgloc::eval::tracking::describe_start(options.start)
+    );
     let bar = (!args.json).then(|| progress_bar(frames.len() as u64, ds.name()));
     let report = vlgloc::eval::tracking::track_frames(
         &args.dataset.display().to_string(),

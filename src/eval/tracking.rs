@@ -13,6 +13,7 @@ use crate::geometry::Pose2;
 use crate::likelihood::Mode;
 use crate::localizer::{PreparedMap, TrackFrame, TrackStep, TrackingOptions, TrackingSession};
 use crate::map::MapDir;
+use crate::mcl::covariance::Covariance;
 use crate::mcl::tracking::{MotionNoise, RecoveryParams};
 use crate::{Error, Result};
 use serde::Serialize;
@@ -58,6 +59,8 @@ pub struct TrackReport {
     pub motion_noise: MotionNoise,
     /// The recovery's settings (when and how global hypotheses are injected).
     pub recovery: RecoveryParams,
+    /// The pose and covariance the filter started around (`None`: the global hypotheses).
+    pub start: Option<(Pose2, Covariance)>,
     pub frames: Vec<TrackedFrame>,
     /// Frames until the error is ≤ 0.5 m for good (see the module).
     pub frames_to_converge: Option<usize>,
@@ -65,6 +68,22 @@ pub struct TrackReport {
     /// Errors from convergence on.
     pub after_convergence: Option<Stats>,
     pub elapsed_ms: f64,
+}
+
+/// Where a run started, for its settings: around a pose (its σ per axis) or global.
+pub fn describe_start(start: Option<(Pose2, Covariance)>) -> String {
+    match start {
+        None => "the global hypotheses, uniform over the free space".into(),
+        Some((p, c)) => format!(
+            "around ({:.3} m, {:.3} m, {:.3} rad), σ {:.3} m, {:.3} m, {:.3} rad",
+            p.x,
+            p.y,
+            p.theta,
+            c.0[0][0].sqrt(),
+            c.0[1][1].sqrt(),
+            c.0[2][2].sqrt()
+        ),
+    }
 }
 
 /// Frames until `errors[i..]` are all ≤ `threshold` (`None` if the last one is not).
@@ -101,8 +120,12 @@ pub fn track_frames(
     on_step: &mut dyn FnMut(&TrackedFrame, &TrackingSession),
 ) -> Result<TrackReport> {
     let t0 = Instant::now();
-    let (mode, motion_noise, recovery) =
-        (options.mode, options.filter.motion, options.filter.recovery);
+    let (mode, motion_noise, recovery, start) = (
+        options.mode,
+        options.filter.motion,
+        options.filter.recovery,
+        options.start,
+    );
     let mut session = TrackingSession::new(footprints, prepared, options)?;
     let mut out = vec![];
     let mut last_t = f64::NEG_INFINITY;
@@ -146,6 +169,7 @@ pub fn track_frames(
         mode,
         motion_noise,
         recovery,
+        start,
         frames: out,
         frames_to_converge: None,
         final_e_trans: None,

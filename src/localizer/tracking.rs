@@ -95,6 +95,15 @@ pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
 /// with it; multiplied frame by frame as if independent, its evidence counts about three
 /// times.
 pub const DETECTION_TEMPERATURE: f64 = 3.0;
+/// The spread (σ of x, y in metres and θ in radians) of a start from a given pose when its
+/// covariance is not given: nav2 AMCL's `initial_cov_xx`, `initial_cov_yy` (0.5²) and
+/// `initial_cov_aa` ((π/12)²).
+pub const START_SIGMA: [f64; 3] = [0.5, 0.5, std::f64::consts::PI / 12.0];
+
+/// The uncorrelated covariance of a start with these σ (x, y in metres, θ in radians).
+pub fn start_covariance([sx, sy, st]: [f64; 3]) -> Covariance {
+    Covariance::diagonal(sx * sx, sy * sy, st * st)
+}
 
 /// How tracking's vision term weighs a frame's reported label sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

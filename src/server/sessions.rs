@@ -33,6 +33,7 @@ use crate::Pose2;
 use crate::answer::ros::{PoseWithCovarianceStamped, RosTime};
 use crate::likelihood::Mode;
 use crate::likelihood::extent::ExtentParams;
+use crate::localizer::tracking::{START_SIGMA, start_covariance};
 use crate::localizer::{Query, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood};
 use crate::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
 use crate::mcl::tracking::{MotionNoise, RecoveryParams};
@@ -269,44 +270,7 @@ pub(super) async fn create(
     limits
         .check_names("field `exclude_labels`", &exclude_labels)
         .map_err(ApiError::invalid)?;
-    let start = match f.take_raw("start") {
-        None => None,
-        Some(Value::Object(mut s)) => {
-            let pose = finite_pose(
-                &s.remove("pose")
-                    .ok_or_else(|| ApiError::invalid("field `start`: missing `pose`"))?,
-                "field `start.pose`",
-            )?;
-            let cov: Vec<f64> =
-                serde_json::from_value(s.remove("covariance").ok_or_else(|| {
-                    ApiError::invalid("field `start`: missing `covariance` (9 numbers, row-major)")
-                })?)
-                .map_err(|e| ApiError::invalid(format!("field `start.covariance`: {e}")))?;
-            if let Some(k) = s.keys().next() {
-                return Err(ApiError::invalid(format!(
-                    "field `start`: unknown member `{}` (expected pose, covariance)",
-                    k.chars().take(32).collect::<String>()
-                )));
-            }
-            if cov.len() != 9 {
-                return Err(ApiError::invalid(format!(
-                    "field `start.covariance`: {} numbers; expected 9 (3×3 over x, y, θ, row-major)",
-                    cov.len()
-                )));
-            }
-            let mut m = [[0.0; 3]; 3];
-            for (i, v) in cov.iter().enumerate() {
-                m[i / 3][i % 3] = *v;
-            }
-            Some((pose, Covariance(m)))
-        }
-        Some(other) => {
-            return Err(ApiError::invalid(format!(
-                "field `start`: expected {{\"pose\": {{x, y, theta}}, \"covariance\": [9 numbers]}}, got {}",
-                kind(&other)
-            )));
-        }
-    };
+    let start = start_field(f.take_raw("start"))?;
     f.finish(
         "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, detection_temperature, exclude_labels, start",
     )?;
@@ -384,9 +348,54 @@ pub(super) async fn create(
         "recovery_proposals": recovery_proposals,
         "vision_likelihood": vision_likelihood,
         "detection_temperature": detection_temperature,
+        "start": start.map(|(pose, covariance)| json!({"pose": pose, "covariance": covariance})),
         "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
     });
     Ok((StatusCode::CREATED, axum::Json(body)).into_response())
+}
+
+/// A session's `start`: `{"pose": {x, y, theta}, "covariance": [9 numbers]}`, the
+/// covariance optional (nav2's initial one, as `vlgloc track --start`).
+fn start_field(value: Option<Value>) -> ApiResult<Option<(Pose2, Covariance)>> {
+    match value {
+        None => Ok(None),
+        Some(Value::Object(mut s)) => {
+            let pose = finite_pose(
+                &s.remove("pose")
+                    .ok_or_else(|| ApiError::invalid("field `start`: missing `pose`"))?,
+                "field `start.pose`",
+            )?;
+            let cov: Option<Vec<f64>> = s
+                .remove("covariance")
+                .map(serde_json::from_value)
+                .transpose()
+                .map_err(|e| ApiError::invalid(format!("field `start.covariance`: {e}")))?;
+            if let Some(k) = s.keys().next() {
+                return Err(ApiError::invalid(format!(
+                    "field `start`: unknown member `{}` (expected pose, covariance)",
+                    k.chars().take(32).collect::<String>()
+                )));
+            }
+            let Some(cov) = cov else {
+                return Ok(Some((pose, start_covariance(START_SIGMA))));
+            };
+            if cov.len() != 9 {
+                return Err(ApiError::invalid(format!(
+                    "field `start.covariance`: {} numbers; expected 9 (3×3 over x, y, θ, row-major)",
+                    cov.len()
+                )));
+            }
+            let mut m = [[0.0; 3]; 3];
+            for (i, v) in cov.iter().enumerate() {
+                m[i / 3][i % 3] = *v;
+            }
+            Ok(Some((pose, Covariance(m))))
+        }
+        Some(other) => Err(ApiError::invalid(format!(
+            "field `start`: expected {{\"pose\": {{x, y, theta}}, \"covariance\": [9 numbers] (optional)}}, got {}",
+            kind(&other)
+        ))),
+    }
 }
 
 /// The open session `id` of map `name`, or 404 saying why not.

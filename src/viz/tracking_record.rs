@@ -30,9 +30,10 @@ pub fn record_tracking(
     rec.log_static(
         "tracking/settings",
         &rerun::TextDocument::from_markdown(format!(
-            "**{}** tracking of `{}`\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}{}",
+            "**{}** tracking of `{}`\n\nstart: {}\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}{}",
             report.mode,
             report.dataset,
+            crate::eval::tracking::describe_start(report.start),
             report.motion_noise,
             report.recovery,
             report
@@ -45,6 +46,19 @@ pub fn record_tracking(
                 ))
         )),
     )?;
+    if let Some((p, c)) = report.start {
+        let e = c.ellipse_xy(crate::mcl::covariance::ELLIPSE_SIGMAS);
+        rec.log_static(
+            "tracking/start/ellipse",
+            &rerun::LineStrips2D::new([ellipse_strip(p, &e)])
+                .with_colors([rerun::Color::from_rgb(150, 60, 200)])
+                .with_radii([0.015f32]),
+        )?;
+        rec.log_static(
+            "tracking/start/pose",
+            &pose_arrow(p, "start", [150, 60, 200]),
+        )?;
+    }
     let (mut trail, mut truth) = (vec![], vec![]);
     for f in &report.frames {
         rec.set_time_sequence("frame", f.index as i64);
