@@ -52,6 +52,7 @@ export const POSE_COLORS = {
   estimate: '#2563eb',
   ground_truth: '#f59e0b',
   global: '#93c5fd', // the global step's pose before refinement
+  start: '#9333ea', // where a tracking session starts (placed, or the first ground truth)
 };
 
 /** The answer's uncertainty ellipse and the modes: confident, or ambiguous. */

@@ -141,7 +141,7 @@ export class Editor extends EventTarget {
 
     this.map.on('singleclick', (e) => {
       // The click that finished a drawing arrives late as a singleclick: not a selection.
-      if (!['select', 'multi'].includes(this.tool) || performance.now() < this.ignoreClicksUntil) return;
+      if (!['select', 'multi'].includes(this.tool) || performance.now() < Math.max(this.ignoreClicksUntil, this.view.pickedUntil)) return;
       if (this.gesture.multi || this.gesture.longPressed || this.suspended) return;
       // Alt+click deletes a vertex of the selection (Modify): keep the selection as it is.
       if (e.originalEvent.altKey) return;
@@ -156,6 +156,7 @@ export class Editor extends EventTarget {
     // clicks into one dblclick and drops their singleclicks, `click` comes for each.
     this.map.on('click', (e) => {
       if (!(this.tool === 'multi' || (this.tool === 'select' && e.originalEvent.shiftKey))) return;
+      if (performance.now() < this.view.pickedUntil) return;
       if (this.gesture.multi || this.gesture.longPressed || this.suspended || e.originalEvent.altKey) return;
       const hit = this.featureAt(e.pixel);
       if (hit) this.toggle(hit);

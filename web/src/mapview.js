@@ -19,6 +19,7 @@ import { defaults as defaultControls, ScaleLine } from 'ol/control.js';
 import { getHeight, getWidth, buffer as bufferExtent, isEmpty as isEmptyExtent } from 'ol/extent.js';
 import Collection from 'ol/Collection.js';
 import DragPan from 'ol/interaction/DragPan.js';
+import PointerInteraction from 'ol/interaction/Pointer.js';
 import { defaults as defaultInteractions } from 'ol/interaction/defaults.js';
 import { noModifierKeys, primaryAction } from 'ol/events/condition.js';
 import { labelColor, RAY_COLORS, EXTENT_RAY_COLORS, POSE_COLORS, UNCERTAINTY_COLORS } from './colors.js';
@@ -396,9 +397,10 @@ export class MapView extends EventTarget {
   /**
    * Draw a tracking replay's state: `particles` ([[x, y, θ, w], …], a subsample), the
    * estimate's `trail` and the ground truth's `truth` ([[x, y], …]), and the last step's
-   * 3-σ ellipse and pose arrows (`step`: a frame answer; `step.ground_truth` when known).
+   * 3-σ ellipse and pose arrows (`step`: a frame answer; `step.ground_truth` when known),
+   * and the pose the session started around (`start`, or null for a global start).
    */
-  showTrack({ particles = [], trail = [], truth = [], step = null }) {
+  showTrack({ particles = [], trail = [], truth = [], step = null, start = null }) {
     this.particleSource.clear();
     this.particleSource.addFeatures(
       particles.map((p) => {
@@ -420,6 +422,7 @@ export class MapView extends EventTarget {
     };
     line(truth, 'truth-trail', POSE_COLORS.ground_truth, [6, 4]);
     line(trail, 'estimate-trail', POSE_COLORS.estimate, undefined);
+    if (start) this.trackSource.addFeatures(poseFeatures(start, 'start'));
     if (!step) return;
     const e = ellipseFeature(step);
     if (e) this.trackSource.addFeature(e);
@@ -431,7 +434,78 @@ export class MapView extends EventTarget {
     this.particleSource.clear();
     this.trackSource.clear();
   }
+
+  /**
+   * Let the user place a pose as RViz's "2D Pose Estimate" does: press at the robot's
+   * position, drag toward its heading, release (a press without a drag faces +x). Resolves
+   * {x, y, theta} in map metres and radians, or null when cancelled (Escape, or another
+   * pick). While placing, a one-finger or mouse drag places instead of panning.
+   */
+  pickPose() {
+    this.#finishPick?.(null);
+    return new Promise((resolve) => {
+      const source = new VectorSource();
+      const layer = new VectorLayer({ source, zIndex: 60, className: 'pose-pick-layer' });
+      let origin = null;
+      let pose = null;
+      const draw = () => {
+        source.clear();
+        if (pose) source.addFeatures(poseFeatures(pose, 'start'));
+      };
+      const interaction = new PointerInteraction({
+        handleDownEvent: (e) => {
+          // A second finger is a pinch, not a placement.
+          if (origin || e.originalEvent.isPrimary === false) return false;
+          origin = { coordinate: e.coordinate, pixel: e.pixel };
+          pose = { x: e.coordinate[0], y: e.coordinate[1], theta: 0 };
+          draw();
+          return true;
+        },
+        handleDragEvent: (e) => {
+          // A few pixels of jitter from a finger say nothing of the heading.
+          if (Math.hypot(e.pixel[0] - origin.pixel[0], e.pixel[1] - origin.pixel[1]) < PICK_MIN_DRAG_PX) return;
+          pose.theta = Math.atan2(e.coordinate[1] - origin.coordinate[1], e.coordinate[0] - origin.coordinate[0]);
+          draw();
+        },
+        handleUpEvent: () => {
+          finish(pose);
+          return false;
+        },
+      });
+      const onKey = (e) => {
+        if (e.key === 'Escape') finish(null);
+      };
+      const finish = (p) => {
+        this.map.removeInteraction(interaction);
+        this.map.removeLayer(layer);
+        document.removeEventListener('keydown', onKey);
+        this.#finishPick = null;
+        this.picking = false;
+        // The press that placed the pose arrives late as a (single)click: not an edit.
+        this.pickedUntil = performance.now() + 400;
+        resolve(p);
+      };
+      this.#finishPick = finish;
+      this.picking = true;
+      document.addEventListener('keydown', onKey);
+      this.map.addLayer(layer);
+      // Added last, it sees a press before DragPan and, taking it, keeps the map still.
+      this.map.addInteraction(interaction);
+    });
+  }
+
+  /** Stop a pose being placed (its promise resolves null). */
+  cancelPick() {
+    this.#finishPick?.(null);
+  }
+
+  #finishPick = null;
+  /** Until this time (performance.now()), clicks belong to a pose just placed. */
+  pickedUntil = 0;
 }
+
+/** A drag shorter than this (screen pixels) places a pose without turning it. */
+const PICK_MIN_DRAG_PX = 8;
 
 const PARTICLE_STYLE = new Style({
   image: new CircleStyle({ radius: 1.8, fill: new Fill({ color: 'rgba(220, 38, 38, 0.55)' }) }),
@@ -475,8 +549,8 @@ export function poseFeatures(pose, kind) {
     new Style({
       image: new CircleStyle({ radius: 6, fill: new Fill({ color }), stroke: new Stroke({ color: '#ffffff', width: 2 }) }),
       text: new Text({
-        text: kind === 'estimate' ? 'estimate' : 'ground truth',
-        offsetY: kind === 'estimate' ? -16 : 16,
+        text: { estimate: 'estimate', start: 'start' }[kind] ?? 'ground truth',
+        offsetY: kind === 'estimate' ? -16 : kind === 'start' ? 30 : 16,
         font: 'bold 12px system-ui, sans-serif',
         fill: new Fill({ color }),
         stroke: new Stroke({ color: '#ffffff', width: 3 }),

@@ -1,9 +1,11 @@
 // The Track panel: replay a recorded drive (a dataset in the map's drives/) or the map's
 // sample frames in order as a tracking session on the server — Play, Pause, Step, Reset —
 // and watch the particle filter: the particles (a subsample) over the map, the estimate's
-// trail against the ground truth's, the 3-σ ellipse, and a status line. The session is
-// opened on the first step and deleted on Reset, on a change of source or method, on
-// another map, and when the page goes away.
+// trail against the ground truth's, the 3-σ ellipse, and a status line. The filter starts
+// anywhere on the map (global localization), at the first frame's ground truth, or at a
+// pose placed on the map (press and drag, as RViz's "2D Pose Estimate"), with nav2's
+// initial covariance. The session is opened on the first step and deleted on Reset, on a
+// change of source, method or start, on another map, and when the page goes away.
 
 import { api, ApiError } from './api.js';
 import { $, el } from './dom.js';
@@ -14,6 +16,8 @@ const PARTICLES_SHOWN = 1000;
 const PLAY_DELAY_MS = 250;
 
 const fmt = (v, d = 2) => (v === null || v === undefined || Number.isNaN(v) ? '—' : Number(v).toFixed(d));
+/** "0.50 m, 0.50 m, 15°": the σ's of a 3×3 covariance over (x, y, θ). */
+const startSigmas = (c) => `${fmt(Math.sqrt(c[0][0]))} m, ${fmt(Math.sqrt(c[1][1]))} m, ${fmt((Math.sqrt(c[2][2]) * 180) / Math.PI, 0)}°`;
 
 export class TrackPanel {
   /**
@@ -33,12 +37,18 @@ export class TrackPanel {
     this.trail = [];
     this.truth = [];
     this.last = null;
+    /** The pose placed on the map for the `placed` start, or null. */
+    this.placed = null;
+    /** The pose and covariance the open session started around (the server's echo), or null. */
+    this.started = null;
 
     session.addEventListener('loaded', (e) => this.#onMapLoaded(e.detail.map));
     $('track-source').addEventListener('change', () => this.#load());
     $('track-method').addEventListener('change', () => this.reset());
     $('track-particles').addEventListener('change', () => this.reset());
     $('track-vision').addEventListener('change', () => this.reset());
+    $('track-start').addEventListener('change', () => this.#onStartChosen());
+    $('track-place').addEventListener('click', () => this.#place());
     $('track-play').addEventListener('click', () => this.play());
     $('track-pause').addEventListener('click', () => this.pause());
     $('track-step').addEventListener('click', () => this.step());
@@ -50,6 +60,8 @@ export class TrackPanel {
   }
 
   async #onMapLoaded(map) {
+    this.placed = null; // a pose on another map
+    this.view.cancelPick();
     await this.reset();
     let drives = [];
     try {
@@ -96,7 +108,49 @@ export class TrackPanel {
     } catch (e) {
       this.#error(`Could not load ${value} — ${e instanceof ApiError ? e.describe() : e.message}`);
     }
+    // A start at the ground truth needs the first frame to have one.
+    const truth = $('track-start').querySelector('option[value=truth]');
+    truth.disabled = !this.frames[0]?.ground_truth;
+    if (truth.disabled && $('track-start').value === 'truth') $('track-start').value = 'global';
+    this.#drawStart();
     this.#render();
+  }
+
+  /** The pose the chosen start puts the filter around, or null (global, or not placed yet). */
+  #startPose() {
+    switch ($('track-start').value) {
+      case 'truth':
+        return this.frames[0]?.ground_truth ?? null;
+      case 'placed':
+        return this.placed;
+      default:
+        return null;
+    }
+  }
+
+  async #onStartChosen() {
+    await this.reset();
+    if ($('track-start').value === 'placed') await this.#place();
+    else this.view.cancelPick();
+    this.#render();
+  }
+
+  /** Place the start on the map (press at the position, drag toward the heading). */
+  async #place() {
+    await this.reset();
+    this.placing = true;
+    this.#render();
+    const pose = await this.view.pickPose();
+    this.placing = false;
+    if (pose) this.placed = pose;
+    this.#drawStart();
+    this.#render();
+  }
+
+  /** The start's arrow, before the first frame (the replay draws it after). */
+  #drawStart() {
+    const start = this.#startPose();
+    if (start) this.view.showTrack({ start });
   }
 
   async play() {
@@ -125,7 +179,10 @@ export class TrackPanel {
     this.#render();
     try {
       if (!this.id) {
+        const start = this.#startPose();
+        if ($('track-start').value !== 'global' && !start) throw new Error('Place the start on the map first: press at the robot\'s position and drag toward its heading');
         const created = await api.createSession(this.session.name, {
+          ...(start ? { start: { pose: { x: start.x, y: start.y, theta: start.theta } } } : {}),
           method: $('track-method').value,
           particles: Number($('track-particles').value),
           ...(this.motionNoise ? { motion_noise: this.motionNoise } : {}),
@@ -134,6 +191,7 @@ export class TrackPanel {
         this.id = created.id;
         this.noise = created.motion_noise;
         this.temperature = created.detection_temperature;
+        this.started = created.start ?? null;
         $('track-panel').dataset.session = this.id;
       }
       const frame = this.frames[this.index];
@@ -142,7 +200,7 @@ export class TrackPanel {
       this.last = r;
       this.trail.push([r.x, r.y]);
       if (r.ground_truth) this.truth.push([r.ground_truth.x, r.ground_truth.y]);
-      this.view.showTrack({ particles: r.particle_sample, trail: this.trail, truth: this.truth, step: r });
+      this.view.showTrack({ particles: r.particle_sample, trail: this.trail, truth: this.truth, step: r, start: this.started?.pose });
       return true;
     } catch (e) {
       this.playing = false;
@@ -166,7 +224,9 @@ export class TrackPanel {
     this.trail = [];
     this.truth = [];
     this.last = null;
+    this.started = null;
     this.view.clearTrack();
+    this.#drawStart();
     this.#error(null);
     this.#render();
     if (id) await api.deleteSession(this.session.name, id).catch(() => {});
@@ -180,12 +240,23 @@ export class TrackPanel {
   #render() {
     const n = this.frames.length;
     const done = this.index >= n;
-    $('track-play').disabled = this.playing || done || !n;
+    $('track-play').disabled = this.playing || done || !n || !!this.placing;
     $('track-pause').disabled = !this.playing;
-    $('track-step').disabled = this.playing || this.busy || done || !n;
+    $('track-step').disabled = this.playing || this.busy || done || !n || !!this.placing;
     $('track-reset').disabled = !this.index && !this.id;
     // The scan alone has no vision term to weigh.
     $('track-vision').disabled = $('track-method').value === 'mcl';
+    const placing = $('track-start').value === 'placed';
+    $('track-place').hidden = !placing;
+    $('track-place').disabled = !!this.placing || this.playing || this.busy;
+    const hint = $('track-start-hint');
+    hint.hidden = !placing;
+    hint.dataset.placing = String(!!this.placing);
+    hint.textContent = this.placing
+      ? "Press on the map at the robot's position and drag toward its heading (Esc, or another start, cancels)."
+      : this.placed
+        ? `Start placed at (${fmt(this.placed.x)}, ${fmt(this.placed.y)}) m, heading ${fmt((this.placed.theta * 180) / Math.PI, 0)}°.`
+        : 'No start placed yet.';
     const status = $('track-status');
     const r = this.last;
     status.dataset.frame = String(this.index);
@@ -205,6 +276,7 @@ export class TrackPanel {
       ` · error ${fmt(r.error_m)} m, ${fmt(r.error_rad === undefined ? undefined : (r.error_rad * 180) / Math.PI, 1)}° · ${r.particles.toLocaleString('en')} particles · ${r.mode_count} modes · `,
       el('span', { class: r.converged ? 'ok' : 'muted' }, r.converged ? 'converged' : 'not converged'),
       ` · ${fmt(r.time_ms, 0)} ms`,
+      this.started ? el('span', { class: 'muted', id: 'track-started' }, ` · started around (${fmt(this.started.pose.x)}, ${fmt(this.started.pose.y)}) m, σ ${startSigmas(this.started.covariance)}`) : '',
       // A lost filter (AMCL's w_fast below w_slow) injects global hypotheses: say so, and
       // whether they were drawn by this frame's likelihood (sensor resetting) or uniformly.
       r.injected > 0

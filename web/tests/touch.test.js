@@ -248,3 +248,29 @@ test('selection mode on touch: a finger drag selects a box, taps add and remove,
   await env.screenshot(page, 'touch-multi-select');
   await page.close();
 });
+
+test('a finger places the tracking start: press at the position, drag toward the heading; the map stays, nothing is selected', T, async () => {
+  const map = env.freshMap('touch-start');
+  const page = await env.openEditor(map, { viewport: VIEWPORT });
+  await page.getByTestId('sheet-tab-track').tap();
+  await page.waitForSelector('[data-testid=track-source] option[value="drive:retail-walk"]', { state: 'attached' });
+  await page.getByTestId('track-start').selectOption('placed');
+  await page.waitForFunction(() => document.getElementById('track-start-hint').dataset.placing === 'true');
+  const centre = await page.evaluate(() => window.vlgloc.view.map.getView().getCenter());
+  // On gondola-1-south (5.4, 1.7), dragged toward −x: placing, not selecting or panning.
+  const from = await px(page, 5.4, 1.7);
+  const to = await px(page, 4.4, 1.7);
+  const f = await fingers(page);
+  await f.down([from]);
+  await f.move([from], [to]);
+  await f.up();
+  await page.waitForFunction(() => document.getElementById('track-start-hint').dataset.placing === 'false');
+  await sleep(500); // a late click would select now
+  assert.deepEqual(await page.evaluate(() => window.vlgloc.view.map.getView().getCenter()), centre, 'the map did not pan');
+  assert.deepEqual(await selectedIds(page), [], 'nothing was selected');
+  const hint = await page.getByTestId('track-start-hint').textContent();
+  const [, x, y, deg] = hint.match(/Start placed at \((-?[\d.]+), (-?[\d.]+)\) m, heading (-?\d+)°/) || [];
+  assert.ok(near(Number(x), 5.4, 0.1) && near(Number(y), 1.7, 0.1), hint);
+  assert.ok(Math.abs(Math.abs(Number(deg)) - 180) <= 2, hint);
+  await page.close();
+});

@@ -5,7 +5,7 @@
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startEnv } from './harness.js';
+import { startEnv, mapPixel } from './harness.js';
 
 let env;
 before(async () => {
@@ -184,5 +184,66 @@ test('replay the sample frames in order: no odometry, warnings shown, nothing cr
   const warnings = await page.locator('[data-testid=track-warnings] li').allTextContents();
   assert.ok(warnings.some((w) => /no odometry/.test(w)), `warnings: ${warnings}`);
   assert.equal(await page.getByTestId('track-error').isVisible(), false);
+  await page.close();
+});
+
+test("the filter starts anywhere, at the first frame's ground truth, or at a pose placed on the map by press and drag", T, async () => {
+  const map = env.freshMap('track-start');
+  const page = await env.openEditor(map);
+  await openTrack(page);
+  await page.getByTestId('track-method').selectOption('vo');
+  const drive = (await env.api('GET', `/api/maps/${map}/drives/retail-walk`)).data;
+  const truth = drive.frames[0].ground_truth;
+  const nav2 = [0.25, 0, 0, 0, 0.25, 0, 0, 0, (Math.PI / 12) ** 2];
+  const firstFrame = async () => {
+    const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
+    await page.getByTestId('track-step').click();
+    const res = await created;
+    assert.equal(res.status(), 201);
+    await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
+    // How far the drawn particles lie from a point, at most.
+    const spread = (p) => page.evaluate(([x, y]) => Math.max(...window.vlgloc.view.particleSource.getFeatures().map((f) => Math.hypot(f.getGeometry().getCoordinates()[0] - x, f.getGeometry().getCoordinates()[1] - y))), [p.x, p.y]);
+    return { asked: res.request().postDataJSON(), answer: await res.json(), spread };
+  };
+
+  // Anywhere: no start is sent, the particles cover the store.
+  let s = await firstFrame();
+  assert.equal(s.asked.start, undefined);
+  assert.equal(s.answer.start, null);
+  assert.ok((await s.spread(truth)) > 5, 'a global start spreads over the store');
+
+  // At the first frame's ground truth, with nav2's initial covariance: the particles stay near it.
+  await page.getByTestId('track-start').selectOption('truth');
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 0);
+  s = await firstFrame();
+  assert.deepEqual(s.asked.start, { pose: { x: truth.x, y: truth.y, theta: truth.theta } });
+  assert.deepEqual(s.answer.start.pose, { x: truth.x, y: truth.y, theta: truth.theta });
+  s.answer.start.covariance.flat().forEach((v, i) => assert.ok(Math.abs(v - nav2[i]) < 1e-12, `covariance ${s.answer.start.covariance}`));
+  const near = await s.spread(truth);
+  assert.ok(near < 3, `particles within ${near} m of the start`);
+  assert.equal(await page.locator('#track-started').textContent(), ` · started around (${truth.x.toFixed(2)}, ${truth.y.toFixed(2)}) m, σ 0.50 m, 0.50 m, 15°`);
+
+  // Placed on the map: press 2 m to the left of the truth and drag up (+y); the map does not pan.
+  await page.getByTestId('track-start').selectOption('placed');
+  await page.waitForFunction(() => document.getElementById('track-start-hint').dataset.placing === 'true');
+  assert.match(await page.getByTestId('track-start-hint').textContent(), /Press on the map/);
+  const centre = await page.evaluate(() => window.vlgloc.view.map.getView().getCenter());
+  const at = { x: truth.x - 2, y: truth.y };
+  const [ax, ay] = await mapPixel(page, at.x, at.y);
+  const [bx, by] = await mapPixel(page, at.x, at.y + 1.5);
+  await page.mouse.move(ax, ay, { steps: 3 });
+  await page.mouse.down();
+  await page.mouse.move(bx, by, { steps: 10 });
+  await page.mouse.up();
+  await page.waitForFunction(() => document.getElementById('track-start-hint').dataset.placing === 'false');
+  assert.deepEqual(await page.evaluate(() => window.vlgloc.view.map.getView().getCenter()), centre, 'placing does not pan the map');
+  assert.match(await page.getByTestId('track-start-hint').textContent(), /Start placed at .* heading 90°/);
+  await env.screenshot(page, 'track-start-placed');
+  s = await firstFrame();
+  const p = s.asked.start.pose;
+  assert.ok(Math.hypot(p.x - at.x, p.y - at.y) < 0.1, `placed at ${JSON.stringify(p)}, pressed at ${JSON.stringify(at)}`);
+  assert.ok(Math.abs(p.theta - Math.PI / 2) < 0.05, `heading ${p.theta}`);
+  assert.equal(s.answer.start.pose.x, p.x);
+  assert.ok((await s.spread(p)) < 3, 'the particles start near the placed pose');
   await page.close();
 });
