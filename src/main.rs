@@ -37,6 +37,9 @@ enum Command {
     /// Run MCL, CBGL, VLG-Loc VO and VS on a dataset and write the paper's table and plots.
     Eval(cli::eval::EvalArgs),
     /// Tracking on the simulated worlds and the real logs: the tracking section of docs/results.md.
+    ///
+    /// Each run from the global hypotheses, again from its first frame's ground truth (nav2's
+    /// initial covariance), and one kidnapped run per dataset and method.
     EvalTracking(cli::eval_tracking::EvalTrackingArgs),
     /// Turn recorded data into an evaluation dataset.
     #[command(subcommand)]

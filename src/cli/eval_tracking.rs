@@ -1,5 +1,6 @@
 //! `vlgloc eval-tracking`: track-vo, track-vs and track-mcl on the simulated worlds and the
-//! CARMEN logs, written as the tracking section of docs/results.md.
+//! CARMEN logs, from the global hypotheses and from the truth, written as the tracking
+//! section of docs/results.md.
 
 use clap::Args;
 use std::path::PathBuf;

@@ -225,6 +225,10 @@ pub struct EvalSettings {
     /// [`crate::localizer::tracking::DETECTION_TEMPERATURE`]).
     #[serde(default)]
     pub detection_temperature: Option<f64>,
+    /// Tracking starts around each run's first ground truth with nav2's initial covariance
+    /// ([`crate::localizer::tracking::START_SIGMA`]), not from the global hypotheses.
+    #[serde(default)]
+    pub tracking_from_truth: bool,
 }
 
 impl Default for EvalSettings {
@@ -244,6 +248,7 @@ impl Default for EvalSettings {
             recovery_proposals: None,
             vision_likelihood: None,
             detection_temperature: None,
+            tracking_from_truth: false,
         }
     }
 }
@@ -558,6 +563,24 @@ impl<'a> Evaluator<'a> {
             .ok_or_else(|| Error::invalid(format!("{method} is not a tracking method")))?;
         let mut options = self.tracking_options(mode);
         options.exclude_labels = exclude_labels.to_vec();
+        if self.settings.tracking_from_truth {
+            let first = frames
+                .first()
+                .ok_or_else(|| Error::invalid("a tracking run from the truth needs a frame"))?;
+            let truth = first.ground_truth.ok_or_else(|| {
+                Error::invalid(format!(
+                    "{}: frame {} has no ground truth to start tracking from",
+                    self.dataset.dir.display(),
+                    first.id
+                ))
+            })?;
+            options.start = Some((
+                truth,
+                crate::localizer::tracking::start_covariance(
+                    crate::localizer::tracking::START_SIGMA,
+                ),
+            ));
+        }
         // track-vo and track-vs score label sets, as the paper; the -ext ones extents too.
         options.extent = crate::likelihood::extent::ExtentParams {
             enabled: method.uses_extents(),

@@ -8,9 +8,12 @@
 //! (filter seed = seed + r) and follows `frames` frames. Per method: the share of runs that
 //! converge within 10 frames (error ≤ 0.5 m from then on to the end of the run), the median
 //! frames to converge, the median error over the converged frames of every run, the median
-//! final error. The kidnap: run 0 of each dataset, teleported after frame `kidnap_at` to
-//! `kidnap_skip` frames further along the drive, odometry reporting no motion across the
-//! jump; frames to recover counted from the first frame after the jump.
+//! final error. The same runs again from their first frame's ground truth (nav2's initial
+//! covariance): how many stay within 0.5 m on every frame, and their errors — the filter
+//! following a robot it knows, apart from finding it. The kidnap: run 0 of each dataset,
+//! teleported after frame `kidnap_at` to `kidnap_skip` frames further along the drive,
+//! odometry reporting no motion across the jump; frames to recover counted from the first
+//! frame after the jump.
 //!
 //! The section lies between `<!-- tracking:begin -->` and `<!-- tracking:end -->`; it replaces
 //! the previous one, or goes before `## Discussion`; `eval-all` keeps it ([`keep_section`]).
@@ -76,17 +79,22 @@ pub struct TrackingResultsOptions {
 pub struct MethodRuns {
     pub method: Method,
     pub runs: Vec<TrackReport>,
+    /// The same runs started around their first frame's ground truth (empty when a frame
+    /// lacks one).
+    pub from_truth: Vec<TrackReport>,
     pub kidnap: Option<(TrackReport, usize)>,
+}
+
+/// Runs that converge within [`FAST_FRAMES`].
+fn fast_runs(runs: &[TrackReport]) -> usize {
+    runs.iter()
+        .filter(|r| r.frames_to_converge.is_some_and(|k| k <= FAST_FRAMES))
+        .count()
 }
 
 impl MethodRuns {
     fn fast_share(&self) -> f64 {
-        let fast = self
-            .runs
-            .iter()
-            .filter(|r| r.frames_to_converge.is_some_and(|k| k <= FAST_FRAMES))
-            .count();
-        fast as f64 / self.runs.len().max(1) as f64
+        fast_runs(&self.runs) as f64 / self.runs.len().max(1) as f64
     }
 
     fn converge_median(&self) -> Option<f64> {
@@ -172,13 +180,37 @@ pub fn track_dataset(
             progress(&format!("{}: {m} skipped: {why}", ds.name()));
             continue;
         }
-        let mut runs = vec![];
-        for r in 0..o.runs {
-            let start = (r * stride).min(n - o.frames);
-            evaluator.settings.seed = o.seed + r as u64;
-            runs.push(evaluator.track(m, &ds.frames[start..start + o.frames], &[], &|_, _| {})?);
-            progress(&format!("{} {m}: run {}/{}", ds.name(), r + 1, o.runs));
-        }
+        let runs_of = |evaluator: &mut Evaluator, what: &str| -> Result<Vec<TrackReport>> {
+            let mut runs = vec![];
+            for r in 0..o.runs {
+                let start = (r * stride).min(n - o.frames);
+                evaluator.settings.seed = o.seed + r as u64;
+                runs.push(evaluator.track(
+                    m,
+                    &ds.frames[start..start + o.frames],
+                    &[],
+                    &|_, _| {},
+                )?);
+                progress(&format!(
+                    "{} {m}: run {}/{}{what}",
+                    ds.name(),
+                    r + 1,
+                    o.runs
+                ));
+            }
+            Ok(runs)
+        };
+        let runs = runs_of(&mut evaluator, "")?;
+        // The same runs from the truth: how well the filter follows the robot once it knows
+        // where it is, apart from finding it.
+        let from_truth = if ds.frames.iter().all(|f| f.ground_truth.is_some()) {
+            evaluator.settings.tracking_from_truth = true;
+            let runs = runs_of(&mut evaluator, " from the truth");
+            evaluator.settings.tracking_from_truth = false;
+            runs?
+        } else {
+            vec![]
+        };
         let span = o.kidnap_at + 1 + o.kidnap_skip + o.frames.saturating_sub(o.kidnap_at + 1);
         let kidnap = if span <= n {
             let frames = kidnapped(&ds.frames[..span], o.kidnap_at, o.kidnap_skip)?;
@@ -196,6 +228,7 @@ pub fn track_dataset(
         out.push(MethodRuns {
             method: m,
             runs,
+            from_truth,
             kidnap,
         });
     }
@@ -325,15 +358,46 @@ pub fn render(
                 d.title,
                 m.method.name(),
                 100.0 * m.fast_share(),
-                m.runs
-                    .iter()
-                    .filter(|r| r.frames_to_converge.is_some_and(|k| k <= FAST_FRAMES))
-                    .count(),
+                fast_runs(&m.runs),
                 m.runs.len(),
                 opt(m.converge_median(), 0),
                 opt(m.after_median(), 3),
                 opt(Some(m.final_median()), 3),
                 m.ms_per_frame()
+            )
+            .unwrap();
+        }
+    }
+    let [sx, sy, st] = crate::localizer::tracking::START_SIGMA;
+    writeln!(
+        s,
+        "\nStarted at the truth: the same runs, each from {} particles around its first frame's ground truth (nav2's initial covariance, σ = {sx} m, {sy} m, {st:.3} rad), not from the global hypotheses; what the filter does once it knows where the robot is:\n",
+        o.particles
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "| dataset | method | runs within {CONVERGED_M} m on every frame | runs converged within {FAST_FRAMES} frames | median error [m] | largest error [m] |\n|---|---|---|---|---|---|"
+    )
+    .unwrap();
+    for d in datasets {
+        for m in d.methods.iter().filter(|m| !m.from_truth.is_empty()) {
+            let runs = &m.from_truth;
+            let errors: Vec<f64> = runs.iter().flat_map(|r| r.errors()).collect();
+            let held = runs
+                .iter()
+                .filter(|r| r.errors().iter().all(|&e| e <= CONVERGED_M))
+                .count();
+            writeln!(
+                s,
+                "| {} | {} | {held}/{} | {}/{} | {} | {} |",
+                d.title,
+                m.method.name(),
+                runs.len(),
+                fast_runs(runs),
+                runs.len(),
+                opt(Some(Stats::of(&errors).median), 3),
+                opt(errors.iter().copied().reduce(f64::max), 3),
             )
             .unwrap();
         }
