@@ -359,16 +359,17 @@ fn track_starts_around_a_given_pose_or_the_first_ground_truth() {
         "--json",
     ];
     let with = |extra: &[&str]| vlgloc(&[&base[..], extra].concat());
+    // Succeeds, and stderr says where the run started.
+    let started = |o: &Output, start: &str| {
+        assert!(o.status.success(), "{}", stderr(o));
+        assert!(stderr(o).contains(&format!("start: {start}")), "{}", stderr(o));
+    };
     // At the first frame's ground truth (8.825, 5.125, −0.50904), nav2's σ's: the scan holds
     // the robot from the first frame on.
     let o = with(&["--start", "truth"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains(
-            "start: around (8.825 m, 5.125 m, -0.509 rad), σ 0.500 m, 0.500 m, 0.262 rad"
-        ),
-        "{}",
-        stderr(&o)
+    started(
+        &o,
+        "around (8.825 m, 5.125 m, -0.509 rad), σ 0.500 m, 0.500 m, 0.262 rad",
     );
     let errors: Vec<f64> = String::from_utf8_lossy(&o.stdout)
         .lines()
@@ -381,23 +382,12 @@ fn track_starts_around_a_given_pose_or_the_first_ground_truth() {
     assert_eq!(errors.len(), 3);
     assert!(errors.iter().all(|&e| e < 0.1), "errors {errors:?}");
     // A pose and σ's of its own.
-    let o = with(&["--start", "8.9,5.0,-0.4", "--start-sigma", "0.2,0.2,0.1"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains(
-            "start: around (8.900 m, 5.000 m, -0.400 rad), σ 0.200 m, 0.200 m, 0.100 rad"
-        ),
-        "{}",
-        stderr(&o)
+    started(
+        &with(&["--start", "8.9,5.0,-0.4", "--start-sigma", "0.2,0.2,0.1"]),
+        "around (8.900 m, 5.000 m, -0.400 rad), σ 0.200 m, 0.200 m, 0.100 rad",
     );
     // Without --start the run is global, and says so.
-    let o = with(&[]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("start: the global hypotheses"),
-        "{}",
-        stderr(&o)
-    );
+    started(&with(&[]), "the global hypotheses");
     // Bad values are named.
     assert_clear_error(
         &with(&["--start", "1,2"]),

@@ -38,6 +38,16 @@ const status = (page) =>
     return { frame: Number(s.dataset.frame), frames: Number(s.dataset.frames), error: s.dataset.error === undefined ? null : Number(s.dataset.error), converged: s.dataset.converged, playing: s.dataset.playing, text: s.textContent };
   });
 
+/** Step once on a new session: what was asked and answered (201), the first frame drawn. */
+async function stepNewSession(page) {
+  const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
+  await page.getByTestId('track-step').click();
+  const res = await created;
+  assert.equal(res.status(), 201);
+  await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
+  return { asked: res.request().postDataJSON(), answer: await res.json() };
+}
+
 async function openTrack(page) {
   await page.waitForSelector('[data-testid=track-source] option[value="drive:retail-walk"]', { state: 'attached' });
   await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frames) === 40);
@@ -108,14 +118,10 @@ test('vision alone is weighed by the camera model unless the paper\'s score is c
   const map = env.freshMap('track-vision');
   const page = await env.openEditor(map);
   await openTrack(page);
-  const session = async () => {
-    const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
-    await page.getByTestId('track-step').click();
-    const res = await created;
-    assert.equal(res.status(), 201);
-    await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
-    return { asked: res.request().postDataJSON(), answer: await res.json(), used: (await page.locator('#track-vision-used').count()) ? await page.locator('#track-vision-used').textContent() : null };
-  };
+  const session = async () => ({
+    ...(await stepNewSession(page)),
+    used: (await page.locator('#track-vision-used').count()) ? await page.locator('#track-vision-used').textContent() : null,
+  });
   // vo with the method's default: the server picks the camera model and says so.
   await page.getByTestId('track-method').selectOption('vo');
   let s = await session();
@@ -195,16 +201,9 @@ test("the filter starts anywhere, at the first frame's ground truth, or at a pos
   const drive = (await env.api('GET', `/api/maps/${map}/drives/retail-walk`)).data;
   const truth = drive.frames[0].ground_truth;
   const nav2 = [0.25, 0, 0, 0, 0.25, 0, 0, 0, (Math.PI / 12) ** 2];
-  const firstFrame = async () => {
-    const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
-    await page.getByTestId('track-step').click();
-    const res = await created;
-    assert.equal(res.status(), 201);
-    await page.waitForFunction(() => Number(document.getElementById('track-status').dataset.frame) === 1);
-    // How far the drawn particles lie from a point, at most.
-    const spread = (p) => page.evaluate(([x, y]) => Math.max(...window.vlgloc.view.particleSource.getFeatures().map((f) => Math.hypot(f.getGeometry().getCoordinates()[0] - x, f.getGeometry().getCoordinates()[1] - y))), [p.x, p.y]);
-    return { asked: res.request().postDataJSON(), answer: await res.json(), spread };
-  };
+  // How far the drawn particles lie from a point, at most.
+  const spread = (p) => page.evaluate(([x, y]) => Math.max(...window.vlgloc.view.particleSource.getFeatures().map((f) => Math.hypot(f.getGeometry().getCoordinates()[0] - x, f.getGeometry().getCoordinates()[1] - y))), [p.x, p.y]);
+  const firstFrame = async () => ({ ...(await stepNewSession(page)), spread });
 
   // Anywhere: no start is sent, the particles cover the store.
   let s = await firstFrame();
