@@ -362,7 +362,11 @@ fn track_starts_around_a_given_pose_or_the_first_ground_truth() {
     // Succeeds, and stderr says where the run started.
     let started = |o: &Output, start: &str| {
         assert!(o.status.success(), "{}", stderr(o));
-        assert!(stderr(o).contains(&format!("start: {start}")), "{}", stderr(o));
+        assert!(
+            stderr(o).contains(&format!("start: {start}")),
+            "{}",
+            stderr(o)
+        );
     };
     // At the first frame's ground truth (8.825, 5.125, −0.50904), nav2's σ's: the scan holds
     // the robot from the first frame on.

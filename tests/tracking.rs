@@ -466,3 +466,58 @@ fn the_camera_models_temperature_flattens_each_frames_weights() {
         assert!(e.contains("detection_temperature"), "{e}");
     }
 }
+
+#[test]
+fn the_eval_tracks_from_the_truth_when_asked_and_names_a_frame_without_one() {
+    use vlgloc::eval::run::{EvalSettings, Evaluator, Method};
+    use vlgloc::localizer::tracking::{START_SIGMA, start_covariance};
+    let (_tmp, ds) = drive(Env::Retail, 5, 8);
+    let settings = EvalSettings {
+        hypotheses: 5_000,
+        tracking_from_truth: true,
+        ..Default::default()
+    };
+    let ev = Evaluator::new(&ds, settings, &[Method::TrackMcl]).unwrap();
+    let r = ev
+        .track(Method::TrackMcl, &ds.frames, &[], &|_, _| {})
+        .unwrap();
+    let truth = ds.frames[0].ground_truth.unwrap();
+    assert_eq!(r.start, Some((truth, start_covariance(START_SIGMA))));
+    // Around the truth, the scan holds the robot from the first frame on.
+    let e = r.errors();
+    assert_eq!(e.len(), 8);
+    assert!(e.iter().all(|&e| e < 0.5), "errors {e:?}");
+    // The eval's report says so.
+    let report = ev.run(&[Method::TrackMcl], &[], &|_, _| {}).unwrap();
+    assert!(
+        vlgloc::eval::report::report_markdown(&report)
+            .contains("the tracking methods started around the first frame's ground truth"),
+        "{}",
+        vlgloc::eval::report::report_markdown(&report)
+    );
+    // A global run starts nowhere in particular.
+    let global = Evaluator::new(
+        &ds,
+        EvalSettings {
+            hypotheses: 5_000,
+            ..Default::default()
+        },
+        &[Method::TrackMcl],
+    )
+    .unwrap()
+    .track(Method::TrackMcl, &ds.frames, &[], &|_, _| {})
+    .unwrap();
+    assert_eq!(global.start, None);
+    // Frames without a ground truth to start from: the error names the first.
+    let mut frames = ds.frames.clone();
+    frames[0].ground_truth = None;
+    let e = ev
+        .track(Method::TrackMcl, &frames, &[], &|_, _| {})
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains(&format!("frame {} has no ground truth", frames[0].id)),
+        "{e}"
+    );
+}

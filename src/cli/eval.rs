@@ -61,6 +61,10 @@ pub struct EvalArgs {
     /// The extent likelihood of vo-ext and vs-ext (the other methods ignore extents).
     #[command(flatten)]
     pub extent: super::model::ExtentArgs,
+    /// The tracking methods (track-vo, track-vs, track-mcl, …) start around the first
+    /// frame's ground truth with nav2's initial covariance, not from the global hypotheses.
+    #[arg(long)]
+    pub track_from_truth: bool,
 }
 
 impl EvalArgs {
@@ -77,6 +81,7 @@ impl EvalArgs {
             },
             table_cell_m: self.table_cell,
             extent: self.extent.params(),
+            tracking_from_truth: self.track_from_truth,
             ..Default::default()
         }
     }

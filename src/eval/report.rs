@@ -209,7 +209,7 @@ pub fn report_markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "# Evaluation: {}\n", r.title);
     let _ = writeln!(
         s,
-        "{} of {} frames, {} hypotheses per frame (seed {} + frame index), free area {:.0} m²{}{}.\n",
+        "{} of {} frames, {} hypotheses per frame (seed {} + frame index), free area {:.0} m²{}{}{}.\n",
         r.frames_used,
         r.frames_available,
         r.settings.hypotheses,
@@ -222,6 +222,11 @@ pub fn report_markdown(r: &EvalReport) -> String {
             String::new()
         } else {
             format!(", excluding {}", r.exclude_labels.join(", "))
+        },
+        if r.settings.tracking_from_truth && methods.iter().any(|m| m.tracking_mode().is_some()) {
+            "; the tracking methods started around the first frame's ground truth (nav2's initial covariance)"
+        } else {
+            ""
         }
     );
     s.push_str("Translational error [m] / rotational error [rad], mean ± std:\n\n");
