@@ -513,8 +513,7 @@ fn the_eval_tracks_from_the_truth_when_asked_and_names_a_frame_without_one() {
     frames[0].ground_truth = None;
     let e = ev
         .track(Method::TrackMcl, &frames, &[], &|_, _| {})
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(
         e.contains(&format!("frame {} has no ground truth", frames[0].id)),
