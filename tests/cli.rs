@@ -410,4 +410,9 @@ fn track_starts_around_a_given_pose_or_the_first_ground_truth() {
         &["--start-sigma", "negative"],
     );
     assert_clear_error(&with(&["--start-sigma", "0.5,0.5,0.1"]), &["--start"]);
+    // Off the map: said, not followed.
+    assert_clear_error(
+        &with(&["--start", "100,100,0"]),
+        &["start (100, 100)", "free space"],
+    );
 }

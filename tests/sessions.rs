@@ -291,6 +291,10 @@ async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
             "`sigma`",
         ),
         (json!({"start": [1, 1, 0]}), "`start`"),
+        (
+            json!({"start": {"pose": {"x": 100, "y": 100, "theta": 0}}}),
+            "free space",
+        ),
         (json!({"particle": 1000}), "`particle`"),
     ] {
         let (status, v, _) = post(&s, "/sessions", &body).await;

@@ -365,7 +365,25 @@ impl TrackingSession {
             )));
         }
         let filter = match options.start {
-            Some((pose, cov)) => ParticleFilter::around(pose, &cov, options.filter, options.seed)?,
+            Some((pose, cov)) => {
+                let filter = ParticleFilter::around(pose, &cov, options.filter, options.seed)?;
+                // Every particle off the free space would weigh nothing, frame after frame:
+                // a start off the map (or inside a wall) is a mistake to say, not to follow.
+                let space = &prepared.space;
+                if !filter
+                    .poses()
+                    .iter()
+                    .any(|p| space.contains([p.x as f64, p.y as f64]))
+                {
+                    return Err(Error::invalid(format!(
+                        "start ({}, {}): none of the {} particles drawn around it lies in the map's free space; give a pose on the map",
+                        pose.x,
+                        pose.y,
+                        filter.len()
+                    )));
+                }
+                filter
+            }
             None => ParticleFilter::global(&prepared.space, options.filter, options.seed)?,
         };
         let reference = prepared
