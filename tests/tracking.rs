@@ -520,3 +520,55 @@ fn the_eval_tracks_from_the_truth_when_asked_and_names_a_frame_without_one() {
         "{e}"
     );
 }
+
+#[test]
+fn the_tracking_section_tracks_from_the_truth_too_and_checks_the_goals() {
+    use vlgloc::eval::run::Method;
+    use vlgloc::eval::tracking_results::{TrackingResultsOptions, render, track_dataset};
+    let (tmp, ds) = drive(Env::Retail, 5, 24);
+    let o = TrackingResultsOptions {
+        out: tmp.path().join("results.md"),
+        work: tmp.path().to_path_buf(),
+        sim_frames: 24,
+        runs: 2,
+        frames: 12,
+        particles: 5_000,
+        seed: 0,
+        kidnap_at: 5,
+        kidnap_skip: 6,
+        lambda: None,
+        mode_switch_ratio: None,
+        odometry_noise: None,
+        recovery_proposals: None,
+        vision_likelihood: None,
+        detection_temperature: None,
+        carmen_dir: None,
+        worlds: vec![Env::Retail],
+        command: "test".into(),
+    };
+    let runs = track_dataset(&ds, &[Method::TrackMcl], &o, &|_| {}).unwrap();
+    let m = &runs.methods[0];
+    assert_eq!(m.runs.len(), 2);
+    assert_eq!(m.from_truth.len(), 2);
+    // The runs from the truth start there; the others globally.
+    for (r, g) in m.from_truth.iter().zip(&m.runs) {
+        assert_eq!(r.start.map(|s| s.0), r.frames[0].ground_truth);
+        assert_eq!(g.start, None);
+    }
+    let fig = tmp.path().join("fig");
+    std::fs::create_dir_all(&fig).unwrap();
+    let md = render(&o, &[runs], &fig, 0.0).unwrap();
+    eprintln!("{md}");
+    assert!(md.contains("Started at the truth"), "{md}");
+    assert!(md.contains("| Retail | track-mcl | 2/2 | 2/2 |"), "{md}");
+    assert!(md.contains("### Goals, checked"), "{md}");
+    assert!(
+        md.contains(
+            "median error after convergence ≤ 0.15 m with the scan, simulated worlds — the largest"
+        ),
+        "{md}"
+    );
+    // Neither a vision method nor a real recording ran: no line for them.
+    assert!(!md.contains("with vision alone"), "{md}");
+    assert!(!md.contains("real recordings"), "{md}");
+}

@@ -143,6 +143,8 @@ pub struct DatasetRuns {
     pub methods: Vec<MethodRuns>,
     /// The motion model's noise on this dataset and where it came from.
     pub motion_noise: (MotionNoise, MotionNoiseSource),
+    /// A recording of a real robot (its own odometry), not a simulated drive.
+    pub real: bool,
 }
 
 /// Track `methods` on `ds`: `runs` runs of `frames` frames, and one kidnapped run.
@@ -237,6 +239,7 @@ pub fn track_dataset(
         title: crate::eval::run::dataset_title(ds),
         methods: out,
         motion_noise,
+        real: !matches!(ds.info.source, crate::dataset::format::Source::Sim { .. }),
     })
 }
 
@@ -301,6 +304,80 @@ fn motion_noise_text(datasets: &[DatasetRuns]) -> String {
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.filter(|v| v.is_finite())
         .map_or("—".into(), |v| format!("{v:.digits$}"))
+}
+
+/// The tracking goals checked on the section's runs: converged within [`FAST_FRAMES`]
+/// frames in at least 90% of the runs (each cell that misses it with its runs from the
+/// truth, which say whether finding or following the robot failed); the median error after
+/// convergence at most 0.15 m with the scan and 0.3 m with vision alone on the simulated
+/// worlds, and 0.10 m on the real recordings.
+fn goals_text(datasets: &[DatasetRuns]) -> String {
+    let mut s = String::from("\n### Goals, checked\n\n");
+    let cells: Vec<(&DatasetRuns, &MethodRuns)> = datasets
+        .iter()
+        .flat_map(|d| d.methods.iter().map(move |m| (d, m)))
+        .collect();
+    let missed: Vec<String> = cells
+        .iter()
+        .filter(|(_, m)| m.fast_share() < 0.9)
+        .map(|(d, m)| {
+            let held = m
+                .from_truth
+                .iter()
+                .filter(|r| r.errors().iter().all(|&e| e <= CONVERGED_M))
+                .count();
+            format!(
+                "{} {} {}/{} (from the truth {held}/{})",
+                d.title,
+                m.method.name(),
+                fast_runs(&m.runs),
+                m.runs.len(),
+                m.from_truth.len()
+            )
+        })
+        .collect();
+    let mark = |ok: bool| if ok { "✅ met" } else { "❌ not met" };
+    writeln!(
+        s,
+        "- {}: converged within {FAST_FRAMES} frames in at least 90% of the runs — {} of {} (dataset, method) cells{}",
+        mark(missed.is_empty()),
+        cells.len() - missed.len(),
+        cells.len(),
+        if missed.is_empty() {
+            String::new()
+        } else {
+            format!("; not: {} (discussion item 20)", missed.join(", "))
+        }
+    )
+    .unwrap();
+    let worst = |real: bool, scan: bool| -> Option<(f64, String)> {
+        cells
+            .iter()
+            .filter(|(d, m)| {
+                d.real == real
+                    && (m.method.tracking_mode() != Some(crate::likelihood::Mode::Vision)) == scan
+            })
+            .filter_map(|(d, m)| {
+                m.after_median()
+                    .map(|e| (e, format!("{} {}", d.title, m.method.name())))
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    for (what, real, scan, bound) in [
+        ("with the scan, simulated worlds", false, true, 0.15),
+        ("with vision alone, simulated worlds", false, false, 0.3),
+        ("on the real recordings", true, true, 0.10),
+    ] {
+        if let Some((e, cell)) = worst(real, scan) {
+            writeln!(
+                s,
+                "- {}: median error after convergence ≤ {bound} m {what} — the largest {e:.3} m ({cell})",
+                mark(e <= bound)
+            )
+            .unwrap();
+        }
+    }
+    s
 }
 
 /// The section's markdown; figures (`track_<name>.svg`) are written to `fig_dir`.
@@ -466,7 +543,8 @@ pub fn render(
         .write_svg(&fig_dir.join(format!("{stem}.svg")))?;
         links.push(format!("[{}]({fig_rel}/{stem}.svg)", d.title));
     }
-    writeln!(s, "{}\n{END}", links.join(" · ")).unwrap();
+    writeln!(s, "{}", links.join(" · ")).unwrap();
+    writeln!(s, "{}\n{END}", goals_text(datasets)).unwrap();
     Ok(s)
 }
 
