@@ -85,6 +85,13 @@ pub struct MethodRuns {
     pub kidnap: Option<(TrackReport, usize)>,
 }
 
+/// Runs within [`CONVERGED_M`] on every frame.
+fn held_runs(runs: &[TrackReport]) -> usize {
+    runs.iter()
+        .filter(|r| r.errors().iter().all(|&e| e <= CONVERGED_M))
+        .count()
+}
+
 /// Runs that converge within [`FAST_FRAMES`].
 fn fast_runs(runs: &[TrackReport]) -> usize {
     runs.iter()
@@ -321,17 +328,13 @@ fn goals_text(datasets: &[DatasetRuns]) -> String {
         .iter()
         .filter(|(_, m)| m.fast_share() < 0.9)
         .map(|(d, m)| {
-            let held = m
-                .from_truth
-                .iter()
-                .filter(|r| r.errors().iter().all(|&e| e <= CONVERGED_M))
-                .count();
             format!(
-                "{} {} {}/{} (from the truth {held}/{})",
+                "{} {} {}/{} (from the truth {}/{})",
                 d.title,
                 m.method.name(),
                 fast_runs(&m.runs),
                 m.runs.len(),
+                held_runs(&m.from_truth),
                 m.from_truth.len()
             )
         })
@@ -461,15 +464,12 @@ pub fn render(
         for m in d.methods.iter().filter(|m| !m.from_truth.is_empty()) {
             let runs = &m.from_truth;
             let errors: Vec<f64> = runs.iter().flat_map(|r| r.errors()).collect();
-            let held = runs
-                .iter()
-                .filter(|r| r.errors().iter().all(|&e| e <= CONVERGED_M))
-                .count();
             writeln!(
                 s,
-                "| {} | {} | {held}/{} | {}/{} | {} | {} |",
+                "| {} | {} | {}/{} | {}/{} | {} | {} |",
                 d.title,
                 m.method.name(),
+                held_runs(runs),
                 runs.len(),
                 fast_runs(runs),
                 runs.len(),
