@@ -129,10 +129,9 @@ export class TrackPanel {
   }
 
   async #onStartChosen() {
+    if ($('track-start').value === 'placed') return this.#place();
+    this.view.cancelPick();
     await this.reset();
-    if ($('track-start').value === 'placed') await this.#place();
-    else this.view.cancelPick();
-    this.#render();
   }
 
   /** Place the start on the map (press at the position, drag toward the heading). */
