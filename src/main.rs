@@ -21,6 +21,11 @@ enum Command {
     /// Find the robot's global pose from detections and/or a scan.
     Localize(cli::localize::LocalizeArgs),
     /// Print the likelihood terms at given poses as CSV (why does this pose score as it does?).
+    ///
+    /// A header, then one row per pose with the columns x, y, theta, S,
+    /// vision_log_likelihood, scan_log_likelihood, cam0, cam1, …: camI is camera I's
+    /// simulated labels at the pose, sorted and joined by `|`, and μ_S of log σ(α(S − μ_S))
+    /// is the mean S over the given poses.
     Score(cli::score::ScoreArgs),
     /// Ask a recognizer which map labels each camera image shows; prints the detections JSON.
     Recognize(cli::recognize::RecognizeArgs),
@@ -28,7 +33,7 @@ enum Command {
     CheckMap(cli::check_map::CheckMapArgs),
     /// Serve the browser editor and its JSON API.
     Serve(cli::serve::ServeArgs),
-    /// Regenerate the bundled demo store (map, footprints, rig, sample frames).
+    /// Write the demo store (map, footprints, rig, sample frames); seed 42 is the bundled one.
     DemoStore(cli::demo_store::DemoStoreArgs),
     /// Generate an evaluation world and a dataset along a trajectory through it.
     Sim(cli::sim::SimArgs),

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug, Clone)]
 pub struct EvalArgs {
-    /// The dataset directory (from `vlgloc sim` or `vlgloc import carmen`).
+    /// The dataset directory (from `vlgloc sim`, `vlgloc import carmen` or `import rosbag`).
     #[arg(long)]
     pub dataset: PathBuf,
     /// Methods, comma-separated.

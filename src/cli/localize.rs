@@ -35,12 +35,14 @@ pub struct LocalizeArgs {
     /// Default: fused with detections and a scan, scan with a scan only, else vision.
     #[arg(long, value_parser = choice::<Mode>())]
     mode: Option<Mode>,
+    /// Pose hypotheses, uniform over the free space (the global step).
     #[arg(long, default_value_t = localizer::DEFAULT_HYPOTHESES)]
     hypotheses: usize,
+    /// Seed of the hypotheses.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Default: rescore for vision (ties is the paper's average of tied maxima), argmax for
-    /// scan and fused.
+    /// Default: rescore for vision (ties, the paper's average of tied maxima, when the
+    /// detections carry extents), argmax for scan and fused.
     #[arg(long, value_parser = choice::<Estimator>())]
     estimator: Option<Estimator>,
     /// Write the likelihood heatmap (max over θ) as PNG.
@@ -49,7 +51,8 @@ pub struct LocalizeArgs {
     /// Heatmap cell size in metres.
     #[arg(long, default_value_t = localizer::DEFAULT_HEATMAP_CELL_M)]
     heatmap_cell: f64,
-    /// Print one JSON object instead of text.
+    /// Print one JSON object instead of text: the answer the server's localize route
+    /// returns (every field documented in src/answer.rs).
     #[arg(long)]
     json: bool,
     /// Keep the global step's sampled answer (the paper's): no refinement on the

@@ -13,23 +13,28 @@ pub struct ModelArgs {
     /// The map directory.
     #[arg(long)]
     pub map: PathBuf,
-    /// Labels to drop from the observation (the "without snack" ablation). Repeatable.
+    /// Labels to drop from the observation (the "without snack" ablation); a label the map
+    /// lacks is an error. Repeatable.
     #[arg(long = "exclude-label", value_name = "LABEL")]
     pub exclude_labels: Vec<String>,
     /// What excluding a label does to its footprints: unlabel (they still block the
     /// cameras) or remove (rays pass through them).
     #[arg(long, value_parser = choice::<ExcludeMode>(), default_value = "unlabel")]
     pub exclude_mode: ExcludeMode,
-    /// α, slope of the vision likelihood σ(α(S − μ_S)).
+    /// α, slope of the vision likelihood σ(α(S − μ_S)); `localize` needs it finite and
+    /// greater than 0.
     #[arg(long, default_value_t = vlgloc::likelihood::vision::DEFAULT_ALPHA)]
     pub alpha: f64,
-    /// λ of the fusion log p = log p_vision + (1/λ) log p_scan.
+    /// λ of the fusion log p = log p_vision + (1/λ) log p_scan; `localize` needs it finite
+    /// and greater than 0.
     #[arg(long, default_value_t = vlgloc::likelihood::fusion::DEFAULT_LAMBDA)]
     pub lambda: f64,
-    /// Visibility implementation for the simulated labels.
+    /// Visibility implementation for the simulated labels. Default: fast for `localize`,
+    /// exact for `score`.
     #[arg(long, value_parser = choice::<VisibilityBackend>())]
     pub visibility: Option<VisibilityBackend>,
-    /// Let walls (occupied cells farther than the margin from every footprint) occlude the cameras.
+    /// Let walls (occupied cells farther than the margin from every footprint) occlude the
+    /// cameras; the margin defaults to 0.3 m. Off unless given, as in the paper.
     #[arg(long, value_name = "MARGIN_M", num_args = 0..=1, default_missing_value = "0.3")]
     pub walls: Option<f64>,
 }

@@ -13,8 +13,10 @@ use vlgloc::observation::{Detections, Scan};
 pub struct ScoreArgs {
     #[command(flatten)]
     model: ModelArgs,
+    /// Detections JSON, as for `localize`.
     #[arg(long)]
     detections: PathBuf,
+    /// Laser scan JSON; fills the scan_log_likelihood column.
     #[arg(long)]
     scan: Option<PathBuf>,
     /// CSV with header x,y,theta.

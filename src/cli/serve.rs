@@ -16,7 +16,8 @@ pub struct ServeArgs {
     /// The built editor (default: web/dist next to the maps' parent, else the bundled one).
     #[arg(long)]
     web: Option<PathBuf>,
-    /// Token required for map changes; required when --addr is not a loopback address.
+    /// Token required for map changes (`Authorization: Bearer <token>`); required when
+    /// --addr is not a loopback address. Reading, localizing, advising and tracking need none.
     #[arg(long, env = "VLGLOC_EDIT_TOKEN", hide_env_values = true)]
     edit_token: Option<String>,
     /// A second token that may relabel footprints and change nothing else (no shapes, no

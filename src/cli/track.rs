@@ -21,9 +21,11 @@ pub struct TrackArgs {
     /// Track the first N frames (default: all).
     #[arg(long)]
     pub frames: Option<usize>,
+    /// Seed of the filter.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Particles at the start, and the most KLD-sampling may use.
+    /// Particles at the start (by default as many as the global step's hypotheses), and the
+    /// most KLD-sampling may use.
     #[arg(long, default_value_t = 1_000_000)]
     pub particles: usize,
     /// The fewest particles once converged.
@@ -32,8 +34,10 @@ pub struct TrackArgs {
     /// α, the slope of the vision likelihood σ(α(S − μ_S)).
     #[arg(long, default_value_t = vlgloc::likelihood::vision::DEFAULT_ALPHA)]
     pub alpha: f64,
-    /// λ of the fused likelihood log p_v + (1/λ) log p_s (default: the tracking filter's,
-    /// not the global step's; see `localizer::tracking`).
+    /// λ of the fused likelihood log p_v + (1/λ) log p_s. Default: the tracking filter's 30,
+    /// not the global step's 1500: there the scan only breaks ties among the best label
+    /// scores, which is all an argmax needs, but a filter multiplies weights and a
+    /// tie-breaker weighs nothing.
     #[arg(long)]
     pub lambda: Option<f64>,
     /// Another mode takes the estimate from the one the robot is being tracked in only when
@@ -43,7 +47,7 @@ pub struct TrackArgs {
     /// The odometry motion model's noise, nav2's alpha1…alpha4 (rotation from rotation,
     /// rotation from translation, translation from translation, translation from rotation;
     /// variances per squared increment). Default: the dataset's declared odometry noise (a
-    /// simulated drive declares its own), else nav2's 0.2 each.
+    /// simulated drive declares its own), else nav2's 0.2 each; stderr says which.
     #[arg(long, value_name = "A1,A2,A3,A4")]
     pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
     /// When the filter is lost (AMCL's w_fast below w_slow), the global hypotheses it
@@ -64,8 +68,8 @@ pub struct TrackArgs {
     /// The temperature T of the camera model (`--vision-likelihood detection`, vo's
     /// default): each frame's log L is divided by T, because a label's report, and whatever
     /// makes it wrong at a pose, persists over consecutive frames. The default suits frames
-    /// about a metre apart (docs/results.md, discussion item 19); raise it for a higher frame
-    /// rate. 1: untempered.
+    /// about a metre apart (docs/results.md, Discussion: "the camera model tempered by
+    /// T = 3"); raise it for a higher frame rate. 1: untempered.
     #[arg(long, value_name = "T", default_value_t = vlgloc::localizer::tracking::DETECTION_TEMPERATURE)]
     pub detection_temperature: f64,
     /// Where in the image each label was seen (the detections' extents, when they carry
@@ -77,7 +81,8 @@ pub struct TrackArgs {
     pub exclude_labels: Vec<String>,
     /// Start around a pose instead of over the whole map (nav2's initial pose): `X,Y,THETA`
     /// in the map frame (metres, radians), or `truth`, the first frame's ground truth.
-    /// Default: the global hypotheses, uniform over the free space.
+    /// Default: the global hypotheses, uniform over the free space. stderr says where the run
+    /// started; a start none of whose particles lies in the free space is an error.
     #[arg(long, value_name = "X,Y,THETA|truth", value_parser = parse_start)]
     pub start: Option<Start>,
     /// σ of the start's x, y (metres) and θ (radians), uncorrelated. Default: nav2's initial
@@ -86,8 +91,10 @@ pub struct TrackArgs {
     pub start_sigma: Option<[f64; 3]>,
     /// Teleport the robot after this frame index (a kidnapped-robot test): the frames
     /// resume --kidnap-skip frames later with odometry that reports no motion across the jump.
+    /// The summary says how many frames the filter took to recover.
     #[arg(long)]
     pub kidnap: Option<usize>,
+    /// Frames of the drive the kidnap skips.
     #[arg(long, default_value_t = 20)]
     pub kidnap_skip: usize,
     /// Recognize the camera images of frames that have images but no detections (a bag
