@@ -11,6 +11,7 @@ pub struct ServeArgs {
     /// Directory of map directories (default: ./maps, else the bundled maps).
     #[arg(long)]
     maps: Option<PathBuf>,
+    /// Address to listen on; any but a loopback address needs --edit-token.
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: std::net::SocketAddr,
     /// The built editor (default: web/dist next to the maps' parent, else the bundled one).
