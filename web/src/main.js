@@ -1,45 +1,45 @@
 // Entry point: wires the document, map view, editor, panels (labels, footprint, localize,
-// track, advisor) and session together.
+// track, advisor) and the map document together.
 // The map to open comes from the URL hash (#map=<name>), else the first map on the server.
 
 import 'ol/ol.css';
 import './style.css';
 import { api, ApiError, askToken } from './api.js';
-import { FootprintDoc } from './doc.js';
-import { UndoStack } from './undo.js';
-import { MapView } from './mapview.js';
-import { Editor } from './editing.js';
-import { LabelPanel } from './labels.js';
-import { FootprintPanel } from './footprint.js';
-import { LocalizePanel } from './localize.js';
-import { AdvisorPanel } from './advisor.js';
-import { TrackPanel } from './track.js';
-import { Session } from './session.js';
-import { Layout } from './layout.js';
-import { BackdropPanel } from './backdrop.js';
-import { exportPng } from './export.js';
-import { $, el } from './dom.js';
-import { notify } from './messages.js';
+import { FootprintDoc } from './model/footprint_doc.js';
+import { UndoStack } from './model/undo.js';
+import { MapView } from './map/view.js';
+import { Editor } from './editing/editor.js';
+import { LabelPanel } from './panels/labels.js';
+import { FootprintPanel } from './panels/footprint.js';
+import { LocalizePanel } from './panels/localize/panel.js';
+import { AdvisorPanel } from './panels/advisor.js';
+import { TrackPanel } from './panels/track.js';
+import { MapDocument } from './model/map_document.js';
+import { Layout } from './panels/layout.js';
+import { BackdropPanel } from './panels/backdrop.js';
+import { exportPng } from './io/export.js';
+import { $, el } from './util/dom.js';
+import { notify } from './util/messages.js';
 
 const doc = new FootprintDoc();
 const undo = new UndoStack(doc);
 const view = new MapView($('map'), doc);
 const editor = new Editor(view, doc, undo);
-const session = new Session(doc, undo, view, editor);
+const mapDocument = new MapDocument(doc, undo, view, editor);
 const labels = new LabelPanel(doc, view, editor);
 const footprintPanel = new FootprintPanel(editor, view, doc);
-new LocalizePanel(session, view, doc);
-const track = new TrackPanel(session, view);
-const advisor = new AdvisorPanel(session, view, doc, editor, undo);
+new LocalizePanel(mapDocument, view, doc);
+const track = new TrackPanel(mapDocument, view);
+const advisor = new AdvisorPanel(mapDocument, view, doc, editor, undo);
 
-const backdrop = new BackdropPanel(session, view, editor);
+const backdrop = new BackdropPanel(mapDocument, view, editor);
 for (const [button, format] of [
   ['export-button', 'png'],
   ['export-pdf-button', 'pdf'],
 ]) {
   $(button).addEventListener('click', async () => {
     try {
-      const out = await exportPng(view, doc, session.name, editor, { format });
+      const out = await exportPng(view, doc, mapDocument.name, editor, { format });
       window.vlgloc.lastExport = out.layout;
       notify(`Exported ${out.filename} (${out.layout.width} × ${out.layout.height} px) to print.`, 'ok');
     } catch (e) {
@@ -145,12 +145,12 @@ let openName = null;
 
 async function open(name) {
   if (name === openName) return;
-  if (openName && !session.confirmDiscard(`open “${name}”`)) {
+  if (openName && !mapDocument.confirmDiscard(`open “${name}”`)) {
     select.value = openName;
     return;
   }
   try {
-    await session.load(name);
+    await mapDocument.load(name);
     openName = name;
     select.value = name;
     if (location.hash !== `#map=${encodeURIComponent(name)}`) history.replaceState(null, '', `#map=${encodeURIComponent(name)}`);
@@ -203,7 +203,7 @@ window.vlgloc = {
   undo,
   view,
   editor,
-  session,
+  mapDocument,
   layout,
   backdrop,
   advisor,

@@ -1,8 +1,8 @@
-// The shape tools' plane geometry (src/geom.js), without a browser.
+// The shape tools' plane geometry (src/util/geom.js), without a browser.
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { rectangleFrom3, orientedBox, squareUp, splitFaces, signedArea, describeRing } from '../src/geom.js';
+import { rectangleFrom3, orientedBox, squareUp, splitFaces, signedArea, describeRing } from '../src/util/geom.js';
 
 const near = (a, b, tol = 1e-9) => Math.abs(a - b) <= tol;
 const rot = ([x, y], t) => [x * Math.cos(t) - y * Math.sin(t), x * Math.sin(t) + y * Math.cos(t)];

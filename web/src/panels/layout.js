@@ -7,7 +7,7 @@
 // id of its <section> and `home` the desktop column it lives in (`left-panel` or
 // `right-panel`). Nothing else needs to know about it.
 
-import { $, el } from './dom.js';
+import { $, el } from '../util/dom.js';
 
 /** Below this width the panels become a tabbed sheet. */
 export const TABLET_QUERY = '(max-width: 1279px)';

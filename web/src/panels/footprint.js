@@ -7,10 +7,10 @@
 import Polygon from 'ol/geom/Polygon.js';
 import MultiPolygon from 'ol/geom/MultiPolygon.js';
 import { getCenter } from 'ol/extent.js';
-import { $, el } from './dom.js';
-import { labelColor } from './colors.js';
-import { orientedBox, squareUp, splitFaces, describeRing, openRing } from './geom.js';
-import { notify } from './messages.js';
+import { $, el } from '../util/dom.js';
+import { labelColor } from '../util/colors.js';
+import { orientedBox, squareUp, splitFaces, describeRing, openRing } from '../util/geom.js';
+import { notify } from '../util/messages.js';
 
 const close = (ring) => [...ring, ring[0]];
 const polygonsOf = (g) => (g.getType() === 'Polygon' ? [g.getCoordinates()] : g.getCoordinates());
@@ -22,9 +22,9 @@ const ARRAY_AISLE_M = 1.2;
 
 export class FootprintPanel extends EventTarget {
   /**
-   * @param {import('./editing.js').Editor} editor
-   * @param {import('./mapview.js').MapView} view
-   * @param {import('./doc.js').FootprintDoc} doc
+   * @param {import('../editing/editor.js').Editor} editor
+   * @param {import('../map/view.js').MapView} view
+   * @param {import('../model/footprint_doc.js').FootprintDoc} doc
    */
   constructor(editor, view, doc) {
     super();

@@ -5,24 +5,24 @@
 // predicted effect; clicking one highlights its footprints, Apply performs it as one
 // undoable edit (relabels, or a label dropped from recognition).
 
-import { api, ApiError } from './api.js';
-import { $, el } from './dom.js';
-import { notify } from './messages.js';
+import { api, ApiError } from '../api.js';
+import { $, el } from '../util/dom.js';
+import { notify } from '../util/messages.js';
 
 const pct = (x) => `${Math.round(100 * x)}%`;
 const RECOMPUTE_DELAY_MS = 350;
 
 export class AdvisorPanel extends EventTarget {
   /**
-   * @param {import('./session.js').Session} session
-   * @param {import('./mapview.js').MapView} view
-   * @param {import('./doc.js').FootprintDoc} doc
-   * @param {import('./editing.js').Editor} editor
-   * @param {import('./undo.js').UndoStack} undo
+   * @param {import('../model/map_document.js').MapDocument} mapDocument
+   * @param {import('../map/view.js').MapView} view
+   * @param {import('../model/footprint_doc.js').FootprintDoc} doc
+   * @param {import('../editing/editor.js').Editor} editor
+   * @param {import('../model/undo.js').UndoStack} undo
    */
-  constructor(session, view, doc, editor, undo) {
+  constructor(mapDocument, view, doc, editor, undo) {
     super();
-    this.session = session;
+    this.mapDocument = mapDocument;
     this.view = view;
     this.doc = doc;
     this.editor = editor;
@@ -36,7 +36,7 @@ export class AdvisorPanel extends EventTarget {
     this.seq = 0;
     this.timer = null;
 
-    session.addEventListener('loaded', () => {
+    mapDocument.addEventListener('loaded', () => {
       this.current = null;
       this.suggestions = [];
       this.suggestedFor = null;
@@ -72,13 +72,13 @@ export class AdvisorPanel extends EventTarget {
   }
 
   async assess() {
-    if (!this.session.name) return;
+    if (!this.mapDocument.name) return;
     const seq = ++this.seq;
     const status = $('advisor-status');
     status.textContent = 'recomputing…';
     status.dataset.state = 'busy';
     try {
-      const answer = await api.advise(this.session.name, this.#body(0));
+      const answer = await api.advise(this.mapDocument.name, this.#body(0));
       if (seq !== this.seq) return; // a newer edit has been sent meanwhile
       this.current = answer;
       this.#render();
@@ -98,7 +98,7 @@ export class AdvisorPanel extends EventTarget {
   }
 
   async suggest() {
-    if (!this.session.name) return;
+    if (!this.mapDocument.name) return;
     const button = $('advisor-suggest');
     button.disabled = true;
     const status = $('advisor-status');
@@ -107,7 +107,7 @@ export class AdvisorPanel extends EventTarget {
     const seq = ++this.seq;
     const state = this.doc.undoState();
     try {
-      const answer = await api.advise(this.session.name, this.#body(10));
+      const answer = await api.advise(this.mapDocument.name, this.#body(10));
       if (seq === this.seq) {
         this.current = answer;
         this.#render();

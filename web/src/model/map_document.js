@@ -1,17 +1,21 @@
-// One map being edited: loading, saving with optimistic concurrency (If-Match), the
-// conflict dialog (reload theirs / overwrite knowingly), history, and the unsaved-changes
-// guard.
+// The map document: the one map open in the editor (its footprints, grid, backdrop as the
+// server sent them), loading it, saving it with optimistic concurrency (If-Match) — a
+// conflict opens the conflict dialog (reload theirs / overwrite knowingly) — its history,
+// the save state in the top bar, and the unsaved-changes guard. Not a tracking session:
+// those live on the server (the Track panel).
 
-import { api, ApiError } from './api.js';
-import { $, el } from './dom.js';
-import { notify } from './messages.js';
+import { api, ApiError } from '../api.js';
+import { $ } from '../util/dom.js';
+import { notify } from '../util/messages.js';
+import { showConflict } from '../panels/conflict.js';
+import { HistoryDialog } from '../panels/history.js';
 
-export class Session extends EventTarget {
+export class MapDocument extends EventTarget {
   /**
-   * @param {import('./doc.js').FootprintDoc} doc
+   * @param {import('./footprint_doc.js').FootprintDoc} doc
    * @param {import('./undo.js').UndoStack} undo
-   * @param {import('./mapview.js').MapView} view
-   * @param {import('./editing.js').Editor} editor
+   * @param {import('../map/view.js').MapView} view
+   * @param {import('../editing/editor.js').Editor} editor
    */
   constructor(doc, undo, view, editor) {
     super();
@@ -33,8 +37,8 @@ export class Session extends EventTarget {
     });
     $('save-button').addEventListener('click', () => this.save());
     $('reload-button').addEventListener('click', () => this.reload());
+    this.history = new HistoryDialog(this);
     $('history-button').addEventListener('click', () => this.showHistory());
-    $('history-close').addEventListener('click', () => $('history-dialog').close());
     editor.addEventListener('save-request', () => this.save());
   }
 
@@ -94,7 +98,7 @@ export class Session extends EventTarget {
     } catch (e) {
       // 412 Precondition Failed: someone saved since our version (409 from older servers).
       if (e instanceof ApiError && (e.status === 412 || e.status === 409)) {
-        this.#conflict(e);
+        showConflict(this, e);
       } else {
         notify(`Save failed — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
       }
@@ -105,77 +109,8 @@ export class Session extends EventTarget {
     }
   }
 
-  #conflict(err) {
-    const current = err.body?.current_version;
-    const dialog = $('conflict-dialog');
-    $('conflict-text').textContent =
-      `Someone else saved “${this.name}” after you loaded it: you started from version ${this.doc.version}, ` +
-      `the server now has version ${current ?? 'unknown'}. Your changes are not saved yet.`;
-    dialog.dataset.currentVersion = current ?? '';
-    const close = () => {
-      dialog.close();
-      for (const b of buttons) b.onclick = null;
-    };
-    const buttons = [$('conflict-reload'), $('conflict-overwrite'), $('conflict-cancel')];
-    $('conflict-reload').onclick = async () => {
-      close();
-      await this.load(this.name, { fit: false });
-      notify(`Reloaded ${this.name} at version ${this.doc.version}; your unsaved changes were discarded.`, 'warn');
-    };
-    $('conflict-overwrite').onclick = async () => {
-      close();
-      if (current) await this.save(current);
-    };
-    $('conflict-cancel').onclick = () => {
-      close();
-      notify('Not saved: the map on the server is newer than yours.', 'warn');
-    };
-    $('conflict-overwrite').disabled = !current;
-    dialog.showModal();
-  }
-
-  async showHistory() {
-    if (!this.name) return;
-    const dialog = $('history-dialog');
-    const list = $('history-list');
-    list.replaceChildren(el('li', { class: 'muted' }, 'loading…'));
-    dialog.showModal();
-    try {
-      const h = await api.history(this.name);
-      const versions = [...(h.versions || [])].reverse();
-      if (!versions.length) list.replaceChildren(el('li', { class: 'muted' }, 'No saves yet: the map is as bundled.'));
-      else
-        list.replaceChildren(
-          ...versions.map((v) => {
-            const isCurrent = v.version === h.current;
-            const restore = el('button', { type: 'button', class: 'small', disabled: isCurrent }, isCurrent ? 'current' : 'Restore');
-            restore.addEventListener('click', async () => {
-              if (!this.confirmDiscard(`restore version ${v.version}`)) return;
-              try {
-                await api.restore(this.name, v.version, h.current);
-                dialog.close();
-                await this.load(this.name, { fit: false });
-                notify(`Restored version ${v.version} (saved as ${this.doc.version}).`, 'ok');
-              } catch (e) {
-                if (e instanceof ApiError && e.status === 412)
-                  notify(`Not restored: someone saved “${this.name}” meanwhile (it is now at ${e.body?.current_version ?? 'a newer version'}). Reopen the history and try again.`, 'warn');
-                else notify(`Restore failed — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
-              }
-            });
-            return el(
-              'li',
-              { 'data-version': v.version },
-              el('code', {}, v.version),
-              ' ',
-              el('span', { class: 'muted' }, new Date(v.saved_at_ms).toLocaleString()),
-              ' ',
-              restore,
-            );
-          }),
-        );
-    } catch (e) {
-      list.replaceChildren(el('li', { class: 'error' }, e instanceof ApiError ? e.describe() : e.message));
-    }
+  showHistory() {
+    return this.history.show();
   }
 
   #renderState() {

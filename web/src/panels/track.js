@@ -7,25 +7,26 @@
 // initial covariance. The session is opened on the first step and deleted on Reset, on a
 // change of source, method or start, on another map, and when the page goes away.
 
-import { api, ApiError } from './api.js';
-import { $, el } from './dom.js';
+import { api, ApiError } from '../api.js';
+import { $, el } from '../util/dom.js';
+import { fixed } from '../util/format.js';
 
 /** Particles drawn per frame. */
 const PARTICLES_SHOWN = 1000;
 /** Pause between frames while playing, ms. */
 const PLAY_DELAY_MS = 250;
 
-const fmt = (v, d = 2) => (v === null || v === undefined || Number.isNaN(v) ? '—' : Number(v).toFixed(d));
+const fmt = (v, d = 2) => fixed(v, d);
 /** "0.50 m, 0.50 m, 15°": the σ's of a 3×3 covariance over (x, y, θ). */
 const startSigmas = (c) => `${fmt(Math.sqrt(c[0][0]))} m, ${fmt(Math.sqrt(c[1][1]))} m, ${fmt((Math.sqrt(c[2][2]) * 180) / Math.PI, 0)}°`;
 
 export class TrackPanel {
   /**
-   * @param {import('./session.js').Session} session
-   * @param {import('./mapview.js').MapView} view
+   * @param {import('../model/map_document.js').MapDocument} mapDocument
+   * @param {import('../map/view.js').MapView} view
    */
-  constructor(session, view) {
-    this.session = session;
+  constructor(mapDocument, view) {
+    this.mapDocument = mapDocument;
     this.view = view;
     this.sources = []; // [{value, label}]
     this.frames = []; // the chosen source's frames, as frame requests
@@ -42,7 +43,7 @@ export class TrackPanel {
     /** The pose and covariance the open session started around (the server's echo), or null. */
     this.started = null;
 
-    session.addEventListener('loaded', (e) => this.#onMapLoaded(e.detail.map));
+    mapDocument.addEventListener('loaded', (e) => this.#onMapLoaded(e.detail.map));
     $('track-source').addEventListener('change', () => this.#load());
     $('track-method').addEventListener('change', () => this.reset());
     $('track-particles').addEventListener('change', () => this.reset());
@@ -55,7 +56,7 @@ export class TrackPanel {
     $('track-reset').addEventListener('click', () => this.reset());
     // Leaving the page closes the session (keepalive lets the request outlive the page).
     window.addEventListener('pagehide', () => {
-      if (this.id) fetch(api.sessionUrl(this.session.name, this.id), { method: 'DELETE', keepalive: true }).catch(() => {});
+      if (this.id) fetch(api.sessionUrl(this.mapDocument.name, this.id), { method: 'DELETE', keepalive: true }).catch(() => {});
     });
   }
 
@@ -98,7 +99,7 @@ export class TrackPanel {
     this.motionNoise = null;
     try {
       if (value.startsWith('drive:')) {
-        const d = await api.drive(this.session.name, value.slice('drive:'.length));
+        const d = await api.drive(this.mapDocument.name, value.slice('drive:'.length));
         this.frames = d.frames.map((f) => ({ id: f.id, t: f.t, odometry: f.odometry, detections: f.detections, scan: f.scan, ground_truth: f.ground_truth }));
         this.motionNoise = d.odometry_noise ?? null;
       } else if (value === 'frames') {
@@ -180,7 +181,7 @@ export class TrackPanel {
       if (!this.id) {
         const start = this.#startPose();
         if ($('track-start').value !== 'global' && !start) throw new Error('Place the start on the map first: press at the robot\'s position and drag toward its heading');
-        const created = await api.createSession(this.session.name, {
+        const created = await api.createSession(this.mapDocument.name, {
           ...(start ? { start: { pose: { x: start.x, y: start.y, theta: start.theta } } } : {}),
           method: $('track-method').value,
           particles: Number($('track-particles').value),
@@ -194,7 +195,7 @@ export class TrackPanel {
         $('track-panel').dataset.session = this.id;
       }
       const frame = this.frames[this.index];
-      const r = await api.sessionFrame(this.session.name, this.id, { ...frame, particles_max: PARTICLES_SHOWN });
+      const r = await api.sessionFrame(this.mapDocument.name, this.id, { ...frame, particles_max: PARTICLES_SHOWN });
       this.index += 1;
       this.last = r;
       this.trail.push([r.x, r.y]);
@@ -228,7 +229,7 @@ export class TrackPanel {
     this.#drawStart();
     this.#error(null);
     this.#render();
-    if (id) await api.deleteSession(this.session.name, id).catch(() => {});
+    if (id) await api.deleteSession(this.mapDocument.name, id).catch(() => {});
   }
 
   #error(text) {

@@ -3,7 +3,7 @@
 // the map's name and version, the date, and every label with its colour and count — to pin
 // up in the back office.
 
-import { labelColor, labelRgb } from './colors.js';
+import { labelColor, labelRgb } from '../util/colors.js';
 import { canvasToPdf } from './pdf.js';
 
 const LEGEND_W = 320;

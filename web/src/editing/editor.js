@@ -1,8 +1,8 @@
 // Editing tools on the map view: select, move/insert/delete vertices, drag whole
-// footprints, draw rectangles and polygons, snapping, delete, relabel, undo/redo and the
-// keyboard shortcuts. Every finished edit commits one undo step.
+// footprints, draw rectangles and polygons (tools.js), snapping, multi-selection, delete,
+// relabel, undo/redo, the label-only role; the touch gesture guard (gestures.js) and the
+// keyboard shortcuts (keyboard.js). Every finished edit commits one undo step.
 
-import Draw, { createBox } from 'ol/interaction/Draw.js';
 import Modify from 'ol/interaction/Modify.js';
 import Snap from 'ol/interaction/Snap.js';
 import Translate from 'ol/interaction/Translate.js';
@@ -11,79 +11,23 @@ import Polygon from 'ol/geom/Polygon.js';
 import { altKeyOnly, singleClick, shiftKeyOnly, primaryAction } from 'ol/events/condition.js';
 import { Style, Fill, Stroke, Circle as CircleStyle } from 'ol/style.js';
 import { intersects as extentsIntersect } from 'ol/extent.js';
-import { rectangleFrom3, describeRing, openRing } from './geom.js';
+import { Gesture, guarded, watchGestures, TOUCH } from './gestures.js';
+import { handleKey } from './keyboard.js';
+import { TOOL_HINTS, drawInteraction, sketchText } from './tools.js';
 
-const TOOL_HINTS = {
-  select:
-    'Click to select (Shift+click or Shift+drag: several). Drag a vertex, an edge (new vertex) or the inside (move); Alt+click or double-click deletes a vertex; right-click for more.',
-  rectangle: 'Click one corner, then the opposite corner. Esc cancels.',
-  rotated: 'Click one end of a long side, then its other end (along the gondola), then a point on the opposite side. Esc cancels.',
-  polygon: 'Click each vertex; double-click or click the first vertex to finish. Backspace removes the last vertex, Esc cancels.',
-  multi: 'Selection mode: tap footprints to add or remove them; drag to select every footprint in a box.',
-};
-
-/** Touch screens get finger-sized handles and tolerances. */
-export const TOUCH = typeof navigator !== 'undefined' && navigator.maxTouchPoints > 0;
 const HANDLE_RADIUS = TOUCH ? 13 : 6;
 const PIXEL_TOLERANCE = TOUCH ? 26 : 8;
 const HIT_TOLERANCE = TOUCH ? 8 : 2;
-const LONG_PRESS_MS = 550;
-const LONG_PRESS_SLOP_PX = 10;
-
-const drawStyle = new Style({
-  fill: new Fill({ color: 'rgba(37, 99, 235, 0.15)' }),
-  stroke: new Stroke({ color: '#2563eb', width: 2, lineDash: [6, 4] }),
-  image: new CircleStyle({ radius: TOUCH ? 9 : 5, fill: new Fill({ color: '#2563eb' }), stroke: new Stroke({ color: '#fff', width: 1.5 }) }),
-});
 
 const vertexStyle = new Style({
   image: new CircleStyle({ radius: HANDLE_RADIUS, fill: new Fill({ color: 'rgba(255, 255, 255, 0.9)' }), stroke: new Stroke({ color: '#111827', width: 2 }) }),
 });
 
-/**
- * The touch gesture in progress: how many fingers are down, and whether it became a
- * two-finger gesture (pan/zoom) — which then never edits: edit interactions ignore its
- * moves, and an edit it started is rolled back.
- */
-class Gesture {
-  constructor() {
-    this.pointers = new Map();
-    this.multi = false;
-    this.editing = false;
-  }
-}
-
-/**
- * An edit interaction that lets touch downs through to pan/zoom (so a second finger can
- * pinch) and ignores every move of a two-finger gesture.
- */
-function guarded(Base, gesture) {
-  return class extends Base {
-    handleDownEvent(e) {
-      this.touchDown = e.originalEvent?.pointerType === 'touch';
-      if (gesture.multi) return false;
-      const handled = super.handleDownEvent(e);
-      if (handled) gesture.editing = true;
-      return handled;
-    }
-    handleDragEvent(e) {
-      if (!gesture.multi) super.handleDragEvent(e);
-    }
-    handleUpEvent(e) {
-      if (gesture.multi && this instanceof Draw) return false;
-      return super.handleUpEvent(e);
-    }
-    stopDown(handled) {
-      return this.touchDown ? false : super.stopDown(handled);
-    }
-  };
-}
-
 export class Editor extends EventTarget {
   /**
-   * @param {import('./mapview.js').MapView} view
-   * @param {import('./doc.js').FootprintDoc} doc
-   * @param {import('./undo.js').UndoStack} undo
+   * @param {import('../map/view.js').MapView} view
+   * @param {import('../model/footprint_doc.js').FootprintDoc} doc
+   * @param {import('../model/undo.js').UndoStack} undo
    */
   constructor(view, doc, undo) {
     super();
@@ -137,7 +81,7 @@ export class Editor extends EventTarget {
     this.map.addInteraction(this.modify);
     this.map.addInteraction(this.snap);
 
-    this.#watchGestures();
+    watchGestures(this);
 
     this.map.on('singleclick', (e) => {
       // The click that finished a drawing arrives late as a singleclick: not a selection.
@@ -162,7 +106,7 @@ export class Editor extends EventTarget {
       if (hit) this.toggle(hit);
     });
 
-    document.addEventListener('keydown', (e) => this.#onKey(e));
+    document.addEventListener('keydown', (e) => handleKey(this, e));
     this.setTool('select');
   }
 
@@ -174,84 +118,6 @@ export class Editor extends EventTarget {
       hitTolerance: HIT_TOLERANCE,
     });
     return hit;
-  }
-
-  /**
-   * Count the fingers on the map (capture phase, before OpenLayers sees the event): a
-   * second finger makes the gesture a pan/zoom; one finger held still is a long press,
-   * which opens the context actions of the footprint under it.
-   */
-  #watchGestures() {
-    const viewport = this.map.getViewport();
-    const g = this.gesture;
-    let press = null;
-    const cancelPress = () => {
-      if (press) clearTimeout(press.timer);
-      press = null;
-    };
-    viewport.addEventListener(
-      'pointerdown',
-      (e) => {
-        if (e.pointerType !== 'touch') {
-          // A mouse or pen press after a pinch (hybrid devices) starts afresh.
-          g.multi = false;
-          g.editing = false;
-          g.longPressed = false;
-          return;
-        }
-        if (g.pointers.size === 0) {
-          g.multi = false;
-          g.editing = false;
-          g.longPressed = false;
-        }
-        g.pointers.set(e.pointerId, [e.clientX, e.clientY]);
-        if (g.pointers.size >= 2) {
-          g.multi = true;
-          // A pinch while drawing keeps the points placed so far and adds none (the
-          // guarded Draw ignores this gesture's taps).
-          cancelPress();
-          return;
-        }
-        const rect = viewport.getBoundingClientRect();
-        const pixel = [e.clientX - rect.left, e.clientY - rect.top];
-        cancelPress();
-        press = {
-          start: [e.clientX, e.clientY],
-          timer: setTimeout(() => {
-            press = null;
-            if (g.multi || this.drawing || !['select', 'multi'].includes(this.tool)) return;
-            const hit = this.featureAt(pixel);
-            if (!hit) return;
-            g.longPressed = true;
-            if (!this.selection.getArray().includes(hit)) this.select(hit);
-            this.dispatchEvent(new CustomEvent('context', { detail: { x: e.clientX, y: e.clientY, feature: hit } }));
-          }, LONG_PRESS_MS),
-        };
-      },
-      true,
-    );
-    const moved = (e) => {
-      if (e.pointerType !== 'touch' || !g.pointers.has(e.pointerId)) return;
-      g.pointers.set(e.pointerId, [e.clientX, e.clientY]);
-      if (press && Math.hypot(e.clientX - press.start[0], e.clientY - press.start[1]) > LONG_PRESS_SLOP_PX) cancelPress();
-    };
-    const lifted = (e) => {
-      if (e.pointerType !== 'touch') return;
-      g.pointers.delete(e.pointerId);
-      cancelPress();
-    };
-    document.addEventListener('pointermove', moved, true);
-    document.addEventListener('pointerup', lifted, true);
-    document.addEventListener('pointercancel', lifted, true);
-    // Right-click opens the same context actions with a mouse.
-    viewport.addEventListener('contextmenu', (e) => {
-      e.preventDefault();
-      if (!['select', 'multi'].includes(this.tool)) return;
-      const hit = this.featureAt(this.map.getEventPixel(e));
-      if (!hit) return;
-      if (!this.selection.getArray().includes(hit)) this.select(hit);
-      this.dispatchEvent(new CustomEvent('context', { detail: { x: e.clientX, y: e.clientY, feature: hit } }));
-    });
   }
 
   setSnapping(on) {
@@ -293,16 +159,7 @@ export class Editor extends EventTarget {
       // Keep the selection when switching between the two selection tools.
     } else if (!editing) this.select(null);
     if (!editing && tool !== 'multi') {
-      const rotated = tool === 'rotated';
-      this.draw = new (guarded(Draw, this.gesture))({
-        source: null,
-        type: tool === 'rectangle' ? 'Circle' : 'Polygon',
-        geometryFunction: tool === 'rectangle' ? createBox() : rotated ? rotatedRectangle : undefined,
-        maxPoints: rotated ? 3 : undefined,
-        style: drawStyle,
-        stopClick: true,
-        condition: (e) => !this.gesture.multi && primaryAction(e),
-      });
+      this.draw = drawInteraction(tool, this.gesture);
       this.draw.on('drawstart', (e) => {
         this.drawing = true;
         const geom = e.feature.getGeometry();
@@ -331,22 +188,9 @@ export class Editor extends EventTarget {
   #measure(geom) {
     const box = document.getElementById('map-measure');
     if (!box) return;
-    const ring = geom ? openRing(geom.getCoordinates()[0] || []) : [];
-    const distinct = ring.filter((p, i) => i === 0 || p[0] !== ring[i - 1][0] || p[1] !== ring[i - 1][1]);
-    if (!geom || distinct.length < 2) {
-      box.hidden = true;
-      box.textContent = '';
-      return;
-    }
-    let text = describeRing(distinct);
-    if (this.tool === 'polygon' || (this.tool === 'rotated' && distinct.length === 2)) {
-      // The edge being drawn.
-      const a = distinct[distinct.length - 2];
-      const b = distinct[distinct.length - 1];
-      text = `edge ${Math.hypot(b[0] - a[0], b[1] - a[1]).toFixed(2)} m` + (distinct.length > 2 ? ` · ${text}` : '');
-    }
-    box.textContent = text;
-    box.hidden = false;
+    const text = sketchText(geom, this.tool);
+    box.hidden = text === null;
+    box.textContent = text ?? '';
   }
 
   #finishDrawing(geometry) {
@@ -502,56 +346,4 @@ export class Editor extends EventTarget {
     this.doc.geometryChanged();
     this.undo.commit();
   }
-
-  #onKey(e) {
-    const t = e.target;
-    const typing = t instanceof HTMLElement && (t.isContentEditable || ['INPUT', 'TEXTAREA', 'SELECT'].includes(t.tagName));
-    if (document.querySelector('dialog[open]')) return;
-    const mod = e.ctrlKey || e.metaKey;
-    const key = e.key.toLowerCase();
-    if (mod && key === 's') {
-      e.preventDefault();
-      this.dispatchEvent(new Event('save-request'));
-      return;
-    }
-    if (typing) return; // inputs keep their own undo, Backspace and Escape
-    if (mod && key === 'z') {
-      e.preventDefault();
-      if (e.shiftKey) this.doRedo();
-      else this.doUndo();
-    } else if (mod && key === 'y') {
-      e.preventDefault();
-      this.doRedo();
-    } else if (mod && key === 'd') {
-      e.preventDefault();
-      this.dispatchEvent(new CustomEvent('action', { detail: { action: 'duplicate' } }));
-    } else if (e.key === 'Escape') {
-      this.dispatchEvent(new Event('escape'));
-      if (!this.cancelDrawing()) {
-        if (this.tool !== 'select') this.setTool('select');
-        else this.select(null);
-      }
-    } else if (e.key === 'Backspace' && this.drawing && this.tool === 'polygon') {
-      e.preventDefault();
-      this.draw.removeLastPoint();
-    } else if ((e.key === 'Delete' || e.key === 'Backspace') && this.selected()) {
-      e.preventDefault();
-      this.deleteSelected();
-    } else if (!mod && !e.altKey) {
-      const tool = { v: 'select', r: 'rectangle', o: 'rotated', p: 'polygon', m: 'multi' }[key];
-      if (tool) this.setTool(tool);
-    }
-  }
-}
-
-/** Draw's geometry function of the rotated-rectangle tool (three clicks). */
-function rotatedRectangle(coordinates, geometry) {
-  const pts = coordinates[0];
-  let ring;
-  if (pts.length >= 3) ring = rectangleFrom3(pts[0], pts[1], pts[2]);
-  if (!ring) ring = pts.length >= 2 ? [pts[0], pts[1]] : [pts[0], pts[0]];
-  const closed = [...ring, ring[0]];
-  if (!geometry) geometry = new Polygon([closed]);
-  else geometry.setCoordinates([closed]);
-  return geometry;
 }

@@ -1,14 +1,14 @@
 // The label panel: every label with its footprint count, a search box, click to
 // highlight a label's footprints on the map, and rename a label everywhere.
 
-import { labelColor } from './colors.js';
-import { el } from './dom.js';
+import { labelColor } from '../util/colors.js';
+import { el } from '../util/dom.js';
 
 export class LabelPanel extends EventTarget {
   /**
-   * @param {import('./doc.js').FootprintDoc} doc
-   * @param {import('./mapview.js').MapView} view
-   * @param {import('./editing.js').Editor} editor
+   * @param {import('../model/footprint_doc.js').FootprintDoc} doc
+   * @param {import('../map/view.js').MapView} view
+   * @param {import('../editing/editor.js').Editor} editor
    */
   constructor(doc, view, editor) {
     super();

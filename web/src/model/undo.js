@@ -5,7 +5,7 @@
 const LIMIT = 200;
 
 export class UndoStack extends EventTarget {
-  /** @param {import('./doc.js').FootprintDoc} doc */
+  /** @param {import('./footprint_doc.js').FootprintDoc} doc */
   constructor(doc) {
     super();
     this.doc = doc;

@@ -3,10 +3,10 @@
 // is shown now, then the map point where it belongs; the server fits the transform
 // (2 pairs: rotation + scale + shift; 3: affine) and stores it in the map directory.
 
-import { api, ApiError } from './api.js';
-import { $ } from './dom.js';
-import { notify } from './messages.js';
-import { isPdf, pdfPageToPng } from './pdf.js';
+import { api, ApiError } from '../api.js';
+import { $ } from '../util/dom.js';
+import { notify } from '../util/messages.js';
+import { isPdf, pdfPageToPng } from '../io/pdf.js';
 import Feature from 'ol/Feature.js';
 import Point from 'ol/geom/Point.js';
 import LineString from 'ol/geom/LineString.js';
@@ -18,12 +18,12 @@ const MAX_PAIRS = 3;
 
 export class BackdropPanel {
   /**
-   * @param {import('./session.js').Session} session
-   * @param {import('./mapview.js').MapView} view
-   * @param {import('./editing.js').Editor} editor
+   * @param {import('../model/map_document.js').MapDocument} mapDocument
+   * @param {import('../map/view.js').MapView} view
+   * @param {import('../editing/editor.js').Editor} editor
    */
-  constructor(session, view, editor) {
-    this.session = session;
+  constructor(mapDocument, view, editor) {
+    this.mapDocument = mapDocument;
     this.view = view;
     this.editor = editor;
     this.dialog = $('backdrop-dialog');
@@ -42,11 +42,11 @@ export class BackdropPanel {
     $('align-cancel').addEventListener('click', () => this.stopAlign());
     $('align-apply').addEventListener('click', () => this.applyAlign());
     view.map.on('singleclick', (e) => this.#alignTap(e.coordinate));
-    session.addEventListener('loaded', (e) => this.#show(e.detail.map.backdrop));
+    mapDocument.addEventListener('loaded', (e) => this.#show(e.detail.map.backdrop));
   }
 
   #show(backdrop) {
-    const name = this.session.name;
+    const name = this.mapDocument.name;
     if (backdrop?.error) notify(`map ${name}: the backdrop cannot be shown — ${backdrop.error}`, 'warn');
     this.view.setBackdrop(backdrop, `${api.backdropUrl(name)}?t=${Date.now()}`);
     if (this.view.backdrop) $('backdrop-opacity').value = String(this.view.backdrop.opacity ?? 0.5);
@@ -77,7 +77,7 @@ export class BackdropPanel {
         note = ` (page 1 of ${page.pages} of the PDF)`;
         file = page.file;
       }
-      const { backdrop } = await api.putBackdrop(this.session.name, file);
+      const { backdrop } = await api.putBackdrop(this.mapDocument.name, file);
       this.#show(backdrop);
       notify(`Backdrop ${file.name} imported${note} (${backdrop.width} × ${backdrop.height} px). Align it by 2–3 points.`, 'ok');
     } catch (e) {
@@ -90,7 +90,7 @@ export class BackdropPanel {
   async remove() {
     if (!confirm('Remove the floor-plan backdrop of this map?')) return;
     try {
-      await api.deleteBackdrop(this.session.name);
+      await api.deleteBackdrop(this.mapDocument.name);
       this.#show(null);
     } catch (e) {
       notify(`Backdrop not removed — ${e instanceof ApiError ? e.describe() : e.message}`, 'error');
@@ -104,7 +104,7 @@ export class BackdropPanel {
       return;
     }
     try {
-      const { backdrop } = await api.alignBackdrop(this.session.name, b.pairs, opacity);
+      const { backdrop } = await api.alignBackdrop(this.mapDocument.name, b.pairs, opacity);
       this.view.backdrop = backdrop;
     } catch (e) {
       notify(`Opacity not saved — ${e instanceof ApiError ? e.describe() : e.message}`, 'warn');
@@ -163,7 +163,7 @@ export class BackdropPanel {
     const a = this.aligning;
     if (!a || a.pairs.length < 2) return;
     try {
-      const { backdrop } = await api.alignBackdrop(this.session.name, a.pairs, Number($('backdrop-opacity').value));
+      const { backdrop } = await api.alignBackdrop(this.mapDocument.name, a.pairs, Number($('backdrop-opacity').value));
       this.stopAlign();
       this.#show(backdrop);
       notify(`Backdrop aligned by ${backdrop.pairs.length} point pairs.`, 'ok');
