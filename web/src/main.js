@@ -3,7 +3,7 @@
 // The map to open comes from the URL hash (#map=<name>), else the first map on the server.
 
 import 'ol/ol.css';
-import './style.css';
+import './styles/index.css';
 import { api, ApiError, askToken } from './api.js';
 import { FootprintDoc } from './model/footprint_doc.js';
 import { UndoStack } from './model/undo.js';
