@@ -17,4 +17,4 @@ cargo test --release
 # dependencies with other features.
 VLGLOC_BIN="$(cargo metadata --no-deps --format-version 1 | node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.parse(s).target_directory))')/release/vlgloc"
 export VLGLOC_BIN
-(cd web && npm ci && npm run build && npm test)
+(cd web && npm ci && npm run lint && npm run build && npm test)

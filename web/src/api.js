@@ -46,11 +46,11 @@ async function request(method, url, { json, body, headers = {}, auth = false } =
     throw new ApiError(0, null, `cannot reach the server (${e.message})`);
   }
   const text = await response.text();
-  let data = null;
+  let data;
   try {
     data = text ? JSON.parse(text) : null;
   } catch {
-    data = null;
+    data = null; // not JSON: the text is the message
   }
   if (response.status === 401 && auth) {
     // A server on a non-loopback address needs the edit token for map changes.

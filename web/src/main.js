@@ -122,7 +122,7 @@ view.addEventListener('pointer', (e) => {
 
 // The role of this tab's token: with the label-only token, geometry tools are off.
 async function refreshRole() {
-  let role = null;
+  let role;
   try {
     role = (await api.auth()).role;
   } catch {
@@ -169,7 +169,7 @@ function hashMap() {
 }
 
 async function start() {
-  let maps = [];
+  let maps;
   try {
     maps = await api.listMaps();
   } catch (e) {

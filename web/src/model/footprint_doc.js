@@ -59,7 +59,9 @@ export class FootprintDoc extends EventTarget {
 
   /** Build an OL feature from a GeoJSON Feature object, keeping its other members. */
   static featureFromGeoJSON(obj) {
-    const { type: _t, geometry, properties, ...members } = obj;
+    // Every member but `type` and the two rebuilt here is kept as it came.
+    const { geometry, properties, ...members } = obj;
+    delete members.type;
     let geom;
     if (geometry?.type === 'Polygon') geom = new Polygon(geometry.coordinates);
     else if (geometry?.type === 'MultiPolygon') geom = new MultiPolygon(geometry.coordinates);

@@ -16,6 +16,13 @@ const close = (ring) => [...ring, ring[0]];
 const polygonsOf = (g) => (g.getType() === 'Polygon' ? [g.getCoordinates()] : g.getCoordinates());
 const allPoints = (features) => features.flatMap((f) => polygonsOf(f.getGeometry()).flatMap((p) => openRing(p[0])));
 
+/** A footprint's label and its other properties but the id (a copy or a face gets a fresh one). */
+function labelAndExtra(f) {
+  const { label, ...extra } = f.get('props');
+  delete extra.id;
+  return { label, extra };
+}
+
 /** Aisle left between a footprint and its duplicate, and between the rows of an array. */
 const DUPLICATE_GAP_M = 0.5;
 const ARRAY_AISLE_M = 1.2;
@@ -142,7 +149,7 @@ export class FootprintPanel extends EventTarget {
           if (g.getType() !== 'Polygon' || g.getCoordinates().length !== 1)
             throw new Error('only a polygon without holes can be split into faces');
           const faces = splitFaces(g.getCoordinates()[0]);
-          const { id: _id, label, ...extra } = f.get('props');
+          const { label, extra } = labelAndExtra(f);
           const added = this.editor.addFootprints(
             faces.map((ring) => ({ geometry: new Polygon([close(ring)]), label, props: extra })),
             { remove: [f] },
@@ -184,7 +191,7 @@ export class FootprintPanel extends EventTarget {
       for (const f of fs) {
         const g = f.getGeometry().clone();
         g.translate(step[0] * k, step[1] * k);
-        const { id: _id, label, ...extra } = f.get('props');
+        const { label, extra } = labelAndExtra(f);
         specs.push({ geometry: g, label, props: extra, members: f.get('members') });
       }
     }

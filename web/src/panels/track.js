@@ -64,7 +64,7 @@ export class TrackPanel {
     this.placed = null; // a pose on another map
     this.view.cancelPick();
     await this.reset();
-    let drives = [];
+    let drives;
     try {
       drives = await api.drives(map.name);
     } catch {

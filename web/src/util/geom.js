@@ -61,6 +61,22 @@ export function convexHull(points) {
   return lower.slice(0, -1).concat(upper.slice(0, -1));
 }
 
+/** The extents of `points` along the direction `theta` (u0…u1) and across it (v0…v1). */
+function extentsAlong(points, theta) {
+  const c = Math.cos(theta);
+  const s = Math.sin(theta);
+  let [u0, u1, v0, v1] = [Infinity, -Infinity, Infinity, -Infinity];
+  for (const [x, y] of points) {
+    const u = x * c + y * s;
+    const v = -x * s + y * c;
+    u0 = Math.min(u0, u);
+    u1 = Math.max(u1, u);
+    v0 = Math.min(v0, v);
+    v1 = Math.max(v1, v);
+  }
+  return { u0, u1, v0, v1 };
+}
+
 /**
  * The minimum-area rectangle around `points` (one of its sides lies along a hull edge):
  * {center, angle (of the long side, radians in (-π/2, π/2]), length, width, corners}.
@@ -74,40 +90,19 @@ export function orientedBox(points) {
     const b = hull[(i + 1) % n] || a;
     let theta = Math.atan2(b[1] - a[1], b[0] - a[0]);
     if (n < 2) theta = 0;
-    const c = Math.cos(theta);
-    const s = Math.sin(theta);
-    let [u0, u1, v0, v1] = [Infinity, -Infinity, Infinity, -Infinity];
-    for (const [x, y] of hull) {
-      const u = x * c + y * s;
-      const v = -x * s + y * c;
-      u0 = Math.min(u0, u);
-      u1 = Math.max(u1, u);
-      v0 = Math.min(v0, v);
-      v1 = Math.max(v1, v);
-    }
+    const { u0, u1, v0, v1 } = extentsAlong(hull, theta);
     const area = (u1 - u0) * (v1 - v0);
     if (!best || area < best.area - EPS) best = { area, theta, u0, u1, v0, v1 };
   }
-  let { theta, u0, u1, v0, v1 } = best;
+  let theta = best.theta;
   // The long side gives the direction.
-  if (v1 - v0 > u1 - u0) {
-    theta += Math.PI / 2;
-    [u0, u1, v0, v1] = [v0, v1, -u1, -u0];
-  }
+  if (best.v1 - best.v0 > best.u1 - best.u0) theta += Math.PI / 2;
   while (theta <= -Math.PI / 2) theta += Math.PI;
   while (theta > Math.PI / 2) theta -= Math.PI;
+  // The extents in the final frame, computed afresh (exact, whatever the turn above did).
+  const { u0, u1, v0, v1 } = extentsAlong(hull, theta);
   const c = Math.cos(theta);
   const s = Math.sin(theta);
-  // Recompute the extents in the final frame (exact, whatever the swap above did).
-  [u0, u1, v0, v1] = [Infinity, -Infinity, Infinity, -Infinity];
-  for (const [x, y] of hull) {
-    const u = x * c + y * s;
-    const v = -x * s + y * c;
-    u0 = Math.min(u0, u);
-    u1 = Math.max(u1, u);
-    v0 = Math.min(v0, v);
-    v1 = Math.max(v1, v);
-  }
   const toXY = (u, v) => [u * c - v * s, u * s + v * c];
   const uc = (u0 + u1) / 2;
   const vc = (v0 + v1) / 2;

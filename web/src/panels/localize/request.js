@@ -41,7 +41,7 @@ export function buildRequest(input) {
       try {
         detections = JSON.parse(text);
       } catch (e) {
-        throw new Error(`The recorded detections are not valid JSON: ${e.message}`);
+        throw new Error(`The recorded detections are not valid JSON: ${e.message}`, { cause: e });
       }
     }
   }
