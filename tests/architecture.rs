@@ -1,25 +1,75 @@
-//! The layering of ARCHITECTURE.md, checked on the source: every `crate::…` path of a
-//! library module names a module of a lower layer, or of its own layer without a cycle, and
-//! every `mod.rs` is a front door (modules, re-exports and docs, no code).
+//! The layering of ARCHITECTURE.md, checked where the compiler cannot: each crate of
+//! `crates/` depends only on the workspace crates its row of the "Crates" table allows (and
+//! the core crate on no HTTP, async, database, plotting or network client), inside a crate
+//! every `crate::…` path of a module names a module of a lower layer, or of its own layer
+//! without a cycle, and every `mod.rs` is a front door (modules, re-exports and docs, no
+//! code).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// The library's layers, lowest first (ARCHITECTURE.md, top).
-const LAYERS: &[&[&str]] = &[
-    &["error", "geometry", "files", "limits"],
-    &["rig", "map", "observation"],
-    &["visibility"],
-    &["likelihood"],
-    &["mcl"],
-    &["localizer"],
-    &["baselines", "vlm", "sim", "dataset"],
-    &["eval", "viz", "answer", "advisor"],
-    &["server"],
+/// One crate of the workspace: its folder under `crates/`, the workspace crates it may
+/// depend on, and its modules' layers, lowest first.
+struct Crate {
+    name: &'static str,
+    may_depend_on: &'static [&'static str],
+    layers: &'static [&'static [&'static str]],
+}
+
+/// ARCHITECTURE.md's "Crates" table, lowest first.
+const CRATES: &[Crate] = &[
+    Crate {
+        name: "vlgloc-core",
+        may_depend_on: &[],
+        layers: &[
+            &["error", "geometry", "files", "limits"],
+            &["rig", "map", "observation"],
+            &["visibility"],
+            &["likelihood"],
+            &["mcl"],
+            &["localizer"],
+            &["answer"],
+        ],
+    },
+    Crate {
+        name: "vlgloc-perception",
+        may_depend_on: &["vlgloc-core"],
+        layers: &[&["vlm"]],
+    },
+    Crate {
+        name: "vlgloc-sim",
+        may_depend_on: &["vlgloc-core"],
+        layers: &[&["sim"], &["dataset"]],
+    },
+    Crate {
+        name: "vlgloc-eval",
+        may_depend_on: &["vlgloc-core", "vlgloc-sim"],
+        layers: &[&["baselines", "advisor"], &["eval"]],
+    },
+    Crate {
+        name: "vlgloc-server",
+        may_depend_on: &[
+            "vlgloc-core",
+            "vlgloc-perception",
+            "vlgloc-sim",
+            "vlgloc-eval",
+        ],
+        layers: &[&["viz"], &["server"]],
+    },
 ];
 
-fn src() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
+/// What the core crate must build without: a user who wants the localizer alone gets none
+/// of these.
+const NOT_IN_CORE: &[&str] = &[
+    "axum", "tokio", "hyper", "rusqlite", "mcap", "plotters", "reqwest", "rerun",
+];
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn crate_src(c: &Crate) -> PathBuf {
+    root().join("crates").join(c.name).join("src")
 }
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -138,7 +188,7 @@ fn first_segment(s: &str) -> String {
         .collect()
 }
 
-/// The library-root re-exports and the module each stands for.
+/// The crate-root re-exports and the module each stands for.
 fn root_item_module(name: &str) -> Option<&'static str> {
     match name {
         "Error" | "Result" => Some("error"),
@@ -147,13 +197,13 @@ fn root_item_module(name: &str) -> Option<&'static str> {
     }
 }
 
-fn layer_of(module: &str) -> Option<usize> {
-    LAYERS.iter().position(|l| l.contains(&module))
+fn layer_of(c: &Crate, module: &str) -> Option<usize> {
+    c.layers.iter().position(|l| l.contains(&module))
 }
 
-/// `src/a/b.rs` → `a`, `src/a.rs` → `a`.
-fn top_module(path: &Path) -> String {
-    let rel = path.strip_prefix(src()).unwrap();
+/// `crates/x/src/a/b.rs` → `a`, `crates/x/src/a.rs` → `a`.
+fn top_module(c: &Crate, path: &Path) -> String {
+    let rel = path.strip_prefix(crate_src(c)).unwrap();
     let first = rel
         .components()
         .next()
@@ -163,28 +213,47 @@ fn top_module(path: &Path) -> String {
     first.trim_end_matches(".rs").to_string()
 }
 
-fn library_files() -> Vec<PathBuf> {
+/// A crate's module files (not its `lib.rs`).
+fn module_files(c: &Crate) -> Vec<PathBuf> {
     let mut files = vec![];
-    rust_files(&src(), &mut files);
-    files.retain(|p| {
-        let top = top_module(p);
-        top != "main" && top != "cli" && top != "lib"
-    });
+    rust_files(&crate_src(c), &mut files);
+    files.retain(|p| top_module(c, p) != "lib");
     files.sort();
     files
 }
 
+/// The names under `[dependencies]` of a crate's manifest.
+fn dependencies(c: &Crate) -> Vec<String> {
+    let manifest =
+        std::fs::read_to_string(root().join("crates").join(c.name).join("Cargo.toml")).unwrap();
+    let mut in_deps = false;
+    let mut deps = vec![];
+    for line in manifest.lines().map(str::trim) {
+        if line.starts_with('[') {
+            in_deps = line == "[dependencies]";
+        } else if in_deps && !line.is_empty() && !line.starts_with('#') {
+            let name = line.split(['=', '.', ' ']).next().unwrap().trim();
+            deps.push(name.to_string());
+        }
+    }
+    deps
+}
+
 /// module → (module it imports → files that do).
-fn import_graph() -> BTreeMap<String, BTreeMap<String, BTreeSet<String>>> {
+fn import_graph(c: &Crate) -> BTreeMap<String, BTreeMap<String, BTreeSet<String>>> {
     let mut graph: BTreeMap<String, BTreeMap<String, BTreeSet<String>>> = BTreeMap::new();
-    for path in library_files() {
-        let from = top_module(&path);
+    for path in module_files(c) {
+        let from = top_module(c, &path);
         let code = code_only(&std::fs::read_to_string(&path).unwrap());
         let entry = graph.entry(from.clone()).or_default();
         for r in crate_references(&code) {
             let to = root_item_module(&r).map(str::to_string).unwrap_or(r);
             if to != from {
-                let rel = path.strip_prefix(src()).unwrap().display().to_string();
+                let rel = path
+                    .strip_prefix(crate_src(c))
+                    .unwrap()
+                    .display()
+                    .to_string();
                 entry.entry(to).or_default().insert(rel);
             }
         }
@@ -193,12 +262,47 @@ fn import_graph() -> BTreeMap<String, BTreeMap<String, BTreeSet<String>>> {
 }
 
 #[test]
-fn every_library_module_has_a_layer() {
+fn every_crate_is_in_the_table() {
+    let mut found: Vec<String> = std::fs::read_dir(root().join("crates"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    found.sort();
+    let mut listed: Vec<String> = CRATES.iter().map(|c| c.name.to_string()).collect();
+    listed.sort();
+    assert_eq!(found, listed, "crates/ against ARCHITECTURE.md's table");
+}
+
+#[test]
+fn crates_depend_only_on_the_crates_below_them() {
+    let mut wrong = vec![];
+    for c in CRATES {
+        for d in dependencies(c) {
+            let workspace_crate = d.starts_with("vlgloc");
+            if workspace_crate && !c.may_depend_on.contains(&d.as_str()) {
+                wrong.push(format!("{} → {d}", c.name));
+            }
+            if c.name == "vlgloc-core" && NOT_IN_CORE.contains(&d.as_str()) {
+                wrong.push(format!("vlgloc-core → {d} (a service dependency)"));
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "dependencies the table does not allow:\n{}",
+        wrong.join("\n")
+    );
+}
+
+#[test]
+fn every_module_has_a_layer() {
     let mut missing = vec![];
-    for path in library_files() {
-        let m = top_module(&path);
-        if layer_of(&m).is_none() {
-            missing.push(m);
+    for c in CRATES {
+        for path in module_files(c) {
+            let m = top_module(c, &path);
+            if layer_of(c, &m).is_none() {
+                missing.push(format!("{}: {m}", c.name));
+            }
         }
     }
     missing.dedup();
@@ -210,24 +314,35 @@ fn every_library_module_has_a_layer() {
 
 #[test]
 fn imports_only_point_down_or_sideways_without_cycles() {
-    let graph = import_graph();
-    let mut upward = vec![];
-    for (from, tos) in &graph {
-        let Some(lf) = layer_of(from) else { continue };
-        for (to, files) in tos {
-            match layer_of(to) {
-                Some(lt) if lt <= lf => {}
-                Some(_) => upward.push(format!("{from} → {to} ({files:?})")),
-                None => upward.push(format!("{from} → unknown module {to} ({files:?})")),
+    for c in CRATES {
+        let graph = import_graph(c);
+        let mut upward = vec![];
+        for (from, tos) in &graph {
+            let Some(lf) = layer_of(c, from) else {
+                continue;
+            };
+            for (to, files) in tos {
+                match layer_of(c, to) {
+                    Some(lt) if lt <= lf => {}
+                    Some(_) => upward.push(format!("{from} → {to} ({files:?})")),
+                    None => upward.push(format!("{from} → unknown module {to} ({files:?})")),
+                }
             }
         }
+        assert!(
+            upward.is_empty(),
+            "{}: imports running back up:\n{}",
+            c.name,
+            upward.join("\n")
+        );
+        if let Some(cycle) = find_cycle(&graph) {
+            panic!("{}: an import cycle: {}", c.name, cycle.join(" → "));
+        }
     }
-    assert!(
-        upward.is_empty(),
-        "imports running back up:\n{}",
-        upward.join("\n")
-    );
-    // Within a layer: no cycles (depth-first search for a back edge).
+}
+
+/// A cycle among the modules of one layer, by depth-first search for a back edge.
+fn find_cycle(graph: &BTreeMap<String, BTreeMap<String, BTreeSet<String>>>) -> Option<Vec<String>> {
     fn visit<'a>(
         m: &'a str,
         graph: &'a BTreeMap<String, BTreeMap<String, BTreeSet<String>>>,
@@ -260,38 +375,41 @@ fn imports_only_point_down_or_sideways_without_cycles() {
     let mut state = BTreeMap::new();
     for m in graph.keys() {
         if !state.contains_key(m.as_str())
-            && let Some(cycle) = visit(m, &graph, &mut state, &mut vec![])
+            && let Some(cycle) = visit(m, graph, &mut state, &mut vec![])
         {
-            panic!("an import cycle: {}", cycle.join(" → "));
+            return Some(cycle);
         }
     }
+    None
 }
 
 #[test]
 fn mod_rs_files_are_front_doors() {
     let mut workers = vec![];
-    for path in library_files() {
-        if path.file_name().unwrap() != "mod.rs" {
-            continue;
-        }
-        let code = code_only(&std::fs::read_to_string(&path).unwrap());
-        for line in code.lines().map(str::trim) {
-            let ok = line.is_empty()
-                || line.starts_with("pub mod ")
-                || line.starts_with("mod ")
-                || line.starts_with("pub use ")
-                || line.starts_with("pub(crate) use ")
-                || line.starts_with("use ")
-                || line.starts_with("#[cfg")
-                || line.starts_with("#![")
-                // continuation lines of a multi-line `pub use a::{…};`
-                || line.chars().all(|c| c.is_alphanumeric() || "_:{}, ;*".contains(c));
-            if !ok {
-                workers.push(format!(
-                    "{}: {line}",
-                    path.strip_prefix(src()).unwrap().display()
-                ));
-                break;
+    for c in CRATES {
+        for path in module_files(c) {
+            if path.file_name().unwrap() != "mod.rs" {
+                continue;
+            }
+            let code = code_only(&std::fs::read_to_string(&path).unwrap());
+            for line in code.lines().map(str::trim) {
+                let ok = line.is_empty()
+                    || line.starts_with("pub mod ")
+                    || line.starts_with("mod ")
+                    || line.starts_with("pub use ")
+                    || line.starts_with("pub(crate) use ")
+                    || line.starts_with("use ")
+                    || line.starts_with("#[cfg")
+                    || line.starts_with("#![")
+                    // continuation lines of a multi-line `pub use a::{…};`
+                    || line.chars().all(|c| c.is_alphanumeric() || "_:{}, ;*".contains(c));
+                if !ok {
+                    workers.push(format!(
+                        "{}: {line}",
+                        path.strip_prefix(root()).unwrap().display()
+                    ));
+                    break;
+                }
             }
         }
     }
@@ -304,7 +422,7 @@ fn mod_rs_files_are_front_doors() {
 
 #[test]
 fn the_binary_is_thin() {
-    let main = std::fs::read_to_string(src().join("main.rs")).unwrap();
+    let main = std::fs::read_to_string(root().join("src/main.rs")).unwrap();
     assert!(
         main.lines().count() <= 150,
         "src/main.rs has {} lines",

@@ -132,7 +132,9 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
             .as_ref()
             .map_or_else(|| "detections file".to_string(), |r| r.describe());
         let id = vlgloc::viz::new_recording_id("localize");
-        answered.record(target, &id, &map, &query, images, recognizer)?;
+        let record =
+            vlgloc::viz::LocalizationRecord::of(&answered, &map, &query, images, recognizer);
+        vlgloc::viz::record_localization(target, &id, &record)?;
         let timings = &answered.result.timings;
         eprintln!(
             "recorded {id} in {:.0} ms (localization {:.0} ms, of which layers {:.1} ms)",

@@ -1,0 +1,975 @@
+//! [`TrackingSession`]: a robot followed frame by frame on one prepared map, with the
+//! particle filter of [`crate::mcl::tracking`] weighted by the global step's likelihoods.
+//!
+//! Per frame: check the frame (time not going back, odometry finite), predict from the
+//! odometry increment since the previous frame (inflated noise, and a warning, without
+//! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision (with extents in
+//! the detections T(x) = D·S + E + C and slope α/D, as the global step), log p(Z_s|x) for
+//! the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
+//! resample. The frame's likelihood is prepared once (`FrameLikelihood`): it scores the
+//! particles and, when the filter is lost, the global hypotheses it draws its injected ones
+//! from (sensor resetting, [`crate::mcl::tracking::recovery`]).
+//!
+//! - Vision alone on label sets is weighed by the `rescore` estimator's camera model instead
+//!   ([`VisionLikelihood::Detection`], [`crate::mcl::rescore`]): 30 rays per camera with walls
+//!   occluding, each label in view reported with a probability that falls with range, an
+//!   unreported label close by counting against the pose. σ(α(S − μ_S)) counts agreements
+//!   only, so every pose that sees the reported labels and more ties, and a filter on it
+//!   spreads over the tie region, about a metre across; the detection model tells those
+//!   poses apart (docs/results.md, discussion item 16). Its log L is centred on its mean over
+//!   512 of the reference poses (as S on μ_S) and divided by [`DETECTION_TEMPERATURE`] (a
+//!   label's report and its errors persist over consecutive frames; discussion item 19), and
+//!   the recovery's averages hear log σ of it (`FrameLikelihood::weights_and_heard`). An
+//!   update costs about 20× the score's (docs/benchmarks.md), so fused tracking, which the
+//!   scan makes precise, keeps the score.
+//! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
+//!   hypotheses drawn once per session), so the vision likelihood means what it means in the
+//!   global step whatever the particles' spread.
+//! - Scan alone: log p(Z_s|x)/T with T = `scan_temperature`. The beams' likelihoods are
+//!   multiplied as if independent, which they are not (neighbouring beams hit the same wall);
+//!   untempered, one frame's weights would keep a handful of particles, and in a symmetric
+//!   hall possibly in the wrong place.
+//! - Fused: log σ(α(S − μ_S)) + log p(Z_s|x)/λ with λ = [`TRACKING_LAMBDA`] = 30, not the
+//!   global step's 1500 (the paper's). There the scan is a tie-breaker among the maximum-S
+//!   hypotheses, which is all an argmax needs; in a filter a tie-breaker weighs nothing, and
+//!   fused tracking is vision tracking with a refined estimate. Of λ = 30, 100 and 1500, 30
+//!   converged within 10 frames in every run on the worlds where the single-shot method is
+//!   right (docs/results.md, discussion of tracking). `--lambda` sets it.
+//! - A particle outside the free space (in a wall, a footprint, off the map) gets weight 0
+//!   in every observed frame: the map constrains where the robot can be.
+//! - The estimate comes from a mode of the best particles ([`crate::mcl::modes`]): the one
+//!   the previous estimate, moved by the odometry, lies in, unless another outweighs it
+//!   `mode_switch_ratio` times; else the heaviest. With flat likelihoods the heaviest of a
+//!   few modes changes from frame to frame, and a robot cannot act on an estimate that jumps
+//!   between aisles. The estimate is the weighted mean of the particles within 1 m and 1 rad
+//!   of that mode (`ESTIMATE_WINDOW_M`), not the mode's own mean: a mode gathers the best
+//!   particles within 0.5 m of its best one, and under vision's flat likelihoods the cloud
+//!   is wider than that, so the mode's mean leans toward wherever its best particle fell
+//!   (docs/results.md, discussion item 18). Its covariance is the weighted covariance of the
+//!   particles within 1 m and 1 rad of it; with a scan it is refined on the continuous
+//!   likelihood ([`crate::mcl::refine`], within `refine_params.max_shift_m`), the covariance
+//!   then the scan's information plus the particles' as a prior. `converged` says that at least `converged_share` of the weight
+//!   lies within `converged_radius_m` and 0.5 rad of the estimate.
+
+use super::{PreparedMap, VisibilityBackend};
+use crate::geometry::{Pose2, Pose2f};
+use crate::likelihood::Mode;
+use crate::likelihood::extent::{ExtentObservation, ExtentParams, fused_alpha};
+use crate::likelihood::fusion::fused_log_likelihood;
+use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
+use crate::likelihood::vision::ObservationMasks;
+use crate::limits::Cancel;
+use crate::map::{FootprintMap, LabelId, LabelTable};
+use crate::mcl::covariance::Covariance;
+use crate::mcl::extent_scoring::vision_and_extent_scores_until;
+use crate::mcl::hypotheses::HypothesisSpace;
+use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
+use crate::mcl::refine::{RefineParams, refine};
+use crate::mcl::rescore::{DetectionModel, RescoreParams, rescore};
+use crate::mcl::scoring::{
+    consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
+};
+use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
+use crate::observation::{Detections, ResolvedDetections, Scan};
+use crate::visibility::exact::ExactVisibility;
+use crate::visibility::{RigRays, Visibility};
+use crate::{Error, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The scan-only filter's temperature T: log p(Z_s|x)/T.
+pub const SCAN_TEMPERATURE: f64 = 10.0;
+/// λ of fused tracking (not the global step's; see the module's documentation).
+pub const TRACKING_LAMBDA: f64 = 30.0;
+/// The particles within this distance and heading of the chosen mode give the estimate
+/// (their weighted mean) and its covariance.
+pub const ESTIMATE_WINDOW_M: f64 = 1.0;
+/// The heading half of that window.
+pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
+/// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
+/// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
+/// drives off UG/UA (docs/results.md, discussion item 19), and whatever makes its report
+/// wrong at a pose — a person in front of it, a footprint drawn off, a confusion — stays
+/// with it; multiplied frame by frame as if independent, its evidence counts about three
+/// times.
+pub const DETECTION_TEMPERATURE: f64 = 3.0;
+/// The spread (σ of x, y in metres and θ in radians) of a start from a given pose when its
+/// covariance is not given: nav2 AMCL's `initial_cov_xx`, `initial_cov_yy` (0.5²) and
+/// `initial_cov_aa` ((π/12)²).
+pub const START_SIGMA: [f64; 3] = [0.5, 0.5, std::f64::consts::PI / 12.0];
+
+/// The uncorrelated covariance of a start with these σ (x, y in metres, θ in radians).
+pub fn start_covariance([sx, sy, st]: [f64; 3]) -> Covariance {
+    Covariance::diagonal(sx * sx, sy * sy, st * st)
+}
+
+/// How tracking's vision term weighs a frame's reported label sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VisionLikelihood {
+    /// log σ(α(S − μ_S)) over the rig's rays, as the global step (the paper's likelihood);
+    /// with extents, T(x) in place of S(x).
+    Score,
+    /// The `rescore` estimator's camera model ([`crate::mcl::rescore`]): more rays per
+    /// camera, walls occluding, and a label the map puts close in view that the camera did
+    /// not report counts against the pose. With extents, plus the extent term of the score,
+    /// (α/D)(E − μ_E): where in the image each label was seen.
+    Detection,
+}
+
+impl VisionLikelihood {
+    /// One line for a reader (the Rerun recording's settings).
+    pub fn describe(&self) -> &'static str {
+        match self {
+            VisionLikelihood::Score => "score: log σ(α(S − μ_S)) over the rig's rays (the paper's)",
+            VisionLikelihood::Detection => {
+                "detection: the rescore estimator's camera model (walls occluding; a label close in view that was not reported counts against the pose; log L divided by the detection temperature, 3 by default), plus the extent term with extents"
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for VisionLikelihood {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            VisionLikelihood::Score => "score",
+            VisionLikelihood::Detection => "detection",
+        })
+    }
+}
+
+/// Settings of a tracking session.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackingOptions {
+    pub mode: Mode,
+    pub filter: FilterParams,
+    pub seed: u64,
+    pub alpha: f64,
+    pub lambda: f64,
+    pub scan_model: ScanModelParams,
+    /// Scan mode: the scan's log-likelihood is divided by this.
+    pub scan_temperature: f64,
+    pub visibility: VisibilityBackend,
+    /// Uniform hypotheses whose mean S is μ_S.
+    pub reference: usize,
+    /// Refine the estimate on the scan (scan and fused modes).
+    pub refine: bool,
+    pub refine_params: RefineParams,
+    pub converged_radius_m: f64,
+    pub converged_share: f64,
+    /// Another mode takes the estimate from the tracked one when it outweighs it this many
+    /// times (1: the heaviest mode every frame).
+    pub mode_switch_ratio: f64,
+    pub exclude_labels: Vec<String>,
+    /// The extent likelihood: used when the detections carry extents and it is enabled, as
+    /// in the global step.
+    pub extent: ExtentParams,
+    /// The vision term's likelihood; `None`: [`VisionLikelihood::Detection`] for vision
+    /// alone, [`VisionLikelihood::Score`] when fused with the scan (which makes the estimate
+    /// precise).
+    pub vision_likelihood: Option<VisionLikelihood>,
+    /// Rays per camera of [`VisionLikelihood::Detection`].
+    pub detection_rays_per_camera: usize,
+    /// The camera model of [`VisionLikelihood::Detection`].
+    pub detection_model: DetectionModel,
+    /// [`VisionLikelihood::Detection`]'s log L is divided by this (T; 1: untempered).
+    pub detection_temperature: f64,
+    /// Start from N(pose, covariance) instead of the global hypotheses.
+    #[serde(skip)]
+    pub start: Option<(Pose2, Covariance)>,
+}
+
+impl Default for TrackingOptions {
+    fn default() -> Self {
+        TrackingOptions {
+            mode: Mode::Fused,
+            filter: FilterParams::default(),
+            seed: 0,
+            alpha: crate::likelihood::vision::DEFAULT_ALPHA,
+            lambda: TRACKING_LAMBDA,
+            scan_model: ScanModelParams::default(),
+            scan_temperature: SCAN_TEMPERATURE,
+            visibility: VisibilityBackend::Fast,
+            reference: 4096,
+            refine: true,
+            refine_params: RefineParams {
+                max_shift_m: 0.5,
+                starts: 1,
+                ..RefineParams::default()
+            },
+            converged_radius_m: 1.0,
+            converged_share: 0.9,
+            mode_switch_ratio: 10.0,
+            exclude_labels: vec![],
+            extent: ExtentParams::default(),
+            vision_likelihood: None,
+            detection_rays_per_camera: RescoreParams::default().rays_per_camera,
+            detection_model: DetectionModel::default(),
+            detection_temperature: DETECTION_TEMPERATURE,
+            start: None,
+        }
+    }
+}
+
+impl TrackingOptions {
+    pub fn validate(&self) -> Result<()> {
+        self.filter.validate()?;
+        for (name, v) in [
+            ("alpha", self.alpha),
+            ("lambda", self.lambda),
+            ("scan_temperature", self.scan_temperature),
+            ("detection_temperature", self.detection_temperature),
+            ("converged_radius_m", self.converged_radius_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(format!(
+                    "{name} must be a finite number greater than 0, got {v}"
+                )));
+            }
+        }
+        if !(self.mode_switch_ratio.is_finite() && self.mode_switch_ratio >= 1.0) {
+            return Err(Error::invalid(format!(
+                "mode_switch_ratio must be a finite number of at least 1, got {}",
+                self.mode_switch_ratio
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.converged_share) {
+            return Err(Error::invalid("converged_share must lie in [0, 1]"));
+        }
+        self.extent.validate()?;
+        if self.reference == 0 {
+            return Err(Error::invalid("reference must be at least 1"));
+        }
+        if !(2..=MAX_DETECTION_RAYS).contains(&self.detection_rays_per_camera) {
+            return Err(Error::invalid(format!(
+                "detection_rays_per_camera must lie in 2..={MAX_DETECTION_RAYS}, got {}",
+                self.detection_rays_per_camera
+            )));
+        }
+        Ok(())
+    }
+
+    /// The vision likelihood the frames are weighed by: the option, else the mode's default.
+    pub fn resolved_vision_likelihood(&self) -> VisionLikelihood {
+        self.vision_likelihood.unwrap_or(match self.mode {
+            Mode::Vision => VisionLikelihood::Detection,
+            _ => VisionLikelihood::Score,
+        })
+    }
+}
+
+/// Reference poses (of the session's uniform sample) whose mean log L centres
+/// [`VisionLikelihood::Detection`].
+const DETECTION_REFERENCE: usize = 512;
+
+/// The most rays per camera [`VisionLikelihood::Detection`] casts.
+pub const MAX_DETECTION_RAYS: usize = 360;
+
+/// One frame of a drive: its time, the robot's odometry pose (any odometry frame; only
+/// increments count) and what it observed.
+#[derive(Clone, Copy, Debug)]
+pub struct TrackFrame<'a> {
+    pub id: &'a str,
+    /// Seconds, not decreasing along a session.
+    pub t: f64,
+    pub odometry: Option<Pose2>,
+    pub detections: Option<&'a Detections>,
+    pub scan: Option<&'a Scan>,
+}
+
+/// What one frame gave.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrackStep {
+    pub id: String,
+    pub t: f64,
+    /// The estimate (refined when refined).
+    pub pose: Pose2,
+    /// The particles' estimate before refinement.
+    pub filter_pose: Pose2,
+    pub refined: bool,
+    /// The vision term scored the detections' extents (T, or the camera model plus E), not
+    /// only their labels.
+    pub extents: bool,
+    /// The vision likelihood that weighed this frame (`None`: no vision term).
+    pub vision_likelihood: Option<VisionLikelihood>,
+    pub covariance: Covariance,
+    pub converged: bool,
+    /// Particles weighted in this frame.
+    pub particles: usize,
+    /// Particles after resampling (the next frame's).
+    pub particles_next: usize,
+    pub effective_size: f64,
+    pub resampled: bool,
+    /// Global hypotheses injected by the recovery.
+    pub injected: usize,
+    /// Global hypotheses scored by the frame's likelihood to draw the injected ones from
+    /// (0 when none were injected, or drawn uniformly).
+    pub proposals: usize,
+    /// Modes among the best particles, and the estimate's share of their weight.
+    pub mode_count: usize,
+    pub share: f64,
+    /// The share of all the weight near the estimate (what `converged` tests).
+    pub share_near: f64,
+    /// The recovery's averages after this frame.
+    pub w_slow: f64,
+    pub w_fast: f64,
+    pub warnings: Vec<String>,
+    pub time_ms: f64,
+}
+
+/// A robot tracked on one map.
+pub struct TrackingSession {
+    prepared: Arc<PreparedMap>,
+    labels: LabelTable,
+    excluded: Vec<LabelId>,
+    options: TrackingOptions,
+    filter: ParticleFilter,
+    reference: Vec<Pose2f>,
+    /// The previous frame's time and odometry.
+    last: Option<(f64, Option<Pose2>)>,
+    scan_table: Option<PreparedScan>,
+    frames: usize,
+    /// The previous frame's estimate (before refinement).
+    last_estimate: Option<Pose2>,
+}
+
+impl TrackingSession {
+    pub fn new(
+        footprints: &FootprintMap,
+        prepared: Arc<PreparedMap>,
+        options: TrackingOptions,
+    ) -> Result<TrackingSession> {
+        options.validate()?;
+        let labels = footprints.label_table();
+        if labels.footprint_label.len() != prepared.n_footprints {
+            return Err(Error::invalid(
+                "the footprints changed shape since the map was prepared; prepare it again",
+            ));
+        }
+        let excluded = labels.ids_to_exclude(&options.exclude_labels)?;
+        let needs_vision = matches!(options.mode, Mode::Vision | Mode::Fused);
+        let needs_scan = matches!(options.mode, Mode::Scan | Mode::Fused);
+        if needs_vision && footprints.is_empty() {
+            return Err(Error::invalid(format!(
+                "{} tracking needs footprints, and the map has none",
+                options.mode
+            )));
+        }
+        if needs_scan && prepared.field.is_none() {
+            return Err(Error::invalid(format!(
+                "{} tracking needs an occupancy grid (map.yaml) for the scan likelihood",
+                options.mode
+            )));
+        }
+        let filter = match options.start {
+            Some((pose, cov)) => {
+                let filter = ParticleFilter::around(pose, &cov, options.filter, options.seed)?;
+                // Every particle off the free space would weigh nothing, frame after frame:
+                // a start off the map (or inside a wall) is a mistake to say, not to follow.
+                let space = &prepared.space;
+                if !filter
+                    .poses()
+                    .iter()
+                    .any(|p| space.contains([p.x as f64, p.y as f64]))
+                {
+                    return Err(Error::invalid(format!(
+                        "start ({}, {}): none of the {} particles drawn around it lies in the map's free space; give a pose on the map",
+                        pose.x,
+                        pose.y,
+                        filter.len()
+                    )));
+                }
+                filter
+            }
+            None => ParticleFilter::global(&prepared.space, options.filter, options.seed)?,
+        };
+        let reference = prepared
+            .space
+            .sample(options.reference, options.seed ^ 0x5EED_0F5E_7E7E_CE00);
+        Ok(TrackingSession {
+            prepared,
+            labels,
+            excluded,
+            options,
+            filter,
+            reference,
+            last: None,
+            scan_table: None,
+            frames: 0,
+            last_estimate: None,
+        })
+    }
+
+    pub fn options(&self) -> &TrackingOptions {
+        &self.options
+    }
+
+    pub fn filter(&self) -> &ParticleFilter {
+        &self.filter
+    }
+
+    /// Frames processed so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Follow the robot through one more frame: check → predict → weigh → estimate →
+    /// resample.
+    pub fn step(&mut self, frame: &TrackFrame) -> Result<TrackStep> {
+        let t0 = Instant::now();
+        let at = format!("frame {}", frame.id);
+        let mut warnings = vec![];
+        let (motion, resolved) = self.check_frame(frame, &at, &mut warnings)?;
+        self.filter.predict(&motion);
+        // The frame's likelihood, prepared once for the particles and, when the filter is
+        // lost, for the global hypotheses its injected ones are drawn from.
+        let prepared = Arc::clone(&self.prepared);
+        let vision = self.vision_term(&prepared, resolved.as_ref(), &at, &mut warnings)?;
+        let extents = vision.as_ref().is_some_and(|v| v.extent.is_some());
+        let (scan_table, continuous) = self.scan_terms(frame, &at, &mut warnings);
+        let likelihood = FrameLikelihood {
+            vision,
+            scan: scan_table.as_ref(),
+            mode: self.options.mode,
+            lambda: self.options.lambda,
+            scan_temperature: self.options.scan_temperature,
+            space: &prepared.space,
+        };
+        let weighed = self.weigh(&likelihood)?;
+        let estimate = self.estimate(&motion, continuous.as_ref());
+        // A lost filter draws its global hypotheses from this frame's likelihood (sensor
+        // resetting).
+        let score = |poses: &[Pose2f]| likelihood.log_likelihoods(poses);
+        let r = self.filter.resample_with(
+            &prepared.space,
+            weighed.observed.then_some(&score as Scorer),
+        );
+        if let Some(t) = scan_table {
+            self.scan_table = Some(t);
+        }
+        self.last = Some((frame.t, frame.odometry));
+        self.last_estimate = Some(estimate.filter_pose);
+        self.frames += 1;
+        let rec = self.filter.recovery();
+        Ok(TrackStep {
+            id: frame.id.to_string(),
+            t: frame.t,
+            pose: estimate.pose,
+            filter_pose: estimate.filter_pose,
+            refined: estimate.refined,
+            extents,
+            vision_likelihood: weighed.vision_likelihood,
+            covariance: estimate.covariance,
+            converged: estimate.share_near >= self.options.converged_share,
+            particles: weighed.particles,
+            particles_next: r.particles,
+            effective_size: weighed.effective_size,
+            resampled: r.resampled,
+            injected: r.injected,
+            proposals: r.proposals,
+            mode_count: estimate.mode_count,
+            share: estimate.share,
+            share_near: estimate.share_near,
+            w_slow: rec.w_slow,
+            w_fast: rec.w_fast,
+            warnings,
+            time_ms: t0.elapsed().as_secs_f64() * 1e3,
+        })
+    }
+
+    /// The frame's time, odometry, detections and scan checked; the motion since the last
+    /// frame, and the detections as label ids.
+    fn check_frame(
+        &self,
+        frame: &TrackFrame,
+        at: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<(Motion, Option<ResolvedDetections>)> {
+        if !frame.t.is_finite() {
+            return Err(Error::invalid(format!(
+                "{at}: time t = {} is not finite",
+                frame.t
+            )));
+        }
+        if let Some(o) = frame.odometry
+            && !o.is_finite()
+        {
+            return Err(Error::invalid(format!(
+                "{at}: field `odometry` is not finite ({}, {}, {})",
+                o.x, o.y, o.theta
+            )));
+        }
+        let motion = self.motion_to(frame, at, warnings)?;
+        let resolved = match frame.detections {
+            Some(d) => Some(
+                ResolvedDetections::resolve(
+                    d,
+                    &self.labels,
+                    &self.excluded,
+                    self.prepared.rays.cameras.len(),
+                )
+                .map_err(|e| Error::invalid(format!("{at}: field `detections`: {e}")))?,
+            ),
+            None => None,
+        };
+        if let Some(s) = frame.scan {
+            s.validate(&format!("{at}: field `scan`"))?;
+        }
+        Ok((motion, resolved))
+    }
+
+    /// The motion from the last frame to `frame`: its odometry increment, or an unknown
+    /// drive's over the time between them.
+    fn motion_to(
+        &self,
+        frame: &TrackFrame,
+        at: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<Motion> {
+        Ok(match self.last {
+            None => Motion::None,
+            Some((t_prev, _)) if frame.t < t_prev => {
+                return Err(Error::invalid(format!(
+                    "{at}: time goes back (t = {} s after t = {t_prev} s); frames must come in time order",
+                    frame.t
+                )));
+            }
+            Some((_, Some(prev))) if frame.odometry.is_some() => Motion::Odometry(
+                OdometryDelta::between(&prev, &frame.odometry.expect("checked"), at)?,
+            ),
+            Some((t_prev, prev)) => {
+                warnings.push(format!(
+                    "{at}: no odometry {}; predicted with the motion of an unknown drive over {:.2} s",
+                    if prev.is_none() {
+                        "for the previous frame"
+                    } else {
+                        "for this frame"
+                    },
+                    frame.t - t_prev
+                ));
+                Motion::Unknown {
+                    dt_s: frame.t - t_prev,
+                }
+            }
+        })
+    }
+
+    /// The frame's vision term (vision and fused modes, when a camera reported a map label):
+    /// S or T with μ and α over the reference sample, or the camera model.
+    fn vision_term<'p>(
+        &self,
+        prepared: &'p PreparedMap,
+        resolved: Option<&ResolvedDetections>,
+        at: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<VisionTerm<'p>>> {
+        if !matches!(self.options.mode, Mode::Vision | Mode::Fused) {
+            return Ok(None);
+        }
+        let r = match resolved {
+            Some(r) if r.labels.iter().any(|l| !l.is_empty()) => r,
+            Some(_) => {
+                warnings.push(format!(
+                    "{at}: no usable label (no camera reported a map label); the vision term is flat"
+                ));
+                return Ok(None);
+            }
+            None => {
+                warnings.push(format!("{at}: no detections; the vision term is skipped"));
+                return Ok(None);
+            }
+        };
+        let masks = ObservationMasks::new(r, &self.labels)?;
+        let rays = &prepared.rays;
+        let extent = ExtentObservation::new(r, &self.labels, rays, &self.options.extent)
+            .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
+        if let Some(obs) = &extent {
+            obs.check_range(r.labels.iter().map(Vec::len).sum::<usize>() as u32)
+                .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
+        }
+        let mut term = VisionTerm {
+            vis: prepared.visibility(self.options.visibility),
+            rays,
+            masks,
+            alpha: match &extent {
+                None => self.options.alpha,
+                Some(obs) => fused_alpha(self.options.alpha, obs),
+            },
+            extent,
+            mu: 0.0,
+            detection: None,
+        };
+        if self.options.resolved_vision_likelihood() == VisionLikelihood::Detection {
+            let reference = &self.reference[..self.reference.len().min(DETECTION_REFERENCE)];
+            term.detection = Some(DetectionTerm::new(
+                prepared,
+                &self.labels,
+                &self.excluded,
+                &self.options,
+                r,
+                reference,
+            ));
+            if term.extent.is_some() {
+                let e = term.extent_scores(reference);
+                term.mu = e.iter().sum::<f64>() / e.len().max(1) as f64;
+            }
+        } else {
+            term.mu = mean_score(&term.scores(&self.reference));
+        }
+        Ok(Some(term))
+    }
+
+    /// The frame's scan term (scan and fused modes, when the frame has a scan): the
+    /// likelihood-field table, reusing the last frame's when the beams are the same, and
+    /// the continuous scan the refinement uses.
+    fn scan_terms(
+        &self,
+        frame: &TrackFrame,
+        at: &str,
+        warnings: &mut Vec<String>,
+    ) -> (Option<PreparedScan>, Option<ContinuousScan>) {
+        if !matches!(self.options.mode, Mode::Scan | Mode::Fused) {
+            return (None, None);
+        }
+        let Some(scan) = frame.scan else {
+            warnings.push(format!("{at}: no scan; the scan term is skipped"));
+            return (None, None);
+        };
+        let field = self.prepared.field.as_ref().expect("checked at the start");
+        let table = match &self.scan_table {
+            Some(prev) => prev.for_next_scan(field, scan, &self.options.scan_model),
+            None => PreparedScan::new(field, scan, &self.options.scan_model),
+        };
+        let continuous = ContinuousScan::new(
+            scan,
+            &self.options.scan_model,
+            self.options.refine_params.max_beams,
+        );
+        (Some(table), Some(continuous))
+    }
+
+    /// w ∝ w·p(Z|x) on the particles; a frame without any observation only moved them.
+    fn weigh(&mut self, likelihood: &FrameLikelihood) -> Result<Weighed> {
+        let observed = likelihood.observes();
+        let vision_likelihood = likelihood.vision.as_ref().map(|v| match v.detection {
+            Some(_) => VisionLikelihood::Detection,
+            None => VisionLikelihood::Score,
+        });
+        if !observed {
+            return Ok(Weighed {
+                observed,
+                vision_likelihood,
+                effective_size: self.filter.particles().effective_size(),
+                particles: self.filter.len(),
+            });
+        }
+        let (ll, heard) = likelihood.weights_and_heard(self.filter.poses());
+        let u = self.filter.update_heard(&ll, heard.as_deref())?;
+        Ok(Weighed {
+            observed,
+            vision_likelihood,
+            effective_size: u.effective_size,
+            particles: u.particles,
+        })
+    }
+
+    /// The estimate from the weighed particles: the mode the previous estimate, moved by
+    /// the odometry, lies in keeps it unless another outweighs it; the weighted mean of the
+    /// particles near that mode, refined on the scan when it improves the scan's likelihood.
+    fn estimate(&self, motion: &Motion, continuous: Option<&ContinuousScan>) -> FrameEstimate {
+        let log_w: Vec<f64> = self
+            .filter
+            .particles()
+            .weights()
+            .par_iter()
+            .map(|w| w.ln())
+            .collect();
+        let poses = self.filter.poses();
+        let candidates = best_candidates(&log_w, CANDIDATES);
+        let max = candidates.first().map_or(0.0, |&i| log_w[i]);
+        let modes = cluster_modes(poses, &log_w, &candidates, max);
+        let particles = self.filter.particles();
+        let tracked = self.last_estimate.map(|p| match motion {
+            Motion::Odometry(d) => p.compose(&d.as_pose()),
+            _ => p,
+        });
+        let chosen = tracked_mode(&modes, tracked.as_ref(), self.options.mode_switch_ratio)
+            .map(|i| &modes[i]);
+        // The weighted mean of the particles near the chosen mode, the same window whose
+        // spread is the covariance: the mode's own mean leans toward its seed, the best
+        // particle, which under flat likelihoods is a noisy place.
+        let filter_pose = chosen.map_or_else(
+            || particles.mean(),
+            |m| particles.mean_near(&m.pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD),
+        );
+        let covariance =
+            particles.covariance_near(&filter_pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD);
+        let share_near = particles.share_near(&filter_pose, self.options.converged_radius_m, 0.5);
+        let mut estimate = FrameEstimate {
+            pose: filter_pose,
+            filter_pose,
+            covariance,
+            refined: false,
+            mode_count: modes.len(),
+            share: chosen.map_or(0.0, |m| m.weight),
+            share_near,
+        };
+        if self.options.refine
+            && let (Some(cs), Some(field)) = (continuous, &self.prepared.field)
+            && cs.beams() > 0
+        {
+            let r = refine(field, cs, filter_pose, &self.options.refine_params, |_| {
+                true
+            });
+            if r.log_likelihood > r.start_log_likelihood {
+                estimate.pose = r.pose;
+                estimate.covariance = r.covariance(&covariance).unwrap_or(covariance);
+                estimate.refined = true;
+            }
+        }
+        estimate
+    }
+
+    /// At most `k` particles (every n/k-th) with their weights, for display.
+    pub fn particles_sample(&self, k: usize) -> Vec<(Pose2f, f64)> {
+        self.filter.particles().subsample(k)
+    }
+}
+
+/// What weighing the particles did.
+struct Weighed {
+    /// The frame observed anything (else it only moved the particles).
+    observed: bool,
+    vision_likelihood: Option<VisionLikelihood>,
+    effective_size: f64,
+    particles: usize,
+}
+
+/// One frame's estimate from the particles.
+struct FrameEstimate {
+    /// The answer: `filter_pose`, refined on the scan when that helped.
+    pose: Pose2,
+    filter_pose: Pose2,
+    covariance: Covariance,
+    refined: bool,
+    mode_count: usize,
+    /// The chosen mode's weight, and the weight within the converged radius of the
+    /// estimate.
+    share: f64,
+    share_near: f64,
+}
+
+/// The vision term of one frame: S(x), or T(x) with extents, and the slope of its sigmoid.
+struct VisionTerm<'a> {
+    vis: &'a dyn Visibility,
+    rays: &'a RigRays,
+    masks: ObservationMasks,
+    extent: Option<ExtentObservation>,
+    /// μ_S (μ_T) over the session's reference sample; under the camera model with extents,
+    /// μ_E, the mean of E + C over its reference poses.
+    mu: f64,
+    alpha: f64,
+    /// [`VisionLikelihood::Detection`]: weighs the poses in place of the score.
+    detection: Option<DetectionTerm<'a>>,
+}
+
+/// [`VisionLikelihood::Detection`] for one frame: log L of the reported label sets under
+/// the rescore estimator's camera model, centred and divided by `temperature`.
+struct DetectionTerm<'a> {
+    vis: &'a ExactVisibility,
+    rays: RigRays,
+    observed: Vec<Vec<LabelId>>,
+    footprint_label: Vec<LabelId>,
+    model: DetectionModel,
+    /// The mean log L over a uniform reference sample, subtracted as μ_S is from S: the
+    /// weights do not change, but log L's scale does with how many labels are in view, and
+    /// the recovery's averages (w_slow, w_fast) compare frames; uncentred, a frame that sees
+    /// more labels looked like a lost robot.
+    mean_reference: f64,
+    temperature: f64,
+}
+
+impl<'a> DetectionTerm<'a> {
+    fn new(
+        prepared: &'a PreparedMap,
+        labels: &LabelTable,
+        excluded: &[LabelId],
+        options: &TrackingOptions,
+        detections: &ResolvedDetections,
+        reference: &[Pose2f],
+    ) -> DetectionTerm<'a> {
+        let mut rig = prepared.rig.clone();
+        for c in &mut rig.cameras {
+            c.rays = options.detection_rays_per_camera;
+        }
+        let mut term = DetectionTerm {
+            // Walls occlude the cameras when the map has a grid, as in the rescore estimator.
+            vis: prepared.occluded.as_deref().unwrap_or(&prepared.exact),
+            rays: RigRays::from(&rig),
+            observed: detections.labels.clone(),
+            footprint_label: labels.footprint_labels_excluding(excluded),
+            model: options.detection_model,
+            mean_reference: 0.0,
+            temperature: options.detection_temperature,
+        };
+        let l = term.untempered(reference);
+        term.mean_reference = l.iter().sum::<f64>() / l.len().max(1) as f64;
+        term
+    }
+
+    fn untempered(&self, poses: &[Pose2f]) -> Vec<f64> {
+        rescore(
+            self.vis,
+            &self.rays,
+            &self.observed,
+            &self.footprint_label,
+            &self.model,
+            poses,
+        )
+    }
+
+    /// (log L − its reference mean)/T, per pose.
+    fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
+        let mut l = self.untempered(poses);
+        let (mean, t) = (self.mean_reference, self.temperature);
+        l.par_iter_mut().for_each(|v| *v = (*v - mean) / t);
+        l
+    }
+}
+
+impl VisionTerm<'_> {
+    /// S and T = D·S + E + C per pose, for the extents `obs`.
+    fn label_and_extent_scores(
+        &self,
+        obs: &ExtentObservation,
+        poses: &[Pose2f],
+    ) -> (Vec<u16>, Vec<u16>) {
+        vision_and_extent_scores_until(
+            self.vis,
+            self.rays,
+            &self.masks,
+            obs,
+            poses,
+            &Cancel::never(),
+        )
+    }
+
+    /// E + C = T − D·S per pose (with extents; else zeros).
+    fn extent_scores(&self, poses: &[Pose2f]) -> Vec<f64> {
+        let Some(obs) = &self.extent else {
+            return vec![0.0; poses.len()];
+        };
+        let (s, t) = self.label_and_extent_scores(obs, poses);
+        let d = obs.rays_per_label as f64;
+        s.par_iter()
+            .zip(t.par_iter())
+            .map(|(&s, &t)| t as f64 - d * s as f64)
+            .collect()
+    }
+
+    /// S, or with extents T = D·S + E + C (as the global step scores them,
+    /// `localizer::extents`).
+    fn scores(&self, poses: &[Pose2f]) -> Vec<u16> {
+        match &self.extent {
+            None => consistency_scores(self.vis, self.rays, &self.masks, poses),
+            Some(obs) => self.label_and_extent_scores(obs, poses).1,
+        }
+    }
+}
+
+/// One frame's log-likelihood, prepared once and evaluated on any poses: the particles,
+/// and the global hypotheses a lost filter draws from.
+struct FrameLikelihood<'a> {
+    vision: Option<VisionTerm<'a>>,
+    scan: Option<&'a PreparedScan>,
+    mode: Mode,
+    lambda: f64,
+    scan_temperature: f64,
+    space: &'a HypothesisSpace,
+}
+
+impl FrameLikelihood<'_> {
+    /// Whether the frame observed anything (else it only moves the particles).
+    fn observes(&self) -> bool {
+        self.vision.is_some() || self.scan.is_some()
+    }
+
+    /// log σ(α(S − μ_S)) (or the detection model's log L), log p(Z_s|x)/T or their fusion,
+    /// per pose; −∞ outside the free space.
+    fn log_likelihoods(&self, poses: &[Pose2f]) -> Vec<f64> {
+        self.score(poses, false).0
+    }
+
+    /// [`Self::log_likelihoods`], and what the recovery's averages hear when that differs
+    /// (`None`: the same). The detection model's centred log L, d, is unbounded, and how far
+    /// the robot's place stands above a typical one changes with how many labels are in
+    /// view, by orders of magnitude in e^d; averaged as it is, frames that see less looked
+    /// like a lost robot. The recovery hears log σ(d) instead, bounded as the score's
+    /// σ(α(S − μ_S)): the chance that a pose is the robot's rather than a typical one.
+    fn weights_and_heard(&self, poses: &[Pose2f]) -> (Vec<f64>, Option<Vec<f64>>) {
+        self.score(poses, true)
+    }
+
+    fn score(&self, poses: &[Pose2f], heard: bool) -> (Vec<f64>, Option<Vec<f64>>) {
+        let mut ll = vec![0.0f64; poses.len()];
+        // ln(1 + e^d) per pose: log σ(d) = d − ln(1 + e^d).
+        let mut softplus: Option<Vec<f64>> = None;
+        if let Some((v, d)) = self
+            .vision
+            .as_ref()
+            .and_then(|v| Some((v, v.detection.as_ref()?)))
+        {
+            ll = d.log_likelihoods(poses);
+            if v.extent.is_some() {
+                let e = v.extent_scores(poses);
+                let (alpha, mu) = (v.alpha, v.mu);
+                ll.par_iter_mut()
+                    .zip(e.par_iter())
+                    .for_each(|(l, &e)| *l += alpha * (e - mu));
+            }
+            if heard {
+                softplus = Some(
+                    ll.par_iter()
+                        .map(|&d| d.max(0.0) + (-d.abs()).exp().ln_1p())
+                        .collect(),
+                );
+            }
+        } else if let Some(v) = &self.vision {
+            let s = v.scores(poses);
+            let by_score = vision_log_likelihood_by_score(&s, v.mu, v.alpha);
+            ll.par_iter_mut()
+                .zip(s.par_iter())
+                .for_each(|(l, &s)| *l = by_score[s as usize]);
+        }
+        if let Some(scan) = self.scan {
+            let s = scan_log_likelihoods(scan, poses);
+            let (lambda, temp, fused) =
+                (self.lambda, self.scan_temperature, self.mode == Mode::Fused);
+            ll.par_iter_mut().zip(s.par_iter()).for_each(|(l, &s)| {
+                *l = if fused {
+                    fused_log_likelihood(*l, s as f64, lambda)
+                } else {
+                    s as f64 / temp
+                }
+            });
+        }
+        // The robot stands in free space: a particle the motion carried into a wall, into a
+        // footprint or off the map cannot be where the robot is, whatever the likelihoods
+        // say (with the paper's α and λ they barely tell it from a good one).
+        ll.par_iter_mut().zip(poses.par_iter()).for_each(|(l, p)| {
+            if !self.space.contains([p.x as f64, p.y as f64]) {
+                *l = f64::NEG_INFINITY;
+            }
+        });
+        let heard = softplus.map(|sp| {
+            ll.par_iter()
+                .zip(sp.par_iter())
+                .map(|(l, s)| l - s)
+                .collect()
+        });
+        (ll, heard)
+    }
+}

@@ -1,0 +1,187 @@
+//! `POST /api/maps/{name}/advise`: the map advisor ([`vlgloc_eval::advisor::advise`]) on the saved
+//! map or on the editor's unsaved footprints (what-if), with the localizability layer as a
+//! PNG. Admitted, queued and cancelled like a localization (it uses every core too); the
+//! advisor's signatures are kept per map while its geometry is unchanged, so a relabel
+//! recomputes without casting a ray.
+
+use super::AppState;
+use super::error::ApiError;
+use super::flow::{on_worker, queue_ticket, request_cancel};
+use super::guards::{is_json, media_type, unsupported_media_type};
+use super::localize::prepared_for;
+use super::maps::{ApiResult, load_map, map_dir};
+use axum::extract::{Path, Request, State};
+use axum::response::{IntoResponse, Response};
+use base64::Engine;
+use serde::Deserialize;
+use serde_json::json;
+use std::sync::Arc;
+use vlgloc_core::limits::Cancel;
+use vlgloc_core::localizer::{VisibilityBackend, geometry_key};
+use vlgloc_core::map::{MapDir, geojson};
+use vlgloc_eval::advisor::{self, AdviseOptions, ConfusionModel, FootprintSignatures, GridOptions};
+
+type Shared = Arc<AppState>;
+
+/// Where the confusion model comes from.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum ConfusionChoice {
+    /// `"perfect"` (the default) or `"log"`: measured from the map's localization log.
+    Named(String),
+    /// A confusion model (the confusion file's JSON).
+    Model(Box<ConfusionModel>),
+}
+
+/// Body of `POST /api/maps/{name}/advise`; everything is optional.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdviseRequest {
+    /// Footprints to assess instead of the saved ones (a GeoJSON FeatureCollection: the
+    /// editor's unsaved document).
+    pub footprints: Option<serde_json::Value>,
+    pub confusion: Option<ConfusionChoice>,
+    /// Labels dropped from recognition (unlabel mode).
+    pub exclude_labels: Vec<String>,
+    /// Suggestions returned (default 10; 0: the layer and the coverage only).
+    pub suggestions: Option<usize>,
+    pub samples: Option<usize>,
+    pub grid: Option<GridOptions>,
+}
+
+pub(super) async fn advise(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+    request: Request,
+) -> ApiResult<Response> {
+    let media = media_type(request.headers());
+    if !media.as_deref().is_some_and(is_json) {
+        return Err(unsupported_media_type(media.as_deref(), "application/json"));
+    }
+    map_dir(&state, &name)?;
+    let ticket = queue_ticket(&state)?;
+    let cancel = request_cancel(&state, &request);
+    let cancel_on_drop = cancel.on_drop();
+    let limits = state.config.limits.clone();
+    // A what-if document is a footprints file plus a little.
+    let max = limits.max_map_bytes + limits.max_json_bytes;
+    let bytes = axum::body::to_bytes(request.into_body(), max)
+        .await
+        .map_err(|_| {
+            ApiError::too_large(format!(
+                "an advise request may have at most {max} bytes (--max-map-bytes + --max-json-bytes)"
+            ))
+        })?;
+    let req: AdviseRequest = serde_json::from_slice(&bytes)
+        .map_err(|e| ApiError::bad_request(format!("advise request: {e}")))?;
+    limits
+        .check_names("exclude_labels", &req.exclude_labels)
+        .map_err(ApiError::invalid)?;
+    let (mut map, version) = load_map(&state, &name).await?;
+    if let Some(fc) = &req.footprints {
+        map.footprints = geojson::parse_footprints_with(&fc.to_string(), "footprints", &limits)?;
+    }
+    let (state2, cancel2) = (state.clone(), cancel.clone());
+    let answered = on_worker(&state, ticket, move || {
+        run_advice(&state2, &name, map, version, req, &cancel2)
+    })
+    .await?;
+    cancel_on_drop.disarm();
+    match answered {
+        Err(_) if cancel.is_cancelled() => Err(ApiError::busy(
+            "deadline_exceeded",
+            format!(
+                "the advice did not finish within {} s (--request-timeout) and was stopped; ask for fewer suggestions",
+                state.config.limits.request_timeout.as_secs_f64()
+            ),
+            2,
+        )),
+        other => other,
+    }
+}
+
+fn run_advice(
+    state: &AppState,
+    name: &str,
+    map: MapDir,
+    version: String,
+    req: AdviseRequest,
+    cancel: &Cancel,
+) -> ApiResult<Response> {
+    let (prepared, _) = prepared_for(state, name, &map, &[])?;
+    cancel.check("the advice")?;
+    let grid = req.grid.clone().unwrap_or_default();
+    let (sigs, reused) = signatures_for(state, name, &map, &prepared, &grid)?;
+    cancel.check("the advice")?;
+    let labels = map.footprints.labels();
+    let model = match &req.confusion {
+        None => None,
+        Some(ConfusionChoice::Named(n)) if n == "perfect" => None,
+        Some(ConfusionChoice::Named(n)) if n == "log" => {
+            let log = advisor::log::read_log(&map.dir.join(advisor::log::LOG_FILE))?;
+            Some(advisor::evidence::from_records(&log.records, &labels))
+        }
+        Some(ConfusionChoice::Named(n)) => {
+            return Err(ApiError::invalid(format!(
+                "confusion {n:?}: give \"perfect\", \"log\" or a confusion model object"
+            )));
+        }
+        Some(ConfusionChoice::Model(m)) => Some((**m).clone()),
+    };
+    let options = AdviseOptions {
+        grid,
+        samples: req
+            .samples
+            .unwrap_or(advisor::advise::DEFAULT_SAMPLES)
+            .clamp(1, 256),
+        exclude_labels: req.exclude_labels.clone(),
+        suggestions: req
+            .suggestions
+            .unwrap_or(advisor::advise::DEFAULT_SUGGESTIONS)
+            .min(50),
+    };
+    let advice = advisor::advise(&map.footprints, &sigs, model.as_ref(), &options, cancel)?;
+    let png = advisor::render::to_png(&sigs.grid, &advice.localizability.values)?;
+    let e = advisor::render::extent(&sigs.grid);
+    let mut body = json!(advice);
+    body["layer"] = json!({
+        "png": format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(png)),
+        "extent": [e.min[0], e.min[1], e.max[0], e.max[1]],
+    });
+    body["signatures_reused"] = json!(reused);
+    body["version"] = json!(version);
+    body["what_if"] = json!(req.footprints.is_some());
+    Ok(axum::Json(body).into_response())
+}
+
+/// The advisor's signatures of a map, reused while its geometry and grid are unchanged.
+fn signatures_for(
+    state: &AppState,
+    name: &str,
+    map: &MapDir,
+    prepared: &vlgloc_core::localizer::PreparedMap,
+    grid: &GridOptions,
+) -> ApiResult<(Arc<FootprintSignatures>, bool)> {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    geometry_key(map, &Default::default()).hash(&mut h);
+    serde_json::to_string(grid).unwrap_or_default().hash(&mut h);
+    let key = h.finish();
+    if let Some((k, s)) = state.advisor.lock().unwrap().get(name)
+        && *k == key
+    {
+        return Ok((s.clone(), true));
+    }
+    let s = Arc::new(FootprintSignatures::build(
+        prepared,
+        prepared.visibility(VisibilityBackend::Fast),
+        grid,
+        &[],
+    )?);
+    state
+        .advisor
+        .lock()
+        .unwrap()
+        .insert(name.to_string(), (key, s.clone()));
+    Ok((s, false))
+}

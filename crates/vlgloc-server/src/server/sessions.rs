@@ -1,0 +1,690 @@
+//! Tracking sessions, one per robot: `POST /api/maps/{name}/sessions` opens one,
+//! `POST …/sessions/{id}/frames` follows the robot through one more frame, `GET` summarises
+//! it, `DELETE` closes it. The math is [`vlgloc_core::localizer::tracking`]'s; this file only
+//! parses, checks the caps and moves data. The store and its bounds are
+//! [`super::session_store`].
+//!
+//! - Creating a session and every frame take a place in the queue of CPU-heavy work and run
+//!   on the one worker ([`super::flow`]), as localizations do: 503 with Retry-After when the
+//!   queue is full; 503 also when the store is at `--max-sessions` or
+//!   `--max-session-particles`.
+//! - A frame carries detections, camera images (a multipart upload, recognized by the
+//!   configured recognizer exactly as for `POST …/localize`) and/or a scan, with the
+//!   robot's odometry pose and time. Without `t` the time is the seconds since the
+//!   session was created. Odometry and time may arrive as numbers, `null` or the strings
+//!   `"NaN"`, `"inf"`: the library refuses non-finite values and time going back with a
+//!   422 that names the frame and field, and a frame without odometry is predicted with the
+//!   library's inflated noise and a warning.
+//! - A session keeps the map it was created on (footprints, rig, prepared geometry) for
+//!   its whole life. When the map is saved meanwhile, frames are still answered on the
+//!   session's map, with `map_changed: true` and a warning: open a new session to track on
+//!   the new map.
+//! - An unknown, deleted or expired session answers 404; `error` says which
+//!   (`session_not_found`, `session_expired`).
+
+use super::AppState;
+use super::error::ApiError;
+use super::flow::{on_worker, queue_ticket};
+use super::guards::{is_json, json_or_multipart, media_type, unsupported_media_type};
+use super::localize::{LocalizeRequest, prepared_for, read_upload, recognize_uploads};
+use super::maps::{ApiResult, load_map, map_dir};
+use super::session_store::{Closed, Full, Lookup, Session};
+use axum::extract::{FromRequest, Multipart, Path, Request, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde::de::DeserializeOwned;
+use serde_json::{Map, Value, json};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+use vlgloc_core::Pose2;
+use vlgloc_core::answer::ros::{PoseWithCovarianceStamped, RosTime};
+use vlgloc_core::likelihood::Mode;
+use vlgloc_core::likelihood::extent::ExtentParams;
+use vlgloc_core::localizer::tracking::{START_SIGMA, start_covariance};
+use vlgloc_core::localizer::{
+    Query, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
+};
+use vlgloc_core::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
+use vlgloc_core::mcl::tracking::{MotionNoise, RecoveryParams};
+use vlgloc_core::observation::{Detections, Scan};
+
+type Shared = Arc<AppState>;
+
+/// Particles of a session unless the request says otherwise (capped by
+/// `--max-session-particles`).
+pub const DEFAULT_PARTICLES: usize = 100_000;
+/// The fewest particles once converged, unless the request says otherwise.
+pub const DEFAULT_MIN_PARTICLES: usize = 2_000;
+/// Particles returned with a frame unless `particles_max` says otherwise, and the most.
+pub const DEFAULT_PARTICLES_RETURNED: usize = 2_000;
+pub const MAX_PARTICLES_RETURNED: usize = 20_000;
+
+/// A JSON object's members, each taken at most once; what is left over is unknown.
+struct Fields(Map<String, Value>);
+
+impl Fields {
+    fn parse(bytes: &[u8], what: &str) -> ApiResult<Fields> {
+        if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+            return Ok(Fields(Map::new()));
+        }
+        match serde_json::from_slice::<Value>(bytes) {
+            Ok(Value::Object(m)) => Ok(Fields(m)),
+            Ok(_) => Err(ApiError::bad_request(format!(
+                "{what}: the body must be a JSON object"
+            ))),
+            Err(e) => Err(ApiError::bad_request(format!("{what}: {e}"))),
+        }
+    }
+
+    /// Member `name` as a `T`, or 422 naming it.
+    fn take<T: DeserializeOwned>(&mut self, name: &str) -> ApiResult<Option<T>> {
+        match self.0.remove(name) {
+            None | Some(Value::Null) => Ok(None),
+            Some(v) => serde_json::from_value(v)
+                .map(Some)
+                .map_err(|e| ApiError::invalid(format!("field `{name}`: {e}"))),
+        }
+    }
+
+    fn take_raw(&mut self, name: &str) -> Option<Value> {
+        self.0.remove(name).filter(|v| !v.is_null())
+    }
+
+    /// 422 naming the first member nobody took.
+    fn finish(self, expected: &str) -> ApiResult<()> {
+        match self.0.keys().next() {
+            Some(k) => Err(ApiError::invalid(format!(
+                "unknown field `{}` (expected {expected})",
+                k.chars().take(64).collect::<String>()
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A number as sent: a JSON number, or `null` / `"NaN"` / `"inf"` (which the library then
+/// refuses as not finite, saying where).
+fn lenient_number(v: &Value, what: &str) -> ApiResult<f64> {
+    match v {
+        Value::Number(n) => n
+            .as_f64()
+            .ok_or_else(|| ApiError::invalid(format!("{what}: {n} is not a number"))),
+        Value::Null => Ok(f64::NAN),
+        Value::String(s) => s.trim().parse::<f64>().map_err(|_| {
+            ApiError::invalid(format!(
+                "{what}: expected a number, got the string {:?}",
+                s.chars().take(32).collect::<String>()
+            ))
+        }),
+        other => Err(ApiError::invalid(format!(
+            "{what}: expected a number, got {}",
+            kind(other)
+        ))),
+    }
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// `{x, y, theta}` or `[x, y, theta]`, each number lenient.
+fn lenient_pose(v: &Value, what: &str) -> ApiResult<Pose2> {
+    let parts: Vec<(String, &Value)> = match v {
+        Value::Object(m) => {
+            if let Some(k) = m
+                .keys()
+                .find(|k| !matches!(k.as_str(), "x" | "y" | "theta"))
+            {
+                return Err(ApiError::invalid(format!(
+                    "{what}: unknown member `{}` (expected x, y, theta)",
+                    k.chars().take(32).collect::<String>()
+                )));
+            }
+            let mut out = vec![];
+            for k in ["x", "y", "theta"] {
+                let v = m
+                    .get(k)
+                    .ok_or_else(|| ApiError::invalid(format!("{what}: missing `{k}`")))?;
+                out.push((format!("{what}.{k}"), v));
+            }
+            out
+        }
+        Value::Array(a) if a.len() == 3 => a
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (format!("{what}[{i}]"), v))
+            .collect(),
+        other => {
+            return Err(ApiError::invalid(format!(
+                "{what}: expected {{\"x\", \"y\", \"theta\"}} or [x, y, theta], got {}",
+                kind(other)
+            )));
+        }
+    };
+    let n: Vec<f64> = parts
+        .iter()
+        .map(|(w, v)| lenient_number(v, w))
+        .collect::<ApiResult<_>>()?;
+    Ok(Pose2::new(n[0], n[1], n[2]))
+}
+
+fn finite_pose(v: &Value, what: &str) -> ApiResult<Pose2> {
+    let p = lenient_pose(v, what)?;
+    if !p.is_finite() {
+        return Err(ApiError::invalid(format!(
+            "{what}: ({}, {}, {}) is not finite",
+            p.x, p.y, p.theta
+        )));
+    }
+    Ok(p)
+}
+
+/// The request's body within `--max-json-bytes`.
+async fn json_body(state: &AppState, request: Request, what: &str) -> ApiResult<Vec<u8>> {
+    let max = state.config.limits.max_json_bytes;
+    axum::body::to_bytes(request.into_body(), max)
+        .await
+        .map(|b| b.to_vec())
+        .map_err(|_| {
+            ApiError::too_large(format!(
+                "a JSON {what} may have at most {max} bytes (--max-json-bytes)"
+            ))
+        })
+}
+
+fn method_mode(method: &str) -> Option<(Mode, &'static str)> {
+    match method {
+        "vo" => Some((Mode::Vision, "vo")),
+        "vs" => Some((Mode::Fused, "vs")),
+        "mcl" => Some((Mode::Scan, "mcl")),
+        _ => None,
+    }
+}
+
+/// `POST /api/maps/{name}/sessions`.
+pub(super) async fn create(
+    State(state): State<Shared>,
+    Path(name): Path<String>,
+    request: Request,
+) -> ApiResult<Response> {
+    let media = media_type(request.headers());
+    if media.is_some() && !media.as_deref().is_some_and(is_json) {
+        return Err(unsupported_media_type(media.as_deref(), "application/json"));
+    }
+    map_dir(&state, &name)?;
+    let ticket = queue_ticket(&state)?;
+    let limits = state.config.limits.clone();
+    let mut f = Fields::parse(
+        &json_body(&state, request, "session request").await?,
+        "session request",
+    )?;
+    let method: Option<String> = f.take("method")?;
+    let per_session = limits.max_session_particles.min(limits.max_hypotheses);
+    let particles: Option<usize> = f.take("particles")?;
+    let particles = particles.unwrap_or(DEFAULT_PARTICLES.min(per_session));
+    if particles == 0 || particles > per_session {
+        return Err(ApiError::invalid(format!(
+            "field `particles`: {particles}; it must be 1..={per_session} (--max-session-particles, --max-hypotheses)"
+        )));
+    }
+    let min_particles: Option<usize> = f.take("min_particles")?;
+    let min_particles = min_particles.unwrap_or(DEFAULT_MIN_PARTICLES.min(particles));
+    if min_particles == 0 || min_particles > particles {
+        return Err(ApiError::invalid(format!(
+            "field `min_particles`: {min_particles}; it must be 1..=particles ({particles})"
+        )));
+    }
+    let seed: Option<u64> = f.take("seed")?;
+    let alpha: Option<f64> = f.take("alpha")?;
+    let lambda: Option<f64> = f.take("lambda")?;
+    let mode_switch_ratio: Option<f64> = f.take("mode_switch_ratio")?;
+    let motion_noise: Option<MotionNoise> = f.take("motion_noise")?;
+    let extent: Option<ExtentParams> = f.take("extent")?;
+    let recovery_proposals: Option<usize> = f.take("recovery_proposals")?;
+    let vision_likelihood: Option<VisionLikelihood> = f.take("vision_likelihood")?;
+    let detection_temperature: Option<f64> = f.take("detection_temperature")?;
+    let recovery_proposals = match recovery_proposals {
+        Some(m) if m > per_session => {
+            return Err(ApiError::invalid(format!(
+                "field `recovery_proposals`: {m}; it must be 0..={per_session} (--max-session-particles, --max-hypotheses)"
+            )));
+        }
+        Some(m) => m,
+        None => RecoveryParams::default().proposals.min(per_session),
+    };
+    if let Some(e) = &extent {
+        e.validate()
+            .map_err(|e| ApiError::invalid(format!("field `extent`: {e}")))?;
+    }
+    if let Some(n) = &motion_noise {
+        n.validate()
+            .map_err(|e| ApiError::invalid(format!("field `motion_noise`: {e}")))?;
+    }
+    let exclude_labels: Option<Vec<String>> = f.take("exclude_labels")?;
+    let exclude_labels = exclude_labels.unwrap_or_default();
+    limits
+        .check_names("field `exclude_labels`", &exclude_labels)
+        .map_err(ApiError::invalid)?;
+    let start = start_field(f.take_raw("start"))?;
+    f.finish(
+        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, detection_temperature, exclude_labels, start",
+    )?;
+    let (map, version) = load_map(&state, &name).await?;
+    let (mode, method) = match method.as_deref() {
+        None if map.occupancy.is_none() => (Mode::Vision, "vo"),
+        None => (Mode::Fused, "vs"),
+        Some(m) => method_mode(m).ok_or_else(|| {
+            ApiError::invalid(format!(
+                "field `method`: {:?}; expected \"vo\" (vision), \"vs\" (vision + scan) or \"mcl\" (scan)",
+                m.chars().take(32).collect::<String>()
+            ))
+        })?,
+    };
+    let mut options = TrackingOptions {
+        mode,
+        seed: seed.unwrap_or(0),
+        exclude_labels,
+        start,
+        ..Default::default()
+    };
+    options.alpha = alpha.unwrap_or(options.alpha);
+    options.lambda = lambda.unwrap_or(options.lambda);
+    options.mode_switch_ratio = mode_switch_ratio.unwrap_or(options.mode_switch_ratio);
+    options.filter.initial_particles = particles;
+    options.filter.max_particles = particles;
+    options.filter.min_particles = min_particles;
+    options.filter.motion = motion_noise.unwrap_or(options.filter.motion);
+    options.extent = extent.unwrap_or(options.extent);
+    options.filter.recovery.proposals = recovery_proposals;
+    options.vision_likelihood = vision_likelihood;
+    options.detection_temperature = detection_temperature.unwrap_or(options.detection_temperature);
+    options.validate()?;
+    // What weighs the detections (null for the scan alone).
+    let vision_likelihood = (mode != Mode::Scan).then(|| options.resolved_vision_likelihood());
+    // The camera model's temperature, when it weighs the detections.
+    let detection_temperature = (vision_likelihood == Some(VisionLikelihood::Detection))
+        .then_some(options.detection_temperature);
+    let reservation = state.sessions.reserve(particles).map_err(|full| {
+        let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
+        let detail = match full {
+            Full::Count { max } => format!(
+                "{max} tracking sessions are open (--max-sessions); close one (DELETE …/sessions/{{id}}) or wait for one to expire"
+            ),
+            Full::Particles { max, reserved } => format!(
+                "the open tracking sessions hold {reserved} of {max} particles (--max-session-particles); {particles} more do not fit: ask for fewer particles, close a session or wait for one to expire"
+            ),
+        };
+        ApiError::busy("too_many_sessions", detail, retry)
+    })?;
+    let motion_noise = options.filter.motion;
+    let state2 = state.clone();
+    let name2 = name.clone();
+    let created = on_worker(&state, ticket, move || -> ApiResult<String> {
+        let (prepared, _) = prepared_for(&state2, &name2, &map, &[])?;
+        let tracking = TrackingSession::new(&map.footprints, prepared, options)?;
+        let session = Session {
+            tracking,
+            map: Arc::new(map),
+            map_version: version,
+            method,
+            created: Instant::now(),
+            last: None,
+        };
+        Ok(state2.sessions.insert(reservation, &name2, session))
+    })
+    .await??;
+    let body = json!({
+        "id": created,
+        "map": name,
+        "method": method,
+        "particles": particles,
+        "min_particles": min_particles,
+        "motion_noise": motion_noise,
+        "recovery_proposals": recovery_proposals,
+        "vision_likelihood": vision_likelihood,
+        "detection_temperature": detection_temperature,
+        "start": start.map(|(pose, covariance)| json!({"pose": pose, "covariance": covariance})),
+        "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
+    });
+    Ok((StatusCode::CREATED, axum::Json(body)).into_response())
+}
+
+/// A session's `start`: `{"pose": {x, y, theta}, "covariance": [9 numbers]}`, the
+/// covariance optional (nav2's initial one, as `vlgloc track --start`).
+fn start_field(value: Option<Value>) -> ApiResult<Option<(Pose2, Covariance)>> {
+    match value {
+        None => Ok(None),
+        Some(Value::Object(mut s)) => {
+            let pose = finite_pose(
+                &s.remove("pose")
+                    .ok_or_else(|| ApiError::invalid("field `start`: missing `pose`"))?,
+                "field `start.pose`",
+            )?;
+            let cov: Option<Vec<f64>> = s
+                .remove("covariance")
+                .map(serde_json::from_value)
+                .transpose()
+                .map_err(|e| ApiError::invalid(format!("field `start.covariance`: {e}")))?;
+            if let Some(k) = s.keys().next() {
+                return Err(ApiError::invalid(format!(
+                    "field `start`: unknown member `{}` (expected pose, covariance)",
+                    k.chars().take(32).collect::<String>()
+                )));
+            }
+            let Some(cov) = cov else {
+                return Ok(Some((pose, start_covariance(START_SIGMA))));
+            };
+            if cov.len() != 9 {
+                return Err(ApiError::invalid(format!(
+                    "field `start.covariance`: {} numbers; expected 9 (3×3 over x, y, θ, row-major)",
+                    cov.len()
+                )));
+            }
+            let mut m = [[0.0; 3]; 3];
+            for (i, v) in cov.iter().enumerate() {
+                m[i / 3][i % 3] = *v;
+            }
+            Ok(Some((pose, Covariance(m))))
+        }
+        Some(other) => Err(ApiError::invalid(format!(
+            "field `start`: expected {{\"pose\": {{x, y, theta}}, \"covariance\": [9 numbers] (optional)}}, got {}",
+            kind(&other)
+        ))),
+    }
+}
+
+/// The open session `id` of map `name`, or 404 saying why not.
+fn open_session(state: &AppState, name: &str, id: &str) -> ApiResult<Arc<Mutex<Session>>> {
+    let shown: String = id.chars().take(64).collect();
+    match state.sessions.get(name, id) {
+        Lookup::Open(s) => Ok(s),
+        Lookup::Closed(Closed::Expired) => Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "session_expired",
+            format!(
+                "tracking session {shown:?} expired: it received no frame for {} s (--session-idle-timeout); create a new one",
+                state.sessions.idle_timeout().as_secs_f64()
+            ),
+        )),
+        Lookup::Closed(Closed::Deleted) => Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "session_not_found",
+            format!("tracking session {shown:?} was closed; create a new one"),
+        )),
+        Lookup::Unknown => Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "session_not_found",
+            format!("map {name:?} has no tracking session {shown:?}"),
+        )),
+    }
+}
+
+/// One frame as the request gave it.
+struct FrameRequest {
+    id: Option<String>,
+    t: Option<f64>,
+    odometry: Option<Pose2>,
+    detections: Option<Detections>,
+    scan: Option<Scan>,
+    ground_truth: Option<Pose2>,
+    particles_max: usize,
+    recognizer: Option<vlgloc_perception::vlm::BackendKind>,
+}
+
+fn frame_request(
+    mut f: Fields,
+    upload: Option<(Option<Detections>, Option<Scan>)>,
+) -> ApiResult<FrameRequest> {
+    let id: Option<String> = f.take("id")?;
+    if let Some(id) = &id
+        && (id.is_empty() || id.chars().count() > 128)
+    {
+        return Err(ApiError::invalid("field `id`: 1 to 128 characters"));
+    }
+    let t = f
+        .take_raw("t")
+        .map(|v| lenient_number(&v, "field `t`"))
+        .transpose()?;
+    let odometry = f
+        .take_raw("odometry")
+        .map(|v| lenient_pose(&v, "field `odometry`"))
+        .transpose()?;
+    let json_text = |v: Value| serde_json::to_string(&v).unwrap_or_default();
+    let detections = f
+        .take_raw("detections")
+        .map(|v| Detections::from_json_str(&json_text(v), "field `detections`"))
+        .transpose()?;
+    let scan = f
+        .take_raw("scan")
+        .map(|v| Scan::from_json_str(&json_text(v), "field `scan`"))
+        .transpose()?;
+    let ground_truth = f
+        .take_raw("ground_truth")
+        .map(|v| finite_pose(&v, "field `ground_truth`"))
+        .transpose()?;
+    let particles_max: Option<usize> = f.take("particles_max")?;
+    let particles_max = particles_max.unwrap_or(DEFAULT_PARTICLES_RETURNED);
+    if particles_max > MAX_PARTICLES_RETURNED {
+        return Err(ApiError::invalid(format!(
+            "field `particles_max`: {particles_max}; at most {MAX_PARTICLES_RETURNED}"
+        )));
+    }
+    let recognizer = f.take("recognizer")?;
+    f.finish("id, t, odometry, detections, scan, ground_truth, particles_max, recognizer")?;
+    let (detections, scan) = match upload {
+        Some((d, s)) => (d.or(detections), s.or(scan)),
+        None => (detections, scan),
+    };
+    Ok(FrameRequest {
+        id,
+        t,
+        odometry,
+        detections,
+        scan,
+        ground_truth,
+        particles_max,
+        recognizer,
+    })
+}
+
+/// `POST /api/maps/{name}/sessions/{id}/frames`: a JSON frame, or a multipart upload of
+/// camera images (`image0..`) with the frame's JSON in an `options` part.
+pub(super) async fn frame(
+    State(state): State<Shared>,
+    Path((name, id)): Path<(String, String)>,
+    request: Request,
+) -> ApiResult<Response> {
+    let is_multipart = json_or_multipart(request.headers())?;
+    map_dir(&state, &name)?;
+    let session = open_session(&state, &name, &id)?;
+    let ticket = queue_ticket(&state)?;
+    let deadline = request
+        .extensions()
+        .get::<super::flow::Deadline>()
+        .map_or_else(
+            || Instant::now() + state.config.limits.request_timeout,
+            |d| d.0,
+        );
+    let (req, images) = if is_multipart {
+        let multipart = Multipart::from_request(request, &state)
+            .await
+            .map_err(|e| ApiError::bad_request(e.to_string()))?;
+        let upload = read_upload(&state, multipart).await?;
+        let f = Fields::parse(
+            upload.options.as_deref().unwrap_or("").as_bytes(),
+            "options",
+        )?;
+        (
+            frame_request(f, Some((upload.detections, upload.scan)))?,
+            upload.images,
+        )
+    } else {
+        let f = Fields::parse(&json_body(&state, request, "frame").await?, "frame")?;
+        (frame_request(f, None)?, vec![])
+    };
+    let mut req = req;
+    // The localize route's caps on detections and scans.
+    Query {
+        detections: req.detections.clone(),
+        scan: req.scan.clone(),
+        hypotheses: 1,
+        limits: state.config.limits.clone(),
+        ..Default::default()
+    }
+    .check_limits()?;
+    // Camera images go through the configured recognizer, as for a localization.
+    if !images.is_empty() || req.recognizer.is_some() {
+        let (map, exclude_labels) = {
+            let s = session.lock().map_err(|_| poisoned(&state, &id))?;
+            (s.map.clone(), s.tracking.options().exclude_labels.clone())
+        };
+        let mut lr = LocalizeRequest {
+            detections: req.detections.take(),
+            recognizer: req.recognizer,
+            exclude_labels,
+            ..Default::default()
+        };
+        recognize_uploads(&map, &mut lr, images, deadline).await?;
+        req.detections = lr.detections;
+    }
+    let (state2, id2) = (state.clone(), id.clone());
+    let body = on_worker(&state, ticket, move || {
+        step(&state2, &name, &id2, &session, req)
+    })
+    .await??;
+    state.sessions.touch(&id);
+    Ok(axum::Json(body).into_response())
+}
+
+fn poisoned(state: &AppState, id: &str) -> ApiError {
+    state.sessions.discard(id);
+    ApiError::internal(
+        "the tracking session failed on an earlier frame and was closed; create a new one",
+    )
+}
+
+fn step(
+    state: &AppState,
+    name: &str,
+    id: &str,
+    session: &Mutex<Session>,
+    req: FrameRequest,
+) -> ApiResult<Value> {
+    let mut s = session.lock().map_err(|_| poisoned(state, id))?;
+    let index = s.tracking.frames();
+    let frame_id = req.id.clone().unwrap_or_else(|| format!("{index}"));
+    let t = req.t.unwrap_or_else(|| s.created.elapsed().as_secs_f64());
+    let frame = TrackFrame {
+        id: &frame_id,
+        t,
+        odometry: req.odometry,
+        detections: req.detections.as_ref(),
+        scan: req.scan.as_ref(),
+    };
+    let step = s.tracking.step(&frame)?;
+    let mut warnings = step.warnings.clone();
+    // The map saved since the session began? (Its footprints file's version, read now.)
+    let current = map_dir(state, name)
+        .ok()
+        .and_then(|d| vlgloc_core::map::versions::current_within(&d, &state.config.limits).ok())
+        .map(|(_, v)| v);
+    let map_changed = current.as_ref().is_some_and(|v| *v != s.map_version);
+    if map_changed {
+        warnings.push(format!(
+            "map {name:?} was saved since this session began (version {} → {}); the session keeps tracking on the map it was created on — open a new session to use the new one",
+            s.map_version,
+            current.as_deref().unwrap_or("?")
+        ));
+    }
+    let sample: Vec<[f32; 4]> = s
+        .tracking
+        .particles_sample(req.particles_max)
+        .into_iter()
+        .map(|(p, w)| [p.x, p.y, p.theta, w as f32])
+        .collect();
+    let p = step.pose;
+    let mut body = json!({
+        "session": id,
+        "frame": index,
+        "id": step.id,
+        "t": step.t,
+        "x": p.x,
+        "y": p.y,
+        "theta": p.theta,
+        "covariance": step.covariance,
+        "ellipse": step.covariance.ellipse_xy(ELLIPSE_SIGMAS),
+        "refined": step.refined,
+        "extents": step.extents,
+        "vision_likelihood": step.vision_likelihood,
+        "converged": step.converged,
+        "particles": step.particles,
+        "particles_next": step.particles_next,
+        "mode_count": step.mode_count,
+        "share": step.share,
+        "share_near": step.share_near,
+        "effective_size": step.effective_size,
+        "resampled": step.resampled,
+        "injected": step.injected,
+        "proposals": step.proposals,
+        "warnings": warnings,
+        "time_ms": step.time_ms,
+        "ros": PoseWithCovarianceStamped::from_pose2(p, step.covariance.0, RosTime::ZERO),
+        "method": s.method,
+        "map_version": s.map_version,
+        "map_changed": map_changed,
+        "particle_sample": sample,
+    });
+    if let Some(g) = req.ground_truth {
+        body["ground_truth"] = json!(g);
+        body["error_m"] = json!(p.translation_error_m(&g));
+        body["error_rad"] = json!(p.rotation_error_rad(&g));
+    }
+    s.last = Some((step.id.clone(), step.t, p, step.converged));
+    Ok(body)
+}
+
+/// `GET /api/maps/{name}/sessions/{id}`: what the session is and where it thinks the robot is.
+pub(super) async fn summary(
+    State(state): State<Shared>,
+    Path((name, id)): Path<(String, String)>,
+) -> ApiResult<axum::Json<Value>> {
+    map_dir(&state, &name)?;
+    let session = open_session(&state, &name, &id)?;
+    let s = session.lock().map_err(|_| poisoned(&state, &id))?;
+    let o = s.tracking.options();
+    Ok(axum::Json(json!({
+        "id": id,
+        "map": name,
+        "method": s.method,
+        "map_version": s.map_version,
+        "frames": s.tracking.frames(),
+        "particles": s.tracking.filter().len(),
+        "max_particles": o.filter.max_particles,
+        "min_particles": o.filter.min_particles,
+        "seed": o.seed,
+        "exclude_labels": o.exclude_labels,
+        "age_s": s.created.elapsed().as_secs_f64(),
+        "expires_in_s": state.sessions.expires_in(&id).map(|d| d.as_secs_f64()),
+        "last": s.last.as_ref().map(|(fid, t, p, c)| json!({"id": fid, "t": t, "x": p.x, "y": p.y, "theta": p.theta, "converged": c})),
+    })))
+}
+
+/// `DELETE /api/maps/{name}/sessions/{id}`: 204, or 404 when it is not open.
+pub(super) async fn delete(
+    State(state): State<Shared>,
+    Path((name, id)): Path<(String, String)>,
+) -> ApiResult<StatusCode> {
+    map_dir(&state, &name)?;
+    if state.sessions.remove(&name, &id) {
+        Ok(StatusCode::NO_CONTENT)
+    } else {
+        open_session(&state, &name, &id).map(|_| StatusCode::NO_CONTENT)
+    }
+}

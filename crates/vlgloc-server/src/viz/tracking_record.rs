@@ -1,0 +1,142 @@
+//! A tracking run on the `frame` timeline (`vlgloc track --rerun`): per frame the particles
+//! (`tracking/particles`), the estimate and the ground truth (`tracking/estimate`,
+//! `tracking/ground_truth`), their trails so far (`tracking/trail/{estimate,ground_truth}`),
+//! the 3-σ covariance ellipse (`tracking/uncertainty`) and the error and particle count as
+//! time series (`tracking/error/translation_m`, `tracking/particles_count`, and the global
+//! hypotheses a lost filter injected, `tracking/injected_count`); once, the method, the
+//! motion model's noise, the recovery's settings and the vision likelihood
+//! (`tracking/settings`). Only
+//! conversions of what the filter computed; no tracking math here.
+
+use super::{RerunTarget, VizError};
+use vlgloc_core::map::MapDir;
+use vlgloc_eval::eval::tracking::TrackReport;
+
+/// Record `report` as the recording `recording_id` on `target`.
+#[cfg(feature = "rerun")]
+pub fn record_tracking(
+    target: &RerunTarget,
+    recording_id: &str,
+    map: &MapDir,
+    report: &TrackReport,
+) -> Result<(), VizError> {
+    use super::record::{
+        blueprint, ellipse_strip, log_map, open_recording, pose_arrow, send_blueprint,
+    };
+    use super::to_view;
+    let rec = open_recording(target, recording_id)?;
+    send_blueprint(&rec, &blueprint(&[], false))?;
+    log_map(&rec, map)?;
+    rec.log_static(
+        "tracking/settings",
+        &rerun::TextDocument::from_markdown(format!(
+            "**{}** tracking of `{}`\n\nstart: {}\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}{}",
+            report.mode,
+            report.dataset,
+            vlgloc_eval::eval::tracking::describe_start(report.start),
+            report.motion_noise,
+            report.recovery,
+            report
+                .frames
+                .iter()
+                .find_map(|f| f.step.vision_likelihood)
+                .map_or(String::new(), |v| format!(
+                    "\n\nvision likelihood: {}",
+                    v.describe()
+                ))
+        )),
+    )?;
+    if let Some((p, c)) = report.start {
+        let e = c.ellipse_xy(vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS);
+        rec.log_static(
+            "tracking/start/ellipse",
+            &rerun::LineStrips2D::new([ellipse_strip(p, &e)])
+                .with_colors([rerun::Color::from_rgb(150, 60, 200)])
+                .with_radii([0.015f32]),
+        )?;
+        rec.log_static(
+            "tracking/start/pose",
+            &pose_arrow(p, "start", [150, 60, 200]),
+        )?;
+    }
+    let (mut trail, mut truth) = (vec![], vec![]);
+    for f in &report.frames {
+        rec.set_time_sequence("frame", f.index as i64);
+        let s = &f.step;
+        rec.log(
+            "tracking/particles",
+            &rerun::Points2D::new(
+                f.particles
+                    .iter()
+                    .map(|p| to_view([p.x as f64, p.y as f64])),
+            )
+            .with_colors([rerun::Color::from_rgb(60, 110, 230)])
+            .with_radii([0.03f32]),
+        )?;
+        rec.log(
+            "tracking/estimate",
+            &pose_arrow(
+                s.pose,
+                &format!("estimate ({} particles)", s.particles),
+                [230, 40, 40],
+            ),
+        )?;
+        trail.push(to_view([s.pose.x, s.pose.y]));
+        rec.log(
+            "tracking/trail/estimate",
+            &rerun::LineStrips2D::new([trail.clone()])
+                .with_colors([rerun::Color::from_rgb(230, 40, 40)])
+                .with_radii([0.02f32]),
+        )?;
+        let e = s
+            .covariance
+            .ellipse_xy(vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS);
+        rec.log(
+            "tracking/uncertainty",
+            &rerun::LineStrips2D::new([ellipse_strip(s.pose, &e)])
+                .with_colors([if s.converged {
+                    rerun::Color::from_rgb(230, 40, 40)
+                } else {
+                    rerun::Color::from_rgb(245, 140, 20)
+                }])
+                .with_radii([0.015f32]),
+        )?;
+        if let Some(gt) = f.ground_truth {
+            rec.log(
+                "tracking/ground_truth",
+                &pose_arrow(gt, "ground truth", [20, 170, 60]),
+            )?;
+            truth.push(to_view([gt.x, gt.y]));
+            rec.log(
+                "tracking/trail/ground_truth",
+                &rerun::LineStrips2D::new([truth.clone()])
+                    .with_colors([rerun::Color::from_rgb(20, 170, 60)])
+                    .with_radii([0.02f32]),
+            )?;
+        }
+        if let Some(e) = f.e_trans {
+            rec.log("tracking/error/translation_m", &rerun::Scalars::single(e))?;
+        }
+        rec.log(
+            "tracking/particles_count",
+            &rerun::Scalars::single(s.particles as f64),
+        )?;
+        rec.log(
+            "tracking/injected_count",
+            &rerun::Scalars::single(s.injected as f64),
+        )?;
+    }
+    rec.flush_blocking()
+        .map_err(|e| VizError::Rerun(e.to_string()))
+}
+
+/// Without the `rerun` feature: a clear error.
+#[cfg(not(feature = "rerun"))]
+pub fn record_tracking(
+    _target: &RerunTarget,
+    _recording_id: &str,
+    _map: &MapDir,
+    _report: &TrackReport,
+) -> Result<(), VizError> {
+    Err(VizError::NotBuilt)
+}
