@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 use vlgloc::geometry::Pose2f;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::likelihood::scan::PreparedScan;
 use vlgloc::likelihood::vision::ObservationMasks;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query};
@@ -121,10 +121,10 @@ fn scan(c: &mut Criterion) {
 fn localize(c: &mut Criterion) {
     let (map, prepared, _) = demo();
     let f = vlgloc::observation::SampleFrame::load(&frames()[0]).unwrap();
-    let query = |mode: Mode, exhaustive: bool| Query {
+    let query = |objective: Objective, exhaustive: bool| Query {
         detections: f.detections.clone(),
         scan: f.scan.clone(),
-        mode: Some(mode),
+        objective: Some(objective),
         hypotheses: H,
         heatmap_cell_m: None,
         exhaustive,
@@ -132,10 +132,10 @@ fn localize(c: &mut Criterion) {
     };
     let ties = Query {
         estimator: Some(vlgloc::mcl::estimate::Estimator::Ties),
-        ..query(Mode::Vision, false)
+        ..query(Objective::Vision, false)
     };
     let run = |q: &Query| vlgloc::localizer::localize(&map.footprints, &prepared, q).unwrap();
-    let probe = run(&query(Mode::Fused, false));
+    let probe = run(&query(Objective::Fused, false));
     eprintln!(
         "demo store frame-01 fused: scan likelihood computed for {:?}",
         probe.bounded
@@ -148,9 +148,9 @@ fn localize(c: &mut Criterion) {
     // refined) bounded and exhaustive.
     for (name, q) in [
         ("vision_ties", ties),
-        ("vision_rescore", query(Mode::Vision, false)),
-        ("fused", query(Mode::Fused, false)),
-        ("fused_exhaustive", query(Mode::Fused, true)),
+        ("vision_rescore", query(Objective::Vision, false)),
+        ("fused", query(Objective::Fused, false)),
+        ("fused_exhaustive", query(Objective::Fused, true)),
     ] {
         g.bench_function(BenchmarkId::new(name, H), |b| b.iter(|| black_box(run(&q))));
     }

@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 use vlgloc::geometry::Pose2;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{
     PrepareOptions, PreparedMap, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
 };
@@ -28,20 +28,20 @@ fn update(c: &mut Criterion) {
     let mut g = c.benchmark_group("tracking_update");
     // (bench name, mode, vision likelihood, particles).
     let cases = [
-        ("fused_vision_scan", Mode::Fused, None, 5_000usize),
-        ("fused_vision_scan", Mode::Fused, None, 1_000_000),
+        ("fused_vision_scan", Objective::Fused, None, 5_000usize),
+        ("fused_vision_scan", Objective::Fused, None, 1_000_000),
         // Vision alone: the paper's score against the camera model (vision alone's default).
         (
             "vision_score",
-            Mode::Vision,
+            Objective::Vision,
             Some(VisionLikelihood::Score),
             5_000,
         ),
-        ("vision_detection", Mode::Vision, None, 5_000),
+        ("vision_detection", Objective::Vision, None, 5_000),
     ];
-    for (name, mode, vision_likelihood, n) in cases {
+    for (name, objective, vision_likelihood, n) in cases {
         let mut o = TrackingOptions {
-            mode,
+            objective,
             vision_likelihood,
             start: Some((truth, Covariance::diagonal(0.09, 0.09, 0.04))),
             ..Default::default()
@@ -66,7 +66,7 @@ fn update(c: &mut Criterion) {
                     t: k as f64,
                     odometry: Some(Pose2::new(0.0, 0.0, 0.0)),
                     detections: Some(&det),
-                    scan: (mode == Mode::Fused).then_some(&scan),
+                    scan: (objective == Objective::Fused).then_some(&scan),
                 };
                 let step = s.step(&f).unwrap();
                 assert_eq!(step.particles, n);

@@ -10,7 +10,7 @@ use vlgloc::advisor::{
     Outcomes, localizability,
 };
 use vlgloc::geometry::Pose2f;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, VisibilityBackend, localize};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::estimate::Estimator;
@@ -39,7 +39,7 @@ fn prepared() -> (MapDir, PreparedMap) {
 fn vision_estimate(map: &MapDir, p: &PreparedMap, detections: Detections) -> Pose2 {
     let q = Query {
         detections: Some(detections),
-        mode: Some(Mode::Vision),
+        objective: Some(Objective::Vision),
         estimator: Some(Estimator::Ties),
         hypotheses: POPULATION,
         seed: options().seed,

@@ -7,7 +7,7 @@ mod common;
 use vlgloc::Pose2;
 use vlgloc::dataset::format::Dataset;
 use vlgloc::dataset::from_sim::{SimParams, simulate};
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{Localization, PrepareOptions, PreparedMap, Query, localize};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::estimate::Estimator;
@@ -58,7 +58,7 @@ fn assert_bounded_is_exhaustive(map: &MapDir, prepared: &PreparedMap, q: &Query,
         },
     )
     .unwrap();
-    assert_eq!(bounded.mode, Mode::Fused);
+    assert_eq!(bounded.objective, Objective::Fused);
     let stats = bounded.bounded.as_ref().expect("bounded stats");
     assert!(exhaustive.bounded.is_none());
     assert_eq!(
@@ -133,7 +133,7 @@ fn refinement_moves_the_sampled_answer_towards_the_truth() {
             ..Default::default()
         };
         let r = localize(&map.footprints, &prepared, &q).unwrap();
-        let refinement = r.refinement.as_ref().expect("scan mode refines");
+        let refinement = r.refinement.as_ref().expect("scan objective refines");
         assert!(
             refinement.starts[refinement.chosen].log_likelihood
                 >= refinement.starts[0].start_log_likelihood
@@ -309,7 +309,7 @@ fn assert_covariance_spans_the_modes(r: &Localization, what: &str) -> bool {
         if m.weight >= 1.0 / 9.0 {
             assert!(
                 cov.contains(&r.pose(), &m.pose, 3.0),
-                "{what}: mode {k} (share {:.2}) at {:?} outside the 3-σ ellipsoid of {:?} ({cov:?})",
+                "{what}: objective {k} (share {:.2}) at {:?} outside the 3-σ ellipsoid of {:?} ({cov:?})",
                 m.weight,
                 m.pose,
                 r.pose()
@@ -400,7 +400,7 @@ fn twins_the_refinement_finds_equally_likely_share_the_weight_equally() {
         let starts = &refinement.starts;
         let mut optima: Vec<(usize, Vec<usize>)> = vec![];
         for k in 0..starts.len() {
-            let Some(mode) = mode_of_start(k) else {
+            let Some(objective) = mode_of_start(k) else {
                 continue;
             };
             let same = |o: &&mut (usize, Vec<usize>)| {
@@ -409,9 +409,9 @@ fn twins_the_refinement_finds_equally_likely_share_the_weight_equally() {
                     && vlgloc::geometry::wrap_angle(p.theta - q.theta).abs() <= 0.05
             };
             match optima.iter_mut().find(|o| same(o)) {
-                Some(o) if !o.1.contains(&mode) => o.1.push(mode),
+                Some(o) if !o.1.contains(&objective) => o.1.push(objective),
                 Some(_) => {}
-                None => optima.push((k, vec![mode])),
+                None => optima.push((k, vec![objective])),
             }
         }
         let share =
@@ -446,11 +446,11 @@ fn the_answer_carries_the_pose_with_covariance_nav2_takes() {
     let map = common::demo_store();
     let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
     let f = &demo_frames()[1];
-    for mode in [Mode::Vision, Mode::Scan, Mode::Fused] {
+    for objective in [Objective::Vision, Objective::Scan, Objective::Fused] {
         let q = Query {
             detections: f.detections.clone(),
             scan: f.scan.clone(),
-            mode: Some(mode),
+            objective: Some(objective),
             hypotheses: 100_000,
             heatmap_cell_m: None,
             ..Default::default()
@@ -460,7 +460,7 @@ fn the_answer_carries_the_pose_with_covariance_nav2_takes() {
                 .unwrap();
         let json = serde_json::to_value(&answered.answer).unwrap();
         let ros = &json["ros"];
-        assert_eq!(ros["header"]["frame_id"], "map", "{mode:?}: {ros}");
+        assert_eq!(ros["header"]["frame_id"], "map", "{objective:?}: {ros}");
         assert_eq!(ros["header"]["stamp"]["sec"], 0);
         assert_eq!(ros["pose"]["pose"]["position"]["x"], json["x"]);
         assert_eq!(ros["pose"]["pose"]["position"]["y"], json["y"]);
@@ -471,19 +471,19 @@ fn the_answer_carries_the_pose_with_covariance_nav2_takes() {
         let cov = &json["covariance"];
         for (i, a) in [0usize, 1, 5].into_iter().enumerate() {
             for (j, b) in [0usize, 1, 5].into_iter().enumerate() {
-                assert_eq!(flat[a * 6 + b], cov[i][j], "{mode:?}: ({i}, {j})");
+                assert_eq!(flat[a * 6 + b], cov[i][j], "{objective:?}: ({i}, {j})");
             }
         }
         assert!(
             flat.iter().any(|v| v.as_f64().unwrap() > 0.0),
-            "{mode:?}: a zero covariance"
+            "{objective:?}: a zero covariance"
         );
         let msg: PoseWithCovarianceStamped = serde_json::from_value(ros.clone()).unwrap();
         let (pose, _) = msg.to_pose2();
         let theta = json["theta"].as_f64().unwrap();
         assert!(
             vlgloc::geometry::wrap_angle(pose.theta - theta).abs() < 1e-12,
-            "{mode:?}: yaw {} vs theta {theta}",
+            "{objective:?}: yaw {} vs theta {theta}",
             pose.theta
         );
     }
@@ -496,16 +496,16 @@ fn a_cancelled_query_stops_in_every_mode() {
     let f = &demo_frames()[0];
     let cancel = vlgloc::limits::Cancel::new(None);
     cancel.cancel();
-    for (mode, exhaustive) in [
-        (Mode::Vision, false),
-        (Mode::Scan, false),
-        (Mode::Fused, false),
-        (Mode::Fused, true),
+    for (objective, exhaustive) in [
+        (Objective::Vision, false),
+        (Objective::Scan, false),
+        (Objective::Fused, false),
+        (Objective::Fused, true),
     ] {
         let q = Query {
             detections: f.detections.clone(),
             scan: f.scan.clone(),
-            mode: Some(mode),
+            objective: Some(objective),
             hypotheses: 200_000,
             exhaustive,
             cancel: cancel.clone(),
@@ -514,7 +514,7 @@ fn a_cancelled_query_stops_in_every_mode() {
         let e = localize(&map.footprints, &prepared, &q).unwrap_err();
         assert!(
             e.to_string().contains("was cancelled"),
-            "{mode:?} exhaustive {exhaustive}: {e}"
+            "{objective:?} exhaustive {exhaustive}: {e}"
         );
     }
 }

@@ -3,7 +3,7 @@
 mod common;
 
 use vlgloc::Pose2;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, localize, table_agreement};
 use vlgloc::observation::{Detections, Scan};
 use vlgloc::sim::sensors::on_map::simulate_detections;
@@ -103,7 +103,7 @@ fn localizes_from_distinctive_simulated_detections() {
             ..Default::default()
         };
         let r = localize(&map.footprints, &prepared, &vision).unwrap();
-        assert_eq!(r.mode, Mode::Vision);
+        assert_eq!(r.objective, Objective::Vision);
         let e = r.pose().distance_m(&truth);
         assert!(
             e < 1.0,
@@ -117,7 +117,7 @@ fn localizes_from_distinctive_simulated_detections() {
             ..vision
         };
         let r = localize(&map.footprints, &prepared, &fused).unwrap();
-        assert_eq!(r.mode, Mode::Fused);
+        assert_eq!(r.objective, Objective::Fused);
         let e = r.pose().distance_m(&truth);
         let e_rot = vlgloc::geometry::wrap_angle(r.pose().theta - truth.theta).abs();
         assert!(e < 0.3, "{id}: fused error {e:.3} m");
@@ -136,7 +136,7 @@ fn scan_only_needs_no_detections_and_beats_chance() {
         ..Default::default()
     };
     let r = localize(&map.footprints, &prepared, &q).unwrap();
-    assert_eq!(r.mode, Mode::Scan);
+    assert_eq!(r.objective, Objective::Scan);
     assert!(r.scan_beams_used.unwrap() > 50);
     // The store is not symmetric around the drinks, so the scan alone finds this pose.
     assert!(
@@ -218,11 +218,11 @@ fn without_extents_the_scores_are_the_papers_bit_for_bit() {
         )
         .unwrap();
         assert!(located.has_extents(), "{id}");
-        for mode in [Mode::Vision, Mode::Fused] {
+        for objective in [Objective::Vision, Objective::Fused] {
             let q = |d: &Detections, extent: ExtentParams| Query {
                 detections: Some(d.clone()),
                 scan: Some(scan.clone()),
-                mode: Some(mode),
+                objective: Some(objective),
                 hypotheses: 300_000,
                 seed: 11,
                 extent,
@@ -239,14 +239,18 @@ fn without_extents_the_scores_are_the_papers_bit_for_bit() {
             assert_eq!(
                 fingerprint(&localize(&map.footprints, &prepared, &q(&as_objects, on)).unwrap()),
                 want,
-                "{id} {mode}: objects without extents"
+                "{id} {objective}: objects without extents"
             );
             // Extents present but switched off: the names alone, as in the paper.
             let names_only = located.without_extents();
             let a = localize(&map.footprints, &prepared, &q(&names_only, on)).unwrap();
             let b = localize(&map.footprints, &prepared, &q(&located, off)).unwrap();
             assert!(b.extent.is_none());
-            assert_eq!(fingerprint(&b), fingerprint(&a), "{id} {mode}: extents off");
+            assert_eq!(
+                fingerprint(&b),
+                fingerprint(&a),
+                "{id} {objective}: extents off"
+            );
         }
         // And the paper's pipeline computed by hand gives the same heatmap, bit for bit.
         let resolved =
@@ -262,11 +266,11 @@ fn without_extents_the_scores_are_the_papers_bit_for_bit() {
             scan: None,
             lambda: vlgloc::likelihood::fusion::DEFAULT_LAMBDA,
         };
-        let ll = terms.all(Mode::Vision, hyps.len());
+        let ll = terms.all(Objective::Vision, hyps.len());
         let heat = Heatmap::max_over_theta(&hyps, &ll, prepared.bounds, 0.1);
         let q = Query {
             detections: Some(plain.clone()),
-            mode: Some(Mode::Vision),
+            objective: Some(Objective::Vision),
             hypotheses: 300_000,
             seed: 11,
             ..Default::default()
@@ -305,7 +309,7 @@ fn perfect_extents_shrink_the_vision_only_ties() {
         .unwrap();
         let q = |d: Detections| Query {
             detections: Some(d),
-            mode: Some(Mode::Vision),
+            objective: Some(Objective::Vision),
             seed: 5,
             ..Default::default()
         };

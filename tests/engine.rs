@@ -6,7 +6,7 @@ use common::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use vlgloc::Pose2;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::likelihood::vision::consistency_score_of_sets;
 use vlgloc::localizer::{
     PrepareOptions, PreparedMap, Query, VisibilityBackend, localize, score_poses,
@@ -297,7 +297,7 @@ fn localization_is_deterministic_by_seed() {
     )
     .unwrap();
     assert_ne!(a.estimate.pose, c.estimate.pose);
-    assert_eq!(a.mode, Mode::Vision);
+    assert_eq!(a.objective, Objective::Vision);
 }
 
 #[test]
@@ -350,7 +350,7 @@ fn modes_need_their_inputs() {
         .to_string();
     assert!(e.contains("nothing to localize"), "{e}");
     let q = Query {
-        mode: Some(Mode::Scan),
+        objective: Some(Objective::Scan),
         scan: Some(vlgloc::observation::Scan {
             angle_min: 0.0,
             angle_increment: 0.1,

@@ -4,7 +4,7 @@
 mod common;
 
 use vlgloc::Pose2;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{
     ExcludeMode, PrepareOptions, PreparedMap, Query, localize, removed_footprints, score_poses,
 };
@@ -66,7 +66,7 @@ fn remove_lets_the_rays_pass_to_what_lies_behind() {
     // A query must be run on a map prepared for its exclusion.
     let remove = Query {
         detections: Some(det.clone()),
-        mode: Some(Mode::Vision),
+        objective: Some(Objective::Vision),
         hypotheses: 20_000,
         exclude_labels: excluded.clone(),
         exclude_mode: ExcludeMode::Remove,
@@ -77,7 +77,7 @@ fn remove_lets_the_rays_pass_to_what_lies_behind() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("exclude mode remove") && e.contains("with_removed"),
+        e.contains("exclude objective remove") && e.contains("with_removed"),
         "{e}"
     );
     let unlabel = Query {

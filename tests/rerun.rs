@@ -118,9 +118,9 @@ fn texts(path: &Path, entity: &str, component: &str) -> Vec<String> {
 #[test]
 fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
     use vlgloc::dataset::format::Dataset;
-    use vlgloc::eval::tracking::{prepare_for_tracking, track_frames};
+    use vlgloc::eval::drives::{prepare_for_tracking, track_frames};
     let ds = Dataset::load(&common::demo_store_dir().join("drives/retail-walk")).unwrap();
-    let (map, prepared) = prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Vision).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, vlgloc::likelihood::Objective::Vision).unwrap();
     let options = report_options(&ds);
     let frames = &ds.frames[..6];
     let report = track_frames(
@@ -173,12 +173,12 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
     let truth = ds.frames[0].ground_truth.unwrap();
     options.start = Some((
         truth,
-        localizer::tracking::start_covariance(localizer::tracking::START_SIGMA),
+        localizer::tracker::start_covariance(localizer::tracker::START_SIGMA),
     ));
     let report = track_frames(
         "retail-walk",
         &map.footprints,
-        prepare_for_tracking(&ds, vlgloc::likelihood::Mode::Vision)
+        prepare_for_tracking(&ds, vlgloc::likelihood::Objective::Vision)
             .unwrap()
             .1,
         options,
@@ -208,12 +208,12 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
 /// Vision tracking of the demo drive with 20,000 particles and its declared odometry noise.
 fn report_options(ds: &vlgloc::dataset::format::Dataset) -> localizer::TrackingOptions {
     let mut options = localizer::TrackingOptions {
-        mode: vlgloc::likelihood::Mode::Vision,
+        objective: vlgloc::likelihood::Objective::Vision,
         ..Default::default()
     };
     options.filter.initial_particles = 20_000;
     options.filter.max_particles = 20_000;
-    options.filter.motion = vlgloc::eval::tracking::motion_noise_for(None, ds).0;
+    options.filter.motion = vlgloc::eval::drives::motion_noise_for(None, ds).0;
     options
 }
 

@@ -4,15 +4,15 @@
 use std::sync::Arc;
 use vlgloc::dataset::format::{Dataset, FrameRecord};
 use vlgloc::dataset::from_sim::{SimParams, simulate};
-use vlgloc::eval::tracking::{
+use vlgloc::eval::drives::{
     MotionNoiseSource, TrackReport, frames_to_converge, kidnapped, motion_noise_for,
     prepare_for_tracking, track_frame, track_frames,
 };
 use vlgloc::geometry::Pose2;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession, VisionLikelihood};
 use vlgloc::map::MapDir;
-use vlgloc::mcl::tracking::{FilterParams, MotionNoise, RecoveryParams};
+use vlgloc::mcl::particle_filter::{FilterParams, MotionNoise, RecoveryParams};
 use vlgloc::sim::world::Env;
 
 fn drive(env: Env, seed: u64, frames: usize) -> (tempfile::TempDir, Dataset) {
@@ -23,9 +23,9 @@ fn drive(env: Env, seed: u64, frames: usize) -> (tempfile::TempDir, Dataset) {
     (tmp, ds)
 }
 
-fn options(mode: Mode, seed: u64) -> TrackingOptions {
+fn options(objective: Objective, seed: u64) -> TrackingOptions {
     TrackingOptions {
-        mode,
+        objective,
         seed,
         filter: FilterParams {
             initial_particles: 100_000,
@@ -70,8 +70,8 @@ fn print(what: &str, r: &TrackReport) {
 #[test]
 fn the_filter_converges_on_a_simulated_drive_with_vision_and_scan() {
     let (_tmp, ds) = drive(Env::Retail, 5, 30);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
-    let r = run(&map, &prepared, options(Mode::Fused, 1), &ds.frames);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let r = run(&map, &prepared, options(Objective::Fused, 1), &ds.frames);
     print("retail fused", &r);
     // Converges within 10 frames (the goal; with the global step's λ = 1500 the scan
     // weighed nothing and this drive took longer) and stays within 0.5 m.
@@ -128,8 +128,8 @@ fn a_simulated_drive_declares_its_odometry_noise_and_scan_tracking_uses_it() {
     std::fs::write(&info, text).unwrap();
     // The store's twin aisles look alike to the scan; a motion model as good as the
     // odometry carries the evidence of the first frames on to the next.
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Scan).unwrap();
-    let mut o = options(Mode::Scan, 1);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Scan).unwrap();
+    let mut o = options(Objective::Scan, 1);
     o.filter.motion = noise;
     let r = run(&map, &prepared, o, &ds.frames);
     print("retail scan, the drive's odometry noise", &r);
@@ -141,14 +141,14 @@ fn a_simulated_drive_declares_its_odometry_noise_and_scan_tracking_uses_it() {
 #[test]
 fn the_filter_recovers_from_a_kidnap_and_says_how_fast() {
     let (_tmp, ds) = drive(Env::Retail, 6, 60);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
     let at = 19;
     let frames = kidnapped(&ds.frames, at, 15).unwrap();
     let jump = frames[at]
         .ground_truth
         .unwrap()
         .distance_m(&frames[at + 1].ground_truth.unwrap());
-    let r = run(&map, &prepared, options(Mode::Fused, 2), &frames);
+    let r = run(&map, &prepared, options(Objective::Fused, 2), &frames);
     print("retail fused, kidnapped", &r);
     let e = r.errors();
     assert!(e[at] <= 0.5, "tracking before the kidnap: {}", e[at]);
@@ -162,7 +162,7 @@ fn the_filter_recovers_from_a_kidnap_and_says_how_fast() {
     // Here the lost cloud settles on a twin in the store, which explains the scan and the
     // labels almost as well, so the mean likelihood hardly falls and the recovery injects
     // little (135 global hypotheses over the 15 frames): mostly the spread of the cloud
-    // finds the robot. Injection itself is tested in `mcl::tracking::filter` and below, and
+    // finds the robot. Injection itself is tested in `mcl::particle_filter::filter` and below, and
     // counted in docs/results.md's kidnapped-robot rows.
     let injected: usize = r.frames[at + 1..].iter().map(|f| f.step.injected).sum();
     eprintln!(
@@ -174,8 +174,8 @@ fn the_filter_recovers_from_a_kidnap_and_says_how_fast() {
 #[test]
 fn bad_frames_give_clear_errors_and_missing_odometry_a_warning() {
     let (_tmp, ds) = drive(Env::Retail, 7, 6);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
-    let mut o = options(Mode::Fused, 3);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let mut o = options(Objective::Fused, 3);
     o.filter.initial_particles = 20_000;
     let mut s = TrackingSession::new(&map.footprints, prepared.clone(), o.clone()).unwrap();
     s.step(&track_frame(&ds.frames[0])).unwrap();
@@ -238,9 +238,9 @@ fn extents_in_the_detections_weigh_the_particles_unless_turned_off() {
                 .any(|e| e.is_some()))),
         "the drive has extents"
     );
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
-    let with = run(&map, &prepared, options(Mode::Vision, 3), &ds.frames);
-    let mut o = options(Mode::Vision, 3);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Vision).unwrap();
+    let with = run(&map, &prepared, options(Objective::Vision, 3), &ds.frames);
+    let mut o = options(Objective::Vision, 3);
     o.extent.enabled = false;
     let without = run(&map, &prepared, o, &ds.frames);
     assert!(with.frames.iter().all(|f| f.step.extents));
@@ -252,7 +252,7 @@ fn extents_in_the_detections_weigh_the_particles_unless_turned_off() {
     );
     assert!((a - b).abs() > 1.0, "effective sizes {a} and {b}");
     // Bad extent parameters are refused naming the field.
-    let mut bad = options(Mode::Vision, 3);
+    let mut bad = options(Objective::Vision, 3);
     bad.extent.rays_per_label = 0;
     let e = TrackingSession::new(&map.footprints, prepared.clone(), bad)
         .err()
@@ -279,14 +279,14 @@ fn extents_in_the_detections_weigh_the_particles_unless_turned_off() {
 #[test]
 fn tracking_is_a_function_of_the_seed_whatever_the_thread_count() {
     let (_tmp, ds) = drive(Env::Retail, 8, 5);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
     let go = |threads: usize, seed: u64| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
             .install(|| {
-                let mut o = options(Mode::Fused, seed);
+                let mut o = options(Objective::Fused, seed);
                 o.filter.initial_particles = 30_000;
                 run(&map, &prepared, o, &ds.frames)
                     .frames
@@ -305,8 +305,8 @@ fn a_recording_whose_stamps_go_back_is_replayed_with_a_warning() {
     // The session refuses time going back (above); a recorded dataset is replayed with no
     // time passing at that frame, as the CARMEN logs need (intel has such a frame).
     let (_tmp, ds) = drive(Env::Retail, 7, 5);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Fused).unwrap();
-    let mut o = options(Mode::Fused, 3);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let mut o = options(Objective::Fused, 3);
     o.filter.initial_particles = 20_000;
     let mut frames = ds.frames.clone();
     frames[3].t = frames[2].t - 0.5;
@@ -338,11 +338,11 @@ fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() 
     // of a few hundred global hypotheses a frame needs 7 frames to land one near the robot;
     // drawn by the scan's likelihood from 100,000 uniform ones (the default), 2.
     let (_tmp, ds) = drive(Env::DgUa, 3, 60);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Scan).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Scan).unwrap();
     let at = 19;
     let frames = kidnapped(&ds.frames, at, 15).unwrap();
     let recover = |proposals: usize| {
-        let mut o = options(Mode::Scan, 2);
+        let mut o = options(Objective::Scan, 2);
         o.filter.motion = motion_noise_for(None, &ds).0;
         o.filter.recovery.proposals = proposals;
         let r = run(&map, &prepared, o, &frames);
@@ -370,7 +370,7 @@ fn follow_by_vision(
     v: Option<VisionLikelihood>,
     extents: bool,
 ) -> (Option<VisionLikelihood>, f64) {
-    let mut o = options(Mode::Vision, 4);
+    let mut o = options(Objective::Vision, 4);
     o.filter.initial_particles = 30_000;
     o.filter.max_particles = 30_000;
     o.filter.motion = motion_noise_for(None, ds).0;
@@ -393,7 +393,7 @@ fn vision_alone_is_weighed_by_the_camera_model_and_follows_the_robot_closer_than
     // it spreads over the tie region; the camera model (walls occluding, a label close in
     // view that was not reported counting against) tells those poses apart.
     let (_tmp, ds) = drive(Env::DgDa, 2, 30);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Vision).unwrap();
     // The label sets alone (the drive's detections carry extents).
     let follow = |v| follow_by_vision(&ds, &map, &prepared, v, false);
     let (default, by_model) = follow(None);
@@ -416,7 +416,7 @@ fn vision_with_extents_adds_the_extent_term_to_the_camera_model_and_follows_clos
     // The drive's realistic extents: the camera model plus (α/D)(E − μ_E) against the
     // score's σ((α/D)(T − μ_T)), which still ties the poses that see more than was reported.
     let (_tmp, ds) = drive(Env::DgDa, 2, 30);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Vision).unwrap();
     let follow = |v, extents| follow_by_vision(&ds, &map, &prepared, v, extents);
     let (default, by_model) = follow(None, true);
     let (_, by_score) = follow(Some(VisionLikelihood::Score), true);
@@ -435,9 +435,9 @@ fn the_camera_models_temperature_flattens_each_frames_weights() {
     // divides the camera model's log L by T: one frame keeps more of the particles, and
     // T = 0 or NaN is refused by name.
     let (_tmp, ds) = drive(Env::DgDa, 2, 3);
-    let (map, prepared) = prepare_for_tracking(&ds, Mode::Vision).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Vision).unwrap();
     let first_frame_ess = |t: f64| {
-        let mut o = options(Mode::Vision, 4);
+        let mut o = options(Objective::Vision, 4);
         o.filter.initial_particles = 20_000;
         o.filter.max_particles = 20_000;
         o.detection_temperature = t;
@@ -455,7 +455,7 @@ fn the_camera_models_temperature_flattens_each_frames_weights() {
     );
     assert_eq!(
         TrackingOptions::default().detection_temperature,
-        vlgloc::localizer::tracking::DETECTION_TEMPERATURE
+        vlgloc::localizer::tracker::DETECTION_TEMPERATURE
     );
     for bad in [0.0, f64::NAN, -3.0] {
         let o = TrackingOptions {
@@ -470,7 +470,7 @@ fn the_camera_models_temperature_flattens_each_frames_weights() {
 #[test]
 fn the_eval_tracks_from_the_truth_when_asked_and_names_a_frame_without_one() {
     use vlgloc::eval::run::{EvalSettings, Evaluator, Method};
-    use vlgloc::localizer::tracking::{START_SIGMA, start_covariance};
+    use vlgloc::localizer::tracker::{START_SIGMA, start_covariance};
     let (_tmp, ds) = drive(Env::Retail, 5, 8);
     let settings = EvalSettings {
         hypotheses: 5_000,

@@ -3,22 +3,45 @@
 
 use clap::builder::{PossibleValue, TypedValueParser};
 use clap::error::{ContextKind, ContextValue, ErrorKind};
-use std::marker::PhantomData;
 
 /// An enum offered on the command line: every value with its name and help.
 pub trait Choice: Copy + Send + Sync + 'static {
     const CHOICES: &'static [(Self, &'static str, &'static str)];
 }
 
-/// The value parser of a [`Choice`]: `#[arg(value_parser = choice::<Mode>())]`.
+/// The value parser of a [`Choice`]: `#[arg(value_parser = choice::<Objective>())]`.
 pub fn choice<T: Choice>() -> ChoiceParser<T> {
-    ChoiceParser(PhantomData)
+    ChoiceParser(T::CHOICES)
 }
 
-#[derive(Clone)]
-pub struct ChoiceParser<T>(PhantomData<T>);
+/// The paper's methods `vo`, `vs`, `mcl` as the objective each maximises
+/// (`Objective::method_name`): `vlgloc track --method`.
+pub fn method_choice() -> ChoiceParser<Objective> {
+    const METHODS: &[(Objective, &str, &str)] = &[
+        (
+            Objective::Vision,
+            Objective::Vision.method_name(),
+            "vision: the labels alone",
+        ),
+        (
+            Objective::Fused,
+            Objective::Fused.method_name(),
+            "vision + scan, fused",
+        ),
+        (
+            Objective::Scan,
+            Objective::Scan.method_name(),
+            "scan alone (Monte Carlo localization)",
+        ),
+    ];
+    ChoiceParser(METHODS)
+}
 
-impl<T: Choice> TypedValueParser for ChoiceParser<T> {
+/// Parses one of its values by name, and lists them with their help.
+#[derive(Clone)]
+pub struct ChoiceParser<T: 'static>(&'static [(T, &'static str, &'static str)]);
+
+impl<T: Copy + Send + Sync + 'static> TypedValueParser for ChoiceParser<T> {
     type Value = T;
 
     fn parse_ref(
@@ -28,7 +51,7 @@ impl<T: Choice> TypedValueParser for ChoiceParser<T> {
         value: &std::ffi::OsStr,
     ) -> Result<T, clap::Error> {
         let given = value.to_string_lossy();
-        if let Some((v, _, _)) = T::CHOICES.iter().find(|(_, name, _)| *name == given) {
+        if let Some((v, _, _)) = self.0.iter().find(|(_, name, _)| *name == given) {
             return Ok(*v);
         }
         let mut e = clap::Error::new(ErrorKind::InvalidValue).with_cmd(cmd);
@@ -44,39 +67,39 @@ impl<T: Choice> TypedValueParser for ChoiceParser<T> {
         );
         e.insert(
             ContextKind::ValidValue,
-            ContextValue::Strings(T::CHOICES.iter().map(|c| c.1.to_string()).collect()),
+            ContextValue::Strings(self.0.iter().map(|c| c.1.to_string()).collect()),
         );
         Err(e)
     }
 
     fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
-        Some(Box::new(T::CHOICES.iter().map(|(_, name, help)| {
+        Some(Box::new(self.0.iter().map(|(_, name, help)| {
             PossibleValue::new(*name).help(*help)
         })))
     }
 }
 
 use vlgloc::eval::run::Method;
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{ExcludeMode, VisibilityBackend, VisionLikelihood};
 use vlgloc::mcl::estimate::Estimator;
 use vlgloc::sim::world::Env;
 use vlgloc::vlm::{BackendKind, Detail, Structured};
 
-impl Choice for Mode {
+impl Choice for Objective {
     const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
         (
-            Mode::Vision,
+            Objective::Vision,
             "vision",
             "p(Z|x) alone (the paper's VLG-Loc VO)",
         ),
         (
-            Mode::Scan,
+            Objective::Scan,
             "scan",
             "p(Z_s|x) alone (scan-based global localization)",
         ),
         (
-            Mode::Fused,
+            Objective::Fused,
             "fused",
             "log p(Z|x) + (1/λ)·log p(Z_s|x) (the paper's VLG-Loc VS)",
         ),
@@ -302,7 +325,7 @@ mod tests {
 
     #[test]
     fn names_are_the_serde_names() {
-        check::<Mode>(3);
+        check::<Objective>(3);
         check::<Estimator>(4);
         check::<VisibilityBackend>(2);
         check::<ExcludeMode>(2);

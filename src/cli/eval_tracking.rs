@@ -32,7 +32,7 @@ pub struct EvalTrackingArgs {
     pub kidnap_at: usize,
     #[arg(long, default_value_t = 40)]
     pub kidnap_skip: usize,
-    /// λ of fused tracking (default: the tracking filter's, see `localizer::tracking`).
+    /// λ of fused tracking (default: the tracking filter's, see `localizer::tracker`).
     #[arg(long)]
     pub lambda: Option<f64>,
     /// The estimate's mode-switch ratio (default: the tracking filter's).
@@ -41,7 +41,7 @@ pub struct EvalTrackingArgs {
     /// The motion noise on every dataset, nav2's alpha1…alpha4 (default: each dataset's
     /// declared odometry noise, else nav2's 0.2 each; see `vlgloc track --help`).
     #[arg(long, value_name = "A1,A2,A3,A4")]
-    pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
+    pub odom_alpha: Option<vlgloc::mcl::particle_filter::MotionNoise>,
     /// Global hypotheses a lost filter scores by the frame's likelihood to draw the
     /// injected ones from (default: the tracking filter's; 0: uniformly, as AMCL; see
     /// `vlgloc track --help`).

@@ -8,7 +8,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 use std::path::PathBuf;
 use vlgloc::answer::{LocalizationAnswer, localize_and_explain};
-use vlgloc::likelihood::Mode;
+use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{self, Query, VisibilityBackend};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::estimate::Estimator;
@@ -33,8 +33,8 @@ pub struct LocalizeArgs {
     #[arg(long, conflicts_with_all = ["detections", "scan"])]
     frame: Option<PathBuf>,
     /// Default: fused with detections and a scan, scan with a scan only, else vision.
-    #[arg(long, value_parser = choice::<Mode>())]
-    mode: Option<Mode>,
+    #[arg(long, value_parser = choice::<Objective>())]
+    mode: Option<Objective>,
     /// Pose hypotheses, uniform over the free space (the global step).
     #[arg(long, default_value_t = localizer::DEFAULT_HYPOTHESES)]
     hypotheses: usize,
@@ -106,7 +106,7 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
     let query = Query {
         detections,
         scan,
-        mode: args.mode,
+        objective: args.mode,
         hypotheses: args.hypotheses,
         seed: args.seed,
         exclude_labels: args.model.exclude_labels.clone(),
@@ -190,7 +190,7 @@ fn print_answer(a: &LocalizationAnswer) {
     let e = &a.estimate;
     println!(
         "map {} · mode {} · {} hypotheses · seed {} · estimator {}",
-        a.map, a.mode, a.hypotheses, a.seed, e.estimator
+        a.map, a.objective, a.hypotheses, a.seed, e.estimator
     );
     println!(
         "estimate: x {:.3} m, y {:.3} m, θ {:.3} rad ({:.1}°){}",

@@ -2,13 +2,14 @@
 //! filter (their odometry between frames), printing one JSON object per frame or a
 //! progress bar and a summary.
 
+use super::choice::method_choice;
 use super::model::ExtentArgs;
 use super::progress::progress_bar;
 use super::recognizer::{RecognizerArgs, run_recognizer};
 use clap::Args;
 use std::path::PathBuf;
-use vlgloc::eval::run::Method;
-use vlgloc::eval::tracking::{TrackReport, TrackedFrame, kidnapped, prepare_for_tracking};
+use vlgloc::eval::drives::{TrackReport, TrackedFrame, kidnapped, prepare_for_tracking};
+use vlgloc::likelihood::Objective;
 
 #[derive(Args, Debug, Clone)]
 pub struct TrackArgs {
@@ -16,8 +17,8 @@ pub struct TrackArgs {
     #[arg(long)]
     pub dataset: PathBuf,
     /// The likelihood: vo (vision), vs (vision + scan), mcl (scan).
-    #[arg(long, default_value = "vs", value_parser = ["vo", "vs", "mcl"])]
-    pub method: String,
+    #[arg(long, default_value = "vs", value_parser = method_choice())]
+    pub method: Objective,
     /// Track the first N frames (default: all).
     #[arg(long)]
     pub frames: Option<usize>,
@@ -49,11 +50,11 @@ pub struct TrackArgs {
     /// variances per squared increment). Default: the dataset's declared odometry noise (a
     /// simulated drive declares its own), else nav2's 0.2 each; stderr says which.
     #[arg(long, value_name = "A1,A2,A3,A4")]
-    pub odom_alpha: Option<vlgloc::mcl::tracking::MotionNoise>,
+    pub odom_alpha: Option<vlgloc::mcl::particle_filter::MotionNoise>,
     /// When the filter is lost (AMCL's w_fast below w_slow), the global hypotheses it
     /// injects are drawn by the frame's likelihood from this many uniform ones (sensor
     /// resetting); 0 draws them uniformly, as AMCL.
-    #[arg(long, value_name = "N", default_value_t = vlgloc::mcl::tracking::RecoveryParams::default().proposals)]
+    #[arg(long, value_name = "N", default_value_t = vlgloc::mcl::particle_filter::RecoveryParams::default().proposals)]
     pub recovery_proposals: usize,
     /// How the vision term weighs the reported label sets: `detection` (the `rescore`
     /// estimator's camera model: 30 rays per camera, walls occluding, a label close in view
@@ -70,7 +71,7 @@ pub struct TrackArgs {
     /// makes it wrong at a pose, persists over consecutive frames. The default suits frames
     /// about a metre apart (docs/results.md, Discussion: "the camera model tempered by
     /// T = 3"); raise it for a higher frame rate. 1: untempered.
-    #[arg(long, value_name = "T", default_value_t = vlgloc::localizer::tracking::DETECTION_TEMPERATURE)]
+    #[arg(long, value_name = "T", default_value_t = vlgloc::localizer::tracker::DETECTION_TEMPERATURE)]
     pub detection_temperature: f64,
     /// Where in the image each label was seen (the detections' extents, when they carry
     /// them): scored as the global step scores them, T = D·S + E + C.
@@ -175,19 +176,11 @@ fn start_of(
     };
     let sigma = args
         .start_sigma
-        .unwrap_or(vlgloc::localizer::tracking::START_SIGMA);
+        .unwrap_or(vlgloc::localizer::tracker::START_SIGMA);
     Ok(Some((
         pose,
-        vlgloc::localizer::tracking::start_covariance(sigma),
+        vlgloc::localizer::tracker::start_covariance(sigma),
     )))
-}
-
-fn method(name: &str) -> Method {
-    match name {
-        "vo" => Method::TrackVo,
-        "mcl" => Method::TrackMcl,
-        _ => Method::TrackVs,
-    }
 }
 
 fn json_line(f: &TrackedFrame) -> serde_json::Value {
@@ -255,7 +248,7 @@ pub fn summary(r: &TrackReport, kidnap: Option<usize>) -> String {
     s.push_str(&format!(
         "\n{} frames ({}{}), {:.1} ms per frame; frames to converge (error ≤ 0.5 m for good): {}; final error {}; median after convergence {}\n",
         n,
-        r.mode,
+        r.objective,
         if with_extents > 0 {
             format!("; {with_extents} with the labels' extents")
         } else {
@@ -272,7 +265,7 @@ pub fn summary(r: &TrackReport, kidnap: Option<usize>) -> String {
         let e: Vec<f64> = r.frames[k + 1..].iter().filter_map(|f| f.e_trans).collect();
         s.push_str(&format!(
             "kidnapped after frame {k}: recovered in {}\n",
-            vlgloc::eval::tracking::frames_to_converge(&e, vlgloc::eval::tracking::CONVERGED_M)
+            vlgloc::eval::drives::frames_to_converge(&e, vlgloc::eval::drives::CONVERGED_M)
                 .map_or("— (not within the run)".into(), |k| format!("{k} frames"))
         ));
     }
@@ -319,8 +312,7 @@ fn recognize_frames(
 
 pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let mut ds = vlgloc::dataset::format::Dataset::load(&args.dataset)?;
-    let m = method(&args.method);
-    let mode = m.tracking_mode().expect("a tracking method");
+    let objective = args.method;
     let n = args.frames.unwrap_or(ds.frames.len()).min(ds.frames.len());
     ds.frames.truncate(n);
     if args.recognize {
@@ -330,13 +322,13 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         ds.info.has_detections |= frames.iter().any(|f| f.detections.is_some());
         ds.frames = frames;
     }
-    let (map, prepared) = prepare_for_tracking(&ds, mode)?;
+    let (map, prepared) = prepare_for_tracking(&ds, objective)?;
     let mut frames = std::mem::take(&mut ds.frames);
     if let Some(k) = args.kidnap {
         frames = kidnapped(&frames, k, args.kidnap_skip)?;
     }
     let mut options = vlgloc::localizer::TrackingOptions {
-        mode,
+        objective,
         seed: args.seed,
         exclude_labels: args.exclude_labels.clone(),
         alpha: args.alpha,
@@ -354,15 +346,15 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     options.filter.max_particles = args.particles;
     options.filter.min_particles = args.min_particles;
     options.filter.recovery.proposals = args.recovery_proposals;
-    let (noise, source) = vlgloc::eval::tracking::motion_noise_for(args.odom_alpha, &ds);
+    let (noise, source) = vlgloc::eval::drives::motion_noise_for(args.odom_alpha, &ds);
     options.filter.motion = noise;
     eprintln!("motion noise: {noise} ({source})");
     eprintln!(
         "start: {}",
-        vlgloc::eval::tracking::describe_start(options.start)
+        vlgloc::eval::drives::describe_start(options.start)
     );
     let bar = (!args.json).then(|| progress_bar(frames.len() as u64, ds.name()));
-    let report = vlgloc::eval::tracking::track_frames(
+    let report = vlgloc::eval::drives::track_frames(
         &args.dataset.display().to_string(),
         &map.footprints,
         prepared,

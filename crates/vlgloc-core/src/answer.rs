@@ -8,7 +8,7 @@
 pub mod ros;
 
 use crate::geometry::Pose2;
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::localizer::Refinement;
 use crate::localizer::{self, Explanation, Localization, PreparedMap, Query, Timings};
 use crate::map::MapDir;
@@ -25,7 +25,9 @@ use serde::Serialize;
 pub struct LocalizationAnswer {
     /// The map's name (its directory name).
     pub map: String,
-    pub mode: Mode,
+    /// Serialised as `mode`, the name users read (`--mode`, the answer's JSON).
+    #[serde(rename = "mode")]
+    pub objective: Objective,
     /// The answer, map frame: metres and radians — the refined pose when refined, else the
     /// global step's.
     pub x: f64,
@@ -199,7 +201,7 @@ impl LocalizationAnswer {
         let est = &result.estimate;
         LocalizationAnswer {
             map: map.name(),
-            mode: result.mode,
+            objective: result.objective,
             x: p.x,
             y: p.y,
             theta: p.theta,
@@ -262,8 +264,8 @@ impl LocalizationAnswer {
 /// The objective's maximum: S_max for vision (its estimator ties on S), else the maximum
 /// log-likelihood.
 pub fn headline_score(r: &Localization) -> f64 {
-    match (r.mode, r.max_score) {
-        (Mode::Vision, Some(s)) => s as f64,
+    match (r.objective, r.max_score) {
+        (Objective::Vision, Some(s)) => s as f64,
         _ => r.estimate.max_log_likelihood,
     }
 }

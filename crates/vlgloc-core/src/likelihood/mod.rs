@@ -4,12 +4,13 @@
 //!   the reported extents, fused as σ(α(S + E/D − μ)) when the detections carry extents;
 //! - [`scan`]: the likelihood-field model p(Z_s|x) on the occupancy grid;
 //! - [`fusion`]: log p = log p(Z|x) + (1/λ)·log p(Z_s|x);
-//! - [`mode`]: which of them a query maximises.
+//! - [`objective`]: which of them a query maximises (vision, scan or fused). "Mode" is
+//!   kept for a peak of the distribution (`mcl::modes`).
 
 pub mod extent;
 pub mod fusion;
-pub mod mode;
+pub mod objective;
 pub mod scan;
 pub mod vision;
 
-pub use mode::Mode;
+pub use objective::Objective;

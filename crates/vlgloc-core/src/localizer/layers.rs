@@ -2,7 +2,7 @@
 //! heatmap and the best hypotheses.
 
 use crate::geometry::{Aabb, Pose2};
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::mcl::heatmap::Heatmap;
 use crate::mcl::scoring::HypothesisScores;
 use rayon::prelude::*;
@@ -18,14 +18,14 @@ pub const LAYER_HEATMAP_CELL_M: f64 = 0.1;
 pub struct Layers {
     /// log p(Z|x), log p(Z_s|x) and the fused log-likelihood, whichever the mode computed,
     /// each maximised over θ.
-    pub heatmaps: Vec<(Mode, Heatmap)>,
+    pub heatmaps: Vec<(Objective, Heatmap)>,
     /// At most [`LAYER_PARTICLES`] hypotheses with their log-likelihood, best first.
     pub top_hypotheses: Vec<(Pose2, f64)>,
 }
 
 pub(crate) fn build_layers(
     terms: &HypothesisScores,
-    mode: Mode,
+    objective: Objective,
     hypotheses: &[crate::geometry::Pose2f],
     ll: &[f64],
     bounds: Aabb,
@@ -33,18 +33,18 @@ pub(crate) fn build_layers(
 ) -> Layers {
     // Coarser on maps so large that the usual cell would exceed the heatmap cap.
     let cell = LAYER_HEATMAP_CELL_M.max(Heatmap::smallest_cell(bounds, max_cells));
-    let heatmaps = [Mode::Vision, Mode::Scan, Mode::Fused]
+    let heatmaps = [Objective::Vision, Objective::Scan, Objective::Fused]
         .into_par_iter()
         .filter(|m| match m {
-            Mode::Vision => terms.scores.is_some(),
-            Mode::Scan => terms.scan.is_some(),
-            Mode::Fused => terms.scores.is_some() && terms.scan.is_some(),
+            Objective::Vision => terms.scores.is_some(),
+            Objective::Scan => terms.scan.is_some(),
+            Objective::Fused => terms.scores.is_some() && terms.scan.is_some(),
         })
         .map(|m| {
             let heatmap = match (m, terms.scores) {
-                _ if m == mode => Heatmap::max_over_theta(hypotheses, ll, bounds, cell),
+                _ if m == objective => Heatmap::max_over_theta(hypotheses, ll, bounds, cell),
                 // log σ(α(S − μ_S)) is increasing in S: maximise S, then map the cells.
-                (Mode::Vision, Some(scores)) if terms.alpha > 0.0 => {
+                (Objective::Vision, Some(scores)) if terms.alpha > 0.0 => {
                     let s: Vec<f64> = scores.iter().map(|&v| v as f64).collect();
                     let mut h = Heatmap::max_over_theta(hypotheses, &s, bounds, cell);
                     for v in h.values.iter_mut().filter(|v| v.is_finite()) {

@@ -7,7 +7,7 @@ use super::refinement::{
 };
 use super::{PreparedMap, Query};
 use crate::geometry::{Pose2, Pose2f};
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::likelihood::scan::ContinuousScan;
 use crate::likelihood::scan::PreparedScan;
 use crate::likelihood::vision::ObservationMasks;
@@ -46,7 +46,9 @@ pub struct Timings {
 /// What a localization found, and why.
 #[derive(Clone, Debug, Serialize)]
 pub struct Localization {
-    pub mode: Mode,
+    /// Serialised as `mode`, the name users read (`--mode`, the answer's JSON).
+    #[serde(rename = "mode")]
+    pub objective: Objective,
     /// The global step's estimate (the paper's answer), with its modes and covariance.
     pub estimate: Estimate,
     /// The refined answer (scan and fused modes unless refinement is off).
@@ -107,7 +109,7 @@ pub fn localize(
     let scores = score_hypotheses(prepared, query, &inputs, &hypotheses, &mut timings)?;
     let t = Instant::now();
     let terms = scores.terms(query);
-    let ll = terms.all(inputs.mode, hypotheses.len());
+    let ll = terms.all(inputs.objective, hypotheses.len());
     let chosen = choose_estimate(prepared, query, &inputs, &scores, &hypotheses, &ll)?;
     timings.estimate_ms = ms(t);
     let (estimate, sampling_floor) = chosen;
@@ -124,7 +126,7 @@ pub fn localize(
         let max_cells = query.limits.max_heatmap_cells;
         build_layers(
             &terms,
-            inputs.mode,
+            inputs.objective,
             &hypotheses,
             &ll,
             prepared.bounds,
@@ -148,7 +150,7 @@ pub fn localize(
 /// The query checked against the map: the objective, L_i as label ids, and the prepared
 /// scan — everything the stages below read of the observation.
 struct Inputs {
-    mode: Mode,
+    objective: Objective,
     labels: LabelTable,
     excluded: Vec<LabelId>,
     resolved: ResolvedDetections,
@@ -158,7 +160,7 @@ struct Inputs {
 
 impl Inputs {
     fn needs_vision(&self) -> bool {
-        matches!(self.mode, Mode::Vision | Mode::Fused)
+        matches!(self.objective, Objective::Vision | Objective::Fused)
     }
 }
 
@@ -166,7 +168,7 @@ impl Inputs {
 /// another exclusion, a missing observation), and resolve what it observed.
 fn check_query(footprints: &FootprintMap, prepared: &PreparedMap, query: &Query) -> Result<Inputs> {
     query.validate()?;
-    let mode = query.resolved_mode()?;
+    let objective = query.resolved_objective()?;
     query.check_limits()?;
     super::extents::check_limits(query)?;
     if let Some(c) = query.heatmap_cell_m {
@@ -182,31 +184,33 @@ fn check_query(footprints: &FootprintMap, prepared: &PreparedMap, query: &Query)
     let removed = super::removed_footprints(footprints, &query.exclude_labels, query.exclude_mode)?;
     if removed != prepared.removed {
         return Err(Error::invalid(format!(
-            "exclude mode {}: the map was prepared with {} footprint(s) left out of the geometry, the query leaves out {}; prepare it for this exclusion (PreparedMap::with_removed)",
+            "exclude objective {}: the map was prepared with {} footprint(s) left out of the geometry, the query leaves out {}; prepare it for this exclusion (PreparedMap::with_removed)",
             query.exclude_mode,
             prepared.removed.len(),
             removed.len()
         )));
     }
-    let needs_vision = matches!(mode, Mode::Vision | Mode::Fused);
+    let needs_vision = matches!(objective, Objective::Vision | Objective::Fused);
     let resolved = match &query.detections {
         Some(d) => ResolvedDetections::resolve(d, &labels, &excluded, prepared.rays.cameras.len())?,
         None if needs_vision => {
-            return Err(Error::invalid(format!("{mode} mode needs detections")));
+            return Err(Error::invalid(format!(
+                "{objective} objective needs detections"
+            )));
         }
         None => ResolvedDetections::default(),
     };
     if needs_vision && footprints.is_empty() {
         return Err(Error::invalid(format!(
-            "{mode} mode needs footprints, and the map has none"
+            "{objective} objective needs footprints, and the map has none"
         )));
     }
-    let warnings = no_usable_label_warning(mode, &resolved)
+    let warnings = no_usable_label_warning(objective, &resolved)
         .into_iter()
         .collect();
-    let prepared_scan = prepare_scan(prepared, query, mode)?;
+    let prepared_scan = prepare_scan(prepared, query, objective)?;
     Ok(Inputs {
-        mode,
+        objective,
         labels,
         excluded,
         resolved,
@@ -216,8 +220,8 @@ fn check_query(footprints: &FootprintMap, prepared: &PreparedMap, query: &Query)
 }
 
 /// The warning of a vision query none of whose reports is a usable map label.
-fn no_usable_label_warning(mode: Mode, resolved: &ResolvedDetections) -> Option<String> {
-    let needs_vision = matches!(mode, Mode::Vision | Mode::Fused);
+fn no_usable_label_warning(objective: Objective, resolved: &ResolvedDetections) -> Option<String> {
+    let needs_vision = matches!(objective, Objective::Vision | Objective::Fused);
     if !needs_vision || !resolved.labels.iter().all(|l| l.is_empty()) {
         return None;
     }
@@ -231,7 +235,7 @@ fn no_usable_label_warning(mode: Mode, resolved: &ResolvedDetections) -> Option<
         } else {
             "no camera reported anything"
         },
-        if mode == Mode::Fused {
+        if objective == Objective::Fused {
             "; the scan alone decides"
         } else {
             ""
@@ -240,18 +244,22 @@ fn no_usable_label_warning(mode: Mode, resolved: &ResolvedDetections) -> Option<
 }
 
 /// Z_s against the likelihood field (scan and fused modes).
-fn prepare_scan(prepared: &PreparedMap, query: &Query, mode: Mode) -> Result<Option<PreparedScan>> {
-    if !matches!(mode, Mode::Scan | Mode::Fused) {
+fn prepare_scan(
+    prepared: &PreparedMap,
+    query: &Query,
+    objective: Objective,
+) -> Result<Option<PreparedScan>> {
+    if !matches!(objective, Objective::Scan | Objective::Fused) {
         return Ok(None);
     }
     let scan = query
         .scan
         .as_ref()
-        .ok_or_else(|| Error::invalid(format!("{mode} mode needs a scan")))?;
+        .ok_or_else(|| Error::invalid(format!("{objective} objective needs a scan")))?;
     scan.validate("scan")?;
     let field = prepared.field.as_ref().ok_or_else(|| {
         Error::invalid(format!(
-            "{mode} mode needs an occupancy grid (map.yaml) for the scan likelihood"
+            "{objective} objective needs an occupancy grid (map.yaml) for the scan likelihood"
         ))
     })?;
     Ok(Some(PreparedScan::new(field, scan, &query.scan_model)))
@@ -358,7 +366,7 @@ fn scan_scores(
     };
     let (vision_scores, vision_mean, vision_alpha) = scores.vision(query.alpha);
     let Some(vision_scores) =
-        vision_scores.filter(|_| inputs.mode == Mode::Fused && !query.exhaustive)
+        vision_scores.filter(|_| inputs.objective == Objective::Fused && !query.exhaustive)
     else {
         return Ok((
             Some(scan_log_likelihoods_until(scan, hypotheses, cancel)),
@@ -396,14 +404,14 @@ fn choose_estimate(
     hypotheses: &[Pose2f],
     ll: &[f64],
 ) -> Result<(Estimate, Covariance)> {
-    let mode = inputs.mode;
+    let objective = inputs.objective;
     let (vision_scores, _, _) = scores.vision(query.alpha);
     // Vision: the rescore stage scores label sets with more rays; with extents the paper's
     // tie average over T is the default, since rescoring sets would drop the extents.
-    let estimator = query.estimator.unwrap_or(match mode {
-        Mode::Vision if scores.extent.is_some() => Estimator::Ties,
-        Mode::Vision => Estimator::Rescore,
-        Mode::Scan | Mode::Fused => Estimator::Argmax,
+    let estimator = query.estimator.unwrap_or(match objective {
+        Objective::Vision if scores.extent.is_some() => Estimator::Ties,
+        Objective::Vision => Estimator::Rescore,
+        Objective::Scan | Objective::Fused => Estimator::Argmax,
     });
     // Fused: the modes weigh candidates by the untempered p(Z|x)·p(Z_s|x).
     let untempered = |i: usize| {
@@ -430,12 +438,12 @@ fn choose_estimate(
             hypotheses.len(),
             METRES_PER_RAD,
         ),
-        mode_log_weight: (mode == Mode::Fused)
+        mode_log_weight: (objective == Objective::Fused)
             .then_some(&untempered as &(dyn Fn(usize) -> f64 + Sync)),
         rescored: rescored.as_ref(),
     };
     let mut est = estimate(hypotheses, ll, &options).expect("at least one hypothesis");
-    if mode == Mode::Vision && !inputs.warnings.is_empty() {
+    if objective == Objective::Vision && !inputs.warnings.is_empty() {
         est.ambiguous = true;
     }
     Ok((est, options.sampling_floor))
@@ -503,7 +511,7 @@ fn refine(
     };
     let vision_of = |s: u32| scores.vision_log_likelihood(query.alpha, s);
     let refine_inputs = RefineInputs {
-        mode: inputs.mode,
+        objective: inputs.objective,
         field,
         scan: &continuous,
         params: &query.refine_params,
@@ -583,7 +591,7 @@ impl Stages {
         timings.total_ms = ms(t_total);
         let resolved = &inputs.resolved;
         Localization {
-            mode: inputs.mode,
+            objective: inputs.objective,
             hypotheses: self.hypotheses,
             seed: query.seed,
             max_score: scores

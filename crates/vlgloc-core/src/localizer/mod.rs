@@ -5,7 +5,7 @@
 //! the table's agreement with exact casting ([`agreement`]); what excluding a label means
 //! ([`exclude`]); where in the image each label is, when the detections say so
 //! ([`extents`]); a robot followed frame by frame with a particle filter over the same
-//! likelihoods ([`tracking`]).
+//! likelihoods ([`tracker`]).
 
 pub mod agreement;
 pub mod exclude;
@@ -17,7 +17,7 @@ pub mod pose_scores;
 pub mod prepared;
 pub mod query;
 pub mod refinement;
-pub mod tracking;
+pub mod tracker;
 
 pub use agreement::{Agreement, table_agreement};
 pub use exclude::{ExcludeMode, removed_footprints};
@@ -28,4 +28,4 @@ pub use pose_scores::{PoseScore, score_poses};
 pub use prepared::{PrepareOptions, PreparedMap, geometry_key};
 pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
 pub use refinement::Refinement;
-pub use tracking::{TrackFrame, TrackStep, TrackingOptions, TrackingSession, VisionLikelihood};
+pub use tracker::{TrackFrame, TrackStep, TrackingOptions, TrackingSession, VisionLikelihood};

@@ -1,6 +1,6 @@
 //! [`Query`]: one localization request, and its defaults.
 
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::likelihood::fusion::DEFAULT_LAMBDA;
 use crate::likelihood::scan::ScanModelParams;
 use crate::likelihood::vision::DEFAULT_ALPHA;
@@ -32,7 +32,9 @@ pub struct Query {
     pub detections: Option<Detections>,
     pub scan: Option<Scan>,
     /// Inferred when absent: fused with both observations, scan with a scan only, else vision.
-    pub mode: Option<Mode>,
+    /// Serialised as `mode`, the name users read (`--mode`, the answer's JSON).
+    #[serde(rename = "mode")]
+    pub objective: Option<Objective>,
     pub hypotheses: usize,
     pub seed: u64,
     /// Labels removed from the observation (the paper's "without snack" ablation).
@@ -77,7 +79,7 @@ impl Default for Query {
         Query {
             detections: None,
             scan: None,
-            mode: None,
+            objective: None,
             hypotheses: DEFAULT_HYPOTHESES,
             seed: 0,
             exclude_labels: vec![],
@@ -175,12 +177,12 @@ impl Query {
         Ok(())
     }
 
-    pub fn resolved_mode(&self) -> Result<Mode> {
-        match (self.mode, &self.detections, &self.scan) {
+    pub fn resolved_objective(&self) -> Result<Objective> {
+        match (self.objective, &self.detections, &self.scan) {
             (Some(m), _, _) => Ok(m),
-            (None, Some(_), Some(_)) => Ok(Mode::Fused),
-            (None, None, Some(_)) => Ok(Mode::Scan),
-            (None, Some(_), None) => Ok(Mode::Vision),
+            (None, Some(_), Some(_)) => Ok(Objective::Fused),
+            (None, None, Some(_)) => Ok(Objective::Scan),
+            (None, Some(_), None) => Ok(Objective::Vision),
             (None, None, None) => Err(Error::invalid(
                 "nothing to localize with: give detections, a scan, or both",
             )),

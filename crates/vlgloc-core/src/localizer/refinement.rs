@@ -3,7 +3,7 @@
 //! and keep the best.
 
 use crate::geometry::{Pose2, Pose2f};
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, LikelihoodField};
 use crate::mcl::covariance::Covariance;
@@ -44,7 +44,7 @@ pub const INDEPENDENT_BEAMS: f64 = 30.0;
 
 /// What the refinement needs of the query.
 pub(crate) struct RefineInputs<'a> {
-    pub mode: Mode,
+    pub objective: Objective,
     pub field: &'a LikelihoodField,
     pub scan: &'a ContinuousScan,
     pub params: &'a RefineParams,
@@ -91,8 +91,8 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
                 (Some(f), Some(s0)) => f((*p).into()) >= s0,
                 _ => true,
             });
-            let vision = match (inputs.mode, s0) {
-                (Mode::Fused, Some(s0)) => Some((inputs.vision_of)(s0)),
+            let vision = match (inputs.objective, s0) {
+                (Objective::Fused, Some(s0)) => Some((inputs.vision_of)(s0)),
                 _ => None,
             };
             let objective = vision.map_or(r.log_likelihood, |v| {

@@ -2,7 +2,7 @@
 //! under a likelihood (the fused one bounded by the scan term's range, [`bounded`]), find
 //! the modes among the best, pick an estimate with its covariance, refine it on the
 //! continuous pose, and render the likelihood as a heatmap; and track a moving robot with a
-//! particle filter over the same likelihoods ([`tracking`]).
+//! particle filter over the same likelihoods ([`particle_filter`]).
 
 pub mod bounded;
 pub mod covariance;
@@ -11,7 +11,7 @@ pub mod extent_scoring;
 pub mod heatmap;
 pub mod hypotheses;
 pub mod modes;
+pub mod particle_filter;
 pub mod refine;
 pub mod rescore;
 pub mod scoring;
-pub mod tracking;

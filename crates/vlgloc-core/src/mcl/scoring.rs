@@ -1,7 +1,7 @@
 //! Scoring every hypothesis under the vision, scan or fused likelihood, in parallel.
 
 use crate::geometry::Pose2f;
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
 use crate::likelihood::vision::{ObservationMasks, consistency_counter, vision_log_likelihood};
@@ -97,34 +97,34 @@ pub struct HypothesisScores<'a> {
 impl HypothesisScores<'_> {
     /// log-likelihood of hypothesis `i` under `mode` (its inputs must be present).
     #[inline]
-    pub fn log_likelihood(&self, mode: Mode, i: usize) -> f64 {
-        self.combine(mode, i, |s| {
+    pub fn log_likelihood(&self, objective: Objective, i: usize) -> f64 {
+        self.combine(objective, i, |s| {
             vision_log_likelihood(s as f64, self.mean_score, self.alpha)
         })
     }
 
     /// Every hypothesis' log-likelihood under `mode`, exactly [`Self::log_likelihood`] of each.
-    pub fn all(&self, mode: Mode, n: usize) -> Vec<f64> {
+    pub fn all(&self, objective: Objective, n: usize) -> Vec<f64> {
         let vision: Vec<f64> = match self.scores {
-            Some(s) if mode != Mode::Scan => {
+            Some(s) if objective != Objective::Scan => {
                 vision_log_likelihood_by_score(s, self.mean_score, self.alpha)
             }
             _ => vec![],
         };
         (0..n)
             .into_par_iter()
-            .map(|i| self.combine(mode, i, |s| vision[s as usize]))
+            .map(|i| self.combine(objective, i, |s| vision[s as usize]))
             .collect()
     }
 
     #[inline]
-    fn combine(&self, mode: Mode, i: usize, vision_of: impl Fn(u16) -> f64) -> f64 {
+    fn combine(&self, objective: Objective, i: usize, vision_of: impl Fn(u16) -> f64) -> f64 {
         let vision = || vision_of(self.scores.expect("vision scores")[i]);
         let scan = || self.scan.expect("scan likelihoods")[i] as f64;
-        match mode {
-            Mode::Vision => vision(),
-            Mode::Scan => scan(),
-            Mode::Fused => fused_log_likelihood(vision(), scan(), self.lambda),
+        match objective {
+            Objective::Vision => vision(),
+            Objective::Scan => scan(),
+            Objective::Fused => fused_log_likelihood(vision(), scan(), self.lambda),
         }
     }
 }
@@ -144,13 +144,13 @@ mod tests {
             scan: Some(&scan),
             lambda: 1500.0,
         };
-        for mode in [Mode::Vision, Mode::Scan, Mode::Fused] {
-            let all = terms.all(mode, scores.len());
+        for objective in [Objective::Vision, Objective::Scan, Objective::Fused] {
+            let all = terms.all(objective, scores.len());
             for (i, v) in all.iter().enumerate() {
                 assert_eq!(
                     v.to_bits(),
-                    terms.log_likelihood(mode, i).to_bits(),
-                    "{mode} {i}"
+                    terms.log_likelihood(objective, i).to_bits(),
+                    "{objective} {i}"
                 );
             }
         }

@@ -223,7 +223,9 @@ pub fn report_markdown(r: &EvalReport) -> String {
         } else {
             format!(", excluding {}", r.exclude_labels.join(", "))
         },
-        if r.settings.tracking_from_truth && methods.iter().any(|m| m.tracking_mode().is_some()) {
+        if r.settings.tracking_from_truth
+            && methods.iter().any(|m| m.tracking_objective().is_some())
+        {
             "; the tracking methods started around the first frame's ground truth (nav2's initial covariance)"
         } else {
             ""

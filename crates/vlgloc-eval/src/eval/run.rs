@@ -15,14 +15,14 @@
 //! 3-σ ellipsoid.
 
 use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
+use crate::eval::drives::TrackReport;
 use crate::eval::metrics::{Stats, success};
-use crate::eval::tracking::TrackReport;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 use vlgloc_core::geometry::Pose2;
-use vlgloc_core::likelihood::Mode;
+use vlgloc_core::likelihood::Objective;
 use vlgloc_core::localizer::{
     self, ExcludeMode, PrepareOptions, PreparedMap, Query, TrackingOptions, VisibilityBackend,
     removed_footprints,
@@ -51,7 +51,7 @@ pub enum Method {
     VoRescore,
     /// VS's argmax refined on the continuous pose (the localizer's fused-mode answer).
     VsRefined,
-    /// Tracking ([`crate::eval::tracking`]) with the vision likelihood alone.
+    /// Tracking ([`crate::eval::drives`]) with the vision likelihood alone.
     TrackVo,
     /// Tracking with vision and scan fused.
     TrackVs,
@@ -143,7 +143,7 @@ impl Method {
     /// The localizer's mode, estimator and refinement of this method (`None` for CBGL and
     /// tracking): the paper's estimators and sampled answers for its methods, the
     /// localizer's defaults for the answers.
-    fn localizer_settings(self) -> Option<(Mode, Option<Estimator>, bool)> {
+    fn localizer_settings(self) -> Option<(Objective, Option<Estimator>, bool)> {
         match self {
             Method::Cbgl
             | Method::TrackVo
@@ -151,24 +151,24 @@ impl Method {
             | Method::TrackMcl
             | Method::TrackVoExt
             | Method::TrackVsExt => None,
-            Method::Mcl => Some((Mode::Scan, Some(Estimator::Argmax), false)),
-            Method::Vo => Some((Mode::Vision, Some(Estimator::Ties), false)),
-            Method::Vs => Some((Mode::Fused, Some(Estimator::Argmax), false)),
-            Method::MclRefined => Some((Mode::Scan, None, true)),
-            Method::VoRescore => Some((Mode::Vision, None, true)),
-            Method::VsRefined => Some((Mode::Fused, None, true)),
+            Method::Mcl => Some((Objective::Scan, Some(Estimator::Argmax), false)),
+            Method::Vo => Some((Objective::Vision, Some(Estimator::Ties), false)),
+            Method::Vs => Some((Objective::Fused, Some(Estimator::Argmax), false)),
+            Method::MclRefined => Some((Objective::Scan, None, true)),
+            Method::VoRescore => Some((Objective::Vision, None, true)),
+            Method::VsRefined => Some((Objective::Fused, None, true)),
             // The paper's estimators, on the score with extents.
-            Method::VoExt => Some((Mode::Vision, Some(Estimator::Ties), false)),
-            Method::VsExt => Some((Mode::Fused, Some(Estimator::Argmax), false)),
+            Method::VoExt => Some((Objective::Vision, Some(Estimator::Ties), false)),
+            Method::VsExt => Some((Objective::Fused, Some(Estimator::Argmax), false)),
         }
     }
 
     /// The likelihood a tracking method weights its particles by (`None`: single-shot).
-    pub fn tracking_mode(self) -> Option<Mode> {
+    pub fn tracking_objective(self) -> Option<Objective> {
         match self {
-            Method::TrackVo | Method::TrackVoExt => Some(Mode::Vision),
-            Method::TrackVs | Method::TrackVsExt => Some(Mode::Fused),
-            Method::TrackMcl => Some(Mode::Scan),
+            Method::TrackVo | Method::TrackVoExt => Some(Objective::Vision),
+            Method::TrackVs | Method::TrackVsExt => Some(Objective::Fused),
+            Method::TrackMcl => Some(Objective::Scan),
             _ => None,
         }
     }
@@ -210,11 +210,11 @@ pub struct EvalSettings {
     #[serde(default)]
     pub mode_switch_ratio: Option<f64>,
     /// Tracking's motion noise (`None`: the dataset's declared odometry noise, else nav2's
-    /// defaults; [`crate::eval::tracking::motion_noise_for`]).
+    /// defaults; [`crate::eval::drives::motion_noise_for`]).
     #[serde(default)]
-    pub odometry_noise: Option<vlgloc_core::mcl::tracking::MotionNoise>,
+    pub odometry_noise: Option<vlgloc_core::mcl::particle_filter::MotionNoise>,
     /// Global hypotheses a lost tracking filter scores to draw its injected ones from
-    /// (`None`: [`vlgloc_core::mcl::tracking::RecoveryParams`]' default; 0: uniformly, as AMCL).
+    /// (`None`: [`vlgloc_core::mcl::particle_filter::RecoveryParams`]' default; 0: uniformly, as AMCL).
     #[serde(default)]
     pub recovery_proposals: Option<usize>,
     /// Tracking's vision likelihood (`None`: the mode's default,
@@ -222,11 +222,11 @@ pub struct EvalSettings {
     #[serde(default)]
     pub vision_likelihood: Option<vlgloc_core::localizer::VisionLikelihood>,
     /// The camera model's temperature in vision-only tracking (`None`:
-    /// [`vlgloc_core::localizer::tracking::DETECTION_TEMPERATURE`]).
+    /// [`vlgloc_core::localizer::tracker::DETECTION_TEMPERATURE`]).
     #[serde(default)]
     pub detection_temperature: Option<f64>,
     /// Tracking starts around each run's first ground truth with nav2's initial covariance
-    /// ([`vlgloc_core::localizer::tracking::START_SIGMA`]), not from the global hypotheses.
+    /// ([`vlgloc_core::localizer::tracker::START_SIGMA`]), not from the global hypotheses.
     #[serde(default)]
     pub tracking_from_truth: bool,
 }
@@ -494,9 +494,9 @@ impl<'a> Evaluator<'a> {
     /// The tracking options of the evaluation: `hypotheses` particles at the start and at
     /// most, the seed, α, tracking's λ and mode-switch ratio when set, the motion noise of
     /// [`Self::motion_noise`]; the rest [`TrackingOptions`]' defaults.
-    pub fn tracking_options(&self, mode: Mode) -> TrackingOptions {
+    pub fn tracking_options(&self, objective: Objective) -> TrackingOptions {
         let mut o = TrackingOptions {
-            mode,
+            objective,
             seed: self.settings.seed,
             alpha: self.settings.alpha,
             ..Default::default()
@@ -525,10 +525,10 @@ impl<'a> Evaluator<'a> {
     pub fn motion_noise(
         &self,
     ) -> (
-        vlgloc_core::mcl::tracking::MotionNoise,
-        crate::eval::tracking::MotionNoiseSource,
+        vlgloc_core::mcl::particle_filter::MotionNoise,
+        crate::eval::drives::MotionNoiseSource,
     ) {
-        crate::eval::tracking::motion_noise_for(self.settings.odometry_noise, self.dataset)
+        crate::eval::drives::motion_noise_for(self.settings.odometry_noise, self.dataset)
     }
 
     /// Track with `method` over `frames` in order (the dataset's, or a kidnapped drive).
@@ -558,10 +558,10 @@ impl<'a> Evaluator<'a> {
         exclude_labels: &[String],
         progress: &dyn Fn(usize, usize),
     ) -> Result<TrackReport> {
-        let mode = method
-            .tracking_mode()
+        let objective = method
+            .tracking_objective()
             .ok_or_else(|| Error::invalid(format!("{method} is not a tracking method")))?;
-        let mut options = self.tracking_options(mode);
+        let mut options = self.tracking_options(objective);
         options.exclude_labels = exclude_labels.to_vec();
         if self.settings.tracking_from_truth {
             let first = frames
@@ -576,8 +576,8 @@ impl<'a> Evaluator<'a> {
             })?;
             options.start = Some((
                 truth,
-                vlgloc_core::localizer::tracking::start_covariance(
-                    vlgloc_core::localizer::tracking::START_SIGMA,
+                vlgloc_core::localizer::tracker::start_covariance(
+                    vlgloc_core::localizer::tracker::START_SIGMA,
                 ),
             ));
         }
@@ -587,7 +587,7 @@ impl<'a> Evaluator<'a> {
             ..self.settings.extent
         };
         let mut done = 0;
-        crate::eval::tracking::track_frames(
+        crate::eval::drives::track_frames(
             &format!("{} ({method})", self.dataset.dir.display()),
             &self.map.footprints,
             prepared,
@@ -667,7 +667,7 @@ impl<'a> Evaluator<'a> {
         // one and are scored at the selected frames.
         let mut tracked: BTreeMap<Method, TrackReport> = BTreeMap::new();
         let upto = indices.last().map_or(0, |&i| i + 1);
-        for &m in run.iter().filter(|m| m.tracking_mode().is_some()) {
+        for &m in run.iter().filter(|m| m.tracking_objective().is_some()) {
             tracked.insert(
                 m,
                 self.track_on(
@@ -717,7 +717,7 @@ impl<'a> Evaluator<'a> {
                             .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
                         (r.pose, 1, None, None)
                     }
-                    Some((mode, estimator, refine)) => {
+                    Some((objective, estimator, refine)) => {
                         let query = Query {
                             detections: if m.needs_detections() {
                                 f.detections.clone()
@@ -725,7 +725,7 @@ impl<'a> Evaluator<'a> {
                                 None
                             },
                             scan: if m.needs_scan() { f.scan.clone() } else { None },
-                            mode: Some(mode),
+                            objective: Some(objective),
                             hypotheses: self.settings.hypotheses,
                             seed,
                             exclude_labels: exclude_labels.to_vec(),

@@ -18,17 +18,17 @@
 //! The section lies between `<!-- tracking:begin -->` and `<!-- tracking:end -->`; it replaces
 //! the previous one, or goes before `## Discussion`; `eval-all` keeps it ([`keep_section`]).
 
+use crate::eval::drives::{
+    CONVERGED_M, MotionNoiseSource, TrackReport, frames_to_converge, kidnapped,
+};
 use crate::eval::metrics::Stats;
 use crate::eval::plot;
 use crate::eval::run::{EvalSettings, Evaluator, Method};
-use crate::eval::tracking::{
-    CONVERGED_M, MotionNoiseSource, TrackReport, frames_to_converge, kidnapped,
-};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 use vlgloc_core::files::write_atomic;
-use vlgloc_core::mcl::tracking::MotionNoise;
+use vlgloc_core::mcl::particle_filter::MotionNoise;
 use vlgloc_core::{Error, Result};
 use vlgloc_sim::dataset::format::Dataset;
 use vlgloc_sim::dataset::from_sim::{SimParams, simulate};
@@ -361,7 +361,8 @@ fn goals_text(datasets: &[DatasetRuns]) -> String {
             .iter()
             .filter(|(d, m)| {
                 d.real == real
-                    && (m.method.tracking_mode() != Some(vlgloc_core::likelihood::Mode::Vision))
+                    && (m.method.tracking_objective()
+                        != Some(vlgloc_core::likelihood::Objective::Vision))
                         == scan
             })
             .filter_map(|(d, m)| {
@@ -452,7 +453,7 @@ pub fn render(
             .unwrap();
         }
     }
-    let [sx, sy, st] = vlgloc_core::localizer::tracking::START_SIGMA;
+    let [sx, sy, st] = vlgloc_core::localizer::tracker::START_SIGMA;
     writeln!(
         s,
         "\nStarted at the truth: the same runs, each from {} particles around its first frame's ground truth (nav2's initial covariance, σ = {sx} m, {sy} m, {st:.3} rad), not from the global hypotheses; what the filter does once it knows where the robot is:\n",

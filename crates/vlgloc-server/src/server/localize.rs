@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use vlgloc_core::Pose2;
 use vlgloc_core::answer::localize_and_explain;
 use vlgloc_core::geometry::Aabb;
-use vlgloc_core::likelihood::Mode;
+use vlgloc_core::likelihood::Objective;
 use vlgloc_core::limits::Cancel;
 use vlgloc_core::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
 use vlgloc_core::map::MapDir;
@@ -39,7 +39,7 @@ type Shared = Arc<AppState>;
 pub struct LocalizeRequest {
     pub detections: Option<Detections>,
     pub scan: Option<Scan>,
-    pub mode: Option<Mode>,
+    pub mode: Option<Objective>,
     pub hypotheses: Option<usize>,
     pub seed: Option<u64>,
     #[serde(default)]
@@ -163,7 +163,7 @@ fn query_for(req: &LocalizeRequest, state: &AppState, cancel: &Cancel) -> Query 
     Query {
         detections: req.detections.clone(),
         scan: req.scan.clone(),
-        mode: req.mode,
+        objective: req.mode,
         hypotheses: req.hypotheses.unwrap_or(localizer::DEFAULT_HYPOTHESES),
         seed: req.seed.unwrap_or(0),
         exclude_labels: req.exclude_labels.clone(),

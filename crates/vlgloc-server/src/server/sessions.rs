@@ -1,6 +1,6 @@
 //! Tracking sessions, one per robot: `POST /api/maps/{name}/sessions` opens one,
 //! `POST …/sessions/{id}/frames` follows the robot through one more frame, `GET` summarises
-//! it, `DELETE` closes it. The math is [`vlgloc_core::localizer::tracking`]'s; this file only
+//! it, `DELETE` closes it. The math is [`vlgloc_core::localizer::tracker`]'s; this file only
 //! parses, checks the caps and moves data. The store and its bounds are
 //! [`super::session_store`].
 //!
@@ -38,14 +38,14 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use vlgloc_core::Pose2;
 use vlgloc_core::answer::ros::{PoseWithCovarianceStamped, RosTime};
-use vlgloc_core::likelihood::Mode;
+use vlgloc_core::likelihood::Objective;
 use vlgloc_core::likelihood::extent::ExtentParams;
-use vlgloc_core::localizer::tracking::{START_SIGMA, start_covariance};
+use vlgloc_core::localizer::tracker::{START_SIGMA, start_covariance};
 use vlgloc_core::localizer::{
     Query, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
 };
 use vlgloc_core::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
-use vlgloc_core::mcl::tracking::{MotionNoise, RecoveryParams};
+use vlgloc_core::mcl::particle_filter::{MotionNoise, RecoveryParams};
 use vlgloc_core::observation::{Detections, Scan};
 
 type Shared = Arc<AppState>;
@@ -199,15 +199,6 @@ async fn json_body(state: &AppState, request: Request, what: &str) -> ApiResult<
         })
 }
 
-fn method_mode(method: &str) -> Option<(Mode, &'static str)> {
-    match method {
-        "vo" => Some((Mode::Vision, "vo")),
-        "vs" => Some((Mode::Fused, "vs")),
-        "mcl" => Some((Mode::Scan, "mcl")),
-        _ => None,
-    }
-}
-
 /// `POST /api/maps/{name}/sessions`.
 pub(super) async fn create(
     State(state): State<Shared>,
@@ -277,10 +268,12 @@ pub(super) async fn create(
         "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, detection_temperature, exclude_labels, start",
     )?;
     let (map, version) = load_map(&state, &name).await?;
-    let (mode, method) = match method.as_deref() {
-        None if map.occupancy.is_none() => (Mode::Vision, "vo"),
-        None => (Mode::Fused, "vs"),
-        Some(m) => method_mode(m).ok_or_else(|| {
+    let (objective, method) = match method.as_deref() {
+        None if map.occupancy.is_none() => (Objective::Vision, Objective::Vision.method_name()),
+        None => (Objective::Fused, Objective::Fused.method_name()),
+        Some(m) => Objective::from_method_name(m)
+            .map(|o| (o, o.method_name()))
+            .ok_or_else(|| {
             ApiError::invalid(format!(
                 "field `method`: {:?}; expected \"vo\" (vision), \"vs\" (vision + scan) or \"mcl\" (scan)",
                 m.chars().take(32).collect::<String>()
@@ -288,7 +281,7 @@ pub(super) async fn create(
         })?,
     };
     let mut options = TrackingOptions {
-        mode,
+        objective,
         seed: seed.unwrap_or(0),
         exclude_labels,
         start,
@@ -307,7 +300,8 @@ pub(super) async fn create(
     options.detection_temperature = detection_temperature.unwrap_or(options.detection_temperature);
     options.validate()?;
     // What weighs the detections (null for the scan alone).
-    let vision_likelihood = (mode != Mode::Scan).then(|| options.resolved_vision_likelihood());
+    let vision_likelihood =
+        (objective != Objective::Scan).then(|| options.resolved_vision_likelihood());
     // The camera model's temperature, when it weighs the detections.
     let detection_temperature = (vision_likelihood == Some(VisionLikelihood::Detection))
         .then_some(options.detection_temperature);

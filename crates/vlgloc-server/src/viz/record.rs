@@ -7,7 +7,7 @@ use rerun::blueprint::{
     Blueprint, ContainerLike, Horizontal, Spatial2DView, TextDocumentView, TimeSeriesView, Vertical,
 };
 use vlgloc_core::geometry::Pose2;
-use vlgloc_core::likelihood::Mode;
+use vlgloc_core::likelihood::Objective;
 use vlgloc_core::localizer::extents::{ExtentRay, ReportedExtent};
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::heatmap::{Heatmap, colour_ramp};
@@ -181,8 +181,8 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
     send_blueprint(rec, &blueprint(&names, false))?;
     log_map(rec, r.map)?;
     if let Some(layers) = &r.result.layers {
-        for (mode, heatmap) in &layers.heatmaps {
-            log_heatmap(rec, &heatmap_entity(*mode), heatmap)?;
+        for (objective, heatmap) in &layers.heatmaps {
+            log_heatmap(rec, &heatmap_entity(*objective), heatmap)?;
         }
         let best = layers.top_hypotheses.first().map_or(0.0, |t| t.1);
         let worst = layers.top_hypotheses.last().map_or(0.0, |t| t.1);
@@ -535,11 +535,11 @@ fn settings_markdown(r: &LocalizationRecord) -> String {
     let t = &res.timings;
     let mut md = format!(
         "### Localization\n\n| setting | value |\n|---|---|\n\
-         | mode | {} |\n| hypotheses | {} |\n| seed | {} |\n| excluded labels | {} |\n\
+         | objective | {} |\n| hypotheses | {} |\n| seed | {} |\n| excluded labels | {} |\n\
          | recognizer | {} |\n| estimator | {:?} |\n| α | {} |\n| λ | {} |\n\n\
          **Estimate** x = {:.3} m, y = {:.3} m, θ = {:.1}°; {} hypotheses tied at the maximum \
          (spread {:.2} m)\n\n",
-        res.mode,
+        res.objective,
         res.hypotheses,
         res.seed,
         if q.exclude_labels.is_empty() {
@@ -604,7 +604,7 @@ fn settings_markdown(r: &LocalizationRecord) -> String {
         sd[2].to_degrees(),
         res.estimate.mode_count,
         if res.ambiguous() {
-            " — **ambiguous**: another mode carries a sizeable share"
+            " — **ambiguous**: another objective carries a sizeable share"
         } else {
             ""
         }
@@ -664,8 +664,8 @@ fn method_colour(name: &str) -> [u8; 3] {
 }
 
 /// The entity of a term's heatmap.
-pub fn heatmap_entity(mode: Mode) -> String {
-    format!("localization/heatmap/{mode}")
+pub fn heatmap_entity(objective: Objective) -> String {
+    format!("localization/heatmap/{objective}")
 }
 
 /// `--rerun web`: a gRPC server that every localization's recording connects to, and the

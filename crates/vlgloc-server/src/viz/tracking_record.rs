@@ -10,7 +10,7 @@
 
 use super::{RerunTarget, VizError};
 use vlgloc_core::map::MapDir;
-use vlgloc_eval::eval::tracking::TrackReport;
+use vlgloc_eval::eval::drives::TrackReport;
 
 /// Record `report` as the recording `recording_id` on `target`.
 #[cfg(feature = "rerun")]
@@ -31,9 +31,9 @@ pub fn record_tracking(
         "tracking/settings",
         &rerun::TextDocument::from_markdown(format!(
             "**{}** tracking of `{}`\n\nstart: {}\n\nmotion model: AMCL's differential drive, {}\n\nrecovery: {}{}",
-            report.mode,
+            report.objective,
             report.dataset,
-            vlgloc_eval::eval::tracking::describe_start(report.start),
+            vlgloc_eval::eval::drives::describe_start(report.start),
             report.motion_noise,
             report.recovery,
             report

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use vlgloc_core::geometry::Pose2;
-use vlgloc_core::mcl::tracking::MotionNoise;
+use vlgloc_core::mcl::particle_filter::MotionNoise;
 use vlgloc_core::observation::{Detections, Scan};
 use vlgloc_core::rig::Rig;
 use vlgloc_core::{Error, Result};

@@ -16,7 +16,7 @@ use std::collections::BinaryHeap;
 use vlgloc_core::geometry::{Pose2, wrap_angle};
 use vlgloc_core::map::grid::squared_distance_transform;
 use vlgloc_core::map::{FootprintMap, OccupancyGrid};
-use vlgloc_core::mcl::tracking::MotionNoise;
+use vlgloc_core::mcl::particle_filter::MotionNoise;
 use vlgloc_core::{Error, Result};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

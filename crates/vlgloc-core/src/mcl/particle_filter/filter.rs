@@ -4,7 +4,7 @@
 //! robot is lost (drawn by the frame's likelihood when the caller passes a [`Scorer`]).
 //!
 //! The filter does not know the likelihood: the caller scores [`ParticleFilter::poses`] under
-//! its model (vision, scan, fused; [`crate::localizer::tracking`]) and passes the values to
+//! its model (vision, scan, fused; [`crate::localizer::tracker`]) and passes the values to
 //! [`ParticleFilter::update`]. Randomness comes from ChaCha8 streams derived from (seed,
 //! update, purpose, chunk), chunks of fixed size, so the filter is a pure function of its seed
 //! and inputs, whatever the thread count.

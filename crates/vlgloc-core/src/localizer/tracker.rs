@@ -1,5 +1,5 @@
 //! [`TrackingSession`]: a robot followed frame by frame on one prepared map, with the
-//! particle filter of [`crate::mcl::tracking`] weighted by the global step's likelihoods.
+//! particle filter of [`crate::mcl::particle_filter`] weighted by the global step's likelihoods.
 //!
 //! Per frame: check the frame (time not going back, odometry finite), predict from the
 //! odometry increment since the previous frame (inflated noise, and a warning, without
@@ -8,7 +8,7 @@
 //! the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
 //! resample. The frame's likelihood is prepared once (`FrameLikelihood`): it scores the
 //! particles and, when the filter is lost, the global hypotheses it draws its injected ones
-//! from (sensor resetting, [`crate::mcl::tracking::recovery`]).
+//! from (sensor resetting, [`crate::mcl::particle_filter::recovery`]).
 //!
 //! - Vision alone on label sets is weighed by the `rescore` estimator's camera model instead
 //!   ([`VisionLikelihood::Detection`], [`crate::mcl::rescore`]): 30 rays per camera with walls
@@ -53,7 +53,7 @@
 
 use super::{PreparedMap, VisibilityBackend};
 use crate::geometry::{Pose2, Pose2f};
-use crate::likelihood::Mode;
+use crate::likelihood::Objective;
 use crate::likelihood::extent::{ExtentObservation, ExtentParams, fused_alpha};
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
@@ -64,12 +64,12 @@ use crate::mcl::covariance::Covariance;
 use crate::mcl::extent_scoring::vision_and_extent_scores_until;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
+use crate::mcl::particle_filter::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::rescore::{DetectionModel, RescoreParams, rescore};
 use crate::mcl::scoring::{
     consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
 };
-use crate::mcl::tracking::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
 use crate::observation::{Detections, ResolvedDetections, Scan};
 use crate::visibility::exact::ExactVisibility;
 use crate::visibility::{RigRays, Visibility};
@@ -144,7 +144,9 @@ impl std::fmt::Display for VisionLikelihood {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrackingOptions {
-    pub mode: Mode,
+    /// Serialised as `mode`, the name users read (`--mode`, the answer's JSON).
+    #[serde(rename = "mode")]
+    pub objective: Objective,
     pub filter: FilterParams,
     pub seed: u64,
     pub alpha: f64,
@@ -185,7 +187,7 @@ pub struct TrackingOptions {
 impl Default for TrackingOptions {
     fn default() -> Self {
         TrackingOptions {
-            mode: Mode::Fused,
+            objective: Objective::Fused,
             filter: FilterParams::default(),
             seed: 0,
             alpha: crate::likelihood::vision::DEFAULT_ALPHA,
@@ -254,8 +256,8 @@ impl TrackingOptions {
 
     /// The vision likelihood the frames are weighed by: the option, else the mode's default.
     pub fn resolved_vision_likelihood(&self) -> VisionLikelihood {
-        self.vision_likelihood.unwrap_or(match self.mode {
-            Mode::Vision => VisionLikelihood::Detection,
+        self.vision_likelihood.unwrap_or(match self.objective {
+            Objective::Vision => VisionLikelihood::Detection,
             _ => VisionLikelihood::Score,
         })
     }
@@ -350,18 +352,18 @@ impl TrackingSession {
             ));
         }
         let excluded = labels.ids_to_exclude(&options.exclude_labels)?;
-        let needs_vision = matches!(options.mode, Mode::Vision | Mode::Fused);
-        let needs_scan = matches!(options.mode, Mode::Scan | Mode::Fused);
+        let needs_vision = matches!(options.objective, Objective::Vision | Objective::Fused);
+        let needs_scan = matches!(options.objective, Objective::Scan | Objective::Fused);
         if needs_vision && footprints.is_empty() {
             return Err(Error::invalid(format!(
                 "{} tracking needs footprints, and the map has none",
-                options.mode
+                options.objective
             )));
         }
         if needs_scan && prepared.field.is_none() {
             return Err(Error::invalid(format!(
                 "{} tracking needs an occupancy grid (map.yaml) for the scan likelihood",
-                options.mode
+                options.objective
             )));
         }
         let filter = match options.start {
@@ -433,7 +435,7 @@ impl TrackingSession {
         let likelihood = FrameLikelihood {
             vision,
             scan: scan_table.as_ref(),
-            mode: self.options.mode,
+            objective: self.options.objective,
             lambda: self.options.lambda,
             scan_temperature: self.options.scan_temperature,
             space: &prepared.space,
@@ -566,7 +568,7 @@ impl TrackingSession {
         at: &str,
         warnings: &mut Vec<String>,
     ) -> Result<Option<VisionTerm<'p>>> {
-        if !matches!(self.options.mode, Mode::Vision | Mode::Fused) {
+        if !matches!(self.options.objective, Objective::Vision | Objective::Fused) {
             return Ok(None);
         }
         let r = match resolved {
@@ -631,7 +633,7 @@ impl TrackingSession {
         at: &str,
         warnings: &mut Vec<String>,
     ) -> (Option<PreparedScan>, Option<ContinuousScan>) {
-        if !matches!(self.options.mode, Mode::Scan | Mode::Fused) {
+        if !matches!(self.options.objective, Objective::Scan | Objective::Fused) {
             return (None, None);
         }
         let Some(scan) = frame.scan else {
@@ -885,7 +887,7 @@ impl VisionTerm<'_> {
 struct FrameLikelihood<'a> {
     vision: Option<VisionTerm<'a>>,
     scan: Option<&'a PreparedScan>,
-    mode: Mode,
+    objective: Objective,
     lambda: f64,
     scan_temperature: f64,
     space: &'a HypothesisSpace,
@@ -946,8 +948,11 @@ impl FrameLikelihood<'_> {
         }
         if let Some(scan) = self.scan {
             let s = scan_log_likelihoods(scan, poses);
-            let (lambda, temp, fused) =
-                (self.lambda, self.scan_temperature, self.mode == Mode::Fused);
+            let (lambda, temp, fused) = (
+                self.lambda,
+                self.scan_temperature,
+                self.objective == Objective::Fused,
+            );
             ll.par_iter_mut().zip(s.par_iter()).for_each(|(l, &s)| {
                 *l = if fused {
                     fused_log_likelihood(*l, s as f64, lambda)

@@ -5,7 +5,7 @@
 //! frame's likelihood (sensor resetting; [`recovery`]) and the
 //! filter that ties them ([`filter`]). The frame-by-frame session over a map, which scores
 //! the particles under the vision, scan or fused likelihood, is
-//! [`crate::localizer::tracking`].
+//! [`crate::localizer::tracker`].
 
 pub mod filter;
 pub mod kld;

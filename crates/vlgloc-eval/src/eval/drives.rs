@@ -1,4 +1,4 @@
-//! Tracking on a dataset: the particle filter of [`vlgloc_core::localizer::tracking`] run over the
+//! Tracking on a dataset: the particle filter of [`vlgloc_core::localizer::tracker`] run over the
 //! frames in order with their odometry (`vlgloc track`, the eval methods `track-vo`,
 //! `track-vs`, `track-mcl`), the per-frame errors against ground truth, frames to
 //! convergence, and the kidnapped-robot variant of a drive.
@@ -12,13 +12,13 @@ use serde::Serialize;
 use std::sync::Arc;
 use std::time::Instant;
 use vlgloc_core::geometry::Pose2;
-use vlgloc_core::likelihood::Mode;
+use vlgloc_core::likelihood::Objective;
 use vlgloc_core::localizer::{
     PreparedMap, TrackFrame, TrackStep, TrackingOptions, TrackingSession,
 };
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::covariance::Covariance;
-use vlgloc_core::mcl::tracking::{MotionNoise, RecoveryParams};
+use vlgloc_core::mcl::particle_filter::{MotionNoise, RecoveryParams};
 use vlgloc_core::{Error, Result};
 use vlgloc_sim::dataset::format::{Dataset, FrameRecord};
 
@@ -56,7 +56,9 @@ pub const DISPLAY_PARTICLES: usize = 500;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrackReport {
     pub dataset: String,
-    pub mode: Mode,
+    /// Serialised as `mode`, the name users read (`--mode`, the answer's JSON).
+    #[serde(rename = "mode")]
+    pub objective: Objective,
     /// The motion model's noise the run predicted with.
     pub motion_noise: MotionNoise,
     /// The recovery's settings (when and how global hypotheses are injected).
@@ -122,8 +124,8 @@ pub fn track_frames(
     on_step: &mut dyn FnMut(&TrackedFrame, &TrackingSession),
 ) -> Result<TrackReport> {
     let t0 = Instant::now();
-    let (mode, motion_noise, recovery, start) = (
-        options.mode,
+    let (objective, motion_noise, recovery, start) = (
+        options.objective,
         options.filter.motion,
         options.filter.recovery,
         options.start,
@@ -168,7 +170,7 @@ pub fn track_frames(
     }
     let mut report = TrackReport {
         dataset: name.to_string(),
-        mode,
+        objective,
         motion_noise,
         recovery,
         start,
@@ -260,12 +262,15 @@ pub fn motion_noise_for(
 
 /// A dataset's map loaded and prepared for tracking (the visibility table only when a
 /// vision mode needs it).
-pub fn prepare_for_tracking(ds: &Dataset, mode: Mode) -> Result<(MapDir, Arc<PreparedMap>)> {
+pub fn prepare_for_tracking(
+    ds: &Dataset,
+    objective: Objective,
+) -> Result<(MapDir, Arc<PreparedMap>)> {
     let map = MapDir::load(&ds.require_map()?)?;
-    let vision = matches!(mode, Mode::Vision | Mode::Fused);
+    let vision = matches!(objective, Objective::Vision | Objective::Fused);
     if vision && !ds.info.has_detections {
         return Err(Error::invalid(format!(
-            "{}: {mode} tracking needs camera detections, and the dataset has none (use --method mcl)",
+            "{}: {objective} tracking needs camera detections, and the dataset has none (use --method mcl)",
             ds.dir.display()
         )));
     }
