@@ -9,8 +9,6 @@
 //!   (the fast path; see its docs for the approximation).
 //!
 //! Both work on the same [`scene::Scene`] of boundary segments, optionally including walls.
-//! [`table_values`] holds the table's counters of a value per ray (the extent score), alone
-//! or in one pass with the label marks.
 //! Hits are footprint indices, never labels, so relabeling needs no recomputation.
 
 pub mod exact;
@@ -18,7 +16,6 @@ pub mod query;
 pub mod rays;
 pub mod scene;
 pub mod table;
-pub mod table_values;
 
 pub use query::{
     EachPose, EachPoseValues, MarkCounter, MarkValueCounter, RayTrace, RayValueCounter, TwoPasses,

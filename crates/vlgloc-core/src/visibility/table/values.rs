@@ -13,12 +13,13 @@
 //! Both counters return exactly the pose-by-pose [`Visibility::count_marked`] and
 //! [`Visibility::sum_ray_values`].
 
-use super::table::{ENTRY_CODES, PackedMarks, UNSURE, VisibilityTable, mark_of};
-use super::{
+use super::lookup::{UNSURE, VisibilityTable};
+use super::marks::{ENTRY_CODES, PackedMarks, mark_of};
+use crate::geometry::Pose2f;
+use crate::visibility::{
     CameraRays, EachPose, EachPoseValues, HitCode, MarkValueCounter, RayValueCounter, RigRays,
     TwoPasses, Visibility,
 };
-use crate::geometry::Pose2f;
 use std::hint::select_unpredictable;
 
 /// Whether the table's hot path applies to `rays` with `values` (one row of `stride` per
@@ -327,7 +328,7 @@ impl TableMarkValueCounter<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::table::tests::table_left_of_a;
+    use super::super::tests::table_left_of_a;
     use super::*;
 
     /// Poses inside and outside the table, headings all round.
