@@ -1,4 +1,4 @@
-//! Speed targets of the engine on this machine (see README "Benchmarks"):
+//! Speed targets of the engine on this machine (docs/benchmarks.md):
 //! vision scores for 1,000,000 hypotheses on the fast path (≤ 50 ms) and its ratio to exact
 //! casting; scan log-likelihood, 60 beams × 1,000,000 hypotheses (≤ 300 ms); a whole
 //! localization, fused (bounded and exhaustive) against vision-only (fused ≤ 1.5× vision);

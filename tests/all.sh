@@ -7,10 +7,14 @@ cd "$(dirname "$0")/.."
 # Recognizer answers are cached on disk (~/.cache/vlgloc/vlm); the suite leaves the user's
 # cache alone (the cache tests use their own temporary directories).
 export VLGLOC_NO_CACHE=1
+cargo fmt --all --check
+# Every crate of the workspace (default-members); `too_many_lines` is on (clippy.toml).
 cargo clippy --all-targets --release -- -D warnings
 # The engine without Rerun (`--no-default-features`) must stay warning-free too.
 cargo clippy --release --no-default-features -- -D warnings
 cargo test --release
+# The API docs build without a broken link or a malformed doc comment.
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --release
 # Browser tests of the editor (web/): headless Chromium against the release binary and the
 # freshly built web/dist, on a temporary copy of maps/demo-store. `cargo test --release`
 # has built the binary already (the CLI tests run it); a separate `cargo build` would rebuild

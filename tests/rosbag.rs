@@ -759,7 +759,7 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
         .args(["track", "--dataset"])
         .arg(&out)
-        // The README's command (10⁶ particles at the start).
+        // The command of docs/guide/bags.md (10⁶ particles at the start).
         .args(["--method", "vs", "--json"])
         .args(["--recognize", "--backend", "ocr", "--no-cache"])
         .output()
@@ -778,6 +778,6 @@ fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
         .collect();
     assert_eq!(errors.len(), 3);
     // Found at the first frame and followed through the bag's 3 m and 6.6 m jumps (seeds 0–7
-    // alike, README).
+    // alike, docs/guide/bags.md).
     assert!(errors.iter().all(|&e| e < 0.2), "{errors:?}");
 }

@@ -2,7 +2,7 @@
 //! the test (127.0.0.1, port 0), the answer cache, the replay backend, the OCR backend on
 //! rendered images, and the `recognize` command.
 //!
-//! OCR precision/recall on rendered frames (the numbers in the README):
+//! OCR precision/recall on rendered frames (the numbers in docs/guide/recognizers.md):
 //! `cargo test --release --test vlm ocr_precision_recall -- --nocapture`
 //! (`VLGLOC_OCR_EVAL_POSES=100` for a larger sample).
 

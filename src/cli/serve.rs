@@ -66,7 +66,7 @@ pub struct ServeArgs {
     max_log_bytes: u64,
 }
 
-/// The caps of [`Limits`], one flag each (README's limits table).
+/// The caps of [`Limits`], one flag each (the limits table of docs/guide/server.md).
 #[derive(Args)]
 struct LimitArgs {
     /// Bytes of a footprints file (a save's body, or on disk) and of a map's other files.

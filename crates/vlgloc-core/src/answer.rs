@@ -96,7 +96,7 @@ pub struct LocalizationAnswer {
     pub recognition: Option<RecognitionSummary>,
     /// Where in the image each label was seen and what that did, when the detections had
     /// extents and they were used: the reported extents with their bearings, S + E/D, and
-    /// the extent rays at the estimate and the ground truth (issue 17).
+    /// the extent rays at the estimate and the ground truth.
     pub extents: Option<localizer::extents::ExtentReport>,
 }
 

@@ -1,8 +1,8 @@
 //! [`Limits`]: every cap on what a request or a map directory can make the program allocate
 //! or compute, in one place. The GeoJSON parser, the map loader, the localizer and the
 //! server all read the same values, so a map that can be saved can also be loaded and
-//! localized. README's limits table lists each one with its default and its `vlgloc serve`
-//! flag.
+//! localized. The limits table of `docs/guide/server.md` lists each one with its default
+//! and its `vlgloc serve` flag.
 
 use serde::Serialize;
 use std::time::Duration;

@@ -1,6 +1,6 @@
 //! How much one request or one map directory may make the program do: the caps
 //! ([`Limits`], one set used by the parsers, the validation and the server, documented in
-//! README's limits table) and the cancellation of work whose deadline passed or whose client
+//! the limits table of `docs/guide/server.md`) and the cancellation of work whose deadline passed or whose client
 //! went away ([`Cancel`]).
 
 pub mod cancel;

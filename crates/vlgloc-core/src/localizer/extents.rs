@@ -1,4 +1,4 @@
-//! Extents in a query (issue 17): when the detections say where in the image each label
+//! Extents in a query: when the detections say where in the image each label
 //! is and [`Query::extent`] allows it, the vision score of every hypothesis becomes
 //! T = D·S + E + C scored with slope α/D ([`crate::likelihood::extent`]); otherwise nothing
 //! here runs and the query is the paper's. Also what the extents did ([`ExtentOutcome`])

@@ -48,7 +48,7 @@ pub struct Query {
     pub alpha: f64,
     pub lambda: f64,
     pub scan_model: ScanModelParams,
-    /// Where in the image each label is, when the detections say so (issue 17): used unless
+    /// Where in the image each label is, when the detections say so: used unless
     /// `extent.enabled` is false; detections without extents score as in the paper.
     pub extent: crate::likelihood::extent::ExtentParams,
     pub visibility: VisibilityBackend,

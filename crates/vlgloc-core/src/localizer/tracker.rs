@@ -1,55 +1,26 @@
 //! [`TrackingSession`]: a robot followed frame by frame on one prepared map, with the
-//! particle filter of [`crate::mcl::particle_filter`] weighted by the global step's likelihoods.
+//! particle filter of [`crate::mcl::particle_filter`] weighed by the global step's
+//! likelihoods. [`TrackingSession::step`]: check the frame → predict from the odometry
+//! increment → weigh the particles by the frame's likelihood, prepared once
+//! (`FrameLikelihood`, which also draws a lost filter's injected hypotheses: sensor
+//! resetting) → estimate → resample.
 //!
-//! Per frame: check the frame (time not going back, odometry finite), predict from the
-//! odometry increment since the previous frame (inflated noise, and a warning, without
-//! odometry), score every particle — S(x) and log σ(α(S − μ_S)) for vision (with extents in
-//! the detections T(x) = D·S + E + C and slope α/D, as the global step), log p(Z_s|x) for
-//! the scan, their fusion with the same α and tracking's own λ —, weight, estimate,
-//! resample. The frame's likelihood is prepared once (`FrameLikelihood`): it scores the
-//! particles and, when the filter is lost, the global hypotheses it draws its injected ones
-//! from (sensor resetting, [`crate::mcl::particle_filter::recovery`]).
+//! The likelihoods, and why they differ from the global step's (evidence:
+//! `docs/results.md#discussion`, the items on tracking):
+//! - vision: σ(α(S − μ_S)) (with extents T = D·S + E + C, slope α/D), μ_S over a fixed
+//!   uniform `reference` sample so it means what it means globally; vision alone weighs
+//!   label sets by the `rescore` estimator's camera model instead
+//!   ([`VisionLikelihood::Detection`]), centred and divided by [`DETECTION_TEMPERATURE`],
+//!   because S ties every pose that sees the reported labels and more;
+//! - scan: log p(Z_s|x)/`scan_temperature`, since the beams are not independent;
+//! - fused: log σ(α(S − μ_S)) + log p(Z_s|x)/λ with λ = [`TRACKING_LAMBDA`], not the
+//!   paper's 1500, under which the scan only breaks ties and a filter hears nothing of it;
+//! - a particle outside the free space weighs 0.
 //!
-//! - Vision alone on label sets is weighed by the `rescore` estimator's camera model instead
-//!   ([`VisionLikelihood::Detection`], [`crate::mcl::rescore`]): 30 rays per camera with walls
-//!   occluding, each label in view reported with a probability that falls with range, an
-//!   unreported label close by counting against the pose. σ(α(S − μ_S)) counts agreements
-//!   only, so every pose that sees the reported labels and more ties, and a filter on it
-//!   spreads over the tie region, about a metre across; the detection model tells those
-//!   poses apart (docs/results.md, discussion item 16). Its log L is centred on its mean over
-//!   512 of the reference poses (as S on μ_S) and divided by [`DETECTION_TEMPERATURE`] (a
-//!   label's report and its errors persist over consecutive frames; discussion item 19), and
-//!   the recovery's averages hear log σ of it (`FrameLikelihood::weights_and_heard`). An
-//!   update costs about 20× the score's (docs/benchmarks.md), so fused tracking, which the
-//!   scan makes precise, keeps the score.
-//! - μ_S is the mean S over a fixed uniform sample of the free space (`reference`
-//!   hypotheses drawn once per session), so the vision likelihood means what it means in the
-//!   global step whatever the particles' spread.
-//! - Scan alone: log p(Z_s|x)/T with T = `scan_temperature`. The beams' likelihoods are
-//!   multiplied as if independent, which they are not (neighbouring beams hit the same wall);
-//!   untempered, one frame's weights would keep a handful of particles, and in a symmetric
-//!   hall possibly in the wrong place.
-//! - Fused: log σ(α(S − μ_S)) + log p(Z_s|x)/λ with λ = [`TRACKING_LAMBDA`] = 30, not the
-//!   global step's 1500 (the paper's). There the scan is a tie-breaker among the maximum-S
-//!   hypotheses, which is all an argmax needs; in a filter a tie-breaker weighs nothing, and
-//!   fused tracking is vision tracking with a refined estimate. Of λ = 30, 100 and 1500, 30
-//!   converged within 10 frames in every run on the worlds where the single-shot method is
-//!   right (docs/results.md, discussion of tracking). `--lambda` sets it.
-//! - A particle outside the free space (in a wall, a footprint, off the map) gets weight 0
-//!   in every observed frame: the map constrains where the robot can be.
-//! - The estimate comes from a mode of the best particles ([`crate::mcl::modes`]): the one
-//!   the previous estimate, moved by the odometry, lies in, unless another outweighs it
-//!   `mode_switch_ratio` times; else the heaviest. With flat likelihoods the heaviest of a
-//!   few modes changes from frame to frame, and a robot cannot act on an estimate that jumps
-//!   between aisles. The estimate is the weighted mean of the particles within 1 m and 1 rad
-//!   of that mode (`ESTIMATE_WINDOW_M`), not the mode's own mean: a mode gathers the best
-//!   particles within 0.5 m of its best one, and under vision's flat likelihoods the cloud
-//!   is wider than that, so the mode's mean leans toward wherever its best particle fell
-//!   (docs/results.md, discussion item 18). Its covariance is the weighted covariance of the
-//!   particles within 1 m and 1 rad of it; with a scan it is refined on the continuous
-//!   likelihood ([`crate::mcl::refine`], within `refine_params.max_shift_m`), the covariance
-//!   then the scan's information plus the particles' as a prior. `converged` says that at least `converged_share` of the weight
-//!   lies within `converged_radius_m` and 0.5 rad of the estimate.
+//! The estimate keeps the mode ([`crate::mcl::modes`]) the previous estimate, moved by the
+//! odometry, lies in unless another outweighs it `mode_switch_ratio` times, and is the
+//! weighted mean of the particles within `ESTIMATE_WINDOW_M` of it, refined on the scan;
+//! `converged` says that `converged_share` of the weight lies within `converged_radius_m`.
 
 use super::{PreparedMap, VisibilityBackend};
 use crate::geometry::{Pose2, Pose2f};
@@ -90,7 +61,7 @@ pub const ESTIMATE_WINDOW_M: f64 = 1.0;
 pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
 /// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
 /// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
-/// drives off UG/UA (docs/results.md, discussion item 19), and whatever makes its report
+/// drives off UG/UA (`docs/results.md#discussion`), and whatever makes its report
 /// wrong at a pose — a person in front of it, a footprint drawn off, a confusion — stays
 /// with it; multiplied frame by frame as if independent, its evidence counts about three
 /// times.

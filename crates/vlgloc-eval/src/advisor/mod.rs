@@ -6,9 +6,9 @@
 //! - The localizability of every pose with perfect detections and under a recognizer's
 //!   [`confusion`] model — from a confusion file, a simulated dataset's perception settings,
 //!   or measured ([`evidence`]) from the localization [`log`] — ([`outcomes`],
-//!   [`localizability`]), summarised by [`moments`] and [`modes`]; per label, what the model
+//!   [`localizability`](mod@localizability)), summarised by [`moments`] and [`modes`]; per label, what the model
 //!   says ([`diagnosis`]).
-//! - Label [`edits`] and their predicted effect ([`suggest`]); the one answer ([`advise`])
+//! - Label [`edits`] and their predicted effect ([`suggest`]); the one answer ([`advise`](mod@advise))
 //!   and its image layer ([`render`]).
 
 pub mod advise;

@@ -11,8 +11,8 @@
 //!    doorway, outside the building) would compare few rays and rank first.
 //! 3. Each panoramic scan is rotated into `da` orientations θ_j = 2πj/da, which gives
 //!    positions × da pose hypotheses; each is ranked by
-//!    CAER = Σ_i |s_r[i] − s_v[i]| over the rays i where both the real range s_r[i] and the
-//!    virtual range s_v[i] are valid (the ray of real beam i at θ_j uses the panoramic ray
+//!    CAER = Σ_i |s_r\[i\] − s_v\[i\]| over the rays i where both the real range s_r\[i\] and the
+//!    virtual range s_v\[i\] are valid (the ray of real beam i at θ_j uses the panoramic ray
 //!    nearest in angle).
 //! 4. The `k` hypotheses of least CAER are refined by point-to-line ICP of the real scan
 //!    against the map ([`super::icp`]); each refined pose is rescored by CAER against a
@@ -150,7 +150,7 @@ impl CbglMap {
     }
 }
 
-/// CAER = Σ_i |s_r[i] − s_v[i]| over the rays where both ranges are valid, and the number of
+/// CAER = Σ_i |s_r\[i\] − s_v\[i\]| over the rays where both ranges are valid, and the number of
 /// such rays. `real_valid` decides validity of a real range; a virtual range is valid when
 /// present.
 pub fn caer(

@@ -1,4 +1,4 @@
-//! Where in the image a recognizer saw each label (issue 17): the extents a backend read
+//! Where in the image a recognizer saw each label: the extents a backend read
 //! (`[u0, u1]`, fractions of the image width, 0 at the left edge) matched to map labels
 //! like the names they belong to. An extent a model got wrong (NaN, outside [0, 1],
 //! reversed) is dropped with a note naming the camera and the label, never an error: the

@@ -25,7 +25,7 @@ pub struct ServerConfig {
     /// Origins (`scheme://host[:port]`) whose pages may change maps and localize besides
     /// the server's own (`--allowed-origin`); other cross-origin changes get 403.
     pub allowed_origins: Vec<String>,
-    /// Every cap of the server and the engine (README's limits table).
+    /// Every cap of the server and the engine (the limits table of docs/guide/server.md).
     pub limits: Limits,
     /// Record every localization for Rerun (`--rerun`).
     pub rerun: Option<crate::viz::RerunTarget>,
