@@ -29,7 +29,7 @@
 //! (`map/frames/<id>/` with `scan.json`, `pose.json` when the ground truth is known, and
 //! the images), so `vlgloc localize --frame` and the editor's frame list open it.
 
-use super::bag::{Bag, RawMessage, ReadReport};
+use super::bag::{Bag, RawMessage, ReadReport, TopicInfo};
 use super::messages::{self, CompressedImage, Image, LaserScan, Message, heading};
 use super::tf::{TfTree, planar};
 use super::topics::{self, Role};
@@ -41,6 +41,7 @@ use vlgloc_core::geometry::{Pose2, wrap_angle};
 use vlgloc_core::map::MapDir;
 use vlgloc_core::observation::Scan;
 use vlgloc_core::observation::frame::{FRAMES_DIR, POSE_FILE, SCAN_FILE, camera_image_file};
+use vlgloc_core::rig::Rig;
 use vlgloc_core::{Error, Result};
 
 /// How a bag becomes a dataset.
@@ -159,6 +160,17 @@ impl Collected {
     fn bad(&mut self, topic: &str, detail: String) {
         *self.undecodable.entry(topic.to_string()).or_default() += 1;
         self.first_error.get_or_insert(format!("{topic}: {detail}"));
+    }
+
+    /// Every sample in time order.
+    fn sort_by_time(&mut self) {
+        for v in [&mut self.odometry, &mut self.ground_truth] {
+            v.sort_by_key(|s| s.ns);
+        }
+        self.scans.sort_by_key(|s| s.ns);
+        for v in &mut self.images {
+            v.sort_by_key(|s| s.ns);
+        }
     }
 }
 
@@ -371,6 +383,54 @@ fn copy_map(src: &Path, dst: &Path) -> Result<MapDir> {
     Ok(map)
 }
 
+/// What the phases of an import share: the bag, the parameters, the topics (checked), the
+/// map and the rig.
+struct Run<'a> {
+    bag: &'a Bag,
+    p: &'a RosbagParams,
+    /// The bag's path, for messages.
+    at: String,
+    scan_topic: Option<&'a TopicInfo>,
+    /// One per camera, in rig order.
+    image_topics: Vec<&'a TopicInfo>,
+    odom_topic: Option<&'a TopicInfo>,
+    gt_topic: Option<&'a TopicInfo>,
+    /// Image topic → camera.
+    camera_of: HashMap<&'a str, usize>,
+    map: Option<MapDir>,
+    rig: Rig,
+}
+
+/// Messages read over both passes, reported to `progress(done, total)`.
+struct Progress<'p> {
+    done: u64,
+    total: u64,
+    progress: &'p dyn Fn(u64, u64),
+}
+
+impl Progress<'_> {
+    /// One more message read; reported every `every` messages.
+    fn tick(&mut self, every: u64) {
+        self.done += 1;
+        if self.done.is_multiple_of(every) {
+            (self.progress)(self.done, self.total);
+        }
+    }
+
+    fn finish(&self) {
+        (self.progress)(self.total, self.total);
+    }
+}
+
+/// The frames of an import.
+struct Framed {
+    frames: Vec<FrameRecord>,
+    /// Per camera: image ordinal → the frames that use it.
+    wanted_images: Vec<HashMap<u64, Vec<usize>>>,
+    /// The first frame's stamp, nanoseconds.
+    t0: i64,
+}
+
 /// Import `bag` into the dataset directory `out`. `progress(done, total)` counts messages
 /// read over both passes (the second reads the image topics again for the chosen images).
 pub fn import(
@@ -381,55 +441,7 @@ pub fn import(
 ) -> Result<ImportSummary> {
     let t_start = Instant::now();
     p.validate()?;
-    let at = bag.path.display().to_string();
-    // Topics, checked before any work.
-    let scan_topic = p
-        .scan_topic
-        .as_deref()
-        .map(|t| topics::check(bag, t, Role::Scan))
-        .transpose()?;
-    let image_topics = p
-        .image_topics
-        .iter()
-        .map(|t| topics::check(bag, t, Role::Image))
-        .collect::<Result<Vec<_>>>()?;
-    for (i, t) in p.image_topics.iter().enumerate() {
-        if p.image_topics[..i].contains(t) {
-            return Err(Error::invalid(format!(
-                "--image-topics names {t} twice: one topic per camera"
-            )));
-        }
-    }
-    let odom_topic = p
-        .odom_topic
-        .as_deref()
-        .map(|t| topics::check(bag, t, Role::Odometry))
-        .transpose()?;
-    let gt_topic = p
-        .ground_truth_topic
-        .as_deref()
-        .map(|t| topics::check(bag, t, Role::GroundTruth))
-        .transpose()?;
-    // The map and the rig.
-    let map = match &p.map {
-        Some(m) => Some(MapDir::load(m)?),
-        None => None,
-    };
-    let rig = map.as_ref().map(|m| m.rig.clone()).unwrap_or_default();
-    if !image_topics.is_empty() && image_topics.len() != rig.cameras.len() {
-        let names: Vec<&str> = rig.cameras.iter().map(|c| c.name.as_str()).collect();
-        return Err(Error::invalid(format!(
-            "--image-topics gives {} topics for a rig of {} cameras ({}): one topic per camera, in rig order{}",
-            image_topics.len(),
-            rig.cameras.len(),
-            names.join(", "),
-            if map.is_some() {
-                " (the rig is the map's rig.json)"
-            } else {
-                " (the default rig; a --map with a rig.json sets another)"
-            }
-        )));
-    }
+    let run = Run::open(bag, p)?;
     prepare_out(out)?;
     let map_dir = out.join(MAP_DIR);
     if let Some(src) = &p.map {
@@ -437,102 +449,512 @@ pub fn import(
     }
 
     // Pass 1: everything but the image data.
-    let tf_topics = ["/tf_static", "/tf"];
-    let camera_of: HashMap<&str, usize> = image_topics
-        .iter()
-        .enumerate()
-        .map(|(i, t)| (t.name.as_str(), i))
-        .collect();
-    let wanted1 = |topic: &str| {
-        scan_topic.is_some_and(|t| t.name == topic)
-            || camera_of.contains_key(topic)
-            || odom_topic.is_some_and(|t| t.name == topic)
-            || gt_topic.is_some_and(|t| t.name == topic)
-            || tf_topics.contains(&topic)
-    };
-    let pass1_total: u64 = bag
-        .topics
-        .iter()
-        .filter(|t| wanted1(&t.name))
-        .map(|t| t.count)
-        .sum();
-    let pass2_total: u64 = image_topics.iter().map(|t| t.count).sum();
-    let total = pass1_total + pass2_total;
-    let mut c = Collected {
-        images: vec![vec![]; image_topics.len()],
-        ..Default::default()
-    };
-    let mut ordinals: HashMap<String, u64> = HashMap::new();
-    let mut done = 0u64;
-    let report1 = bag.read(&wanted1, &mut |m: RawMessage| {
-        done += 1;
-        if done.is_multiple_of(256) {
-            progress(done, total);
-        }
-        let ordinal = {
-            let o = ordinals.entry(m.topic.to_string()).or_default();
-            *o += 1;
-            *o - 1
-        };
-        if let Some(&cam) = camera_of.get(m.topic) {
-            match decode_header(m.data) {
-                Ok(h) => c.images[cam].push(Stamped {
-                    ns: stamp_ns(&h, m.log_time_ns),
-                    value: ordinal,
-                }),
-                Err(e) => c.bad(m.topic, e),
-            }
-            return Ok(());
-        }
-        let msg = match messages::decode(m.type_name, m.data) {
-            None => return Ok(()), // e.g. an unexpected type on /tf
-            Some(Err(e)) => {
-                c.bad(m.topic, e.to_string());
-                return Ok(());
-            }
-            Some(Ok(msg)) => msg,
-        };
-        let is = |t: Option<&super::bag::TopicInfo>| t.is_some_and(|t| t.name == m.topic);
-        match &msg {
-            Message::Tf(tf) if m.topic == "/tf_static" => c.tf_static.add(tf, false),
-            Message::Tf(tf) if m.topic == "/tf" => c.tf_dynamic.add(tf, true),
-            Message::LaserScan(s) if is(scan_topic) => c.scans.push(Stamped {
-                ns: stamp_ns(&s.header, m.log_time_ns),
-                value: s.clone(),
-            }),
-            _ => {
-                if let Some((h, pose)) = msg.pose() {
-                    let sample = Stamped {
-                        ns: stamp_ns(h, m.log_time_ns),
-                        value: pose2(&pose),
-                    };
-                    if is(odom_topic) {
-                        if c.odom_child_frame.is_none()
-                            && let Message::Odometry(o) = &msg
-                        {
-                            c.odom_child_frame = Some(o.child_frame_id.clone());
-                        }
-                        c.odometry.push(sample.clone());
-                    }
-                    if is(gt_topic) {
-                        c.ground_truth_frame.get_or_insert(h.frame_id.clone());
-                        c.ground_truth.push(sample);
-                    }
-                }
-            }
-        }
-        Ok(())
-    })?;
-    for v in [&mut c.odometry, &mut c.ground_truth] {
-        v.sort_by_key(|s| s.ns);
-    }
-    c.scans.sort_by_key(|s| s.ns);
-    for v in &mut c.images {
-        v.sort_by_key(|s| s.ns);
-    }
+    let (c, report1, mut progress) = run.read_pass1(progress)?;
 
     // The laser's mounting.
     let mut notes = vec![];
+    let (mount, upside_down) = laser_mount(&c, p, &mut notes);
+    if let Some(f) = &c.ground_truth_frame
+        && f != "map"
+        && !f.is_empty()
+    {
+        notes.push(format!(
+            "the ground-truth topic is in frame {f:?}; it is used as the map frame"
+        ));
+    }
+
+    // The frames.
+    let framed = run.frames(&c, &report1, mount, upside_down, &mut notes)?;
+
+    // The sample frames (scan and ground truth), then pass 2: the chosen images.
+    let frames_dir = map_dir.join(FRAMES_DIR);
+    write_sample_frames(&frames_dir, &framed.frames)?;
+    let report2 = run.read_images(&framed, &frames_dir, &mut progress)?;
+    progress.finish();
+
+    // dataset.json and frames.jsonl.
+    let lidar = lidar_settings(&framed.frames, &mut notes);
+    let lost = lost_once(&report1, &report2);
+    loss_notes(&c, &report1, &lost, &mut notes);
+    let summary_notes = notes.clone();
+    let info = run.dataset_info(&framed, lidar, notes);
+    format::write(out, &info, &framed.frames)?;
+    let mut undecodable = c.undecodable.clone();
+    undecodable.retain(|_, n| *n > 0);
+    let frames = &framed.frames;
+    Ok(ImportSummary {
+        bag: run.at,
+        storage: bag.storage.name().into(),
+        frames: frames.len(),
+        frames_with_images: frames.iter().filter(|f| f.images.is_some()).count(),
+        frames_with_odometry: frames.iter().filter(|f| f.odometry.is_some()).count(),
+        frames_with_ground_truth: frames.iter().filter(|f| f.ground_truth.is_some()).count(),
+        messages_read: report1.messages + report2.messages,
+        undecodable,
+        lost,
+        damage: report1.damage,
+        laser_pose: mount,
+        laser_upside_down: upside_down,
+        notes: summary_notes,
+        elapsed_ms: t_start.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+impl<'a> Run<'a> {
+    /// The topics, the map and the rig of an import, checked before any work.
+    fn open(bag: &'a Bag, p: &'a RosbagParams) -> Result<Run<'a>> {
+        let at = bag.path.display().to_string();
+        // Topics, checked before any work.
+        let scan_topic = p
+            .scan_topic
+            .as_deref()
+            .map(|t| topics::check(bag, t, Role::Scan))
+            .transpose()?;
+        let image_topics = p
+            .image_topics
+            .iter()
+            .map(|t| topics::check(bag, t, Role::Image))
+            .collect::<Result<Vec<_>>>()?;
+        for (i, t) in p.image_topics.iter().enumerate() {
+            if p.image_topics[..i].contains(t) {
+                return Err(Error::invalid(format!(
+                    "--image-topics names {t} twice: one topic per camera"
+                )));
+            }
+        }
+        let odom_topic = p
+            .odom_topic
+            .as_deref()
+            .map(|t| topics::check(bag, t, Role::Odometry))
+            .transpose()?;
+        let gt_topic = p
+            .ground_truth_topic
+            .as_deref()
+            .map(|t| topics::check(bag, t, Role::GroundTruth))
+            .transpose()?;
+        // The map and the rig.
+        let map = match &p.map {
+            Some(m) => Some(MapDir::load(m)?),
+            None => None,
+        };
+        let rig = map.as_ref().map(|m| m.rig.clone()).unwrap_or_default();
+        if !image_topics.is_empty() && image_topics.len() != rig.cameras.len() {
+            let names: Vec<&str> = rig.cameras.iter().map(|c| c.name.as_str()).collect();
+            return Err(Error::invalid(format!(
+                "--image-topics gives {} topics for a rig of {} cameras ({}): one topic per camera, in rig order{}",
+                image_topics.len(),
+                rig.cameras.len(),
+                names.join(", "),
+                if map.is_some() {
+                    " (the rig is the map's rig.json)"
+                } else {
+                    " (the default rig; a --map with a rig.json sets another)"
+                }
+            )));
+        }
+        let camera_of: HashMap<&str, usize> = image_topics
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (t.name.as_str(), i))
+            .collect();
+        Ok(Run {
+            bag,
+            p,
+            at,
+            scan_topic,
+            image_topics,
+            odom_topic,
+            gt_topic,
+            camera_of,
+            map,
+            rig,
+        })
+    }
+
+    /// Pass 1: everything but the image data, sorted by time; with the progress so far
+    /// (its total counts both passes).
+    fn read_pass1<'p>(
+        &self,
+        progress: &'p dyn Fn(u64, u64),
+    ) -> Result<(Collected, ReadReport, Progress<'p>)> {
+        let Run {
+            bag,
+            scan_topic,
+            image_topics,
+            odom_topic,
+            gt_topic,
+            camera_of,
+            ..
+        } = self;
+        let tf_topics = ["/tf_static", "/tf"];
+        let wanted1 = |topic: &str| {
+            scan_topic.is_some_and(|t| t.name == topic)
+                || camera_of.contains_key(topic)
+                || odom_topic.is_some_and(|t| t.name == topic)
+                || gt_topic.is_some_and(|t| t.name == topic)
+                || tf_topics.contains(&topic)
+        };
+        let pass1_total: u64 = bag
+            .topics
+            .iter()
+            .filter(|t| wanted1(&t.name))
+            .map(|t| t.count)
+            .sum();
+        let pass2_total: u64 = image_topics.iter().map(|t| t.count).sum();
+        let total = pass1_total + pass2_total;
+        let mut c = Collected {
+            images: vec![vec![]; image_topics.len()],
+            ..Default::default()
+        };
+        let mut ordinals: HashMap<String, u64> = HashMap::new();
+        let mut progress = Progress {
+            done: 0,
+            total,
+            progress,
+        };
+        let report1 = bag.read(&wanted1, &mut |m: RawMessage| {
+            progress.tick(256);
+            let ordinal = {
+                let o = ordinals.entry(m.topic.to_string()).or_default();
+                *o += 1;
+                *o - 1
+            };
+            collect(&mut c, m, ordinal, self);
+            Ok(())
+        })?;
+        c.sort_by_time();
+        Ok((c, report1, progress))
+    }
+
+    /// The frames: one per anchor whose scan is usable, with the images, odometry and ground
+    /// truth of its time.
+    fn frames(
+        &self,
+        c: &Collected,
+        report1: &ReadReport,
+        mount: Option<[f64; 3]>,
+        upside_down: bool,
+        notes: &mut Vec<String>,
+    ) -> Result<Framed> {
+        let Run {
+            p,
+            at,
+            scan_topic,
+            image_topics,
+            rig,
+            ..
+        } = self;
+        let max_skew = (p.max_skew_s * 1e9).round() as i64;
+        let (anchor_stamps, anchors) = self.anchors(c, report1)?;
+        let t0 = anchor_stamps[anchors[0]];
+        let mut frames: Vec<FrameRecord> = vec![];
+        // Per camera: image ordinal → the frames that use it.
+        let mut wanted_images: Vec<HashMap<u64, Vec<usize>>> =
+            vec![HashMap::new(); image_topics.len()];
+        let mut missing_images = vec![0usize; image_topics.len()];
+        let mut bad_scans = 0usize;
+        let mut first_bad_scan = None;
+        for &a in &anchors {
+            let t = anchor_stamps[a];
+            let id = format!("{:06}", frames.len());
+            let scan = if scan_topic.is_some() {
+                let s = to_scan(&c.scans[a].value, mount, upside_down);
+                if let Err(e) = s.validate(&format!("{at}: scan at {t} ns")) {
+                    bad_scans += 1;
+                    first_bad_scan.get_or_insert(e.to_string());
+                    continue;
+                }
+                Some(s)
+            } else {
+                None
+            };
+            let chosen = nearest_images(c, t, max_skew, &mut missing_images);
+            let all_images = !chosen.is_empty() && chosen.iter().all(Option::is_some);
+            let index = frames.len();
+            if all_images {
+                for (cam, k) in chosen.iter().enumerate() {
+                    wanted_images[cam]
+                        .entry(k.expect("all present"))
+                        .or_default()
+                        .push(index);
+                }
+            }
+            frames.push(FrameRecord {
+                id: id.clone(),
+                t: (t - t0) as f64 / 1e9,
+                ground_truth: pose_at(&c.ground_truth, t, max_skew),
+                odometry: pose_at(&c.odometry, t, max_skew),
+                scan,
+                detections: None,
+                visible: None,
+                images: all_images.then(|| frame_images(rig, &id)),
+            });
+        }
+        if frames.is_empty() {
+            return Err(Error::invalid(format!(
+                "{at}: no frame: all {bad_scans} scans at the frame times are unusable (first: {})",
+                first_bad_scan.unwrap_or_default()
+            )));
+        }
+        if bad_scans > 0 {
+            notes.push(format!(
+                "{bad_scans} frames dropped for an unusable scan (first: {})",
+                first_bad_scan.unwrap_or_default()
+            ));
+        }
+        for (cam, n) in missing_images.iter().enumerate() {
+            if *n > 0 {
+                notes.push(format!(
+                    "{n} frames without images: camera {} ({}) had no image within {} s",
+                    rig.cameras[cam].name, image_topics[cam].name, p.max_skew_s
+                ));
+            }
+        }
+        Ok(Framed {
+            frames,
+            wanted_images,
+            t0,
+        })
+    }
+
+    /// The stamps of the topic that paces the frames (the scans, else the first camera's
+    /// images) and the indices of the frames' anchors among them.
+    fn anchors(&self, c: &Collected, report1: &ReadReport) -> Result<(Vec<i64>, Vec<usize>)> {
+        let Run {
+            p, at, scan_topic, ..
+        } = self;
+        let period_ns = (p.period_s * 1e9).round() as i64;
+        let anchor_stamps: Vec<i64> = if scan_topic.is_some() {
+            c.scans.iter().map(|s| s.ns).collect()
+        } else {
+            c.images[0].iter().map(|s| s.ns).collect()
+        };
+        let anchors = frame_anchors(&anchor_stamps, period_ns);
+        if anchors.is_empty() {
+            let lost = report1.lost_total();
+            return Err(Error::invalid(format!(
+                "{at}: no frame: the {} topic yielded no readable message{}",
+                if scan_topic.is_some() {
+                    "scan"
+                } else {
+                    "first camera's"
+                },
+                if lost > 0 || !c.undecodable.is_empty() {
+                    format!(
+                        " ({lost} lost to damage, {} undecodable{})",
+                        c.undecodable.values().sum::<u64>(),
+                        c.first_error
+                            .as_ref()
+                            .map(|e| format!("; first: {e}"))
+                            .unwrap_or_default()
+                    )
+                } else {
+                    String::new()
+                }
+            )));
+        }
+        Ok((anchor_stamps, anchors))
+    }
+
+    /// Pass 2: the chosen images, written into their frames' directories.
+    fn read_images(
+        &self,
+        framed: &Framed,
+        frames_dir: &Path,
+        progress: &mut Progress,
+    ) -> Result<ReadReport> {
+        let Run {
+            bag,
+            p,
+            at,
+            image_topics,
+            camera_of,
+            rig,
+            ..
+        } = self;
+        let Framed {
+            frames,
+            wanted_images,
+            ..
+        } = framed;
+        let mut report2 = ReadReport::default();
+        if !image_topics.is_empty() {
+            let mut ordinals: HashMap<usize, u64> = HashMap::new();
+            let mut failure: Option<Error> = None;
+            let wanted2 = |topic: &str| camera_of.contains_key(topic);
+            report2 = bag.read(&wanted2, &mut |m: RawMessage| {
+                progress.tick(64);
+                let cam = camera_of[m.topic];
+                let ordinal = {
+                    let o = ordinals.entry(cam).or_default();
+                    *o += 1;
+                    *o - 1
+                };
+                let Some(users) = wanted_images[cam].get(&ordinal) else {
+                    return Ok(());
+                };
+                let jpeg = messages::decode(m.type_name, m.data)
+                    .expect("an image type")
+                    .map_err(|e| e.to_string())
+                    .and_then(|msg| image_to_jpeg(&msg, p.jpeg_quality))
+                    .map_err(|e| {
+                        Error::format(format!("{at}: {} message {ordinal}", m.topic), e)
+                    })?;
+                for &f in users {
+                    let path = frames_dir
+                        .join(&frames[f].id)
+                        .join(camera_image_file(&rig.cameras[cam].name));
+                    if let Err(e) = write_plain(&path, &jpeg) {
+                        failure.get_or_insert(e);
+                    }
+                }
+                Ok(())
+            })?;
+            if let Some(e) = failure {
+                return Err(e);
+            }
+        }
+        Ok(report2)
+    }
+
+    /// `dataset.json`: where the frames came from, the lidar, the map, and the notes after
+    /// one on the import itself.
+    fn dataset_info(
+        &self,
+        framed: &Framed,
+        lidar: LidarSettings,
+        notes: Vec<String>,
+    ) -> DatasetInfo {
+        let Run {
+            bag,
+            p,
+            at,
+            scan_topic,
+            image_topics,
+            map,
+            rig,
+            ..
+        } = self;
+        let frames = &framed.frames;
+        let mut info_notes = vec![format!(
+            "imported from the ROS 2 bag {} ({}): {} frames, one every {} s at the {} stamps{}",
+            at,
+            bag.storage.name(),
+            frames.len(),
+            p.period_s,
+            if scan_topic.is_some() {
+                "scan"
+            } else {
+                "first camera's"
+            },
+            if map.is_some() {
+                String::new()
+            } else {
+                "; no map: give --map MAPDIR (or put a map into map/) for the commands that need one"
+                    .into()
+            }
+        )];
+        info_notes.extend(notes);
+        DatasetInfo {
+            format: FORMAT.into(),
+            name: dataset_name(&bag.path),
+            source: format::Source::Rosbag {
+                bag: at.clone(),
+                storage: bag.storage.name().into(),
+                start_stamp_ns: framed.t0,
+                scan_topic: p.scan_topic.clone(),
+                image_topics: p.image_topics.clone(),
+                odom_topic: p.odom_topic.clone(),
+                ground_truth_topic: p.ground_truth_topic.clone(),
+            },
+            seed: None,
+            map: MAP_DIR.into(),
+            rig: (!image_topics.is_empty()).then(|| rig.clone()),
+            lidar,
+            recognition: None,
+            perception: None,
+            annotation: None,
+            trajectory: None,
+            odometry_noise: None,
+            truth: None,
+            frames: frames.len(),
+            has_detections: false,
+            free_area_m2: map
+                .as_ref()
+                .and_then(|m| m.occupancy.as_ref())
+                .map(format::free_area_m2)
+                .unwrap_or(0.0),
+            notes: info_notes,
+        }
+    }
+}
+
+/// Keep what pass 1 needs of the message `m`, the `ordinal`th of its topic: an image's
+/// stamp, a scan, a pose sample, a TF message.
+fn collect(c: &mut Collected, m: RawMessage, ordinal: u64, run: &Run) {
+    let Run {
+        scan_topic,
+        odom_topic,
+        gt_topic,
+        camera_of,
+        ..
+    } = run;
+    if let Some(&cam) = camera_of.get(m.topic) {
+        match decode_header(m.data) {
+            Ok(h) => c.images[cam].push(Stamped {
+                ns: stamp_ns(&h, m.log_time_ns),
+                value: ordinal,
+            }),
+            Err(e) => c.bad(m.topic, e),
+        }
+        return;
+    }
+    let msg = match messages::decode(m.type_name, m.data) {
+        None => return, // e.g. an unexpected type on /tf
+        Some(Err(e)) => {
+            c.bad(m.topic, e.to_string());
+            return;
+        }
+        Some(Ok(msg)) => msg,
+    };
+    let is = |t: Option<&TopicInfo>| t.is_some_and(|t| t.name == m.topic);
+    match &msg {
+        Message::Tf(tf) if m.topic == "/tf_static" => c.tf_static.add(tf, false),
+        Message::Tf(tf) if m.topic == "/tf" => c.tf_dynamic.add(tf, true),
+        Message::LaserScan(s) if is(*scan_topic) => c.scans.push(Stamped {
+            ns: stamp_ns(&s.header, m.log_time_ns),
+            value: s.clone(),
+        }),
+        _ => {
+            if let Some((h, pose)) = msg.pose() {
+                let sample = Stamped {
+                    ns: stamp_ns(h, m.log_time_ns),
+                    value: pose2(&pose),
+                };
+                if is(*odom_topic) {
+                    if c.odom_child_frame.is_none()
+                        && let Message::Odometry(o) = &msg
+                    {
+                        c.odom_child_frame = Some(o.child_frame_id.clone());
+                    }
+                    c.odometry.push(sample.clone());
+                }
+                if is(*gt_topic) {
+                    c.ground_truth_frame.get_or_insert(h.frame_id.clone());
+                    c.ground_truth.push(sample);
+                }
+            }
+        }
+    }
+}
+
+/// The laser's mounting in the robot frame from TF, and whether it is upside down; a note
+/// says where it was found, or that it was not.
+fn laser_mount(
+    c: &Collected,
+    p: &RosbagParams,
+    notes: &mut Vec<String>,
+) -> (Option<[f64; 3]>, bool) {
     let base_frame = p
         .base_frame
         .clone()
@@ -584,138 +1006,49 @@ pub fn import(
             )),
         }
     }
-    if let Some(f) = &c.ground_truth_frame
-        && f != "map"
-        && !f.is_empty()
-    {
-        notes.push(format!(
-            "the ground-truth topic is in frame {f:?}; it is used as the map frame"
-        ));
-    }
+    (mount, upside_down)
+}
 
-    // The frames.
-    let max_skew = (p.max_skew_s * 1e9).round() as i64;
-    let period_ns = (p.period_s * 1e9).round() as i64;
-    let anchor_stamps: Vec<i64> = if scan_topic.is_some() {
-        c.scans.iter().map(|s| s.ns).collect()
-    } else {
-        c.images[0].iter().map(|s| s.ns).collect()
-    };
-    let anchors = frame_anchors(&anchor_stamps, period_ns);
-    if anchors.is_empty() {
-        let lost = report1.lost_total();
-        return Err(Error::invalid(format!(
-            "{at}: no frame: the {} topic yielded no readable message{}",
-            if scan_topic.is_some() {
-                "scan"
-            } else {
-                "first camera's"
-            },
-            if lost > 0 || !c.undecodable.is_empty() {
-                format!(
-                    " ({lost} lost to damage, {} undecodable{})",
-                    c.undecodable.values().sum::<u64>(),
-                    c.first_error
-                        .as_ref()
-                        .map(|e| format!("; first: {e}"))
-                        .unwrap_or_default()
-                )
-            } else {
-                String::new()
+/// Per camera, the ordinal of its image nearest in time to `t` within `max_skew`; a camera
+/// without one counts in `missing_images`.
+fn nearest_images(
+    c: &Collected,
+    t: i64,
+    max_skew: i64,
+    missing_images: &mut [usize],
+) -> Vec<Option<u64>> {
+    c.images
+        .iter()
+        .enumerate()
+        .map(|(cam, imgs)| {
+            let k = nearest(imgs, t, max_skew).map(|k| imgs[k].value);
+            if k.is_none() {
+                missing_images[cam] += 1;
             }
-        )));
-    }
-    let t0 = anchor_stamps[anchors[0]];
-    let mut frames: Vec<FrameRecord> = vec![];
-    // Per camera: image ordinal → the frames that use it.
-    let mut wanted_images: Vec<HashMap<u64, Vec<usize>>> = vec![HashMap::new(); image_topics.len()];
-    let mut missing_images = vec![0usize; image_topics.len()];
-    let mut bad_scans = 0usize;
-    let mut first_bad_scan = None;
-    for &a in &anchors {
-        let t = anchor_stamps[a];
-        let id = format!("{:06}", frames.len());
-        let scan = if scan_topic.is_some() {
-            let s = to_scan(&c.scans[a].value, mount, upside_down);
-            if let Err(e) = s.validate(&format!("{at}: scan at {t} ns")) {
-                bad_scans += 1;
-                first_bad_scan.get_or_insert(e.to_string());
-                continue;
-            }
-            Some(s)
-        } else {
-            None
-        };
-        let chosen: Vec<Option<u64>> = c
-            .images
-            .iter()
-            .enumerate()
-            .map(|(cam, imgs)| {
-                let k = nearest(imgs, t, max_skew).map(|k| imgs[k].value);
-                if k.is_none() {
-                    missing_images[cam] += 1;
-                }
-                k
-            })
-            .collect();
-        let all_images = !chosen.is_empty() && chosen.iter().all(Option::is_some);
-        let index = frames.len();
-        if all_images {
-            for (cam, k) in chosen.iter().enumerate() {
-                wanted_images[cam]
-                    .entry(k.expect("all present"))
-                    .or_default()
-                    .push(index);
-            }
-        }
-        frames.push(FrameRecord {
-            id: id.clone(),
-            t: (t - t0) as f64 / 1e9,
-            ground_truth: pose_at(&c.ground_truth, t, max_skew),
-            odometry: pose_at(&c.odometry, t, max_skew),
-            scan,
-            detections: None,
-            visible: None,
-            images: all_images.then(|| {
-                rig.cameras
-                    .iter()
-                    .map(|cam| {
-                        format!(
-                            "{MAP_DIR}/{FRAMES_DIR}/{id}/{}",
-                            camera_image_file(&cam.name)
-                        )
-                    })
-                    .collect()
-            }),
-        });
-    }
-    if frames.is_empty() {
-        return Err(Error::invalid(format!(
-            "{at}: no frame: all {bad_scans} scans at the frame times are unusable (first: {})",
-            first_bad_scan.unwrap_or_default()
-        )));
-    }
-    if bad_scans > 0 {
-        notes.push(format!(
-            "{bad_scans} frames dropped for an unusable scan (first: {})",
-            first_bad_scan.unwrap_or_default()
-        ));
-    }
-    for (cam, n) in missing_images.iter().enumerate() {
-        if *n > 0 {
-            notes.push(format!(
-                "{n} frames without images: camera {} ({}) had no image within {} s",
-                rig.cameras[cam].name, image_topics[cam].name, p.max_skew_s
-            ));
-        }
-    }
+            k
+        })
+        .collect()
+}
 
-    // The sample frames (scan and ground truth), then pass 2: the chosen images. Written
-    // plainly, not atomically: nobody reads a dataset being imported, and fsyncing
-    // thousands of small files made the import several times slower; dataset.json and
-    // frames.jsonl, which make the directory a dataset, are written last and atomically.
-    let frames_dir = map_dir.join(FRAMES_DIR);
-    for f in &frames {
+/// The images of the frame `id`, one per camera of the rig, as paths in the dataset.
+fn frame_images(rig: &Rig, id: &str) -> Vec<String> {
+    rig.cameras
+        .iter()
+        .map(|cam| {
+            format!(
+                "{MAP_DIR}/{FRAMES_DIR}/{id}/{}",
+                camera_image_file(&cam.name)
+            )
+        })
+        .collect()
+}
+
+/// The sample frames' scans and ground truth. Written plainly, not atomically (as are the
+/// images of pass 2): nobody reads a dataset being imported, and fsyncing thousands of small
+/// files made the import several times slower; dataset.json and frames.jsonl, which make the
+/// directory a dataset, are written last and atomically.
+fn write_sample_frames(frames_dir: &Path, frames: &[FrameRecord]) -> Result<()> {
+    for f in frames {
         let dir = frames_dir.join(&f.id);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         if let Some(scan) = &f.scan {
@@ -729,49 +1062,13 @@ pub fn import(
             write_plain(&dir.join(POSE_FILE), text.as_bytes())?;
         }
     }
-    let mut report2 = ReadReport::default();
-    if !image_topics.is_empty() {
-        let mut ordinals: HashMap<usize, u64> = HashMap::new();
-        let mut failure: Option<Error> = None;
-        let wanted2 = |topic: &str| camera_of.contains_key(topic);
-        report2 = bag.read(&wanted2, &mut |m: RawMessage| {
-            done += 1;
-            if done.is_multiple_of(64) {
-                progress(done, total);
-            }
-            let cam = camera_of[m.topic];
-            let ordinal = {
-                let o = ordinals.entry(cam).or_default();
-                *o += 1;
-                *o - 1
-            };
-            let Some(users) = wanted_images[cam].get(&ordinal) else {
-                return Ok(());
-            };
-            let jpeg = messages::decode(m.type_name, m.data)
-                .expect("an image type")
-                .map_err(|e| e.to_string())
-                .and_then(|msg| image_to_jpeg(&msg, p.jpeg_quality))
-                .map_err(|e| Error::format(format!("{at}: {} message {ordinal}", m.topic), e))?;
-            for &f in users {
-                let path = frames_dir
-                    .join(&frames[f].id)
-                    .join(camera_image_file(&rig.cameras[cam].name));
-                if let Err(e) = write_plain(&path, &jpeg) {
-                    failure.get_or_insert(e);
-                }
-            }
-            Ok(())
-        })?;
-        if let Some(e) = failure {
-            return Err(e);
-        }
-    }
-    progress(total, total);
+    Ok(())
+}
 
-    // dataset.json and frames.jsonl.
+/// The dataset's lidar: the first scan's, else a placeholder (and a note saying so).
+fn lidar_settings(frames: &[FrameRecord], notes: &mut Vec<String>) -> LidarSettings {
     let first_scan = frames.iter().find_map(|f| f.scan.as_ref());
-    let lidar = match first_scan {
+    match first_scan {
         Some(s) => LidarSettings {
             beams: s.ranges.len(),
             fov_deg: (s.angle_increment.abs() * s.ranges.len() as f64)
@@ -796,13 +1093,27 @@ pub fn import(
                 dropout_prob: 0.0,
             }
         }
-    };
+    }
+}
+
+/// The messages lost to damage, per topic, over both passes.
+fn lost_once(report1: &ReadReport, report2: &ReadReport) -> BTreeMap<String, u64> {
     let mut lost = report1.lost.clone();
     for (t, n) in &report2.lost {
         // Pass 2 re-reads the same damage: count each loss once.
         let e = lost.entry(t.clone()).or_default();
         *e = (*e).max(*n);
     }
+    lost
+}
+
+/// Notes on the damage met and the messages that could not be decoded.
+fn loss_notes(
+    c: &Collected,
+    report1: &ReadReport,
+    lost: &BTreeMap<String, u64>,
+    notes: &mut Vec<String>,
+) {
     let lost_total: u64 = lost.values().sum();
     if !report1.damage.is_empty() {
         notes.push(format!(
@@ -823,86 +1134,18 @@ pub fn import(
             c.first_error.clone().unwrap_or_default()
         ));
     }
-    let name = bag
-        .path
-        .file_name()
+}
+
+/// The dataset's name: the bag's file name without `.mcap` or `.db3`.
+fn dataset_name(bag: &Path) -> String {
+    bag.file_name()
         .map(|n| {
             let n = n.to_string_lossy();
             n.trim_end_matches(".mcap")
                 .trim_end_matches(".db3")
                 .to_string()
         })
-        .unwrap_or_else(|| "rosbag".into());
-    let summary_notes = notes.clone();
-    let mut info_notes = vec![format!(
-        "imported from the ROS 2 bag {} ({}): {} frames, one every {} s at the {} stamps{}",
-        at,
-        bag.storage.name(),
-        frames.len(),
-        p.period_s,
-        if scan_topic.is_some() {
-            "scan"
-        } else {
-            "first camera's"
-        },
-        if map.is_some() {
-            String::new()
-        } else {
-            "; no map: give --map MAPDIR (or put a map into map/) for the commands that need one"
-                .into()
-        }
-    )];
-    info_notes.extend(notes);
-    let info = DatasetInfo {
-        format: FORMAT.into(),
-        name,
-        source: format::Source::Rosbag {
-            bag: at.clone(),
-            storage: bag.storage.name().into(),
-            start_stamp_ns: t0,
-            scan_topic: p.scan_topic.clone(),
-            image_topics: p.image_topics.clone(),
-            odom_topic: p.odom_topic.clone(),
-            ground_truth_topic: p.ground_truth_topic.clone(),
-        },
-        seed: None,
-        map: MAP_DIR.into(),
-        rig: (!image_topics.is_empty()).then(|| rig.clone()),
-        lidar,
-        recognition: None,
-        perception: None,
-        annotation: None,
-        trajectory: None,
-        odometry_noise: None,
-        truth: None,
-        frames: frames.len(),
-        has_detections: false,
-        free_area_m2: map
-            .as_ref()
-            .and_then(|m| m.occupancy.as_ref())
-            .map(format::free_area_m2)
-            .unwrap_or(0.0),
-        notes: info_notes,
-    };
-    format::write(out, &info, &frames)?;
-    let mut undecodable = c.undecodable.clone();
-    undecodable.retain(|_, n| *n > 0);
-    Ok(ImportSummary {
-        bag: at,
-        storage: bag.storage.name().into(),
-        frames: frames.len(),
-        frames_with_images: frames.iter().filter(|f| f.images.is_some()).count(),
-        frames_with_odometry: frames.iter().filter(|f| f.odometry.is_some()).count(),
-        frames_with_ground_truth: frames.iter().filter(|f| f.ground_truth.is_some()).count(),
-        messages_read: report1.messages + report2.messages,
-        undecodable,
-        lost,
-        damage: report1.damage,
-        laser_pose: mount,
-        laser_upside_down: upside_down,
-        notes: summary_notes,
-        elapsed_ms: t_start.elapsed().as_secs_f64() * 1e3,
-    })
+        .unwrap_or_else(|| "rosbag".into())
 }
 
 #[cfg(test)]
