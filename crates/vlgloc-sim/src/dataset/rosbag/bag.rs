@@ -110,71 +110,10 @@ impl Bag {
         let (storage, files) = if path.is_dir() {
             let meta_path = path.join(METADATA);
             if meta_path.exists() {
-                let text =
-                    std::fs::read_to_string(&meta_path).map_err(|e| Error::io(&meta_path, e))?;
-                let meta: MetadataFile = serde_yaml_ng::from_str(&text)
-                    .map_err(|e| Error::format(meta_path.display().to_string(), e.to_string()))?;
-                let info = meta.rosbag2_bagfile_information;
-                let compressed = |s: &Option<String>| {
-                    s.as_deref()
-                        .is_some_and(|v| !v.is_empty() && !v.eq_ignore_ascii_case("none"))
-                };
-                if compressed(&info.compression_mode) || compressed(&info.compression_format) {
-                    return Err(Error::format(
-                        meta_path.display().to_string(),
-                        format!(
-                            "the bag is compressed (mode {:?}, format {:?}): vlgloc reads uncompressed rosbag2 files and MCAP's own chunk compression; convert it first (`ros2 bag convert` with an output without compression, or record with the mcap storage's chunk compression)",
-                            info.compression_mode.unwrap_or_default(),
-                            info.compression_format.unwrap_or_default()
-                        ),
-                    ));
-                }
-                let storage = match info.storage_identifier.as_str() {
-                    "mcap" => Storage::Mcap,
-                    "sqlite3" => Storage::Sqlite3,
-                    other => {
-                        return Err(Error::format(
-                            meta_path.display().to_string(),
-                            format!(
-                                "storage_identifier {other:?}: vlgloc reads \"mcap\" and \"sqlite3\""
-                            ),
-                        ));
-                    }
-                };
-                let files: Vec<PathBuf> = info
-                    .relative_file_paths
-                    .iter()
-                    .map(|f| path.join(f))
-                    .collect();
-                if files.is_empty() {
-                    return Err(Error::format(
-                        meta_path.display().to_string(),
-                        "relative_file_paths is empty: the bag has no storage file",
-                    ));
-                }
-                if let Some(missing) = files.iter().find(|f| !f.exists()) {
-                    return Err(Error::format(
-                        meta_path.display().to_string(),
-                        format!("names {} which does not exist", missing.display()),
-                    ));
-                }
-                (storage, files)
+                files_of_metadata(path, &meta_path)?
             } else {
                 // No metadata.yaml: the storage files in the directory, by name.
-                let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-                    .map_err(|e| Error::io(path, e))?
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|p| storage_of(p).is_some())
-                    .collect();
-                files.sort();
-                let Some(first) = files.first() else {
-                    return Err(Error::invalid(format!(
-                        "{at}: not a rosbag2 directory (no {METADATA} and no .mcap or .db3 file)"
-                    )));
-                };
-                let storage = storage_of(first).expect("filtered");
-                files.retain(|f| storage_of(f) == Some(storage));
-                (storage, files)
+                files_in_directory(path, &at)?
             }
         } else if path.file_name().is_some_and(|n| n == METADATA) {
             return Bag::open(path.parent().unwrap_or(Path::new(".")));
@@ -188,35 +127,12 @@ impl Bag {
                 }
             }
         };
-        let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
-        for f in &files {
-            let found = match storage {
-                Storage::Mcap => mcap_topics(f)?,
-                Storage::Sqlite3 => sqlite_topics(f)?,
-            };
-            for t in found {
-                match topics.get_mut(&t.name) {
-                    Some(have) if have.type_name != t.type_name => {
-                        return Err(Error::format(
-                            f.display().to_string(),
-                            format!(
-                                "topic {} has type {} here and {} in an earlier file",
-                                t.name, t.type_name, have.type_name
-                            ),
-                        ));
-                    }
-                    Some(have) => have.count += t.count,
-                    None => {
-                        topics.insert(t.name.clone(), t);
-                    }
-                }
-            }
-        }
+        let topics = topics_of_files(storage, &files)?;
         Ok(Bag {
             path: path.to_path_buf(),
             storage,
             files,
-            topics: topics.into_values().collect(),
+            topics,
         })
     }
 
@@ -248,6 +164,105 @@ fn storage_of(p: &Path) -> Option<Storage> {
         "db3" => Some(Storage::Sqlite3),
         _ => None,
     }
+}
+
+/// The storage and files a bag directory's `metadata.yaml` names (checked: uncompressed,
+/// a storage vlgloc reads, files that exist).
+fn files_of_metadata(path: &Path, meta_path: &Path) -> Result<(Storage, Vec<PathBuf>)> {
+    let text = std::fs::read_to_string(meta_path).map_err(|e| Error::io(meta_path, e))?;
+    let meta: MetadataFile = serde_yaml_ng::from_str(&text)
+        .map_err(|e| Error::format(meta_path.display().to_string(), e.to_string()))?;
+    let info = meta.rosbag2_bagfile_information;
+    let compressed = |s: &Option<String>| {
+        s.as_deref()
+            .is_some_and(|v| !v.is_empty() && !v.eq_ignore_ascii_case("none"))
+    };
+    if compressed(&info.compression_mode) || compressed(&info.compression_format) {
+        return Err(Error::format(
+            meta_path.display().to_string(),
+            format!(
+                "the bag is compressed (mode {:?}, format {:?}): vlgloc reads uncompressed rosbag2 files and MCAP's own chunk compression; convert it first (`ros2 bag convert` with an output without compression, or record with the mcap storage's chunk compression)",
+                info.compression_mode.unwrap_or_default(),
+                info.compression_format.unwrap_or_default()
+            ),
+        ));
+    }
+    let storage = match info.storage_identifier.as_str() {
+        "mcap" => Storage::Mcap,
+        "sqlite3" => Storage::Sqlite3,
+        other => {
+            return Err(Error::format(
+                meta_path.display().to_string(),
+                format!("storage_identifier {other:?}: vlgloc reads \"mcap\" and \"sqlite3\""),
+            ));
+        }
+    };
+    let files: Vec<PathBuf> = info
+        .relative_file_paths
+        .iter()
+        .map(|f| path.join(f))
+        .collect();
+    if files.is_empty() {
+        return Err(Error::format(
+            meta_path.display().to_string(),
+            "relative_file_paths is empty: the bag has no storage file",
+        ));
+    }
+    if let Some(missing) = files.iter().find(|f| !f.exists()) {
+        return Err(Error::format(
+            meta_path.display().to_string(),
+            format!("names {} which does not exist", missing.display()),
+        ));
+    }
+    Ok((storage, files))
+}
+
+/// The storage files of a directory without `metadata.yaml`: those of the storage of the
+/// first by name.
+fn files_in_directory(path: &Path, at: &str) -> Result<(Storage, Vec<PathBuf>)> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+        .map_err(|e| Error::io(path, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| storage_of(p).is_some())
+        .collect();
+    files.sort();
+    let Some(first) = files.first() else {
+        return Err(Error::invalid(format!(
+            "{at}: not a rosbag2 directory (no {METADATA} and no .mcap or .db3 file)"
+        )));
+    };
+    let storage = storage_of(first).expect("filtered");
+    files.retain(|f| storage_of(f) == Some(storage));
+    Ok((storage, files))
+}
+
+/// The topics of a bag's files, sorted by name; a topic's counts add up over the files.
+fn topics_of_files(storage: Storage, files: &[PathBuf]) -> Result<Vec<TopicInfo>> {
+    let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
+    for f in files {
+        let found = match storage {
+            Storage::Mcap => mcap_topics(f)?,
+            Storage::Sqlite3 => sqlite_topics(f)?,
+        };
+        for t in found {
+            match topics.get_mut(&t.name) {
+                Some(have) if have.type_name != t.type_name => {
+                    return Err(Error::format(
+                        f.display().to_string(),
+                        format!(
+                            "topic {} has type {} here and {} in an earlier file",
+                            t.name, t.type_name, have.type_name
+                        ),
+                    ));
+                }
+                Some(have) => have.count += t.count,
+                None => {
+                    topics.insert(t.name.clone(), t);
+                }
+            }
+        }
+    }
+    Ok(topics.into_values().collect())
 }
 
 // ---------------------------------------------------------------------------------------
@@ -477,41 +492,10 @@ fn walk_mcap(
     let mut pos = 8u64;
     let mut after_damaged_chunk = false;
     let mut damaged_chunk_counted = false;
-    loop {
-        let mut head = [0u8; 9];
-        if pos + 9 > len {
-            break;
-        }
-        reader
-            .read_exact(&mut head)
-            .map_err(|e| Error::io(path, e))?;
-        let op = head[0];
-        let body_len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
-        if op == OP_DATA_END || op == OP_FOOTER {
-            break;
-        }
-        if body_len > len - pos - 9 {
-            report.damage.push(format!(
-                "{at}: byte {pos}: a record (opcode 0x{op:02x}) claims {body_len} bytes, past the end of the file; the rest of the file is unreadable"
-            ));
-            report.lost_uncounted = true;
-            break;
-        }
-        let record_at = pos;
-        pos += 9 + body_len;
-        if !matches!(
-            op,
-            OP_SCHEMA | OP_CHANNEL | OP_MESSAGE | OP_CHUNK | OP_MESSAGE_INDEX
-        ) {
-            reader
-                .seek_relative(body_len as i64)
-                .map_err(|e| Error::io(path, e))?;
-            continue;
-        }
-        let mut body = vec![0u8; body_len as usize];
-        reader
-            .read_exact(&mut body)
-            .map_err(|e| Error::io(path, e))?;
+    while let Some((op, record_at, body)) =
+        next_record(&mut reader, path, &at, len, &mut pos, report)?
+    {
+        let body_len = body.len() as u64;
         if op != OP_MESSAGE_INDEX {
             if after_damaged_chunk && !damaged_chunk_counted {
                 report.lost_uncounted = true;
@@ -537,30 +521,17 @@ fn walk_mcap(
                 }
             }
             mcap::records::Record::Chunk { header, data } => {
-                let mut inner = vec![];
-                let mut failure = None;
-                match mcap::read::ChunkReader::new(header, &data) {
-                    Ok(records) => {
-                        for r in records {
-                            match r {
-                                Ok(r) => inner.push(r),
-                                Err(e) => {
-                                    failure = Some(e.to_string());
-                                    break;
-                                }
-                            }
-                        }
+                let inner = match chunk_records(header, &data) {
+                    Ok(inner) => inner,
+                    Err(why) => {
+                        report.damage.push(format!(
+                            "{at}: byte {record_at}: a damaged chunk of {body_len} bytes skipped ({why})"
+                        ));
+                        after_damaged_chunk = true;
+                        damaged_chunk_counted = false;
+                        continue;
                     }
-                    Err(e) => failure = Some(e.to_string()),
-                }
-                if let Some(why) = failure {
-                    report.damage.push(format!(
-                        "{at}: byte {record_at}: a damaged chunk of {body_len} bytes skipped ({why})"
-                    ));
-                    after_damaged_chunk = true;
-                    damaged_chunk_counted = false;
-                    continue;
-                }
+                };
                 for r in inner {
                     match r {
                         mcap::records::Record::Message { header, data } => {
@@ -589,6 +560,83 @@ fn walk_mcap(
         report.lost_uncounted = true;
     }
     Ok(())
+}
+
+/// The next record of the data section that [`walk_mcap`] parses, from byte `*pos` on (which
+/// it advances past the records read): `(opcode, offset, body)`; `None` at the end of the
+/// data section, or where a record runs past the end of the file (reported as damage).
+fn next_record(
+    reader: &mut std::io::BufReader<&mut std::fs::File>,
+    path: &Path,
+    at: &str,
+    len: u64,
+    pos: &mut u64,
+    report: &mut ReadReport,
+) -> Result<Option<(u8, u64, Vec<u8>)>> {
+    loop {
+        let mut head = [0u8; 9];
+        if *pos + 9 > len {
+            return Ok(None);
+        }
+        reader
+            .read_exact(&mut head)
+            .map_err(|e| Error::io(path, e))?;
+        let op = head[0];
+        let body_len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+        if op == OP_DATA_END || op == OP_FOOTER {
+            return Ok(None);
+        }
+        if body_len > len - *pos - 9 {
+            report.damage.push(format!(
+                "{at}: byte {pos}: a record (opcode 0x{op:02x}) claims {body_len} bytes, past the end of the file; the rest of the file is unreadable"
+            ));
+            report.lost_uncounted = true;
+            return Ok(None);
+        }
+        let record_at = *pos;
+        *pos += 9 + body_len;
+        if !matches!(
+            op,
+            OP_SCHEMA | OP_CHANNEL | OP_MESSAGE | OP_CHUNK | OP_MESSAGE_INDEX
+        ) {
+            reader
+                .seek_relative(body_len as i64)
+                .map_err(|e| Error::io(path, e))?;
+            continue;
+        }
+        let mut body = vec![0u8; body_len as usize];
+        reader
+            .read_exact(&mut body)
+            .map_err(|e| Error::io(path, e))?;
+        return Ok(Some((op, record_at, body)));
+    }
+}
+
+/// The records of a chunk, decompressed, or why the chunk cannot be read.
+fn chunk_records(
+    header: mcap::records::ChunkHeader,
+    data: &[u8],
+) -> std::result::Result<Vec<mcap::records::Record<'_>>, String> {
+    let mut inner = vec![];
+    let mut failure = None;
+    match mcap::read::ChunkReader::new(header, data) {
+        Ok(records) => {
+            for r in records {
+                match r {
+                    Ok(r) => inner.push(r),
+                    Err(e) => {
+                        failure = Some(e.to_string());
+                        break;
+                    }
+                }
+            }
+        }
+        Err(e) => failure = Some(e.to_string()),
+    }
+    match failure {
+        Some(why) => Err(why),
+        None => Ok(inner),
+    }
 }
 
 // ---------------------------------------------------------------------------------------
