@@ -316,62 +316,14 @@ pub struct ImportSummary {
 /// Import `log` into the dataset directory `out` (map under `out/map/`, no footprints).
 pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary> {
     p.validate()?;
-    let messages = read_log(log)?;
-    if messages.is_empty() {
-        return Err(Error::format(
-            log.display().to_string(),
-            "no FLASER message in the log",
-        ));
-    }
-    let beams = messages[0].ranges.len();
-    if let Some(m) = messages.iter().find(|m| m.ranges.len() != beams) {
-        return Err(Error::format(
-            format!("{}: line {}", log.display(), m.line),
-            format!(
-                "FLASER with {} beams where the log's first scan has {beams}",
-                m.ranges.len()
-            ),
-        ));
-    }
+    let (messages, beams) = read_scans(log)?;
     let grid = build_map(&messages, p)?;
-    let map_dir = out.join(MAP_DIR);
-    std::fs::create_dir_all(&map_dir).map_err(|e| Error::io(&map_dir, e))?;
-    ros::save_ros_map(&grid, &map_dir, "map")?;
-    let mut fp = FootprintMap::default();
-    let name = log
-        .file_name()
-        .map(|n| {
-            n.to_string_lossy()
-                .trim_end_matches(".gz")
-                .trim_end_matches(".log")
-                .to_string()
-        })
-        .unwrap_or_else(|| "carmen".into());
-    fp.extra.insert("name".into(), name.clone().into());
-    geojson::save_footprints(&fp, &map_dir.join(FOOTPRINTS_FILE))?;
-    let t0 = messages[0].timestamp;
-    let frames: Vec<FrameRecord> = messages
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| i % p.stride == 0)
-        .map(|(i, m)| FrameRecord {
-            id: format!("{i:06}"),
-            t: ((m.timestamp - t0) * 1e3).round() / 1e3,
-            ground_truth: Some(m.pose),
-            odometry: Some(m.odometry),
-            scan: Some(to_scan(m, p)),
-            detections: None,
-            visible: None,
-            images: None,
-        })
-        .collect();
+    let name = dataset_name(log);
+    write_map(&grid, &out.join(MAP_DIR), &name)?;
+    let frames = frame_records(&messages, p);
     let free_area_m2 = format::free_area_m2(&grid);
     let (a0, inc) = p.beam_angles(beams);
-    let odometry_is_reference = messages.iter().all(|m| {
-        (m.odometry.x - m.pose.x).abs() < 1e-9
-            && (m.odometry.y - m.pose.y).abs() < 1e-9
-            && (m.odometry.theta - m.pose.theta).abs() < 1e-9
-    });
+    let odometry_is_reference = odometry_is_reference(&messages);
     let mut notes = vec![format!(
         "imported from {}: {} FLASER scans of {beams} beams (angle_min {:.4} rad, increment {:.6} rad), ground truth = corrected laser poses; map by mapping with known poses at {} m; readings ≥ {} m are no return",
         log.display(),
@@ -422,6 +374,80 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
         width: grid.width,
         height: grid.height,
         free_area_m2,
+    })
+}
+
+/// The `FLASER` messages of `log` and their beam count: at least one message, all with the
+/// same count.
+fn read_scans(log: &Path) -> Result<(Vec<LaserMessage>, usize)> {
+    let messages = read_log(log)?;
+    if messages.is_empty() {
+        return Err(Error::format(
+            log.display().to_string(),
+            "no FLASER message in the log",
+        ));
+    }
+    let beams = messages[0].ranges.len();
+    if let Some(m) = messages.iter().find(|m| m.ranges.len() != beams) {
+        return Err(Error::format(
+            format!("{}: line {}", log.display(), m.line),
+            format!(
+                "FLASER with {} beams where the log's first scan has {beams}",
+                m.ranges.len()
+            ),
+        ));
+    }
+    Ok((messages, beams))
+}
+
+/// The dataset's name: the log's file name without `.gz` and `.log`.
+fn dataset_name(log: &Path) -> String {
+    log.file_name()
+        .map(|n| {
+            n.to_string_lossy()
+                .trim_end_matches(".gz")
+                .trim_end_matches(".log")
+                .to_string()
+        })
+        .unwrap_or_else(|| "carmen".into())
+}
+
+/// Write the map directory: the occupancy grid as a ROS map and an empty footprint map
+/// named `name`.
+fn write_map(grid: &OccupancyGrid, map_dir: &Path, name: &str) -> Result<()> {
+    std::fs::create_dir_all(map_dir).map_err(|e| Error::io(map_dir, e))?;
+    ros::save_ros_map(grid, map_dir, "map")?;
+    let mut fp = FootprintMap::default();
+    fp.extra.insert("name".into(), name.into());
+    geojson::save_footprints(&fp, &map_dir.join(FOOTPRINTS_FILE))
+}
+
+/// Every `stride`-th message as a frame, with its corrected pose as the ground truth.
+fn frame_records(messages: &[LaserMessage], p: &ImportParams) -> Vec<FrameRecord> {
+    let t0 = messages[0].timestamp;
+    messages
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % p.stride == 0)
+        .map(|(i, m)| FrameRecord {
+            id: format!("{i:06}"),
+            t: ((m.timestamp - t0) * 1e3).round() / 1e3,
+            ground_truth: Some(m.pose),
+            odometry: Some(m.odometry),
+            scan: Some(to_scan(m, p)),
+            detections: None,
+            visible: None,
+            images: None,
+        })
+        .collect()
+}
+
+/// Whether every message's odometry equals its corrected pose.
+fn odometry_is_reference(messages: &[LaserMessage]) -> bool {
+    messages.iter().all(|m| {
+        (m.odometry.x - m.pose.x).abs() < 1e-9
+            && (m.odometry.y - m.pose.y).abs() < 1e-9
+            && (m.odometry.theta - m.pose.theta).abs() < 1e-9
     })
 }
 
