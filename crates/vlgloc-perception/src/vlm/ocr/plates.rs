@@ -8,6 +8,7 @@
 
 use crate::vlm::ocr_words::Band;
 use image::{GrayImage, Luma, RgbImage};
+use std::collections::BTreeMap;
 
 fn luma(p: &image::Rgb<u8>) -> f32 {
     0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32
@@ -85,7 +86,7 @@ pub fn find_plates(rgb: &RgbImage) -> Vec<Plate> {
         label[start] = id;
         stack.push(start);
         let mut area = 0usize;
-        let mut cols: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+        let mut cols: BTreeMap<usize, (usize, usize)> = Default::default();
         while let Some(i) = stack.pop() {
             area += 1;
             let (x, y) = (i % w, i / w);
@@ -114,61 +115,68 @@ pub fn find_plates(rgb: &RgbImage) -> Vec<Plate> {
         if area < 120 || cols.len() < 12 {
             continue;
         }
-        let (x0, x1) = (*cols.keys().next().unwrap(), *cols.keys().last().unwrap());
-        let y0 = cols.values().map(|c| c.0).min().unwrap();
-        let y1 = cols.values().map(|c| c.1).max().unwrap();
-        // Plates are wider than tall, and not the whole sky.
-        if y1 - y0 < 6 || (y1 - y0) as f64 > 0.6 * h as f64 {
-            continue;
-        }
-        // Trim the anti-aliased ends before fitting the edges.
-        let inner: Vec<(usize, (usize, usize))> = cols
-            .iter()
-            .map(|(&x, &c)| (x, c))
-            .filter(|(x, _)| *x > x0 + 1 && *x + 1 < x1)
-            .collect();
-        // Edges cut by the image border say nothing about the plate's edge lines.
-        let tops: Vec<(f64, f64)> = inner
-            .iter()
-            .filter(|(_, c)| c.0 > 0)
-            .map(|(x, c)| (*x as f64, c.0 as f64))
-            .collect();
-        let bots: Vec<(f64, f64)> = inner
-            .iter()
-            .filter(|(_, c)| c.1 + 1 < h)
-            .map(|(x, c)| (*x as f64, c.1 as f64 + 1.0))
-            .collect();
-        if tops.len() < 8 || bots.len() < 8 {
-            continue;
-        }
-        let (Some(top), Some(bot)) = (fit_line(&tops), fit_line(&bots)) else {
-            continue;
-        };
-        // Ink: dark pixels inside the plate.
-        let mut ink = 0usize;
-        let mut inside = 0usize;
-        for (x, c) in &inner {
-            for y in c.0..=c.1 {
-                inside += 1;
-                if luma(rgb.get_pixel(*x as u32, y as u32)) < 140.0 {
-                    ink += 1;
-                }
-            }
-        }
-        if inside == 0 || (ink as f64) < 0.03 * inside as f64 {
-            continue;
-        }
-        if let Some((img, source_x)) = rectify(rgb, x0 as f64 + 1.0, x1 as f64 - 1.0, top, bot) {
-            plates.push(Plate {
-                image: img,
-                bbox: [x0 as u32, y0 as u32, x1 as u32, y1 as u32],
-                source_x,
-            });
+        if let Some(p) = plate(rgb, &cols, h) {
+            plates.push(p);
         }
     }
     // Reading order: top to bottom, then left to right.
     plates.sort_by_key(|p| (p.bbox[1] / 40, p.bbox[0]));
     plates
+}
+
+/// The plate of a bright region, given by each of its columns' top and bottom row (in an
+/// image `h` rows high), rectified; `None` when the region is no plate.
+fn plate(rgb: &RgbImage, cols: &BTreeMap<usize, (usize, usize)>, h: usize) -> Option<Plate> {
+    let (x0, x1) = (*cols.keys().next().unwrap(), *cols.keys().last().unwrap());
+    let y0 = cols.values().map(|c| c.0).min().unwrap();
+    let y1 = cols.values().map(|c| c.1).max().unwrap();
+    // Plates are wider than tall, and not the whole sky.
+    if y1 - y0 < 6 || (y1 - y0) as f64 > 0.6 * h as f64 {
+        return None;
+    }
+    // Trim the anti-aliased ends before fitting the edges.
+    let inner: Vec<(usize, (usize, usize))> = cols
+        .iter()
+        .map(|(&x, &c)| (x, c))
+        .filter(|(x, _)| *x > x0 + 1 && *x + 1 < x1)
+        .collect();
+    // Edges cut by the image border say nothing about the plate's edge lines.
+    let tops: Vec<(f64, f64)> = inner
+        .iter()
+        .filter(|(_, c)| c.0 > 0)
+        .map(|(x, c)| (*x as f64, c.0 as f64))
+        .collect();
+    let bots: Vec<(f64, f64)> = inner
+        .iter()
+        .filter(|(_, c)| c.1 + 1 < h)
+        .map(|(x, c)| (*x as f64, c.1 as f64 + 1.0))
+        .collect();
+    if tops.len() < 8 || bots.len() < 8 {
+        return None;
+    }
+    let (Some(top), Some(bot)) = (fit_line(&tops), fit_line(&bots)) else {
+        return None;
+    };
+    // Ink: dark pixels inside the plate.
+    let mut ink = 0usize;
+    let mut inside = 0usize;
+    for (x, c) in &inner {
+        for y in c.0..=c.1 {
+            inside += 1;
+            if luma(rgb.get_pixel(*x as u32, y as u32)) < 140.0 {
+                ink += 1;
+            }
+        }
+    }
+    if inside == 0 || (ink as f64) < 0.03 * inside as f64 {
+        return None;
+    }
+    let (img, source_x) = rectify(rgb, x0 as f64 + 1.0, x1 as f64 - 1.0, top, bot)?;
+    Some(Plate {
+        image: img,
+        bbox: [x0 as u32, y0 as u32, x1 as u32, y1 as u32],
+        source_x,
+    })
 }
 
 /// Resample the plate between columns x0..x1 and the edge lines to PLATE_PX rows, with the

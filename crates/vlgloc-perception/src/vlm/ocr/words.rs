@@ -46,19 +46,7 @@ fn match_words(
     let mut out = matching::Matched::default();
     let mut located = vec![];
     // Candidate labels, longest first (so `microwave oven` wins over a label `oven`).
-    let mut cands: Vec<(usize, Vec<String>)> = (0..matcher.len())
-        .map(|i| {
-            (
-                i,
-                matching::fold(matcher.label(i))
-                    .split_whitespace()
-                    .map(str::to_string)
-                    .collect(),
-            )
-        })
-        .filter(|(_, t): &(usize, Vec<String>)| !t.is_empty())
-        .collect();
-    cands.sort_by_key(|(_, t)| std::cmp::Reverse(t.iter().map(String::len).sum::<usize>()));
+    let cands = candidates(matcher);
     for (li, toks) in &cands {
         let label = matcher.label(*li);
         let fuzzy = !label.chars().any(|c| c.is_ascii_digit());
@@ -117,6 +105,39 @@ fn match_words(
         }
     }
     // Leftover words of three or more characters, grouped by line.
+    unmatched_words(words, &used, &mut out);
+    out.labels.sort();
+    out.labels.dedup();
+    out.excluded.sort();
+    out.excluded.dedup();
+    (out, located)
+}
+
+/// The labels' folded words, by label index; longest first (so `microwave oven` wins over
+/// a label `oven`).
+fn candidates(matcher: &LabelMatcher) -> Vec<(usize, Vec<String>)> {
+    let mut cands: Vec<(usize, Vec<String>)> = (0..matcher.len())
+        .map(|i| {
+            (
+                i,
+                matching::fold(matcher.label(i))
+                    .split_whitespace()
+                    .map(str::to_string)
+                    .collect(),
+            )
+        })
+        .filter(|(_, t): &(usize, Vec<String>)| !t.is_empty())
+        .collect();
+    cands.sort_by_key(|(_, t)| std::cmp::Reverse(t.iter().map(String::len).sum::<usize>()));
+    cands
+}
+
+/// The words not `used`, of three or more characters, grouped by line, as `unmatched`.
+fn unmatched_words(
+    words: &[(String, usize, Option<[f64; 2]>)],
+    used: &[bool],
+    out: &mut matching::Matched,
+) {
     let mut group: Vec<&str> = vec![];
     let mut group_line = usize::MAX;
     let flush = |g: &mut Vec<&str>, out: &mut matching::Matched| {
@@ -131,19 +152,14 @@ fn match_words(
     for (i, (w, line, _)) in words.iter().enumerate() {
         let keep = !used[i] && w.chars().filter(|c| c.is_alphanumeric()).count() >= 3;
         if !keep || *line != group_line {
-            flush(&mut group, &mut out);
+            flush(&mut group, out);
         }
         if keep {
             group.push(w);
             group_line = *line;
         }
     }
-    flush(&mut group, &mut out);
-    out.labels.sort();
-    out.labels.dedup();
-    out.excluded.sort();
-    out.excluded.dedup();
-    (out, located)
+    flush(&mut group, out);
 }
 
 /// How `word` matches the label word `tok`: `Some(None)` exactly, `Some(Some(kind, d))`
