@@ -314,7 +314,7 @@ impl OpenAiRecognizer {
     ) -> VlmResult<(Answer, bool)> {
         let url = self.endpoint();
         let t0 = Instant::now();
-        let mut notes = vec![];
+        let notes = vec![];
         let mut attempt: u32 = 0;
         let mut schema_fallback_done = false;
         loop {
@@ -342,65 +342,25 @@ impl OpenAiRecognizer {
             let retry_in: Duration;
             let failure: VlmError;
             match sent {
-                Err(e) if e.is_timeout() => {
-                    failure = VlmError::Timeout {
-                        camera: camera.to_string(),
-                        timeout_s: self.cfg.timeout.as_secs_f64(),
-                        attempts: attempt,
-                    };
-                    retry_in = self.backoff(attempt);
-                }
                 Err(e) => {
-                    failure = VlmError::Request {
-                        camera: camera.to_string(),
-                        status: None,
-                        detail: self.redact(&format!("cannot reach {url}: {}", error_chain(&e))),
-                    };
-                    if !(e.is_connect() || e.is_request()) {
-                        return Err(failure);
+                    let (f, retryable) = self.send_failure(camera, &url, &e, attempt);
+                    if !retryable {
+                        return Err(f);
                     }
+                    failure = f;
                     retry_in = self.backoff(attempt);
                 }
                 Ok(resp) => {
                     let status = resp.status();
                     let headers = resp.headers().clone();
-                    let text = match read_limited(resp, MAX_RESPONSE_BYTES).await {
-                        Ok(t) => t,
-                        Err(e) if e.is_timeout() => {
-                            let f = VlmError::Timeout {
-                                camera: camera.to_string(),
-                                timeout_s: self.cfg.timeout.as_secs_f64(),
-                                attempts: attempt,
-                            };
-                            let wait = self.backoff(attempt);
-                            if attempt > self.cfg.retries || !self.time_left(deadline, wait) {
-                                return Err(f);
-                            }
-                            tokio::time::sleep(wait).await;
-                            continue;
-                        }
-                        Err(e) => {
-                            return Err(VlmError::Request {
-                                camera: camera.to_string(),
-                                status: Some(status.as_u16()),
-                                detail: self.redact(&format!("reading the response of {url}: {e}")),
-                            });
-                        }
+                    let Some(text) = self
+                        .read_body(resp, camera, &url, attempt, deadline)
+                        .await?
+                    else {
+                        continue;
                     };
                     if status.is_success() {
-                        let (raw, usage) = self.read_completion(camera, &text)?;
-                        if !structured && self.cfg.structured != Structured::Off {
-                            notes.push("the server rejected response_format; asked without the JSON schema".into());
-                        }
-                        return Ok((
-                            Answer {
-                                raw,
-                                usage,
-                                latency_ms: t0.elapsed().as_secs_f64() * 1e3,
-                                notes,
-                            },
-                            structured,
-                        ));
+                        return self.answered(camera, &text, structured, notes, t0);
                     }
                     let snippet = self.redact(&error_snippet(&text));
                     if status == StatusCode::BAD_REQUEST
@@ -420,22 +380,7 @@ impl OpenAiRecognizer {
                     }
                     let retryable =
                         status == StatusCode::TOO_MANY_REQUESTS || status.is_server_error();
-                    let hint = match status.as_u16() {
-                        401 | 403 => format!(" (check the API key in {})", self.cfg.key_env),
-                        404 => format!(
-                            " (is the base URL right, and does the server have model {:?}?)",
-                            self.cfg.model
-                        ),
-                        _ => String::new(),
-                    };
-                    failure = VlmError::Request {
-                        camera: camera.to_string(),
-                        status: Some(status.as_u16()),
-                        detail: format!(
-                            "{url} answered HTTP {}{hint} after {attempt} attempt(s): {snippet}",
-                            status.as_u16()
-                        ),
-                    };
+                    failure = self.http_failure(camera, &url, status, attempt, &snippet);
                     if !retryable {
                         return Err(failure);
                     }
@@ -444,24 +389,150 @@ impl OpenAiRecognizer {
                         .unwrap_or_else(|| self.backoff(attempt));
                 }
             }
-            if attempt > self.cfg.retries {
-                return Err(failure);
-            }
-            if !self.time_left(deadline, retry_in) {
-                tracing::warn!(
-                    "{camera}: attempt {attempt} failed ({}); no retry: the recognition deadline ({} s, --vlm-deadline) comes first",
-                    self.redact(&failure.to_string()),
-                    self.cfg.deadline.as_secs_f64()
-                );
-                return Err(failure);
-            }
-            tracing::warn!(
-                "{camera}: attempt {attempt} failed ({}); retrying in {:.2} s",
-                self.redact(&failure.to_string()),
-                retry_in.as_secs_f64()
-            );
-            tokio::time::sleep(retry_in).await;
+            self.wait_to_retry(camera, attempt, deadline, failure, retry_in)
+                .await?;
         }
+    }
+
+    /// The failure of a request that got no response, and whether another attempt may help
+    /// (a timeout, or the connection or the request failing).
+    fn send_failure(
+        &self,
+        camera: &str,
+        url: &str,
+        e: &reqwest::Error,
+        attempt: u32,
+    ) -> (VlmError, bool) {
+        if e.is_timeout() {
+            let failure = VlmError::Timeout {
+                camera: camera.to_string(),
+                timeout_s: self.cfg.timeout.as_secs_f64(),
+                attempts: attempt,
+            };
+            return (failure, true);
+        }
+        let failure = VlmError::Request {
+            camera: camera.to_string(),
+            status: None,
+            detail: self.redact(&format!("cannot reach {url}: {}", error_chain(e))),
+        };
+        (failure, e.is_connect() || e.is_request())
+    }
+
+    /// The answer in a successful response's `text` (asked with the schema when
+    /// `structured`), `t0` after the first attempt began.
+    fn answered(
+        &self,
+        camera: &str,
+        text: &str,
+        structured: bool,
+        mut notes: Vec<String>,
+        t0: Instant,
+    ) -> VlmResult<(Answer, bool)> {
+        let (raw, usage) = self.read_completion(camera, text)?;
+        if !structured && self.cfg.structured != Structured::Off {
+            notes.push("the server rejected response_format; asked without the JSON schema".into());
+        }
+        Ok((
+            Answer {
+                raw,
+                usage,
+                latency_ms: t0.elapsed().as_secs_f64() * 1e3,
+                notes,
+            },
+            structured,
+        ))
+    }
+
+    /// The body of a response, at most [`MAX_RESPONSE_BYTES`]; `None` when reading it timed
+    /// out and, after the backoff, another attempt may follow.
+    async fn read_body(
+        &self,
+        resp: reqwest::Response,
+        camera: &str,
+        url: &str,
+        attempt: u32,
+        deadline: Instant,
+    ) -> VlmResult<Option<String>> {
+        let status = resp.status();
+        match read_limited(resp, MAX_RESPONSE_BYTES).await {
+            Ok(t) => Ok(Some(t)),
+            Err(e) if e.is_timeout() => {
+                let f = VlmError::Timeout {
+                    camera: camera.to_string(),
+                    timeout_s: self.cfg.timeout.as_secs_f64(),
+                    attempts: attempt,
+                };
+                let wait = self.backoff(attempt);
+                if attempt > self.cfg.retries || !self.time_left(deadline, wait) {
+                    return Err(f);
+                }
+                tokio::time::sleep(wait).await;
+                Ok(None)
+            }
+            Err(e) => Err(VlmError::Request {
+                camera: camera.to_string(),
+                status: Some(status.as_u16()),
+                detail: self.redact(&format!("reading the response of {url}: {e}")),
+            }),
+        }
+    }
+
+    /// The failure of an HTTP error answer, with a hint for the usual causes.
+    fn http_failure(
+        &self,
+        camera: &str,
+        url: &str,
+        status: StatusCode,
+        attempt: u32,
+        snippet: &str,
+    ) -> VlmError {
+        let hint = match status.as_u16() {
+            401 | 403 => format!(" (check the API key in {})", self.cfg.key_env),
+            404 => format!(
+                " (is the base URL right, and does the server have model {:?}?)",
+                self.cfg.model
+            ),
+            _ => String::new(),
+        };
+        VlmError::Request {
+            camera: camera.to_string(),
+            status: Some(status.as_u16()),
+            detail: format!(
+                "{url} answered HTTP {}{hint} after {attempt} attempt(s): {snippet}",
+                status.as_u16()
+            ),
+        }
+    }
+
+    /// Wait `retry_in` before the next attempt, or give up with `failure`: after the last
+    /// retry, or when the wait would pass the recognition deadline.
+    async fn wait_to_retry(
+        &self,
+        camera: &str,
+        attempt: u32,
+        deadline: Instant,
+        failure: VlmError,
+        retry_in: Duration,
+    ) -> VlmResult<()> {
+        if attempt > self.cfg.retries {
+            return Err(failure);
+        }
+        if !self.time_left(deadline, retry_in) {
+            tracing::warn!(
+                "{camera}: attempt {attempt} failed ({}); no retry: the recognition deadline ({} s, --vlm-deadline) comes first",
+                self.redact(&failure.to_string()),
+                self.cfg.deadline.as_secs_f64()
+            );
+            return Err(failure);
+        }
+        tracing::warn!(
+            "{camera}: attempt {attempt} failed ({}); retrying in {:.2} s",
+            self.redact(&failure.to_string()),
+            retry_in.as_secs_f64()
+        );
+        tokio::time::sleep(retry_in).await;
+        Ok(())
     }
 
     /// base · 2^(attempt−1), capped: the longest wait before attempt `attempt + 1`.
