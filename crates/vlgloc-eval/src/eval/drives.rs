@@ -277,7 +277,7 @@ pub fn prepare_for_tracking(
     let options = vlgloc_core::localizer::PrepareOptions {
         build_table: vision && !map.footprints.is_empty(),
         table: vlgloc_core::visibility::table::TableConfig {
-            cell_m: crate::eval::run::auto_table_cell_m(ds.info.free_area_m2),
+            cell_m: crate::eval::table_cell::auto_table_cell_m(ds.info.free_area_m2),
             ..Default::default()
         },
         ..Default::default()

@@ -16,4 +16,5 @@ pub mod plot;
 pub mod records;
 pub mod report;
 pub mod run;
+pub mod table_cell;
 pub mod tracking_results;

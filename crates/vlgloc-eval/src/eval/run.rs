@@ -17,6 +17,7 @@
 use crate::baselines::cbgl::{Cbgl, CbglMap, CbglParams};
 use crate::eval::drives::TrackReport;
 use crate::eval::metrics::{Stats, success};
+use crate::eval::table_cell::auto_table_cell_m;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -251,13 +252,6 @@ impl Default for EvalSettings {
             tracking_from_truth: false,
         }
     }
-}
-
-/// Table cell size for a free area: 2.5 cm up to about 60 m², then coarser so the table
-/// stays near 100,000 cells (a 750 m² hall gets about 9 cm).
-pub fn auto_table_cell_m(free_area_m2: f64) -> f64 {
-    let c = (free_area_m2 / 1e5).sqrt().max(0.025);
-    (c * 200.0).round() / 200.0
 }
 
 /// One method on one frame.
@@ -884,7 +878,5 @@ mod tests {
         assert_eq!(select_frames(10, Some(5)), vec![1, 3, 5, 7, 9]);
         assert_eq!(select_frames(3, Some(5)), vec![0, 1, 2]);
         assert_eq!(select_frames(200, Some(30)).len(), 30);
-        assert_eq!(auto_table_cell_m(50.0), 0.025);
-        assert!((auto_table_cell_m(766.0) - 0.09).abs() < 1e-9);
     }
 }
