@@ -25,8 +25,8 @@ use std::time::Instant;
 use vlgloc_core::geometry::Pose2;
 use vlgloc_core::likelihood::Objective;
 use vlgloc_core::localizer::{
-    self, ExcludeMode, PrepareOptions, PreparedMap, Query, TrackingOptions, VisibilityBackend,
-    removed_footprints,
+    self, ExcludeMode, PrepareOptions, PreparedMap, Query, TrackStep, TrackingOptions,
+    VisibilityBackend, removed_footprints,
 };
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
@@ -624,160 +624,28 @@ impl<'a> Evaluator<'a> {
     ) -> Result<EvalReport> {
         let t0 = Instant::now();
         let exclude_labels = options.exclude_labels.as_slice();
-        let mut run: Vec<Method> = vec![];
-        let mut skipped = vec![];
-        for &m in methods {
-            if run.contains(&m) {
-                continue;
-            }
-            match self.unavailable(m) {
-                Some(why) => skipped.push((m, why)),
-                None => run.push(m),
-            }
-        }
+        let (run, skipped) = self.runnable(methods);
         // Unknown labels are an error before any work.
         let labels = self.map.footprints.label_table();
         labels.ids_to_exclude(exclude_labels)?;
-        let removed =
-            removed_footprints(&self.map.footprints, exclude_labels, options.exclude_mode)?;
-        let without = if removed.is_empty() {
-            None
-        } else {
-            Some(Arc::new(PreparedMap::with_removed(
-                &self.map,
-                &self.options,
-                &removed,
-            )?))
-        };
+        let without = self.prepared_without(exclude_labels, options.exclude_mode)?;
         let prepared = without.as_ref().unwrap_or(&self.prepared);
-        let logged = run
-            .iter()
-            .copied()
-            .find(|m| *m == Method::Vo)
-            .or_else(|| run.iter().copied().find(|m| m.needs_detections()));
+        let logged = logged_method(&run);
         let ds = self.dataset;
         let indices = select_frames(ds.frames.len(), self.settings.frames);
         // Tracking methods follow the drive through every frame up to the last selected
         // one and are scored at the selected frames.
-        let mut tracked: BTreeMap<Method, TrackReport> = BTreeMap::new();
-        let upto = indices.last().map_or(0, |&i| i + 1);
-        for &m in run.iter().filter(|m| m.tracking_objective().is_some()) {
-            tracked.insert(
-                m,
-                self.track_on(
-                    prepared.clone(),
-                    m,
-                    &ds.frames[..upto],
-                    exclude_labels,
-                    &|_, _| {},
-                )?,
-            );
-        }
+        let tracked = self.track_to_last(&run, prepared, &indices, exclude_labels)?;
+        let cx = RunContext {
+            options,
+            prepared,
+            labels: &labels,
+            logged,
+            tracked: &tracked,
+        };
         let mut results = vec![];
         for (done, &i) in indices.iter().enumerate() {
-            let f = &ds.frames[i];
-            let truth = f.ground_truth.ok_or_else(|| {
-                Error::invalid(format!(
-                    "{}: frame {}: no ground truth",
-                    ds.dir.display(),
-                    f.id
-                ))
-            })?;
-            let seed = self.settings.seed.wrapping_add(i as u64);
-            for &m in &run {
-                let t = Instant::now();
-                let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
-                let tracked_step = tracked.get(&m).map(|r| &r.frames[i].step);
-                let (estimate, ties, covariances, ambiguous) = match m.localizer_settings() {
-                    None if tracked_step.is_some() => {
-                        let step = tracked_step.expect("checked");
-                        (
-                            step.pose,
-                            step.particles,
-                            Some((step.covariance, step.covariance)),
-                            Some(step.mode_count > 1),
-                        )
-                    }
-                    None => {
-                        let scan = f
-                            .scan
-                            .as_ref()
-                            .ok_or_else(|| Error::invalid(format!("{}: no scan", at())))?;
-                        let r = self
-                            .cbgl
-                            .as_ref()
-                            .expect("checked")
-                            .localize(scan, seed)
-                            .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                        (r.pose, 1, None, None)
-                    }
-                    Some((objective, estimator, refine)) => {
-                        let query = Query {
-                            detections: if m.needs_detections() {
-                                f.detections.clone()
-                            } else {
-                                None
-                            },
-                            scan: if m.needs_scan() { f.scan.clone() } else { None },
-                            objective: Some(objective),
-                            hypotheses: self.settings.hypotheses,
-                            seed,
-                            exclude_labels: exclude_labels.to_vec(),
-                            exclude_mode: options.exclude_mode,
-                            estimator,
-                            refine,
-                            alpha: self.settings.alpha,
-                            lambda: self.settings.lambda,
-                            visibility: VisibilityBackend::Fast,
-                            heatmap_cell_m: None,
-                            extent: vlgloc_core::likelihood::extent::ExtentParams {
-                                enabled: m.uses_extents(),
-                                ..self.settings.extent
-                            },
-                            ..Default::default()
-                        };
-                        let r = localizer::localize(&self.map.footprints, prepared, &query)
-                            .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
-                        if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
-                            log.append(&log_record(
-                                ds,
-                                f,
-                                exclude_labels,
-                                m,
-                                prepared,
-                                &labels,
-                                &r,
-                                truth,
-                            ))?;
-                        }
-                        (
-                            r.pose(),
-                            r.estimate.ties,
-                            Some((r.covariance(), r.mode_covariance())),
-                            Some(r.ambiguous()),
-                        )
-                    }
-                };
-                results.push(FrameResult {
-                    frame: f.id.clone(),
-                    index: i,
-                    method: m,
-                    estimate,
-                    ground_truth: truth,
-                    e_trans: estimate.translation_error_m(&truth),
-                    e_rot: estimate.rotation_error_rad(&truth),
-                    ties,
-                    time_ms: match tracked_step {
-                        Some(step) => step.time_ms,
-                        None => t.elapsed().as_secs_f64() * 1e3,
-                    },
-                    covariance: covariances.map(|c| c.0),
-                    mahalanobis: covariances.map(|c| c.0.mahalanobis2(&estimate, &truth).sqrt()),
-                    mode_mahalanobis: covariances
-                        .map(|c| c.1.mahalanobis2(&estimate, &truth).sqrt()),
-                    ambiguous,
-                });
-            }
+            self.score_frame(&cx, &run, i, &mut results)?;
             progress(done + 1, indices.len());
         }
         Ok(EvalReport {
@@ -800,6 +668,234 @@ impl<'a> Evaluator<'a> {
             elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
         })
     }
+
+    /// `methods` without repeats, split into those that can run on this dataset and those
+    /// that cannot (with the reason).
+    fn runnable(&self, methods: &[Method]) -> (Vec<Method>, Vec<(Method, String)>) {
+        let mut run: Vec<Method> = vec![];
+        let mut skipped = vec![];
+        for &m in methods {
+            if run.contains(&m) {
+                continue;
+            }
+            match self.unavailable(m) {
+                Some(why) => skipped.push((m, why)),
+                None => run.push(m),
+            }
+        }
+        (run, skipped)
+    }
+
+    /// The map prepared without the footprints that `exclude_mode` removes with
+    /// `exclude_labels` (`None` when it removes none).
+    fn prepared_without(
+        &self,
+        exclude_labels: &[String],
+        exclude_mode: ExcludeMode,
+    ) -> Result<Option<Arc<PreparedMap>>> {
+        let removed = removed_footprints(&self.map.footprints, exclude_labels, exclude_mode)?;
+        let without = if removed.is_empty() {
+            None
+        } else {
+            Some(Arc::new(PreparedMap::with_removed(
+                &self.map,
+                &self.options,
+                &removed,
+            )?))
+        };
+        Ok(without)
+    }
+
+    /// The tracking methods of `run` over the drive up to the last of `indices` (each
+    /// scored at the selected frames).
+    fn track_to_last(
+        &self,
+        run: &[Method],
+        prepared: &Arc<PreparedMap>,
+        indices: &[usize],
+        exclude_labels: &[String],
+    ) -> Result<BTreeMap<Method, TrackReport>> {
+        let ds = self.dataset;
+        let mut tracked: BTreeMap<Method, TrackReport> = BTreeMap::new();
+        let upto = indices.last().map_or(0, |&i| i + 1);
+        for &m in run.iter().filter(|m| m.tracking_objective().is_some()) {
+            tracked.insert(
+                m,
+                self.track_on(
+                    prepared.clone(),
+                    m,
+                    &ds.frames[..upto],
+                    exclude_labels,
+                    &|_, _| {},
+                )?,
+            );
+        }
+        Ok(tracked)
+    }
+
+    /// Every method of `run` on frame `i`, its results appended to `results`.
+    fn score_frame(
+        &self,
+        cx: &RunContext,
+        run: &[Method],
+        i: usize,
+        results: &mut Vec<FrameResult>,
+    ) -> Result<()> {
+        let ds = self.dataset;
+        let f = &ds.frames[i];
+        let truth = f.ground_truth.ok_or_else(|| {
+            Error::invalid(format!(
+                "{}: frame {}: no ground truth",
+                ds.dir.display(),
+                f.id
+            ))
+        })?;
+        let seed = self.settings.seed.wrapping_add(i as u64);
+        for &m in run {
+            let t = Instant::now();
+            let tracked_step = cx.tracked.get(&m).map(|r| &r.frames[i].step);
+            let (estimate, ties, covariances, ambiguous) =
+                self.estimate(cx, f, m, seed, truth, tracked_step)?;
+            results.push(FrameResult {
+                frame: f.id.clone(),
+                index: i,
+                method: m,
+                estimate,
+                ground_truth: truth,
+                e_trans: estimate.translation_error_m(&truth),
+                e_rot: estimate.rotation_error_rad(&truth),
+                ties,
+                time_ms: match tracked_step {
+                    Some(step) => step.time_ms,
+                    None => t.elapsed().as_secs_f64() * 1e3,
+                },
+                covariance: covariances.map(|c| c.0),
+                mahalanobis: covariances.map(|c| c.0.mahalanobis2(&estimate, &truth).sqrt()),
+                mode_mahalanobis: covariances.map(|c| c.1.mahalanobis2(&estimate, &truth).sqrt()),
+                ambiguous,
+            });
+        }
+        Ok(())
+    }
+
+    /// `m`'s answer on frame `f`: its tracked step there, CBGL's or the localizer's (logged
+    /// when `m` is the logged method).
+    fn estimate(
+        &self,
+        cx: &RunContext,
+        f: &vlgloc_sim::dataset::format::FrameRecord,
+        m: Method,
+        seed: u64,
+        truth: Pose2,
+        tracked_step: Option<&TrackStep>,
+    ) -> Result<Estimate> {
+        let RunContext {
+            options,
+            prepared,
+            labels,
+            logged,
+            ..
+        } = *cx;
+        let ds = self.dataset;
+        let exclude_labels = options.exclude_labels.as_slice();
+        let at = || format!("{}: frame {} ({})", ds.dir.display(), f.id, m);
+        Ok(match m.localizer_settings() {
+            None if tracked_step.is_some() => {
+                let step = tracked_step.expect("checked");
+                (
+                    step.pose,
+                    step.particles,
+                    Some((step.covariance, step.covariance)),
+                    Some(step.mode_count > 1),
+                )
+            }
+            None => {
+                let scan = f
+                    .scan
+                    .as_ref()
+                    .ok_or_else(|| Error::invalid(format!("{}: no scan", at())))?;
+                let r = self
+                    .cbgl
+                    .as_ref()
+                    .expect("checked")
+                    .localize(scan, seed)
+                    .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                (r.pose, 1, None, None)
+            }
+            Some((objective, estimator, refine)) => {
+                let query = Query {
+                    detections: if m.needs_detections() {
+                        f.detections.clone()
+                    } else {
+                        None
+                    },
+                    scan: if m.needs_scan() { f.scan.clone() } else { None },
+                    objective: Some(objective),
+                    hypotheses: self.settings.hypotheses,
+                    seed,
+                    exclude_labels: exclude_labels.to_vec(),
+                    exclude_mode: options.exclude_mode,
+                    estimator,
+                    refine,
+                    alpha: self.settings.alpha,
+                    lambda: self.settings.lambda,
+                    visibility: VisibilityBackend::Fast,
+                    heatmap_cell_m: None,
+                    extent: vlgloc_core::likelihood::extent::ExtentParams {
+                        enabled: m.uses_extents(),
+                        ..self.settings.extent
+                    },
+                    ..Default::default()
+                };
+                let r = localizer::localize(&self.map.footprints, prepared, &query)
+                    .map_err(|e| Error::invalid(format!("{}: {e}", at())))?;
+                if let (Some(log), Some(true)) = (options.log, logged.map(|l| l == m)) {
+                    log.append(&log_record(
+                        ds,
+                        f,
+                        exclude_labels,
+                        m,
+                        prepared,
+                        labels,
+                        &r,
+                        truth,
+                    ))?;
+                }
+                (
+                    r.pose(),
+                    r.estimate.ties,
+                    Some((r.covariance(), r.mode_covariance())),
+                    Some(r.ambiguous()),
+                )
+            }
+        })
+    }
+}
+
+/// What every frame of one run shares.
+struct RunContext<'r> {
+    options: &'r RunOptions<'r>,
+    /// The map the run localizes on (without the removed footprints, if any).
+    prepared: &'r Arc<PreparedMap>,
+    labels: &'r vlgloc_core::map::LabelTable,
+    /// The method whose frames go to the localization log.
+    logged: Option<Method>,
+    /// The tracking methods' runs over the drive.
+    tracked: &'r BTreeMap<Method, TrackReport>,
+}
+
+/// One method's answer on one frame: the pose, the hypotheses tied (tracking: the
+/// particles), the covariances (the answer's and its mode's) and whether it was flagged
+/// ambiguous.
+type Estimate = (Pose2, usize, Option<(Covariance, Covariance)>, Option<bool>);
+
+/// The vision method whose frames the localization log records: VO, else the first that
+/// needs detections.
+fn logged_method(run: &[Method]) -> Option<Method> {
+    run.iter()
+        .copied()
+        .find(|m| *m == Method::Vo)
+        .or_else(|| run.iter().copied().find(|m| m.needs_detections()))
 }
 
 /// How one evaluation run treats labels, and where it logs.
