@@ -523,8 +523,8 @@ fn the_eval_tracks_from_the_truth_when_asked_and_names_a_frame_without_one() {
 
 #[test]
 fn the_tracking_section_tracks_from_the_truth_too_and_checks_the_goals() {
+    use vlgloc::eval::results::tracking::{TrackingResultsOptions, render, track_dataset};
     use vlgloc::eval::run::Method;
-    use vlgloc::eval::tracking_results::{TrackingResultsOptions, render, track_dataset};
     let (tmp, ds) = drive(Env::Retail, 5, 24);
     let o = TrackingResultsOptions {
         out: tmp.path().join("results.md"),

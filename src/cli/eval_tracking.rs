@@ -109,7 +109,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
             )
         }
     );
-    let opts = vlgloc::eval::tracking_results::TrackingResultsOptions {
+    let opts = vlgloc::eval::TrackingResultsOptions {
         out: args.out.clone(),
         work: args.work.clone(),
         sim_frames: args.sim_frames,
@@ -130,7 +130,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         command,
     };
     let t0 = std::time::Instant::now();
-    vlgloc::eval::tracking_results::tracking_results(&opts, &|line| {
+    vlgloc::eval::tracking_results(&opts, &|line| {
         eprintln!("[{:.0} s] {line}", t0.elapsed().as_secs_f64())
     })?;
     println!(

@@ -9,7 +9,7 @@
 //! 4. Sweep the rate at which the recognizer reports `gum` and `chocolate` as `snack`, with
 //!    and without `snack`: where removing the over-abstract label starts to help.
 //! 5. Measure the extent likelihood: VO-ext and VS-ext on each world, and VO-ext over a
-//!    sweep of the extent noise ([`crate::eval::extent_results`]).
+//!    sweep of the extent noise ([`crate::eval::results::extents`]).
 //! 6. Write the tables (the paper's rows, then the answers' rows), automatic checks of the
 //!    paper's pattern, the answers against their goals and the calibration of their
 //!    covariances, timings and figures (of the paper's methods).
@@ -322,7 +322,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     for w in &worlds {
         let Some(env) = w.env else { continue };
         let name = format!("extents {}", env.name());
-        extents.push(crate::eval::extent_results::measure_world(
+        extents.push(crate::eval::results::extents::measure_world(
             env,
             &w.paper.value,
             &o.work,
@@ -347,7 +347,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     let md = render(o, &outcome, &fig_dir);
     let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
     let md = keep_discussion(&md, &previous);
-    let md = crate::eval::tracking_results::keep_section(&md, &previous);
+    let md = crate::eval::results::tracking::keep_section(&md, &previous);
     write_atomic(&o.out, md.as_bytes())
 }
 
@@ -415,7 +415,7 @@ struct Outcome<'a> {
     abl: &'a Timed<AblationReport>,
     sweep: &'a [SweepPoint],
     sweep_ms: f64,
-    extents: &'a [crate::eval::extent_results::WorldExtents],
+    extents: &'a [crate::eval::results::extents::WorldExtents],
     total_ms: f64,
 }
 
@@ -453,7 +453,7 @@ fn render(o: &EvalAllOptions, r: &Outcome, fig_dir: &Path) -> String {
         sensitivity_section(r.sweep),
         pattern_section(r),
         answers_section(r),
-        crate::eval::extent_results::extents_section(r.extents),
+        crate::eval::results::extents::extents_section(r.extents),
         timings_section(r),
         discussion_section(),
     ]
