@@ -38,7 +38,7 @@ pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
     if args.sim_frames != 200 {
         command.push_str(&format!(" --sim-frames {}", args.sim_frames));
     }
-    let opts = vlgloc::eval::all::EvalAllOptions {
+    let opts = vlgloc::eval::EvalAllOptions {
         out: args.out.clone(),
         work: args.work.clone(),
         sim_frames: args.sim_frames,
@@ -61,7 +61,7 @@ pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
             bar.println(line);
         }
     };
-    vlgloc::eval::all::eval_all(&opts, &|step, done, total| {
+    vlgloc::eval::eval_all(&opts, &|step, done, total| {
         let mut c = current.lock().expect("lock");
         if c.0 != step {
             if !c.0.is_empty() {

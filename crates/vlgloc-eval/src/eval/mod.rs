@@ -8,7 +8,6 @@
 
 pub mod ablate;
 pub mod advisor_check;
-pub mod all;
 pub mod drives;
 pub mod metrics;
 pub mod plot;
@@ -18,4 +17,4 @@ pub mod results;
 pub mod run;
 pub mod table_cell;
 
-pub use results::{TrackingResultsOptions, tracking_results};
+pub use results::{EvalAllOptions, TrackingResultsOptions, eval_all, tracking_results};
