@@ -152,6 +152,15 @@ pub fn extents_section(worlds: &[WorldExtents]) -> String {
         ExtentNoise::REALISTIC.sigma * 87.0,
         100.0 * ExtentNoise::REALISTIC.p_missing
     );
+    realistic_table(&mut s, worlds);
+    noise_sweep_table(&mut s, worlds);
+    goals(&mut s, worlds);
+    timings_table(&mut s, worlds);
+    s
+}
+
+/// Median e_trans of VO and VS beside VO-ext and VS-ext at the realistic extent noise.
+fn realistic_table(s: &mut String, worlds: &[WorldExtents]) {
     s.push_str("Median e_trans [m] (share of frames within 0.5 m and 0.2 rad):\n\n");
     s.push_str(
         "| world | VO | VO-ext, realistic | VS | VS-ext, realistic |\n|---|---|---|---|---|\n",
@@ -175,6 +184,10 @@ pub fn extents_section(worlds: &[WorldExtents]) -> String {
             cell(vs_ext)
         );
     }
+}
+
+/// VO-ext's median e_trans at each of [`LEVELS`].
+fn noise_sweep_table(s: &mut String, worlds: &[WorldExtents]) {
     let _ = writeln!(
         s,
         "\n### The extent noise swept (VO-ext, median e_trans [m])\n"
@@ -196,6 +209,11 @@ pub fn extents_section(worlds: &[WorldExtents]) -> String {
         }
         s.push('\n');
     }
+}
+
+/// The goals ([`GOAL_PERFECT_RATIO`] with perfect extents, below VO at the realistic
+/// noise) checked on every world.
+fn goals(s: &mut String, worlds: &[WorldExtents]) {
     let _ = writeln!(s, "\n### Goals, checked\n");
     let perfect = LEVELS.iter().position(|(n, _)| *n == "perfect");
     let realistic = LEVELS.iter().position(|(n, _)| *n == "realistic");
@@ -228,6 +246,10 @@ pub fn extents_section(worlds: &[WorldExtents]) -> String {
         mark(realistic_ok),
         list(&|(n, _, d)| format!("{n} {d:+.2} m"))
     );
+}
+
+/// The per-frame times of VO, VO-ext, VS and VS-ext, and each world's extent runs.
+fn timings_table(s: &mut String, worlds: &[WorldExtents]) {
     let _ = writeln!(s, "\nPer-frame time (means):\n");
     s.push_str("| world | VO [ms] | VO-ext [ms] | VS [ms] | VS-ext [ms] | all extent runs [s] |\n|---|---|---|---|---|---|\n");
     for w in worlds {
@@ -247,7 +269,6 @@ pub fn extents_section(worlds: &[WorldExtents]) -> String {
             w.ms / 1e3
         );
     }
-    s
 }
 
 #[cfg(test)]

@@ -396,10 +396,17 @@ pub fn render(
     elapsed_ms: f64,
 ) -> Result<String> {
     let mut s = String::new();
-    let fig_rel = fig_dir
-        .file_name()
-        .map(|f| f.to_string_lossy().to_string())
-        .unwrap_or_default();
+    preamble(&mut s, o, datasets, elapsed_ms);
+    runs_table(&mut s, datasets);
+    from_truth_table(&mut s, o, datasets);
+    kidnap_table(&mut s, o, datasets);
+    error_figures(&mut s, datasets, fig_dir)?;
+    writeln!(s, "{}\n{END}", goals_text(datasets)).unwrap();
+    Ok(s)
+}
+
+/// The section's heading and its settings: the runs, the filter, the likelihoods.
+fn preamble(s: &mut String, o: &TrackingResultsOptions, datasets: &[DatasetRuns], elapsed_ms: f64) {
     writeln!(s, "{BEGIN}\n## Tracking (particle filter with odometry)\n").unwrap();
     let tracking = vlgloc_core::localizer::TrackingOptions::default();
     writeln!(
@@ -430,6 +437,10 @@ pub fn render(
         o.mode_switch_ratio.unwrap_or(tracking.mode_switch_ratio),
     )
     .unwrap();
+}
+
+/// Per dataset and method, the runs from the global hypotheses.
+fn runs_table(s: &mut String, datasets: &[DatasetRuns]) {
     writeln!(
         s,
         "| dataset | method | runs converged within {FAST_FRAMES} frames | median frames to converge | median error after convergence [m] | median final error [m] | ms per frame |\n|---|---|---|---|---|---|---|"
@@ -453,6 +464,10 @@ pub fn render(
             .unwrap();
         }
     }
+}
+
+/// The same runs started around their first frame's ground truth.
+fn from_truth_table(s: &mut String, o: &TrackingResultsOptions, datasets: &[DatasetRuns]) {
     let [sx, sy, st] = vlgloc_core::localizer::tracker::START_SIGMA;
     writeln!(
         s,
@@ -484,6 +499,10 @@ pub fn render(
             .unwrap();
         }
     }
+}
+
+/// The kidnapped runs.
+fn kidnap_table(s: &mut String, o: &TrackingResultsOptions, datasets: &[DatasetRuns]) {
     writeln!(
         s,
         "\nKidnapped robot (run 0 of each dataset, teleported after frame {} to {} frames further along the drive; its odometry reports no motion across the jump):\n",
@@ -513,6 +532,19 @@ pub fn render(
             }
         }
     }
+}
+
+/// Each dataset's error against the frame index (run 0 of each method), drawn to
+/// `fig_dir/track_<name>.svg` and linked.
+fn error_figures(
+    s: &mut String,
+    datasets: &[DatasetRuns],
+    fig_dir: &std::path::Path,
+) -> Result<()> {
+    let fig_rel = fig_dir
+        .file_name()
+        .map(|f| f.to_string_lossy().to_string())
+        .unwrap_or_default();
     writeln!(
         s,
         "\nError against the frame index (run 0 of each method):\n"
@@ -549,8 +581,7 @@ pub fn render(
         links.push(format!("[{}]({fig_rel}/{stem}.svg)", d.title));
     }
     writeln!(s, "{}", links.join(" · ")).unwrap();
-    writeln!(s, "{}\n{END}", goals_text(datasets)).unwrap();
-    Ok(s)
+    Ok(())
 }
 
 /// Put `section` (with its markers) into `results`: in place of the previous one, else
