@@ -1,10 +1,17 @@
-//! Evaluation of the paper's experiments on the datasets of [`vlgloc_sim::dataset`]: the methods
-//! run with the paper's error metrics (`run`, `metrics`), the tables, CSV files and plots
-//! (`report`, `records`, `plot`), the label ablation (`ablate`), the map advisor's
-//! predictions replayed (`advisor_check`), the extent likelihood measured
-//! (`results::extents`), tracking over a drive (`drives`, its results
-//! section `results::tracking`) and the whole evaluation (`all`). The command-line drivers
-//! are in the binary (`src/cli/`).
+//! Evaluation of the paper's experiments on the datasets of [`vlgloc_sim::dataset`]. What
+//! each file holds, lowest first:
+//!
+//! - `metrics`: the paper's error metrics and their statistics; `table_cell`: the visibility
+//!   table's cell size for a free area (shared by `run` and `drives`);
+//! - `drives`: tracking over a dataset's drive (errors, convergence, the kidnapped robot);
+//! - `run`: `vlgloc eval`, every method on the selected frames with the same hypotheses;
+//! - `report`, `records`, `plot`: the tables, CSV files and figures of a run;
+//! - `ablate`: the label ablation; `advisor_check`: the map advisor's predictions replayed;
+//! - `results`: `docs/results.md`, written by `vlgloc eval-all` ([`eval_all`]: its driver,
+//!   the studies, one file per section, the checks, the extents) and `vlgloc eval-tracking`
+//!   ([`tracking_results`]).
+//!
+//! The command-line drivers are in the binary (`src/cli/`).
 
 pub mod ablate;
 pub mod advisor_check;

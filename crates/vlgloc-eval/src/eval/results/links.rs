@@ -1,4 +1,4 @@
-//! Links from the results file to its figures.
+//! The results file's links to its figures: the figure folder relative to the file's own.
 
 use std::path::Path;
 

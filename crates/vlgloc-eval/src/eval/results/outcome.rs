@@ -15,6 +15,7 @@ use vlgloc_sim::sim::world::Env;
 pub(super) const REAL_METHODS: [Method; 2] = [Method::Mcl, Method::Cbgl];
 pub(super) const REAL_ANSWERS: [Method; 1] = [Method::MclRefined];
 
+/// A result and the wall-clock time it took (ms).
 pub(super) struct Timed<T> {
     pub(super) value: T,
     pub(super) ms: f64,
