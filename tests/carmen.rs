@@ -61,6 +61,7 @@ fn malformed_lines_name_the_line_and_the_field() {
 }
 
 #[test]
+#[expect(clippy::too_many_lines, reason = "one scenario, step by step")]
 fn a_synthetic_log_becomes_a_dataset_with_a_map() {
     // A robot driving along a 10 m × 4 m corridor, scans cast on a known room.
     use rand::SeedableRng;

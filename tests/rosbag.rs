@@ -74,6 +74,7 @@ fn hex(b: &[u8]) -> String {
 }
 
 /// Every message of `bag_name` against expected.json.
+#[expect(clippy::too_many_lines, reason = "one scenario, step by step")]
 fn check_every_message(bag: &Bag, exp: &Value) {
     // Topics, types and counts.
     let topics = exp["topics"].as_object().unwrap();

@@ -144,6 +144,7 @@ fn peak_rss_kb(pid: u32) -> Option<u64> {
 /// that was in flight), every acknowledged version is in the history, and no temporary
 /// file is left.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[expect(clippy::too_many_lines, reason = "one scenario, step by step")]
 async fn saves_survive_kill_minus_nine() {
     const KILLS: usize = 20;
     let (maps, dir) = demo_copy();

@@ -242,6 +242,7 @@ async fn sessions_beyond_the_caps_are_refused_with_503() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
+#[expect(clippy::too_many_lines, reason = "one scenario, step by step")]
 async fn bad_requests_and_frames_are_explained_and_the_session_survives_them() {
     let s = start(|_| {}).await;
     let frames = drive(&s).await;

@@ -964,6 +964,7 @@ fn eval_poses(n: usize) -> Vec<Pose2> {
 /// OCR on rendered demo-store images against the simulator's ground-truth visibility
 /// (the labels the rig's rays hit, `sim::sensors::on_map::simulate_detections`).
 #[test]
+#[expect(clippy::too_many_lines, reason = "one scenario, step by step")]
 fn ocr_precision_recall_on_rendered_frames() {
     if !tesseract_or_skip("ocr_precision_recall_on_rendered_frames") {
         return;

@@ -228,6 +228,10 @@ fn pct(x: f64) -> String {
     format!("{:.0}%", 100.0 * x)
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 fn print_advice(
     map: &MapDir,
     a: &advisor::Advice,

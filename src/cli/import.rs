@@ -107,6 +107,10 @@ pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
     }
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 fn rosbag(a: &RosbagArgs) -> anyhow::Result<()> {
     use vlgloc::dataset::rosbag::{self, Bag, RosbagParams};
     let bag = Bag::open(&a.bag)?;

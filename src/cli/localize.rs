@@ -186,6 +186,10 @@ pub fn print_recognition(r: &vlm::Recognition) {
     );
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 fn print_answer(a: &LocalizationAnswer) {
     let e = &a.estimate;
     println!(

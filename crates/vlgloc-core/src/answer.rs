@@ -3,7 +3,7 @@
 //!
 //! [`localize_and_explain`] is the request-level step both front ends share: localize,
 //! explain (rays and predictions at the estimate and at the ground truth), and assemble the
-//! [`LocalizationAnswer`]; [`Answered::record`] sends the same result to Rerun.
+//! [`LocalizationAnswer`]; `vlgloc_server::viz::LocalizationRecord::of` sends the same result to Rerun.
 
 pub mod ros;
 

@@ -1,7 +1,7 @@
 //! One VLG-Loc query end to end: prepare the map geometry once ([`prepared`]), then per
 //! [`Query`] ([`query`]) resolve the observation, sample the seeded hypotheses, score them,
-//! estimate and build the heatmap ([`localize`]); the evidence for recordings ([`layers`]),
-//! why the answer is what it is ([`explain`]), the terms at given poses ([`pose_scores`]) and
+//! estimate and build the heatmap ([`localize()`]); the evidence for recordings ([`layers`]),
+//! why the answer is what it is ([`explain()`]), the terms at given poses ([`pose_scores`]) and
 //! the table's agreement with exact casting ([`agreement`]); what excluding a label means
 //! ([`exclude`]); where in the image each label is, when the detections say so
 //! ([`extents`]); a robot followed frame by frame with a particle filter over the same

@@ -54,7 +54,7 @@ pub struct Query {
     pub visibility: VisibilityBackend,
     /// Heatmap cell size; `None` for no heatmap.
     pub heatmap_cell_m: Option<f64>,
-    /// Also keep [`Layers`]: every term's heatmap and the best hypotheses (for recordings).
+    /// Also keep [`Layers`](super::layers::Layers): every term's heatmap and the best hypotheses (for recordings).
     pub layers: bool,
     /// Caps on what the query may cost (hypotheses, heatmap cells, names, beams), checked
     /// before anything is allocated; [`Limits::command_line`] unless a server sets its own.

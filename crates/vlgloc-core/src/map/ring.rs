@@ -8,7 +8,7 @@ use std::cmp::Ordering;
 use std::collections::BTreeSet;
 
 /// A usable ring (open, without consecutive duplicates): ≥ 3 distinct points, non-zero
-/// area, no self-intersection. Errors start with a verb phrase: "ring 0 <error>".
+/// area, no self-intersection. Errors start with a verb phrase: "ring 0 `<error>`".
 pub fn validate_ring(ring: &[[f64; 2]]) -> Result<(), String> {
     let distinct = count_distinct(ring);
     if distinct < 3 {

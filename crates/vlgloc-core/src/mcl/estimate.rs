@@ -115,78 +115,19 @@ pub fn estimate(
         return None;
     }
     let estimator = options.estimator;
-    let (best, max) = log_likelihood
-        .par_iter()
-        .enumerate()
-        .map(|(i, &v)| (i, v))
-        .reduce(
-            || (usize::MAX, f64::NEG_INFINITY),
-            |a, b| {
-                if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) {
-                    b
-                } else {
-                    a
-                }
-            },
-        );
-    let tied: Vec<usize> = log_likelihood
-        .par_iter()
-        .enumerate()
-        .filter(|(_, v)| **v == max)
-        .map(|(i, _)| i)
-        .collect();
-    let tied_poses: Vec<Pose2> = tied.iter().map(|&i| hypotheses[i].into()).collect();
-    let tie_mean = mean_pose(tied_poses.iter().map(|p| (*p, 1.0)));
-    let tie_spread_m = (tied_poses
-        .iter()
-        .map(|p| p.distance_m(&tie_mean).powi(2))
-        .sum::<f64>()
-        / tied_poses.len() as f64)
-        .sqrt();
-    let r = mean_resultant_length(tied_poses.iter().map(|p| p.theta));
-    let tie_spread_rad = if r > 0.0 {
-        (-2.0 * r.ln()).max(0.0).sqrt()
-    } else {
-        f64::INFINITY
-    };
+    let Ties {
+        best,
+        max,
+        tied,
+        tied_poses,
+        tie_mean,
+        tie_spread_m,
+        tie_spread_rad,
+    } = ties(log_likelihood, hypotheses);
     let rescored = options
         .rescored
         .filter(|r| estimator == Estimator::Rescore && !r.candidates.is_empty());
-    let candidates = best_candidates(log_likelihood, CANDIDATES);
-    let modes = match (rescored, options.mode_log_weight) {
-        (Some(r), _) => {
-            // The modes of the rescored candidates, with their weights.
-            let mut order: Vec<usize> = (0..r.candidates.len()).collect();
-            let by = |a: &usize, b: &usize| {
-                r.log_likelihood[*b]
-                    .total_cmp(&r.log_likelihood[*a])
-                    .then_with(|| tie_rank(r.candidates[*a]).cmp(&tie_rank(r.candidates[*b])))
-            };
-            order.sort_unstable_by(by);
-            order.truncate(CANDIDATES);
-            let top = order.first().map_or(0.0, |&k| r.log_likelihood[k]);
-            cluster_weighted(
-                hypotheses,
-                log_likelihood,
-                order
-                    .iter()
-                    .map(|&k| (r.candidates[k], (r.log_likelihood[k] - top).exp())),
-            )
-        }
-        (None, None) => cluster_modes(hypotheses, log_likelihood, &candidates, max),
-        (None, Some(w)) => {
-            let logw: Vec<f64> = candidates.iter().map(|&i| w(i)).collect();
-            let top = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            cluster_weighted(
-                hypotheses,
-                log_likelihood,
-                candidates
-                    .iter()
-                    .zip(&logw)
-                    .map(|(&i, &lw)| (i, (lw - top).exp())),
-            )
-        }
-    };
+    let modes = estimate_modes(hypotheses, log_likelihood, max, rescored, options);
     let best_pose: Pose2 = hypotheses[best].into();
     let (pose, chosen_mode, covariance) = match estimator {
         Estimator::Rescore if rescored.is_some() => {
@@ -261,6 +202,110 @@ pub fn estimate(
         ambiguous,
         modes: reported,
     })
+}
+
+/// The best hypothesis, the maximum log-likelihood, and the hypotheses tied at it with their
+/// mean and spread.
+struct Ties {
+    best: usize,
+    max: f64,
+    tied: Vec<usize>,
+    tied_poses: Vec<Pose2>,
+    tie_mean: Pose2,
+    tie_spread_m: f64,
+    tie_spread_rad: f64,
+}
+
+fn ties(log_likelihood: &[f64], hypotheses: &[Pose2f]) -> Ties {
+    let (best, max) = log_likelihood
+        .par_iter()
+        .enumerate()
+        .map(|(i, &v)| (i, v))
+        .reduce(
+            || (usize::MAX, f64::NEG_INFINITY),
+            |a, b| {
+                if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) {
+                    b
+                } else {
+                    a
+                }
+            },
+        );
+    let tied: Vec<usize> = log_likelihood
+        .par_iter()
+        .enumerate()
+        .filter(|(_, v)| **v == max)
+        .map(|(i, _)| i)
+        .collect();
+    let tied_poses: Vec<Pose2> = tied.iter().map(|&i| hypotheses[i].into()).collect();
+    let tie_mean = mean_pose(tied_poses.iter().map(|p| (*p, 1.0)));
+    let tie_spread_m = (tied_poses
+        .iter()
+        .map(|p| p.distance_m(&tie_mean).powi(2))
+        .sum::<f64>()
+        / tied_poses.len() as f64)
+        .sqrt();
+    let r = mean_resultant_length(tied_poses.iter().map(|p| p.theta));
+    let tie_spread_rad = if r > 0.0 {
+        (-2.0 * r.ln()).max(0.0).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    Ties {
+        best,
+        max,
+        tied,
+        tied_poses,
+        tie_mean,
+        tie_spread_m,
+        tie_spread_rad,
+    }
+}
+
+/// The modes among the best candidates: of the rescored ones with their weights, of the
+/// best hypotheses by their log-likelihood, or by `options.mode_log_weight` when given.
+fn estimate_modes(
+    hypotheses: &[Pose2f],
+    log_likelihood: &[f64],
+    max: f64,
+    rescored: Option<&Rescored>,
+    options: &EstimateOptions,
+) -> Vec<LikelihoodMode> {
+    let candidates = best_candidates(log_likelihood, CANDIDATES);
+    match (rescored, options.mode_log_weight) {
+        (Some(r), _) => {
+            // The modes of the rescored candidates, with their weights.
+            let mut order: Vec<usize> = (0..r.candidates.len()).collect();
+            let by = |a: &usize, b: &usize| {
+                r.log_likelihood[*b]
+                    .total_cmp(&r.log_likelihood[*a])
+                    .then_with(|| tie_rank(r.candidates[*a]).cmp(&tie_rank(r.candidates[*b])))
+            };
+            order.sort_unstable_by(by);
+            order.truncate(CANDIDATES);
+            let top = order.first().map_or(0.0, |&k| r.log_likelihood[k]);
+            cluster_weighted(
+                hypotheses,
+                log_likelihood,
+                order
+                    .iter()
+                    .map(|&k| (r.candidates[k], (r.log_likelihood[k] - top).exp())),
+            )
+        }
+        (None, None) => cluster_modes(hypotheses, log_likelihood, &candidates, max),
+        (None, Some(w)) => {
+            let logw: Vec<f64> = candidates.iter().map(|&i| w(i)).collect();
+            let top = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            cluster_weighted(
+                hypotheses,
+                log_likelihood,
+                candidates
+                    .iter()
+                    .zip(&logw)
+                    .map(|(&i, &lw)| (i, (lw - top).exp())),
+            )
+        }
+    }
 }
 
 /// An optimum that refinement reached on the continuous pose: the reported modes whose

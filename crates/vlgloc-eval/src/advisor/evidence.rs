@@ -29,6 +29,10 @@ struct Counts {
 }
 
 /// Measure a model from `records`, for a map whose labels are `map_labels`.
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 pub fn from_records(records: &[LogRecord], map_labels: &[String]) -> ConfusionModel {
     let with_truth = records
         .iter()

@@ -54,6 +54,10 @@ struct Accumulated {
 impl FootprintSignatures {
     /// Cast the rig's rays from every population and grid pose through `vis` (the prepared
     /// map's fast table or exact casting) and group the poses by what they hit.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "not yet split into named steps; clippy.toml holds the limit"
+    )]
     pub fn build(
         prepared: &PreparedMap,
         vis: &dyn Visibility,

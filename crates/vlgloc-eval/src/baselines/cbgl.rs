@@ -349,6 +349,10 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// Steps 3 and 4 on given panoramic scans (built at `scan`'s angular increment).
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 pub fn localize_with(
     map: &CbglMap,
     pano: &PanoramicScans,

@@ -62,6 +62,10 @@ pub struct MapLines {
 }
 
 impl MapLines {
+    #[expect(
+        clippy::too_many_lines,
+        reason = "not yet split into named steps; clippy.toml holds the limit"
+    )]
     pub fn new(grid: &OccupancyGrid, lookup_radius_m: f64) -> MapLines {
         let (w, h) = (grid.width, grid.height);
         let occupied =

@@ -5,7 +5,7 @@
 //! `HypothesisSpace::sample(H, seed + i)`: MCL (the scan likelihood alone, argmax), VO (the
 //! vision likelihood alone, the average of the tied maxima) and VS (fused, argmax) all score
 //! exactly that set, as do VO-ext and VS-ext (the same with the detections' extents,
-//! [`vlgloc_core::likelihood::extent`]; VO and VS ignore extents), through [`vlgloc_core::localizer::localize`] as `vlgloc localize` would. CBGL
+//! [`vlgloc_core::likelihood::extent`]; VO and VS ignore extents), through [`vlgloc_core::localizer::localize()`] as `vlgloc localize` would. CBGL
 //! draws its `dl × area` positions from the same space with the same seed.
 //!
 //! The paper's methods use the paper's estimators and sampled answers whatever the

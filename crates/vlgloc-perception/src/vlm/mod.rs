@@ -5,7 +5,7 @@
 //!
 //! - [`openai`]: any OpenAI-compatible Chat Completions endpoint (OpenAI's GPT-4.1 by
 //!   default, as in the paper, or a local Ollama, vLLM, llama.cpp or LM Studio server), one
-//!   request per camera, sent concurrently, with the paper's prompt ([`prompt`]), structured
+//!   request per camera, sent concurrently, with the paper's prompt ([`prompt()`]), structured
 //!   output, retries and an on-disk answer cache ([`cache`]);
 //! - [`ocr`]: offline, no network or key: Tesseract reads the text in the image (the sign
 //!   plates of `vlgloc_sim::sim::render`, or any printed label) and words are matched to labels;
@@ -17,7 +17,7 @@
 //! token usage where the backend reports it, and where in the image each label was seen
 //! when the backend says so ([`located`]: `openai --vlm-extents`, the OCR's word boxes,
 //! recorded extents). [`Recognition::detections`] turns it into the localizer's
-//! [`Detections`]; the localizer never knows which backend ran.
+//! [`Detections`](vlgloc_core::observation::Detections); the localizer never knows which backend ran.
 
 pub mod cache;
 pub mod config;

@@ -1,4 +1,4 @@
-//! `POST /api/maps/{name}/advise`: the map advisor ([`vlgloc_eval::advisor::advise`]) on the saved
+//! `POST /api/maps/{name}/advise`: the map advisor ([`vlgloc_eval::advisor::advise()`]) on the saved
 //! map or on the editor's unsaved footprints (what-if), with the localizability layer as a
 //! PNG. Admitted, queued and cancelled like a localization (it uses every core too); the
 //! advisor's signatures are kept per map while its geometry is unchanged, so a relabel

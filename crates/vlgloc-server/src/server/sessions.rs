@@ -200,6 +200,10 @@ async fn json_body(state: &AppState, request: Request, what: &str) -> ApiResult<
 }
 
 /// `POST /api/maps/{name}/sessions`.
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 pub(super) async fn create(
     State(state): State<Shared>,
     Path(name): Path<String>,

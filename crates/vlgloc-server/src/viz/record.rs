@@ -176,6 +176,10 @@ pub(super) fn image_placement(top_left: [f64; 2], cell_m: f64) -> rerun::Transfo
 
 /// Log one localization (its own recording): map, layers, poses, rays, cameras, settings
 /// and the blueprint.
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), VizError> {
     let names: Vec<String> = r.map.rig.cameras.iter().map(|c| c.name.clone()).collect();
     send_blueprint(rec, &blueprint(&names, false))?;

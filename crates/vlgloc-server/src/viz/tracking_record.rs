@@ -14,6 +14,10 @@ use vlgloc_eval::eval::drives::TrackReport;
 
 /// Record `report` as the recording `recording_id` on `target`.
 #[cfg(feature = "rerun")]
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 pub fn record_tracking(
     target: &RerunTarget,
     recording_id: &str,

@@ -126,6 +126,10 @@ pub struct SimSummary {
 }
 
 /// Generate the world, map and frames of `params` into `out`.
+#[expect(
+    clippy::too_many_lines,
+    reason = "not yet split into named steps; clippy.toml holds the limit"
+)]
 pub fn simulate(
     params: &SimParams,
     out: &Path,

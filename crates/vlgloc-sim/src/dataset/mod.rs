@@ -1,4 +1,4 @@
-//! Evaluation datasets on disk: the format ([`format`]: `dataset.json`, `frames.jsonl`,
+//! Evaluation datasets on disk: the format ([`format`](mod@format): `dataset.json`, `frames.jsonl`,
 //! `map/`, `truth/`), datasets from simulation ([`from_sim`], `vlgloc sim`), from
 //! corrected CARMEN laser logs ([`carmen`], `vlgloc import carmen`) and from ROS 2 bags
 //! ([`rosbag`], `vlgloc import rosbag`).

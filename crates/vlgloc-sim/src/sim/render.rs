@@ -412,6 +412,10 @@ impl World {
 
     /// Footprints extruded with [`default_style`] (or their `height_m` / `base_m`
     /// properties), and the grid's occupied cells outside every footprint as walls.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "not yet split into named steps; clippy.toml holds the limit"
+    )]
     pub fn new(footprints: &FootprintMap, occupancy: Option<&OccupancyGrid>) -> Result<World> {
         let scene = match occupancy {
             Some(grid) => Scene::with_walls(footprints, grid, WallOcclusion { margin_m: 0.0 })?,
@@ -623,6 +627,10 @@ impl World {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_lines,
+        reason = "not yet split into named steps; clippy.toml holds the limit"
+    )]
     fn render_column(
         &self,
         camera: Pose2,

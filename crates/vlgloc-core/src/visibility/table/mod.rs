@@ -21,23 +21,23 @@
 //! (thin features seen between samples, rays grazing along an edge); `vlgloc check-map
 //! --agreement` measures it.
 //!
-//! **Scoring many poses** ([`Visibility::mark_counter`]) builds, once per query, a lookup from
+//! **Scoring many poses** ([`Visibility::mark_counter`](crate::visibility::Visibility::mark_counter)) builds, once per query, a lookup from
 //! every possible entry to the bits it adds (`PackedMarks`), so the hot loop is one table read,
 //! one lookup and one OR per ray, with no branch; the unsure rays of a camera are resolved
 //! only when their candidates could add a label, after its loop. It returns exactly what
-//! [`VisibilityTable::count_marked`] returns for each pose.
+//! [`Visibility::count_marked`](crate::visibility::Visibility::count_marked) returns for each pose.
 //!
-//! **Values per ray** ([`Visibility::ray_value_counter`], the extent score) take the same
+//! **Values per ray** ([`Visibility::ray_value_counter`](crate::visibility::Visibility::ray_value_counter), the extent score) take the same
 //! read per ray and one lookup into that ray's row of values, alone or together with the
-//! marks in one pass ([`Visibility::mark_value_counter`]); see [`values`].
+//! marks in one pass ([`Visibility::mark_value_counter`](crate::visibility::Visibility::mark_value_counter)); see `values.rs`.
 //!
 //! Positions outside the table (camera offsets into shelves, poses outside the region) and
 //! cameras whose max range differs from the table's fall back to exact casting, so the table
 //! never answers for a place it was not built for. Entries are segment ids whose owners are
 //! footprint indices, so relabeling footprints never invalidates the table.
 //!
-//! Files: [`lookup`] (the table and one ray's lookup), [`build`], [`marks`] (the packed
-//! per-query marks and the label counter), [`values`] (the value counters).
+//! Files: `lookup.rs` (the table and one ray's lookup), `build.rs`, `marks.rs` (the packed
+//! per-query marks and the label counter), `values.rs` (the value counters).
 
 mod build;
 mod lookup;

@@ -2,7 +2,7 @@
 //! or `.db3` files ([`bag`]), the CDR wire format ([`cdr`]) and the messages read from it
 //! ([`messages`]: LaserScan, Image, CompressedImage, Odometry, PoseStamped,
 //! PoseWithCovarianceStamped, TFMessage), the TF tree for the laser's mounting ([`tf`]),
-//! which topic plays which part ([`topics`]) and the import itself ([`import`]).
+//! which topic plays which part ([`topics`]) and the import itself ([`import`](mod@import)).
 
 pub mod bag;
 pub mod cdr;
