@@ -3,6 +3,13 @@
 //! the modes among the best, pick an estimate with its covariance, refine it on the
 //! continuous pose, and render the likelihood as a heatmap; and track a moving robot with a
 //! particle filter over the same likelihoods ([`particle_filter`]).
+//!
+//! Naming rule of the scorers ([`scoring`], [`extent_scoring`]): a function scoring many
+//! hypotheses at once is named for what it returns, in the plural — `consistency_scores`
+//! (S), `scan_log_likelihoods` (log p(Z_s|x)), `vision_and_extent_scores` (S and T),
+//! `fused_vision_scores` (T = D·S + E + C) — and its `_until` twin takes a `Cancel` and
+//! stops early when it fires. [`bounded`] computes the scan term only where the fused
+//! objective's bound still needs it.
 
 pub mod bounded;
 pub mod covariance;

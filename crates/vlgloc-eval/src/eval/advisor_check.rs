@@ -1,5 +1,5 @@
-//! The map advisor's prediction checked against the localizer (what `eval-all` reports for
-//! issue 15): on a simulated dataset, advise with the dataset's own perception settings as
+//! The map advisor's prediction checked against the localizer (what `eval-all` reports):
+//! on a simulated dataset, advise with the dataset's own perception settings as
 //! the confusion model, predicting VO's error at the evaluated frames' true poses; take the
 //! top suggestion the evidence covers (`merge` or `drop`: a `split` or `label_face` would need
 //! the recognizer's reports of a label it was never asked for, which a recorded dataset does

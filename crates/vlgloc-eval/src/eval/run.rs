@@ -62,9 +62,9 @@ pub enum Method {
     TrackVoExt,
     /// Tracking with vision (extents too) and scan fused.
     TrackVsExt,
-    /// VO with each label's extent in the image (issue 17).
+    /// VO with each label's extent in the image.
     VoExt,
-    /// VS with each label's extent in the image (issue 17).
+    /// VS with each label's extent in the image.
     VsExt,
 }
 

@@ -8,7 +8,7 @@ use crate::eval::run::Method;
 use std::fmt::Write as _;
 use vlgloc_sim::sim::world::Env;
 
-/// The goals of the answers (issue 13): VO rescore at most half the paper's VO median
+/// The goals of the answers: VO rescore at most half the paper's VO median
 /// error on every world, refined MCL's median on the real logs at most 5 cm, and at least
 /// 80% of the frames inside the answer's 3-σ ellipsoid.
 pub(super) const GOAL_VO_RATIO: f64 = 0.5;

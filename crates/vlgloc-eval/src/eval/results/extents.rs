@@ -1,4 +1,4 @@
-//! Where in the image, measured (issue 17), for `eval-all`: VO-ext and VS-ext on each
+//! Where in the image, measured, for `eval-all`: VO-ext and VS-ext on each
 //! world's own dataset (its extents at the simulator's realistic noise,
 //! [`ExtentNoise::REALISTIC`]), and VO-ext over a sweep of the extent noise on copies of
 //! each world resimulated with another extent noise. The extent noise has its own random
