@@ -9,7 +9,7 @@ use super::error::ApiError;
 use super::flow::{on_worker, queue_ticket, request_cancel};
 use super::guards::{is_json, media_type, unsupported_media_type};
 use super::localize::prepared_for;
-use super::maps::{ApiResult, load_map, map_dir};
+use super::support::{ApiResult, load_map, map_dir};
 use axum::extract::{Path, Request, State};
 use axum::response::{IntoResponse, Response};
 use base64::Engine;

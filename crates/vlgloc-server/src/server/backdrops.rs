@@ -7,7 +7,7 @@ use super::AppState;
 use super::auth::{Role, authorize};
 use super::error::ApiError;
 use super::guards::{is_json, media_type, unsupported_media_type};
-use super::maps::{ApiResult, map_dir, map_job};
+use super::support::{ApiResult, map_dir, map_job};
 use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};

@@ -4,7 +4,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::maps::{ApiResult, checked_name, map_dir, map_job};
+use super::support::{ApiResult, checked_name, map_dir, map_job};
 use axum::extract::{Path, State};
 use serde_json::{Value, json};
 use std::sync::Arc;

@@ -3,7 +3,7 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::maps::{ApiResult, checked_name, map_dir, map_job};
+use super::support::{ApiResult, checked_name, map_dir, map_job};
 use axum::extract::{Path, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};

@@ -9,7 +9,7 @@ use super::AppState;
 use super::error::ApiError;
 use super::flow::{on_worker, queue_ticket, request_cancel};
 use super::guards::json_or_multipart;
-use super::maps::{ApiResult, checked_name, load_map, map_dir};
+use super::support::{ApiResult, checked_name, load_map, map_dir};
 use crate::viz::{LocalizationRecord, record_localization};
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
 use axum::http::StatusCode;

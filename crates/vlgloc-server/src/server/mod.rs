@@ -53,6 +53,7 @@ pub mod serve;
 pub mod session_store;
 pub mod sessions;
 pub mod state;
+pub mod support;
 pub mod trace;
 
 pub use config::ServerConfig;
