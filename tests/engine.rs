@@ -9,7 +9,7 @@ use vlgloc::Pose2;
 use vlgloc::likelihood::Objective;
 use vlgloc::likelihood::vision::consistency_score_of_sets;
 use vlgloc::localizer::{
-    PrepareOptions, PreparedMap, Query, VisibilityBackend, localize, score_poses,
+    PrepareOptions, PreparedMap, Query, VisibilityBackend, localize, terms_at_poses,
 };
 use vlgloc::map::{FootprintMap, LabelId, Polygon};
 use vlgloc::observation::{Detections, ResolvedDetections};
@@ -128,7 +128,7 @@ fn duplicate_labels_count_once_per_camera() {
     let resolved = ResolvedDetections::resolve(&det, &table, &[], 3).unwrap();
     // Camera 0: {snack} ∩ {snack} = 1; camera 1: {drink, snack} ∩ {drink} = 1; camera 2: 0.
     assert_eq!(consistency_score_of_sets(&resolved.labels, &sim), 2);
-    let rows = score_poses(
+    let rows = terms_at_poses(
         &fp,
         &prepared,
         &det,
@@ -201,9 +201,9 @@ fn score_is_invariant_under_consistent_relabeling() {
             visibility: backend,
             ..Default::default()
         };
-        let a = score_poses(&fp, &prepared, &det, None, &poses, &q).unwrap();
+        let a = terms_at_poses(&fp, &prepared, &det, None, &poses, &q).unwrap();
         // Same prepared geometry: relabeling must not need a new table.
-        let b = score_poses(&relabeled, &prepared, &det2, None, &poses, &q).unwrap();
+        let b = terms_at_poses(&relabeled, &prepared, &det2, None, &poses, &q).unwrap();
         let sa: Vec<u32> = a.iter().map(|r| r.score).collect();
         let sb: Vec<u32> = b.iter().map(|r| r.score).collect();
         assert_eq!(sa, sb, "{backend:?}");

@@ -6,7 +6,7 @@ mod common;
 use vlgloc::Pose2;
 use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{
-    ExcludeMode, PrepareOptions, PreparedMap, Query, localize, removed_footprints, score_poses,
+    ExcludeMode, PrepareOptions, PreparedMap, Query, localize, removed_footprints, terms_at_poses,
 };
 use vlgloc::observation::Detections;
 
@@ -48,7 +48,7 @@ fn remove_lets_the_rays_pass_to_what_lies_behind() {
     };
     let det = detections(&["far"]);
     let seen = |p: &PreparedMap| {
-        score_poses(&map.footprints, p, &det, None, &pose, &q).unwrap()[0].simulated[0].clone()
+        terms_at_poses(&map.footprints, p, &det, None, &pose, &q).unwrap()[0].simulated[0].clone()
     };
     assert_eq!(
         seen(&full),

@@ -38,7 +38,7 @@ pub fn run(args: ScoreArgs) -> Result<()> {
         visibility,
         ..Default::default()
     };
-    let rows = localizer::score_poses(
+    let rows = localizer::terms_at_poses(
         &map.footprints,
         &prepared,
         &detections,

@@ -227,7 +227,7 @@ impl LocalizationAnswer {
             mode_count: est.mode_count,
             ambiguous: result.ambiguous(),
             warnings: result.warnings.clone(),
-            score: headline_score(result),
+            score: objective_maximum(result),
             estimate: result.estimate.clone(),
             refinement: result.refinement.clone(),
             bounded: result.bounded.clone(),
@@ -263,7 +263,7 @@ impl LocalizationAnswer {
 
 /// The objective's maximum: S_max for vision (its estimator ties on S), else the maximum
 /// log-likelihood.
-pub fn headline_score(r: &Localization) -> f64 {
+pub fn objective_maximum(r: &Localization) -> f64 {
     match (r.objective, r.max_score) {
         (Objective::Vision, Some(s)) => s as f64,
         _ => r.estimate.max_log_likelihood,

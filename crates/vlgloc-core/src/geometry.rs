@@ -106,6 +106,18 @@ pub fn mean_resultant_length(angles: impl IntoIterator<Item = f64>) -> f64 {
     (s * s + c * c).sqrt() / n as f64
 }
 
+/// Weighted mean pose: positions averaged, θ by circular mean (0 when undefined).
+pub fn mean_pose(poses: impl Iterator<Item = (Pose2, f64)> + Clone) -> Pose2 {
+    let (mut x, mut y, mut w) = (0.0, 0.0, 0.0);
+    for (p, wi) in poses.clone() {
+        x += wi * p.x;
+        y += wi * p.y;
+        w += wi;
+    }
+    let theta = circular_mean(poses.map(|(p, wi)| (p.theta, wi))).unwrap_or(0.0);
+    Pose2::new(x / w, y / w, theta)
+}
+
 /// Distance from `p` to the segment from `a` to `b` (to `a` when the segment is a point).
 pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let e = [b[0] - a[0], b[1] - a[1]];

@@ -1,31 +1,19 @@
 //! Extents in a query: when the detections say where in the image each label
 //! is and [`Query::extent`] allows it, the vision score of every hypothesis becomes
-//! T = D·S + E + C scored with slope α/D ([`crate::likelihood::extent`]); otherwise nothing
-//! here runs and the query is the paper's. Also what the extents did ([`ExtentOutcome`])
-//! and the extent rays at a pose for display ([`trace_extent_rays`]).
+//! T = D·S + E + C scored with slope α/D ([`super::vision_term`]); otherwise the query is
+//! the paper's. Here: the extents' limits, what they did ([`ExtentOutcome`]) and the extent
+//! rays at a pose for display ([`trace_extent_rays`]).
 
 use super::{PreparedMap, Query};
 use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::extent::{
-    ExtentObservation, ExtentParams, extent_score, fused_alpha, fused_score, ray_position,
-    score_in_labels,
+    ExtentObservation, ExtentParams, extent_score, ray_position, score_in_labels,
 };
-use crate::likelihood::vision::ObservationMasks;
 use crate::map::LabelTable;
-use crate::mcl::extent_scoring::vision_and_extent_scores_until;
-use crate::mcl::scoring::{consistency_scores_until, mean_score};
 use crate::observation::{Extent, ResolvedDetections};
-use crate::visibility::{RayHit, Visibility};
+use crate::visibility::RayHit;
 use crate::{Error, Result};
 use serde::Serialize;
-
-/// The vision terms of a query with extents: T per hypothesis, μ_T, α/D.
-pub struct ExtentScores {
-    pub scores: Vec<u16>,
-    pub mean: f64,
-    pub alpha: f64,
-    pub observation: ExtentObservation,
-}
 
 /// One reported extent of a map label, by name.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -73,59 +61,17 @@ pub fn check_limits(query: &Query) -> Result<()> {
     Ok(())
 }
 
-/// S of every hypothesis and, when the query has extents to use, T (else `None`: the
-/// paper's vision score stands, and S is computed exactly as the paper's pipeline does).
-/// With extents, S and E are scored in one pass over the rays where they share them.
-pub fn vision_scores<V: Visibility + ?Sized>(
-    vis: &V,
-    prepared: &PreparedMap,
-    resolved: &ResolvedDetections,
-    labels: &LabelTable,
-    masks: &ObservationMasks,
-    query: &Query,
-    hypotheses: &[Pose2f],
-) -> Result<(Vec<u16>, Option<ExtentScores>)> {
-    let Some(obs) = ExtentObservation::new(resolved, labels, &prepared.rays, &query.extent)? else {
-        let s = consistency_scores_until(vis, &prepared.rays, masks, hypotheses, &query.cancel);
-        return Ok((s, None));
-    };
-    // S is at most the number of labels reported.
-    obs.check_range(resolved.labels.iter().map(Vec::len).sum::<usize>() as u32)?;
-    let (s, t) =
-        vision_and_extent_scores_until(vis, &prepared.rays, masks, &obs, hypotheses, &query.cancel);
-    query.cancel.check("the localization")?;
-    Ok((
-        s,
-        Some(ExtentScores {
-            mean: mean_score(&t),
-            alpha: fused_alpha(query.alpha, &obs),
-            scores: t,
-            observation: obs,
-        }),
-    ))
-}
-
-/// T = D·S + E + C at one pose, from S there (the vision term the refinement holds fixed).
-pub fn fused_score_at<V: Visibility + ?Sized>(
-    vis: &V,
-    e: &ExtentScores,
-    score: u32,
-    pose: Pose2f,
-) -> u32 {
-    let extent = extent_score(vis, &e.observation, pose, &mut Vec::new());
-    fused_score(score.min(u16::MAX as u32) as u16, extent, &e.observation) as u32
-}
-
 /// What the extents did, with E at the estimate.
 pub fn outcome(
-    e: ExtentScores,
+    obs: ExtentObservation,
+    scores: &[u16],
+    mean: f64,
     prepared: &PreparedMap,
     resolved: &ResolvedDetections,
     labels: &LabelTable,
     estimate: Pose2,
 ) -> ExtentOutcome {
-    let obs = e.observation;
-    let max = e.scores.iter().copied().max().unwrap_or(0);
+    let max = scores.iter().copied().max().unwrap_or(0);
     let reported = resolved
         .extents
         .iter()
@@ -152,7 +98,7 @@ pub fn outcome(
         rays_per_camera: obs.rays.cameras.iter().map(|c| c.yaws_rad.len()).collect(),
         reported,
         max_score: score_in_labels(max as f64, &obs),
-        mean_score: score_in_labels(e.mean, &obs),
+        mean_score: score_in_labels(mean, &obs),
         extent_score_at_estimate: extent_score(
             prepared.exact.as_ref(),
             &obs,

@@ -5,15 +5,13 @@ use super::layers::{Layers, build_layers};
 use super::refinement::{
     AnswerMode, RefineInputs, Refinement, answer_mode, refine_estimate, refined_optima,
 };
+use super::vision_term::VisionTerm;
 use super::{PreparedMap, Query};
 use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Objective;
 use crate::likelihood::scan::ContinuousScan;
 use crate::likelihood::scan::PreparedScan;
-use crate::likelihood::vision::ObservationMasks;
-use crate::likelihood::vision::{
-    consistency_score, consistency_score_of_sets, vision_log_likelihood,
-};
+use crate::likelihood::vision::{consistency_score_of_sets, vision_log_likelihood};
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::bounded::{BoundedStats, bounded_fused_scan, fill_for_display};
 use crate::mcl::covariance::Covariance;
@@ -266,24 +264,27 @@ fn prepare_scan(
 }
 
 /// Every hypothesis scored: S (and with extents T), and the scan term.
-struct Scores {
-    masks: Option<ObservationMasks>,
+struct Scores<'p> {
+    /// The vision term (vision and fused modes): S, or T with extents.
+    term: Option<VisionTerm<'p>>,
     /// S per hypothesis, and μ_S.
     label_scores: Option<Vec<u16>>,
     label_mean: f64,
-    /// With extents: T, μ_T and α/D, which replace S, μ_S and α everywhere below.
-    extent: Option<super::extents::ExtentScores>,
+    /// With extents: T and μ_T, which replace S and μ_S everywhere below.
+    extent_scores: Option<Vec<u16>>,
+    extent_mean: f64,
     /// log p(Z_s|x) per hypothesis (bounded fused: −∞ where not needed).
     scan: Option<Vec<f32>>,
     bounded: Option<BoundedStats>,
 }
 
-impl Scores {
+impl Scores<'_> {
     /// The vision term's scores, mean and slope: S, μ_S and α (the paper's), or with
     /// extents T, μ_T and α/D.
     fn vision(&self, alpha: f64) -> (Option<&[u16]>, f64, f64) {
-        match &self.extent {
-            Some(e) => (Some(e.scores.as_slice()), e.mean, e.alpha),
+        let alpha = self.term.as_ref().map_or(alpha, VisionTerm::alpha);
+        match &self.extent_scores {
+            Some(t) => (Some(t.as_slice()), self.extent_mean, alpha),
             None => (self.label_scores.as_deref(), self.label_mean, alpha),
         }
     }
@@ -306,43 +307,42 @@ impl Scores {
     }
 }
 
-fn score_hypotheses(
-    prepared: &PreparedMap,
+fn score_hypotheses<'p>(
+    prepared: &'p PreparedMap,
     query: &Query,
     inputs: &Inputs,
     hypotheses: &[Pose2f],
     timings: &mut Timings,
-) -> Result<Scores> {
+) -> Result<Scores<'p>> {
     let t = Instant::now();
-    let vis = prepared.visibility(query.visibility);
-    let masks = if inputs.needs_vision() {
-        Some(ObservationMasks::new(&inputs.resolved, &inputs.labels)?)
+    let term = if inputs.needs_vision() {
+        Some(VisionTerm::new(
+            prepared,
+            query.visibility,
+            &inputs.resolved,
+            &inputs.labels,
+            query.alpha,
+            &query.extent,
+        )?)
     } else {
         None
     };
     let mut scores = Scores {
-        masks,
+        term,
         label_scores: None,
         label_mean: 0.0,
-        extent: None,
+        extent_scores: None,
+        extent_mean: 0.0,
         scan: None,
         bounded: None,
     };
-    if let Some(masks) = &scores.masks {
-        // S; with extents also T = D·S + E + C (localizer::extents).
-        let (s, e) = super::extents::vision_scores(
-            vis,
-            prepared,
-            &inputs.resolved,
-            &inputs.labels,
-            masks,
-            query,
-            hypotheses,
-        )?;
+    if let Some(term) = &scores.term {
+        let (s, t) = term.label_and_scores_until(hypotheses, &query.cancel);
         query.cancel.check("the localization")?;
         scores.label_mean = mean_score(&s);
         scores.label_scores = Some(s);
-        scores.extent = e;
+        scores.extent_mean = t.as_deref().map_or(0.0, mean_score);
+        scores.extent_scores = t;
     }
     timings.vision_ms = ms(t);
     let t = Instant::now();
@@ -409,7 +409,7 @@ fn choose_estimate(
     // Vision: the rescore stage scores label sets with more rays; with extents the paper's
     // tie average over T is the default, since rescoring sets would drop the extents.
     let estimator = query.estimator.unwrap_or(match objective {
-        Objective::Vision if scores.extent.is_some() => Estimator::Ties,
+        Objective::Vision if scores.extent_scores.is_some() => Estimator::Ties,
         Objective::Vision => Estimator::Rescore,
         Objective::Scan | Objective::Fused => Estimator::Argmax,
     });
@@ -498,17 +498,9 @@ fn refine(
     ) else {
         return (est, None);
     };
-    let vis = prepared.visibility(query.visibility);
     let continuous = ContinuousScan::new(scan, &query.scan_model, query.refine_params.max_beams);
     // The vision term held during refinement: S, or T with extents.
-    let score_at = |p: Pose2f| -> u32 {
-        let masks = scores.masks.as_ref().expect("vision masks");
-        let s = consistency_score(vis, &prepared.rays, masks, p, &mut Vec::new());
-        match &scores.extent {
-            Some(e) => super::extents::fused_score_at(vis, e, s, p),
-            None => s,
-        }
-    };
+    let score_at = |p: Pose2f| -> u32 { scores.term.as_ref().expect("a vision term").score_at(p) };
     let vision_of = |s: u32| scores.vision_log_likelihood(query.alpha, s);
     let refine_inputs = RefineInputs {
         objective: inputs.objective,
@@ -516,7 +508,7 @@ fn refine(
         scan: &continuous,
         params: &query.refine_params,
         score_at: scores
-            .masks
+            .term
             .as_ref()
             .map(|_| &score_at as &(dyn Fn(Pose2f) -> u32 + Sync)),
         vision_of: &vision_of,
@@ -532,9 +524,9 @@ fn refine(
 }
 
 /// What the stages produced, before it becomes a [`Localization`].
-struct Stages {
+struct Stages<'p> {
     inputs: Inputs,
-    scores: Scores,
+    scores: Scores<'p>,
     estimate: Estimate,
     refinement: Option<Refinement>,
     sampling_floor: Covariance,
@@ -543,7 +535,7 @@ struct Stages {
     layers: Option<Layers>,
 }
 
-impl Stages {
+impl Stages<'_> {
     /// The answer: the refined pose or the estimate, its mode, ambiguity and covariance,
     /// and what the map predicts there.
     fn answer(
@@ -605,9 +597,21 @@ impl Stages {
             excluded: resolved.excluded.clone(),
             simulated_at_estimate: simulated.iter().map(names).collect(),
             scan_beams_used: inputs.prepared_scan.as_ref().map(|s| s.beams_used()),
-            extent: scores
-                .extent
-                .map(|e| super::extents::outcome(e, prepared, resolved, labels, answer)),
+            extent: match (
+                scores.term.and_then(VisionTerm::into_extent),
+                &scores.extent_scores,
+            ) {
+                (Some(obs), Some(t)) => Some(super::extents::outcome(
+                    obs,
+                    t,
+                    scores.extent_mean,
+                    prepared,
+                    resolved,
+                    labels,
+                    answer,
+                )),
+                _ => None,
+            },
             heatmap: self.heatmap,
             layers: self.layers,
             estimate: est,

@@ -22,28 +22,24 @@
 //! weighted mean of the particles within `ESTIMATE_WINDOW_M` of it, refined on the scan;
 //! `converged` says that `converged_share` of the weight lies within `converged_radius_m`.
 
+use super::vision_term::VisionTerm;
 use super::{PreparedMap, VisibilityBackend};
 use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Objective;
-use crate::likelihood::extent::{ExtentObservation, ExtentParams, fused_alpha};
+use crate::likelihood::extent::ExtentParams;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
-use crate::likelihood::vision::ObservationMasks;
-use crate::limits::Cancel;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
-use crate::mcl::extent_scoring::vision_and_extent_scores_until;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
 use crate::mcl::particle_filter::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::rescore::{DetectionModel, RescoreParams, rescore};
-use crate::mcl::scoring::{
-    consistency_scores, mean_score, scan_log_likelihoods, vision_log_likelihood_by_score,
-};
+use crate::mcl::scoring::{mean_score, scan_log_likelihoods, vision_log_likelihood_by_score};
 use crate::observation::{Detections, ResolvedDetections, Scan};
+use crate::visibility::RigRays;
 use crate::visibility::exact::ExactVisibility;
-use crate::visibility::{RigRays, Visibility};
 use crate::{Error, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -401,7 +397,7 @@ impl TrackingSession {
         // lost, for the global hypotheses its injected ones are drawn from.
         let prepared = Arc::clone(&self.prepared);
         let vision = self.vision_term(&prepared, resolved.as_ref(), &at, &mut warnings)?;
-        let extents = vision.as_ref().is_some_and(|v| v.extent.is_some());
+        let extents = vision.as_ref().is_some_and(|v| v.term.extent().is_some());
         let (scan_table, continuous) = self.scan_terms(frame, &at, &mut warnings);
         let likelihood = FrameLikelihood {
             vision,
@@ -538,7 +534,7 @@ impl TrackingSession {
         resolved: Option<&ResolvedDetections>,
         at: &str,
         warnings: &mut Vec<String>,
-    ) -> Result<Option<VisionTerm<'p>>> {
+    ) -> Result<Option<FrameVision<'p>>> {
         if !matches!(self.options.objective, Objective::Vision | Objective::Fused) {
             return Ok(None);
         }
@@ -555,23 +551,17 @@ impl TrackingSession {
                 return Ok(None);
             }
         };
-        let masks = ObservationMasks::new(r, &self.labels)?;
-        let rays = &prepared.rays;
-        let extent = ExtentObservation::new(r, &self.labels, rays, &self.options.extent)
-            .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
-        if let Some(obs) = &extent {
-            obs.check_range(r.labels.iter().map(Vec::len).sum::<usize>() as u32)
-                .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
-        }
-        let mut term = VisionTerm {
-            vis: prepared.visibility(self.options.visibility),
-            rays,
-            masks,
-            alpha: match &extent {
-                None => self.options.alpha,
-                Some(obs) => fused_alpha(self.options.alpha, obs),
-            },
-            extent,
+        let vision = VisionTerm::new(
+            prepared,
+            self.options.visibility,
+            r,
+            &self.labels,
+            self.options.alpha,
+            &self.options.extent,
+        )
+        .map_err(|e| Error::invalid(format!("{at}: {e}")))?;
+        let mut term = FrameVision {
+            term: vision,
             mu: 0.0,
             detection: None,
         };
@@ -585,12 +575,12 @@ impl TrackingSession {
                 r,
                 reference,
             ));
-            if term.extent.is_some() {
-                let e = term.extent_scores(reference);
+            if term.term.extent().is_some() {
+                let e = term.term.extent_scores(reference);
                 term.mu = e.iter().sum::<f64>() / e.len().max(1) as f64;
             }
         } else {
-            term.mu = mean_score(&term.scores(&self.reference));
+            term.mu = mean_score(&term.term.scores(&self.reference));
         }
         Ok(Some(term))
     }
@@ -735,16 +725,13 @@ struct FrameEstimate {
     share_near: f64,
 }
 
-/// The vision term of one frame: S(x), or T(x) with extents, and the slope of its sigmoid.
-struct VisionTerm<'a> {
-    vis: &'a dyn Visibility,
-    rays: &'a RigRays,
-    masks: ObservationMasks,
-    extent: Option<ExtentObservation>,
+/// The vision term of one frame ([`VisionTerm`]: S, or T with extents) with its mean over
+/// the session's reference sample, or the camera model.
+struct FrameVision<'a> {
+    term: VisionTerm<'a>,
     /// μ_S (μ_T) over the session's reference sample; under the camera model with extents,
     /// μ_E, the mean of E + C over its reference poses.
     mu: f64,
-    alpha: f64,
     /// [`VisionLikelihood::Detection`]: weighs the poses in place of the score.
     detection: Option<DetectionTerm<'a>>,
 }
@@ -813,50 +800,10 @@ impl<'a> DetectionTerm<'a> {
     }
 }
 
-impl VisionTerm<'_> {
-    /// S and T = D·S + E + C per pose, for the extents `obs`.
-    fn label_and_extent_scores(
-        &self,
-        obs: &ExtentObservation,
-        poses: &[Pose2f],
-    ) -> (Vec<u16>, Vec<u16>) {
-        vision_and_extent_scores_until(
-            self.vis,
-            self.rays,
-            &self.masks,
-            obs,
-            poses,
-            &Cancel::never(),
-        )
-    }
-
-    /// E + C = T − D·S per pose (with extents; else zeros).
-    fn extent_scores(&self, poses: &[Pose2f]) -> Vec<f64> {
-        let Some(obs) = &self.extent else {
-            return vec![0.0; poses.len()];
-        };
-        let (s, t) = self.label_and_extent_scores(obs, poses);
-        let d = obs.rays_per_label as f64;
-        s.par_iter()
-            .zip(t.par_iter())
-            .map(|(&s, &t)| t as f64 - d * s as f64)
-            .collect()
-    }
-
-    /// S, or with extents T = D·S + E + C (as the global step scores them,
-    /// `localizer::extents`).
-    fn scores(&self, poses: &[Pose2f]) -> Vec<u16> {
-        match &self.extent {
-            None => consistency_scores(self.vis, self.rays, &self.masks, poses),
-            Some(obs) => self.label_and_extent_scores(obs, poses).1,
-        }
-    }
-}
-
 /// One frame's log-likelihood, prepared once and evaluated on any poses: the particles,
 /// and the global hypotheses a lost filter draws from.
 struct FrameLikelihood<'a> {
-    vision: Option<VisionTerm<'a>>,
+    vision: Option<FrameVision<'a>>,
     scan: Option<&'a PreparedScan>,
     objective: Objective,
     lambda: f64,
@@ -896,9 +843,9 @@ impl FrameLikelihood<'_> {
             .and_then(|v| Some((v, v.detection.as_ref()?)))
         {
             ll = d.log_likelihoods(poses);
-            if v.extent.is_some() {
-                let e = v.extent_scores(poses);
-                let (alpha, mu) = (v.alpha, v.mu);
+            if v.term.extent().is_some() {
+                let e = v.term.extent_scores(poses);
+                let (alpha, mu) = (v.term.alpha(), v.mu);
                 ll.par_iter_mut()
                     .zip(e.par_iter())
                     .for_each(|(l, &e)| *l += alpha * (e - mu));
@@ -911,8 +858,8 @@ impl FrameLikelihood<'_> {
                 );
             }
         } else if let Some(v) = &self.vision {
-            let s = v.scores(poses);
-            let by_score = vision_log_likelihood_by_score(&s, v.mu, v.alpha);
+            let s = v.term.scores(poses);
+            let by_score = vision_log_likelihood_by_score(&s, v.mu, v.term.alpha());
             ll.par_iter_mut()
                 .zip(s.par_iter())
                 .for_each(|(l, &s)| *l = by_score[s as usize]);

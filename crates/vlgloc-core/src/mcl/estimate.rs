@@ -11,7 +11,7 @@
 //! Every estimate reports how many hypotheses tie at the maximum and how spread they are,
 //! so a multimodal answer is visible rather than averaged away silently.
 
-use crate::geometry::{Pose2, Pose2f, circular_mean, mean_resultant_length};
+use crate::geometry::{Pose2, Pose2f, mean_pose, mean_resultant_length};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::modes::{
     CANDIDATES, LikelihoodMode, REPORTED_MODES, best_candidates, cluster_modes, cluster_weighted,
@@ -402,18 +402,6 @@ fn nearest_mode(modes: &[LikelihoodMode], pose: &Pose2) -> Option<usize> {
             .distance_m(pose)
             .total_cmp(&modes[b].pose.distance_m(pose))
     })
-}
-
-/// Weighted mean pose: positions averaged, θ by circular mean (0 when undefined).
-pub fn mean_pose(poses: impl Iterator<Item = (Pose2, f64)> + Clone) -> Pose2 {
-    let (mut x, mut y, mut w) = (0.0, 0.0, 0.0);
-    for (p, wi) in poses.clone() {
-        x += wi * p.x;
-        y += wi * p.y;
-        w += wi;
-    }
-    let theta = circular_mean(poses.map(|(p, wi)| (p.theta, wi))).unwrap_or(0.0);
-    Pose2::new(x / w, y / w, theta)
 }
 
 #[cfg(test)]

@@ -2,7 +2,8 @@
 //! under a likelihood (the fused one bounded by the scan term's range, [`bounded`]), find
 //! the modes among the best, pick an estimate with its covariance, refine it on the
 //! continuous pose, and render the likelihood as a heatmap; and track a moving robot with a
-//! particle filter over the same likelihoods ([`particle_filter`]).
+//! particle filter over the same likelihoods ([`particle_filter`]). The tables' "MCL"
+//! baseline is this engine on the scan objective, not a module of its own.
 //!
 //! Naming rule of the scorers ([`scoring`], [`extent_scoring`]): a function scoring many
 //! hypotheses at once is named for what it returns, in the plural — `consistency_scores`

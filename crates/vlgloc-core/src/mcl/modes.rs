@@ -138,7 +138,7 @@ pub fn cluster_weighted(
                     .iter()
                     .map(|&(i, w)| (Pose2::from(hypotheses[i]), w))
             };
-            let pose = crate::mcl::estimate::mean_pose(poses());
+            let pose = crate::geometry::mean_pose(poses());
             let weight: f64 = members.iter().map(|(_, w)| w).sum();
             LikelihoodMode {
                 pose,

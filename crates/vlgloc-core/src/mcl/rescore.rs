@@ -159,7 +159,7 @@ pub fn weights(log_l: &[f64]) -> Vec<f64> {
 
 /// The weighted mean pose of `poses` (θ by circular mean).
 pub fn weighted_mean(poses: &[Pose2f], w: &[f64]) -> Pose2 {
-    crate::mcl::estimate::mean_pose(poses.iter().zip(w).map(|(p, &w)| (Pose2::from(*p), w)))
+    crate::geometry::mean_pose(poses.iter().zip(w).map(|(p, &w)| (Pose2::from(*p), w)))
 }
 
 #[cfg(test)]

@@ -47,7 +47,7 @@ impl Moments {
         [self.sx / self.n, self.sy / self.n]
     }
 
-    /// Circular mean heading, 0 when undefined (as [`vlgloc_core::mcl::estimate::mean_pose`]).
+    /// Circular mean heading, 0 when undefined (as [`vlgloc_core::geometry::mean_pose`]).
     pub fn heading(&self) -> f64 {
         if self.sc.abs() < 1e-12 * self.n && self.ss.abs() < 1e-12 * self.n {
             0.0

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 /// One row of `vlgloc score`: the terms of the likelihood at a given pose.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct PoseScore {
+pub struct PoseTerms {
     pub pose: Pose2,
     /// S(x).
     pub score: u32,
@@ -24,14 +24,14 @@ pub struct PoseScore {
 
 /// Score explicit poses (the operator's "why does the true pose score low?"). μ_S is the mean
 /// over these poses.
-pub fn score_poses(
+pub fn terms_at_poses(
     footprints: &FootprintMap,
     prepared: &PreparedMap,
     detections: &Detections,
     scan: Option<&Scan>,
     poses: &[Pose2],
     query: &Query,
-) -> Result<Vec<PoseScore>> {
+) -> Result<Vec<PoseTerms>> {
     let labels = footprints.label_table();
     let excluded = labels.ids_to_exclude(&query.exclude_labels)?;
     let resolved =
@@ -63,7 +63,7 @@ pub fn score_poses(
         .iter()
         .zip(simulated)
         .zip(scores)
-        .map(|((pose, sim), s)| PoseScore {
+        .map(|((pose, sim), s)| PoseTerms {
             pose: *pose,
             score: s,
             vision_log_likelihood: crate::likelihood::vision::vision_log_likelihood(
