@@ -572,3 +572,104 @@ fn the_tracking_section_tracks_from_the_truth_too_and_checks_the_goals() {
     assert!(!md.contains("with vision alone"), "{md}");
     assert!(!md.contains("real recordings"), "{md}");
 }
+
+/// Steps twin sessions (same seed, same frames) through `good`, sending `bad` to the first
+/// one only after two frames; `bad` must be refused, and the twins must then answer every
+/// later frame identically: a refused frame leaves the session as it was.
+fn assert_refused_frame_changes_nothing(
+    footprints: &vlgloc::map::FootprintMap,
+    prepared: &Arc<PreparedMap>,
+    o: &TrackingOptions,
+    good: &[FrameRecord],
+    bad: &FrameRecord,
+    refusal: &str,
+) {
+    let mut a = TrackingSession::new(footprints, prepared.clone(), o.clone()).unwrap();
+    let mut b = TrackingSession::new(footprints, prepared.clone(), o.clone()).unwrap();
+    for (k, f) in good.iter().enumerate() {
+        if k == 2 {
+            let e = a.step(&track_frame(bad)).unwrap_err().to_string();
+            assert!(e.contains(refusal) && e.contains(&bad.id), "{e}");
+        }
+        let (sa, sb) = (
+            a.step(&track_frame(f)).unwrap(),
+            b.step(&track_frame(f)).unwrap(),
+        );
+        assert_eq!(
+            (sa.pose, sa.filter_pose, sa.particles_next),
+            (sb.pose, sb.filter_pose, sb.particles_next),
+            "frame {k} after a refused frame ({refusal})"
+        );
+        assert_eq!(sa.effective_size, sb.effective_size, "frame {k}");
+    }
+}
+
+fn without_extents(frames: &[FrameRecord]) -> Vec<FrameRecord> {
+    let mut frames = frames.to_vec();
+    for f in &mut frames {
+        if let Some(d) = &mut f.detections {
+            d.extents.clear();
+        }
+    }
+    frames
+}
+
+#[test]
+fn a_refused_frame_leaves_the_session_as_it_was() {
+    let (_tmp, ds) = drive(Env::Retail, 7, 6);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let mut o = options(Objective::Fused, 3);
+    o.filter.initial_particles = 20_000;
+    let plain = without_extents(&ds.frames);
+    // Extents that would lift T beyond 16 bits: D·S + 2·rays > 65535.
+    let mut wide = o.clone();
+    wide.extent.rays_per_label = 40_000;
+    let with_extents = ds.frames[3].clone();
+    assert!(with_extents.detections.as_ref().unwrap().has_extents());
+    assert_refused_frame_changes_nothing(
+        &map.footprints,
+        &prepared,
+        &wide,
+        &plain,
+        &with_extents,
+        "exceeds",
+    );
+    // A camera reporting more map labels than the masks hold: the map with copies of a
+    // footprint under 65 new labels, one camera reporting them all.
+    let mut many = map.clone();
+    for i in 0..65 {
+        let mut f = many.footprints.footprints[0].clone();
+        f.id = format!("copy {i}");
+        f.label = format!("label {i}");
+        many.footprints.footprints.push(f);
+    }
+    let many_prepared = Arc::new(
+        PreparedMap::new(&many, &vlgloc::localizer::PrepareOptions::default()).unwrap(),
+    );
+    let mut too_many = ds.frames[3].clone();
+    let d = too_many.detections.as_mut().unwrap();
+    d.extents.clear();
+    d.cameras[0] = (0..65).map(|i| format!("label {i}")).collect();
+    assert_refused_frame_changes_nothing(
+        &many.footprints,
+        &many_prepared,
+        &o,
+        &plain,
+        &too_many,
+        "at most 64",
+    );
+    // Extents from a rig one of whose cameras casts a single ray.
+    let mut one_ray = map.clone();
+    one_ray.rig.cameras[0].rays = 1;
+    let one_ray_prepared = Arc::new(
+        PreparedMap::new(&one_ray, &vlgloc::localizer::PrepareOptions::default()).unwrap(),
+    );
+    assert_refused_frame_changes_nothing(
+        &map.footprints,
+        &one_ray_prepared,
+        &o,
+        &plain,
+        &with_extents,
+        "single ray",
+    );
+}

@@ -392,13 +392,15 @@ impl TrackingSession {
         let at = format!("frame {}", frame.id);
         let mut warnings = vec![];
         let (motion, resolved) = self.check_frame(frame, &at, &mut warnings)?;
-        self.filter.predict(&motion);
         // The frame's likelihood, prepared once for the particles and, when the filter is
-        // lost, for the global hypotheses its injected ones are drawn from.
+        // lost, for the global hypotheses its injected ones are drawn from. Everything that
+        // can refuse the frame runs before the particles move: a refused frame leaves the
+        // session as it was.
         let prepared = Arc::clone(&self.prepared);
         let vision = self.vision_term(&prepared, resolved.as_ref(), &at, &mut warnings)?;
         let extents = vision.as_ref().is_some_and(|v| v.term.extent().is_some());
         let (scan_table, continuous) = self.scan_terms(frame, &at, &mut warnings);
+        self.filter.predict(&motion);
         let likelihood = FrameLikelihood {
             vision,
             scan: scan_table.as_ref(),
