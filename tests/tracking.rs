@@ -673,3 +673,29 @@ fn a_refused_frame_leaves_the_session_as_it_was() {
         "single ray",
     );
 }
+
+#[test]
+fn a_blind_frame_moves_the_particles_but_neither_resamples_nor_injects() {
+    let (_tmp, ds) = drive(Env::Retail, 6, 40);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let at = 19;
+    let frames = kidnapped(&ds.frames, at, 15).unwrap();
+    let mut s =
+        TrackingSession::new(&map.footprints, prepared, options(Objective::Fused, 2)).unwrap();
+    // Track until the lost filter injects global hypotheses, then send a frame that
+    // observes nothing.
+    let k = (0..frames.len() - 1)
+        .find(|&k| s.step(&track_frame(&frames[k])).unwrap().injected > 0)
+        .expect("the kidnapped filter injects");
+    let mut blind = frames[k + 1].clone();
+    (blind.scan, blind.detections) = (None, None);
+    let step = s.step(&track_frame(&blind)).unwrap();
+    assert!(
+        !step.resampled && step.injected == 0 && step.proposals == 0,
+        "frame {k}+1, blind: resampled {}, injected {}, proposals {}",
+        step.resampled,
+        step.injected,
+        step.proposals
+    );
+    assert_eq!(step.particles_next, step.particles);
+}

@@ -33,7 +33,9 @@ use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
-use crate::mcl::particle_filter::{FilterParams, Motion, OdometryDelta, ParticleFilter, Scorer};
+use crate::mcl::particle_filter::{
+    FilterParams, Motion, OdometryDelta, ParticleFilter, ResampleStats, Scorer,
+};
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::rescore::{DetectionModel, RescoreParams, rescore};
 use crate::mcl::scoring::{mean_score, scan_log_likelihoods, vision_log_likelihood_by_score};
@@ -412,12 +414,16 @@ impl TrackingSession {
         let weighed = self.weigh(&likelihood)?;
         let estimate = self.estimate(&motion, continuous.as_ref());
         // A lost filter draws its global hypotheses from this frame's likelihood (sensor
-        // resetting).
+        // resetting). As AMCL, only a sensor update resamples: a blind frame only moved the
+        // particles, and resampling or injecting on it would throw away what the last
+        // observation said.
         let score = |poses: &[Pose2f]| likelihood.log_likelihoods(poses);
-        let r = self.filter.resample_with(
-            &prepared.space,
-            weighed.observed.then_some(&score as Scorer),
-        );
+        let r = if weighed.observed {
+            self.filter
+                .resample_with(&prepared.space, Some(&score as Scorer))
+        } else {
+            ResampleStats::unchanged(self.filter.len())
+        };
         if let Some(t) = scan_table {
             self.scan_table = Some(t);
         }

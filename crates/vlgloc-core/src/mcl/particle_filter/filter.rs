@@ -143,6 +143,19 @@ pub struct ResampleStats {
     pub bins: usize,
 }
 
+impl ResampleStats {
+    /// No resampling: the `particles` stay as they are.
+    pub fn unchanged(particles: usize) -> ResampleStats {
+        ResampleStats {
+            resampled: false,
+            particles,
+            injected: 0,
+            proposals: 0,
+            bins: 0,
+        }
+    }
+}
+
 /// The filter's state.
 #[derive(Clone, Debug)]
 pub struct ParticleFilter {
@@ -391,13 +404,7 @@ impl ParticleFilter {
             || n_now > p.max_particles;
         if !needed {
             self.injected_tail = 0;
-            return ResampleStats {
-                resampled: false,
-                particles: n_now,
-                injected: 0,
-                proposals: 0,
-                bins: 0,
-            };
+            return ResampleStats::unchanged(n_now);
         }
         let mut rng =
             ChaCha8Rng::seed_from_u64(derived_seed(self.seed, self.steps, PURPOSE_RESAMPLE));
