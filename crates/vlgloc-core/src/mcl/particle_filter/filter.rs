@@ -423,8 +423,15 @@ impl ParticleFilter {
             let bound = (p.kld.particles_for_bins(bins).ceil() as usize)
                 .clamp(p.min_particles, p.max_particles);
             if bound <= n || n >= p.max_particles || pass >= KLD_PASSES {
+                // `max_particles` is a cap, injection included: at most half the cap is
+                // injected, and the followers give up room for it.
                 let injected = ((share / (1.0 - share).max(1e-9) * n as f64).round() as usize)
-                    .min(p.max_particles.saturating_sub(n).max(n / 2));
+                    .min(p.max_particles / 2);
+                if n + injected > p.max_particles {
+                    let kept = p.max_particles - injected;
+                    let idx = low_variance(self.particles.weights(), kept, offset);
+                    poses = idx.iter().map(|&i| old[i]).collect();
+                }
                 let mut proposals = 0;
                 if injected > 0 {
                     let (drawn, scored) = self.injected(space, injected, score);
@@ -631,6 +638,26 @@ mod tests {
         assert!(injected > 0);
         // Most of the weight (the likelihood is 0.3 m wide, the spread 0.2 m a frame).
         assert!(near > 0.5, "{near}");
+    }
+
+    #[test]
+    fn the_particle_count_never_exceeds_its_cap_while_injecting() {
+        let s = space();
+        let cap = 2_000;
+        let mut f = ParticleFilter::global(&s, params(cap), 2).unwrap();
+        let truth = Pose2::new(2.0, 2.0, 0.0);
+        let kidnapped = Pose2::new(8.0, 8.0, 2.0);
+        let mut injected = 0;
+        for k in 0..40 {
+            f.predict(&Motion::Unknown { dt_s: 1.0 });
+            let ll = likelihood(f.poses(), if k < 20 { truth } else { kidnapped });
+            f.update(&ll).unwrap();
+            let r = f.resample(&s);
+            injected += r.injected;
+            assert!(r.particles <= cap, "frame {k}: {r:?}");
+            assert_eq!(f.len(), r.particles);
+        }
+        assert!(injected > 0);
     }
 
     #[test]
