@@ -2,7 +2,7 @@
 //! identical columns on a 4 m grid (all `column`) or 5 × 5 identical bookshelves on a
 //! 5.25 m grid (each its own letter `A` … `Y`).
 
-use super::env::Env;
+use super::catalog::Env;
 use super::model::{TrueWorld, labeled, object};
 use super::shapes::{outer_walls, rect};
 use vlgloc_core::geometry::Aabb;

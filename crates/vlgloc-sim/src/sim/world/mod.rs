@@ -26,7 +26,10 @@
 //! their legs ([`LidarProfile::Legs`]). The robot's paths avoid their whole outline.
 //!
 //! By concern:
-//! - [`env`](mod@env): the environments and [`generate`], which builds each one's world;
+//! - [`catalog`]: the environments ([`Env`]: names, titles, layout seeds), which every builder
+//!   and the true world name;
+//! - [`env`](mod@env): [`generate`], which dispatches to each environment's builder (the one
+//!   module that imports the builders, and no builder imports it);
 //! - [`model`]: the true world — objects, parts, solids, what the LiDAR sees;
 //! - [`shapes`]: rings of rectangles, rotated rectangles, round things, L shapes, walls;
 //! - [`halls`], [`open_plan`], [`store`], [`tiny`]: the worlds (`ug-*`, `dg-*`, `retail*`,
@@ -35,6 +38,7 @@
 //! - [`rasterize`](mod@rasterize): the occupancy grid of the true geometry.
 
 pub mod annotation;
+pub mod catalog;
 pub mod env;
 pub mod halls;
 pub mod model;
@@ -45,7 +49,8 @@ pub mod store;
 pub mod tiny;
 
 pub use annotation::{AnnotationNoise, annotate};
-pub use env::{Env, generate, generate_with_layout};
+pub use catalog::Env;
+pub use env::{generate, generate_with_layout};
 pub use model::{LEG_M, LidarProfile, Part, Solid, TrueWorld, WorldObject, legs, on_floor};
 pub use rasterize::{rasterize, rasterize_full};
 pub use shapes::{oriented_rect, rect, round};

@@ -1,7 +1,7 @@
 //! The ground truth of a simulated world: walls and objects, each object a set of solid
 //! parts, some labeled, and what the LiDAR and the cameras can see of them.
 
-use super::env::Env;
+use super::catalog::Env;
 use super::rasterize::rasterize;
 use super::shapes::{rect, round};
 use serde::{Deserialize, Serialize};

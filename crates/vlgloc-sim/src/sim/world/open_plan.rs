@@ -2,7 +2,7 @@
 //! plan, two short partitions, furniture placed irregularly by rejection sampling from a
 //! layout seed.
 
-use super::env::Env;
+use super::catalog::Env;
 use super::model::{LidarProfile, TrueWorld, WorldObject, labeled, object};
 use super::shapes::{l_shape, oriented_rect, outer_walls, rect, round};
 use rand::{RngExt, SeedableRng};

@@ -44,7 +44,7 @@
 //! Each gondola has two labeled faces, split along its long axis, so a camera in an aisle
 //! sees the label of the face turned towards it. Aisles are 0.8–1.0 m wide.
 
-use super::env::Env;
+use super::catalog::Env;
 use super::model::{LidarProfile, Part, TrueWorld, WorldObject, labeled, object};
 use super::shapes::{oriented_rect, rect, round};
 use vlgloc_core::geometry::Aabb;

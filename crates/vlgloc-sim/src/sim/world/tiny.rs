@@ -1,6 +1,6 @@
 //! `tiny`: a 6 m × 4 m room with four labeled boxes `a` … `d`, for tests.
 
-use super::env::Env;
+use super::catalog::Env;
 use super::model::{TrueWorld, labeled, object};
 use super::shapes::{outer_walls, rect};
 use vlgloc_core::geometry::Aabb;
