@@ -14,7 +14,7 @@ use crate::dataset::format::{
 use crate::sim::sensors::lidar::LidarConfig;
 use crate::sim::sensors::recognizer::PerceptionModel;
 use crate::sim::sensors::true_geometry::{RecognitionModel, TrueSensors, labels_of, place_people};
-use crate::sim::trajectory::{self, TrajectoryParams};
+use crate::sim::trajectory::{self, TrajectoryFrame, TrajectoryParams};
 use crate::sim::world::{self, AnnotationNoise, Env, TrueWorld};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use vlgloc_core::files::write_atomic;
 use vlgloc_core::geometry::Pose2;
-use vlgloc_core::map::{FOOTPRINTS_FILE, RIG_FILE, geojson, ros};
+use vlgloc_core::map::{FOOTPRINTS_FILE, FootprintMap, OccupancyGrid, RIG_FILE, geojson, ros};
 use vlgloc_core::rig::Rig;
 use vlgloc_core::{Error, Result};
 
@@ -126,10 +126,6 @@ pub struct SimSummary {
 }
 
 /// Generate the world, map and frames of `params` into `out`.
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
 pub fn simulate(
     params: &SimParams,
     out: &Path,
@@ -137,138 +133,212 @@ pub fn simulate(
 ) -> Result<SimSummary> {
     let t0 = std::time::Instant::now();
     params.validate()?;
-    let layout_seed = params
-        .layout_seed
-        .unwrap_or(params.env.default_layout_seed());
-    let world = world::generate_with_layout(params.env, layout_seed);
-    let grid = world::rasterize(&world, params.resolution_m);
-    let footprints = world::annotate(&world, &params.annotation, params.seed);
-    let perception = params
-        .perception
-        .clone()
-        .unwrap_or_else(|| PerceptionModel::for_env(params.env));
-    let lidar = LidarConfig::from(&params.lidar);
-
-    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-    rng.set_stream(1);
-    let full = world::rasterize_full(&world, params.resolution_m);
-    let traj = trajectory::generate(
-        &full,
-        &footprints,
-        &params.trajectory,
-        params.frames,
-        &mut rng,
-    )?;
-
-    let sensors = TrueSensors::new(&world)?;
-    let people = params.people.unwrap_or(match params.env {
-        Env::Retail | Env::RetailSubst => 2,
-        _ => 0,
-    });
-    let map_labels = footprints.labels();
-    let frames: Vec<FrameRecord> = traj
+    let run = Run::prepare(params)?;
+    let frames: Vec<FrameRecord> = run
+        .traj
         .par_iter()
         .enumerate()
-        .map(|(i, tf)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-            rng.set_stream(1000 + i as u64);
-            let mut people_rng = ChaCha8Rng::seed_from_u64(params.seed);
-            people_rng.set_stream(1_000_000 + i as u64);
-            let crowd = place_people(
-                &full,
-                tf.pose,
-                people,
-                params.people_radius_m,
-                &mut people_rng,
-            );
-            let scan = sensors.scan_among(tf.pose, &lidar, &crowd, &mut rng);
-            let detected =
-                sensors.detected(&params.rig, tf.pose, &params.recognition, &crowd, &mut rng);
-            let visible = labels_of(&detected);
-            // Extents draw from their own stream: the labels are the same with or without.
-            let mut extent_rng = ChaCha8Rng::seed_from_u64(params.seed);
-            extent_rng.set_stream(2_000_000 + i as u64);
-            let detections =
-                perception.apply_with_extents(&detected, &map_labels, &mut rng, &mut extent_rng);
-            let id = format!("{i:06}");
-            let images = match renderer {
-                Some(r) => Some(r.render(&world, &params.rig, tf.pose, &id, out)?),
-                None => None,
-            };
-            Ok(FrameRecord {
-                id,
-                t: tf.t_s,
-                ground_truth: Some(round_pose(tf.pose)),
-                odometry: Some(round_pose(tf.odom)),
-                scan: Some(scan),
-                detections: Some(detections),
-                visible: Some(visible),
-                images,
-            })
-        })
+        .map(|(i, tf)| run.frame(i, tf, renderer, out))
         .collect::<Result<_>>()?;
-
-    // The map as the localizer gets it.
-    let map_dir = out.join(MAP_DIR);
-    std::fs::create_dir_all(&map_dir).map_err(|e| Error::io(&map_dir, e))?;
-    ros::save_ros_map(&grid, &map_dir, "map")?;
-    geojson::save_footprints(&footprints, &map_dir.join(FOOTPRINTS_FILE))?;
-    let mut rig = params.rig.to_json_pretty();
-    rig.push('\n');
-    write_atomic(&map_dir.join(RIG_FILE), rig.as_bytes())?;
-    // The truth, apart.
-    let truth_dir = out.join(TRUTH_DIR);
-    std::fs::create_dir_all(&truth_dir).map_err(|e| Error::io(&truth_dir, e))?;
-    let mut w = serde_json::to_string_pretty(&world).expect("world serialises");
-    w.push('\n');
-    write_atomic(&truth_dir.join("world.json"), w.as_bytes())?;
-    geojson::save_footprints(&world.true_footprints(), &truth_dir.join(FOOTPRINTS_FILE))?;
-
-    let free_area_m2 = format::free_area_m2(&grid);
-    let info = DatasetInfo {
-        format: FORMAT.into(),
-        name: params.env.name().into(),
-        source: Source::Sim {
-            env: params.env,
-            layout_seed,
-        },
-        seed: Some(params.seed),
-        map: MAP_DIR.into(),
-        rig: Some(params.rig.clone()),
-        lidar: params.lidar.clone(),
-        recognition: Some(params.recognition.clone()),
-        perception: Some(perception),
-        annotation: Some(params.annotation),
-        trajectory: Some(params.trajectory.clone()),
-        odometry_noise: Some(params.trajectory.odometry_noise()),
-        truth: Some(format!("{TRUTH_DIR}/world.json")),
-        frames: frames.len(),
-        has_detections: true,
-        free_area_m2,
-        notes: vec![format!(
-            "simulated {} ({}): occupancy rasterised from the true geometry at {} m; footprints annotated with noise; scans cast on the true geometry; {people} unmapped people within {} m of the robot per frame",
-            params.env.title(),
-            params.env,
-            params.resolution_m,
-            params.people_radius_m
-        )],
-    };
-    format::write(out, &info, &frames)?;
-    let length = traj
+    write_map(out, &run.grid, &run.footprints, &params.rig)?;
+    write_truth(out, &run.world)?;
+    let free_area_m2 = format::free_area_m2(&run.grid);
+    format::write(out, &run.info(free_area_m2, frames.len()), &frames)?;
+    let length = run
+        .traj
         .windows(2)
         .map(|w| w[0].pose.distance_m(&w[1].pose))
         .sum();
     Ok(SimSummary {
         env: params.env,
         frames: frames.len(),
-        footprints: footprints.footprints.len(),
-        true_objects: world.objects.len(),
-        labels: map_labels.len(),
+        footprints: run.footprints.footprints.len(),
+        true_objects: run.world.objects.len(),
+        labels: run.map_labels.len(),
         free_area_m2,
         trajectory_length_m: length,
-        duration_s: traj.last().map_or(0.0, |f| f.t_s),
+        duration_s: run.traj.last().map_or(0.0, |f| f.t_s),
         elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
     })
+}
+
+/// One run of [`simulate`] before its frames: the world, the map as the localizer gets it,
+/// the trajectory, and what every frame's sensors draw on.
+struct Run<'p> {
+    params: &'p SimParams,
+    layout_seed: u64,
+    world: TrueWorld,
+    /// The occupancy grid the localizer gets ([`world::rasterize`]).
+    grid: OccupancyGrid,
+    /// The grid of the full geometry ([`world::rasterize_full`]): where the robot drives and
+    /// people stand.
+    full: OccupancyGrid,
+    /// The footprint annotations the localizer gets, and their labels.
+    footprints: FootprintMap,
+    map_labels: Vec<String>,
+    perception: PerceptionModel,
+    lidar: LidarConfig,
+    traj: Vec<TrajectoryFrame>,
+    sensors: TrueSensors,
+    /// People around the robot per frame.
+    people: usize,
+}
+
+impl<'p> Run<'p> {
+    fn prepare(params: &'p SimParams) -> Result<Run<'p>> {
+        let layout_seed = params
+            .layout_seed
+            .unwrap_or(params.env.default_layout_seed());
+        let world = world::generate_with_layout(params.env, layout_seed);
+        let grid = world::rasterize(&world, params.resolution_m);
+        let footprints = world::annotate(&world, &params.annotation, params.seed);
+        let perception = params
+            .perception
+            .clone()
+            .unwrap_or_else(|| PerceptionModel::for_env(params.env));
+        let lidar = LidarConfig::from(&params.lidar);
+
+        let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+        rng.set_stream(1);
+        let full = world::rasterize_full(&world, params.resolution_m);
+        let traj = trajectory::generate(
+            &full,
+            &footprints,
+            &params.trajectory,
+            params.frames,
+            &mut rng,
+        )?;
+
+        let sensors = TrueSensors::new(&world)?;
+        let people = params.people.unwrap_or(match params.env {
+            Env::Retail | Env::RetailSubst => 2,
+            _ => 0,
+        });
+        let map_labels = footprints.labels();
+        Ok(Run {
+            params,
+            layout_seed,
+            world,
+            grid,
+            full,
+            footprints,
+            map_labels,
+            perception,
+            lidar,
+            traj,
+            sensors,
+            people,
+        })
+    }
+
+    /// Frame `i` at trajectory point `tf`: its sensors, each from its own random streams,
+    /// and its images when there is a renderer.
+    fn frame(
+        &self,
+        i: usize,
+        tf: &TrajectoryFrame,
+        renderer: Option<&dyn FrameRenderer>,
+        out: &Path,
+    ) -> Result<FrameRecord> {
+        let params = self.params;
+        let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+        rng.set_stream(1000 + i as u64);
+        let mut people_rng = ChaCha8Rng::seed_from_u64(params.seed);
+        people_rng.set_stream(1_000_000 + i as u64);
+        let crowd = place_people(
+            &self.full,
+            tf.pose,
+            self.people,
+            params.people_radius_m,
+            &mut people_rng,
+        );
+        let scan = self
+            .sensors
+            .scan_among(tf.pose, &self.lidar, &crowd, &mut rng);
+        let detected =
+            self.sensors
+                .detected(&params.rig, tf.pose, &params.recognition, &crowd, &mut rng);
+        let visible = labels_of(&detected);
+        // Extents draw from their own stream: the labels are the same with or without.
+        let mut extent_rng = ChaCha8Rng::seed_from_u64(params.seed);
+        extent_rng.set_stream(2_000_000 + i as u64);
+        let detections = self.perception.apply_with_extents(
+            &detected,
+            &self.map_labels,
+            &mut rng,
+            &mut extent_rng,
+        );
+        let id = format!("{i:06}");
+        let images = match renderer {
+            Some(r) => Some(r.render(&self.world, &params.rig, tf.pose, &id, out)?),
+            None => None,
+        };
+        Ok(FrameRecord {
+            id,
+            t: tf.t_s,
+            ground_truth: Some(round_pose(tf.pose)),
+            odometry: Some(round_pose(tf.odom)),
+            scan: Some(scan),
+            detections: Some(detections),
+            visible: Some(visible),
+            images,
+        })
+    }
+
+    /// The dataset's description, for `frames` frames.
+    fn info(&self, free_area_m2: f64, frames: usize) -> DatasetInfo {
+        let params = self.params;
+        DatasetInfo {
+            format: FORMAT.into(),
+            name: params.env.name().into(),
+            source: Source::Sim {
+                env: params.env,
+                layout_seed: self.layout_seed,
+            },
+            seed: Some(params.seed),
+            map: MAP_DIR.into(),
+            rig: Some(params.rig.clone()),
+            lidar: params.lidar.clone(),
+            recognition: Some(params.recognition.clone()),
+            perception: Some(self.perception.clone()),
+            annotation: Some(params.annotation),
+            trajectory: Some(params.trajectory.clone()),
+            odometry_noise: Some(params.trajectory.odometry_noise()),
+            truth: Some(format!("{TRUTH_DIR}/world.json")),
+            frames,
+            has_detections: true,
+            free_area_m2,
+            notes: vec![format!(
+                "simulated {} ({}): occupancy rasterised from the true geometry at {} m; footprints annotated with noise; scans cast on the true geometry; {} unmapped people within {} m of the robot per frame",
+                params.env.title(),
+                params.env,
+                params.resolution_m,
+                self.people,
+                params.people_radius_m
+            )],
+        }
+    }
+}
+
+/// The map as the localizer gets it: the grid, the footprints and the rig under `MAP_DIR`.
+fn write_map(out: &Path, grid: &OccupancyGrid, footprints: &FootprintMap, rig: &Rig) -> Result<()> {
+    let map_dir = out.join(MAP_DIR);
+    std::fs::create_dir_all(&map_dir).map_err(|e| Error::io(&map_dir, e))?;
+    ros::save_ros_map(grid, &map_dir, "map")?;
+    geojson::save_footprints(footprints, &map_dir.join(FOOTPRINTS_FILE))?;
+    let mut rig = rig.to_json_pretty();
+    rig.push('\n');
+    write_atomic(&map_dir.join(RIG_FILE), rig.as_bytes())
+}
+
+/// The truth, apart from the map: the world and its true footprints under `TRUTH_DIR`.
+fn write_truth(out: &Path, world: &TrueWorld) -> Result<()> {
+    let truth_dir = out.join(TRUTH_DIR);
+    std::fs::create_dir_all(&truth_dir).map_err(|e| Error::io(&truth_dir, e))?;
+    let mut w = serde_json::to_string_pretty(world).expect("world serialises");
+    w.push('\n');
+    write_atomic(&truth_dir.join("world.json"), w.as_bytes())?;
+    geojson::save_footprints(&world.true_footprints(), &truth_dir.join(FOOTPRINTS_FILE))
 }
 
 fn round_pose(p: Pose2) -> Pose2 {
