@@ -228,16 +228,34 @@ fn pct(x: f64) -> String {
     format!("{:.0}%", 100.0 * x)
 }
 
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
+/// The advice as text: what the map is worth now, what the recognizer confuses, the
+/// suggestions, and what each step cost.
 fn print_advice(
     map: &MapDir,
     a: &advisor::Advice,
     prepared: &PreparedMap,
     sigs: &FootprintSignatures,
 ) {
+    print_assessment(map, a);
+    print_confusions(a);
+    print_suggestions(a);
+    let st = &a.stats;
+    println!(
+        "\ntime: map prepared {:.1} s, signatures {:.2} s ({} distinct), assessment {:.2} s ({} label groups, {} draws), suggestions {:.1} s ({} candidates)",
+        prepared.prepare_ms / 1e3,
+        sigs.build_ms / 1e3,
+        st.signatures,
+        st.assess_ms / 1e3,
+        st.label_groups,
+        st.distinct_draws,
+        st.suggest_ms / 1e3,
+        st.candidates
+    );
+}
+
+/// The map as it is: the grid and model assessed, the coverage and expected error under
+/// the model, with perfect detections and at the dataset's frames.
+fn print_assessment(map: &MapDir, a: &advisor::Advice) {
     let st = &a.stats;
     println!(
         "map {} · model: {} · grid {} m × {} headings ({} poses), population {}",
@@ -276,6 +294,11 @@ fn print_advice(
             pct(p.coverage)
         );
     }
+}
+
+/// What the recognizer reports in place of what it sees: the commonest confusions, and the
+/// labels reported for several others (over-abstract).
+fn print_confusions(a: &advisor::Advice) {
     if let Some(m) = &a.confusion {
         let pairs: Vec<String> = m
             .pairs()
@@ -303,8 +326,12 @@ fn print_advice(
                 .unwrap_or_default()
         );
     }
+}
+
+/// The ranked edits, each with its predicted effect and the sentence that explains it.
+fn print_suggestions(a: &advisor::Advice) {
     if a.suggestions.is_empty() {
-        println!("\nno edit among {} candidates helps", st.candidates);
+        println!("\nno edit among {} candidates helps", a.stats.candidates);
     } else {
         println!("\nsuggestions ({}):", a.search);
     }
@@ -330,15 +357,4 @@ fn print_advice(
         }
         println!("    {}", s.sentence);
     }
-    println!(
-        "\ntime: map prepared {:.1} s, signatures {:.2} s ({} distinct), assessment {:.2} s ({} label groups, {} draws), suggestions {:.1} s ({} candidates)",
-        prepared.prepare_ms / 1e3,
-        sigs.build_ms / 1e3,
-        st.signatures,
-        st.assess_ms / 1e3,
-        st.label_groups,
-        st.distinct_draws,
-        st.suggest_ms / 1e3,
-        st.candidates
-    );
 }

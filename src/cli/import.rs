@@ -1,7 +1,8 @@
 //! `vlgloc import`: recorded data as an evaluation dataset.
 
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use vlgloc::dataset::rosbag::{self, Bag, ImportSummary, RosbagParams};
 
 /// `vlgloc import FORMAT …`.
 #[derive(clap::Subcommand, Debug, Clone)]
@@ -107,67 +108,73 @@ pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
     }
 }
 
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
+/// `import rosbag`: without topics, the bag's listing; with them, the import.
 fn rosbag(a: &RosbagArgs) -> anyhow::Result<()> {
-    use vlgloc::dataset::rosbag::{self, Bag, RosbagParams};
     let bag = Bag::open(&a.bag)?;
     if a.scan_topic.is_none() && a.image_topics.is_empty() {
-        let out_hint = a
-            .out
-            .as_ref()
-            .map(|o| o.display().to_string())
-            .unwrap_or_else(|| "DIR".into());
-        let o = rosbag::overview(&bag, &out_hint)?;
-        if a.json {
-            println!("{}", serde_json::to_string_pretty(&o)?);
-            return Ok(());
-        }
-        println!(
-            "{} ({}, {} file{}): {} topics",
-            bag.path.display(),
-            bag.storage.name(),
-            bag.files.len(),
-            if bag.files.len() == 1 { "" } else { "s" },
-            o.topics.len()
-        );
-        let w = o
-            .topics
-            .iter()
-            .map(|t| t.topic.name.len())
-            .max()
-            .unwrap_or(0);
-        let tw = o
-            .topics
-            .iter()
-            .map(|t| t.topic.type_name.len())
-            .max()
-            .unwrap_or(0);
-        for t in &o.topics {
-            println!(
-                "  {:w$}  {:tw$}  {:>7}{}",
-                t.topic.name,
-                t.topic.type_name,
-                t.topic.count,
-                if t.decoded {
-                    ""
-                } else {
-                    "  (not read by vlgloc)"
-                },
-            );
-        }
-        if let Some(cmd) = &o.suggestion {
-            println!(
-                "import with (check the topics; --map names a vlgloc map whose rig.json orders the cameras):\n  {cmd}"
-            );
-        }
-        return Ok(());
+        return list_topics(a, &bag);
     }
     let Some(out) = &a.out else {
         anyhow::bail!("--out DIR is needed to import (without topics the bag's topics are listed)");
     };
+    import_bag(a, &bag, out)
+}
+
+/// The bag's topics, aligned in columns, and a suggested import command.
+fn list_topics(a: &RosbagArgs, bag: &Bag) -> anyhow::Result<()> {
+    let out_hint = a
+        .out
+        .as_ref()
+        .map(|o| o.display().to_string())
+        .unwrap_or_else(|| "DIR".into());
+    let o = rosbag::overview(bag, &out_hint)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&o)?);
+        return Ok(());
+    }
+    println!(
+        "{} ({}, {} file{}): {} topics",
+        bag.path.display(),
+        bag.storage.name(),
+        bag.files.len(),
+        if bag.files.len() == 1 { "" } else { "s" },
+        o.topics.len()
+    );
+    let w = o
+        .topics
+        .iter()
+        .map(|t| t.topic.name.len())
+        .max()
+        .unwrap_or(0);
+    let tw = o
+        .topics
+        .iter()
+        .map(|t| t.topic.type_name.len())
+        .max()
+        .unwrap_or(0);
+    for t in &o.topics {
+        println!(
+            "  {:w$}  {:tw$}  {:>7}{}",
+            t.topic.name,
+            t.topic.type_name,
+            t.topic.count,
+            if t.decoded {
+                ""
+            } else {
+                "  (not read by vlgloc)"
+            },
+        );
+    }
+    if let Some(cmd) = &o.suggestion {
+        println!(
+            "import with (check the topics; --map names a vlgloc map whose rig.json orders the cameras):\n  {cmd}"
+        );
+    }
+    Ok(())
+}
+
+/// Import the bag as a dataset in `out`, with a progress bar, then say what it holds.
+fn import_bag(a: &RosbagArgs, bag: &Bag, out: &Path) -> anyhow::Result<()> {
     let p = RosbagParams {
         scan_topic: a.scan_topic.clone(),
         image_topics: a.image_topics.clone(),
@@ -188,7 +195,7 @@ fn rosbag(a: &RosbagArgs) -> anyhow::Result<()> {
         .progress_chars("=> "),
     );
     bar.set_prefix("import rosbag");
-    let s = rosbag::import(&bag, out, &p, &|done, total| {
+    let s = rosbag::import(bag, out, &p, &|done, total| {
         bar.set_length(total);
         bar.set_position(done);
     })?;
@@ -200,6 +207,12 @@ fn rosbag(a: &RosbagArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(());
     }
+    print_import_summary(a, &s, out);
+    Ok(())
+}
+
+/// The frames imported and what they carry; damage and a missing map on stderr / as a note.
+fn print_import_summary(a: &RosbagArgs, s: &ImportSummary, out: &Path) {
     println!(
         "{} ({}): {} frames ({} with images, {} with odometry, {} with ground truth) from {} messages in {:.1} s; wrote {}",
         s.bag,
@@ -226,5 +239,4 @@ fn rosbag(a: &RosbagArgs) -> anyhow::Result<()> {
     if a.map.is_none() {
         println!("  no map: localize and eval need one (re-import with --map MAPDIR)");
     }
-    Ok(())
 }

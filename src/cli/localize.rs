@@ -186,15 +186,30 @@ pub fn print_recognition(r: &vlm::Recognition) {
     );
 }
 
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
+/// The answer as text: one line per part, in the order a reader checks them.
 fn print_answer(a: &LocalizationAnswer) {
-    let e = &a.estimate;
+    print_pose(a);
+    print_confidence(a);
+    print_modes(a);
+    if let (Some(gt), Some(em), Some(er)) = (a.ground_truth, a.error_m, a.error_rad) {
+        println!(
+            "ground truth: x {:.3}, y {:.3}, θ {:.3} → error {em:.3} m, {er:.3} rad",
+            gt.x, gt.y, gt.theta
+        );
+    }
+    print_cameras(a);
+    print_extents(a);
+    print_cost(a);
+    for w in &a.warnings {
+        println!("warning: {w}");
+    }
+}
+
+/// The run's settings, the estimate and, when refined, the global step it started from.
+fn print_pose(a: &LocalizationAnswer) {
     println!(
         "map {} · mode {} · {} hypotheses · seed {} · estimator {}",
-        a.map, a.objective, a.hypotheses, a.seed, e.estimator
+        a.map, a.objective, a.hypotheses, a.seed, a.estimate.estimator
     );
     println!(
         "estimate: x {:.3} m, y {:.3} m, θ {:.3} rad ({:.1}°){}",
@@ -214,6 +229,11 @@ fn print_answer(a: &LocalizationAnswer) {
             vlgloc::geometry::wrap_angle(a.theta - a.global.theta).abs()
         );
     }
+}
+
+/// How far to trust the estimate: its uncertainty, the best score and the ties at it.
+fn print_confidence(a: &LocalizationAnswer) {
+    let e = &a.estimate;
     let sd = a.covariance.std_devs();
     println!(
         "uncertainty: σ x {:.3} m, y {:.3} m, θ {:.3} rad; 3-σ ellipse {:.3} × {:.3} m at {:.0}°{}",
@@ -240,33 +260,36 @@ fn print_answer(a: &LocalizationAnswer) {
         "ties: {} hypotheses at the maximum, spread {:.3} m / {:.3} rad",
         e.ties, e.tie_spread_m, e.tie_spread_rad
     );
-    if a.modes.len() > 1 {
-        let modes: Vec<String> = a
-            .modes
-            .iter()
-            .map(|m| {
-                format!(
-                    "({:.2}, {:.2}, {:.2}) {:.0}%{}",
-                    m.x,
-                    m.y,
-                    m.theta,
-                    100.0 * m.share,
-                    if m.chosen { " ←" } else { "" }
-                )
-            })
-            .collect();
-        println!(
-            "modes among the best hypotheses ({} in all): {}",
-            a.mode_count,
-            modes.join("; ")
-        );
+}
+
+/// The modes among the best hypotheses, the chosen one marked; nothing when there is one.
+fn print_modes(a: &LocalizationAnswer) {
+    if a.modes.len() <= 1 {
+        return;
     }
-    if let (Some(gt), Some(em), Some(er)) = (a.ground_truth, a.error_m, a.error_rad) {
-        println!(
-            "ground truth: x {:.3}, y {:.3}, θ {:.3} → error {em:.3} m, {er:.3} rad",
-            gt.x, gt.y, gt.theta
-        );
-    }
+    let modes: Vec<String> = a
+        .modes
+        .iter()
+        .map(|m| {
+            format!(
+                "({:.2}, {:.2}, {:.2}) {:.0}%{}",
+                m.x,
+                m.y,
+                m.theta,
+                100.0 * m.share,
+                if m.chosen { " ←" } else { "" }
+            )
+        })
+        .collect();
+    println!(
+        "modes among the best hypotheses ({} in all): {}",
+        a.mode_count,
+        modes.join("; ")
+    );
+}
+
+/// Per camera what it recognized beside what the map predicts at the estimate.
+fn print_cameras(a: &LocalizationAnswer) {
     let list = |v: &[String]| {
         if v.is_empty() {
             "—".to_string()
@@ -283,20 +306,30 @@ fn print_answer(a: &LocalizationAnswer) {
             list(&cam.predicted_at_estimate)
         );
     }
-    if let Some(x) = &a.extents {
-        println!(
-            "extents: S + E/D max {:.2} (mean {:.2}), E at estimate {}{} · τ {}°, {} rays per camera, D {}",
-            x.outcome.max_score,
-            x.outcome.mean_score,
-            x.outcome.extent_score_at_estimate,
-            x.rays
-                .extent_score_at_ground_truth
-                .map_or(String::new(), |e| format!(", at ground truth {e}")),
-            x.outcome.params.tolerance_deg,
-            x.outcome.rays_per_camera.first().copied().unwrap_or(0),
-            x.outcome.params.rays_per_label
-        );
-    }
+}
+
+/// The extent score and its parameters, when the detections carried extents.
+fn print_extents(a: &LocalizationAnswer) {
+    let Some(x) = &a.extents else {
+        return;
+    };
+    println!(
+        "extents: S + E/D max {:.2} (mean {:.2}), E at estimate {}{} · τ {}°, {} rays per camera, D {}",
+        x.outcome.max_score,
+        x.outcome.mean_score,
+        x.outcome.extent_score_at_estimate,
+        x.rays
+            .extent_score_at_ground_truth
+            .map_or(String::new(), |e| format!(", at ground truth {e}")),
+        x.outcome.params.tolerance_deg,
+        x.outcome.rays_per_camera.first().copied().unwrap_or(0),
+        x.outcome.params.rays_per_label
+    );
+}
+
+/// What the answer cost: the time per step and how much of the scan likelihood the bound
+/// spared.
+fn print_cost(a: &LocalizationAnswer) {
     let t = &a.timings;
     println!(
         "time: {:.0} ms (sampling {:.0}, vision {:.0}, scan {:.0}, estimate {:.0}, refine {:.0}, heatmap {:.0})",
@@ -314,8 +347,5 @@ fn print_answer(a: &LocalizationAnswer) {
                 String::new()
             }
         );
-    }
-    for w in &a.warnings {
-        println!("warning: {w}");
     }
 }
