@@ -29,10 +29,6 @@ struct Counts {
 }
 
 /// Measure a model from `records`, for a map whose labels are `map_labels`.
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
 pub fn from_records(records: &[LogRecord], map_labels: &[String]) -> ConfusionModel {
     let with_truth = records
         .iter()
@@ -44,8 +40,7 @@ pub fn from_records(records: &[LogRecord], map_labels: &[String]) -> ConfusionMo
         .count();
     let use_estimate = with_truth == 0;
     let known: BTreeSet<&str> = map_labels.iter().map(String::as_str).collect();
-    let mut counts: BTreeMap<String, Counts> = BTreeMap::new();
-    let mut views = 0usize;
+    let mut tally = Tally::default();
     for r in records {
         let excluded: BTreeSet<&str> = r.exclude_labels.iter().map(|s| s.trim()).collect();
         let keep = |l: &&str| known.contains(l) && !excluded.contains(l);
@@ -55,7 +50,6 @@ pub fn from_records(records: &[LogRecord], map_labels: &[String]) -> ConfusionMo
                 (None, true) => &c.predicted_at_estimate,
                 (None, false) => continue,
             };
-            views += 1;
             let p: BTreeSet<&str> = truth.iter().map(String::as_str).filter(keep).collect();
             let reported: BTreeSet<&str> = c
                 .recognized
@@ -64,64 +58,11 @@ pub fn from_records(records: &[LogRecord], map_labels: &[String]) -> ConfusionMo
                 .map(String::as_str)
                 .filter(keep)
                 .collect();
-            let missed: Vec<&str> = p.difference(&reported).copied().collect();
-            let extra: Vec<&str> = reported.difference(&p).copied().collect();
-            for &l in &p {
-                let e = counts.entry(l.to_string()).or_default();
-                e.seen += 1.0;
-                if reported.contains(l) {
-                    e.correct += 1.0;
-                }
-            }
-            for &l in &reported {
-                let e = counts.entry(l.to_string()).or_default();
-                e.reported += 1.0;
-                if p.contains(l) {
-                    e.reported_seen += 1.0;
-                }
-            }
-            let w = 1.0 / missed.len().max(extra.len()).max(1) as f64;
-            for &r in &extra {
-                for &m in &missed {
-                    *counts
-                        .entry(m.to_string())
-                        .or_default()
-                        .as_other
-                        .entry(r.to_string())
-                        .or_insert(0.0) += w;
-                }
-                counts.entry(r.to_string()).or_default().false_positive +=
-                    1.0 - w * missed.len() as f64;
-            }
+            tally.add_view(&p, &reported);
         }
     }
-    let (seen, correct) = counts
-        .values()
-        .fold((0.0, 0.0), |(s, c), k| (s + k.seen, c + k.correct));
-    let default_recall = if seen > 0.0 { correct / seen } else { 1.0 };
-    let mut labels = BTreeMap::new();
-    let mut false_positives = BTreeMap::new();
-    for (l, k) in &counts {
-        if k.seen > 0.0 {
-            labels.insert(
-                l.clone(),
-                LabelConfusion {
-                    recall: k.correct / k.seen,
-                    reported_as: k
-                        .as_other
-                        .iter()
-                        .map(|(r, w)| (r.clone(), w / k.seen))
-                        .collect(),
-                    precision: (k.reported > 0.0).then(|| k.reported_seen / k.reported),
-                    seen: Some(k.seen as u64),
-                    reported: Some(k.reported as u64),
-                },
-            );
-        }
-        if k.false_positive > 1e-12 && views > 0 {
-            false_positives.insert(l.clone(), k.false_positive / views as f64);
-        }
-    }
+    let views = tally.views;
+    let (default_recall, labels, false_positives) = tally.rates();
     ConfusionModel {
         source: format!(
             "{} logged localizations ({views} camera views{})",
@@ -135,6 +76,85 @@ pub fn from_records(records: &[LogRecord], map_labels: &[String]) -> ConfusionMo
         default_recall,
         labels,
         false_positives,
+    }
+}
+
+/// The counts of every label over the camera views, before they become rates.
+#[derive(Default)]
+struct Tally {
+    counts: BTreeMap<String, Counts>,
+    views: usize,
+}
+
+impl Tally {
+    /// One camera view: `p`, the labels it could see, and `reported`, those it reported.
+    fn add_view(&mut self, p: &BTreeSet<&str>, reported: &BTreeSet<&str>) {
+        let counts = &mut self.counts;
+        self.views += 1;
+        let missed: Vec<&str> = p.difference(reported).copied().collect();
+        let extra: Vec<&str> = reported.difference(p).copied().collect();
+        for &l in p {
+            let e = counts.entry(l.to_string()).or_default();
+            e.seen += 1.0;
+            if reported.contains(l) {
+                e.correct += 1.0;
+            }
+        }
+        for &l in reported {
+            let e = counts.entry(l.to_string()).or_default();
+            e.reported += 1.0;
+            if p.contains(l) {
+                e.reported_seen += 1.0;
+            }
+        }
+        // Each missed label pairs with each extra one, a view counting at most once per label.
+        let w = 1.0 / missed.len().max(extra.len()).max(1) as f64;
+        for &r in &extra {
+            for &m in &missed {
+                *counts
+                    .entry(m.to_string())
+                    .or_default()
+                    .as_other
+                    .entry(r.to_string())
+                    .or_insert(0.0) += w;
+            }
+            counts.entry(r.to_string()).or_default().false_positive +=
+                1.0 - w * missed.len() as f64;
+        }
+    }
+
+    /// The rates: the recall of labels no view saw (the share of every label seen that was
+    /// reported), per label seen its confusion, and per label its false positives per view.
+    fn rates(&self) -> (f64, BTreeMap<String, LabelConfusion>, BTreeMap<String, f64>) {
+        let (seen, correct) = self
+            .counts
+            .values()
+            .fold((0.0, 0.0), |(s, c), k| (s + k.seen, c + k.correct));
+        let default_recall = if seen > 0.0 { correct / seen } else { 1.0 };
+        let mut labels = BTreeMap::new();
+        let mut false_positives = BTreeMap::new();
+        for (l, k) in &self.counts {
+            if k.seen > 0.0 {
+                labels.insert(
+                    l.clone(),
+                    LabelConfusion {
+                        recall: k.correct / k.seen,
+                        reported_as: k
+                            .as_other
+                            .iter()
+                            .map(|(r, w)| (r.clone(), w / k.seen))
+                            .collect(),
+                        precision: (k.reported > 0.0).then(|| k.reported_seen / k.reported),
+                        seen: Some(k.seen as u64),
+                        reported: Some(k.reported as u64),
+                    },
+                );
+            }
+            if k.false_positive > 1e-12 && self.views > 0 {
+                false_positives.insert(l.clone(), k.false_positive / self.views as f64);
+            }
+        }
+        (default_recall, labels, false_positives)
     }
 }
 

@@ -46,18 +46,34 @@ pub struct FootprintSignatures {
     pub build_ms: f64,
 }
 
+/// What the population poses of one signature add up to while they are cast.
 struct Accumulated {
     moments: Moments,
     bins: Vec<u32>,
 }
 
+impl Accumulated {
+    /// No population pose yet (a signature seen only at evaluation poses keeps it so).
+    fn empty() -> Accumulated {
+        Accumulated {
+            moments: Moments::default(),
+            bins: vec![],
+        }
+    }
+}
+
+/// The distinct signatures numbered, with their moments and bins, and each evaluation
+/// pose's signature id.
+struct Numbered {
+    keys: Vec<Box<[u16]>>,
+    moments: Vec<Moments>,
+    bins: Vec<Box<[(u32, u32)]>>,
+    pose_signature: Vec<u32>,
+}
+
 impl FootprintSignatures {
     /// Cast the rig's rays from every population and grid pose through `vis` (the prepared
     /// map's fast table or exact casting) and group the poses by what they hit.
-    #[expect(
-        clippy::too_many_lines,
-        reason = "not yet split into named steps; clippy.toml holds the limit"
-    )]
     pub fn build(
         prepared: &PreparedMap,
         vis: &dyn Visibility,
@@ -75,88 +91,17 @@ impl FootprintSignatures {
         let coarse = CoarseGrid::new(prepared.bounds);
         let rays = &prepared.rays;
         let poses = prepared.space.sample(population, options.seed);
-
-        // Per chunk (in order, so sums are deterministic), the signatures of its poses.
-        let chunks: Vec<HashMap<Box<[u16]>, Accumulated>> = poses
-            .par_chunks(CHUNK)
-            .map(|chunk| {
-                let mut hits = vec![0 as HitCode; rays.total_rays()];
-                let mut key = vec![];
-                let mut out: HashMap<Box<[u16]>, Accumulated> = HashMap::new();
-                for &p in chunk {
-                    signature_key(vis, rays, p, &mut hits, &mut key);
-                    let acc = out.entry(key.as_slice().into()).or_insert(Accumulated {
-                        moments: Moments::default(),
-                        bins: vec![],
-                    });
-                    acc.moments.add(&Moments::of(p));
-                    acc.bins.push(coarse.cell_of(p.x as f64, p.y as f64));
-                }
-                out
-            })
-            .collect();
-        let mut all: HashMap<Box<[u16]>, Accumulated> = HashMap::new();
-        for chunk in chunks {
-            for (k, a) in chunk {
-                match all.get_mut(&k) {
-                    Some(acc) => {
-                        acc.moments.add(&a.moments);
-                        acc.bins.extend(a.bins);
-                    }
-                    None => {
-                        all.insert(k, a);
-                    }
-                }
-            }
+        let mut all = population_signatures(vis, rays, &coarse, &poses);
+        let pose_keys = evaluation_keys(vis, rays, &grid, probes);
+        for k in &pose_keys {
+            all.entry(k.clone()).or_insert_with(Accumulated::empty);
         }
-        let n_grid = grid.len();
-        let pose = |k: usize| {
-            if k < n_grid {
-                grid.pose(k)
-            } else {
-                probes[k - n_grid]
-            }
-        };
-        let grid_keys: Vec<Box<[u16]>> = (0..n_grid + probes.len())
-            .into_par_iter()
-            .map_init(
-                || (vec![0 as HitCode; rays.total_rays()], vec![]),
-                |(hits, key), k| {
-                    signature_key(vis, rays, pose(k), hits, key);
-                    key.as_slice().into()
-                },
-            )
-            .collect();
-        for k in &grid_keys {
-            all.entry(k.clone()).or_insert(Accumulated {
-                moments: Moments::default(),
-                bins: vec![],
-            });
-        }
-        // Sorted by key: ids independent of hashing and threads.
-        let mut entries: Vec<(Box<[u16]>, Accumulated)> = all.into_iter().collect();
-        entries.par_sort_unstable_by(|a, b| a.0.cmp(&b.0));
-        let index: HashMap<&[u16], u32> = entries
-            .iter()
-            .enumerate()
-            .map(|(i, (k, _))| (&**k, i as u32))
-            .collect();
-        let pose_signature = grid_keys.iter().map(|k| index[&**k]).collect();
-        drop(index);
-        let (mut keys, mut moments, mut bins) = (vec![], vec![], vec![]);
-        for (k, mut a) in entries {
-            keys.push(k);
-            moments.push(a.moments);
-            a.bins.sort_unstable();
-            let mut counted: Vec<(u32, u32)> = vec![];
-            for c in a.bins {
-                match counted.last_mut() {
-                    Some((last, n)) if *last == c => *n += 1,
-                    _ => counted.push((c, 1)),
-                }
-            }
-            bins.push(counted.into_boxed_slice());
-        }
+        let Numbered {
+            keys,
+            moments,
+            bins,
+            pose_signature,
+        } = number_signatures(all, &pose_keys);
         Ok(FootprintSignatures {
             n_cameras: rays.cameras.len(),
             n_footprints: prepared.n_footprints,
@@ -218,6 +163,109 @@ impl FootprintSignatures {
     /// The signature of evaluation pose `k`.
     pub fn pose_signature(&self, k: usize) -> usize {
         self.pose_signature[k] as usize
+    }
+}
+
+/// The signatures of the population `poses`, each with its poses' moments and coarse bins.
+/// Chunks are cast in parallel and merged in order, so the sums are deterministic.
+fn population_signatures(
+    vis: &dyn Visibility,
+    rays: &RigRays,
+    coarse: &CoarseGrid,
+    poses: &[Pose2f],
+) -> HashMap<Box<[u16]>, Accumulated> {
+    let chunks: Vec<HashMap<Box<[u16]>, Accumulated>> = poses
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let mut hits = vec![0 as HitCode; rays.total_rays()];
+            let mut key = vec![];
+            let mut out: HashMap<Box<[u16]>, Accumulated> = HashMap::new();
+            for &p in chunk {
+                signature_key(vis, rays, p, &mut hits, &mut key);
+                let acc = out
+                    .entry(key.as_slice().into())
+                    .or_insert_with(Accumulated::empty);
+                acc.moments.add(&Moments::of(p));
+                acc.bins.push(coarse.cell_of(p.x as f64, p.y as f64));
+            }
+            out
+        })
+        .collect();
+    let mut all: HashMap<Box<[u16]>, Accumulated> = HashMap::new();
+    for chunk in chunks {
+        for (k, a) in chunk {
+            match all.get_mut(&k) {
+                Some(acc) => {
+                    acc.moments.add(&a.moments);
+                    acc.bins.extend(a.bins);
+                }
+                None => {
+                    all.insert(k, a);
+                }
+            }
+        }
+    }
+    all
+}
+
+/// The signature key of every evaluation pose: the grid's, then the probes.
+fn evaluation_keys(
+    vis: &dyn Visibility,
+    rays: &RigRays,
+    grid: &PoseGrid,
+    probes: &[Pose2f],
+) -> Vec<Box<[u16]>> {
+    let n_grid = grid.len();
+    let pose = |k: usize| {
+        if k < n_grid {
+            grid.pose(k)
+        } else {
+            probes[k - n_grid]
+        }
+    };
+    (0..n_grid + probes.len())
+        .into_par_iter()
+        .map_init(
+            || (vec![0 as HitCode; rays.total_rays()], vec![]),
+            |(hits, key), k| {
+                signature_key(vis, rays, pose(k), hits, key);
+                key.as_slice().into()
+            },
+        )
+        .collect()
+}
+
+/// Number the signatures in key order (ids independent of hashing and threads), count each
+/// one's poses per coarse bin, and look up the id of every evaluation pose's key.
+fn number_signatures(all: HashMap<Box<[u16]>, Accumulated>, pose_keys: &[Box<[u16]>]) -> Numbered {
+    let mut entries: Vec<(Box<[u16]>, Accumulated)> = all.into_iter().collect();
+    entries.par_sort_unstable_by(|a, b| a.0.cmp(&b.0));
+    let index: HashMap<&[u16], u32> = entries
+        .iter()
+        .enumerate()
+        .map(|(i, (k, _))| (&**k, i as u32))
+        .collect();
+    let pose_signature = pose_keys.iter().map(|k| index[&**k]).collect();
+    drop(index);
+    let (mut keys, mut moments, mut bins) = (vec![], vec![], vec![]);
+    for (k, mut a) in entries {
+        keys.push(k);
+        moments.push(a.moments);
+        a.bins.sort_unstable();
+        let mut counted: Vec<(u32, u32)> = vec![];
+        for c in a.bins {
+            match counted.last_mut() {
+                Some((last, n)) if *last == c => *n += 1,
+                _ => counted.push((c, 1)),
+            }
+        }
+        bins.push(counted.into_boxed_slice());
+    }
+    Numbered {
+        keys,
+        moments,
+        bins,
+        pose_signature,
     }
 }
 

@@ -349,10 +349,6 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// Steps 3 and 4 on given panoramic scans (built at `scan`'s angular increment).
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
 pub fn localize_with(
     map: &CbglMap,
     pano: &PanoramicScans,
@@ -361,11 +357,7 @@ pub fn localize_with(
 ) -> Result<CbglResult> {
     params.validate()?;
     let laser_in_robot = scan.laser_pose();
-    // Real beams with a valid range: (beam index, robot... laser-frame angle, range).
-    let beams: Vec<(usize, f64, f32)> = (0..scan.ranges.len())
-        .filter(|&i| scan.is_valid_range(scan.ranges[i]))
-        .map(|i| (i, scan.beam_angle(i), scan.ranges[i].expect("valid") as f32))
-        .collect();
+    let beams = valid_beams(scan);
     if beams.is_empty() {
         return Err(Error::invalid(
             "cbgl: the scan has no valid range to compare",
@@ -374,79 +366,27 @@ pub fn localize_with(
     if pano.positions.is_empty() {
         return Err(Error::invalid("cbgl: no positions"));
     }
-    let n = pano.rays as i64;
     let orientations: Vec<f64> = (0..params.da)
         .map(|j| wrap_angle(std::f64::consts::TAU * j as f64 / params.da as f64))
         .collect();
-    // Panoramic index of each valid beam for each orientation.
-    let index: Vec<Vec<u32>> = orientations
-        .iter()
-        .map(|&th| {
-            beams
-                .iter()
-                .map(|&(_, a, _)| {
-                    let k = ((th + a) / pano.increment_rad).round() as i64;
-                    k.rem_euclid(n) as u32
-                })
-                .collect()
-        })
-        .collect();
-    let real: Vec<f32> = beams.iter().map(|b| b.2).collect();
+    let index = panoramic_indices(pano, &beams, &orientations);
+    let real: Vec<f32> = beams.iter().map(|b| b.range_m).collect();
 
     let t = Instant::now();
     let k = params.k.min(pano.positions.len() * params.da);
-    // (caer, position, orientation), best k per chunk, merged.
-    type Cand = (f32, u32, u32);
-    let better = |a: &Cand, b: &Cand| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2));
-    let top: Vec<Cand> = (0..pano.positions.len())
-        .into_par_iter()
-        .fold(Vec::new, |mut acc: Vec<Cand>, p| {
-            let v = pano.ranges_at(p);
-            for (o, idx) in index.iter().enumerate() {
-                let mut sum = 0.0f32;
-                for (r, &j) in real.iter().zip(idx) {
-                    sum += (r - v[j as usize]).abs();
-                }
-                push_top(&mut acc, (sum, p as u32, o as u32), k, better);
-            }
-            acc
-        })
-        .reduce(Vec::new, |mut a, b| {
-            for c in b {
-                push_top(&mut a, c, k, better);
-            }
-            a
-        });
+    let top = least_caer(pano, &index, &real, k);
     let caer_ms = ms(t);
 
     // The real scan's points in the laser frame, for ICP.
     let points: Vec<[f64; 2]> = beams
         .iter()
-        .map(|&(_, a, r)| [r as f64 * a.cos(), r as f64 * a.sin()])
-        .collect();
-    let t = Instant::now();
-    let mut candidates: Vec<CbglCandidate> = top
-        .par_iter()
-        .map(|&(c, p, o)| {
-            let pos = pano.positions[p as usize];
-            let initial = Pose2::new(pos[0], pos[1], orientations[o as usize]);
-            let icp = icp_point_to_line(&map.lines, &points, initial, &params.icp);
-            let refined = if icp.pose.is_finite() && map.is_free([icp.pose.x, icp.pose.y]) {
-                icp.pose
-            } else {
-                initial
-            };
-            let (refined_caer, compared_rays) = map.caer_at(refined, scan);
-            CbglCandidate {
-                initial,
-                initial_caer: c as f64,
-                refined,
-                refined_caer,
-                compared_rays,
-                icp,
-            }
+        .map(|b| {
+            let (a, r) = (b.angle_rad, b.range_m as f64);
+            [r * a.cos(), r * a.sin()]
         })
         .collect();
+    let t = Instant::now();
+    let mut candidates = refine(map, pano, scan, &points, &orientations, &top, &params.icp);
     let icp_ms = ms(t);
     candidates.sort_by(|a, b| {
         a.refined_caer
@@ -468,6 +408,106 @@ pub fn localize_with(
         },
         candidates,
     })
+}
+
+/// A real beam with a valid range.
+#[derive(Clone, Copy)]
+struct Beam {
+    /// In the laser frame.
+    angle_rad: f64,
+    range_m: f32,
+}
+
+/// The beams of `scan` whose range is valid, in order.
+fn valid_beams(scan: &Scan) -> Vec<Beam> {
+    (0..scan.ranges.len())
+        .filter(|&i| scan.is_valid_range(scan.ranges[i]))
+        .map(|i| Beam {
+            angle_rad: scan.beam_angle(i),
+            range_m: scan.ranges[i].expect("valid") as f32,
+        })
+        .collect()
+}
+
+/// Per orientation, the panoramic ray nearest in angle to each beam.
+fn panoramic_indices(pano: &PanoramicScans, beams: &[Beam], orientations: &[f64]) -> Vec<Vec<u32>> {
+    let n = pano.rays as i64;
+    orientations
+        .iter()
+        .map(|&th| {
+            beams
+                .iter()
+                .map(|b| {
+                    let k = ((th + b.angle_rad) / pano.increment_rad).round() as i64;
+                    k.rem_euclid(n) as u32
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// A hypothesis ranked by CAER: (CAER, position, orientation).
+type Ranked = (f32, u32, u32);
+
+/// Step 3: the `k` hypotheses of least CAER, best first (ties broken by position, then
+/// orientation, so the answer does not depend on the threads). `index` is
+/// [`panoramic_indices`], `real` the beams' ranges.
+fn least_caer(pano: &PanoramicScans, index: &[Vec<u32>], real: &[f32], k: usize) -> Vec<Ranked> {
+    let better =
+        |a: &Ranked, b: &Ranked| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2));
+    (0..pano.positions.len())
+        .into_par_iter()
+        .fold(Vec::new, |mut acc: Vec<Ranked>, p| {
+            let v = pano.ranges_at(p);
+            for (o, idx) in index.iter().enumerate() {
+                let mut sum = 0.0f32;
+                for (r, &j) in real.iter().zip(idx) {
+                    sum += (r - v[j as usize]).abs();
+                }
+                push_top(&mut acc, (sum, p as u32, o as u32), k, better);
+            }
+            acc
+        })
+        .reduce(Vec::new, |mut a, b| {
+            for c in b {
+                push_top(&mut a, c, k, better);
+            }
+            a
+        })
+}
+
+/// Step 4: each of `top` refined by ICP of the scan's `points` (laser frame), kept only
+/// inside the free space, and rescored by CAER at the pose it ends at.
+fn refine(
+    map: &CbglMap,
+    pano: &PanoramicScans,
+    scan: &Scan,
+    points: &[[f64; 2]],
+    orientations: &[f64],
+    top: &[Ranked],
+    icp_params: &IcpParams,
+) -> Vec<CbglCandidate> {
+    top.par_iter()
+        .map(|&(c, p, o)| {
+            let pos = pano.positions[p as usize];
+            let initial = Pose2::new(pos[0], pos[1], orientations[o as usize]);
+            let icp = icp_point_to_line(&map.lines, points, initial, icp_params);
+            let refined = if icp.pose.is_finite() && map.is_free([icp.pose.x, icp.pose.y]) {
+                icp.pose
+            } else {
+                initial
+            };
+            let (refined_caer, compared_rays) = map.caer_at(refined, scan);
+            CbglCandidate {
+                initial,
+                initial_caer: c as f64,
+                refined,
+                refined_caer,
+                compared_rays,
+                icp,
+            }
+        })
+        .collect()
 }
 
 fn inverse(p: &Pose2) -> Pose2 {

@@ -62,11 +62,62 @@ pub struct MapLines {
 }
 
 impl MapLines {
-    #[expect(
-        clippy::too_many_lines,
-        reason = "not yet split into named steps; clippy.toml holds the limit"
-    )]
+    /// The boundary points of `grid` with their normals, and the nearest of them to every
+    /// cell within `lookup_radius_m`.
     pub fn new(grid: &OccupancyGrid, lookup_radius_m: f64) -> MapLines {
+        let boundary = Boundary::of(grid);
+        let normals = boundary.normals(grid);
+        let nearest = boundary.brushfire(grid, lookup_radius_m);
+        MapLines {
+            width: grid.width,
+            height: grid.height,
+            resolution_m: grid.resolution_m,
+            origin: grid.origin,
+            points: boundary.points,
+            normals,
+            nearest,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The nearest boundary point to `p` and its line normal, if one is within the radius.
+    pub fn nearest(&self, p: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
+        let (s, c) = self.origin[2].sin_cos();
+        let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
+        let gx = (c * dx + s * dy) / self.resolution_m;
+        let gy = (-s * dx + c * dy) / self.resolution_m;
+        if !(gx >= 0.0 && gy >= 0.0 && gx < self.width as f64 && gy < self.height as f64) {
+            return None;
+        }
+        let k = self.nearest[gy as usize * self.width + gx as usize];
+        (k != NONE).then(|| (self.points[k as usize], self.normals[k as usize]))
+    }
+}
+
+/// The grid's boundary points: occupied cells with a free 4-neighbour, moved half a cell
+/// towards the free side.
+struct Boundary {
+    /// Grid width and height, cells.
+    w: usize,
+    h: usize,
+    /// Per cell: index of its boundary point, or NONE.
+    cell_point: Vec<u32>,
+    /// Boundary points in the map frame.
+    points: Vec<[f64; 2]>,
+    /// Per point: its cell (column, row) and the sum of the unit steps to its free
+    /// 4-neighbours.
+    cells: Vec<(i64, i64, [f64; 2])>,
+}
+
+impl Boundary {
+    fn of(grid: &OccupancyGrid) -> Boundary {
         let (w, h) = (grid.width, grid.height);
         let occupied =
             |c: i64, r: i64| grid.get(c, r).is_some_and(OccupancyGrid::is_occupied_value);
@@ -104,8 +155,20 @@ impl MapLines {
                 cells.push((c, r, towards));
             }
         }
-        // Normals by PCA over the boundary points in a 5 × 5 window.
-        let normals = cells
+        Boundary {
+            w,
+            h,
+            cell_point,
+            points,
+            cells,
+        }
+    }
+
+    /// Normals by PCA over the boundary points in a 5 × 5 window; a point alone in its
+    /// window takes the direction of its free side.
+    fn normals(&self, grid: &OccupancyGrid) -> Vec<[f64; 2]> {
+        let (w, h) = (self.w, self.h);
+        self.cells
             .iter()
             .map(|&(c, r, towards)| {
                 let mut pts = vec![];
@@ -115,9 +178,9 @@ impl MapLines {
                         if cc < 0 || rr < 0 || cc >= w as i64 || rr >= h as i64 {
                             continue;
                         }
-                        let k = cell_point[rr as usize * w + cc as usize];
+                        let k = self.cell_point[rr as usize * w + cc as usize];
                         if k != NONE {
-                            pts.push(points[k as usize]);
+                            pts.push(self.points[k as usize]);
                         }
                     }
                 }
@@ -129,13 +192,20 @@ impl MapLines {
                     [co * t[0] - s * t[1], s * t[0] + co * t[1]]
                 })
             })
-            .collect();
-        // Brushfire: nearest boundary point for every cell within the radius.
+            .collect()
+    }
+
+    /// Brushfire: per cell, the nearest boundary point within `lookup_radius_m`, or NONE.
+    /// Waves spread from every point at once; where two meet in the same wave, the source
+    /// closer to the cell centre wins.
+    fn brushfire(&self, grid: &OccupancyGrid, lookup_radius_m: f64) -> Vec<u32> {
+        let (w, h) = (self.w, self.h);
+        let points = &self.points;
         let radius_cells = (lookup_radius_m / grid.resolution_m).ceil().max(1.0) as i64;
         let mut nearest = vec![NONE; w * h];
         let mut depth = vec![0u16; w * h];
         let mut queue = VecDeque::new();
-        for (i, &k) in cell_point.iter().enumerate() {
+        for (i, &k) in self.cell_point.iter().enumerate() {
             if k != NONE {
                 nearest[i] = k;
                 queue.push_back(i);
@@ -160,7 +230,6 @@ impl MapLines {
                         depth[j] = depth[i] + 1;
                         queue.push_back(j);
                     } else if depth[j] == depth[i] + 1 {
-                        // Same wave: keep whichever source is closer to the cell centre.
                         let centre = grid.cell_center(cc as usize, rr as usize);
                         let cur = points[nearest[j] as usize];
                         let d_cur = (cur[0] - centre[0]).hypot(cur[1] - centre[1]);
@@ -172,36 +241,7 @@ impl MapLines {
                 }
             }
         }
-        MapLines {
-            width: w,
-            height: h,
-            resolution_m: grid.resolution_m,
-            origin: grid.origin,
-            points,
-            normals,
-            nearest,
-        }
-    }
-
-    pub fn len(&self) -> usize {
-        self.points.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
-    }
-
-    /// The nearest boundary point to `p` and its line normal, if one is within the radius.
-    pub fn nearest(&self, p: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
-        let (s, c) = self.origin[2].sin_cos();
-        let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
-        let gx = (c * dx + s * dy) / self.resolution_m;
-        let gy = (-s * dx + c * dy) / self.resolution_m;
-        if !(gx >= 0.0 && gy >= 0.0 && gx < self.width as f64 && gy < self.height as f64) {
-            return None;
-        }
-        let k = self.nearest[gy as usize * self.width + gx as usize];
-        (k != NONE).then(|| (self.points[k as usize], self.normals[k as usize]))
+        nearest
     }
 }
 
