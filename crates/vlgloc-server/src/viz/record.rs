@@ -8,6 +8,7 @@ use rerun::blueprint::{
 };
 use vlgloc_core::geometry::Pose2;
 use vlgloc_core::likelihood::Objective;
+use vlgloc_core::localizer::Layers;
 use vlgloc_core::localizer::extents::{ExtentRay, ReportedExtent};
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::heatmap::{Heatmap, colour_ramp};
@@ -176,37 +177,53 @@ pub(super) fn image_placement(top_left: [f64; 2], cell_m: f64) -> rerun::Transfo
 
 /// Log one localization (its own recording): map, layers, poses, rays, cameras, settings
 /// and the blueprint.
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
 pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), VizError> {
     let names: Vec<String> = r.map.rig.cameras.iter().map(|c| c.name.clone()).collect();
     send_blueprint(rec, &blueprint(&names, false))?;
     log_map(rec, r.map)?;
     if let Some(layers) = &r.result.layers {
-        for (objective, heatmap) in &layers.heatmaps {
-            log_heatmap(rec, &heatmap_entity(*objective), heatmap)?;
-        }
-        let best = layers.top_hypotheses.first().map_or(0.0, |t| t.1);
-        let worst = layers.top_hypotheses.last().map_or(0.0, |t| t.1);
-        let span = (best - worst).max(1e-9);
-        rec.log(
-            "localization/particles",
-            &rerun::Points2D::new(
-                layers
-                    .top_hypotheses
-                    .iter()
-                    .map(|(p, _)| to_view([p.x, p.y])),
-            )
-            .with_colors(layers.top_hypotheses.iter().map(|(_, ll)| {
-                let [r, g, b] = colour_ramp((ll - worst) / span);
-                rerun::Color::from_rgb(r, g, b)
-            }))
-            .with_radii([0.03f32])
-            .with_draw_order(30.0),
-        )?;
+        log_layers(rec, layers)?;
     }
+    log_poses(rec, r)?;
+    log_all_rays(rec, r)?;
+    log_cameras(rec, r, &names)?;
+    rec.log(
+        "settings",
+        &rerun::TextDocument::from_markdown(settings_markdown(r)),
+    )?;
+    Ok(())
+}
+
+/// The layers asked for: the heatmaps, and the best hypotheses
+/// (`localization/particles`) coloured by their log-likelihood from the worst to the best.
+fn log_layers(rec: &RecordingStream, layers: &Layers) -> Result<(), VizError> {
+    for (objective, heatmap) in &layers.heatmaps {
+        log_heatmap(rec, &heatmap_entity(*objective), heatmap)?;
+    }
+    let best = layers.top_hypotheses.first().map_or(0.0, |t| t.1);
+    let worst = layers.top_hypotheses.last().map_or(0.0, |t| t.1);
+    let span = (best - worst).max(1e-9);
+    rec.log(
+        "localization/particles",
+        &rerun::Points2D::new(
+            layers
+                .top_hypotheses
+                .iter()
+                .map(|(p, _)| to_view([p.x, p.y])),
+        )
+        .with_colors(layers.top_hypotheses.iter().map(|(_, ll)| {
+            let [r, g, b] = colour_ramp((ll - worst) / span);
+            rerun::Color::from_rgb(r, g, b)
+        }))
+        .with_radii([0.03f32])
+        .with_draw_order(30.0),
+    )?;
+    Ok(())
+}
+
+/// The estimate, the global step's pose when it was refined, the uncertainty and modes,
+/// and the ground truth when known.
+fn log_poses(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), VizError> {
     log_pose(
         rec,
         "localization/estimate",
@@ -233,6 +250,11 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
             [20, 170, 60],
         )?;
     }
+    Ok(())
+}
+
+/// The rig's rays at the estimate and at the ground truth, then the extent rays at both.
+fn log_all_rays(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), VizError> {
     log_rays(
         rec,
         "localization/rays/estimate",
@@ -257,6 +279,16 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
             log_extent_rays(rec, "localization/rays/extents/ground_truth", rays)?;
         }
     }
+    Ok(())
+}
+
+/// Per camera (`names`, in rig order): its image with the reported extents over it, and
+/// the labels it recognized beside those the map predicts.
+fn log_cameras(
+    rec: &RecordingStream,
+    r: &LocalizationRecord,
+    names: &[String],
+) -> Result<(), VizError> {
     let reported = r.result.extent.as_ref().map(|x| &x.reported);
     for (i, name) in names.iter().enumerate() {
         if let Some(Some(bytes)) = r.images.get(i) {
@@ -278,10 +310,6 @@ pub fn log_localization(rec: &RecordingStream, r: &LocalizationRecord) -> Result
             &rerun::TextDocument::from_markdown(camera_markdown(r, i, name)),
         )?;
     }
-    rec.log(
-        "settings",
-        &rerun::TextDocument::from_markdown(settings_markdown(r)),
-    )?;
     Ok(())
 }
 

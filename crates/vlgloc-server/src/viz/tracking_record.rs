@@ -8,29 +8,47 @@
 //! (`tracking/settings`). Only
 //! conversions of what the filter computed; no tracking math here.
 
+#[cfg(feature = "rerun")]
+use super::record::{
+    blueprint, ellipse_strip, log_map, open_recording, pose_arrow, send_blueprint,
+};
+#[cfg(feature = "rerun")]
+use super::to_view;
 use super::{RerunTarget, VizError};
+#[cfg(feature = "rerun")]
+use rerun::RecordingStream;
 use vlgloc_core::map::MapDir;
+#[cfg(feature = "rerun")]
+use vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS;
 use vlgloc_eval::eval::drives::TrackReport;
+#[cfg(feature = "rerun")]
+use vlgloc_eval::eval::drives::TrackedFrame;
 
 /// Record `report` as the recording `recording_id` on `target`.
 #[cfg(feature = "rerun")]
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
 pub fn record_tracking(
     target: &RerunTarget,
     recording_id: &str,
     map: &MapDir,
     report: &TrackReport,
 ) -> Result<(), VizError> {
-    use super::record::{
-        blueprint, ellipse_strip, log_map, open_recording, pose_arrow, send_blueprint,
-    };
-    use super::to_view;
     let rec = open_recording(target, recording_id)?;
     send_blueprint(&rec, &blueprint(&[], false))?;
     log_map(&rec, map)?;
+    log_settings(&rec, report)?;
+    log_start(&rec, report)?;
+    let mut trails = Trails::default();
+    for f in &report.frames {
+        log_frame(&rec, f, &mut trails)?;
+    }
+    rec.flush_blocking()
+        .map_err(|e| VizError::Rerun(e.to_string()))
+}
+
+/// `tracking/settings`, once: the method, the start, the motion noise, the recovery and the
+/// vision likelihood (the first frame's that has one).
+#[cfg(feature = "rerun")]
+fn log_settings(rec: &RecordingStream, report: &TrackReport) -> Result<(), VizError> {
     rec.log_static(
         "tracking/settings",
         &rerun::TextDocument::from_markdown(format!(
@@ -50,88 +68,105 @@ pub fn record_tracking(
                 ))
         )),
     )?;
-    if let Some((p, c)) = report.start {
-        let e = c.ellipse_xy(vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS);
-        rec.log_static(
-            "tracking/start/ellipse",
-            &rerun::LineStrips2D::new([ellipse_strip(p, &e)])
-                .with_colors([rerun::Color::from_rgb(150, 60, 200)])
-                .with_radii([0.015f32]),
-        )?;
-        rec.log_static(
-            "tracking/start/pose",
-            &pose_arrow(p, "start", [150, 60, 200]),
-        )?;
-    }
-    let (mut trail, mut truth) = (vec![], vec![]);
-    for f in &report.frames {
-        rec.set_time_sequence("frame", f.index as i64);
-        let s = &f.step;
+    Ok(())
+}
+
+/// The pose and ellipse the filter started around (`tracking/start/…`), when it did not
+/// start from global hypotheses.
+#[cfg(feature = "rerun")]
+fn log_start(rec: &RecordingStream, report: &TrackReport) -> Result<(), VizError> {
+    let Some((p, c)) = report.start else {
+        return Ok(());
+    };
+    let e = c.ellipse_xy(ELLIPSE_SIGMAS);
+    rec.log_static(
+        "tracking/start/ellipse",
+        &rerun::LineStrips2D::new([ellipse_strip(p, &e)])
+            .with_colors([rerun::Color::from_rgb(150, 60, 200)])
+            .with_radii([0.015f32]),
+    )?;
+    rec.log_static(
+        "tracking/start/pose",
+        &pose_arrow(p, "start", [150, 60, 200]),
+    )?;
+    Ok(())
+}
+
+/// The estimate's and the ground truth's paths so far (view coordinates).
+#[cfg(feature = "rerun")]
+#[derive(Default)]
+struct Trails {
+    estimate: Vec<[f32; 2]>,
+    ground_truth: Vec<[f32; 2]>,
+}
+
+/// Frame `f` at its step of the `frame` timeline: particles, estimate, its trail and
+/// ellipse, the ground truth and its trail, the error and the particle counts.
+#[cfg(feature = "rerun")]
+fn log_frame(rec: &RecordingStream, f: &TrackedFrame, trails: &mut Trails) -> Result<(), VizError> {
+    rec.set_time_sequence("frame", f.index as i64);
+    let s = &f.step;
+    rec.log(
+        "tracking/particles",
+        &rerun::Points2D::new(
+            f.particles
+                .iter()
+                .map(|p| to_view([p.x as f64, p.y as f64])),
+        )
+        .with_colors([rerun::Color::from_rgb(60, 110, 230)])
+        .with_radii([0.03f32]),
+    )?;
+    rec.log(
+        "tracking/estimate",
+        &pose_arrow(
+            s.pose,
+            &format!("estimate ({} particles)", s.particles),
+            [230, 40, 40],
+        ),
+    )?;
+    trails.estimate.push(to_view([s.pose.x, s.pose.y]));
+    rec.log(
+        "tracking/trail/estimate",
+        &rerun::LineStrips2D::new([trails.estimate.clone()])
+            .with_colors([rerun::Color::from_rgb(230, 40, 40)])
+            .with_radii([0.02f32]),
+    )?;
+    let e = s.covariance.ellipse_xy(ELLIPSE_SIGMAS);
+    rec.log(
+        "tracking/uncertainty",
+        &rerun::LineStrips2D::new([ellipse_strip(s.pose, &e)])
+            .with_colors([if s.converged {
+                rerun::Color::from_rgb(230, 40, 40)
+            } else {
+                rerun::Color::from_rgb(245, 140, 20)
+            }])
+            .with_radii([0.015f32]),
+    )?;
+    if let Some(gt) = f.ground_truth {
         rec.log(
-            "tracking/particles",
-            &rerun::Points2D::new(
-                f.particles
-                    .iter()
-                    .map(|p| to_view([p.x as f64, p.y as f64])),
-            )
-            .with_colors([rerun::Color::from_rgb(60, 110, 230)])
-            .with_radii([0.03f32]),
+            "tracking/ground_truth",
+            &pose_arrow(gt, "ground truth", [20, 170, 60]),
         )?;
+        trails.ground_truth.push(to_view([gt.x, gt.y]));
         rec.log(
-            "tracking/estimate",
-            &pose_arrow(
-                s.pose,
-                &format!("estimate ({} particles)", s.particles),
-                [230, 40, 40],
-            ),
-        )?;
-        trail.push(to_view([s.pose.x, s.pose.y]));
-        rec.log(
-            "tracking/trail/estimate",
-            &rerun::LineStrips2D::new([trail.clone()])
-                .with_colors([rerun::Color::from_rgb(230, 40, 40)])
+            "tracking/trail/ground_truth",
+            &rerun::LineStrips2D::new([trails.ground_truth.clone()])
+                .with_colors([rerun::Color::from_rgb(20, 170, 60)])
                 .with_radii([0.02f32]),
         )?;
-        let e = s
-            .covariance
-            .ellipse_xy(vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS);
-        rec.log(
-            "tracking/uncertainty",
-            &rerun::LineStrips2D::new([ellipse_strip(s.pose, &e)])
-                .with_colors([if s.converged {
-                    rerun::Color::from_rgb(230, 40, 40)
-                } else {
-                    rerun::Color::from_rgb(245, 140, 20)
-                }])
-                .with_radii([0.015f32]),
-        )?;
-        if let Some(gt) = f.ground_truth {
-            rec.log(
-                "tracking/ground_truth",
-                &pose_arrow(gt, "ground truth", [20, 170, 60]),
-            )?;
-            truth.push(to_view([gt.x, gt.y]));
-            rec.log(
-                "tracking/trail/ground_truth",
-                &rerun::LineStrips2D::new([truth.clone()])
-                    .with_colors([rerun::Color::from_rgb(20, 170, 60)])
-                    .with_radii([0.02f32]),
-            )?;
-        }
-        if let Some(e) = f.e_trans {
-            rec.log("tracking/error/translation_m", &rerun::Scalars::single(e))?;
-        }
-        rec.log(
-            "tracking/particles_count",
-            &rerun::Scalars::single(s.particles as f64),
-        )?;
-        rec.log(
-            "tracking/injected_count",
-            &rerun::Scalars::single(s.injected as f64),
-        )?;
     }
-    rec.flush_blocking()
-        .map_err(|e| VizError::Rerun(e.to_string()))
+    if let Some(e) = f.e_trans {
+        rec.log("tracking/error/translation_m", &rerun::Scalars::single(e))?;
+    }
+    rec.log(
+        "tracking/particles_count",
+        &rerun::Scalars::single(s.particles as f64),
+    )?;
+    rec.log(
+        "tracking/injected_count",
+        &rerun::Scalars::single(s.injected as f64),
+    )?;
+    Ok(())
 }
 
 /// Without the `rerun` feature: a clear error.
