@@ -5,7 +5,8 @@
 //! the table's agreement with exact casting ([`agreement`]); what excluding a label means
 //! ([`exclude`]); where in the image each label is, when the detections say so
 //! ([`extents`]); a robot followed frame by frame with a particle filter over the same
-//! likelihoods ([`tracker`]).
+//! likelihoods ([`tracker`]), and what a client may ask of one, as the server and
+//! `vlgloc track` take it ([`session_request`]).
 
 pub mod agreement;
 pub mod exclude;
@@ -17,6 +18,7 @@ pub mod pose_scores;
 pub mod prepared;
 pub mod query;
 pub mod refinement;
+pub mod session_request;
 pub mod tracker;
 
 pub use agreement::{Agreement, table_agreement};
@@ -28,4 +30,5 @@ pub use pose_scores::{PoseScore, score_poses};
 pub use prepared::{PrepareOptions, PreparedMap, geometry_key};
 pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
 pub use refinement::Refinement;
+pub use session_request::{SessionRequest, SessionStart};
 pub use tracker::{TrackFrame, TrackStep, TrackingOptions, TrackingSession, VisionLikelihood};
