@@ -10,6 +10,8 @@ use clap::Args;
 use std::path::PathBuf;
 use vlgloc::eval::drives::{TrackReport, TrackedFrame, kidnapped, prepare_for_tracking};
 use vlgloc::likelihood::Objective;
+use vlgloc::localizer::{SessionRequest, SessionStart};
+use vlgloc::mcl::particle_filter::MotionNoise;
 
 #[derive(Args, Debug, Clone)]
 pub struct TrackArgs {
@@ -152,11 +154,12 @@ fn parse_sigma(s: &str) -> Result<[f64; 3], String> {
     }
 }
 
-/// The start's pose and covariance (`None`: global).
+/// Where the filter starts (`None`: global): `--start`'s pose, or the first frame's ground
+/// truth, with the covariance of `--start-sigma` (default: nav2's initial one).
 fn start_of(
     args: &TrackArgs,
     frames: &[vlgloc::dataset::format::FrameRecord],
-) -> anyhow::Result<Option<(vlgloc::geometry::Pose2, vlgloc::mcl::covariance::Covariance)>> {
+) -> anyhow::Result<Option<SessionStart>> {
     let Some(start) = args.start else {
         return Ok(None);
     };
@@ -174,13 +177,37 @@ fn start_of(
             })?
         }
     };
-    let sigma = args
+    let covariance = args
         .start_sigma
-        .unwrap_or(vlgloc::localizer::tracker::START_SIGMA);
-    Ok(Some((
-        pose,
-        vlgloc::localizer::tracker::start_covariance(sigma),
-    )))
+        .map(vlgloc::localizer::tracker::start_covariance);
+    Ok(Some(SessionStart::new(pose, covariance)))
+}
+
+/// The tracking session these flags ask for: the request a client of the server would send
+/// for the same run (`POST /api/maps/{name}/sessions`), with the motion noise and the start
+/// resolved from the dataset. Every field is set, so a field the request gains is a
+/// compile error here until the flags say what it is.
+fn session_request(
+    args: &TrackArgs,
+    motion_noise: MotionNoise,
+    start: Option<SessionStart>,
+) -> SessionRequest {
+    SessionRequest {
+        method: Some(args.method),
+        particles: Some(args.particles),
+        min_particles: Some(args.min_particles),
+        seed: Some(args.seed),
+        alpha: Some(args.alpha),
+        lambda: args.lambda,
+        mode_switch_ratio: Some(args.mode_switch_ratio),
+        motion_noise: Some(motion_noise),
+        extent: Some(args.extent.params()),
+        recovery_proposals: Some(args.recovery_proposals),
+        vision_likelihood: args.vision_likelihood,
+        detection_temperature: Some(args.detection_temperature),
+        exclude_labels: Some(args.exclude_labels.clone()),
+        start,
+    }
 }
 
 fn json_line(f: &TrackedFrame) -> serde_json::Value {
@@ -327,27 +354,9 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     if let Some(k) = args.kidnap {
         frames = kidnapped(&frames, k, args.kidnap_skip)?;
     }
-    let mut options = vlgloc::localizer::TrackingOptions {
-        objective,
-        seed: args.seed,
-        exclude_labels: args.exclude_labels.clone(),
-        alpha: args.alpha,
-        mode_switch_ratio: args.mode_switch_ratio,
-        extent: args.extent.params(),
-        vision_likelihood: args.vision_likelihood,
-        detection_temperature: args.detection_temperature,
-        start: start_of(args, &frames)?,
-        ..Default::default()
-    };
-    if let Some(l) = args.lambda {
-        options.lambda = l;
-    }
-    options.filter.initial_particles = args.particles;
-    options.filter.max_particles = args.particles;
-    options.filter.min_particles = args.min_particles;
-    options.filter.recovery.proposals = args.recovery_proposals;
     let (noise, source) = vlgloc::eval::drives::motion_noise_for(args.odom_alpha, &ds);
-    options.filter.motion = noise;
+    let options = session_request(args, noise, start_of(args, &frames)?)
+        .tracking_options(map.occupancy.is_some())?;
     eprintln!("motion noise: {noise} ({source})");
     eprintln!(
         "start: {}",
@@ -392,4 +401,72 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         print!("{text}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+    use serde_json::{Value, json};
+    use vlgloc::geometry::Pose2;
+    use vlgloc::localizer::TrackingOptions;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        track: TrackArgs,
+    }
+
+    /// `vlgloc track` with these flags: the options it tracks with.
+    fn cli(flags: &str, motion_noise: MotionNoise) -> TrackingOptions {
+        let line = ["track", "--dataset", "d"]
+            .into_iter()
+            .chain(flags.split_whitespace());
+        let args = Cli::try_parse_from(line).unwrap().track;
+        let start = start_of(&args, &[]).unwrap();
+        session_request(&args, motion_noise, start)
+            .tracking_options(true)
+            .unwrap()
+    }
+
+    /// `POST …/sessions` with this body, on a map with a grid: the options the session
+    /// tracks with.
+    fn server(body: &Value) -> TrackingOptions {
+        use vlgloc::server::sessions::{session_request, within_caps};
+        let mut req = session_request(body.to_string().as_bytes()).unwrap();
+        within_caps(&mut req, &vlgloc::limits::Limits::default()).unwrap();
+        req.tracking_options(true).unwrap()
+    }
+
+    #[test]
+    fn the_cli_and_the_server_give_equal_options_for_equal_inputs() {
+        // Every flag.
+        let noise = MotionNoise::from_alphas([0.5, 0.25, 0.125, 0.0625]);
+        let flags = "--method vo --particles 5000 --min-particles 300 --seed 7 --alpha 2.5 \
+            --lambda 12 --mode-switch-ratio 3 --recovery-proposals 1000 \
+            --vision-likelihood score --detection-temperature 4 --ignore-extents \
+            --extent-tolerance 3 --extent-rays 64 --extent-rays-per-label 4 \
+            --exclude-label milk --exclude-label tea --start 1,2,0.5 --start-sigma 0.5,0.25,0.125";
+        let body = json!({
+            "method": "vo", "particles": 5000, "min_particles": 300, "seed": 7, "alpha": 2.5,
+            "lambda": 12, "mode_switch_ratio": 3, "recovery_proposals": 1000,
+            "vision_likelihood": "score", "detection_temperature": 4,
+            "extent": {"enabled": false, "tolerance_deg": 3, "rays_per_camera": 64, "rays_per_label": 4},
+            "exclude_labels": ["milk", "tea"],
+            "motion_noise": {"alpha1": 0.5, "alpha2": 0.25, "alpha3": 0.125, "alpha4": 0.0625},
+            "start": {"pose": {"x": 1, "y": 2, "theta": 0.5}, "covariance": [0.25, 0, 0, 0, 0.0625, 0, 0, 0, 0.015625]},
+        });
+        let options = cli(flags, noise);
+        assert_eq!(options, server(&body));
+        // The flags were read.
+        assert_eq!(options.objective, Objective::Vision);
+        assert_eq!((options.seed, options.filter.min_particles), (7, 300));
+        assert_eq!(options.start.unwrap().0, Pose2::new(1.0, 2.0, 0.5));
+        // No flags: the CLI's own defaults (a million particles, vs), sent as a body; every
+        // other default is the server's. A start without --start-sigma is nav2's.
+        let options = cli("--start 1,2,0.5", MotionNoise::default());
+        let body = json!({"method": "vs", "particles": 1_000_000, "start": {"pose": [1, 2, 0.5]}});
+        assert_eq!(options, server(&body));
+        assert_eq!(options.filter.min_particles, 2_000);
+    }
 }

@@ -4,6 +4,10 @@
 //! parses, checks the caps and moves data. The store and its bounds are
 //! [`super::session_store`].
 //!
+//! - A session's body is a [`SessionRequest`], the type `vlgloc track` builds from its flags,
+//!   converted into the tracker's options by the same library call; an unknown field, or
+//!   one of the wrong kind, is a 422 that names it. The caps on particles and names are the
+//!   server's ([`within_caps`]).
 //! - Creating a session and every frame take a place in the queue of CPU-heavy work and run
 //!   on the one worker ([`super::flow`]), as localizations do: 503 with Retry-After when the
 //!   queue is full; 503 also when the store is at `--max-sessions` or
@@ -27,34 +31,30 @@ use super::error::ApiError;
 use super::flow::{on_worker, queue_ticket};
 use super::guards::{is_json, json_or_multipart, media_type, unsupported_media_type};
 use super::localize::{LocalizeRequest, prepared_for, read_upload, recognize_uploads};
-use super::session_store::{Closed, Full, Lookup, Session};
+use super::session_store::{Closed, Full, Lookup, Reservation, Session};
 use super::support::{ApiResult, load_map, map_dir};
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value, json};
+use serde_path_to_error::Segment;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use vlgloc_core::Pose2;
 use vlgloc_core::answer::ros::{PoseWithCovarianceStamped, RosTime};
 use vlgloc_core::likelihood::Objective;
-use vlgloc_core::likelihood::extent::ExtentParams;
-use vlgloc_core::localizer::tracker::{START_SIGMA, start_covariance};
+use vlgloc_core::limits::Limits;
+use vlgloc_core::localizer::session_request::DEFAULT_PARTICLES;
 use vlgloc_core::localizer::{
-    Query, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
+    Query, SessionRequest, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
 };
-use vlgloc_core::mcl::covariance::{Covariance, ELLIPSE_SIGMAS};
-use vlgloc_core::mcl::particle_filter::{MotionNoise, RecoveryParams};
+use vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS;
+use vlgloc_core::mcl::particle_filter::RecoveryParams;
 use vlgloc_core::observation::{Detections, Scan};
 
 type Shared = Arc<AppState>;
 
-/// Particles of a session unless the request says otherwise (capped by
-/// `--max-session-particles`).
-pub const DEFAULT_PARTICLES: usize = 100_000;
-/// The fewest particles once converged, unless the request says otherwise.
-pub const DEFAULT_MIN_PARTICLES: usize = 2_000;
 /// Particles returned with a frame unless `particles_max` says otherwise, and the most.
 pub const DEFAULT_PARTICLES_RETURNED: usize = 2_000;
 pub const MAX_PARTICLES_RETURNED: usize = 20_000;
@@ -199,11 +199,10 @@ async fn json_body(state: &AppState, request: Request, what: &str) -> ApiResult<
         })
 }
 
-/// `POST /api/maps/{name}/sessions`.
-#[expect(
-    clippy::too_many_lines,
-    reason = "not yet split into named steps; clippy.toml holds the limit"
-)]
+/// `POST /api/maps/{name}/sessions`: the body as a [`SessionRequest`], within the server's
+/// caps, converted into the tracker's options on the map's terms (the library's
+/// [`SessionRequest::tracking_options`], as `vlgloc track`'s), the particles reserved, the
+/// session opened on the worker.
 pub(super) async fn create(
     State(state): State<Shared>,
     Path(name): Path<String>,
@@ -215,101 +214,100 @@ pub(super) async fn create(
     }
     map_dir(&state, &name)?;
     let ticket = queue_ticket(&state)?;
-    let limits = state.config.limits.clone();
-    let mut f = Fields::parse(
-        &json_body(&state, request, "session request").await?,
-        "session request",
-    )?;
-    let method: Option<String> = f.take("method")?;
+    let mut req = session_request(&json_body(&state, request, "session request").await?)?;
+    within_caps(&mut req, &state.config.limits)?;
+    let (map, version) = load_map(&state, &name).await?;
+    let options = req.tracking_options(map.occupancy.is_some())?;
+    let reservation = reserve(&state, options.filter.max_particles)?;
+    let (state2, name2, options2) = (state.clone(), name.clone(), options.clone());
+    let id = on_worker(&state, ticket, move || -> ApiResult<String> {
+        let (prepared, _) = prepared_for(&state2, &name2, &map, &[])?;
+        let session = Session {
+            method: options2.objective.method_name(),
+            tracking: TrackingSession::new(&map.footprints, prepared, options2)?,
+            map: Arc::new(map),
+            map_version: version,
+            created: Instant::now(),
+            last: None,
+        };
+        Ok(state2.sessions.insert(reservation, &name2, session))
+    })
+    .await??;
+    let body = created(&state, &name, &id, &options);
+    Ok((StatusCode::CREATED, axum::Json(body)).into_response())
+}
+
+/// A session request's body as a [`SessionRequest`]: 400 unless it is a JSON object (an
+/// empty body is `{}`); 422 naming the field that is unknown or not what it should be.
+pub fn session_request(bytes: &[u8]) -> ApiResult<SessionRequest> {
+    let Fields(members) = Fields::parse(bytes, "session request")?;
+    serde_path_to_error::deserialize(Value::Object(members))
+        .map_err(|e| ApiError::invalid(naming_the_field(&e)))
+}
+
+/// serde's message, after the field it is about: `field `particles`: invalid type: …`. An
+/// unknown field is named in the message itself, after the object it was found in
+/// (`field `start`: unknown field `sigma`, expected `pose` or `covariance``).
+fn naming_the_field(e: &serde_path_to_error::Error<serde_json::Error>) -> String {
+    let message = e.inner().to_string();
+    let mut segments: Vec<&Segment> = e.path().iter().collect();
+    if message.starts_with("unknown field") {
+        segments.pop();
+    }
+    let mut at = String::new();
+    for s in segments {
+        if !at.is_empty() && !matches!(s, Segment::Seq { .. }) {
+            at.push('.');
+        }
+        at.push_str(&s.to_string());
+    }
+    let detail = if at.is_empty() {
+        message
+    } else {
+        format!("field `{at}`: {message}")
+    };
+    // The message echoes what was sent; an unknown name may be long.
+    const MAX_CHARS: usize = 512;
+    if detail.chars().count() > MAX_CHARS {
+        detail.chars().take(MAX_CHARS).chain(['…']).collect()
+    } else {
+        detail
+    }
+}
+
+/// The server's caps on a request, and its defaults within them: `particles` and
+/// `recovery_proposals` at most `--max-session-particles` and `--max-hypotheses` (the
+/// library's defaults when they fit, else the cap), the excluded labels within
+/// `--max-names` and `--max-label-chars`.
+pub fn within_caps(req: &mut SessionRequest, limits: &Limits) -> ApiResult<()> {
     let per_session = limits.max_session_particles.min(limits.max_hypotheses);
-    let particles: Option<usize> = f.take("particles")?;
-    let particles = particles.unwrap_or(DEFAULT_PARTICLES.min(per_session));
+    let particles = *req
+        .particles
+        .get_or_insert(DEFAULT_PARTICLES.min(per_session));
     if particles == 0 || particles > per_session {
         return Err(ApiError::invalid(format!(
             "field `particles`: {particles}; it must be 1..={per_session} (--max-session-particles, --max-hypotheses)"
         )));
     }
-    let min_particles: Option<usize> = f.take("min_particles")?;
-    let min_particles = min_particles.unwrap_or(DEFAULT_MIN_PARTICLES.min(particles));
-    if min_particles == 0 || min_particles > particles {
+    let proposals = *req
+        .recovery_proposals
+        .get_or_insert(RecoveryParams::default().proposals.min(per_session));
+    if proposals > per_session {
         return Err(ApiError::invalid(format!(
-            "field `min_particles`: {min_particles}; it must be 1..=particles ({particles})"
+            "field `recovery_proposals`: {proposals}; it must be 0..={per_session} (--max-session-particles, --max-hypotheses)"
         )));
     }
-    let seed: Option<u64> = f.take("seed")?;
-    let alpha: Option<f64> = f.take("alpha")?;
-    let lambda: Option<f64> = f.take("lambda")?;
-    let mode_switch_ratio: Option<f64> = f.take("mode_switch_ratio")?;
-    let motion_noise: Option<MotionNoise> = f.take("motion_noise")?;
-    let extent: Option<ExtentParams> = f.take("extent")?;
-    let recovery_proposals: Option<usize> = f.take("recovery_proposals")?;
-    let vision_likelihood: Option<VisionLikelihood> = f.take("vision_likelihood")?;
-    let detection_temperature: Option<f64> = f.take("detection_temperature")?;
-    let recovery_proposals = match recovery_proposals {
-        Some(m) if m > per_session => {
-            return Err(ApiError::invalid(format!(
-                "field `recovery_proposals`: {m}; it must be 0..={per_session} (--max-session-particles, --max-hypotheses)"
-            )));
-        }
-        Some(m) => m,
-        None => RecoveryParams::default().proposals.min(per_session),
-    };
-    if let Some(e) = &extent {
-        e.validate()
-            .map_err(|e| ApiError::invalid(format!("field `extent`: {e}")))?;
+    if let Some(labels) = &req.exclude_labels {
+        limits
+            .check_names("field `exclude_labels`", labels)
+            .map_err(ApiError::invalid)?;
     }
-    if let Some(n) = &motion_noise {
-        n.validate()
-            .map_err(|e| ApiError::invalid(format!("field `motion_noise`: {e}")))?;
-    }
-    let exclude_labels: Option<Vec<String>> = f.take("exclude_labels")?;
-    let exclude_labels = exclude_labels.unwrap_or_default();
-    limits
-        .check_names("field `exclude_labels`", &exclude_labels)
-        .map_err(ApiError::invalid)?;
-    let start = start_field(f.take_raw("start"))?;
-    f.finish(
-        "method, particles, min_particles, seed, alpha, lambda, mode_switch_ratio, motion_noise, extent, recovery_proposals, vision_likelihood, detection_temperature, exclude_labels, start",
-    )?;
-    let (map, version) = load_map(&state, &name).await?;
-    let (objective, method) = match method.as_deref() {
-        None if map.occupancy.is_none() => (Objective::Vision, Objective::Vision.method_name()),
-        None => (Objective::Fused, Objective::Fused.method_name()),
-        Some(m) => Objective::from_method_name(m)
-            .map(|o| (o, o.method_name()))
-            .ok_or_else(|| {
-            ApiError::invalid(format!(
-                "field `method`: {:?}; expected \"vo\" (vision), \"vs\" (vision + scan) or \"mcl\" (scan)",
-                m.chars().take(32).collect::<String>()
-            ))
-        })?,
-    };
-    let mut options = TrackingOptions {
-        objective,
-        seed: seed.unwrap_or(0),
-        exclude_labels,
-        start,
-        ..Default::default()
-    };
-    options.alpha = alpha.unwrap_or(options.alpha);
-    options.lambda = lambda.unwrap_or(options.lambda);
-    options.mode_switch_ratio = mode_switch_ratio.unwrap_or(options.mode_switch_ratio);
-    options.filter.initial_particles = particles;
-    options.filter.max_particles = particles;
-    options.filter.min_particles = min_particles;
-    options.filter.motion = motion_noise.unwrap_or(options.filter.motion);
-    options.extent = extent.unwrap_or(options.extent);
-    options.filter.recovery.proposals = recovery_proposals;
-    options.vision_likelihood = vision_likelihood;
-    options.detection_temperature = detection_temperature.unwrap_or(options.detection_temperature);
-    options.validate()?;
-    // What weighs the detections (null for the scan alone).
-    let vision_likelihood =
-        (objective != Objective::Scan).then(|| options.resolved_vision_likelihood());
-    // The camera model's temperature, when it weighs the detections.
-    let detection_temperature = (vision_likelihood == Some(VisionLikelihood::Detection))
-        .then_some(options.detection_temperature);
-    let reservation = state.sessions.reserve(particles).map_err(|full| {
+    Ok(())
+}
+
+/// A place in the store for a session of `particles`, or 503 saying which bound is full.
+fn reserve(state: &AppState, particles: usize) -> ApiResult<Reservation> {
+    state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
         let detail = match full {
             Full::Count { max } => format!(
@@ -320,82 +318,30 @@ pub(super) async fn create(
             ),
         };
         ApiError::busy("too_many_sessions", detail, retry)
-    })?;
-    let motion_noise = options.filter.motion;
-    let state2 = state.clone();
-    let name2 = name.clone();
-    let created = on_worker(&state, ticket, move || -> ApiResult<String> {
-        let (prepared, _) = prepared_for(&state2, &name2, &map, &[])?;
-        let tracking = TrackingSession::new(&map.footprints, prepared, options)?;
-        let session = Session {
-            tracking,
-            map: Arc::new(map),
-            map_version: version,
-            method,
-            created: Instant::now(),
-            last: None,
-        };
-        Ok(state2.sessions.insert(reservation, &name2, session))
     })
-    .await??;
-    let body = json!({
-        "id": created,
-        "map": name,
-        "method": method,
-        "particles": particles,
-        "min_particles": min_particles,
-        "motion_noise": motion_noise,
-        "recovery_proposals": recovery_proposals,
-        "vision_likelihood": vision_likelihood,
-        "detection_temperature": detection_temperature,
-        "start": start.map(|(pose, covariance)| json!({"pose": pose, "covariance": covariance})),
-        "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
-    });
-    Ok((StatusCode::CREATED, axum::Json(body)).into_response())
 }
 
-/// A session's `start`: `{"pose": {x, y, theta}, "covariance": [9 numbers]}`, the
-/// covariance optional (nav2's initial one, as `vlgloc track --start`).
-fn start_field(value: Option<Value>) -> ApiResult<Option<(Pose2, Covariance)>> {
-    match value {
-        None => Ok(None),
-        Some(Value::Object(mut s)) => {
-            let pose = finite_pose(
-                &s.remove("pose")
-                    .ok_or_else(|| ApiError::invalid("field `start`: missing `pose`"))?,
-                "field `start.pose`",
-            )?;
-            let cov: Option<Vec<f64>> = s
-                .remove("covariance")
-                .map(serde_json::from_value)
-                .transpose()
-                .map_err(|e| ApiError::invalid(format!("field `start.covariance`: {e}")))?;
-            if let Some(k) = s.keys().next() {
-                return Err(ApiError::invalid(format!(
-                    "field `start`: unknown member `{}` (expected pose, covariance)",
-                    k.chars().take(32).collect::<String>()
-                )));
-            }
-            let Some(cov) = cov else {
-                return Ok(Some((pose, start_covariance(START_SIGMA))));
-            };
-            if cov.len() != 9 {
-                return Err(ApiError::invalid(format!(
-                    "field `start.covariance`: {} numbers; expected 9 (3×3 over x, y, θ, row-major)",
-                    cov.len()
-                )));
-            }
-            let mut m = [[0.0; 3]; 3];
-            for (i, v) in cov.iter().enumerate() {
-                m[i / 3][i % 3] = *v;
-            }
-            Ok(Some((pose, Covariance(m))))
-        }
-        Some(other) => Err(ApiError::invalid(format!(
-            "field `start`: expected {{\"pose\": {{x, y, theta}}, \"covariance\": [9 numbers] (optional)}}, got {}",
-            kind(&other)
-        ))),
-    }
+/// The 201's body: the session's id and what it was opened with, defaults resolved.
+fn created(state: &AppState, name: &str, id: &str, o: &TrackingOptions) -> Value {
+    // What weighs the detections (null for the scan alone).
+    let vision_likelihood =
+        (o.objective != Objective::Scan).then(|| o.resolved_vision_likelihood());
+    // The camera model's temperature, when it weighs the detections.
+    let detection_temperature =
+        (vision_likelihood == Some(VisionLikelihood::Detection)).then_some(o.detection_temperature);
+    json!({
+        "id": id,
+        "map": name,
+        "method": o.objective.method_name(),
+        "particles": o.filter.max_particles,
+        "min_particles": o.filter.min_particles,
+        "motion_noise": o.filter.motion,
+        "recovery_proposals": o.filter.recovery.proposals,
+        "vision_likelihood": vision_likelihood,
+        "detection_temperature": detection_temperature,
+        "start": o.start.map(|(pose, covariance)| json!({"pose": pose, "covariance": covariance})),
+        "expires_after_s": state.sessions.idle_timeout().as_secs_f64(),
+    })
 }
 
 /// The open session `id` of map `name`, or 404 saying why not.
@@ -684,5 +630,102 @@ pub(super) async fn delete(
         Ok(StatusCode::NO_CONTENT)
     } else {
         open_session(&state, &name, &id).map(|_| StatusCode::NO_CONTENT)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_session_request_names_the_field_it_refuses() {
+        for (body, status, detail) in [
+            (
+                r#"{"particles": 1000, "particle": 1000}"#,
+                422,
+                "unknown field `particle`, expected one of `method`, `particles`",
+            ),
+            (
+                r#"{"start": {"pose": [0, 0, 0], "sigma": 1}}"#,
+                422,
+                "field `start`: unknown field `sigma`",
+            ),
+            (
+                r#"{"extent": {"tolerance": 4}}"#,
+                422,
+                "field `extent`: unknown field `tolerance`",
+            ),
+            (
+                r#"{"particles": "many"}"#,
+                422,
+                "field `particles`: invalid type: string",
+            ),
+            (
+                r#"{"exclude_labels": ["milk", 3]}"#,
+                422,
+                "field `exclude_labels[1]`: invalid type",
+            ),
+            (
+                r#"{"start": {"pose": {"x": 1, "y": "soon", "theta": 0}}}"#,
+                422,
+                "field `start.pose.y`",
+            ),
+            (
+                r#"{"method": "sv"}"#,
+                422,
+                r#"field `method`: "sv"; expected "vo""#,
+            ),
+            ("[1]", 400, "the body must be a JSON object"),
+            ("{", 400, "session request: EOF"),
+        ] {
+            let e = session_request(body.as_bytes()).unwrap_err();
+            assert_eq!(e.status.as_u16(), status, "{body}: {}", e.detail);
+            assert!(e.detail.contains(detail), "{body}: {}", e.detail);
+        }
+        // Empty, and null members, are the defaults.
+        for body in ["", " \n", r#"{"method": null, "start": null}"#] {
+            assert_eq!(
+                session_request(body.as_bytes()).unwrap(),
+                SessionRequest::default()
+            );
+        }
+    }
+
+    #[test]
+    fn the_caps_are_the_servers_and_fill_in_the_defaults() {
+        let limits = Limits {
+            max_session_particles: 50_000,
+            ..Limits::default()
+        };
+        let mut req = SessionRequest::default();
+        within_caps(&mut req, &limits).unwrap();
+        assert_eq!(req.particles, Some(50_000));
+        assert_eq!(req.recovery_proposals, Some(50_000));
+        for (mut req, field) in [
+            (
+                SessionRequest {
+                    particles: Some(50_001),
+                    ..Default::default()
+                },
+                "field `particles`: 50001; it must be 1..=50000",
+            ),
+            (
+                SessionRequest {
+                    particles: Some(0),
+                    ..Default::default()
+                },
+                "field `particles`: 0",
+            ),
+            (
+                SessionRequest {
+                    recovery_proposals: Some(50_001),
+                    ..Default::default()
+                },
+                "field `recovery_proposals`",
+            ),
+        ] {
+            let e = within_caps(&mut req, &limits).unwrap_err();
+            assert!(e.detail.contains(field), "{}", e.detail);
+        }
     }
 }
