@@ -8,7 +8,9 @@ use vlgloc::Pose2;
 use vlgloc::dataset::format::Dataset;
 use vlgloc::dataset::from_sim::{SimParams, simulate};
 use vlgloc::likelihood::Objective;
-use vlgloc::localizer::{Localization, PrepareOptions, PreparedMap, Query, localize};
+use vlgloc::localizer::{
+    Localization, PrepareOptions, PreparedMap, Query, localize, terms_at_poses,
+};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::estimate::Estimator;
 use vlgloc::observation::SampleFrame;
@@ -184,18 +186,31 @@ fn vision_refinement_is_off_and_fused_refinement_keeps_the_vision_term() {
     };
     let v = localize(&map.footprints, &prepared, &q).unwrap();
     assert!(v.refinement.is_none());
-    let fused = localize(
+    let fused_query = Query {
+        scan: f.scan.clone(),
+        ..q
+    };
+    let fused = localize(&map.footprints, &prepared, &fused_query).unwrap();
+    let r = fused.refinement.as_ref().unwrap();
+    // S at the refined pose is at least its start's (the tie region is never left), with
+    // the visibility the refinement held the vision term with.
+    let start = r.starts[r.chosen].start;
+    let at = terms_at_poses(
         &map.footprints,
         &prepared,
-        &Query {
-            scan: f.scan.clone(),
-            ..q
-        },
+        f.detections.as_ref().unwrap(),
+        None,
+        &[start, r.pose],
+        &fused_query,
     )
     .unwrap();
-    let r = fused.refinement.as_ref().unwrap();
-    // S at the refined pose is at least the start's (the tie region is never left).
-    assert!(fused.score_at_estimate.unwrap() >= fused.max_score.unwrap() || r.chosen > 0);
+    assert!(start.distance_m(&r.pose) > 1e-4, "the refinement moved");
+    assert!(
+        at[1].score >= at[0].score,
+        "S {} at the refined pose, {} at its start",
+        at[1].score,
+        at[0].score
+    );
 }
 
 #[test]

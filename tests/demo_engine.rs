@@ -5,6 +5,7 @@ mod common;
 use vlgloc::Pose2;
 use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{PrepareOptions, PreparedMap, Query, localize, table_agreement};
+use vlgloc::map::MapDir;
 use vlgloc::observation::{Detections, Scan};
 use vlgloc::sim::sensors::on_map::simulate_detections;
 
@@ -150,13 +151,21 @@ fn scan_only_needs_no_detections_and_beats_chance() {
 fn relabeling_reuses_the_prepared_map() {
     let map = common::demo_store();
     let prepared = PreparedMap::new(&map, &PrepareOptions::default()).unwrap();
+    let (truth, _) = frame("frame-02");
+    // Rename a label frame-02 sees.
+    let seen = simulate_detections(
+        prepared.exact.as_ref(),
+        &prepared.rays,
+        &map.footprints.label_table(),
+        truth,
+    );
+    let renamed = seen.cameras.iter().flatten().next().unwrap().clone();
     let mut relabeled = map.footprints.clone();
     for f in &mut relabeled.footprints {
-        if f.label == "gum" {
+        if f.label == renamed {
             f.label = "mint".into();
         }
     }
-    let (truth, _) = frame("frame-02");
     let labels = relabeled.label_table();
     let detections = simulate_detections(prepared.exact.as_ref(), &prepared.rays, &labels, truth);
     let q = Query {
@@ -164,9 +173,39 @@ fn relabeling_reuses_the_prepared_map() {
         hypotheses: 200_000,
         ..Default::default()
     };
-    // The same prepared geometry answers for the new labels.
-    let r = localize(&relabeled, &prepared, &q).unwrap();
-    assert!(r.pose().distance_m(&truth) < 1.5);
+    assert!(
+        q.detections
+            .as_ref()
+            .unwrap()
+            .cameras
+            .iter()
+            .flatten()
+            .any(|l| l == "mint"),
+        "frame-02 sees the relabeled footprint"
+    );
+    // The same prepared geometry answers for the new labels exactly as a map prepared
+    // afresh for them does...
+    let reused = localize(&relabeled, &prepared, &q).unwrap();
+    let fresh_map = MapDir {
+        footprints: relabeled.clone(),
+        ..map.clone()
+    };
+    let fresh = PreparedMap::new(&fresh_map, &PrepareOptions::default()).unwrap();
+    let afresh = localize(&relabeled, &fresh, &q).unwrap();
+    assert_eq!(fingerprint(&reused), fingerprint(&afresh));
+    // ...and the new labels are read: under the old ones "mint" is no map label.
+    let old = localize(&map.footprints, &prepared, &q).unwrap();
+    assert!(
+        reused.unmatched.iter().all(Vec::is_empty),
+        "{:?}",
+        reused.unmatched
+    );
+    assert!(
+        old.unmatched.iter().flatten().any(|l| l == "mint"),
+        "{:?}",
+        old.unmatched
+    );
+    assert!(reused.pose().distance_m(&truth) < 1.5);
 }
 
 /// The localization as JSON without its timings (which vary run to run), and its heatmap

@@ -27,7 +27,9 @@ fn error_metrics_are_the_papers() {
     assert!((e - (2.0 * PI - 6.2)).abs() < 1e-12, "{e}");
     assert!((Pose2::new(0.0, 0.0, 3.1 + PI).rotation_error_rad(&gt) - PI).abs() < 1e-9);
     assert_eq!(gt.rotation_error_rad(&gt), 0.0);
-    assert!(Pose2::new(0.0, 0.0, 3.1 + 4.0 * PI + 0.25).rotation_error_rad(&gt) - 0.25 < 1e-9);
+    assert!(
+        (Pose2::new(0.0, 0.0, 3.1 + 4.0 * PI + 0.25).rotation_error_rad(&gt) - 0.25).abs() < 1e-9
+    );
     // Mean ± population std, as in the tables.
     let s = Stats::of(&[1.0, 2.0, 3.0, 4.0]);
     assert_eq!(s.mean, 2.5);
