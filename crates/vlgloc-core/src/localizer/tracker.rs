@@ -57,6 +57,10 @@ pub const TRACKING_LAMBDA: f64 = 30.0;
 pub const ESTIMATE_WINDOW_M: f64 = 1.0;
 /// The heading half of that window.
 pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
+/// How far from where the odometry carried the estimate a particle still counts as the
+/// tracked mode when another mode outweighs it.
+const HELD_RADIUS_M: f64 = 2.0;
+const HELD_RADIUS_RAD: f64 = 1.0;
 /// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
 /// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
 /// drives off UG/UA (`docs/results.md#discussion`), and whatever makes its report
@@ -669,13 +673,15 @@ impl TrackingSession {
         });
         let chosen = tracked_mode(&modes, tracked.as_ref(), self.options.mode_switch_ratio)
             .map(|i| &modes[i]);
+        let held = tracked.and_then(|t| self.held_against_switch(t, chosen?.pose, continuous));
         // The weighted mean of the particles near the chosen mode, the same window whose
         // spread is the covariance: the mode's own mean leans toward its seed, the best
         // particle, which under flat likelihoods is a noisy place.
-        let filter_pose = chosen.map_or_else(
-            || particles.mean(),
-            |m| particles.mean_near(&m.pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD),
-        );
+        let filter_pose = match (held, chosen) {
+            (Some(h), _) => particles.mean_near(&h, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD),
+            (None, Some(m)) => particles.mean_near(&m.pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD),
+            (None, None) => particles.mean(),
+        };
         let covariance =
             particles.covariance_near(&filter_pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD);
         let share_near = particles.share_near(&filter_pose, self.options.converged_radius_m, 0.5);
@@ -702,6 +708,37 @@ impl TrackingSession {
             }
         }
         estimate
+    }
+
+    /// A switch away from the tracked mode, checked on the scan: the estimate leaves the
+    /// mode the odometry carried it to (the best particle within `HELD_RADIUS_M` of
+    /// `tracked`) only when the other mode's refined scan likelihood is better by the
+    /// switch ratio, tempered as the weights are. The particles' weights alone would let
+    /// a twin's cloud, or a recovery's injected hypotheses, take the estimate from a mode
+    /// the scan still supports. `Some(pose)`: stay at this particle; `None`: the choice
+    /// stands (no switch, no scan, or the other mode is clearly better).
+    fn held_against_switch(
+        &self,
+        tracked: Pose2,
+        other: Pose2,
+        continuous: Option<&ContinuousScan>,
+    ) -> Option<Pose2> {
+        let (cs, field) = (continuous?, self.prepared.field.as_ref()?);
+        if cs.beams() == 0 || other.distance_m(&tracked) <= HELD_RADIUS_M {
+            return None;
+        }
+        let held = self
+            .filter
+            .particles()
+            .best_near(&tracked, HELD_RADIUS_M, HELD_RADIUS_RAD)?;
+        let params = &self.options.refine_params;
+        let ll = |p: Pose2| refine(field, cs, p, params, |_| true).log_likelihood;
+        let tempering = match self.options.objective {
+            Objective::Fused => self.options.lambda,
+            _ => self.options.scan_temperature,
+        };
+        let gain = (ll(other) - ll(held)) / tempering;
+        (gain < self.options.mode_switch_ratio.ln()).then_some(held)
     }
 
     /// At most `k` particles (every n/k-th) with their weights, for display.

@@ -184,6 +184,7 @@ const PURPOSE_RESAMPLE: u64 = 2;
 const PURPOSE_INJECT: u64 = 3;
 const PURPOSE_START: u64 = 4;
 const PURPOSE_PROPOSE: u64 = 5;
+const PURPOSE_GROW: u64 = 6;
 
 impl ParticleFilter {
     /// `initial_particles` uniform hypotheses over `space`, as the single-shot step draws
@@ -289,25 +290,46 @@ impl ParticleFilter {
         &self.recovery
     }
 
-    /// Move every particle by a noisy copy of `motion`.
+    /// Move every particle by a noisy copy of `motion`, with as many particles as the
+    /// predicted spread needs. KLD-sampling counts the bins of the *predicted* samples
+    /// (Fox 2003): a set sized for the last posterior, a few thousand particles once
+    /// converged, spread by a long step's motion noise (at 5 m, nav2's default α's spread
+    /// the heading by ~2 rad) would be far sparser than a global query over the same region,
+    /// and the right pose, though inside the spread, would hold no particle. So when the
+    /// predicted set's KLD bound exceeds its count, the set is drawn again (by weight, from
+    /// before the motion) at that bound, up to `max_particles`, and moved again.
     pub fn predict(&mut self, motion: &Motion) {
         if matches!(motion, Motion::None) {
             return;
         }
         let seed = derived_seed(self.seed, self.steps, PURPOSE_PREDICT);
-        self.steps += 1;
         let sampler = MotionSampler::new(motion, &self.params.motion, &self.params.unknown_motion);
-        self.particles
-            .poses_mut()
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, chunk)| {
-                let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                rng.set_stream(c as u64);
-                for p in chunk {
-                    *p = sampler.sample(*p, &mut rng);
-                }
-            });
+        let mut predicted = moved(self.particles.poses(), &sampler, seed);
+        let mut regrown = None;
+        for _ in 0..KLD_PASSES {
+            let n = predicted.len();
+            let bins = self.params.kld.occupied_bins(&predicted);
+            let bound = (self.params.kld.particles_for_bins(bins).ceil() as usize)
+                .min(self.params.max_particles);
+            if bound <= n {
+                break;
+            }
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(derived_seed(self.seed, self.steps, PURPOSE_GROW));
+            let idx = low_variance(self.particles.weights(), bound, rng.random());
+            let from: Vec<Pose2f> = idx.iter().map(|&i| self.particles.poses()[i]).collect();
+            predicted = moved(&from, &sampler, seed);
+            regrown = Some(idx);
+        }
+        self.steps += 1;
+        if let Some(idx) = regrown {
+            // The copies of the injected tail stay last (low-variance indices ascend).
+            let first_injected = self.len() - self.injected_tail.min(self.len());
+            self.injected_tail = idx.iter().filter(|&&i| i >= first_injected).count();
+            self.particles = ParticleSet::uniform(predicted);
+        } else {
+            self.particles.poses_mut().copy_from_slice(&predicted);
+        }
     }
 
     /// Weight the particles by exp(`log_likelihood`) (one value per particle, in the order of
@@ -496,6 +518,22 @@ impl ParticleFilter {
         }
         (space.sample(k, seed), 0)
     }
+}
+
+/// `poses` each moved by a noisy copy of the sampler's motion, chunk `c` drawing from stream
+/// `c` of `seed` (the same poses for any thread count).
+fn moved(poses: &[Pose2f], sampler: &MotionSampler, seed: u64) -> Vec<Pose2f> {
+    let mut out = poses.to_vec();
+    out.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(c as u64);
+            for p in chunk {
+                *p = sampler.sample(*p, &mut rng);
+            }
+        });
+    out
 }
 
 /// The lower Cholesky factor of a symmetric positive semi-definite 3×3 matrix (zero pivots

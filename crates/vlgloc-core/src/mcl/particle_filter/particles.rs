@@ -169,6 +169,16 @@ impl ParticleSet {
         })
     }
 
+    /// The heaviest particle within `radius_m` and `radius_rad` of `centre` (the first of
+    /// equals), or `None` when none is.
+    pub fn best_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> Option<Pose2> {
+        (0..self.len())
+            .into_par_iter()
+            .filter(|&i| self.offset_near(i, centre, radius_m, radius_rad).is_some())
+            .max_by(|&a, &b| self.weights[a].total_cmp(&self.weights[b]).then(b.cmp(&a)))
+            .map(|i| Pose2::from(self.poses[i]))
+    }
+
     /// The weighted mean of the particles within `radius_m` and `radius_rad` of `centre`
     /// (θ by the mean of the wrapped offsets), or `centre` when none is.
     pub fn mean_near(&self, centre: &Pose2, radius_m: f64, radius_rad: f64) -> Pose2 {
