@@ -152,26 +152,16 @@ fn affine_least_squares(pairs: &[PointPair]) -> Result<Affine> {
     Affine([a, b, c0 - a * cu - b * cv, d, e, f0 - d * cu - e * cv]).check()
 }
 
+/// The inverse of the normal equations' matrix, `None` when it is (numerically) singular:
+/// the control points are collinear.
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    let scale = m
-        .iter()
-        .flatten()
-        .fold(0.0f64, |s, x| s.max(x.abs()))
-        .max(1.0);
-    if det.abs() <= 1e-12 * scale.powi(3) {
+    let a = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let scale = a.amax().max(1.0);
+    if a.determinant().abs() <= 1e-12 * scale.powi(3) {
         return None;
     }
-    let c =
-        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
-    let adj = [
-        [c(1, 1, 2, 2), -c(0, 1, 2, 2), c(0, 1, 1, 2)],
-        [-c(1, 0, 2, 2), c(0, 0, 2, 2), -c(0, 0, 1, 2)],
-        [c(1, 0, 2, 1), -c(0, 0, 2, 1), c(0, 0, 1, 1)],
-    ];
-    Some(adj.map(|row| row.map(|x| x / det)))
+    let inv = a.try_inverse()?;
+    Some(std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)])))
 }
 
 /// The transform that fits a `width` × `height` image into `extent` = [minx, miny, maxx,

@@ -218,6 +218,19 @@ impl HypothesisSpace {
     }
 }
 
+/// SplitMix64's increment (the golden ratio's 64-bit fraction).
+pub const SPLITMIX64_INCREMENT: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// One SplitMix64 step of state `z` (Steele, Lea & Flood 2014): a fixed pseudo-random
+/// 64-bit value of `z`, for seeds and tie-breaks that must not depend on a generator's state.
+#[inline]
+pub fn splitmix64(z: u64) -> u64 {
+    let mut z = z.wrapping_add(SPLITMIX64_INCREMENT);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -48,10 +48,7 @@ pub struct LikelihoodMode {
 /// log-likelihoods.
 #[inline]
 pub fn tie_rank(i: usize) -> u64 {
-    let mut z = (i as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    crate::mcl::hypotheses::splitmix64(i as u64)
 }
 
 /// Best first: higher log-likelihood, then lower [`tie_rank`], then lower index.

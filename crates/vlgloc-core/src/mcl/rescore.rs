@@ -151,17 +151,6 @@ pub fn rescore(
         .collect()
 }
 
-/// Weights exp(log L − max) of rescored candidates.
-pub fn weights(log_l: &[f64]) -> Vec<f64> {
-    let top = log_l.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    log_l.iter().map(|&v| (v - top).exp()).collect()
-}
-
-/// The weighted mean pose of `poses` (θ by circular mean).
-pub fn weighted_mean(poses: &[Pose2f], w: &[f64]) -> Pose2 {
-    crate::geometry::mean_pose(poses.iter().zip(w).map(|(p, &w)| (Pose2::from(*p), w)))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

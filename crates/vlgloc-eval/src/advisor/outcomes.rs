@@ -14,6 +14,7 @@ use super::confusion::ConfusionModel;
 use super::labeling::{Labeling, set_bit};
 use super::signatures::FootprintSignatures;
 use std::collections::HashMap;
+use vlgloc_core::mcl::hypotheses::splitmix64 as mix;
 
 const NOTHING: u16 = u16::MAX;
 
@@ -142,14 +143,6 @@ fn hash_str(s: &str) -> u64 {
     s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })
-}
-
-/// SplitMix64's finaliser.
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// A uniform number in [0, 1) from a hash.

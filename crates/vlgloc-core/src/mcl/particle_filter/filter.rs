@@ -171,12 +171,11 @@ pub struct ParticleFilter {
 
 /// A seed for (seed, step, purpose), SplitMix64-mixed.
 fn derived_seed(seed: u64, step: u64, purpose: u64) -> u64 {
-    let mut z = seed
+    let z = seed
         ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15)
         ^ purpose.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    // SplitMix64 adds its increment before mixing; these seeds are mixed as they are.
+    crate::mcl::hypotheses::splitmix64(z.wrapping_sub(crate::mcl::hypotheses::SPLITMIX64_INCREMENT))
 }
 
 const PURPOSE_PREDICT: u64 = 1;
