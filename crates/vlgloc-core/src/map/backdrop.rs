@@ -161,7 +161,9 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
         return None;
     }
     let inv = a.try_inverse()?;
-    Some(std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)])))
+    Some(std::array::from_fn(|i| {
+        std::array::from_fn(|j| inv[(i, j)])
+    }))
 }
 
 /// The transform that fits a `width` × `height` image into `extent` = [minx, miny, maxx,

@@ -19,7 +19,7 @@
 //! covariance their weighted covariance, and the modes are formed with these weights.
 //! Measured against `ties` on the simulated worlds: see docs/results.md.
 
-use crate::geometry::{Pose2, Pose2f};
+use crate::geometry::Pose2f;
 use crate::map::LabelId;
 use crate::mcl::modes::tie_rank;
 use crate::visibility::RigRays;

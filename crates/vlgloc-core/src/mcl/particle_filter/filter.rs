@@ -289,8 +289,8 @@ impl ParticleFilter {
         &self.recovery
     }
 
-    /// Move every particle by a noisy copy of `motion`, with as many particles as the
-    /// predicted spread needs. KLD-sampling counts the bins of the *predicted* samples
+    /// Move every particle by a noisy copy of `motion`, with as many particles as an
+    /// odometry step's predicted spread needs. KLD-sampling counts the bins of the *predicted* samples
     /// (Fox 2003): a set sized for the last posterior, a few thousand particles once
     /// converged, spread by a long step's motion noise (at 5 m, nav2's default α's spread
     /// the heading by ~2 rad) would be far sparser than a global query over the same region,
@@ -305,7 +305,14 @@ impl ParticleFilter {
         let sampler = MotionSampler::new(motion, &self.params.motion, &self.params.unknown_motion);
         let mut predicted = moved(self.particles.poses(), &sampler, seed);
         let mut regrown = None;
-        for _ in 0..KLD_PASSES {
+        // Odometry only: a frame without it is predicted with an unknown drive's spread,
+        // wide by design, as AMCL would.
+        let passes = if matches!(motion, Motion::Odometry(_)) {
+            KLD_PASSES
+        } else {
+            0
+        };
+        for _ in 0..passes {
             let n = predicted.len();
             let bins = self.params.kld.occupied_bins(&predicted);
             let bound = (self.params.kld.particles_for_bins(bins).ceil() as usize)
