@@ -643,9 +643,8 @@ fn a_refused_frame_leaves_the_session_as_it_was() {
         f.label = format!("label {i}");
         many.footprints.footprints.push(f);
     }
-    let many_prepared = Arc::new(
-        PreparedMap::new(&many, &vlgloc::localizer::PrepareOptions::default()).unwrap(),
-    );
+    let many_prepared =
+        Arc::new(PreparedMap::new(&many, &vlgloc::localizer::PrepareOptions::default()).unwrap());
     let mut too_many = ds.frames[3].clone();
     let d = too_many.detections.as_mut().unwrap();
     d.extents.clear();
