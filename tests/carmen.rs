@@ -179,6 +179,41 @@ fn a_synthetic_log_becomes_a_dataset_with_a_map() {
     );
 }
 
+#[test]
+fn a_log_over_the_cap_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let log = tmp.path().join("small.log");
+    std::fs::write(&log, LOG).unwrap();
+    assert_eq!(
+        vlgloc::dataset::carmen::read_log_within(&log, 10_000)
+            .unwrap()
+            .len(),
+        2
+    );
+    let e = vlgloc::dataset::carmen::read_log_within(&log, 100)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("small.log") && e.contains("more than 100 bytes"),
+        "{e}"
+    );
+    // The command's flag.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+        .args(["import", "carmen"])
+        .arg(&log)
+        .arg("--out")
+        .arg(tmp.path().join("ds"))
+        .args(["--max-import-bytes", "100"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--max-import-bytes"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// `../shared/data/radish` next to the repository, when present.
 fn radish() -> Option<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/radish");

@@ -715,6 +715,27 @@ fn the_command_lists_a_bag_and_refuses_a_missing_out() {
 }
 
 #[test]
+fn max_import_bytes_caps_what_the_command_reads() {
+    // The SQLite bag's scans are ~200 bytes: under a 100-byte cap each is skipped and
+    // counted, and no frame is left.
+    let tmp = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+        .args(["import", "rosbag"])
+        .arg(fixtures().join("robot-sqlite"))
+        .arg("--out")
+        .arg(tmp.path().join("ds"))
+        .args(["--scan-topic", "/scan", "--max-import-bytes", "100"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains("no frame") && stderr.contains("lost to damage"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn vlgloc_track_follows_an_imported_bag_with_its_odometry() {
     let (_tmp, out, _) = import_demo_store_bag();
     let run = Command::new(env!("CARGO_BIN_EXE_vlgloc"))

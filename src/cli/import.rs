@@ -46,6 +46,10 @@ pub struct RosbagArgs {
     /// The robot's TF frame for the laser mounting (default: the odometry's child frame, else base_link).
     #[arg(long)]
     pub base_frame: Option<String>,
+    /// The most bytes one MCAP record, decompressed chunk, message or decoded camera image
+    /// may hold; larger records are skipped as damage, larger images refused.
+    #[arg(long, default_value_t = vlgloc::limits::MAX_IMPORT_BYTES)]
+    pub max_import_bytes: u64,
     /// Print the listing or the import summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -70,6 +74,9 @@ pub struct CarmenArgs {
     /// Keep every N-th scan as a frame (all scans build the map).
     #[arg(long, default_value_t = 1)]
     pub stride: usize,
+    /// The most bytes the log may hold, and its text once gunzipped.
+    #[arg(long, default_value_t = vlgloc::limits::MAX_IMPORT_BYTES)]
+    pub max_import_bytes: u64,
 }
 
 pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
@@ -81,6 +88,7 @@ pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
                 range_max_m: a.range_max,
                 resolution_m: a.resolution,
                 stride: a.stride,
+                max_import_bytes: a.max_import_bytes,
                 ..Default::default()
             };
             let s = vlgloc::dataset::carmen::import(&a.log, &a.out, &p)?;
@@ -113,7 +121,7 @@ pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
 )]
 fn rosbag(a: &RosbagArgs) -> anyhow::Result<()> {
     use vlgloc::dataset::rosbag::{self, Bag, RosbagParams};
-    let bag = Bag::open(&a.bag)?;
+    let bag = Bag::open_within(&a.bag, a.max_import_bytes)?;
     if a.scan_topic.is_none() && a.image_topics.is_empty() {
         let out_hint = a
             .out

@@ -1,5 +1,6 @@
 //! [`Limits`]: every cap on what a request or a map directory can make the program allocate
-//! or compute, in one place. The GeoJSON parser, the map loader, the localizer and the
+//! or compute, in one place; and [`MAX_IMPORT_BYTES`], the importers' cap on one piece of a
+//! file they read. The GeoJSON parser, the map loader, the localizer and the
 //! server all read the same values, so a map that can be saved can also be loaded and
 //! localized. The limits table of `docs/guide/server.md` lists each one with its default
 //! and its `vlgloc serve` flag.
@@ -22,6 +23,15 @@ pub const MAX_COORDINATE_M: f64 = 1e8;
 /// Rays per camera that extent scoring may cast (`likelihood::extent::ExtentParams`); the
 /// visibility table answers each with one lookup, so this bounds a query's cost per pose.
 pub const MAX_EXTENT_RAYS: usize = 120;
+
+/// The most bytes an importer holds for one piece of a file it reads (`vlgloc import
+/// rosbag` and `vlgloc import carmen`, `--max-import-bytes`): an MCAP record, a chunk's
+/// records decompressed, a bag's message, a camera image decoded, a CARMEN log gunzipped.
+/// A length read from a file is checked against it, and against the file's size, before
+/// anything is allocated for it; what exceeds it is skipped as damage (a record, a chunk, a
+/// message of a bag) or refused (an image, a log). 512 MiB: more than any camera frame or
+/// chunk a recorder writes (rosbag2 and the MCAP tools chunk at a few MiB).
+pub const MAX_IMPORT_BYTES: u64 = 512 << 20;
 
 /// The caps. `Limits::default()` is what the command line and the server use unless a
 /// flag says otherwise; [`Limits::validate`] keeps them within what the engine can hold.

@@ -28,6 +28,7 @@ use std::io::Read;
 use std::path::Path;
 use vlgloc_core::error::{Error, Result};
 use vlgloc_core::geometry::Pose2;
+use vlgloc_core::limits::{Limits, MAX_IMPORT_BYTES};
 use vlgloc_core::map::grid::bresenham;
 use vlgloc_core::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
 use vlgloc_core::map::raster::GridCover;
@@ -129,21 +130,42 @@ fn parse_flaser(f: Vec<&str>, line: usize, location: &str) -> Result<LaserMessag
     })
 }
 
-/// Read a log file, gunzipping `*.gz`.
+/// Read a log file, gunzipping `*.gz`, of at most [`MAX_IMPORT_BYTES`].
 pub fn read_log(path: &Path) -> Result<Vec<LaserMessage>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let text = if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut s = String::new();
-        flate2::read::MultiGzDecoder::new(&bytes[..])
-            .read_to_string(&mut s)
-            .map_err(|e| Error::format(path.display().to_string(), format!("gzip: {e}")))?;
-        s
-    } else {
-        String::from_utf8(bytes).map_err(|e| {
-            Error::format(path.display().to_string(), format!("not UTF-8 text: {e}"))
-        })?
+    read_log_within(path, MAX_IMPORT_BYTES)
+}
+
+/// Read a log file, gunzipping `*.gz`: the file and its text at most `max_bytes` each.
+pub fn read_log_within(path: &Path, max_bytes: u64) -> Result<Vec<LaserMessage>> {
+    let at = path.display().to_string();
+    let too_long = |what: &str| {
+        Error::format(
+            at.clone(),
+            format!("{what} more than {max_bytes} bytes (--max-import-bytes)"),
+        )
     };
-    parse_log(&text, &path.display().to_string())
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut bytes = vec![];
+    file.take(max_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(too_long("the log is"));
+    }
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut text = vec![];
+        flate2::read::MultiGzDecoder::new(&bytes[..])
+            .take(max_bytes.saturating_add(1))
+            .read_to_end(&mut text)
+            .map_err(|e| Error::format(at.clone(), format!("gzip: {e}")))?;
+        if text.len() as u64 > max_bytes {
+            return Err(too_long("the log gunzips to"));
+        }
+        bytes = text;
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|e| Error::format(at.clone(), format!("not UTF-8 text: {e}")))?;
+    parse_log(&text, &at)
 }
 
 /// How a log becomes a dataset.
@@ -159,6 +181,13 @@ pub struct ImportParams {
     pub occupied_log_odds: f64,
     /// Use every `stride`-th scan as a frame (all scans build the map).
     pub stride: usize,
+    /// The most bytes the log may hold, and its text once gunzipped.
+    #[serde(default = "default_max_import_bytes")]
+    pub max_import_bytes: u64,
+}
+
+fn default_max_import_bytes() -> u64 {
+    MAX_IMPORT_BYTES
 }
 
 impl Default for ImportParams {
@@ -171,6 +200,7 @@ impl Default for ImportParams {
             free_log_odds: 0.8,
             occupied_log_odds: 0.8,
             stride: 1,
+            max_import_bytes: MAX_IMPORT_BYTES,
         }
     }
 }
@@ -185,7 +215,8 @@ impl ImportParams {
             && (0.01..=1.0).contains(&self.resolution_m)
             && self.free_log_odds > 0.0
             && self.occupied_log_odds > 0.0
-            && self.stride >= 1;
+            && self.stride >= 1
+            && self.max_import_bytes >= 1;
         ok.then_some(()).ok_or_else(|| {
             Error::invalid(format!("carmen import parameters out of range: {self:?}"))
         })
@@ -220,7 +251,8 @@ pub fn to_scan(m: &LaserMessage, p: &ImportParams) -> Scan {
     }
 }
 
-/// Occupancy grid by mapping with known poses.
+/// Occupancy grid by mapping with known poses, of at most the cells the map loader accepts
+/// (`Limits::max_grid_cells`).
 pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<OccupancyGrid> {
     if messages.is_empty() {
         return Err(Error::invalid("the log has no FLASER message"));
@@ -251,9 +283,11 @@ pub fn build_map(messages: &[LaserMessage], p: &ImportParams) -> Result<Occupanc
     let res = p.resolution_m;
     let cover = GridCover::around(&bb, 1.0, res, 0.0);
     let (width, height) = (cover.width, cover.height);
-    if width.saturating_mul(height) > 100_000_000 {
+    // The map loader's cap: a map the import writes can be loaded.
+    let max_cells = Limits::command_line().max_grid_cells;
+    if width.saturating_mul(height) > max_cells {
         return Err(Error::invalid(format!(
-            "the log spans {:.0} m × {:.0} m: too large a map at {res} m",
+            "the log spans {:.0} m × {:.0} m: too large a map at {res} m (more than the {max_cells} cells a map may hold)",
             bb.width(),
             bb.height()
         )));
@@ -316,8 +350,9 @@ pub struct ImportSummary {
 /// Import `log` into the dataset directory `out` (map under `out/map/`, no footprints).
 pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary> {
     p.validate()?;
-    let (messages, beams) = read_scans(log)?;
-    let grid = build_map(&messages, p)?;
+    let (messages, beams) = read_scans(log, p)?;
+    let grid = build_map(&messages, p)
+        .map_err(|e| Error::format(log.display().to_string(), e.to_string()))?;
     let name = dataset_name(log);
     write_map(&grid, &out.join(MAP_DIR), &name)?;
     let frames = frame_records(&messages, p);
@@ -379,8 +414,8 @@ pub fn import(log: &Path, out: &Path, p: &ImportParams) -> Result<ImportSummary>
 
 /// The `FLASER` messages of `log` and their beam count: at least one message, all with the
 /// same count.
-fn read_scans(log: &Path) -> Result<(Vec<LaserMessage>, usize)> {
-    let messages = read_log(log)?;
+fn read_scans(log: &Path, p: &ImportParams) -> Result<(Vec<LaserMessage>, usize)> {
+    let messages = read_log_within(log, p.max_import_bytes)?;
     if messages.is_empty() {
         return Err(Error::format(
             log.display().to_string(),
@@ -454,6 +489,22 @@ fn odometry_is_reference(messages: &[LaserMessage]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_gzipped_log_is_capped_on_its_text() {
+        // 100 lines that gzip to a few hundred bytes and gunzip to 3,500.
+        let text = "FLASER 1 1.0 0 0 0 0 0 0 1.0 h 1.0\n".repeat(100);
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        std::io::Write::write_all(&mut enc, text.as_bytes()).unwrap();
+        let packed = enc.finish().unwrap();
+        assert!(packed.len() < 500);
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("capped.log.gz");
+        std::fs::write(&log, packed).unwrap();
+        assert_eq!(read_log_within(&log, 1 << 20).unwrap().len(), 100);
+        let e = read_log_within(&log, 1000).unwrap_err().to_string();
+        assert!(e.contains("gunzips to more than 1000 bytes"), "{e}");
+    }
 
     #[test]
     fn beam_angles_follow_the_log_conventions() {

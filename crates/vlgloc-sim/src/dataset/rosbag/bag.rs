@@ -1,17 +1,25 @@
 //! Opening a ROS 2 bag and streaming its messages: a rosbag2 directory (`metadata.yaml`
 //! naming `.mcap` or `.db3` files), or a single `.mcap` or `.db3` file.
 //!
-//! MCAP files are walked record by record from disk (one chunk in memory at a time) with
-//! the `mcap` crate parsing the records and decompressing chunks (zstd, lz4). A chunk that
-//! fails to decompress or parse is skipped whole; its messages are counted as lost from
-//! the message indexes that follow it, or, when the file has a summary, from the summary's
-//! per-channel message counts. SQLite storage (`.db3`) is read with rusqlite, opened
-//! read-only and immutable (no journal or lock files are created beside the bag).
+//! MCAP files are walked record by record from disk (one chunk in memory at a time), the
+//! `mcap` crate parsing the records' bodies, [`super::records`] framing them and
+//! decompressing chunks (zstd, lz4) with every length bounded: by the file's size, and by
+//! [`Bag::max_import_bytes`] for a record, a chunk's records decompressed, a message. A
+//! chunk that fails to decompress or parse, or whose header or records claim more than
+//! that, is skipped whole; its messages are counted as lost from the message indexes that
+//! follow it, or, when the file has a summary, from the summary's per-channel message
+//! counts. A bag whose topic has channels of two types, or whose channel id is defined
+//! twice differently, is refused. SQLite storage (`.db3`) is read with rusqlite, opened
+//! read-only and immutable (no journal or lock files are created beside the bag); a
+//! message larger than the cap is skipped and counted as lost.
 
+use super::messages::normalize_type;
+use super::records;
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+use vlgloc_core::limits::MAX_IMPORT_BYTES;
 use vlgloc_core::{Error, Result};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, Deserialize)]
@@ -49,6 +57,10 @@ pub struct Bag {
     pub files: Vec<PathBuf>,
     /// Sorted by name.
     pub topics: Vec<TopicInfo>,
+    /// The most bytes one record may hold: an MCAP record, a chunk's records
+    /// decompressed, a message, a camera image decoded ([`MAX_IMPORT_BYTES`] unless
+    /// opened with [`Bag::open_within`]).
+    pub max_import_bytes: u64,
 }
 
 /// One message as stored.
@@ -101,6 +113,11 @@ const METADATA: &str = "metadata.yaml";
 impl Bag {
     /// Open a bag directory or a single `.mcap` / `.db3` file and list its topics.
     pub fn open(path: &Path) -> Result<Bag> {
+        Bag::open_within(path, MAX_IMPORT_BYTES)
+    }
+
+    /// [`Bag::open`], with records of at most `max_import_bytes` read.
+    pub fn open_within(path: &Path, max_import_bytes: u64) -> Result<Bag> {
         let at = path.display().to_string();
         if !path.exists() {
             return Err(Error::invalid(format!(
@@ -116,7 +133,7 @@ impl Bag {
                 files_in_directory(path, &at)?
             }
         } else if path.file_name().is_some_and(|n| n == METADATA) {
-            return Bag::open(path.parent().unwrap_or(Path::new(".")));
+            return Bag::open_within(path.parent().unwrap_or(Path::new(".")), max_import_bytes);
         } else {
             match storage_of(path) {
                 Some(s) => (s, vec![path.to_path_buf()]),
@@ -127,12 +144,13 @@ impl Bag {
                 }
             }
         };
-        let topics = topics_of_files(storage, &files)?;
+        let topics = topics_of_files(storage, &files, max_import_bytes)?;
         Ok(Bag {
             path: path.to_path_buf(),
             storage,
             files,
             topics,
+            max_import_bytes,
         })
     }
 
@@ -150,8 +168,10 @@ impl Bag {
         let mut report = ReadReport::default();
         for f in &self.files {
             match self.storage {
-                Storage::Mcap => read_mcap(f, wanted, visit, &mut report)?,
-                Storage::Sqlite3 => read_sqlite(f, wanted, visit, &mut report)?,
+                Storage::Mcap => read_mcap(f, self.max_import_bytes, wanted, visit, &mut report)?,
+                Storage::Sqlite3 => {
+                    read_sqlite(f, self.max_import_bytes, wanted, visit, &mut report)?
+                }
             }
         }
         Ok(report)
@@ -237,16 +257,20 @@ fn files_in_directory(path: &Path, at: &str) -> Result<(Storage, Vec<PathBuf>)> 
 }
 
 /// The topics of a bag's files, sorted by name; a topic's counts add up over the files.
-fn topics_of_files(storage: Storage, files: &[PathBuf]) -> Result<Vec<TopicInfo>> {
+fn topics_of_files(
+    storage: Storage,
+    files: &[PathBuf],
+    max_import_bytes: u64,
+) -> Result<Vec<TopicInfo>> {
     let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
     for f in files {
         let found = match storage {
-            Storage::Mcap => mcap_topics(f)?,
+            Storage::Mcap => mcap_topics(f, max_import_bytes)?,
             Storage::Sqlite3 => sqlite_topics(f)?,
         };
         for t in found {
             match topics.get_mut(&t.name) {
-                Some(have) if have.type_name != t.type_name => {
+                Some(have) if normalize_type(&have.type_name) != normalize_type(&t.type_name) => {
                     return Err(Error::format(
                         f.display().to_string(),
                         format!(
@@ -269,13 +293,6 @@ fn topics_of_files(storage: Storage, files: &[PathBuf]) -> Result<Vec<TopicInfo>
 // MCAP
 
 const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
-const OP_FOOTER: u8 = 0x02;
-const OP_SCHEMA: u8 = 0x03;
-const OP_CHANNEL: u8 = 0x04;
-const OP_MESSAGE: u8 = 0x05;
-const OP_CHUNK: u8 = 0x06;
-const OP_MESSAGE_INDEX: u8 = 0x07;
-const OP_DATA_END: u8 = 0x0F;
 
 /// A channel's (topic, type name, message encoding).
 type ChannelInfo = (String, String, String);
@@ -292,20 +309,33 @@ struct Channels {
 }
 
 impl Channels {
-    fn add(&mut self, record: &mcap::records::Record) {
+    /// Note a schema or a channel; an error when a channel id is defined again as another
+    /// topic, type or encoding (a type not yet known matches any).
+    fn add(&mut self, record: &mcap::records::Record) -> std::result::Result<(), String> {
         match record {
             mcap::records::Record::Schema { header, .. } => {
                 self.schemas.insert(header.id, header.name.clone());
             }
             mcap::records::Record::Channel(c) => {
                 let type_name = self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                self.channels.insert(
-                    c.id,
-                    (c.topic.clone(), type_name, c.message_encoding.clone()),
-                );
+                let new = (c.topic.clone(), type_name, c.message_encoding.clone());
+                if let Some(old) = self.channels.get(&c.id) {
+                    let types_agree = old.1 == new.1 || old.1.is_empty() || new.1.is_empty();
+                    if old.0 != new.0 || old.2 != new.2 || !types_agree {
+                        return Err(format!(
+                            "channel {} is defined as {} ({}, {}) and again as {} ({}, {})",
+                            c.id, old.0, old.1, old.2, new.0, new.1, new.2
+                        ));
+                    }
+                    if new.1.is_empty() {
+                        return Ok(());
+                    }
+                }
+                self.channels.insert(c.id, new);
             }
             _ => {}
         }
+        Ok(())
     }
 
     fn topic(&self, channel: u16) -> Option<&ChannelInfo> {
@@ -319,7 +349,14 @@ struct McapSummary {
     counts: Option<BTreeMap<u16, u64>>,
 }
 
-fn mcap_summary(file: &mut std::fs::File, path: &Path) -> Result<Option<McapSummary>> {
+/// The summary section of an open MCAP file, when it has a readable one of at most
+/// `max_bytes` (a damaged or oversized summary is no summary: the data section is read
+/// regardless).
+fn mcap_summary(
+    file: &mut std::fs::File,
+    path: &Path,
+    max_bytes: u64,
+) -> Result<Option<McapSummary>> {
     let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
     // Footer record (1 + 8 + 20 bytes) and the closing magic.
     if len < 8 + 29 + 8 {
@@ -329,12 +366,12 @@ fn mcap_summary(file: &mut std::fs::File, path: &Path) -> Result<Option<McapSumm
     file.seek(SeekFrom::Start(len - 37))
         .and_then(|_| file.read_exact(&mut tail))
         .map_err(|e| Error::io(path, e))?;
-    if &tail[29..] != MCAP_MAGIC || tail[0] != OP_FOOTER {
+    if &tail[29..] != MCAP_MAGIC || tail[0] != records::OP_FOOTER {
         return Ok(None);
     }
     let summary_start = u64::from_le_bytes(tail[9..17].try_into().expect("8 bytes"));
     let footer_at = len - 37;
-    if summary_start == 0 || summary_start >= footer_at {
+    if summary_start < 8 || summary_start >= footer_at || footer_at - summary_start > max_bytes {
         return Ok(None);
     }
     let mut bytes = vec![0u8; (footer_at - summary_start) as usize];
@@ -343,15 +380,25 @@ fn mcap_summary(file: &mut std::fs::File, path: &Path) -> Result<Option<McapSumm
         .map_err(|e| Error::io(path, e))?;
     let mut channels = Channels::default();
     let mut counts = None;
-    for record in mcap::read::LinearReader::sans_magic(&bytes) {
-        // A damaged summary is no summary: the data section is read regardless.
-        let Ok(record) = record else {
+    for framed in records::frames(&bytes) {
+        let Ok((op, _, body)) = framed else {
+            return Ok(None);
+        };
+        if !matches!(
+            op,
+            records::OP_SCHEMA | records::OP_CHANNEL | records::OP_STATISTICS
+        ) {
+            continue;
+        }
+        let Ok(record) = records::parse(op, body) else {
             return Ok(None);
         };
         if let mcap::records::Record::Statistics(s) = &record {
             counts = Some(s.channel_message_counts.clone());
         }
-        channels.add(&record);
+        if channels.add(&record).is_err() {
+            return Ok(None);
+        }
     }
     Ok(Some(McapSummary { channels, counts }))
 }
@@ -370,12 +417,12 @@ fn open_mcap(path: &Path) -> Result<std::fs::File> {
     Ok(file)
 }
 
-fn mcap_topics(path: &Path) -> Result<Vec<TopicInfo>> {
+fn mcap_topics(path: &Path, max_bytes: u64) -> Result<Vec<TopicInfo>> {
     let mut file = open_mcap(path)?;
-    if let Some(s) = mcap_summary(&mut file, path)?
+    if let Some(s) = mcap_summary(&mut file, path, max_bytes)?
         && let Some(counts) = &s.counts
     {
-        let mut out: Vec<TopicInfo> = s
+        let out: Vec<TopicInfo> = s
             .channels
             .channels
             .iter()
@@ -386,17 +433,16 @@ fn mcap_topics(path: &Path) -> Result<Vec<TopicInfo>> {
                 count: counts.get(id).copied().unwrap_or(0),
             })
             .collect();
-        merge_same_topic(&mut out);
-        return Ok(out);
+        return merge_same_topic(out, path);
     }
     // No summary (e.g. a recording cut short): count by reading the data section.
     let mut counts: BTreeMap<ChannelInfo, u64> = BTreeMap::new();
     let mut report = ReadReport::default();
-    walk_mcap(path, None, &mut report, &mut |ch, _, _| {
+    walk_mcap(path, None, max_bytes, &mut report, &mut |ch, _, _| {
         *counts.entry(ch.clone()).or_default() += 1;
         Ok(())
     })?;
-    let mut out: Vec<TopicInfo> = counts
+    let out: Vec<TopicInfo> = counts
         .into_iter()
         .map(|((name, type_name, serialization), count)| TopicInfo {
             name,
@@ -405,45 +451,70 @@ fn mcap_topics(path: &Path) -> Result<Vec<TopicInfo>> {
             count,
         })
         .collect();
-    merge_same_topic(&mut out);
-    Ok(out)
+    merge_same_topic(out, path)
 }
 
-fn merge_same_topic(topics: &mut Vec<TopicInfo>) {
+/// One entry per topic, sorted by name, the counts of its channels added up; an error
+/// naming the topic when its channels differ in type or encoding (the import would read
+/// one type's messages as the other's).
+fn merge_same_topic(mut topics: Vec<TopicInfo>, path: &Path) -> Result<Vec<TopicInfo>> {
     topics.sort_by(|a, b| a.name.cmp(&b.name));
     let mut merged: Vec<TopicInfo> = vec![];
-    for t in topics.drain(..) {
+    for t in topics {
         match merged.last_mut() {
-            Some(last) if last.name == t.name => last.count += t.count,
+            Some(last) if last.name == t.name => {
+                let same_type = normalize_type(&last.type_name) == normalize_type(&t.type_name);
+                if !same_type || last.serialization != t.serialization {
+                    return Err(Error::format(
+                        path.display().to_string(),
+                        format!(
+                            "topic {} has channels of two types: {} ({}) and {} ({}); vlgloc reads one type per topic",
+                            t.name,
+                            last.type_name,
+                            last.serialization,
+                            t.type_name,
+                            t.serialization
+                        ),
+                    ));
+                }
+                last.count += t.count;
+            }
             _ => merged.push(t),
         }
     }
-    *topics = merged;
+    Ok(merged)
 }
 
 fn read_mcap(
     path: &Path,
+    max_bytes: u64,
     wanted: &dyn Fn(&str) -> bool,
     visit: &mut dyn FnMut(RawMessage) -> Result<()>,
     report: &mut ReadReport,
 ) -> Result<()> {
     let mut file = open_mcap(path)?;
-    let summary = mcap_summary(&mut file, path)?;
+    let summary = mcap_summary(&mut file, path, max_bytes)?;
     let mut file_report = ReadReport::default();
     let mut read_per_channel: BTreeMap<ChannelInfo, u64> = BTreeMap::new();
     let known = summary.as_ref().map(|s| &s.channels);
-    walk_mcap(path, known, &mut file_report, &mut |ch, log_time, data| {
-        *read_per_channel.entry(ch.clone()).or_default() += 1;
-        if wanted(&ch.0) {
-            visit(RawMessage {
-                topic: &ch.0,
-                type_name: &ch.1,
-                log_time_ns: log_time,
-                data,
-            })?;
-        }
-        Ok(())
-    })?;
+    walk_mcap(
+        path,
+        known,
+        max_bytes,
+        &mut file_report,
+        &mut |ch, log_time, data| {
+            *read_per_channel.entry(ch.clone()).or_default() += 1;
+            if wanted(&ch.0) {
+                visit(RawMessage {
+                    topic: &ch.0,
+                    type_name: &ch.1,
+                    log_time_ns: log_time,
+                    data,
+                })?;
+            }
+            Ok(())
+        },
+    )?;
     // With a summary, the loss is exact: what the summary counted minus what was read.
     if !file_report.damage.is_empty()
         && let Some(s) = &summary
@@ -477,10 +548,12 @@ fn read_mcap(
 
 /// Walk the data section of an MCAP file, calling `each((topic, type, encoding), log_time,
 /// data)` for every message readable. `known`: the summary's channels, so that messages
-/// stay attributed when the chunk that defined their channel is the damaged one.
+/// stay attributed when the chunk that defined their channel is the damaged one. A record
+/// or a chunk's records of more than `max_bytes` are skipped as damage.
 fn walk_mcap(
     path: &Path,
     known: Option<&Channels>,
+    max_bytes: u64,
     report: &mut ReadReport,
     each: &mut EachMessage,
 ) -> Result<()> {
@@ -488,154 +561,255 @@ fn walk_mcap(
     let mut file = open_mcap(path)?;
     let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
     let mut reader = std::io::BufReader::with_capacity(1 << 20, &mut file);
-    let mut channels = known.cloned().unwrap_or_default();
+    let mut walk = Walk {
+        at: at.clone(),
+        max_bytes,
+        channels: known.cloned().unwrap_or_default(),
+        report,
+        each,
+        after_damaged_chunk: false,
+        damaged_chunk_counted: false,
+    };
     let mut pos = 8u64;
-    let mut after_damaged_chunk = false;
-    let mut damaged_chunk_counted = false;
+    let framing = Framing {
+        path,
+        at: &at,
+        len,
+        max_bytes,
+    };
     while let Some((op, record_at, body)) =
-        next_record(&mut reader, path, &at, len, &mut pos, report)?
+        framing.next_record(&mut reader, &mut pos, walk.report)?
     {
-        let body_len = body.len() as u64;
-        if op != OP_MESSAGE_INDEX {
-            if after_damaged_chunk && !damaged_chunk_counted {
-                report.lost_uncounted = true;
-            }
-            after_damaged_chunk = false;
+        walk.record(op, record_at, body.as_deref())?;
+    }
+    walk.close_damaged_chunk();
+    Ok(())
+}
+
+/// A pass over a data section: the channels so far and the damage met.
+struct Walk<'w, 'e> {
+    at: String,
+    max_bytes: u64,
+    channels: Channels,
+    report: &'w mut ReadReport,
+    each: &'w mut EachMessage<'e>,
+    /// The last chunk was damaged: the message indexes after it count its messages.
+    after_damaged_chunk: bool,
+    damaged_chunk_counted: bool,
+}
+
+impl Walk<'_, '_> {
+    /// A record of the data section at byte `record_at`; `body` `None`: one too large to
+    /// read (already reported as damage).
+    fn record(&mut self, op: u8, record_at: u64, body: Option<&[u8]>) -> Result<()> {
+        if op != records::OP_MESSAGE_INDEX {
+            self.close_damaged_chunk();
         }
-        let record = match mcap::parse_record(op, &body) {
+        let Some(body) = body else {
+            match op {
+                records::OP_CHUNK => self.chunk_lost(),
+                records::OP_MESSAGE => self.report.lost_uncounted = true,
+                _ => {}
+            }
+            return Ok(());
+        };
+        let record = match records::parse(op, body) {
             Ok(r) => r,
             Err(e) => {
-                report.damage.push(format!(
-                    "{at}: byte {record_at}: an unreadable record (opcode 0x{op:02x}): {e}"
+                self.report.damage.push(format!(
+                    "{}: byte {record_at}: an unreadable record (opcode 0x{op:02x}): {e}",
+                    self.at
                 ));
-                if op == OP_MESSAGE || op == OP_CHUNK {
-                    report.lost_uncounted = true;
+                match op {
+                    records::OP_CHUNK => self.chunk_lost(),
+                    records::OP_MESSAGE => self.report.lost_uncounted = true,
+                    _ => {}
                 }
-                continue;
+                return Ok(());
             }
         };
         match record {
             mcap::records::Record::Message { header, data } => {
-                if let Some(ch) = channels.topic(header.channel_id) {
-                    each(&ch.clone(), header.log_time, &data)?;
-                }
+                self.message(header.channel_id, header.log_time, &data)
             }
             mcap::records::Record::Chunk { header, data } => {
-                let inner = match chunk_records(header, &data) {
-                    Ok(inner) => inner,
-                    Err(why) => {
-                        report.damage.push(format!(
-                            "{at}: byte {record_at}: a damaged chunk of {body_len} bytes skipped ({why})"
-                        ));
-                        after_damaged_chunk = true;
-                        damaged_chunk_counted = false;
-                        continue;
-                    }
-                };
-                for r in inner {
-                    match r {
-                        mcap::records::Record::Message { header, data } => {
-                            if let Some(ch) = channels.topic(header.channel_id) {
-                                each(&ch.clone(), header.log_time, &data)?;
-                            }
-                        }
-                        other => channels.add(&other),
-                    }
-                }
+                self.chunk(record_at, body.len(), &header, &data)
             }
             mcap::records::Record::MessageIndex(index) => {
-                if after_damaged_chunk {
-                    let topic = channels
+                if self.after_damaged_chunk {
+                    let topic = self
+                        .channels
                         .topic(index.channel_id)
                         .map(|c| c.0.clone())
                         .unwrap_or_else(|| format!("channel {}", index.channel_id));
-                    *report.lost.entry(topic).or_default() += index.records.len() as u64;
-                    damaged_chunk_counted = true;
+                    *self.report.lost.entry(topic).or_default() += index.records.len() as u64;
+                    self.damaged_chunk_counted = true;
                 }
+                Ok(())
             }
-            other => channels.add(&other),
+            other => self.define(record_at, &other),
         }
     }
-    if after_damaged_chunk && !damaged_chunk_counted {
-        report.lost_uncounted = true;
-    }
-    Ok(())
-}
 
-/// The next record of the data section that [`walk_mcap`] parses, from byte `*pos` on (which
-/// it advances past the records read): `(opcode, offset, body)`; `None` at the end of the
-/// data section, or where a record runs past the end of the file (reported as damage).
-fn next_record(
-    reader: &mut std::io::BufReader<&mut std::fs::File>,
-    path: &Path,
-    at: &str,
-    len: u64,
-    pos: &mut u64,
-    report: &mut ReadReport,
-) -> Result<Option<(u8, u64, Vec<u8>)>> {
-    loop {
-        let mut head = [0u8; 9];
-        if *pos + 9 > len {
-            return Ok(None);
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<()> {
+        match self.channels.topic(channel) {
+            Some(ch) => (self.each)(ch, log_time, data),
+            None => Ok(()),
         }
-        reader
-            .read_exact(&mut head)
-            .map_err(|e| Error::io(path, e))?;
-        let op = head[0];
-        let body_len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
-        if op == OP_DATA_END || op == OP_FOOTER {
-            return Ok(None);
-        }
-        if body_len > len - *pos - 9 {
-            report.damage.push(format!(
-                "{at}: byte {pos}: a record (opcode 0x{op:02x}) claims {body_len} bytes, past the end of the file; the rest of the file is unreadable"
+    }
+
+    fn define(&mut self, record_at: u64, record: &mcap::records::Record) -> Result<()> {
+        self.channels
+            .add(record)
+            .map_err(|e| Error::format(format!("{}: byte {record_at}", self.at), e))
+    }
+
+    /// A chunk: its records decompressed and parsed, then handed on; a chunk that cannot
+    /// be read whole is skipped.
+    fn chunk(
+        &mut self,
+        record_at: u64,
+        body_len: usize,
+        header: &mcap::records::ChunkHeader,
+        data: &[u8],
+    ) -> Result<()> {
+        let skip = |walk: &mut Self, why: String| {
+            walk.report.damage.push(format!(
+                "{}: byte {record_at}: a damaged chunk of {body_len} bytes skipped ({why})",
+                walk.at
             ));
-            report.lost_uncounted = true;
-            return Ok(None);
-        }
-        let record_at = *pos;
-        *pos += 9 + body_len;
-        if !matches!(
-            op,
-            OP_SCHEMA | OP_CHANNEL | OP_MESSAGE | OP_CHUNK | OP_MESSAGE_INDEX
-        ) {
-            reader
-                .seek_relative(body_len as i64)
-                .map_err(|e| Error::io(path, e))?;
-            continue;
-        }
-        let mut body = vec![0u8; body_len as usize];
-        reader
-            .read_exact(&mut body)
-            .map_err(|e| Error::io(path, e))?;
-        return Ok(Some((op, record_at, body)));
-    }
-}
-
-/// The records of a chunk, decompressed, or why the chunk cannot be read.
-fn chunk_records(
-    header: mcap::records::ChunkHeader,
-    data: &[u8],
-) -> std::result::Result<Vec<mcap::records::Record<'_>>, String> {
-    let mut inner = vec![];
-    let mut failure = None;
-    match mcap::read::ChunkReader::new(header, data) {
-        Ok(records) => {
-            for r in records {
-                match r {
-                    Ok(r) => inner.push(r),
-                    Err(e) => {
-                        failure = Some(e.to_string());
-                        break;
-                    }
+            walk.chunk_lost();
+        };
+        let bytes = match records::chunk_data(header, data, self.max_bytes) {
+            Ok(b) => b,
+            Err(why) => {
+                skip(self, why);
+                return Ok(());
+            }
+        };
+        let mut inner = vec![];
+        for framed in records::frames(&bytes) {
+            let (op, offset, body) = match framed {
+                Ok(f) => f,
+                Err(why) => {
+                    skip(self, format!("its records: {why}"));
+                    return Ok(());
+                }
+            };
+            if !matches!(
+                op,
+                records::OP_SCHEMA | records::OP_CHANNEL | records::OP_MESSAGE
+            ) {
+                continue;
+            }
+            match records::parse(op, body) {
+                Ok(r) => inner.push(r),
+                Err(why) => {
+                    skip(
+                        self,
+                        format!("its records: byte {offset}: opcode 0x{op:02x}: {why}"),
+                    );
+                    return Ok(());
                 }
             }
         }
-        Err(e) => failure = Some(e.to_string()),
+        for r in inner {
+            match r {
+                mcap::records::Record::Message { header, data } => {
+                    self.message(header.channel_id, header.log_time, &data)?
+                }
+                other => self.define(record_at, &other)?,
+            }
+        }
+        Ok(())
     }
-    match failure {
-        Some(why) => Err(why),
-        None => Ok(inner),
+
+    /// A chunk was lost: the message indexes that follow it count its messages.
+    fn chunk_lost(&mut self) {
+        self.after_damaged_chunk = true;
+        self.damaged_chunk_counted = false;
+    }
+
+    /// The records after a damaged chunk are no longer its message indexes.
+    fn close_damaged_chunk(&mut self) {
+        if self.after_damaged_chunk && !self.damaged_chunk_counted {
+            self.report.lost_uncounted = true;
+        }
+        self.after_damaged_chunk = false;
+    }
+}
+
+/// How the records of a data section are found: the file, its length, the cap on a record.
+struct Framing<'a> {
+    path: &'a Path,
+    at: &'a str,
+    len: u64,
+    max_bytes: u64,
+}
+
+/// A record of the data section: (opcode, offset, body — `None` when too large to read).
+type DataRecord = (u8, u64, Option<Vec<u8>>);
+
+impl Framing<'_> {
+    /// The next record of the data section that [`walk_mcap`] parses, from byte `*pos` on
+    /// (which it advances past the records read); `None` at the end of the data section, or
+    /// where a record runs past the end of the file (reported as damage). A record of more
+    /// than `max_bytes` is reported and skipped, its body `None`.
+    fn next_record(
+        &self,
+        reader: &mut std::io::BufReader<&mut std::fs::File>,
+        pos: &mut u64,
+        report: &mut ReadReport,
+    ) -> Result<Option<DataRecord>> {
+        let (path, at, len, max_bytes) = (self.path, self.at, self.len, self.max_bytes);
+        loop {
+            let mut head = [0u8; records::RECORD_HEAD];
+            if *pos + 9 > len {
+                return Ok(None);
+            }
+            reader
+                .read_exact(&mut head)
+                .map_err(|e| Error::io(path, e))?;
+            let op = head[0];
+            let body_len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+            if op == records::OP_DATA_END || op == records::OP_FOOTER {
+                return Ok(None);
+            }
+            if body_len > len - *pos - 9 {
+                report.damage.push(format!(
+                    "{at}: byte {pos}: a record (opcode 0x{op:02x}) claims {body_len} bytes, past the end of the file; the rest of the file is unreadable"
+                ));
+                report.lost_uncounted = true;
+                return Ok(None);
+            }
+            let record_at = *pos;
+            *pos += 9 + body_len;
+            let parsed = matches!(
+                op,
+                records::OP_SCHEMA
+                    | records::OP_CHANNEL
+                    | records::OP_MESSAGE
+                    | records::OP_CHUNK
+                    | records::OP_MESSAGE_INDEX
+            );
+            if !parsed || body_len > max_bytes {
+                reader
+                    .seek_relative(body_len as i64)
+                    .map_err(|e| Error::io(path, e))?;
+                if !parsed {
+                    continue;
+                }
+                report.damage.push(format!(
+                    "{at}: byte {record_at}: a record (opcode 0x{op:02x}) of {body_len} bytes skipped: more than the {max_bytes} bytes one record may hold (--max-import-bytes)"
+                ));
+                return Ok(Some((op, record_at, None)));
+            }
+            let mut body = vec![0u8; body_len as usize];
+            reader
+                .read_exact(&mut body)
+                .map_err(|e| Error::io(path, e))?;
+            return Ok(Some((op, record_at, Some(body))));
+        }
     }
 }
 
@@ -697,7 +871,7 @@ fn sqlite_topics(path: &Path) -> Result<Vec<TopicInfo>> {
             counts.insert(id, n.max(0) as u64);
         }
     }
-    let mut out: Vec<TopicInfo> = rows
+    let out: Vec<TopicInfo> = rows
         .into_iter()
         .map(|(id, name, type_name, serialization)| TopicInfo {
             name,
@@ -706,12 +880,12 @@ fn sqlite_topics(path: &Path) -> Result<Vec<TopicInfo>> {
             count: counts.get(&id).copied().unwrap_or(0),
         })
         .collect();
-    merge_same_topic(&mut out);
-    Ok(out)
+    merge_same_topic(out, path)
 }
 
 fn read_sqlite(
     path: &Path,
+    max_bytes: u64,
     wanted: &dyn Fn(&str) -> bool,
     visit: &mut dyn FnMut(RawMessage) -> Result<()>,
     report: &mut ReadReport,
@@ -726,20 +900,34 @@ fn read_sqlite(
         return Ok(());
     }
     let ids: Vec<String> = topics.keys().map(|id| id.to_string()).collect();
+    // A message over the cap is not loaded: its data comes back NULL, its length says why.
     let sql = format!(
-        "SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({}) ORDER BY timestamp, id",
+        "SELECT topic_id, timestamp, CASE WHEN length(data) <= ?1 THEN data END, length(data), id FROM messages WHERE topic_id IN ({}) ORDER BY timestamp, id",
         ids.join(",")
     );
     let mut stmt = conn.prepare(&sql).map_err(|e| sqlite_error(path, e))?;
-    let mut q = stmt.query([]).map_err(|e| sqlite_error(path, e))?;
+    let cap = i64::try_from(max_bytes).unwrap_or(i64::MAX);
+    let mut q = stmt.query([cap]).map_err(|e| sqlite_error(path, e))?;
     while let Some(r) = q.next().map_err(|e| sqlite_error(path, e))? {
         let id: i64 = r.get(0).map_err(|e| sqlite_error(path, e))?;
         let t: i64 = r.get(1).map_err(|e| sqlite_error(path, e))?;
+        let (topic, type_name) = &topics[&id];
         let data = r.get_ref(2).map_err(|e| sqlite_error(path, e))?;
+        let length: Option<i64> = r.get(3).map_err(|e| sqlite_error(path, e))?;
+        if let (rusqlite::types::ValueRef::Null, Some(n)) = (data, length)
+            && n > cap
+        {
+            let row: i64 = r.get(4).map_err(|e| sqlite_error(path, e))?;
+            report.damage.push(format!(
+                "{}: message {row} of {topic}: {n} bytes, more than the {max_bytes} bytes one message may hold (--max-import-bytes); skipped",
+                path.display()
+            ));
+            *report.lost.entry(topic.clone()).or_default() += 1;
+            continue;
+        }
         let data = data
             .as_blob()
             .map_err(|e| sqlite_error(path, rusqlite::Error::from(e)))?;
-        let (topic, type_name) = &topics[&id];
         visit(RawMessage {
             topic,
             type_name,

@@ -274,20 +274,48 @@ pub fn to_scan(m: &LaserScan, mount: Option<[f64; 3]>, upside_down: bool) -> Sca
     }
 }
 
-/// A camera image as JPEG bytes: JPEG passes through unchanged.
-pub fn image_to_jpeg(msg: &Message, quality: u8) -> std::result::Result<Vec<u8>, String> {
+/// A camera image as JPEG bytes: JPEG passes through unchanged; another image is decoded
+/// within `max_bytes` (the decoder's allocations, and the RGB image).
+pub fn image_to_jpeg(
+    msg: &Message,
+    quality: u8,
+    max_bytes: u64,
+) -> std::result::Result<Vec<u8>, String> {
     match msg {
         Message::CompressedImage(CompressedImage { format, data, .. }) => {
             if data.starts_with(&[0xff, 0xd8]) {
                 return Ok(data.clone());
             }
-            let img = image::load_from_memory(data).map_err(|e| {
+            let undecodable = |e: String| {
                 format!("a CompressedImage (format {format:?}) that does not decode: {e}")
+            };
+            let mut reader = image::ImageReader::new(std::io::Cursor::new(data))
+                .with_guessed_format()
+                .map_err(|e| undecodable(e.to_string()))?;
+            let mut limits = image::Limits::default();
+            limits.max_alloc = Some(max_bytes);
+            reader.limits(limits);
+            let img = reader.decode().map_err(|e| {
+                undecodable(format!(
+                    "{e} (at most {max_bytes} bytes decoded, --max-import-bytes)"
+                ))
             })?;
+            let (w, h) = (img.width() as u64, img.height() as u64);
+            if w.saturating_mul(h).saturating_mul(3) > max_bytes {
+                return Err(format!(
+                    "a CompressedImage of {w} × {h} pixels: more than the {max_bytes} bytes an image may take (--max-import-bytes)"
+                ));
+            }
             vlgloc_core::files::image::encode_jpeg(&img.to_rgb8(), quality)
                 .map_err(|e| e.to_string())
         }
         Message::Image(im) => {
+            let (w, h) = (im.width as u64, im.height as u64);
+            if w.saturating_mul(h).saturating_mul(3) > max_bytes {
+                return Err(format!(
+                    "an Image of {w} × {h} pixels: more than the {max_bytes} bytes an image may take as RGB (--max-import-bytes)"
+                ));
+            }
             let rgb = raw_to_rgb(im)?;
             vlgloc_core::files::image::encode_jpeg(&rgb, quality).map_err(|e| e.to_string())
         }
@@ -794,9 +822,9 @@ impl<'a> Run<'a> {
                     return Ok(());
                 };
                 let jpeg = messages::decode(m.type_name, m.data)
-                    .expect("an image type")
-                    .map_err(|e| e.to_string())
-                    .and_then(|msg| image_to_jpeg(&msg, p.jpeg_quality))
+                    .ok_or_else(|| format!("has type {}, not an image type", m.type_name))
+                    .and_then(|d| d.map_err(|e| e.to_string()))
+                    .and_then(|msg| image_to_jpeg(&msg, p.jpeg_quality, bag.max_import_bytes))
                     .map_err(|e| {
                         Error::format(format!("{at}: {} message {ordinal}", m.topic), e)
                     })?;
@@ -1190,6 +1218,40 @@ mod tests {
             assert_eq!(f32_value(v) as f32, v);
         }
         assert_eq!(f32_value(0.1), 0.1);
+    }
+
+    #[test]
+    fn images_are_decoded_within_the_cap() {
+        // A 100 × 100 grey PNG: 10,000 bytes decoded, 30,000 as RGB.
+        let mut png = vec![];
+        image::GrayImage::new(100, 100)
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        let msg = Message::CompressedImage(CompressedImage {
+            header: Default::default(),
+            format: "png".into(),
+            data: png,
+        });
+        assert!(image_to_jpeg(&msg, 90, 1 << 20).is_ok());
+        for cap in [5_000, 20_000] {
+            let e = image_to_jpeg(&msg, 90, cap).unwrap_err();
+            assert!(e.contains("--max-import-bytes"), "{cap}: {e}");
+        }
+        let raw = Message::Image(Image {
+            header: Default::default(),
+            height: 100,
+            width: 100,
+            encoding: "mono8".into(),
+            is_bigendian: 0,
+            step: 100,
+            data: vec![0; 10_000],
+        });
+        assert!(image_to_jpeg(&raw, 90, 1 << 20).is_ok());
+        let e = image_to_jpeg(&raw, 90, 20_000).unwrap_err();
+        assert!(
+            e.contains("100 × 100") && e.contains("--max-import-bytes"),
+            "{e}"
+        );
     }
 
     #[test]
