@@ -1,12 +1,21 @@
 //! Reading OMG CDR, the serialisation of ROS 2 messages in bags.
 //!
 //! A serialised message starts with a 4-byte encapsulation header: two bytes naming the
-//! representation (`00 00` CDR big-endian, `00 01` CDR little-endian — what ROS 2 writes —
-//! and `00 06` / `00 07` / `00 0a` / `00 0b`, XCDR2 plain and delimited, big/little-endian),
-//! then two option bytes. After it, every primitive is aligned to its own size (capped at 4
-//! bytes in XCDR2) *relative to the start of the payload*, i.e. the byte after the header.
-//! Strings are a `u32` length that counts the terminating NUL, the bytes and the NUL;
-//! sequences are a `u32` element count and the elements; fixed arrays are just the elements.
+//! representation (`00 00` CDR big-endian, `00 01` CDR little-endian: classic CDR, XCDR1,
+//! what ROS 2's rmw implementations write), then two option bytes. After it, every
+//! primitive is aligned to its own size *relative to the start of the payload*, i.e. the
+//! byte after the header. Strings are a `u32` length that counts the terminating NUL, the
+//! bytes and the NUL; sequences are a `u32` element count and the elements; fixed arrays
+//! are just the elements. Every length is checked against the bytes left before anything
+//! is allocated for it.
+//!
+//! **XCDR2 is refused** (`00 06` … `00 0b`: PLAIN_CDR2, DELIMITED_CDR2, PL_CDR2, each big-
+//! and little-endian), with an error naming the encapsulation. Its layout depends on more
+//! than the encapsulation says: a nested struct of an appendable type, and every sequence of
+//! structs (a TFMessage's transforms), starts with a DHEADER (its byte count), a mutable
+//! type's members with EMHEADERs, and whether a nested type is final, appendable or mutable
+//! is in the writer's type definitions, which a bag does not record. Read as classic CDR
+//! such a message gives wrong values without an error, so none is read.
 
 /// What went wrong, with the payload offset where it did.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -31,11 +40,36 @@ pub struct CdrReader<'a> {
     payload: &'a [u8],
     pos: usize,
     little_endian: bool,
-    /// 8 in classic CDR, 4 in XCDR2.
-    max_align: usize,
 }
 
 const HEADER_LEN: usize = 4;
+
+/// The XCDR2 representation of an encapsulation id (its second byte), if it is one.
+fn xcdr2_name(id: u8) -> Option<&'static str> {
+    match id {
+        6 => Some("PLAIN_CDR2, big-endian"),
+        7 => Some("PLAIN_CDR2, little-endian"),
+        8 => Some("DELIMITED_CDR2, big-endian"),
+        9 => Some("DELIMITED_CDR2, little-endian"),
+        10 => Some("PL_CDR2, big-endian"),
+        11 => Some("PL_CDR2, little-endian"),
+        _ => None,
+    }
+}
+
+/// Whether `data` is serialised as XCDR2 (which [`CdrReader::new`] refuses).
+pub fn is_xcdr2(data: &[u8]) -> bool {
+    data.len() >= 2 && data[0] == 0 && xcdr2_name(data[1]).is_some()
+}
+
+/// Why an XCDR2 message is not read, naming its encapsulation.
+pub fn xcdr2_refusal(data: &[u8]) -> Option<String> {
+    let name = xcdr2_name(*data.get(1)?).filter(|_| data[0] == 0)?;
+    Some(format!(
+        "XCDR2 encapsulation 00 {:02x} ({name}) is not decoded: vlgloc reads classic CDR (XCDR1: 00 00 big-endian, 00 01 little-endian), what ROS 2's rmw implementations write; XCDR2's delimiters depend on the writer's type definitions, which a bag does not record",
+        data[1]
+    ))
+}
 
 impl<'a> CdrReader<'a> {
     /// Read the encapsulation header of `data`.
@@ -49,16 +83,20 @@ impl<'a> CdrReader<'a> {
                 ),
             });
         }
-        let (little_endian, max_align) = match [data[0], data[1]] {
-            [0, 0] => (false, 8),
-            [0, 1] => (true, 8),
-            [0, 6] | [0, 10] => (false, 4),
-            [0, 7] | [0, 11] => (true, 4),
+        if let Some(why) = xcdr2_refusal(data) {
+            return Err(CdrError {
+                offset: 0,
+                detail: why,
+            });
+        }
+        let little_endian = match [data[0], data[1]] {
+            [0, 0] => false,
+            [0, 1] => true,
             other => {
                 return Err(CdrError {
                     offset: 0,
                     detail: format!(
-                        "unknown CDR encapsulation {:02x} {:02x} (expected 00 00 or 00 01)",
+                        "unknown CDR encapsulation {:02x} {:02x} (expected 00 00 or 00 01, classic CDR)",
                         other[0], other[1]
                     ),
                 });
@@ -68,7 +106,6 @@ impl<'a> CdrReader<'a> {
             payload: &data[HEADER_LEN..],
             pos: 0,
             little_endian,
-            max_align,
         })
     }
 
@@ -89,8 +126,7 @@ impl<'a> CdrReader<'a> {
     }
 
     fn align(&mut self, size: usize) -> CdrResult<()> {
-        let a = size.min(self.max_align);
-        let padded = self.pos.div_ceil(a) * a;
+        let padded = self.pos.div_ceil(size) * size;
         if padded > self.payload.len() {
             return Err(self.error("the message ends inside alignment padding"));
         }
@@ -308,14 +344,34 @@ mod tests {
     }
 
     #[test]
-    fn xcdr2_caps_alignment_at_four() {
-        // 00 07 = XCDR2 little-endian: a f64 after a u32 starts at payload offset 4.
-        let mut data = vec![0, 7, 0, 0];
+    fn xcdr2_is_refused_naming_the_encapsulation() {
+        // 00 06 … 00 0b: PLAIN_CDR2, DELIMITED_CDR2 and PL_CDR2, big- and little-endian. Even
+        // a plain one cannot be read safely: whether a nested struct or a sequence of them
+        // starts with a DHEADER depends on the writer's type definitions.
+        let mut data = vec![0, 0, 0, 0];
         data.extend_from_slice(&5u32.to_le_bytes());
         data.extend_from_slice(&2.25f64.to_le_bytes());
-        let mut r = CdrReader::new(&data).unwrap();
-        assert_eq!(r.u32().unwrap(), 5);
-        assert_eq!(r.f64().unwrap(), 2.25);
+        for (id, name) in [
+            (6, "PLAIN_CDR2"),
+            (7, "PLAIN_CDR2"),
+            (8, "DELIMITED_CDR2"),
+            (9, "DELIMITED_CDR2"),
+            (10, "PL_CDR2"),
+            (11, "PL_CDR2"),
+        ] {
+            data[1] = id;
+            let e = CdrReader::new(&data).unwrap_err();
+            assert_eq!(e.offset, 0);
+            assert!(
+                e.detail.contains("XCDR2")
+                    && e.detail.contains(&format!("00 {id:02x}"))
+                    && e.detail.contains(name),
+                "{e}"
+            );
+            assert!(is_xcdr2(&data));
+        }
+        data[1] = 1;
+        assert!(!is_xcdr2(&data));
     }
 
     #[test]
@@ -327,7 +383,7 @@ mod tests {
                 .contains("too short")
         );
         assert!(
-            CdrReader::new(&[0, 9, 0, 0])
+            CdrReader::new(&[0, 12, 0, 0])
                 .unwrap_err()
                 .detail
                 .contains("unknown CDR encapsulation")

@@ -647,8 +647,7 @@ impl<'a> Run<'a> {
                 *o += 1;
                 *o - 1
             };
-            collect(&mut c, m, ordinal, self);
-            Ok(())
+            collect(&mut c, m, ordinal, self)
         })?;
         c.sort_by_time();
         Ok((c, report1, progress))
@@ -918,15 +917,23 @@ impl<'a> Run<'a> {
 }
 
 /// Keep what pass 1 needs of the message `m`, the `ordinal`th of its topic: an image's
-/// stamp, a scan, a pose sample, a TF message.
-fn collect(c: &mut Collected, m: RawMessage, ordinal: u64, run: &Run) {
+/// stamp, a scan, a pose sample, a TF message. An XCDR2 message refuses the import (a
+/// message that does not decode is counted and skipped).
+fn collect(c: &mut Collected, m: RawMessage, ordinal: u64, run: &Run) -> Result<()> {
     let Run {
+        at,
         scan_topic,
         odom_topic,
         gt_topic,
         camera_of,
         ..
     } = run;
+    if let Some(why) = super::cdr::xcdr2_refusal(m.data) {
+        return Err(Error::format(
+            format!("{at}: topic {} message {ordinal}", m.topic),
+            why,
+        ));
+    }
     if let Some(&cam) = camera_of.get(m.topic) {
         match decode_header(m.data) {
             Ok(h) => c.images[cam].push(Stamped {
@@ -935,13 +942,13 @@ fn collect(c: &mut Collected, m: RawMessage, ordinal: u64, run: &Run) {
             }),
             Err(e) => c.bad(m.topic, e),
         }
-        return;
+        return Ok(());
     }
     let msg = match messages::decode(m.type_name, m.data) {
-        None => return, // e.g. an unexpected type on /tf
+        None => return Ok(()), // e.g. an unexpected type on /tf
         Some(Err(e)) => {
             c.bad(m.topic, e.to_string());
-            return;
+            return Ok(());
         }
         Some(Ok(msg)) => msg,
     };
@@ -974,6 +981,7 @@ fn collect(c: &mut Collected, m: RawMessage, ordinal: u64, run: &Run) {
             }
         }
     }
+    Ok(())
 }
 
 /// The laser's mounting in the robot frame from TF, and whether it is upside down; a note

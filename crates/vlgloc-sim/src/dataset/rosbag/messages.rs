@@ -376,6 +376,48 @@ mod tests {
         }
     }
 
+    /// A PoseStamped as an XCDR2 writer whose nested types are appendable serialises it
+    /// under the PLAIN_CDR2 encapsulation `00 07` of a final top-level type: a DHEADER (the
+    /// byte count) before Header, Time, Pose, Point and Quaternion, 8-byte values aligned
+    /// to 4.
+    fn xcdr2_pose_stamped() -> Vec<u8> {
+        let mut b = vec![0u8, 7, 0, 0];
+        let u32s = |b: &mut Vec<u8>, v: &[u32]| {
+            for x in v {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        };
+        // Header: DHEADER 20; Time: DHEADER 8, sec 1, nanosec 0; frame_id "map".
+        u32s(&mut b, &[20, 8, 1, 0, 4]);
+        b.extend_from_slice(b"map\0");
+        // Pose: DHEADER 68; Point: DHEADER 24, x y z; Quaternion: DHEADER 32, x y z w.
+        u32s(&mut b, &[68, 24]);
+        for v in [1.0f64, 2.0, 3.0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        u32s(&mut b, &[32]);
+        for v in [0.0f64, 0.0, 0.0, 1.0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b
+    }
+
+    #[test]
+    fn xcdr2_messages_are_refused_not_misread() {
+        let data = xcdr2_pose_stamped();
+        let e = decode(POSE_STAMPED, &data).unwrap().unwrap_err();
+        assert!(
+            e.detail.contains("XCDR2") && e.detail.contains("00 07"),
+            "{e}"
+        );
+        // A TFMessage: XCDR2 puts a DHEADER before its sequence of structs.
+        let mut tf = vec![0u8, 7, 0, 0];
+        tf.extend_from_slice(&4u32.to_le_bytes());
+        tf.extend_from_slice(&0u32.to_le_bytes());
+        let e = decode(TF_MESSAGE, &tf).unwrap().unwrap_err();
+        assert!(e.detail.contains("XCDR2"), "{e}");
+    }
+
     #[test]
     fn heading_of_quaternions() {
         let yaw = 0.7f64;
