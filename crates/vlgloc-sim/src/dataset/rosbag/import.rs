@@ -132,12 +132,24 @@ struct Stamped<T> {
     value: T,
 }
 
+/// A message's time: its header stamp, else its log time (saturated at `i64::MAX`).
 fn stamp_ns(header: &messages::Header, log_time_ns: u64) -> i64 {
     if header.stamp.is_zero() {
-        log_time_ns as i64
+        i64::try_from(log_time_ns).unwrap_or(i64::MAX)
     } else {
         header.stamp.nanos()
     }
+}
+
+/// `b − a` without overflow (stamps of different clocks may be far apart).
+fn gap(a: i64, b: i64) -> i128 {
+    b as i128 - a as i128
+}
+
+/// Seconds as whole nanoseconds, saturated at `i64::MAX` (the parameters are checked to
+/// be finite and ≥ 0).
+fn seconds_to_ns(s: f64) -> i64 {
+    (s * 1e9).round() as i64
 }
 
 /// What the first pass keeps.
@@ -189,8 +201,8 @@ fn pose_at(samples: &[Stamped<Pose2>], t: i64, max_skew: i64) -> Option<Pose2> {
     }
     if i > 0 && i < samples.len() {
         let (a, b) = (&samples[i - 1], &samples[i]);
-        if b.ns - a.ns <= 2 * max_skew {
-            let w = (t - a.ns) as f64 / (b.ns - a.ns) as f64;
+        if gap(a.ns, b.ns) <= 2 * max_skew as i128 {
+            let w = gap(a.ns, t) as f64 / gap(a.ns, b.ns) as f64;
             let (pa, pb) = (a.value, b.value);
             return Some(Pose2::new(
                 pa.x + w * (pb.x - pa.x),
@@ -208,7 +220,7 @@ fn nearest<T>(samples: &[Stamped<T>], t: i64, max_skew: i64) -> Option<usize> {
     let before = i.checked_sub(1);
     let best = match (before, samples.get(i)) {
         (Some(b), Some(a)) => {
-            if t - samples[b].ns <= a.ns - t {
+            if gap(samples[b].ns, t) <= gap(t, a.ns) {
                 b
             } else {
                 i
@@ -218,10 +230,15 @@ fn nearest<T>(samples: &[Stamped<T>], t: i64, max_skew: i64) -> Option<usize> {
         (None, Some(_)) => i,
         (None, None) => return None,
     };
-    ((samples[best].ns - t).abs() <= max_skew).then_some(best)
+    (samples[best].ns.abs_diff(t) <= max_skew.unsigned_abs()).then_some(best)
 }
 
-/// The anchors of the frames: indices into `stamps` (sorted), one per `period` tick.
+/// The anchors of the frames: indices into `stamps` (sorted), one per `period` tick from
+/// the first stamp to half a period past the last: the stamp nearest to the tick (the
+/// earlier on a tie), each once. Ticks that would pick the anchor just taken are jumped
+/// over, so the work is one step per anchor however far apart the stamps are (a clock
+/// that jumps from simulated to wall-clock time spans 10⁹ periods of a second); the
+/// arithmetic is in i128, so stamps anywhere in i64 neither overflow nor wrap.
 fn frame_anchors(stamps: &[i64], period_ns: i64) -> Vec<usize> {
     if stamps.is_empty() {
         return vec![];
@@ -229,24 +246,33 @@ fn frame_anchors(stamps: &[i64], period_ns: i64) -> Vec<usize> {
     if period_ns <= 0 {
         return (0..stamps.len()).collect();
     }
-    let (first, last) = (stamps[0], stamps[stamps.len() - 1]);
+    let (first, last) = (stamps[0] as i128, stamps[stamps.len() - 1] as i128);
+    let period = period_ns as i128;
+    let end = last + period / 2;
     let mut out: Vec<usize> = vec![];
-    let mut k: i64 = 0;
+    let mut k: i128 = 0;
     loop {
-        let tick = first + k * period_ns;
-        if tick > last + period_ns / 2 {
+        let tick = first + k * period;
+        if tick > end {
             break;
         }
-        let i = stamps.partition_point(|&s| s < tick);
+        let i = stamps.partition_point(|&s| (s as i128) < tick);
         let j = match (i.checked_sub(1), stamps.get(i)) {
-            (Some(b), Some(&a)) if tick - stamps[b] <= a - tick => b,
+            (Some(b), Some(&a)) if tick - stamps[b] as i128 <= a as i128 - tick => b,
             (Some(b), None) => b,
             _ => i,
         };
         if out.last() != Some(&j) {
             out.push(j);
         }
-        k += 1;
+        let Some(&next) = stamps.get(j + 1) else {
+            break;
+        };
+        // The first tick past the midpoint of stamps j and j + 1 is the first that can pick
+        // a later stamp; the ticks before it pick j again.
+        let twice_mid = stamps[j] as i128 + next as i128;
+        let past_mid = (twice_mid - 2 * first).div_euclid(2 * period) + 1;
+        k = (k + 1).max(past_mid);
     }
     out
 }
@@ -671,7 +697,7 @@ impl<'a> Run<'a> {
             rig,
             ..
         } = self;
-        let max_skew = (p.max_skew_s * 1e9).round() as i64;
+        let max_skew = seconds_to_ns(p.max_skew_s);
         let (anchor_stamps, anchors) = self.anchors(c, report1)?;
         let t0 = anchor_stamps[anchors[0]];
         let mut frames: Vec<FrameRecord> = vec![];
@@ -708,7 +734,7 @@ impl<'a> Run<'a> {
             }
             frames.push(FrameRecord {
                 id: id.clone(),
-                t: (t - t0) as f64 / 1e9,
+                t: gap(t0, t) as f64 / 1e9,
                 ground_truth: pose_at(&c.ground_truth, t, max_skew),
                 odometry: pose_at(&c.odometry, t, max_skew),
                 scan,
@@ -750,7 +776,7 @@ impl<'a> Run<'a> {
         let Run {
             p, at, scan_topic, ..
         } = self;
-        let period_ns = (p.period_s * 1e9).round() as i64;
+        let period_ns = seconds_to_ns(p.period_s);
         let anchor_stamps: Vec<i64> = if scan_topic.is_some() {
             c.scans.iter().map(|s| s.ns).collect()
         } else {
@@ -1218,6 +1244,87 @@ mod tests {
         // A period shorter than the spacing never repeats a scan.
         assert_eq!(frame_anchors(&stamps, 50).len(), 11);
         assert!(frame_anchors(&[], 400).is_empty());
+    }
+
+    /// `f(arg)` on a thread of its own, failing when it takes more than two seconds.
+    fn within_2s<A: Send + 'static, T: Send + 'static>(arg: A, f: fn(A) -> T) -> T {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(f(arg));
+        });
+        rx.recv_timeout(std::time::Duration::from_secs(2))
+            .expect("finished within 2 s, without panicking")
+    }
+
+    #[test]
+    fn anchors_of_mixed_clocks_take_no_time() {
+        // A scan stamped in simulated time (1 s) and one in wall-clock time (2023): one
+        // anchor each, not 1.7 × 10⁹ ticks walked between them.
+        let stamps = vec![1_000_000_000, 1_700_000_000_000_000_000];
+        let got = within_2s(stamps, |s| frame_anchors(&s, 1_000_000_000));
+        assert_eq!(got, [0, 1]);
+        // The whole range of i64 at 1 ns.
+        let got = within_2s(vec![i64::MIN, 0, i64::MAX], |s| frame_anchors(&s, 1));
+        assert_eq!(got, [0, 1, 2]);
+        // A period of i64::MAX from 0 to i64::MAX: the last tick is past i64.
+        let got = within_2s(vec![0, i64::MAX], |s| frame_anchors(&s, i64::MAX));
+        assert_eq!(got, [0, 1]);
+        let stamps: Vec<i64> = vec![0, 90, 100, 110, 5_000, 5_049, 5_051, 10_000];
+        assert_eq!(frame_anchors(&stamps, 100), [0, 2, 3, 4, 6, 7]);
+        assert_eq!(frame_anchors(&stamps, 10), [0, 1, 2, 3, 4, 5, 6, 7]);
+    }
+
+    /// The anchors by walking every tick (the definition; slow across long gaps).
+    fn anchors_tick_by_tick(stamps: &[i64], period_ns: i64) -> Vec<usize> {
+        let (first, last) = (stamps[0], stamps[stamps.len() - 1]);
+        let mut out: Vec<usize> = vec![];
+        let mut tick = first;
+        while tick <= last + period_ns / 2 {
+            let i = stamps.partition_point(|&s| s < tick);
+            let j = match (i.checked_sub(1), stamps.get(i)) {
+                (Some(b), Some(&a)) if tick - stamps[b] <= a - tick => b,
+                (Some(b), None) => b,
+                _ => i,
+            };
+            if out.last() != Some(&j) {
+                out.push(j);
+            }
+            tick += period_ns;
+        }
+        out
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(500))]
+        #[test]
+        fn jumping_over_ticks_picks_what_walking_them_picks(
+            mut stamps in proptest::collection::vec(-3_000i64..3_000, 1..12),
+            period in 1i64..400,
+        ) {
+            stamps.sort();
+            proptest::prop_assert_eq!(
+                frame_anchors(&stamps, period),
+                anchors_tick_by_tick(&stamps, period)
+            );
+        }
+    }
+
+    #[test]
+    fn stamps_and_skews_at_the_ends_of_i64_do_not_overflow() {
+        // A log time past i64::MAX saturates instead of wrapping negative.
+        assert_eq!(stamp_ns(&Default::default(), u64::MAX), i64::MAX);
+        // Samples 2⁶⁴ ns apart, --max-skew beyond i64: interpolated halfway.
+        let v = vec![s(i64::MIN + 1, 0.0, 0.0), s(i64::MAX, 2.0, 0.0)];
+        let mid = within_2s(v, |v| pose_at(&v, 0, i64::MAX)).unwrap();
+        assert!((mid.x - 1.0).abs() < 1e-9, "{mid:?}");
+        // Nearest within a skew of i64::MAX, either side.
+        let v = vec![s(i64::MIN, 0.0, 0.0), s(i64::MIN + 10, 1.0, 0.0)];
+        assert_eq!(nearest(&v, i64::MAX, i64::MAX), None);
+        assert_eq!(nearest(&v, i64::MIN + 9, 3), Some(1));
+        let v = vec![s(i64::MAX, 3.0, 0.0)];
+        assert_eq!(nearest(&v, i64::MIN, i64::MAX), None);
+        assert_eq!(nearest(&v, -1, i64::MAX), None);
+        assert_eq!(nearest(&v, 0, i64::MAX), Some(0));
     }
 
     #[test]
