@@ -26,9 +26,10 @@ pub struct Refinement {
     /// next strongest modes.
     pub starts: Vec<Refined>,
     /// Each start's log mass by Laplace's approximation, ℓ* + ½ ln det Σ* (ℓ*: the query's
-    /// log-likelihood at the refined pose, log p_v + log p_s when fused, with log p_s
-    /// counted over [`INDEPENDENT_BEAMS`] beams; Σ*: the inverse of its information with the
-    /// weak prior): what the modes' shares become
+    /// log-likelihood at the refined pose, log p_v + τ·log p_s when fused, the scan counted
+    /// over [`INDEPENDENT_BEAMS`] beams, τ = 30/n; Σ*: the inverse of the tempered
+    /// information τ·H plus the weak prior's, [`Refined::laplace_log_mass`]): what the
+    /// modes' shares become
     /// ([`crate::mcl::estimate::Estimate::reweigh_modes`]).
     pub log_masses: Vec<f64>,
     /// Beams the refinement used.
@@ -98,10 +99,7 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
             let objective = vision.map_or(r.log_likelihood, |v| {
                 fused_log_likelihood(v, r.log_likelihood, inputs.lambda)
             });
-            let log_mass = vision.unwrap_or(0.0)
-                + r.log_likelihood * beam_temper
-                + r.covariance(&prior)
-                    .map_or(f64::NEG_INFINITY, |c| 0.5 * c.determinant().ln());
+            let log_mass = vision.unwrap_or(0.0) + r.laplace_log_mass(&prior, beam_temper);
             (r, objective, log_mass)
         })
         .collect();

@@ -64,7 +64,13 @@ impl Refined {
     /// `prior`'s (the global step's mode), so that a direction the scan cannot see (a long
     /// corridor) keeps the global step's uncertainty instead of becoming infinite.
     pub fn covariance(&self, prior: &Covariance) -> Option<Covariance> {
-        let mut h = self.information;
+        self.tempered_covariance(prior, 1.0)
+    }
+
+    /// [`Self::covariance`] of the scan's likelihood raised to `temper`: the information
+    /// scales by `temper`, the prior's does not.
+    fn tempered_covariance(&self, prior: &Covariance, temper: f64) -> Option<Covariance> {
+        let mut h = self.information.map(|row| row.map(|v| v * temper));
         if let Some(p) = prior.information() {
             for (i, row) in h.iter_mut().enumerate() {
                 for (j, v) in row.iter_mut().enumerate() {
@@ -73,6 +79,18 @@ impl Refined {
             }
         }
         Covariance::from_information(h)
+    }
+
+    /// The log mass of this optimum by Laplace's approximation of ∫ p(Z_s|x)^τ·prior dx,
+    /// τ = `temper`: τ·ℓ* + ½ ln det Σ*_τ, with Σ*_τ the inverse of τ·information plus the
+    /// prior's. Tempering both terms keeps the mass unchanged when every beam is counted k
+    /// times and τ divided by k; tempering ℓ* alone would favour, by ½ ln τ per direction,
+    /// an optimum the scan constrains in fewer directions.
+    pub fn laplace_log_mass(&self, prior: &Covariance, temper: f64) -> f64 {
+        self.log_likelihood * temper
+            + self
+                .tempered_covariance(prior, temper)
+                .map_or(f64::NEG_INFINITY, |c| 0.5 * c.determinant().ln())
     }
 
     /// [`Self::covariance`], and when the vision term held the refinement back (a step the
@@ -285,6 +303,32 @@ mod tests {
             free.covariance_with_hold(&field, &cs, &params, &Covariance::ZERO),
             free.covariance(&Covariance::ZERO)
         );
+    }
+
+    /// Counting every beam twice and halving the temper is the same evidence: the optimum's
+    /// Laplace mass must not change.
+    #[test]
+    fn the_laplace_mass_is_unchanged_by_counting_each_beam_twice_at_half_the_temper() {
+        let g = room();
+        let field = LikelihoodField::new(&g, 2.0);
+        let truth = Pose2::new(2.2, 1.3, 0.4);
+        let scan = cast_scan(&g, truth, 120);
+        let once = ContinuousScan::new(&scan, &ScanModelParams::default(), 120);
+        let mut twice = once.clone();
+        twice.endpoints_m.extend(once.endpoints_m.clone());
+        let start = Pose2::new(2.25, 1.27, 0.42);
+        let params = RefineParams::default();
+        let (r1, r2) = (
+            refine(&field, &once, start, &params, |_| true),
+            refine(&field, &twice, start, &params, |_| true),
+        );
+        assert!(r1.pose.distance_m(&r2.pose) < 1e-6, "{r1:?} {r2:?}");
+        let prior = Covariance::diagonal(1.0, 1.0, 1.0);
+        let (m1, m2) = (
+            r1.laplace_log_mass(&prior, 30.0 / once.beams() as f64),
+            r2.laplace_log_mass(&prior, 30.0 / twice.beams() as f64),
+        );
+        assert!((m1 - m2).abs() < 1e-6, "{m1} vs {m2}");
     }
 
     #[test]
