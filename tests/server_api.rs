@@ -471,3 +471,37 @@ async fn serves_the_editor_and_json_404s_beside_it() {
     let r = s.client.get(s.url("/")).send().await.unwrap();
     assert!(r.text().await.unwrap().contains("run.sh"));
 }
+
+/// `--max-prepared-bytes`: past the budget the least recently used map is forgotten (and
+/// prepared again when next asked for); `/healthz` counts what is kept.
+#[tokio::test(flavor = "multi_thread")]
+async fn prepared_maps_are_kept_within_their_byte_budget() {
+    async fn reused(s: &TestServer, map: &str) -> bool {
+        let r = s
+            .client
+            .post(s.url(&format!("/api/maps/{map}/localize")))
+            .json(&frame_request("frame-03", 20_000))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        let v: serde_json::Value = r.json().await.unwrap();
+        v["preprocessing_reused"].as_bool().unwrap()
+    }
+    for (budget, kept) in [
+        (1, 1),
+        (vlgloc::server::config::DEFAULT_MAX_PREPARED_BYTES, 2),
+    ] {
+        let s = start(|c| c.max_prepared_bytes = budget).await;
+        common::copy_dir(&s.map_dir(), &s.maps.path().join("twin"));
+        assert!(!reused(&s, "demo-store").await);
+        assert!(reused(&s, "demo-store").await);
+        assert!(!reused(&s, "twin").await);
+        let h = s.get_json("/healthz").await;
+        assert_eq!(h["prepared_maps"], kept, "{h}");
+        assert!(h["prepared_bytes"].as_u64().unwrap() > 1_000_000, "{h}");
+        assert_eq!(h["max_prepared_bytes"], budget);
+        // Over the budget the demo store was forgotten and is prepared again.
+        assert_eq!(reused(&s, "demo-store").await, kept == 2);
+    }
+}

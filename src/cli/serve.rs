@@ -64,6 +64,11 @@ pub struct ServeArgs {
     /// Bytes of one localization log file; it is then rotated once (localizations.1.jsonl).
     #[arg(long, default_value_t = vlgloc::advisor::log::DEFAULT_MAX_LOG_BYTES)]
     max_log_bytes: u64,
+    /// Bytes of prepared maps (visibility table, likelihood field, hypothesis region) kept
+    /// between requests; past it the least recently used map is prepared again when next
+    /// asked for. The map just prepared is kept even when it alone is larger.
+    #[arg(long, default_value_t = vlgloc::server::config::DEFAULT_MAX_PREPARED_BYTES)]
+    max_prepared_bytes: usize,
 }
 
 /// The caps of [`Limits`], one flag each (the limits table of docs/guide/server.md).
@@ -236,6 +241,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
     config.rerun_web.cors_origins = args.rerun_cors;
     config.log_localizations = args.log_localizations;
     config.max_log_bytes = args.max_log_bytes;
+    config.max_prepared_bytes = args.max_prepared_bytes;
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(vlgloc::server::serve(config))
 }

@@ -65,6 +65,10 @@ impl LikelihoodField {
         }
     }
 
+    pub fn memory_bytes(&self) -> usize {
+        self.distance_m.len() * std::mem::size_of::<f32>()
+    }
+
     pub fn max_occ_dist_m(&self) -> f64 {
         self.max_occ_dist_m
     }

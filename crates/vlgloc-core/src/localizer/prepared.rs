@@ -166,6 +166,29 @@ impl PreparedMap {
         poses
     }
 
+    /// Heap bytes held, approximately (the table, the exact geometry, the likelihood field,
+    /// the hypothesis region, the last hypothesis set): what a cache of prepared maps counts.
+    pub fn memory_bytes(&self) -> usize {
+        let occluded = match &self.occluded {
+            Some(o) if !Arc::ptr_eq(o, &self.exact) => o.memory_bytes(),
+            _ => 0,
+        };
+        let hypotheses = self
+            .last_hypotheses
+            .lock()
+            .unwrap()
+            .as_ref()
+            .map_or(0, |h| {
+                h.poses.len() * std::mem::size_of::<crate::geometry::Pose2f>()
+            });
+        self.table.as_ref().map_or(0, VisibilityTable::memory_bytes)
+            + self.exact.memory_bytes()
+            + occluded
+            + self.field.as_ref().map_or(0, LikelihoodField::memory_bytes)
+            + self.space.memory_bytes()
+            + hypotheses
+    }
+
     /// The fast table when built, else exact casting.
     pub fn visibility(&self, backend: VisibilityBackend) -> &dyn Visibility {
         match (backend, &self.table) {

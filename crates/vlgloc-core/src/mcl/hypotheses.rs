@@ -135,6 +135,16 @@ impl HypothesisSpace {
         self.cells.len() as f64 * self.cell_m * self.cell_m
     }
 
+    /// Heap bytes, approximately: the eligible cells, their boundary flags and the
+    /// footprints' vertices.
+    pub fn memory_bytes(&self) -> usize {
+        let vertices: usize = (self.footprints.footprints.iter())
+            .flat_map(|f| &f.polygons)
+            .map(|p| p.exterior.len() + p.holes.iter().map(Vec::len).sum::<usize>())
+            .sum();
+        self.cells.len() * 4 + self.boundary.len() + vertices * 16
+    }
+
     /// Whether a map-frame position is in the sampling region (cell eligible, and outside
     /// every footprint).
     pub fn contains(&self, p: [f64; 2]) -> bool {

@@ -37,6 +37,12 @@ impl ExactVisibility {
         ExactVisibility { shape, owners }
     }
 
+    /// Heap bytes, approximately: two f32 vertices, an index pair and an owner per segment,
+    /// and parry's bounding-volume tree (about one 64-byte node per segment).
+    pub fn memory_bytes(&self) -> usize {
+        self.owners.len() * (16 + 8 + std::mem::size_of::<HitCode>() + 64)
+    }
+
     pub fn cast(&self, origin: [f32; 2], angle_rad: f32, max_range_m: f32) -> RayCastResult {
         let miss = RayCastResult {
             hit: HIT_NONE,

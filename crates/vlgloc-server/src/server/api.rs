@@ -92,6 +92,7 @@ async fn healthz(
 ) -> axum::Json<serde_json::Value> {
     let l = &state.config.limits;
     let sessions = state.sessions.usage();
+    let prepared = state.prepared.usage();
     axum::Json(json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
@@ -99,6 +100,9 @@ async fn healthz(
         "requests_in_flight": l.max_in_flight.saturating_sub(state.in_flight.available_permits()),
         "tracking_sessions": sessions.sessions,
         "tracking_particles_reserved": sessions.particles,
+        "prepared_maps": prepared.maps,
+        "prepared_bytes": prepared.bytes,
+        "max_prepared_bytes": state.config.max_prepared_bytes,
     }))
 }
 

@@ -37,7 +37,13 @@ pub struct ServerConfig {
     pub log_localizations: bool,
     /// Size cap of one localization log file (it rotates once, so at most twice this).
     pub max_log_bytes: u64,
+    /// Bytes of prepared maps kept between requests (`--max-prepared-bytes`), least
+    /// recently used forgotten first ([`super::prepared_cache`]).
+    pub max_prepared_bytes: usize,
 }
+
+/// 4 GiB: a few big stores' prepared geometry (a 10,000 m² store's is about 2 GB today).
+pub const DEFAULT_MAX_PREPARED_BYTES: usize = 4 << 30;
 
 impl ServerConfig {
     pub fn new(maps_dir: PathBuf, addr: SocketAddr) -> ServerConfig {
@@ -59,6 +65,7 @@ impl ServerConfig {
             },
             log_localizations: false,
             max_log_bytes: vlgloc_eval::advisor::log::DEFAULT_MAX_LOG_BYTES,
+            max_prepared_bytes: DEFAULT_MAX_PREPARED_BYTES,
         }
     }
 }

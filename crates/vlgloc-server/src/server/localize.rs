@@ -404,17 +404,11 @@ pub(super) fn prepared_for(
     } else {
         format!("{name}\u{0}remove")
     };
-    if let Some((k, p)) = state.prepared.lock().unwrap().get(&slot)
-        && *k == key
-    {
-        return Ok((p.clone(), true));
+    if let Some(p) = state.prepared.get(&slot, key) {
+        return Ok((p, true));
     }
     let p = Arc::new(PreparedMap::with_removed(map, &options, removed)?);
-    state
-        .prepared
-        .lock()
-        .unwrap()
-        .insert(slot, (key, p.clone()));
+    state.prepared.insert(&slot, key, p.clone());
     Ok((p, false))
 }
 

@@ -7,7 +7,7 @@
 //!
 //! | route | what |
 //! |---|---|
-//! | `GET /healthz` | `{"status": "ok", …}` with the queue and in-flight counts |
+//! | `GET /healthz` | `{"status": "ok", …}` with the queue and in-flight counts, the sessions, the prepared maps kept and their bytes |
 //! | `GET /api/auth` | `{token_required, label_token, role}`: what this request's token may change (`edit`, `label`, null) |
 //! | `GET /api/maps` | every map: name, version, footprint and label counts |
 //! | `GET /api/maps/{name}` | footprints GeoJSON, rig, labels, grid extent, frames, warnings; `ETag` = version |
@@ -48,6 +48,7 @@ pub mod guards;
 pub mod localize;
 pub mod maps;
 pub mod preconditions;
+pub mod prepared_cache;
 pub mod saves;
 pub mod serve;
 pub mod session_store;

@@ -6,14 +6,14 @@ use super::ServerConfig;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use tokio::sync::Semaphore;
-use vlgloc_core::localizer::PreparedMap;
 
 pub struct AppState {
     pub config: ServerConfig,
     /// One lock per map serialises its saves (check version, then write).
     pub(super) map_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
-    /// Prepared geometry per map, keyed by [`vlgloc_core::localizer::geometry_key`].
-    pub(super) prepared: Mutex<HashMap<String, (u64, Arc<PreparedMap>)>>,
+    /// Prepared geometry per map, keyed by [`vlgloc_core::localizer::geometry_key`],
+    /// bounded in bytes (`max_prepared_bytes`).
+    pub(super) prepared: super::prepared_cache::PreparedCache,
     /// The advisor's signatures per map, keyed by geometry and grid.
     pub(super) advisor:
         Mutex<HashMap<String, (u64, Arc<vlgloc_eval::advisor::FootprintSignatures>)>>,
@@ -45,12 +45,12 @@ impl AppState {
             map_jobs: Arc::new(Semaphore::new(l.max_map_jobs.max(1))),
             recording_slots: crate::viz::RecordingSlots::new(l.max_recordings),
             sessions: Arc::new(super::session_store::SessionStore::new(l)),
-            config,
             map_locks: Default::default(),
-            prepared: Default::default(),
+            prepared: super::prepared_cache::PreparedCache::new(config.max_prepared_bytes),
             advisor: Default::default(),
             logs: Default::default(),
             recorder: None,
+            config,
         }
     }
 
