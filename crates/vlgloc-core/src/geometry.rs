@@ -55,6 +55,13 @@ impl Pose2 {
     }
 }
 
+/// The heading of an orientation quaternion `[x, y, z, w]`: the angle of its x axis
+/// projected on the ground plane (equal to the yaw of a yaw-only quaternion; well defined
+/// under roll and pitch). The one conversion ROS poses and bags go through.
+pub fn quaternion_heading([x, y, z, w]: [f64; 4]) -> f64 {
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
 /// wrap(φ) = atan2(sin φ, cos φ), the paper's angle wrap into (−π, π].
 pub fn wrap_angle(phi: f64) -> f64 {
     phi.sin().atan2(phi.cos())

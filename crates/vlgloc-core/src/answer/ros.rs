@@ -121,7 +121,7 @@ impl PoseWithCovarianceStamped {
     pub fn to_pose2(&self) -> (Pose2, [[f64; 3]; 3]) {
         let p = &self.pose.pose;
         let q = p.orientation;
-        let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+        let yaw = crate::geometry::quaternion_heading([q.x, q.y, q.z, q.w]);
         let mut c = [[0.0; 3]; 3];
         for (i, &a) in AXES.iter().enumerate() {
             for (j, &b) in AXES.iter().enumerate() {

@@ -192,8 +192,7 @@ impl Covariance {
 
     /// The determinant: the squared volume of the 1-σ ellipsoid, up to a constant.
     pub fn determinant(&self) -> f64 {
-        let cof = cofactors(&self.0);
-        (0..3).map(|j| self.0[0][j] * cof[0][j]).sum()
+        nalgebra::Matrix3::from_fn(|i, j| self.0[i][j]).determinant()
     }
 }
 
@@ -206,33 +205,18 @@ fn residual(p: &Pose2, centre: &Pose2) -> [f64; 3] {
     ]
 }
 
-/// The signed cofactors of a 3×3 matrix (its adjugate, transposed).
-fn cofactors(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let c =
-        |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
-    [
-        [c(1, 2, 1, 2), -c(1, 2, 0, 2), c(1, 2, 0, 1)],
-        [-c(0, 2, 1, 2), c(0, 2, 0, 2), -c(0, 2, 0, 1)],
-        [c(0, 1, 1, 2), -c(0, 1, 0, 2), c(0, 1, 0, 1)],
-    ]
-}
-
-/// The inverse of a 3×3 matrix by cofactors; `None` when (numerically) singular.
+/// The inverse of a 3×3 matrix (nalgebra's); `None` when (numerically) singular relative
+/// to its largest entry.
 pub fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let cof = cofactors(&m);
-    let det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2];
-    let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
-    if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-15 * scale * scale * scale {
+    let a = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let (scale, det) = (a.amax(), a.determinant());
+    if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-15 * scale.powi(3) {
         return None;
     }
-    // inverse = adjugate / det, adjugate = cofactor transposed.
-    let mut inv = [[0.0; 3]; 3];
-    for (i, row) in inv.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = cof[j][i] / det;
-        }
-    }
-    Some(inv)
+    let inv = a.try_inverse()?;
+    Some(std::array::from_fn(|i| {
+        std::array::from_fn(|j| inv[(i, j)])
+    }))
 }
 
 #[cfg(test)]

@@ -543,7 +543,9 @@ fn moved(poses: &[Pose2f], sampler: &MotionSampler, seed: u64) -> Vec<Pose2f> {
 }
 
 /// The lower Cholesky factor of a symmetric positive semi-definite 3×3 matrix (zero pivots
-/// allowed: a degenerate direction is not sampled), or `None` when it is not one.
+/// allowed: a degenerate direction is not sampled), or `None` when it is not one. Written
+/// out because nalgebra's `Cholesky` refuses a semi-definite matrix (a start known exactly
+/// in one axis).
 fn cholesky3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     if m.iter().flatten().any(|v| !v.is_finite()) {
         return None;

@@ -310,11 +310,9 @@ fn tf_message(r: &mut CdrReader) -> CdrResult<TfMessage> {
     Ok(TfMessage { transforms })
 }
 
-/// The heading of an orientation: the angle of its x axis projected on the ground plane
-/// (equal to the yaw of a yaw-only quaternion; well defined under roll and pitch).
+/// The heading of an orientation ([`vlgloc_core::geometry::quaternion_heading`]).
 pub fn heading(q: &Quaternion) -> f64 {
-    let [x, y, z, w] = *q;
-    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+    vlgloc_core::geometry::quaternion_heading(*q)
 }
 
 #[cfg(test)]
