@@ -201,6 +201,11 @@ impl Choice for Env {
             "the store with every label replaced by a distinct alphanumeric tile",
         ),
         (Env::Tiny, "tiny", "a small room for tests"),
+        (
+            Env::Supermarket,
+            "supermarket",
+            "a 120 m × 84 m supermarket (not one of the paper's six; --layout-seed varies it)",
+        ),
     ];
 }
 

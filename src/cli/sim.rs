@@ -19,7 +19,8 @@ pub struct SimArgs {
     pub frames: usize,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Layout seed of the irregular worlds (default: the environment's fixed layout).
+    /// Layout seed of the irregular worlds and the supermarket (default: the environment's
+    /// fixed layout).
     #[arg(long)]
     pub layout_seed: Option<u64>,
     /// Occupancy grid cell size, metres.
@@ -54,7 +55,8 @@ pub struct SimArgs {
     /// Exact footprint annotations (no offset, inflation, simplification or missing labels).
     #[arg(long)]
     pub exact_annotations: bool,
-    /// Unmapped people around the robot per frame (default: 2 in the stores, else 0).
+    /// Unmapped people around the robot per frame (default: 2 in the stores, 4 in the
+    /// supermarket, else 0).
     #[arg(long)]
     pub people: Option<usize>,
     /// σ of each end of a reported extent, as a fraction of the image width (default 0.05,

@@ -59,7 +59,7 @@ pub struct SimParams {
     pub rig: Rig,
     /// People around the robot in each frame (unmapped; they block the LiDAR and the
     /// cameras), within `people_radius_m`. `None`: the environment's default (2 in the
-    /// stores, 0 elsewhere).
+    /// stores, 4 in the supermarket, 0 elsewhere).
     pub people: Option<usize>,
     pub people_radius_m: f64,
 }
@@ -212,6 +212,8 @@ impl<'p> Run<'p> {
         let sensors = TrueSensors::new(&world)?;
         let people = params.people.unwrap_or(match params.env {
             Env::Retail | Env::RetailSubst => 2,
+            // A busier shop.
+            Env::Supermarket => 4,
             _ => 0,
         });
         let map_labels = footprints.labels();

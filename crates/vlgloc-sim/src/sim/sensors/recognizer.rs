@@ -185,6 +185,27 @@ impl PerceptionModel {
                 ..Default::default()
             },
             Env::Tiny => PerceptionModel::perfect(),
+            Env::Supermarket => PerceptionModel {
+                // A family's specific names reported as its general one, and neighbours
+                // within a family taken for each other.
+                confusions: vec![
+                    c("soft drinks", "drinks", 0.3),
+                    c("juice", "drinks", 0.2),
+                    c("energy drinks", "soft drinks", 0.2),
+                    c("cookies", "biscuits", 0.3),
+                    c("biscuits", "cookies", 0.3),
+                    c("candy", "chocolate", 0.2),
+                    c("apples", "fruit", 0.3),
+                    c("citrus", "fruit", 0.3),
+                    c("berries", "fruit", 0.2),
+                    c("salad", "vegetables", 0.2),
+                    c("frozen meals", "frozen pizza", 0.2),
+                    c("cider", "beer", 0.2),
+                ],
+                p_false_positive: 0.12,
+                unmapped_names: names(&["wooden panel", "price sign", "shopping cart", "sale"]),
+                ..Default::default()
+            },
         }
     }
 

@@ -21,6 +21,8 @@ pub enum Env {
     RetailSubst,
     /// A small room for tests.
     Tiny,
+    /// A 120 m × 84 m supermarket: beyond the paper, evaluated in a section of its own.
+    Supermarket,
 }
 
 impl Env {
@@ -33,6 +35,10 @@ impl Env {
         Env::RetailSubst,
     ];
 
+    /// The worlds beyond the paper's six, each evaluated in a section of its own
+    /// (`vlgloc eval-all --env`, `vlgloc eval-tracking --env`).
+    pub const BEYOND_PAPER: [Env; 1] = [Env::Supermarket];
+
     /// The command-line name (`ug-ua`, …).
     pub fn name(self) -> &'static str {
         match self {
@@ -43,6 +49,7 @@ impl Env {
             Env::Retail => "retail",
             Env::RetailSubst => "retail-subst",
             Env::Tiny => "tiny",
+            Env::Supermarket => "supermarket",
         }
     }
 
@@ -56,6 +63,7 @@ impl Env {
             Env::Retail => "Retail",
             Env::RetailSubst => "Retail (subst.)",
             Env::Tiny => "Tiny",
+            Env::Supermarket => "Supermarket",
         }
     }
 
@@ -63,10 +71,11 @@ impl Env {
         [Env::Tiny]
             .into_iter()
             .chain(Env::PAPER)
+            .chain(Env::BEYOND_PAPER)
             .find(|e| e.name() == name)
     }
 
-    /// The seed of the irregular layouts.
+    /// The seed of the irregular layouts (the supermarket's too).
     pub fn default_layout_seed(self) -> u64 {
         match self {
             Env::DgUa => 11,

@@ -7,6 +7,7 @@ use super::halls::hall;
 use super::model::TrueWorld;
 use super::open_plan::{apartment, offices};
 use super::store::store;
+use super::supermarket::supermarket;
 use super::tiny::tiny;
 
 /// Generate the true world of `env` (its layout seed: [`Env::default_layout_seed`]).
@@ -23,6 +24,7 @@ pub fn generate_with_layout(env: Env, layout_seed: u64) -> TrueWorld {
         Env::Retail => store(false),
         Env::RetailSubst => store(true),
         Env::Tiny => tiny(),
+        Env::Supermarket => supermarket(layout_seed),
     }
 }
 

@@ -10,6 +10,7 @@
 //! | `retail` | 10 m × 7 m convenience store (the demo store's layout, [`store`]) plus unlabeled clutter | shelf faces `snack`, `gum`, `drink`, …, `microwave oven`, `staff-only door` |
 //! | `retail-subst` | the same store | every labeled face a distinct alphanumeric tile (`A1`, `B2`, …) |
 //! | `tiny` | 6 m × 4 m room with four boxes (for tests) | `a` … `d` |
+//! | `supermarket` | 120 m × 84 m store ([`supermarket`]): 28 two-faced gondolas in two blocks, perimeter counters, produce islands, 12 checkouts, unlabeled pillars | 127 labels in families: faces in 3–4 m segments (`drinks` in three aisles), `promotion` on every end cap, 12 × `checkout` |
 //!
 //! A [`TrueWorld`] is the ground truth: walls and objects, each object a set of solid parts,
 //! some labeled. The localizer never sees it; it gets
@@ -18,8 +19,11 @@
 //!   offset, rotated and inflated a little, non-rectangular shapes are often simplified to
 //!   their bounding box, and an object is occasionally not annotated at all.
 //!
-//! The irregular layouts (`dg-*`) are drawn from a layout seed fixed per environment, so
-//! `--seed` varies the annotation noise, the trajectory and the sensors but not the world.
+//! The irregular layouts (`dg-*`, and the supermarket's assignment of departments, segment
+//! lengths and small offsets) are drawn from a layout seed fixed per environment
+//! (`--layout-seed` overrides it), so `--seed` varies the annotation noise, the trajectory
+//! and the sensors but not the world. The supermarket is not one of the paper's six
+//! ([`Env::PAPER`]): the paper's tables never include it.
 //!
 //! Tables, chairs and desks stand on legs: cameras see them whole, but the low 2-D LiDAR —
 //! and so the occupancy grid, which is what a SLAM map made with it would hold — sees only
@@ -32,8 +36,8 @@
 //!   module that imports the builders, and no builder imports it);
 //! - [`model`]: the true world — objects, parts, solids, what the LiDAR sees;
 //! - [`shapes`]: rings of rectangles, rotated rectangles, round things, L shapes, walls;
-//! - [`halls`], [`open_plan`], [`store`], [`tiny`]: the worlds (`ug-*`, `dg-*`, `retail*`,
-//!   `tiny`); [`store`] is also the demo store's layout;
+//! - [`halls`], [`open_plan`], [`store`], [`tiny`], [`supermarket`]: the worlds (`ug-*`,
+//!   `dg-*`, `retail*`, `tiny`, `supermarket`); [`store`] is also the demo store's layout;
 //! - [`annotation`]: the imprecise footprint annotations;
 //! - [`rasterize`](mod@rasterize): the occupancy grid of the true geometry.
 
@@ -46,6 +50,7 @@ pub mod open_plan;
 pub mod rasterize;
 pub mod shapes;
 pub mod store;
+pub mod supermarket;
 pub mod tiny;
 
 pub use annotation::{AnnotationNoise, annotate};
