@@ -1,5 +1,5 @@
 //! `vlgloc eval-all`: the whole evaluation (six worlds, real logs, ablation) written to
-//! docs/results.md.
+//! docs/results.md; with `--env supermarket`, that world's section alone.
 
 use super::progress::progress_bar;
 use clap::Args;
@@ -27,6 +27,11 @@ pub struct EvalAllArgs {
     /// source tree); skipped when absent.
     #[arg(long)]
     pub carmen_dir: Option<PathBuf>,
+    /// Evaluate only this world beyond the paper's six (`supermarket`: the paper's methods
+    /// and the answers) and rewrite only its section of the results file; without it, the
+    /// paper's evaluation runs and that section is kept.
+    #[arg(long, value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
+    pub env: Option<vlgloc::sim::world::Env>,
 }
 
 pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
@@ -49,6 +54,9 @@ pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
         sweep: vec![0.0, 0.3, 0.6, 0.9],
         command,
     };
+    if let Some(env) = args.env {
+        return run_beyond_paper(&opts, env);
+    }
     let bar = progress_bar(0, "");
     let t0 = std::time::Instant::now();
     let current = std::sync::Mutex::new((String::new(), std::time::Instant::now()));
@@ -82,6 +90,32 @@ pub fn run(args: &EvalAllArgs) -> anyhow::Result<()> {
     println!(
         "wrote {} in {:.1} min",
         args.out.display(),
+        t0.elapsed().as_secs_f64() / 60.0
+    );
+    Ok(())
+}
+
+/// `eval-all --env`: one world beyond the paper's six, its section alone rewritten.
+fn run_beyond_paper(
+    opts: &vlgloc::eval::EvalAllOptions,
+    env: vlgloc::sim::world::Env,
+) -> anyhow::Result<()> {
+    let t0 = std::time::Instant::now();
+    let last = std::sync::Mutex::new(std::time::Instant::now());
+    vlgloc::eval::beyond_paper(opts, env, &|step, done, total| {
+        // One line every 10 s at most: this world's frames take long.
+        let mut l = last.lock().expect("lock");
+        if done == total || l.elapsed().as_secs() >= 10 {
+            eprintln!(
+                "[{:.0} s] {step}: {done}/{total}",
+                t0.elapsed().as_secs_f64()
+            );
+            *l = std::time::Instant::now();
+        }
+    })?;
+    println!(
+        "wrote the {env} section of {} in {:.1} min",
+        opts.out.display(),
         t0.elapsed().as_secs_f64() / 60.0
     );
     Ok(())

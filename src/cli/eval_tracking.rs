@@ -55,7 +55,9 @@ pub struct EvalTrackingArgs {
     /// tracking filter's; see `vlgloc track --help`).
     #[arg(long, value_name = "T")]
     pub detection_temperature: Option<f64>,
-    /// Simulated worlds, comma-separated (default: the paper's six).
+    /// Simulated worlds, comma-separated (default: the paper's six). A world beyond the
+    /// paper's (`supermarket`) is tracked into its own block after its section (see
+    /// `eval-all --env`); the tracking section is rewritten only when another world is listed.
     #[arg(long, value_delimiter = ',', value_parser = super::choice::choice::<vlgloc::sim::world::Env>())]
     pub worlds: Vec<vlgloc::sim::world::Env>,
     /// Directory with intel.log.gz and csail.log.gz (default: ../shared/data/radish of the

@@ -24,4 +24,6 @@ pub mod results;
 pub mod run;
 pub mod table_cell;
 
-pub use results::{EvalAllOptions, TrackingResultsOptions, eval_all, tracking_results};
+pub use results::{
+    EvalAllOptions, TrackingResultsOptions, beyond_paper, eval_all, tracking_results,
+};

@@ -19,13 +19,13 @@
 //! from the results go to the folder beside it (`docs/results/`): bar charts (SVG and PNG),
 //! error CDFs (SVG) and maps (PNG); each dataset's full output stays in the work directory.
 
+use crate::eval::results::blocks::keep_all;
 use crate::eval::results::document::{keep_discussion, render};
 use crate::eval::results::options::{EvalAllOptions, Progress};
 use crate::eval::results::outcome::Outcome;
 use crate::eval::results::studies::{
     ablate_retail, evaluate_real_logs, evaluate_worlds, measure_extents, sweep_snack,
 };
-use crate::eval::results::tracking::keep_section;
 use crate::eval::run::EvalSettings;
 use std::time::Instant;
 use vlgloc_core::files::write_atomic;
@@ -74,6 +74,7 @@ pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     let md = render(o, &outcome, &fig_dir);
     let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
     let md = keep_discussion(&md, &previous);
-    let md = keep_section(&md, &previous);
+    // The tracking section and the worlds beyond the paper are other commands' to write.
+    let md = keep_all(&md, &previous);
     write_atomic(&o.out, md.as_bytes())
 }

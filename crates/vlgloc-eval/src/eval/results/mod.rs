@@ -17,9 +17,16 @@
 //!
 //! `tracking`: `eval-tracking` ([`tracking_results`]), the tracking runs on every dataset
 //! and their section, which `eval-all` keeps.
+//!
+//! `beyond`: `eval-all --env` ([`beyond_paper`]), a world beyond the paper's six (the
+//! supermarket) in a section of its own, the paper's methods and the answers on it; its
+//! tracking is `eval-tracking --worlds supermarket`'s. `blocks`: the marked blocks of the
+//! file that these commands rewrite and every other run keeps.
 
 mod ablation;
 mod answers;
+mod beyond;
+pub mod blocks;
 mod checks;
 mod document;
 mod driver;
@@ -37,6 +44,7 @@ mod worlds;
 #[cfg(test)]
 mod tests;
 
+pub use beyond::beyond_paper;
 pub use document::keep_discussion;
 pub use driver::eval_all;
 pub use options::{EvalAllOptions, Progress};

@@ -23,7 +23,7 @@ use vlgloc_sim::sim::sensors::recognizer::PerceptionModel;
 use vlgloc_sim::sim::world::Env;
 
 /// Evaluate `paper` then `answers` on `ds` with one prepared map.
-fn evaluate_both(
+pub(super) fn evaluate_both(
     ds: &Dataset,
     settings: &EvalSettings,
     paper: &[Method],

@@ -17,12 +17,16 @@
 //!
 //! The section lies between `<!-- tracking:begin -->` and `<!-- tracking:end -->`; it replaces
 //! the previous one, or goes before `## Discussion`; `eval-all` keeps it ([`keep_section`]).
+//! A world beyond the paper's six in `--worlds` (the supermarket) is tracked the same way
+//! into a block of its own after its section ([`blocks::SUPERMARKET_TRACKING`]), and
+//! leaves the tracking section alone.
 
 use crate::eval::drives::{
     CONVERGED_M, MotionNoiseSource, TrackReport, frames_to_converge, kidnapped,
 };
 use crate::eval::metrics::Stats;
 use crate::eval::plot;
+use crate::eval::results::blocks::{self, Block};
 use crate::eval::run::{EvalSettings, Evaluator, Method};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -34,8 +38,8 @@ use vlgloc_sim::dataset::format::Dataset;
 use vlgloc_sim::dataset::from_sim::{SimParams, simulate};
 use vlgloc_sim::sim::world::Env;
 
-pub const BEGIN: &str = "<!-- tracking:begin -->";
-pub const END: &str = "<!-- tracking:end -->";
+pub const BEGIN: &str = blocks::TRACKING.begin;
+pub const END: &str = blocks::TRACKING.end;
 /// A run counts as converged fast when it converges within this many frames.
 pub const FAST_FRAMES: usize = 10;
 
@@ -395,19 +399,37 @@ pub fn render(
     fig_dir: &std::path::Path,
     elapsed_ms: f64,
 ) -> Result<String> {
+    render_block(o, datasets, fig_dir, elapsed_ms, &blocks::TRACKING)
+}
+
+/// [`render`] as `block` (its markers and heading): the tracking section, or a world's
+/// beyond the paper.
+pub fn render_block(
+    o: &TrackingResultsOptions,
+    datasets: &[DatasetRuns],
+    fig_dir: &std::path::Path,
+    elapsed_ms: f64,
+    block: &Block,
+) -> Result<String> {
     let mut s = String::new();
-    preamble(&mut s, o, datasets, elapsed_ms);
+    preamble(&mut s, o, datasets, elapsed_ms, block);
     runs_table(&mut s, datasets);
     from_truth_table(&mut s, o, datasets);
     kidnap_table(&mut s, o, datasets);
     error_figures(&mut s, datasets, fig_dir)?;
-    writeln!(s, "{}\n{END}", goals_text(datasets)).unwrap();
+    writeln!(s, "{}\n{}", goals_text(datasets), block.end).unwrap();
     Ok(s)
 }
 
 /// The section's heading and its settings: the runs, the filter, the likelihoods.
-fn preamble(s: &mut String, o: &TrackingResultsOptions, datasets: &[DatasetRuns], elapsed_ms: f64) {
-    writeln!(s, "{BEGIN}\n## Tracking (particle filter with odometry)\n").unwrap();
+fn preamble(
+    s: &mut String,
+    o: &TrackingResultsOptions,
+    datasets: &[DatasetRuns],
+    elapsed_ms: f64,
+    block: &Block,
+) {
+    writeln!(s, "{}\n{}\n", block.begin, block.heading).unwrap();
     let tracking = vlgloc_core::localizer::TrackingOptions::default();
     writeln!(
         s,
@@ -587,41 +609,59 @@ fn error_figures(
 /// Put `section` (with its markers) into `results`: in place of the previous one, else
 /// before `## Discussion`, else at the end.
 pub fn insert_section(results: &str, section: &str) -> String {
-    if let (Some(a), Some(b)) = (results.find(BEGIN), results.find(END))
-        && b > a
-    {
-        let b = b + END.len();
-        let tail = results[b..].strip_prefix('\n').unwrap_or(&results[b..]);
-        return format!("{}{}\n{}", &results[..a], section.trim_end(), tail);
-    }
-    match results.find("## Discussion") {
-        Some(i) => format!(
-            "{}{}\n\n{}",
-            &results[..i],
-            section.trim_end(),
-            &results[i..]
-        ),
-        None => format!("{}\n{}\n", results.trim_end(), section.trim_end()),
-    }
+    blocks::TRACKING.insert(results, section, None)
 }
 
-/// `generated` with the tracking section of `previous`, if it had one (for `eval-all`).
+/// `generated` with the tracking section of `previous`, if it had one.
 pub fn keep_section(generated: &str, previous: &str) -> String {
-    match (previous.find(BEGIN), previous.find(END)) {
-        (Some(a), Some(b)) if b > a => insert_section(generated, &previous[a..b + END.len()]),
-        _ => generated.to_string(),
-    }
+    blocks::TRACKING.keep(generated, previous, None)
 }
 
-/// Simulate (or reuse) the worlds, import the logs, track, and write the section into
-/// `o.out`.
+/// Simulate (or reuse) the worlds, import the logs, track, and write the sections into
+/// `o.out`: the paper's worlds (and any other but those beyond the paper) with the logs in
+/// the tracking section, each world beyond the paper (the supermarket) in its own block
+/// after its section. A section none of `o.worlds` belongs to is left as it is.
 pub fn tracking_results(o: &TrackingResultsOptions, progress: &dyn Fn(&str)) -> Result<()> {
     let t0 = Instant::now();
     std::fs::create_dir_all(&o.work).map_err(|e| Error::io(&o.work, e))?;
     let fig_dir = o.out.with_extension("");
     std::fs::create_dir_all(&fig_dir).map_err(|e| Error::io(&fig_dir, e))?;
+    let (beyond, paper): (Vec<Env>, Vec<Env>) =
+        o.worlds.iter().partition(|e| Env::BEYOND_PAPER.contains(e));
+    let mut results = std::fs::read_to_string(&o.out).unwrap_or_default();
+    if !paper.is_empty() {
+        let mut datasets = track_worlds(o, &paper, progress)?;
+        datasets.extend(track_logs(o, progress)?);
+        let section = render(o, &datasets, &fig_dir, t0.elapsed().as_secs_f64() * 1e3)?;
+        results = insert_section(&results, &section);
+    }
+    for env in beyond {
+        let t = Instant::now();
+        let datasets = track_worlds(o, &[env], progress)?;
+        let (block, after) = beyond_block(env);
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        let section = render_block(o, &datasets, &fig_dir, ms, &block)?;
+        results = block.insert(&results, &section, Some(&after));
+    }
+    write_atomic(&o.out, results.as_bytes())
+}
+
+/// The tracking block of a world beyond the paper, and the section it follows.
+fn beyond_block(env: Env) -> (Block, Block) {
+    match env {
+        Env::Supermarket => (blocks::SUPERMARKET_TRACKING, blocks::SUPERMARKET),
+        _ => (blocks::TRACKING, blocks::TRACKING),
+    }
+}
+
+/// Each of `worlds` simulated (or its dataset reused) and tracked.
+fn track_worlds(
+    o: &TrackingResultsOptions,
+    worlds: &[Env],
+    progress: &dyn Fn(&str),
+) -> Result<Vec<DatasetRuns>> {
     let mut datasets = vec![];
-    for &env in &o.worlds {
+    for &env in worlds {
         let dir = o.work.join(env.name());
         if !dir.join(vlgloc_sim::dataset::format::DATASET_FILE).exists() {
             simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None)?;
@@ -629,6 +669,12 @@ pub fn tracking_results(o: &TrackingResultsOptions, progress: &dyn Fn(&str)) -> 
         let ds = Dataset::load(&dir)?;
         datasets.push(track_dataset(&ds, &Method::TRACKING, o, progress)?);
     }
+    Ok(datasets)
+}
+
+/// The CARMEN logs of the data directory imported (or reused) and tracked with MCL.
+fn track_logs(o: &TrackingResultsOptions, progress: &dyn Fn(&str)) -> Result<Vec<DatasetRuns>> {
+    let mut datasets = vec![];
     for log in ["intel", "csail"] {
         let Some(path) = o
             .carmen_dir
@@ -645,9 +691,7 @@ pub fn tracking_results(o: &TrackingResultsOptions, progress: &dyn Fn(&str)) -> 
         let ds = Dataset::load(&dir)?;
         datasets.push(track_dataset(&ds, &[Method::TrackMcl], o, progress)?);
     }
-    let section = render(o, &datasets, &fig_dir, t0.elapsed().as_secs_f64() * 1e3)?;
-    let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
-    write_atomic(&o.out, insert_section(&previous, &section).as_bytes())
+    Ok(datasets)
 }
 
 #[cfg(test)]
