@@ -4,7 +4,8 @@
 //! - [`demo_store`]: a generated, deterministic ~70 m² convenience store like the paper's
 //!   retail environment — occupancy grid, labeled footprints, rig and sample frames — and the
 //!   writer for `maps/demo-store/`.
-//! - [`supermarket`]: a large synthetic store for the scaling benchmarks.
+//! - [`supermarket`]: a large synthetic store for the scaling benchmarks (the evaluation's
+//!   supermarket is a world, [`world::supermarket`]).
 //! - [`render`]: camera images of a world (walls, extruded footprints with label signs), for
 //!   the demo frames and for testing the recognizers.
 //! - [`sensors`]: the robot's sensors simulated on the map the localizer uses
@@ -15,7 +16,7 @@
 //!
 //! The evaluation simulator (`vlgloc sim`):
 //! - [`world`]: the paper's environments as true worlds (the store's layout shared with the
-//!   demo store), imprecise footprint annotations, the occupancy grid rasterised from the
+//!   demo store) and the supermarket beyond them, imprecise footprint annotations, the occupancy grid rasterised from the
 //!   true geometry;
 //! - [`sensors::true_geometry`] and [`sensors::recognizer`]: what the robot perceives there;
 //! - [`trajectory`]: a drive through the free space with odometry;

@@ -1,5 +1,9 @@
 //! A large synthetic supermarket (default 100 m × 100 m) for scaling benchmarks: rows of
-//! two-faced gondolas with cycling product labels inside an outer wall.
+//! two-faced gondolas with cycling product labels inside an outer wall, as exact footprints
+//! on a grid of its own. It stays as it is for the benches (`benches/engine.rs`,
+//! `benches/advisor.rs`, whose numbers docs/benchmarks.md records); the evaluation's
+//! supermarket, a true world with annotations, sensors and drives, is
+//! [`crate::sim::world::supermarket`] (`Env::Supermarket`).
 
 use std::path::PathBuf;
 use vlgloc_core::map::occupancy::FREE;

@@ -10,7 +10,7 @@
 //! | `retail` | 10 m × 7 m convenience store (the demo store's layout, [`store`]) plus unlabeled clutter | shelf faces `snack`, `gum`, `drink`, …, `microwave oven`, `staff-only door` |
 //! | `retail-subst` | the same store | every labeled face a distinct alphanumeric tile (`A1`, `B2`, …) |
 //! | `tiny` | 6 m × 4 m room with four boxes (for tests) | `a` … `d` |
-//! | `supermarket` | 120 m × 84 m store ([`supermarket`]): 28 two-faced gondolas in two blocks, perimeter counters, produce islands, 12 checkouts, unlabeled pillars | 127 labels in families: faces in 3–4 m segments (`drinks` in three aisles), `promotion` on every end cap, 12 × `checkout` |
+//! | `supermarket` | 120 m × 84 m store ([`supermarket`]): 28 two-faced gondolas in two blocks, perimeter counters, produce islands, 12 checkouts, unlabeled pillars | 126 labels in families: faces in 3–4 m segments (`drinks` in three aisles), `promotion` on every end cap, 12 × `checkout` |
 //!
 //! A [`TrueWorld`] is the ground truth: walls and objects, each object a set of solid parts,
 //! some labeled. The localizer never sees it; it gets

@@ -1,4 +1,4 @@
-//! `supermarket`: a 120 m × 84 m store (about 8,600 m² free), built from a layout seed.
+//! `supermarket`: a 120 m × 84 m store (about 8,400 m² free), built from a layout seed.
 //!
 //! # Layout
 //!
