@@ -13,6 +13,8 @@ use vlgloc::visibility::scene::WallOcclusion;
 
 #[derive(Args)]
 pub struct AdviseArgs {
+    #[command(flatten)]
+    prepared_cache: super::prepared_cache::PreparedCacheArgs,
     /// The map directory (default with --dataset: the dataset's map).
     #[arg(long, required_unless_present = "dataset")]
     map: Option<PathBuf>,
@@ -119,8 +121,7 @@ pub fn run(args: &AdviseArgs) -> Result<()> {
         build_table: args.visibility == VisibilityBackend::Fast,
         ..Default::default()
     };
-    let prepared = PreparedMap::new(&map, &options)
-        .with_context(|| format!("preparing map {}", map_dir.display()))?;
+    let (prepared, _) = args.prepared_cache.prepare(&map, &options, &[])?;
     let grid = GridOptions {
         step_m: args.grid_step,
         headings: args.headings,

@@ -1,5 +1,6 @@
 //! The `vlgloc` commands, one file each, over the library; [`choice`] offers library enums
-//! as flag values, [`model`] and [`recognizer`] hold the options several commands share.
+//! as flag values, [`model`], [`prepared_cache`] and [`recognizer`] hold the options several commands
+//! share.
 
 pub mod ablate;
 pub mod advise;
@@ -14,6 +15,7 @@ pub mod import;
 pub mod localize;
 pub mod logging;
 pub mod model;
+pub mod prepared_cache;
 pub mod progress;
 pub mod recognize;
 pub mod recognizer;

@@ -1,7 +1,7 @@
 //! Options shared by every command that evaluates the likelihood, and preparing the map.
 
 use super::choice::choice;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use vlgloc::localizer::{ExcludeMode, PrepareOptions, PreparedMap, VisibilityBackend};
@@ -37,6 +37,8 @@ pub struct ModelArgs {
     /// cameras; the margin defaults to 0.3 m. Off unless given, as in the paper.
     #[arg(long, value_name = "MARGIN_M", num_args = 0..=1, default_missing_value = "0.3")]
     pub walls: Option<f64>,
+    #[command(flatten)]
+    pub prepared_cache: super::prepared_cache::PreparedCacheArgs,
 }
 
 /// The extent likelihood's options (detections that say where in the image each label is).
@@ -86,8 +88,7 @@ impl ModelArgs {
             &self.exclude_labels,
             self.exclude_mode,
         )?;
-        let prepared = PreparedMap::with_removed(&map, &options, &removed)
-            .with_context(|| format!("preparing map {}", self.map.display()))?;
+        let (prepared, _) = self.prepared_cache.prepare(&map, &options, &removed)?;
         Ok((map, prepared, visibility))
     }
 }

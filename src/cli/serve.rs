@@ -69,6 +69,8 @@ pub struct ServeArgs {
     /// asked for. The map just prepared is kept even when it alone is larger.
     #[arg(long, default_value_t = vlgloc::server::config::DEFAULT_MAX_PREPARED_BYTES)]
     max_prepared_bytes: usize,
+    #[command(flatten)]
+    prepared_cache: super::prepared_cache::PreparedCacheArgs,
 }
 
 /// The caps of [`Limits`], one flag each (the limits table of docs/guide/server.md).
@@ -242,6 +244,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
     config.log_localizations = args.log_localizations;
     config.max_log_bytes = args.max_log_bytes;
     config.max_prepared_bytes = args.max_prepared_bytes;
+    config.prepared_store = args.prepared_cache.store();
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(vlgloc::server::serve(config))
 }

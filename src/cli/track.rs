@@ -8,7 +8,7 @@ use super::progress::progress_bar;
 use super::recognizer::{RecognizerArgs, run_recognizer};
 use clap::Args;
 use std::path::PathBuf;
-use vlgloc::eval::drives::{TrackReport, TrackedFrame, kidnapped, prepare_for_tracking};
+use vlgloc::eval::drives::{TrackReport, TrackedFrame, kidnapped, tracking_prepare_options};
 use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{SessionRequest, SessionStart};
 use vlgloc::mcl::particle_filter::MotionNoise;
@@ -106,6 +106,8 @@ pub struct TrackArgs {
     pub recognize: bool,
     #[command(flatten)]
     pub recognizer: RecognizerArgs,
+    #[command(flatten)]
+    pub prepared_cache: super::prepared_cache::PreparedCacheArgs,
     /// One JSON object per frame on stdout (the summary goes to stderr).
     #[arg(long)]
     pub json: bool,
@@ -349,7 +351,8 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         ds.info.has_detections |= frames.iter().any(|f| f.detections.is_some());
         ds.frames = frames;
     }
-    let (map, prepared) = prepare_for_tracking(&ds, objective)?;
+    let (map, options) = tracking_prepare_options(&ds, objective)?;
+    let prepared = std::sync::Arc::new(args.prepared_cache.prepare(&map, &options, &[])?.0);
     let mut frames = std::mem::take(&mut ds.frames);
     if let Some(k) = args.kidnap {
         frames = kidnapped(&frames, k, args.kidnap_skip)?;

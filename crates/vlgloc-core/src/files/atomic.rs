@@ -13,7 +13,24 @@ const TMP_MARK: &str = ".tmp-";
 /// then fsync the directory. Every failure, the directory's fsync included, is an error:
 /// the caller must not report the write as durable.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, bytes, sync_dir)
+    write_atomic_with(path, |f| f.write_all(bytes), sync_dir)
+}
+
+/// [`write_atomic`] with the content written by `write` into the (buffered) temporary file,
+/// for files too large to hold in memory twice.
+pub fn write_atomic_streamed(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    write_atomic_with(
+        path,
+        |f| {
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+            write(&mut w)?;
+            w.flush()
+        },
+        sync_dir,
+    )
 }
 
 fn sync_dir(dir: &Path) -> std::io::Result<()> {
@@ -22,7 +39,7 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 
 fn write_atomic_with(
     path: &Path,
-    bytes: &[u8],
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
     sync_dir: impl Fn(&Path) -> std::io::Result<()>,
 ) -> Result<()> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
@@ -42,7 +59,7 @@ fn write_atomic_with(
     ));
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        write(&mut f)?;
         f.sync_all()?;
         drop(f);
         std::fs::rename(&tmp, path)
@@ -124,9 +141,13 @@ mod tests {
     fn a_directory_sync_failure_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.json");
-        let e = write_atomic_with(&p, b"1", |_| Err(std::io::Error::other("EIO")))
-            .unwrap_err()
-            .to_string();
+        let e = write_atomic_with(
+            &p,
+            |f| f.write_all(b"1"),
+            |_| Err(std::io::Error::other("EIO")),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
             e.contains("could not be synced") && e.contains("EIO"),
             "{e}"

@@ -1,4 +1,5 @@
-//! One VLG-Loc query end to end: prepare the map geometry once ([`prepared`]), then per
+//! One VLG-Loc query end to end: prepare the map geometry once ([`prepared`], kept on disk
+//! by [`prepared_store`]), then per
 //! [`Query`] ([`query`]) resolve the observation, sample the seeded hypotheses, score them,
 //! estimate and build the heatmap ([`localize()`]); the evidence for recordings ([`layers`]),
 //! why the answer is what it is ([`explain()`]), the terms at given poses ([`pose_terms`]) and
@@ -16,6 +17,7 @@ pub mod layers;
 pub mod localize;
 pub mod pose_terms;
 pub mod prepared;
+pub mod prepared_store;
 pub mod query;
 pub mod refinement;
 pub mod session_request;
@@ -28,7 +30,8 @@ pub use explain::{Explanation, explain};
 pub use layers::{LAYER_HEATMAP_CELL_M, LAYER_PARTICLES, Layers};
 pub use localize::{Localization, Timings, localize};
 pub use pose_terms::{PoseTerms, terms_at_poses};
-pub use prepared::{PrepareOptions, PreparedMap, geometry_key};
+pub use prepared::{PrepareOptions, PrepareTimings, PreparedMap, geometry_key};
+pub use prepared_store::{PreparedStore, StoreReport};
 pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
 pub use refinement::Refinement;
 pub use session_request::{SessionRequest, SessionStart};

@@ -39,7 +39,7 @@ impl Default for PrepareOptions {
 }
 
 /// A sampled hypothesis set with the (H, seed) it was drawn for.
-struct SampledHypotheses {
+pub(super) struct SampledHypotheses {
     count: usize,
     seed: u64,
     poses: Arc<Vec<crate::geometry::Pose2f>>,
@@ -64,9 +64,14 @@ pub struct PreparedMap {
     /// Footprints left out of the visibility geometry (`remove` exclusions), ascending.
     pub removed: Vec<crate::map::FootprintIndex>,
     pub prepare_ms: f64,
+    /// `prepare_ms` by part.
+    pub timings: PrepareTimings,
+    /// The segments `exact` and the table were built on, and `occluded`'s when it has its
+    /// own: what the disk cache stores in place of the casting trees.
+    pub(super) scenes: [Option<Scene>; 2],
     /// The last sampled hypothesis set, (H, seed) → poses: reruns with another mode or label
     /// exclusion (ablations) skip resampling.
-    last_hypotheses: std::sync::Mutex<Option<SampledHypotheses>>,
+    pub(super) last_hypotheses: std::sync::Mutex<Option<SampledHypotheses>>,
 }
 
 impl PreparedMap {
@@ -83,70 +88,15 @@ impl PreparedMap {
         removed: &[crate::map::FootprintIndex],
     ) -> Result<PreparedMap> {
         let t0 = Instant::now();
-        let scene = match (&options.walls, &map.occupancy) {
-            (Some(w), Some(grid)) => Scene::with_walls(&map.footprints, grid, *w)?,
-            (Some(_), None) => {
-                return Err(Error::invalid(
-                    "wall occlusion needs an occupancy grid (map.yaml)",
-                ));
-            }
-            (None, _) => Scene::from_footprints(&map.footprints)?,
-        }
-        .without(removed);
-        let mut removed = removed.to_vec();
-        removed.sort();
-        removed.dedup();
-        let exact = Arc::new(ExactVisibility::new(&scene));
-        let space = HypothesisSpace::new(map.occupancy.as_ref(), &map.footprints)?;
-        let bounds = match &map.occupancy {
-            Some(g) => g.extent(),
-            None => map.footprints.aabb(),
-        };
-        let rays = RigRays::from(&map.rig);
-        let max_range = map
-            .rig
-            .cameras
-            .iter()
-            .map(|c| c.max_range_m)
-            .fold(0.0, f64::max);
-        let table = if options.build_table && !map.footprints.is_empty() {
-            let in_region = |p: [f64; 2]| space.contains(p);
-            Some(VisibilityTable::build(
-                &scene,
-                exact.clone(),
-                bounds,
-                &in_region,
-                max_range,
-                options.table,
-            )?)
-        } else {
-            None
-        };
-        let field = map
-            .occupancy
-            .as_ref()
-            .map(|g| LikelihoodField::new(g, options.max_occ_dist_m));
-        let occluded = match (&options.walls, &map.occupancy) {
-            (Some(_), Some(_)) => Some(exact.clone()),
-            (None, Some(grid)) if table.is_some() => Some(Arc::new(ExactVisibility::new(
-                &Scene::with_walls(&map.footprints, grid, WallOcclusion::default())?,
-            ))),
-            _ => None,
-        };
-        Ok(PreparedMap {
-            rig: map.rig.clone(),
-            rays,
-            exact,
-            occluded,
-            table,
-            field,
-            space,
-            bounds,
-            n_footprints: map.footprints.footprints.len(),
-            removed,
-            prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
-            last_hypotheses: Default::default(),
-        })
+        let mut timings = PrepareTimings::default();
+        let parts = Geometry::of(map, options, removed, &mut timings)?;
+        let table = timed(&mut timings.table_ms, || {
+            parts.build_table(map, options).transpose()
+        })?;
+        let field = timed(&mut timings.field_ms, || {
+            (map.occupancy.as_ref()).map(|g| LikelihoodField::new(g, options.max_occ_dist_m))
+        });
+        parts.finish(map, options, table, field, timings, t0)
     }
 
     /// The H hypotheses of `seed` (a pure function of both; the last set is kept).
@@ -181,8 +131,12 @@ impl PreparedMap {
             .map_or(0, |h| {
                 h.poses.len() * std::mem::size_of::<crate::geometry::Pose2f>()
             });
+        let scenes: usize = (self.scenes.iter().flatten())
+            .map(|s| s.segments.len() * std::mem::size_of::<crate::visibility::scene::Segment>())
+            .sum();
         self.table.as_ref().map_or(0, VisibilityTable::memory_bytes)
             + self.exact.memory_bytes()
+            + scenes
             + occluded
             + self.field.as_ref().map_or(0, LikelihoodField::memory_bytes)
             + self.space.memory_bytes()
@@ -201,30 +155,178 @@ impl PreparedMap {
 /// A key that changes exactly when what [`PreparedMap`] depends on changes: footprint
 /// geometry (not labels), the rig and the occupancy grid. Relabeling keeps the key.
 pub fn geometry_key(map: &MapDir, options: &PrepareOptions) -> u64 {
-    use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
+    hash_geometry(map, options, &mut h);
+    std::hash::Hasher::finish(&h)
+}
+
+/// Feed `h` what [`geometry_key`] keys; the disk cache feeds a stable hash the same.
+pub fn hash_geometry(map: &MapDir, options: &PrepareOptions, h: &mut impl std::hash::Hasher) {
+    use std::hash::Hash;
     for f in &map.footprints.footprints {
         for poly in &f.polygons {
             for ring in poly.rings() {
-                ring.len().hash(&mut h);
+                ring.len().hash(h);
                 for p in ring {
-                    p[0].to_bits().hash(&mut h);
-                    p[1].to_bits().hash(&mut h);
+                    p[0].to_bits().hash(h);
+                    p[1].to_bits().hash(h);
                 }
             }
         }
-        0xF00Du16.hash(&mut h);
+        0xF00Du16.hash(h);
     }
-    serde_json::to_string(&map.rig)
-        .unwrap_or_default()
-        .hash(&mut h);
-    serde_json::to_string(options)
-        .unwrap_or_default()
-        .hash(&mut h);
+    serde_json::to_string(&map.rig).unwrap_or_default().hash(h);
+    serde_json::to_string(options).unwrap_or_default().hash(h);
     if let Some(g) = &map.occupancy {
-        (g.width, g.height, g.resolution_m.to_bits()).hash(&mut h);
-        g.origin.iter().for_each(|o| o.to_bits().hash(&mut h));
-        g.cells.hash(&mut h);
+        (g.width, g.height, g.resolution_m.to_bits()).hash(h);
+        g.origin.iter().for_each(|o| o.to_bits().hash(h));
+        g.cells.hash(h);
     }
-    h.finish()
+}
+
+/// How long each part of the preparation took, ms; what [`PreparedMap::prepare_ms`] sums.
+/// Parts read from the disk cache count in `load_ms` instead of their own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PrepareTimings {
+    /// Boundary segments and exact casting (parry2d's tree).
+    pub exact_ms: f64,
+    pub space_ms: f64,
+    pub table_ms: f64,
+    pub field_ms: f64,
+    /// Exact casting with the grid's walls (the rescoring estimator's camera model).
+    pub occluded_ms: f64,
+    /// Reading the cached parts from disk.
+    pub load_ms: f64,
+}
+
+/// `f()`, its wall time added to `ms`.
+pub(super) fn timed<T>(ms: &mut f64, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let out = f();
+    *ms += t.elapsed().as_secs_f64() * 1e3;
+    out
+}
+
+/// The cheap parts every preparation builds, cached or not: the scene and its exact casting,
+/// the sampling region, the rays.
+struct Geometry {
+    scene: Scene,
+    exact: Arc<ExactVisibility>,
+    space: HypothesisSpace,
+    bounds: Aabb,
+    rays: RigRays,
+    removed: Vec<crate::map::FootprintIndex>,
+}
+
+impl Geometry {
+    fn of(
+        map: &MapDir,
+        options: &PrepareOptions,
+        removed: &[crate::map::FootprintIndex],
+        timings: &mut PrepareTimings,
+    ) -> Result<Geometry> {
+        let (scene, exact) = timed(&mut timings.exact_ms, || -> Result<_> {
+            let scene = match (&options.walls, &map.occupancy) {
+                (Some(w), Some(grid)) => Scene::with_walls(&map.footprints, grid, *w)?,
+                (Some(_), None) => {
+                    return Err(Error::invalid(
+                        "wall occlusion needs an occupancy grid (map.yaml)",
+                    ));
+                }
+                (None, _) => Scene::from_footprints(&map.footprints)?,
+            }
+            .without(removed);
+            let exact = Arc::new(ExactVisibility::new(&scene));
+            Ok((scene, exact))
+        })?;
+        let space = timed(&mut timings.space_ms, || {
+            HypothesisSpace::new(map.occupancy.as_ref(), &map.footprints)
+        })?;
+        let mut removed = removed.to_vec();
+        removed.sort();
+        removed.dedup();
+        Ok(Geometry {
+            scene,
+            exact,
+            space,
+            bounds: match &map.occupancy {
+                Some(g) => g.extent(),
+                None => map.footprints.aabb(),
+            },
+            rays: RigRays::from(&map.rig),
+            removed,
+        })
+    }
+
+    /// The fast table, when the options ask for one and the map has footprints.
+    fn build_table(
+        &self,
+        map: &MapDir,
+        options: &PrepareOptions,
+    ) -> Option<Result<VisibilityTable>> {
+        if !options.build_table || map.footprints.is_empty() {
+            return None;
+        }
+        let in_region = |p: [f64; 2]| self.space.contains(p);
+        Some(VisibilityTable::build(
+            &self.scene,
+            self.exact.clone(),
+            self.bounds,
+            &in_region,
+            table_range_m(map),
+            options.table,
+        ))
+    }
+
+    /// The prepared map of these parts, the occluded exact geometry built here.
+    fn finish(
+        self,
+        map: &MapDir,
+        options: &PrepareOptions,
+        table: Option<VisibilityTable>,
+        field: Option<LikelihoodField>,
+        mut timings: PrepareTimings,
+        t0: Instant,
+    ) -> Result<PreparedMap> {
+        let occluded_scene = timed(&mut timings.occluded_ms, || -> Result<_> {
+            Ok(match (&options.walls, &map.occupancy) {
+                (None, Some(grid)) if table.is_some() => Some(Scene::with_walls(
+                    &map.footprints,
+                    grid,
+                    WallOcclusion::default(),
+                )?),
+                _ => None,
+            })
+        })?;
+        let occluded = timed(&mut timings.occluded_ms, || {
+            match (&options.walls, &map.occupancy, &occluded_scene) {
+                (Some(_), Some(_), _) => Some(self.exact.clone()),
+                (_, _, Some(scene)) => Some(Arc::new(ExactVisibility::new(scene))),
+                _ => None,
+            }
+        });
+        Ok(PreparedMap {
+            rig: map.rig.clone(),
+            rays: self.rays,
+            exact: self.exact,
+            occluded,
+            table,
+            field,
+            space: self.space,
+            bounds: self.bounds,
+            n_footprints: map.footprints.footprints.len(),
+            removed: self.removed,
+            prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
+            timings,
+            scenes: [Some(self.scene), occluded_scene],
+            last_hypotheses: Default::default(),
+        })
+    }
+}
+
+/// The range the table is built for: the rig's longest camera range.
+fn table_range_m(map: &MapDir) -> f64 {
+    (map.rig.cameras.iter())
+        .map(|c| c.max_range_m)
+        .fold(0.0, f64::max)
 }

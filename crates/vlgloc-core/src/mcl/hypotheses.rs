@@ -228,6 +228,66 @@ impl HypothesisSpace {
     }
 }
 
+impl HypothesisSpace {
+    /// Write the region (the prepared-map cache); the footprints are the map's, not stored.
+    pub fn write_to<W: std::io::Write>(
+        &self,
+        w: &mut crate::files::binary::BinWriter<W>,
+    ) -> std::io::Result<()> {
+        w.f64s(&[self.origin[0], self.origin[1], self.yaw, self.cell_m])?;
+        w.u64(self.cols as u64)?;
+        w.u32s(&self.cells)?;
+        let flags: Vec<u8> = self.boundary.iter().map(|&b| b as u8).collect();
+        w.u8s(&flags)
+    }
+
+    /// The region [`Self::write_to`] wrote, over `footprints`; checked for what sampling
+    /// indexes (one flag per cell, at least one cell, cells ascending).
+    pub fn read_from<R: std::io::Read>(
+        r: &mut crate::files::binary::BinReader<R>,
+        footprints: &FootprintMap,
+    ) -> Result<HypothesisSpace> {
+        let frame = r.f64s("space.frame")?;
+        let cols = r.count("space.cols", u32::MAX as usize)?;
+        let cells = r.u32s("space.cells")?;
+        let boundary: Vec<bool> = r.u8s("space.boundary")?.iter().map(|&b| b != 0).collect();
+        let [x, y, yaw, cell_m] = frame[..] else {
+            return Err(Error::invalid(
+                "stored hypothesis space: frame is not 4 values",
+            ));
+        };
+        if cells.is_empty()
+            || boundary.len() != cells.len()
+            || !cells.is_sorted()
+            || !(cell_m > 0.0)
+        {
+            return Err(Error::invalid(format!(
+                "stored hypothesis space: {} cells, {} flags, cell {cell_m} m",
+                cells.len(),
+                boundary.len()
+            )));
+        }
+        Ok(HypothesisSpace {
+            origin: [x, y],
+            yaw,
+            cell_m,
+            cols,
+            cells,
+            boundary,
+            footprints: footprints.clone(),
+        })
+    }
+
+    /// Whether `other` is the same region, bit for bit.
+    pub fn identical(&self, other: &HypothesisSpace) -> bool {
+        let bits =
+            |s: &HypothesisSpace| [s.origin[0], s.origin[1], s.yaw, s.cell_m].map(f64::to_bits);
+        bits(self) == bits(other)
+            && (self.cols, &self.cells, &self.boundary)
+                == (other.cols, &other.cells, &other.boundary)
+    }
+}
+
 /// SplitMix64's increment (the golden ratio's 64-bit fraction).
 pub const SPLITMIX64_INCREMENT: u64 = 0x9E37_79B9_7F4A_7C15;
 

@@ -266,6 +266,17 @@ pub fn prepare_for_tracking(
     ds: &Dataset,
     objective: Objective,
 ) -> Result<(MapDir, Arc<PreparedMap>)> {
+    let (map, options) = tracking_prepare_options(ds, objective)?;
+    let prepared = Arc::new(PreparedMap::new(&map, &options)?);
+    Ok((map, prepared))
+}
+
+/// The map and the preparation options [`prepare_for_tracking`] uses (`vlgloc track` prepares
+/// with them through the disk cache).
+pub fn tracking_prepare_options(
+    ds: &Dataset,
+    objective: Objective,
+) -> Result<(MapDir, vlgloc_core::localizer::PrepareOptions)> {
     let map = MapDir::load(&ds.require_map()?)?;
     let vision = matches!(objective, Objective::Vision | Objective::Fused);
     if vision && !ds.info.has_detections {
@@ -282,8 +293,7 @@ pub fn prepare_for_tracking(
         },
         ..Default::default()
     };
-    let prepared = Arc::new(PreparedMap::new(&map, &options)?);
-    Ok((map, prepared))
+    Ok((map, options))
 }
 
 #[cfg(test)]

@@ -40,6 +40,10 @@ pub struct ServerConfig {
     /// Bytes of prepared maps kept between requests (`--max-prepared-bytes`), least
     /// recently used forgotten first ([`super::prepared_cache`]).
     pub max_prepared_bytes: usize,
+    /// Prepared maps on disk (`--prepared-cache`), below the in-memory cache: a restarted
+    /// server reads them instead of building. `None` (the default here) keeps them in
+    /// memory only.
+    pub prepared_store: Option<vlgloc_core::localizer::PreparedStore>,
 }
 
 /// 4 GiB: a few big stores' prepared geometry (a 10,000 m² store's is about 2 GB today).
@@ -66,6 +70,7 @@ impl ServerConfig {
             log_localizations: false,
             max_log_bytes: vlgloc_eval::advisor::log::DEFAULT_MAX_LOG_BYTES,
             max_prepared_bytes: DEFAULT_MAX_PREPARED_BYTES,
+            prepared_store: None,
         }
     }
 }

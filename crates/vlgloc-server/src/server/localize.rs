@@ -407,9 +407,38 @@ pub(super) fn prepared_for(
     if let Some(p) = state.prepared.get(&slot, key) {
         return Ok((p, true));
     }
-    let p = Arc::new(PreparedMap::with_removed(map, &options, removed)?);
+    let p = prepared_from_disk_or_built(state, map, &options, removed)?;
     state.prepared.insert(&slot, key, p.clone());
     Ok((p, false))
+}
+
+/// A map missing from memory: read from the disk cache when it has it, else built and
+/// written there on a thread of its own (the request does not wait for the write).
+fn prepared_from_disk_or_built(
+    state: &AppState,
+    map: &MapDir,
+    options: &PrepareOptions,
+    removed: &[vlgloc_core::map::FootprintIndex],
+) -> vlgloc_core::Result<Arc<PreparedMap>> {
+    let Some(store) = &state.config.prepared_store else {
+        return Ok(Arc::new(PreparedMap::with_removed(map, options, removed)?));
+    };
+    let (loaded, report) = store.load(map, options, removed);
+    for w in &report.warnings {
+        tracing::warn!("{w}");
+    }
+    if let Some(p) = loaded {
+        tracing::info!(path = %report.path.display(), "prepared map read from the disk cache");
+        return Ok(Arc::new(p));
+    }
+    let built = Arc::new(PreparedMap::with_removed(map, options, removed)?);
+    let (store, path, written) = (store.clone(), report.path, built.clone());
+    std::thread::spawn(move || {
+        if let Err(e) = store.save(&path, &written) {
+            tracing::warn!("the prepared map was not cached: {e}");
+        }
+    });
+    Ok(built)
 }
 
 /// The localization log's record of an answer.

@@ -70,18 +70,7 @@ impl VisibilityTable {
             })
             .collect();
         let unsure_entries = entries.par_iter().filter(|&&e| e & UNSURE != 0).count();
-        let segments = scene
-            .segments
-            .iter()
-            .map(|s| {
-                [
-                    s.a[0] as f32,
-                    s.a[1] as f32,
-                    (s.b[0] - s.a[0]) as f32,
-                    (s.b[1] - s.a[1]) as f32,
-                ]
-            })
-            .collect();
+        let segments = scene.segments.iter().map(packed_segment).collect();
         Ok(VisibilityTable {
             origin: [bounds.min[0] as f32, bounds.min[1] as f32],
             cell_m: cells.cell_m as f32,
@@ -101,6 +90,16 @@ impl VisibilityTable {
             exact,
         })
     }
+}
+
+/// A segment as the table resolves against it: start point and edge vector, f32.
+pub(super) fn packed_segment(s: &Segment) -> [f32; 4] {
+    [
+        s.a[0] as f32,
+        s.a[1] as f32,
+        (s.b[0] - s.a[0]) as f32,
+        (s.b[1] - s.a[1]) as f32,
+    ]
 }
 
 /// The table's cells: their size, the grid, and the centres inside the region (one row of

@@ -37,11 +37,13 @@
 //! footprint indices, so relabeling footprints never invalidates the table.
 //!
 //! Files: `lookup.rs` (the table and one ray's lookup), `build.rs`, `marks.rs` (the packed
-//! per-query marks and the label counter), `values.rs` (the value counters).
+//! per-query marks and the label counter), `values.rs` (the value counters), `stored.rs` (the
+//! table on disk, for the prepared-map cache).
 
 mod build;
 mod lookup;
 mod marks;
+mod stored;
 mod values;
 
 #[cfg(test)]
