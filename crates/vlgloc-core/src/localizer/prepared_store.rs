@@ -213,7 +213,7 @@ impl PreparedStore {
                 Some((m.modified().ok()?, m.len(), p))
             })
             .collect();
-        files.sort_by(|a, b| b.0.cmp(&a.0));
+        files.sort_by_key(|f| std::cmp::Reverse(f.0));
         let mut total = std::fs::metadata(keep).map_or(0, |m| m.len());
         for (_, len, p) in files {
             total += len;

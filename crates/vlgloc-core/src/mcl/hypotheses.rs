@@ -259,7 +259,8 @@ impl HypothesisSpace {
         if cells.is_empty()
             || boundary.len() != cells.len()
             || !cells.is_sorted()
-            || !(cell_m > 0.0)
+            || cell_m.is_nan()
+            || cell_m <= 0.0
         {
             return Err(Error::invalid(format!(
                 "stored hypothesis space: {} cells, {} flags, cell {cell_m} m",

@@ -92,7 +92,7 @@ impl VisibilityTable {
     /// and one candidate base per row.
     fn check_shape(&self, candidate_values: usize) -> Result<()> {
         let bad = |what: String| Err(Error::invalid(format!("stored visibility table: {what}")));
-        if self.bins < 4 || !(self.cell_m > 0.0) {
+        if self.bins < 4 || self.cell_m.is_nan() || self.cell_m <= 0.0 {
             return bad(format!("{} bins of {} m", self.bins, self.cell_m));
         }
         if self.cols.checked_mul(self.rows) != Some(self.row_of_cell.len()) {
@@ -111,7 +111,7 @@ impl VisibilityTable {
                 self.bins
             ));
         }
-        if candidate_values % 6 != 0 {
+        if !candidate_values.is_multiple_of(6) {
             return bad(format!(
                 "{candidate_values} candidate values, not sets of 6"
             ));
