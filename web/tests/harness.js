@@ -12,6 +12,7 @@ import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
+import { writeSupermarket } from './supermarket.js';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 export const WEB_DIR = path.resolve(here, '..');
@@ -127,6 +128,12 @@ export async function startEnv({ serveArgs = [], contextOptions = {}, env: extra
         mutate(fc);
         fs.writeFileSync(file, JSON.stringify(fc, null, 2) + '\n');
       }
+      return name;
+    },
+    /** A fresh supermarket-sized map (supermarket.js: 850 footprints, 117 labels). */
+    supermarketMap(prefix = 'market') {
+      const name = `${prefix}-${++mapCounter}`;
+      writeSupermarket(path.join(mapsDir, name), DEMO);
       return name;
     },
     /** footprints.geojson of a map as it is on disk now. */

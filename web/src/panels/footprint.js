@@ -7,7 +7,7 @@
 import Polygon from 'ol/geom/Polygon.js';
 import MultiPolygon from 'ol/geom/MultiPolygon.js';
 import { getCenter } from 'ol/extent.js';
-import { $, el } from '../util/dom.js';
+import { $, el, filterByLabel } from '../util/dom.js';
 import { labelColor } from '../util/colors.js';
 import { orientedBox, squareUp, splitFaces, describeRing, openRing } from '../util/geom.js';
 import { notify } from '../util/messages.js';
@@ -44,6 +44,15 @@ export class FootprintPanel extends EventTarget {
     this.label = $('footprint-label');
     this.extra = $('footprint-extra');
     this.palette = $('label-palette');
+    this.paletteSearch = $('palette-search');
+    // Typing narrows the palette (a supermarket has a hundred labels and more); Enter
+    // takes the first label left.
+    this.paletteSearch.addEventListener('input', () => filterByLabel(this.paletteSearch, [...this.palette.children]));
+    this.paletteSearch.addEventListener('keydown', (e) => {
+      if (e.key !== 'Enter') return;
+      e.preventDefault();
+      [...this.palette.children].find((b) => !b.hidden)?.click();
+    });
     this.menu = $('context-menu');
 
     this.form.addEventListener('submit', (e) => {
@@ -266,6 +275,7 @@ export class FootprintPanel extends EventTarget {
         return b;
       }),
     );
+    filterByLabel(this.paletteSearch, [...this.palette.children]);
 
     const box = orientedBox(allPoints(fs));
     const area = fs.reduce((a, g) => a + g.getGeometry().getArea(), 0);

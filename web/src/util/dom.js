@@ -27,3 +27,23 @@ export function chips(labels, { testid, classify = () => '', empty = '—' } = {
   for (const l of labels || []) box.append(el('span', { class: `chip ${classify(l)}`.trim(), 'data-label': l }, l));
   return box;
 }
+
+/** Lists of at least this many labels get a search box (a shorter one is read at a glance). */
+export const SEARCH_FROM = 20;
+
+/**
+ * Show only the `items` (elements with `data-label`) whose label contains the text of the
+ * `search` box, ignoring case; the box itself shows only for lists of SEARCH_FROM or more.
+ * Returns how many items show.
+ */
+export function filterByLabel(search, items) {
+  search.hidden = items.length < SEARCH_FROM;
+  const q = search.hidden ? '' : search.value.trim().toLowerCase();
+  let shown = 0;
+  for (const item of items) {
+    const show = !q || item.dataset.label.toLowerCase().includes(q);
+    item.hidden = !show;
+    if (show) shown++;
+  }
+  return shown;
+}

@@ -4,7 +4,7 @@
 // part of the undo history).
 
 import { api, ApiError } from '../../api.js';
-import { $, el } from '../../util/dom.js';
+import { $, el, filterByLabel } from '../../util/dom.js';
 
 const IMAGE_RE = /\.(png|jpe?g)$/i;
 
@@ -23,6 +23,8 @@ export class LocalizeInput {
     this.frame = null;
     /** Uploaded camera images ({file, url}), one slot per rig camera. */
     this.images = [];
+    // A supermarket has a hundred labels and more: typing narrows the ablation list.
+    $('loc-exclude-search').addEventListener('input', () => this.#filterExcludes());
   }
 
   get cameras() {
@@ -154,10 +156,18 @@ export class LocalizeInput {
           this.doc.setExcluded(ticked);
           this.mapDocument.undo.commit();
         });
-        return el('label', { class: 'exclude' }, input, ' ', l);
+        return el('label', { class: 'exclude', 'data-label': l }, input, ' ', l);
       }),
     );
+    this.#filterExcludes();
     this.#renderExcludeCount();
+  }
+
+  /** Show the labels matching the search; the hidden ones keep their ticks. */
+  #filterExcludes() {
+    const items = [...$('loc-exclude').children];
+    const shown = filterByLabel($('loc-exclude-search'), items);
+    $('loc-exclude-empty').hidden = shown > 0 || items.length === 0;
   }
 
   /** The labels dropped from recognition that this panel offers. */
