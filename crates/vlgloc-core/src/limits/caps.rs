@@ -16,9 +16,18 @@ pub const FEATURE_CAPACITY: usize = 0x7FFE;
 /// (`visibility::table::MAX_TABLE_SEGMENTS`).
 pub const VERTEX_CAPACITY: usize = u16::MAX as usize - 1;
 
-/// Coordinates of footprints are map metres within ± this (keeps every geometric product
-/// far from overflow).
-pub const MAX_COORDINATE_M: f64 = 1e8;
+/// Every position the program takes in — a footprint's vertex, an occupancy grid's corner,
+/// a pose in a request or a file — is in map metres within ± this. Hypotheses and particles
+/// hold poses as f32 (`Pose2f`), whose 24-bit significand spaces values 2⁻¹⁰ m ≈ 0.98 mm
+/// apart between 8,192 and 16,384 m: within ±10 km a pose keeps 1 mm (rounding moves it
+/// at most 0.5 mm), where at 10⁷ m the steps were 1 m.
+pub const MAX_COORDINATE_M: f64 = 10_000.0;
+
+/// The footprints' bounding box is at most this wide and this high. A store is well under
+/// 1 km; the cap keeps the hypothesis space of a map without an occupancy grid (5 cm cells
+/// over this box, coarsened to at most `mcl::hypotheses::MAX_SAMPLING_CELLS`) and its
+/// visibility table within what their u32 cell indices and the memory can hold.
+pub const MAX_MAP_EXTENT_M: f64 = 2_000.0;
 
 /// Rays per camera that extent scoring may cast (`likelihood::extent::ExtentParams`); the
 /// visibility table answers each with one lookup, so this bounds a query's cost per pose.
@@ -157,6 +166,31 @@ impl Limits {
             ..Limits::default()
         }
     }
+}
+
+/// One coordinate of a position within ±[`MAX_COORDINATE_M`]; `field` names it
+/// (`start.pose.y`). Only finite values are judged: the callers say "not finite" their own
+/// way (a tracking frame's odometry names its frame).
+pub fn check_coordinate(field: &str, value: f64) -> Result<(), String> {
+    if value.is_finite() && value.abs() > MAX_COORDINATE_M {
+        // 1e30 as "1e30", not thirty-one digits.
+        let shown = if value.abs() >= 1e6 {
+            format!("{value:e}")
+        } else {
+            value.to_string()
+        };
+        return Err(format!(
+            "field `{field}`: {shown} is out of range; positions are map metres within \
+             ±{MAX_COORDINATE_M} m (MAX_COORDINATE_M: poses are f32, kept to 1 mm)"
+        ));
+    }
+    Ok(())
+}
+
+/// The x and y of a pose named `field` (`field.x`, `field.y`), by [`check_coordinate`].
+pub fn check_position(field: &str, x: f64, y: f64) -> Result<(), String> {
+    check_coordinate(&format!("{field}.x"), x)?;
+    check_coordinate(&format!("{field}.y"), y)
 }
 
 /// "12 features; at most 10 are allowed (--max-features)".

@@ -8,4 +8,6 @@ pub mod cancel;
 pub mod caps;
 
 pub use cancel::Cancel;
-pub use caps::{FEATURE_CAPACITY, Limits, MAX_IMPORT_BYTES, VERTEX_CAPACITY};
+pub use caps::{
+    FEATURE_CAPACITY, Limits, MAX_COORDINATE_M, MAX_IMPORT_BYTES, MAX_MAP_EXTENT_M, VERTEX_CAPACITY,
+};

@@ -149,6 +149,7 @@ impl SessionStart {
                 p.x, p.y, p.theta
             )));
         }
+        crate::limits::caps::check_position("start.pose", p.x, p.y).map_err(Error::invalid)?;
         let Some(c) = &self.covariance else {
             return Ok((p, start_covariance(START_SIGMA)));
         };
@@ -424,6 +425,27 @@ mod tests {
         let text = serde_json::to_string(&r).unwrap();
         assert!(text.contains(r#""method":"vo""#), "{text}");
         assert_eq!(parse(&text).unwrap(), r);
+    }
+
+    #[test]
+    fn a_start_f32_cannot_hold_to_1_mm_is_refused() {
+        for y in ["1e30", "1e7", "-10000.5"] {
+            let json = format!(r#"{{"start": {{"pose": {{"x": 1, "y": {y}, "theta": 0}}}}}}"#);
+            let e = parse(&json)
+                .unwrap()
+                .tracking_options(true)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("field `start.pose.y`") && e.contains("±10000 m"),
+                "{y}: {e}"
+            );
+        }
+        let r = parse(r#"{"start": {"pose": [-10000, 10000, 0]}}"#).unwrap();
+        assert!(
+            r.tracking_options(true).is_ok(),
+            "the bound itself is allowed"
+        );
     }
 
     #[test]

@@ -7,8 +7,9 @@
 
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
+use crate::geometry::Aabb;
 use crate::limits::Limits;
-use crate::limits::caps::{MAX_COORDINATE_M, too_many};
+use crate::limits::caps::{MAX_COORDINATE_M, MAX_MAP_EXTENT_M, too_many};
 use crate::map::footprints::{Footprint, FootprintMap, Polygon};
 use crate::map::ring::validate_ring;
 use serde_json::{Map, Value};
@@ -279,17 +280,21 @@ fn footprints_from_value(root: &Value, location: &str, limits: &Limits) -> Resul
         used: 0,
         limit: limits.max_vertices,
     };
+    let mut extent = Aabb::empty();
     for (index, feature) in features.iter().enumerate() {
         let footprint = parse_feature(feature, index, location, limits, &mut budget)?;
+        let named = || feature_location(location, index, Some(&footprint.id));
         if let Some(&earlier) = first_use_of_id.get(&footprint.id) {
             return Err(Error::format(
-                feature_location(location, index, Some(&footprint.id)),
+                named(),
                 format!(
                     "id {:?} is already used by feature #{earlier}; ids must be unique",
                     footprint.id
                 ),
             ));
         }
+        extent = extent.union(&footprint.aabb());
+        check_extent(&extent).map_err(|e| Error::format(named(), e))?;
         first_use_of_id.insert(footprint.id.clone(), index);
         footprints.push(footprint);
     }
@@ -297,6 +302,22 @@ fn footprints_from_value(root: &Value, location: &str, limits: &Limits) -> Resul
         footprints,
         extra: foreign_members(collection, &["type", "features"]),
     })
+}
+
+/// The footprints' bounding box so far within [`MAX_MAP_EXTENT_M`] on each side; the
+/// caller names the feature that stretched it.
+fn check_extent(extent: &Aabb) -> Detail<()> {
+    let (w, h) = (extent.width(), extent.height());
+    if w > MAX_MAP_EXTENT_M || h > MAX_MAP_EXTENT_M {
+        let mm = |v: f64| (v * 1000.0).round() / 1000.0;
+        return Err(format!(
+            "stretches the footprints' bounding box to {} × {} m; a map's footprints must fit \
+             in {MAX_MAP_EXTENT_M} × {MAX_MAP_EXTENT_M} m (MAX_MAP_EXTENT_M)",
+            mm(w),
+            mm(h)
+        ));
+    }
+    Ok(())
 }
 
 fn feature_location(location: &str, index: usize, id: Option<&str>) -> String {
@@ -534,7 +555,8 @@ fn parse_position(value: &Value) -> Detail<[f64; 2]> {
         Value::Number(n) => match n.as_f64().filter(|x| x.is_finite()) {
             Some(x) if x.abs() <= MAX_COORDINATE_M => Ok(x),
             Some(_) => Err(format!(
-                "{n} is out of range: coordinates are metres within ±{MAX_COORDINATE_M:e}"
+                "{n} is out of range: coordinates are map metres within ±{MAX_COORDINATE_M} m \
+                 (MAX_COORDINATE_M: poses are f32, kept to 1 mm)"
             )),
             None => Err(format!("{n} is not a finite number")),
         },
@@ -706,6 +728,46 @@ mod tests {
         assert_eq!(serde_json::from_str::<Value>(&text).unwrap(), value);
         assert!(text.contains("\"a\": [1, 2.5, -3e-7],\n"), "{text}");
         assert!(text.contains("[0.0, 1.0]"), "{text}");
+    }
+
+    #[test]
+    fn footprints_must_fit_the_coordinate_bound_and_the_map_extent() {
+        let square = |x: f64, y: f64, side: f64| {
+            format!(
+                "[[{x},{y}],[{},{y}],[{},{}],[{x},{}]]",
+                x + side,
+                x + side,
+                y + side,
+                y + side
+            )
+        };
+        let parse = |features: &[(&str, String)]| {
+            let features: Vec<String> = features.iter().map(|(id, r)| feature(id, r)).collect();
+            parse_footprints(&collection(&features.join(",")), "fp.geojson")
+        };
+        // A 50 km square: its far corner is past what f32 poses hold to 1 mm.
+        let e = parse(&[("huge", square(0.0, 0.0, 50_000.0))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(r#"fp.geojson: feature #0 (id "huge"): ring 0 point 1: 50000"#)
+                && e.contains("±10000 m"),
+            "{e}"
+        );
+        // Two small squares 5 km apart: the second stretches the box past the cap.
+        let e = parse(&[
+            ("a", square(-4000.0, 0.0, 1.0)),
+            ("b", square(999.0, 0.0, 1.0)),
+        ])
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with(r#"fp.geojson: feature #1 (id "b"): "#)
+                && e.contains("5000 × 1 m")
+                && e.contains("2000 × 2000 m (MAX_MAP_EXTENT_M)"),
+            "{e}"
+        );
+        assert!(parse(&[("a", square(-1000.0, -1000.0, 2000.0))]).is_ok());
     }
 
     #[test]

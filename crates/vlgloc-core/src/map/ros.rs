@@ -5,6 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
+use crate::limits::MAX_COORDINATE_M;
 use crate::map::occupancy::{FREE, OCCUPIED, UNKNOWN};
 use crate::map::{MAP_YAML, OccupancyGrid};
 use image::{DynamicImage, ImageEncoder, ImageReader};
@@ -242,6 +243,7 @@ fn grid_from_image(
             format!("image is {width}×{height}, a map needs at least one pixel"),
         ));
     }
+    check_grid_corners(meta, width, height, location)?;
     let color = image.color();
     let has_alpha = color.has_alpha();
     let bits_per_channel = color.bits_per_pixel() / u16::from(color.channel_count());
@@ -279,6 +281,39 @@ fn grid_from_image(
         origin: meta.origin,
         cells,
     })
+}
+
+/// The grid's four corners within ±[`MAX_COORDINATE_M`]: hypotheses and particles on it
+/// are f32 poses, which hold 1 mm only that far.
+fn check_grid_corners(
+    meta: &RosMapYaml,
+    width: usize,
+    height: usize,
+    location: &str,
+) -> Result<()> {
+    let (s, c) = meta.origin[2].sin_cos();
+    let (w, h) = (
+        width as f64 * meta.resolution,
+        height as f64 * meta.resolution,
+    );
+    for [gx, gy] in [[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]] {
+        let p = [
+            meta.origin[0] + c * gx - s * gy,
+            meta.origin[1] + s * gx + c * gy,
+        ];
+        if p.iter().any(|v| !(v.abs() <= MAX_COORDINATE_M)) {
+            return Err(Error::format(
+                location,
+                format!(
+                    "the {width}×{height} grid reaches ({}, {}) m; its `origin`, `resolution` and \
+                     size must keep it within ±{MAX_COORDINATE_M} m (MAX_COORDINATE_M: poses \
+                     are f32, kept to 1 mm)",
+                    p[0], p[1]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Gray levels map_server's saver uses for the three trinary values.
@@ -619,6 +654,35 @@ mod tests {
             e.to_string().contains("`free_thresh` (0.7) must be below"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_grid_reaching_past_the_coordinate_bound_is_refused() {
+        let mut png = Vec::new();
+        image::GrayImage::from_pixel(4, 2, image::Luma([254]))
+            .write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        let grid = |origin: [f64; 3], resolution: f64| {
+            let m = RosMapYaml {
+                origin,
+                resolution,
+                ..meta(MapMode::Trinary, false)
+            };
+            grid_from_image_bytes(&png, &m, "map.png", &crate::limits::Limits::default())
+        };
+        assert!(grid([9996.0, -10000.0, 0.0], 1.0).is_ok());
+        // The far corner at x = 10,003 m, at y = 10⁷ m, and a 4 × 2 image of 10 km cells.
+        for (origin, resolution) in [
+            ([9999.0, 0.0, 0.0], 1.0),
+            ([0.0, 1e7, 0.0], 0.05),
+            ([0.0, 0.0, 0.0], 10_000.0),
+        ] {
+            let e = grid(origin, resolution).unwrap_err().to_string();
+            assert!(
+                e.starts_with("map.png: ") && e.contains("±10000 m") && e.contains("`origin`"),
+                "{origin:?}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -16,8 +16,14 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 const CHUNK: usize = 1 << 16;
-/// Sampling cell size when the map has no occupancy grid.
+/// Sampling cell size when the map has no occupancy grid, unless the footprints' box needs
+/// more than [`MAX_SAMPLING_CELLS`] of them.
 const NO_GRID_CELL_M: f64 = 0.05;
+/// The most cells a map without an occupancy grid is sampled on: as many as the largest
+/// map image by default (`--max-grid-cells`), so such a map costs no more than one with a
+/// grid. 5 cm cells reach it at 250 × 250 m; a larger box gets coarser cells (positions
+/// stay uniform within each cell, and cells a footprint edge crosses are tested exactly).
+pub const MAX_SAMPLING_CELLS: usize = 25_000_000;
 
 /// The sampling region: eligible cells of an axis-aligned grid.
 #[derive(Clone, Debug)]
@@ -26,7 +32,8 @@ pub struct HypothesisSpace {
     yaw: f64,
     cell_m: f64,
     cols: usize,
-    /// Eligible cells as row-major indices, ascending.
+    rows: usize,
+    /// Eligible cells as row-major indices, ascending (`cols × rows` fits in u32).
     cells: Vec<u32>,
     /// Per eligible cell: whether a footprint boundary may pass through it (then samples are
     /// tested exactly against the footprints).
@@ -36,67 +43,37 @@ pub struct HypothesisSpace {
 
 impl HypothesisSpace {
     pub fn new(grid: Option<&OccupancyGrid>, footprints: &FootprintMap) -> Result<HypothesisSpace> {
-        let (origin, yaw, cell_m, cols, rows, free): (
-            _,
-            _,
-            _,
-            _,
-            _,
-            Box<dyn Fn(usize) -> bool + Sync>,
-        ) = match grid {
+        let (origin, yaw, cell_m, cols, rows) = match grid {
             Some(g) => (
                 [g.origin[0], g.origin[1]],
                 g.origin[2],
                 g.resolution_m,
                 g.width,
                 g.height,
-                Box::new(move |i| OccupancyGrid::is_free_value(g.cells[i])),
             ),
-            None => {
-                let bb = footprints.aabb();
-                if bb.is_empty() {
-                    return Err(Error::invalid(
-                        "no occupancy grid and no footprints: nowhere to place hypotheses",
-                    ));
-                }
-                let cols = (bb.width() / NO_GRID_CELL_M).ceil().max(1.0) as usize;
-                let rows = (bb.height() / NO_GRID_CELL_M).ceil().max(1.0) as usize;
-                (bb.min, 0.0, NO_GRID_CELL_M, cols, rows, Box::new(|_| true))
-            }
+            None => footprint_lattice(footprints)?,
         };
-        let boxes: Vec<Aabb> = footprints.footprints.iter().map(|f| f.aabb()).collect();
-        let half_diag = cell_m * std::f64::consts::FRAC_1_SQRT_2;
+        let n = cols
+            .checked_mul(rows)
+            .and_then(|n| u32::try_from(n).ok())
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "{cols} × {rows} sampling cells; hypotheses index at most {} (u32)",
+                    u32::MAX
+                ))
+            })?;
+        let free = |i: usize| grid.is_none_or(|g| OccupancyGrid::is_free_value(g.cells[i]));
         let space = HypothesisSpace {
             origin,
             yaw,
             cell_m,
             cols,
+            rows,
             cells: vec![],
             boundary: vec![],
             footprints: footprints.clone(),
         };
-        let classified: Vec<(u32, bool)> = (0..cols * rows)
-            .into_par_iter()
-            .filter(|&i| free(i))
-            .filter_map(|i| {
-                let c = space.cell_center(i);
-                let mut near_boundary = false;
-                for (f, bb) in footprints.footprints.iter().zip(&boxes) {
-                    let inflated = bb.min[0] - half_diag <= c[0]
-                        && c[0] <= bb.max[0] + half_diag
-                        && bb.min[1] - half_diag <= c[1]
-                        && c[1] <= bb.max[1] + half_diag;
-                    if !inflated {
-                        continue;
-                    }
-                    if f.contains(c) {
-                        return None;
-                    }
-                    near_boundary = true;
-                }
-                Some((i as u32, near_boundary))
-            })
-            .collect();
+        let classified = space.classify(n, &free);
         if classified.is_empty() {
             return Err(Error::invalid(if grid.is_some() {
                 "no free cell outside the footprints: the occupancy grid has no free space (value 0) left for hypotheses"
@@ -110,6 +87,74 @@ impl HypothesisSpace {
             boundary,
             ..space
         })
+    }
+
+    /// The free cells of the `n` (row-major) whose centre is outside every footprint, each
+    /// with whether a footprint's box, grown by half a cell diagonal, reaches its centre.
+    /// Each row tests only the footprints whose grown box spans its centre line, so the
+    /// work is the cells times the footprints per row, not times all of them.
+    fn classify(&self, n: u32, free: &(dyn Fn(usize) -> bool + Sync)) -> Vec<(u32, bool)> {
+        let half_diag = self.cell_m * std::f64::consts::FRAC_1_SQRT_2;
+        let grown: Vec<Aabb> = (self.footprints.footprints.iter())
+            .map(|f| {
+                let b = f.aabb();
+                Aabb {
+                    min: [b.min[0] - half_diag, b.min[1] - half_diag],
+                    max: [b.max[0] + half_diag, b.max[1] + half_diag],
+                }
+            })
+            .collect();
+        let spans = self.row_spans(&grown);
+        let cols = self.cols as u32;
+        (0..n / cols.max(1))
+            .into_par_iter()
+            .flat_map_iter(|row| {
+                let line = (f64::from(row) + 0.5) * self.cell_m;
+                let reach = spans.partition_point(|s| s.0 <= line);
+                let near: Vec<usize> = (spans[..reach].iter())
+                    .filter(|s| line <= s.1)
+                    .map(|s| s.2)
+                    .collect();
+                let (grown, footprints) = (&grown, &self.footprints.footprints);
+                (row * cols..(row + 1) * cols).filter_map(move |i| {
+                    if !free(i as usize) {
+                        return None;
+                    }
+                    let c = self.cell_center(i as usize);
+                    let mut near_boundary = false;
+                    for &k in &near {
+                        if !grown[k].contains(c) {
+                            continue;
+                        }
+                        if footprints[k].contains(c) {
+                            return None;
+                        }
+                        near_boundary = true;
+                    }
+                    Some((i, near_boundary))
+                })
+            })
+            .collect()
+    }
+
+    /// Per footprint, the lattice rows' centre-line coordinates (metres along the lattice's
+    /// y axis) its grown box may reach, as (low, high, footprint), sorted by low. The box's
+    /// corners are rotated into the lattice frame, so the span holds for rotated grids too;
+    /// a micrometre of slack covers the rounding of that rotation.
+    fn row_spans(&self, grown: &[Aabb]) -> Vec<(f64, f64, usize)> {
+        const SLACK_M: f64 = 1e-6;
+        let (s, c) = self.yaw.sin_cos();
+        let mut spans: Vec<(f64, f64, usize)> = (grown.iter().enumerate())
+            .map(|(k, b)| {
+                let ys = [b.min, [b.max[0], b.min[1]], b.max, [b.min[0], b.max[1]]]
+                    .map(|p| -s * (p[0] - self.origin[0]) + c * (p[1] - self.origin[1]));
+                let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                (lo - SLACK_M, hi + SLACK_M, k)
+            })
+            .collect();
+        spans.sort_by(|a, b| a.0.total_cmp(&b.0));
+        spans
     }
 
     fn cell_center(&self, i: usize) -> [f64; 2] {
@@ -150,11 +195,12 @@ impl HypothesisSpace {
         let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
         let gx = (c * dx + s * dy) / self.cell_m;
         let gy = (-s * dx + c * dy) / self.cell_m;
-        if gx < 0.0 || gy < 0.0 || gx >= self.cols as f64 {
+        // `contains` is false for NaN, so a non-finite position is in no cell.
+        if !((0.0..self.cols as f64).contains(&gx) && (0.0..self.rows as f64).contains(&gy)) {
             return None;
         }
-        let i = gy as usize * self.cols + gx as usize;
-        self.cells.binary_search(&(i as u32)).ok()
+        let i = u32::try_from(gy as usize * self.cols + gx as usize).ok()?;
+        self.cells.binary_search(&i).ok()
     }
 
     /// H hypotheses from `seed`, ordered by cell (and in draw order within a cell).
@@ -208,7 +254,7 @@ impl HypothesisSpace {
         }
         let theta = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
         (
-            k as u32,
+            u32::try_from(k).expect("the eligible cells are indexed by u32 (checked in new)"),
             Pose2f {
                 x: p[0] as f32,
                 y: p[1] as f32,
@@ -216,6 +262,34 @@ impl HypothesisSpace {
             },
         )
     }
+}
+
+/// The lattice (origin, yaw, cell, cols, rows) over the footprints' bounding box: 5 cm
+/// cells, or coarser ones when the box would need more than [`MAX_SAMPLING_CELLS`].
+fn footprint_lattice(footprints: &FootprintMap) -> Result<([f64; 2], f64, f64, usize, usize)> {
+    let bb = footprints.aabb();
+    if bb.is_empty() {
+        return Err(Error::invalid(
+            "no occupancy grid and no footprints: nowhere to place hypotheses",
+        ));
+    }
+    let (w, h) = (bb.width(), bb.height());
+    if !(w.is_finite() && h.is_finite()) {
+        return Err(Error::invalid(format!(
+            "the footprints' bounding box is {w} × {h} m: not a place to sample hypotheses"
+        )));
+    }
+    let max = MAX_SAMPLING_CELLS as f64;
+    let side = |length: f64, cell: f64| (length / cell).ceil().max(1.0);
+    // The cell whose square tiles the box's area in `max` cells; rounding each side up can
+    // add a row and a column, which the loop takes off in 1% steps.
+    let mut cell_m = NO_GRID_CELL_M.max((w * h / max).sqrt());
+    while side(w, cell_m) * side(h, cell_m) > max {
+        cell_m *= 1.01;
+    }
+    // Both sides are at most `max` here, so the conversions are exact.
+    let (cols, rows) = (side(w, cell_m) as usize, side(h, cell_m) as usize);
+    Ok((bb.min, 0.0, cell_m, cols, rows))
 }
 
 /// SplitMix64's increment (the golden ratio's 64-bit fraction).
@@ -281,6 +355,43 @@ mod tests {
         let inversions = cells.windows(2).filter(|w| w[1] < w[0]).count();
         assert_eq!(inversions, 0);
         assert!(cells.windows(2).filter(|w| w[1] > w[0]).count() > 100);
+    }
+
+    #[test]
+    fn positions_past_the_last_row_or_not_finite_are_in_no_cell() {
+        // 4 × 4 free cells of 1 m. Row 2³⁰ makes the row-major index 2³², which `as u32`
+        // wrapped onto cell 0; NaN passed every comparison and landed in cell 0 too.
+        let g = OccupancyGrid::new_filled(4, 4, 1.0, [0.0, 0.0, 0.0], FREE);
+        let s = HypothesisSpace::new(Some(&g), &FootprintMap::default()).unwrap();
+        assert_eq!(s.eligible_cell_of([0.5, 0.5]), Some(0));
+        let wraps = (1u64 << 30) as f64 + 0.5;
+        for p in [
+            [0.5, wraps],
+            [0.5, 4.5],
+            [f64::NAN, 0.5],
+            [0.5, f64::NAN],
+            [4.5, 0.5],
+        ] {
+            assert_eq!(s.eligible_cell_of(p), None, "{p:?}");
+            assert!(!s.contains(p), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn a_large_map_without_a_grid_is_sampled_on_boundedly_many_cells() {
+        // 300 × 300 m at 5 cm would be 36 million cells.
+        let fp = FootprintMap::new(vec![
+            Footprint::new("a", "a", Polygon::rectangle([0.0, 0.0], [1.0, 1.0])),
+            Footprint::new("b", "b", Polygon::rectangle([299.0, 299.0], [300.0, 300.0])),
+        ]);
+        let s = HypothesisSpace::new(None, &fp).unwrap();
+        assert!(s.eligible_cells() <= 25_000_000, "{}", s.eligible_cells());
+        assert!(
+            (s.area_m2() - (300.0 * 300.0 - 2.0)).abs() < 300.0,
+            "{}",
+            s.area_m2()
+        );
+        assert!(s.contains([150.0, 150.0]) && !s.contains([0.5, 0.5]));
     }
 
     #[test]

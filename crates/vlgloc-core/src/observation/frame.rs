@@ -138,6 +138,9 @@ pub fn load_pose(path: &Path) -> Result<Pose2> {
             "x, y and theta must be finite",
         ));
     }
+    crate::limits::caps::check_coordinate("x", pose.x)
+        .and_then(|()| crate::limits::caps::check_coordinate("y", pose.y))
+        .map_err(|e| Error::format(path.display().to_string(), e))?;
     Ok(pose)
 }
 
@@ -150,6 +153,18 @@ fn pretty_json<T: Serialize>(value: &T) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pose_file_out_of_range_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("pose.json");
+        std::fs::write(&path, r#"{"x": 1e7, "y": 0, "theta": 0}"#).unwrap();
+        let e = load_pose(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("pose.json") && e.contains("field `x`") && e.contains("±10000 m"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn a_frame_round_trips_and_names_a_bad_file() {

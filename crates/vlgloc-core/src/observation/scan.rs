@@ -54,6 +54,10 @@ impl Scan {
         {
             return field("pose", "must be finite");
         }
+        if let Some(p) = self.pose {
+            crate::limits::caps::check_position("pose", p[0], p[1])
+                .map_err(|e| Error::format(location, e))?;
+        }
         Ok(())
     }
 
@@ -90,6 +94,24 @@ mod tests {
         .unwrap_err();
         assert!(
             e.to_string().contains("scan.json") && e.to_string().contains("ranges"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_laser_pose_out_of_range_is_refused() {
+        let scan = |pose: &str| {
+            Scan::from_json_str(
+                &format!(
+                    r#"{{"angle_min":0,"angle_increment":0.1,"range_min":0.1,"range_max":10,"ranges":[1.0],"pose":{pose}}}"#
+                ),
+                "scan.json",
+            )
+        };
+        assert!(scan("[0.2, 0, 0]").is_ok());
+        let e = scan("[0.2, 1e7, 0]").unwrap_err().to_string();
+        assert!(
+            e.starts_with("scan.json: field `pose.y`: ") && e.contains("±10000 m"),
             "{e}"
         );
     }

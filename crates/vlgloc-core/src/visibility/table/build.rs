@@ -40,7 +40,7 @@ impl VisibilityTable {
             )));
         }
         let bins = config.angle_bins.max(4);
-        let cells = TableCells::within_budget(bounds, in_region, bins, config);
+        let cells = TableCells::within_budget(bounds, in_region, bins, config)?;
         let entry_segments = sweep_cells(scene, bounds, &cells, bins, max_range_m);
         let mut owner: Vec<HitCode> = scene.segments.iter().map(|s| s.owner).collect();
         owner.push(HIT_NONE);
@@ -115,50 +115,85 @@ struct TableCells {
     row_of_cell: Vec<u32>,
 }
 
+/// Table cells are coarsened no further than this: beyond, the table is refused (the
+/// query can cast exactly) rather than built past its memory budget.
+const MAX_TABLE_CELL_M: f64 = 1.0;
+
 impl TableCells {
     /// The cells at `config.cell_m`, coarsened by 10% steps until the build fits
-    /// `config.max_bytes` (or the cells pass 1 m).
+    /// `config.max_bytes`; an error when it does not fit even with cells past
+    /// [`MAX_TABLE_CELL_M`].
     fn within_budget(
         bounds: Aabb,
         in_region: &(dyn Fn([f64; 2]) -> bool + Sync),
         bins: u32,
         config: TableConfig,
-    ) -> TableCells {
+    ) -> Result<TableCells> {
         let mut cell_m = config.cell_m;
         let (cols, rows, centres) = loop {
-            let cols = ((bounds.width() / cell_m).ceil() as usize).max(1);
-            let rows = ((bounds.height() / cell_m).ceil() as usize).max(1);
-            let centres: Vec<(usize, [f64; 2])> = (0..rows)
-                .into_par_iter()
-                .flat_map_iter(|r| {
-                    (0..cols).filter_map(move |c| {
-                        let p = [
-                            bounds.min[0] + (c as f64 + 0.5) * cell_m,
-                            bounds.min[1] + (r as f64 + 0.5) * cell_m,
-                        ];
-                        in_region(p).then_some((r * cols + c, p))
-                    })
-                })
-                .collect();
-            // Peak of the build: segment ids and entries, u16 each, plus the cell index.
-            let bytes = centres.len() * bins as usize * 4 + cols * rows * 4;
-            if bytes <= config.max_bytes || cell_m > 1.0 {
-                break (cols, rows, centres);
+            let side = |length: f64| (length / cell_m).ceil().max(1.0);
+            let (cols_f, rows_f) = (side(bounds.width()), side(bounds.height()));
+            // The cell index alone (4 bytes a cell) is checked before any centre is listed.
+            let index_bytes = cols_f * rows_f * 4.0;
+            if index_bytes <= config.max_bytes as f64 {
+                let (cols, rows) = (cols_f as usize, rows_f as usize);
+                let centres = region_centres(bounds, in_region, cell_m, cols, rows);
+                // Peak of the build: segment ids and entries, u16 each, plus the cell index.
+                let bytes = (centres.len() as f64) * f64::from(bins) * 4.0 + index_bytes;
+                if bytes <= config.max_bytes as f64 {
+                    break (cols, rows, centres);
+                }
+            }
+            if cell_m > MAX_TABLE_CELL_M {
+                return Err(Error::invalid(format!(
+                    "the visibility table over {:.0} × {:.0} m does not fit in {} bytes \
+                     (max_bytes) even with {cell_m:.2} m cells; localize with exact visibility",
+                    bounds.width(),
+                    bounds.height(),
+                    config.max_bytes
+                )));
             }
             cell_m *= 1.1;
         };
         let mut row_of_cell = vec![NO_ROW; cols * rows];
         for (row, (cell, _)) in centres.iter().enumerate() {
-            row_of_cell[*cell] = row as u32;
+            // Fewer rows than `max_bytes / 4`, and NO_ROW stays free.
+            row_of_cell[*cell] = u32::try_from(row)
+                .ok()
+                .filter(|&r| r != NO_ROW)
+                .ok_or_else(|| Error::invalid("the visibility table has too many cells"))?;
         }
-        TableCells {
+        Ok(TableCells {
             cell_m,
             cols,
             rows,
             centres,
             row_of_cell,
-        }
+        })
     }
+}
+
+/// The cells (row-major index, centre) of a `cols × rows` lattice of `cell_m` over
+/// `bounds` whose centre is in the region.
+fn region_centres(
+    bounds: Aabb,
+    in_region: &(dyn Fn([f64; 2]) -> bool + Sync),
+    cell_m: f64,
+    cols: usize,
+    rows: usize,
+) -> Vec<(usize, [f64; 2])> {
+    (0..rows)
+        .into_par_iter()
+        .flat_map_iter(|r| {
+            (0..cols).filter_map(move |c| {
+                let p = [
+                    bounds.min[0] + (c as f64 + 0.5) * cell_m,
+                    bounds.min[1] + (r as f64 + 0.5) * cell_m,
+                ];
+                in_region(p).then_some((r * cols + c, p))
+            })
+        })
+        .collect()
 }
 
 /// Per row and bin, the id of the first segment the ray from the cell centre crosses

@@ -155,3 +155,24 @@ fn rig_hits_agree_with_first_hit() {
         assert_eq!(out, single, "theta {theta}");
     }
 }
+
+#[test]
+fn a_table_that_cannot_fit_its_budget_is_refused() {
+    // 200 × 200 m of region at 720 bins takes over 100 MB even at 1 m cells: with a 1 MB
+    // budget the build must say so instead of allocating past it.
+    let (scene, exact) = two_boxes();
+    let bounds = Aabb {
+        min: [-100.0, -100.0],
+        max: [100.0, 100.0],
+    };
+    let region = |p: [f64; 2]| !(p[0] > -4.0 && p[0] < 4.0 && p[1] > -4.0 && p[1] < 1.0);
+    let config = TableConfig {
+        max_bytes: 1 << 20,
+        ..TableConfig::default()
+    };
+    let e = VisibilityTable::build(&scene, exact, bounds, &region, 10.0, config)
+        .err()
+        .expect("over the budget");
+    let e = e.to_string();
+    assert!(e.contains("1048576 bytes") && e.contains("exact"), "{e}");
+}
