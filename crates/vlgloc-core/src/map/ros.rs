@@ -301,7 +301,10 @@ fn check_grid_corners(
             meta.origin[0] + c * gx - s * gy,
             meta.origin[1] + s * gx + c * gy,
         ];
-        if p.iter().any(|v| !(v.abs() <= MAX_COORDINATE_M)) {
+        if !p
+            .iter()
+            .all(|v| (-MAX_COORDINATE_M..=MAX_COORDINATE_M).contains(v))
+        {
             return Err(Error::format(
                 location,
                 format!(

@@ -24,6 +24,7 @@ use vlgloc_core::answer::localize_and_explain;
 use vlgloc_core::geometry::Aabb;
 use vlgloc_core::likelihood::Objective;
 use vlgloc_core::limits::Cancel;
+use vlgloc_core::limits::caps::check_position;
 use vlgloc_core::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::estimate::Estimator;
@@ -49,6 +50,7 @@ pub struct LocalizeRequest {
     #[serde(default)]
     pub exclude_mode: vlgloc_core::localizer::ExcludeMode,
     /// [x, y, θ] of the true pose, when known: its rays and predicted labels are returned too.
+    /// x and y within ±`MAX_COORDINATE_M` (10 km), else 422 naming `ground_truth.x`/`.y`.
     pub ground_truth: Option<[f64; 3]>,
     /// The map's sample frame the observation comes from, if any: a Rerun recording then
     /// shows that frame's camera images (`frames/<frame>/<camera>.jpg`) when none were uploaded.
@@ -113,6 +115,9 @@ pub(super) async fn localize(
         };
     // Every cap is checked before the map is loaded or anything allocated.
     query_for(&req, &state, &cancel).check_limits()?;
+    if let Some(g) = &req.ground_truth {
+        check_position("ground_truth", g[0], g[1]).map_err(ApiError::invalid)?;
+    }
     if let Some(c) = req.heatmap_cell_m {
         Heatmap::check_cell(c)?;
     }

@@ -413,6 +413,13 @@ fn frame_request(
         .take_raw("ground_truth")
         .map(|v| finite_pose(&v, "field `ground_truth`"))
         .transpose()?;
+    // Issue 33: positions f32 poses keep to 1 mm (non-finite odometry is the library's).
+    for (field, pose) in [("odometry", &odometry), ("ground_truth", &ground_truth)] {
+        if let Some(p) = pose {
+            vlgloc_core::limits::caps::check_position(field, p.x, p.y)
+                .map_err(ApiError::invalid)?;
+        }
+    }
     let particles_max: Option<usize> = f.take("particles_max")?;
     let particles_max = particles_max.unwrap_or(DEFAULT_PARTICLES_RETURNED);
     if particles_max > MAX_PARTICLES_RETURNED {
