@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Objective;
+use vlgloc::limits::Cancel;
 use vlgloc::localizer::{
     PrepareOptions, PreparedMap, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
 };
@@ -50,7 +51,8 @@ fn update(c: &mut Criterion) {
         o.filter.initial_particles = n;
         o.filter.min_particles = n;
         o.filter.max_particles = n;
-        let mut s = TrackingSession::new(&map.footprints, prepared.clone(), o).unwrap();
+        let mut s =
+            TrackingSession::new(&map.footprints, prepared.clone(), o, &Cancel::never()).unwrap();
         let mut k = 0u64;
         if n > 100_000 {
             g.sample_size(10).measurement_time(Duration::from_secs(20));
@@ -68,7 +70,7 @@ fn update(c: &mut Criterion) {
                     detections: Some(&det),
                     scan: (objective == Objective::Fused).then_some(&scan),
                 };
-                let step = s.step(&f).unwrap();
+                let step = s.step(&f, &Cancel::never()).unwrap();
                 assert_eq!(step.particles, n);
                 step
             })

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::server::{TestServer, start};
+use common::server::{TestServer, start, start_on_own_runtime};
 use serde_json::{Value, json};
 use std::time::Duration;
 
@@ -210,8 +210,13 @@ async fn sessions_beyond_the_caps_are_refused_with_503() {
         c.limits.max_session_particles = 10_000;
     })
     .await;
-    let a = create(&s, json!({"particles": 3000, "method": "vo"})).await;
-    let _b = create(&s, json!({"particles": 3000})).await;
+    // No recovery proposals: each reserves its particles alone.
+    let a = create(
+        &s,
+        json!({"particles": 3000, "method": "vo", "recovery_proposals": 0}),
+    )
+    .await;
+    let _b = create(&s, json!({"particles": 3000, "recovery_proposals": 0})).await;
     let (status, v, headers) = post(&s, "/sessions", &json!({"particles": 1000})).await;
     assert_eq!(status, 503, "{v}");
     assert_eq!(v["error"], "too_many_sessions");
@@ -222,7 +227,12 @@ async fn sessions_beyond_the_caps_are_refused_with_503() {
     assert!(headers.contains_key("retry-after"));
     assert_eq!(delete(&s, &a).await, 204);
     // A place again, but not for more particles than are left.
-    let (status, v, _) = post(&s, "/sessions", &json!({"particles": 8000})).await;
+    let (status, v, _) = post(
+        &s,
+        "/sessions",
+        &json!({"particles": 8000, "recovery_proposals": 0}),
+    )
+    .await;
     assert_eq!(status, 503, "{v}");
     assert!(
         v["detail"]
@@ -231,7 +241,7 @@ async fn sessions_beyond_the_caps_are_refused_with_503() {
             .contains("--max-session-particles"),
         "{v}"
     );
-    create(&s, json!({"particles": 7000})).await;
+    create(&s, json!({"particles": 7000, "recovery_proposals": 0})).await;
     // More than one session may ever hold: 422, not 503.
     let (status, v, _) = post(&s, "/sessions", &json!({"particles": 20000})).await;
     assert_eq!(status, 422, "{v}");
@@ -460,4 +470,400 @@ async fn a_map_saved_meanwhile_is_reported_and_the_session_keeps_its_map() {
             .contains("was saved since this session began")),
         "{v}"
     );
+}
+
+/// POST `body` to `path` as a slow client does: the headers at once, the body `delay` later.
+/// The request's deadline runs from its headers, so the work after the body gets what is
+/// left of it.
+async fn post_slowly(s: &TestServer, path: &str, body: &Value, delay: Duration) -> (u16, Value) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let body = body.to_string();
+    let mut stream = tokio::net::TcpStream::connect(s.addr).await.unwrap();
+    let head = format!(
+        "POST {MAP}{path} HTTP/1.1\r\nHost: {}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        s.addr,
+        body.len()
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    tokio::time::sleep(delay).await;
+    stream.write_all(body.as_bytes()).await.unwrap();
+    let mut out = vec![];
+    stream.read_to_end(&mut out).await.unwrap();
+    let text = String::from_utf8_lossy(&out);
+    let status = text[9..12].parse().unwrap();
+    let json = text.split_once("\r\n\r\n").map_or("", |(_, b)| b);
+    (status, serde_json::from_str(json).unwrap_or(Value::Null))
+}
+
+/// Wait until no creation or frame is running or queued (the worker is idle).
+async fn worker_idle(s: &TestServer) -> Value {
+    for _ in 0..600 {
+        let h: Value = s.get_json("/healthz").await;
+        if h["localizations_queued"] == 0 {
+            // The blocking work's output is dropped just after its ticket.
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            return s.get_json("/healthz").await;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("the worker stayed busy");
+}
+
+/// Issue 33, item 2: a frame whose deadline passes while it steps is stopped and not
+/// applied; retried (with its `seq`), it is applied once.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_frame_stopped_at_its_deadline_is_not_applied_and_its_retry_applies_it_once() {
+    const TIMEOUT: Duration = Duration::from_secs(8);
+    const LEFT: Duration = Duration::from_millis(150);
+    let s = start(|c| c.limits.request_timeout = TIMEOUT).await;
+    let frames = drive(&s).await;
+    // A small session first: it prepares the map within the deadline.
+    let warm = create(&s, json!({"particles": 2000, "min_particles": 500})).await;
+    assert_eq!(delete(&s, &warm).await, 204);
+    // Vision alone weighs each particle by the camera model (about 5 µs each): a first
+    // frame of 100,000 particles outlasts the 0.15 s left once its body has arrived, and
+    // its retry, with the whole deadline, does not.
+    let id = create(&s, json!({"method": "vo", "particles": 100_000, "seed": 4})).await;
+    let path = format!("/sessions/{id}/frames");
+    let first = as_request(&frames[0]);
+    let (status, v) = post_slowly(&s, &path, &first, TIMEOUT - LEFT).await;
+    assert_eq!(status, 503, "{v}");
+    assert_eq!(v["error"], "deadline_exceeded", "{v}");
+    worker_idle(&s).await;
+    let (_, summary) = get(&s, &format!("/sessions/{id}")).await;
+    assert_eq!(
+        summary["frames"], 0,
+        "the frame answered 503 was applied after all: {summary}"
+    );
+    let mut retry = first.clone();
+    retry["seq"] = json!(0);
+    let (status, v) = frame(&s, &id, &retry).await;
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["frame"], 0);
+    assert!(
+        v["time_ms"].as_f64().unwrap() > LEFT.as_secs_f64() * 1e3,
+        "the step must outlast what was left of the deadline for this test to mean anything: {} ms",
+        v["time_ms"]
+    );
+    let (_, summary) = get(&s, &format!("/sessions/{id}")).await;
+    assert_eq!(summary["frames"], 1, "{summary}");
+}
+
+/// Issue 33, item 2: a creation past its deadline leaves neither a session nobody has the
+/// id of nor its reservation.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_creation_past_its_deadline_leaves_no_session_and_no_reservation() {
+    const TIMEOUT: Duration = Duration::from_secs(3);
+    let s = start(|c| c.limits.request_timeout = TIMEOUT).await;
+    // The map is not prepared yet: preparing it and drawing 10⁶ particles outlast the
+    // 0.2 s left of the deadline once the body has arrived.
+    let body = json!({"particles": 1_000_000});
+    let (status, v) =
+        post_slowly(&s, "/sessions", &body, TIMEOUT - Duration::from_millis(200)).await;
+    assert_eq!(status, 503, "{v}");
+    assert_eq!(v["error"], "deadline_exceeded", "{v}");
+    let health = worker_idle(&s).await;
+    assert_eq!(health["tracking_sessions"], 0, "{health}");
+    assert_eq!(health["tracking_particles_reserved"], 0, "{health}");
+}
+
+/// Issue 33, item 2: with `seq`, a repeat of the last applied frame is answered with the
+/// same answer and not applied again; any other `seq` but the next is a 409.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_repeated_frame_is_answered_again_and_applied_once() {
+    let s = start(|_| {}).await;
+    let frames = drive(&s).await;
+    let id = create(&s, json!({"particles": 3000, "seed": 2})).await;
+    let path = format!("{MAP}/sessions/{id}/frames");
+    let send = |body: Value| {
+        let r = s.client.post(s.url(&path)).json(&body).send();
+        async move {
+            let r = r.await.unwrap();
+            let (status, repeat) = (
+                r.status().as_u16(),
+                r.headers().get("x-frame-repeat").cloned(),
+            );
+            (status, repeat, r.text().await.unwrap())
+        }
+    };
+    let with_seq = |k: usize| {
+        let mut b = as_request(&frames[k]);
+        b["seq"] = json!(k);
+        b
+    };
+    let (status, repeat, a) = send(with_seq(0)).await;
+    assert_eq!((status, repeat), (200, None), "{a}");
+    let (status, repeat, b) = send(with_seq(0)).await;
+    assert_eq!(status, 200, "{b}");
+    assert_eq!(repeat.unwrap(), "true");
+    assert_eq!(a, b, "a repeat is answered with the same answer");
+    let (_, summary) = get(&s, &format!("/sessions/{id}")).await;
+    assert_eq!(summary["frames"], 1, "{summary}");
+    // The next frame, then frames out of order.
+    let (status, _, c) = send(with_seq(1)).await;
+    assert_eq!(status, 200, "{c}");
+    for (body, what) in [
+        (with_seq(0), "expects seq 2"),
+        (with_seq(3), "expects seq 2"),
+        (
+            {
+                let mut b = with_seq(2);
+                b["seq"] = json!(1);
+                b
+            },
+            "not a repeat",
+        ),
+    ] {
+        let (status, _, v) = send(body).await;
+        assert_eq!(status, 409, "{v}");
+        let v: Value = serde_json::from_str(&v).unwrap();
+        assert_eq!(v["error"], "frame_out_of_order", "{v}");
+        assert_eq!(v["expected_seq"], 2, "{v}");
+        assert!(v["detail"].as_str().unwrap().contains(what), "{v}");
+    }
+    let (status, _, v) = send(json!({"seq": -1})).await;
+    assert_eq!(status, 422, "{v}");
+    assert!(v.contains("`seq`"), "{v}");
+    let (_, summary) = get(&s, &format!("/sessions/{id}")).await;
+    assert_eq!(summary["frames"], 2, "{summary}");
+    assert_eq!(summary["last"]["seq"], 1, "{summary}");
+}
+
+/// Issue 33, item 3: a long step holds its session on the worker; summaries of it and
+/// `/healthz` still answer at once, even when there are more of them than runtime threads.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_long_step_blocks_neither_summaries_nor_healthz() {
+    let s = start_on_own_runtime(|_| {}, 2);
+    let frames = drive(&s).await;
+    let id = create(&s, json!({"method": "vo", "particles": 300_000, "seed": 5})).await;
+    let step = {
+        let (client, url, body) = (
+            s.client.clone(),
+            s.url(&format!("{MAP}/sessions/{id}/frames")),
+            as_request(&frames[0]),
+        );
+        tokio::spawn(async move {
+            let r = client.post(url).json(&body).send().await.unwrap();
+            (r.status().as_u16(), r.json::<Value>().await.unwrap())
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let t0 = std::time::Instant::now();
+    let summaries: Vec<_> = (0..3)
+        .map(|_| {
+            let (client, url) = (s.client.clone(), s.url(&format!("{MAP}/sessions/{id}")));
+            tokio::spawn(async move {
+                let r = client.get(url).send().await.unwrap();
+                (r.status().as_u16(), t0.elapsed())
+            })
+        })
+        .collect();
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    let t1 = std::time::Instant::now();
+    let health: Value = s.get_json("/healthz").await;
+    let health_took = t1.elapsed();
+    assert_eq!(health["status"], "ok");
+    for h in summaries {
+        let (status, took) = h.await.unwrap();
+        assert_eq!(status, 200);
+        assert!(took < Duration::from_millis(500), "a summary took {took:?}");
+    }
+    assert!(
+        health_took < Duration::from_millis(500),
+        "/healthz took {health_took:?}"
+    );
+    let (status, v) = step.await.unwrap();
+    assert_eq!(status, 200, "{v}");
+    assert!(
+        v["time_ms"].as_f64().unwrap() > 800.0,
+        "the step must outlast the requests for this test to mean anything: {} ms",
+        v["time_ms"]
+    );
+}
+
+/// Issue 33, item 4: a session reserves its recovery proposals with its particles, and the
+/// two together stay within the per-session cap.
+#[tokio::test(flavor = "multi_thread")]
+async fn recovery_proposals_are_reserved_with_the_particles() {
+    let s = start(|c| c.limits.max_session_particles = 10_000).await;
+    let a = create(&s, json!({"particles": 3000, "recovery_proposals": 4000})).await;
+    let health: Value = s.get_json("/healthz").await;
+    assert_eq!(health["tracking_particles_reserved"], 7000, "{health}");
+    assert_eq!(delete(&s, &a).await, 204);
+    // More than one session may hold: 422 naming the field.
+    let (status, v, _) = post(
+        &s,
+        "/sessions",
+        &json!({"particles": 6000, "recovery_proposals": 5000}),
+    )
+    .await;
+    assert_eq!(status, 422, "{v}");
+    let detail = v["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("`recovery_proposals`") && detail.contains("0..=4000"),
+        "{detail}"
+    );
+    // By default the proposals take what the particles leave, up to 100,000.
+    let (status, v, _) = post(&s, "/sessions", &json!({"particles": 6000})).await;
+    assert_eq!(status, 201, "{v}");
+    assert_eq!(v["recovery_proposals"], 4000, "{v}");
+    let health: Value = s.get_json("/healthz").await;
+    assert_eq!(health["tracking_particles_reserved"], 10_000, "{health}");
+    let (status, v, _) = post(
+        &s,
+        "/sessions",
+        &json!({"particles": 1, "min_particles": 1}),
+    )
+    .await;
+    assert_eq!(status, 503, "{v}");
+}
+
+/// 50 frames: the drive's 40, then back over its last 10 with the time going on.
+fn fifty_frames(frames: &[Value]) -> Vec<Value> {
+    let small = |f: &Value| {
+        let mut b = as_request(f);
+        b["particles_max"] = json!(50);
+        b
+    };
+    let mut out: Vec<Value> = frames.iter().map(small).collect();
+    let t_end = frames[39]["t"].as_f64().unwrap();
+    for (k, f) in frames[30..40].iter().rev().enumerate() {
+        let mut b = small(f);
+        b["t"] = json!(t_end + 0.5 * (k + 1) as f64);
+        b["id"] = json!(format!("back-{k}"));
+        out.push(b);
+    }
+    out
+}
+
+/// Send `frames` to session `id` in order, each with its `seq`, retrying a 503 (the queue
+/// is full) until it is answered; the answers without what differs run to run.
+async fn send_all(client: reqwest::Client, url: String, frames: Vec<Value>) -> (Vec<Value>, usize) {
+    let mut answers = vec![];
+    let mut retries = 0;
+    for (seq, f) in frames.into_iter().enumerate() {
+        let mut body = f;
+        body["seq"] = json!(seq);
+        loop {
+            let r = client.post(&url).json(&body).send().await.unwrap();
+            let status = r.status().as_u16();
+            let mut v: Value = r.json().await.unwrap();
+            match status {
+                200 => {
+                    let o = v.as_object_mut().unwrap();
+                    o.remove("session");
+                    o.remove("time_ms");
+                    answers.push(v);
+                    break;
+                }
+                503 => {
+                    retries += 1;
+                    tokio::time::sleep(Duration::from_millis(20)).await;
+                }
+                _ => panic!("frame {seq}: {status} {v}"),
+            }
+        }
+    }
+    (answers, retries)
+}
+
+/// Issue 33, item 6: eight sessions at once, 50 frames each, while other clients poll
+/// their summaries and `/healthz`: `/healthz` answers within 100 ms at the 99th percentile
+/// (the runtime is never blocked) and every session answers each frame exactly as the
+/// same frames replayed alone do (the filter is seeded; retries of a full queue apply
+/// nothing twice).
+#[tokio::test(flavor = "multi_thread")]
+async fn eight_sessions_at_once_answer_as_each_alone_and_healthz_stays_prompt() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let t_start = std::time::Instant::now();
+    let s = start_on_own_runtime(|_| {}, 2);
+    let frames = fifty_frames(&drive(&s).await);
+    let (_, list) = get(&s, "/drives").await;
+    let noise = list["drives"][0]["odometry_noise"].clone();
+    let request = |k: usize| {
+        json!({"particles": 2000, "min_particles": 500, "recovery_proposals": 2000,
+               "seed": 100 + k, "motion_noise": noise})
+    };
+    let mut ids = vec![];
+    for k in 0..8 {
+        ids.push(create(&s, request(k)).await);
+    }
+    let done = Arc::new(AtomicBool::new(false));
+    let summaries = {
+        let (client, done) = (s.client.clone(), done.clone());
+        let urls: Vec<String> = ids
+            .iter()
+            .map(|id| s.url(&format!("{MAP}/sessions/{id}")))
+            .collect();
+        tokio::spawn(async move {
+            let mut n = 0usize;
+            while !done.load(Ordering::Relaxed) {
+                let r = client.get(&urls[n % urls.len()]).send().await.unwrap();
+                assert_eq!(r.status(), 200);
+                n += 1;
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+            n
+        })
+    };
+    let health = {
+        let (client, done, url) = (s.client.clone(), done.clone(), s.url("/healthz"));
+        tokio::spawn(async move {
+            let mut took = vec![];
+            while !done.load(Ordering::Relaxed) {
+                let t0 = std::time::Instant::now();
+                let r = client.get(&url).send().await.unwrap();
+                assert_eq!(r.status(), 200);
+                r.bytes().await.unwrap();
+                took.push(t0.elapsed());
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+            took
+        })
+    };
+    let runs: Vec<_> = ids
+        .iter()
+        .map(|id| {
+            let url = s.url(&format!("{MAP}/sessions/{id}/frames"));
+            tokio::spawn(send_all(s.client.clone(), url, frames.clone()))
+        })
+        .collect();
+    let mut together = vec![];
+    let mut retries = 0;
+    for r in runs {
+        let (answers, n) = r.await.unwrap();
+        together.push(answers);
+        retries += n;
+    }
+    let t_load = t_start.elapsed();
+    done.store(true, Ordering::Relaxed);
+    let polled = summaries.await.unwrap();
+    let mut took = health.await.unwrap();
+    took.sort();
+    let p99 = took[(took.len() * 99).div_ceil(100) - 1];
+    eprintln!(
+        "8 sessions × 50 frames in {t_load:?} ({retries} retries of a full queue); {polled} summaries; /healthz ×{}: median {:?}, p99 {p99:?}, max {:?}",
+        took.len(),
+        took[took.len() / 2],
+        took.last().unwrap()
+    );
+    assert!(took.len() >= 20, "only {} health checks", took.len());
+    assert!(p99 < Duration::from_millis(100), "/healthz p99 {p99:?}");
+    for id in &ids {
+        let (_, summary) = get(&s, &format!("/sessions/{id}")).await;
+        assert_eq!(summary["frames"], 50, "{summary}");
+        assert_eq!(summary["last"]["seq"], 49, "{summary}");
+    }
+    // Each session alone, one after the other: the same answers, bit for bit.
+    for (k, answers) in together.iter().enumerate() {
+        let id = create(&s, request(k)).await;
+        let url = s.url(&format!("{MAP}/sessions/{id}/frames"));
+        let (alone, _) = send_all(s.client.clone(), url, frames.clone()).await;
+        for (i, (a, b)) in answers.iter().zip(&alone).enumerate() {
+            assert_eq!(a, b, "session {k}, frame {i}: together vs alone");
+        }
+        assert_eq!(delete(&s, &id).await, 204);
+    }
+    eprintln!("with the replay: {:?}", t_start.elapsed());
 }

@@ -10,6 +10,7 @@ use vlgloc::eval::drives::{
 };
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Objective;
+use vlgloc::limits::Cancel;
 use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession, VisionLikelihood};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::particle_filter::{FilterParams, MotionNoise, RecoveryParams};
@@ -177,25 +178,39 @@ fn bad_frames_give_clear_errors_and_missing_odometry_a_warning() {
     let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
     let mut o = options(Objective::Fused, 3);
     o.filter.initial_particles = 20_000;
-    let mut s = TrackingSession::new(&map.footprints, prepared.clone(), o.clone()).unwrap();
-    s.step(&track_frame(&ds.frames[0])).unwrap();
+    let mut s = TrackingSession::new(
+        &map.footprints,
+        prepared.clone(),
+        o.clone(),
+        &Cancel::never(),
+    )
+    .unwrap();
+    s.step(&track_frame(&ds.frames[0]), &Cancel::never())
+        .unwrap();
     let mut no_odom = ds.frames[1].clone();
     no_odom.odometry = None;
-    let step = s.step(&track_frame(&no_odom)).unwrap();
+    let step = s.step(&track_frame(&no_odom), &Cancel::never()).unwrap();
     assert!(
         step.warnings.iter().any(|w| w.contains("no odometry")),
         "{:?}",
         step.warnings
     );
     // The next frame has odometry but the previous has none: predicted the same way.
-    let step = s.step(&track_frame(&ds.frames[2])).unwrap();
+    let step = s
+        .step(&track_frame(&ds.frames[2]), &Cancel::never())
+        .unwrap();
     assert!(step.warnings.iter().any(|w| w.contains("no odometry")));
-    let step = s.step(&track_frame(&ds.frames[3])).unwrap();
+    let step = s
+        .step(&track_frame(&ds.frames[3]), &Cancel::never())
+        .unwrap();
     assert!(step.warnings.is_empty(), "{:?}", step.warnings);
 
     let mut nan = ds.frames[4].clone();
     nan.odometry = Some(Pose2::new(f64::NAN, 0.0, 0.0));
-    let e = s.step(&track_frame(&nan)).unwrap_err().to_string();
+    let e = s
+        .step(&track_frame(&nan), &Cancel::never())
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains(&format!("frame {}", nan.id)) && e.contains("odometry"),
         "{e}"
@@ -203,25 +218,31 @@ fn bad_frames_give_clear_errors_and_missing_odometry_a_warning() {
 
     let mut back = ds.frames[4].clone();
     back.t = ds.frames[0].t - 1.0;
-    let e = s.step(&track_frame(&back)).unwrap_err().to_string();
+    let e = s
+        .step(&track_frame(&back), &Cancel::never())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("time goes back") && e.contains(&back.id), "{e}");
 
     let mut inf_t = ds.frames[4].clone();
     inf_t.t = f64::INFINITY;
-    assert!(s.step(&track_frame(&inf_t)).is_err());
+    assert!(s.step(&track_frame(&inf_t), &Cancel::never()).is_err());
     // The session is still usable after the refused frames.
-    s.step(&track_frame(&ds.frames[4])).unwrap();
+    s.step(&track_frame(&ds.frames[4]), &Cancel::never())
+        .unwrap();
 
     let bad = TrackingOptions {
         lambda: 0.0,
         ..o.clone()
     };
-    assert!(TrackingSession::new(&map.footprints, prepared.clone(), bad).is_err());
+    assert!(
+        TrackingSession::new(&map.footprints, prepared.clone(), bad, &Cancel::never()).is_err()
+    );
     let bad = TrackingOptions {
         exclude_labels: vec!["no such label".into()],
         ..o
     };
-    assert!(TrackingSession::new(&map.footprints, prepared, bad).is_err());
+    assert!(TrackingSession::new(&map.footprints, prepared, bad, &Cancel::never()).is_err());
 }
 
 #[test]
@@ -254,7 +275,7 @@ fn extents_in_the_detections_weigh_the_particles_unless_turned_off() {
     // Bad extent parameters are refused naming the field.
     let mut bad = options(Objective::Vision, 3);
     bad.extent.rays_per_label = 0;
-    let e = TrackingSession::new(&map.footprints, prepared.clone(), bad)
+    let e = TrackingSession::new(&map.footprints, prepared.clone(), bad, &Cancel::never())
         .err()
         .expect("refused")
         .to_string();
@@ -584,16 +605,21 @@ fn assert_refused_frame_changes_nothing(
     bad: &FrameRecord,
     refusal: &str,
 ) {
-    let mut a = TrackingSession::new(footprints, prepared.clone(), o.clone()).unwrap();
-    let mut b = TrackingSession::new(footprints, prepared.clone(), o.clone()).unwrap();
+    let mut a =
+        TrackingSession::new(footprints, prepared.clone(), o.clone(), &Cancel::never()).unwrap();
+    let mut b =
+        TrackingSession::new(footprints, prepared.clone(), o.clone(), &Cancel::never()).unwrap();
     for (k, f) in good.iter().enumerate() {
         if k == 2 {
-            let e = a.step(&track_frame(bad)).unwrap_err().to_string();
+            let e = a
+                .step(&track_frame(bad), &Cancel::never())
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(refusal) && e.contains(&bad.id), "{e}");
         }
         let (sa, sb) = (
-            a.step(&track_frame(f)).unwrap(),
-            b.step(&track_frame(f)).unwrap(),
+            a.step(&track_frame(f), &Cancel::never()).unwrap(),
+            b.step(&track_frame(f), &Cancel::never()).unwrap(),
         );
         assert_eq!(
             (sa.pose, sa.filter_pose, sa.particles_next),
@@ -679,16 +705,26 @@ fn a_blind_frame_moves_the_particles_but_neither_resamples_nor_injects() {
     let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
     let at = 19;
     let frames = kidnapped(&ds.frames, at, 15).unwrap();
-    let mut s =
-        TrackingSession::new(&map.footprints, prepared, options(Objective::Fused, 2)).unwrap();
+    let mut s = TrackingSession::new(
+        &map.footprints,
+        prepared,
+        options(Objective::Fused, 2),
+        &Cancel::never(),
+    )
+    .unwrap();
     // Track until the lost filter injects global hypotheses, then send a frame that
     // observes nothing.
     let k = (0..frames.len() - 1)
-        .find(|&k| s.step(&track_frame(&frames[k])).unwrap().injected > 0)
+        .find(|&k| {
+            s.step(&track_frame(&frames[k]), &Cancel::never())
+                .unwrap()
+                .injected
+                > 0
+        })
         .expect("the kidnapped filter injects");
     let mut blind = frames[k + 1].clone();
     (blind.scan, blind.detections) = (None, None);
-    let step = s.step(&track_frame(&blind)).unwrap();
+    let step = s.step(&track_frame(&blind), &Cancel::never()).unwrap();
     assert!(
         !step.resampled && step.injected == 0 && step.proposals == 0,
         "frame {k}+1, blind: resampled {}, injected {}, proposals {}",
@@ -697,4 +733,68 @@ fn a_blind_frame_moves_the_particles_but_neither_resamples_nor_injects() {
         step.proposals
     );
     assert_eq!(step.particles_next, step.particles);
+}
+
+/// Issue 33, item 2: a step stopped at any of its check points (between the stages, in the
+/// recovery's scoring of proposals, just before it commits) leaves the session exactly as
+/// it was: the same frame stepped again gives, bit for bit, what a twin that only ever got
+/// it once gives, and so does every frame after it. A creation stopped is refused.
+#[test]
+fn a_cancelled_step_leaves_the_session_as_it_was() {
+    let (_tmp, ds) = drive(Env::Retail, 6, 40);
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    // Kidnapped, so that the lost filter scores recovery proposals too.
+    let frames = kidnapped(&ds.frames, 19, 15).unwrap();
+    let mut o = options(Objective::Fused, 2);
+    o.filter.initial_particles = 20_000;
+    o.filter.max_particles = 20_000;
+    let never = Cancel::never();
+    let e = TrackingSession::new(
+        &map.footprints,
+        prepared.clone(),
+        o.clone(),
+        &Cancel::after_checks(0),
+    )
+    .err()
+    .expect("stopped")
+    .to_string();
+    assert!(e.contains("cancelled"), "{e}");
+    let mut s = TrackingSession::new(&map.footprints, prepared.clone(), o.clone(), &never).unwrap();
+    let mut twin = TrackingSession::new(&map.footprints, prepared, o, &never).unwrap();
+    let untimed = |mut step: vlgloc::localizer::TrackStep| {
+        step.time_ms = 0.0;
+        step
+    };
+    let mut injected_at = None;
+    for (k, f) in frames.iter().enumerate() {
+        // Stopped at its first check, then its second, … until it gets through.
+        let mut checks = 0;
+        let got = loop {
+            match s.step(&track_frame(f), &Cancel::after_checks(checks)) {
+                Ok(step) => break step,
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(e.contains("cancelled") && e.contains(&f.id), "{e}");
+                }
+            }
+            checks += 1;
+        };
+        let want = twin.step(&track_frame(f), &never).unwrap();
+        assert!(checks >= 5, "frame {k}: {checks} check points");
+        if want.proposals > 0 {
+            assert!(
+                checks >= 6,
+                "frame {k} scored proposals: {checks} check points"
+            );
+        }
+        let injected = want.injected;
+        assert_eq!(untimed(got), untimed(want), "frame {k}");
+        assert_eq!(s.frames(), twin.frames());
+        if injected > 0 && injected_at.is_none() {
+            injected_at = Some(k);
+        } else if injected_at.is_some_and(|i| k > i + 1) {
+            break;
+        }
+    }
+    assert!(injected_at.is_some(), "the kidnapped filter injects");
 }

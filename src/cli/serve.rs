@@ -142,8 +142,9 @@ struct LimitArgs {
     /// Tracking sessions open at once; beyond, creating one answers 503.
     #[arg(long, default_value_t = Limits::default().max_sessions)]
     max_sessions: usize,
-    /// Particles all tracking sessions may hold together (each reserves its maximum);
-    /// beyond, 503.
+    /// Particles all tracking sessions may hold together, recovery proposals included (each
+    /// reserves its most particles plus its proposals); one session at most this; beyond,
+    /// 503.
     #[arg(long, default_value_t = Limits::default().max_session_particles)]
     max_session_particles: usize,
     /// Seconds without a frame after which a tracking session is closed.

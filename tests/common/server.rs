@@ -45,6 +45,46 @@ pub async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
     }
 }
 
+/// [`start`] on a runtime of its own with `threads` worker threads, as `vlgloc serve` runs
+/// (one per core): a handler that blocks one of them shows in the other requests' latency,
+/// and the test's own client keeps running meanwhile. The runtime lives until the test
+/// process ends.
+pub fn start_on_own_runtime(
+    configure: impl FnOnce(&mut ServerConfig) + Send + 'static,
+    threads: usize,
+) -> TestServer {
+    let maps = tempfile::tempdir().unwrap();
+    super::copy_dir(&super::demo_store_dir(), &maps.path().join("demo-store"));
+    let root = maps.path().to_path_buf();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(threads)
+            .enable_all()
+            .build()
+            .unwrap();
+        runtime.block_on(async move {
+            let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+            let addr: SocketAddr = listener.local_addr().unwrap();
+            let mut config = ServerConfig::new(root, addr);
+            configure(&mut config);
+            let app = api::router(Arc::new(AppState::new(config)));
+            tx.send(addr).unwrap();
+            axum::serve(listener, app).await.unwrap();
+        });
+    });
+    let addr = rx.recv().unwrap();
+    TestServer {
+        base: format!("http://{addr}"),
+        addr,
+        maps,
+        client: reqwest::Client::builder()
+            .timeout(Duration::from_secs(60))
+            .build()
+            .unwrap(),
+    }
+}
+
 impl TestServer {
     /// GET `path` and parse the JSON answer.
     pub async fn get_json(&self, path: &str) -> serde_json::Value {

@@ -3,7 +3,7 @@
 //! dropped (the client disconnected, or the request deadline fired).
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// A cancellation flag with an optional deadline; clones share the flag. The default never
@@ -17,6 +17,8 @@ pub struct Cancel {
 struct Inner {
     flag: AtomicBool,
     deadline: Option<Instant>,
+    /// Checks still answered "go on" ([`Cancel::after_checks`]).
+    checks_left: Option<AtomicUsize>,
 }
 
 impl Cancel {
@@ -31,6 +33,20 @@ impl Cancel {
             inner: Some(Arc::new(Inner {
                 flag: AtomicBool::new(false),
                 deadline,
+                checks_left: None,
+            })),
+        }
+    }
+
+    /// Cancelled from its (n+1)-th check on, as if its deadline passed right then: a
+    /// computation stopped at each of its check points in turn, reproducibly (how the tests
+    /// show that a stop anywhere leaves no trace).
+    pub fn after_checks(n: usize) -> Cancel {
+        Cancel {
+            inner: Some(Arc::new(Inner {
+                flag: AtomicBool::new(false),
+                deadline: None,
+                checks_left: Some(AtomicUsize::new(n)),
             })),
         }
     }
@@ -42,9 +58,21 @@ impl Cancel {
     }
 
     pub fn is_cancelled(&self) -> bool {
-        self.inner.as_ref().is_some_and(|i| {
-            i.flag.load(Ordering::Relaxed) || i.deadline.is_some_and(|d| Instant::now() >= d)
-        })
+        let Some(i) = &self.inner else {
+            return false;
+        };
+        if i.flag.load(Ordering::Relaxed) {
+            return true;
+        }
+        if let Some(left) = &i.checks_left
+            && left
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| n.checked_sub(1))
+                .is_err()
+        {
+            i.flag.store(true, Ordering::Relaxed);
+            return true;
+        }
+        i.deadline.is_some_and(|d| Instant::now() >= d)
     }
 
     pub fn deadline(&self) -> Option<Instant> {
@@ -126,5 +154,9 @@ mod tests {
         assert!(!c.is_cancelled());
         let c = Cancel::new(Some(Instant::now() - Duration::from_millis(1)));
         assert!(c.is_cancelled());
+        // Two checks pass, then every one stops.
+        let c = Cancel::after_checks(2);
+        assert!(!c.is_cancelled() && !c.clone().is_cancelled());
+        assert!(c.is_cancelled() && c.is_cancelled());
     }
 }

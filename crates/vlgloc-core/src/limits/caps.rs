@@ -97,9 +97,9 @@ pub struct Limits {
     pub request_timeout: Duration,
     /// Tracking sessions open at once; beyond, creating one answers 503 (`--max-sessions`).
     pub max_sessions: usize,
-    /// Particles all open tracking sessions may hold together (each reserves its maximum,
-    /// about 60 bytes a particle while it steps); one session at most this; beyond, 503
-    /// (`--max-session-particles`).
+    /// Particles all open tracking sessions may hold together, their recovery proposals
+    /// included (each reserves its most particles plus its proposals, about 80 bytes each
+    /// while it steps); one session at most this; beyond, 503 (`--max-session-particles`).
     pub max_session_particles: usize,
     /// A tracking session that receives no frame for this long is closed
     /// (`--session-idle-timeout`, seconds).

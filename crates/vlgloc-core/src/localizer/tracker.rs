@@ -29,6 +29,7 @@ use crate::likelihood::Objective;
 use crate::likelihood::extent::ExtentParams;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, PreparedScan, ScanModelParams};
+use crate::limits::Cancel;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::hypotheses::HypothesisSpace;
@@ -312,10 +313,14 @@ pub struct TrackingSession {
 }
 
 impl TrackingSession {
+    /// A session on `prepared` (the geometry of `footprints`), or an error when the options,
+    /// the map or the start do not fit; stopped by `cancel` (a million particles take a
+    /// while to draw).
     pub fn new(
         footprints: &FootprintMap,
         prepared: Arc<PreparedMap>,
         options: TrackingOptions,
+        cancel: &Cancel,
     ) -> Result<TrackingSession> {
         options.validate()?;
         let labels = footprints.label_table();
@@ -361,9 +366,11 @@ impl TrackingSession {
             }
             None => ParticleFilter::global(&prepared.space, options.filter, options.seed)?,
         };
+        cancel.check("the tracking session's start")?;
         let reference = prepared
             .space
             .sample(options.reference, options.seed ^ 0x5EED_0F5E_7E7E_CE00);
+        cancel.check("the tracking session's start")?;
         Ok(TrackingSession {
             prepared,
             labels,
@@ -392,10 +399,26 @@ impl TrackingSession {
     }
 
     /// Follow the robot through one more frame: check → predict → weigh → estimate →
-    /// resample.
-    pub fn step(&mut self, frame: &TrackFrame) -> Result<TrackStep> {
+    /// resample. A frame refused, or stopped by `cancel` (checked between the stages and
+    /// last just before the step is committed), leaves the session exactly as it was: the
+    /// same frame stepped again gives what it would have given the first time.
+    pub fn step(&mut self, frame: &TrackFrame, cancel: &Cancel) -> Result<TrackStep> {
+        // The filter as it was, to return to when the step stops after the particles moved
+        // (a copy of 20 bytes a particle: cheap beside the step, and obviously exact).
+        let before = self.filter.clone();
+        let step = self.step_or_stop(frame, cancel);
+        if step.is_err() {
+            self.filter = before;
+        }
+        step
+    }
+
+    /// [`Self::step`], leaving the filter changed when it fails: everything but the filter
+    /// is committed only after the last check.
+    fn step_or_stop(&mut self, frame: &TrackFrame, cancel: &Cancel) -> Result<TrackStep> {
         let t0 = Instant::now();
         let at = format!("frame {}", frame.id);
+        let stop = || cancel.check(&at);
         let mut warnings = vec![];
         let (motion, resolved) = self.check_frame(frame, &at, &mut warnings)?;
         // The frame's likelihood, prepared once for the particles and, when the filter is
@@ -406,7 +429,9 @@ impl TrackingSession {
         let vision = self.vision_term(&prepared, resolved.as_ref(), &at, &mut warnings)?;
         let extents = vision.as_ref().is_some_and(|v| v.term.extent().is_some());
         let (scan_table, continuous) = self.scan_terms(frame, &at, &mut warnings);
+        stop()?;
         self.filter.predict(&motion);
+        stop()?;
         let likelihood = FrameLikelihood {
             vision,
             scan: scan_table.as_ref(),
@@ -416,18 +441,30 @@ impl TrackingSession {
             space: &prepared.space,
         };
         let weighed = self.weigh(&likelihood)?;
+        stop()?;
         let estimate = self.estimate(&motion, continuous.as_ref());
+        stop()?;
         // A lost filter draws its global hypotheses from this frame's likelihood (sensor
         // resetting). As AMCL, only a sensor update resamples: a blind frame only moved the
         // particles, and resampling or injecting on it would throw away what the last
         // observation said.
-        let score = |poses: &[Pose2f]| likelihood.log_likelihoods(poses);
+        // Once cancelled, the proposals are not scored (the injected ones fall back to a
+        // uniform draw, thrown away with the step below).
+        let score = |poses: &[Pose2f]| {
+            if cancel.is_cancelled() {
+                vec![f64::NEG_INFINITY; poses.len()]
+            } else {
+                likelihood.log_likelihoods(poses)
+            }
+        };
         let r = if weighed.observed {
             self.filter
                 .resample_with(&prepared.space, Some(&score as Scorer))
         } else {
             ResampleStats::unchanged(self.filter.len())
         };
+        // The last check: from here on the step is committed.
+        stop()?;
         if let Some(t) = scan_table {
             self.scan_table = Some(t);
         }

@@ -13,6 +13,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use vlgloc_core::geometry::Pose2;
 use vlgloc_core::likelihood::Objective;
+use vlgloc_core::limits::Cancel;
 use vlgloc_core::localizer::{
     PreparedMap, TrackFrame, TrackStep, TrackingOptions, TrackingSession,
 };
@@ -130,7 +131,7 @@ pub fn track_frames(
         options.filter.recovery,
         options.start,
     );
-    let mut session = TrackingSession::new(footprints, prepared, options)?;
+    let mut session = TrackingSession::new(footprints, prepared, options, &Cancel::never())?;
     let mut out = vec![];
     let mut last_t = f64::NEG_INFINITY;
     for (index, f) in frames.iter().enumerate() {
@@ -142,7 +143,7 @@ pub fn track_frames(
             frame.t = last_t;
         }
         let mut step = session
-            .step(&frame)
+            .step(&frame, &Cancel::never())
             .map_err(|e| Error::invalid(format!("{name}: {e}")))?;
         if back {
             step.warnings.push(format!(

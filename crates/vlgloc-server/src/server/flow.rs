@@ -3,7 +3,9 @@
 //! `request_timeout` to answer, then 503. Dropping a request's future on its deadline drops
 //! the [`vlgloc_core::limits::Cancel`] guards it holds, which stops its blocking work. The
 //! CPU-heavy routes (localize, advise) also take a place in the bounded queue
-//! ([`queue_ticket`]) before reading their body, and run on the one worker ([`on_worker`]).
+//! ([`queue_ticket`]) before reading their body, and run on the one worker ([`on_worker`]);
+//! only there may a tracking session's filter be locked ([`on_the_worker`]), so that no
+//! async handler ever waits for a step.
 
 use super::AppState;
 use super::error::ApiError;
@@ -77,6 +79,30 @@ pub fn request_cancel(state: &AppState, request: &Request) -> vlgloc_core::limit
     vlgloc_core::limits::Cancel::new(Some(deadline))
 }
 
+thread_local! {
+    /// Set while this thread runs the worker's job.
+    static ON_WORKER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether this thread runs the worker's job ([`on_worker`]): the async runtime's threads
+/// never do, and must never wait for what the worker holds.
+pub fn on_the_worker() -> bool {
+    ON_WORKER.with(std::cell::Cell::get)
+}
+
+/// Run `work` marked as the worker's job ([`on_the_worker`]), on this thread.
+pub fn as_the_worker<T>(work: impl FnOnce() -> T) -> T {
+    struct Unmark;
+    impl Drop for Unmark {
+        fn drop(&mut self) {
+            ON_WORKER.with(|w| w.set(false));
+        }
+    }
+    ON_WORKER.with(|w| w.set(true));
+    let _unmark = Unmark;
+    work()
+}
+
 /// Run `work` on the blocking pool once it holds the one localization worker (the cores),
 /// keeping the queue `ticket` until it is done.
 pub async fn on_worker<T: Send + 'static>(
@@ -92,7 +118,7 @@ pub async fn on_worker<T: Send + 'static>(
         .map_err(|e| ApiError::internal(e.to_string()))?;
     tokio::task::spawn_blocking(move || {
         let _held = (ticket, worker);
-        work()
+        as_the_worker(work)
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))

@@ -23,8 +23,8 @@
 //! | `POST /api/maps/{name}/advise` | the map advisor on the saved or a what-if map; see [`advise::AdviseRequest`] |
 //! | `GET /api/maps/{name}/drives` and `/drives/{drive}` | recorded drives (datasets in `<map>/drives/`): frames with time, odometry, detections, scan, ground truth |
 //! | `POST /api/maps/{name}/sessions` | open a tracking session (201 with its id); see [`sessions`] |
-//! | `POST /api/maps/{name}/sessions/{id}/frames` | one frame (JSON or multipart with images): the estimate, covariance, particles |
-//! | `GET`, `DELETE /api/maps/{name}/sessions/{id}` | a session's summary; close it (204) |
+//! | `POST /api/maps/{name}/sessions/{id}/frames` | one frame (JSON or multipart with images): the estimate, covariance, particles; with `seq` (the frame's index) a repeat of the last frame is answered again, not applied again, and any other `seq` but the next is a 409 `frame_out_of_order`; past its deadline, 503 and nothing applied |
+//! | `GET`, `DELETE /api/maps/{name}/sessions/{id}` | a session's summary as of its last frame (never waits for a running one); close it (204) |
 //!
 //! Every request is checked for its Host (421) and, when it changes something, its Origin
 //! (403) ([`guards`]); is admitted or refused with 503 and `Retry-After` ([`flow`]); has a

@@ -3,9 +3,11 @@
 //!
 //! Invariants:
 //! - at most `max_sessions` sessions are open or being created, and together they reserve
-//!   at most `max_session_particles` particles (each its maximum, which is what bounds its
-//!   memory: about 60 bytes a particle while it steps); a creation beyond either is refused
-//!   before anything is allocated (the handler answers 503 with Retry-After);
+//!   at most `max_session_particles` poses: each its most particles plus its recovery
+//!   proposals ([`vlgloc_core::mcl::particle_filter::FilterParams::most_poses`]), which is
+//!   what bounds its memory (about 80 bytes a pose while it steps); a creation beyond
+//!   either is refused before anything is allocated (the handler answers 503 with
+//!   Retry-After);
 //! - a session unused for `session_idle_timeout` is closed by the next sweep, which runs on
 //!   every access to the store (so an idle session's memory is held until then, within the
 //!   caps above); its id is then remembered (the last [`REMEMBERED`] closed ids) so that a
@@ -13,21 +15,24 @@
 //! - a session belongs to the map it was created on: looked up under another map name it
 //!   does not exist.
 //!
-//! The session itself sits behind its own mutex, taken on the one worker for a frame, so
-//! that frames of one session run one at a time and in the order they were admitted.
+//! A session's filter sits behind its own mutex, taken only on the one worker for a frame
+//! ([`Session::tracked`] refuses anywhere else), so that frames of one session run one at a
+//! time and in the order they were admitted, and no async handler waits for a step: what a
+//! summary shows is a copy behind a lock of its own, updated at the end of each step.
 
 use std::collections::{HashMap, VecDeque};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
-use vlgloc_core::localizer::TrackingSession;
+use vlgloc_core::Pose2;
+use vlgloc_core::localizer::{TrackingOptions, TrackingSession};
 use vlgloc_core::map::MapDir;
 
 /// Closed session ids remembered to tell "expired" from "never existed".
 pub const REMEMBERED: usize = 1024;
 
-/// A robot being tracked: the library's session and what it was created on.
+/// A robot being tracked: what it was created on and with, fixed for its life; its filter,
+/// for the worker; and what a summary shows.
 pub struct Session {
-    pub tracking: TrackingSession,
     /// The map as loaded when the session was created (its labels and rig are the ones the
     /// session scores against, whatever is saved later).
     pub map: Arc<MapDir>,
@@ -35,8 +40,100 @@ pub struct Session {
     /// `vo`, `vs` or `mcl`.
     pub method: &'static str,
     pub created: Instant,
-    /// The last frame's id, time and estimate.
-    pub last: Option<(String, f64, vlgloc_core::Pose2, bool)>,
+    /// The options the session was opened with.
+    pub options: TrackingOptions,
+    tracked: Mutex<Tracked>,
+    summary: Mutex<Summary>,
+}
+
+/// What only the worker touches: the filter and the last answer, for its repeat.
+pub struct Tracked {
+    pub tracking: TrackingSession,
+    /// The answer to the last frame, when it was sent with a `seq`.
+    pub replay: Option<Replay>,
+}
+
+/// The last frame's answer as sent, and how a repeat of it is recognised.
+pub struct Replay {
+    pub seq: u64,
+    pub id: Option<String>,
+    pub t: Option<f64>,
+    pub body: axum::body::Bytes,
+}
+
+/// What a summary shows, as of the end of the last step.
+#[derive(Clone, Debug, Default)]
+pub struct Summary {
+    pub frames: usize,
+    pub particles: usize,
+    pub last: Option<LastFrame>,
+}
+
+/// The last frame's id, time, `seq` and estimate.
+#[derive(Clone, Debug)]
+pub struct LastFrame {
+    pub id: String,
+    pub t: f64,
+    pub seq: Option<u64>,
+    pub pose: Pose2,
+    pub converged: bool,
+}
+
+/// Why [`Session::tracked`] did not lock the filter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unavailable {
+    /// Not on the worker: an async handler must never wait for a step.
+    OffWorker,
+    /// A step panicked: the filter can no longer be trusted.
+    Poisoned,
+}
+
+impl Session {
+    pub fn new(
+        tracking: TrackingSession,
+        map: Arc<MapDir>,
+        map_version: String,
+        method: &'static str,
+    ) -> Session {
+        let summary = Summary {
+            frames: tracking.frames(),
+            particles: tracking.filter().len(),
+            last: None,
+        };
+        Session {
+            map,
+            map_version,
+            method,
+            created: Instant::now(),
+            options: tracking.options().clone(),
+            tracked: Mutex::new(Tracked {
+                tracking,
+                replay: None,
+            }),
+            summary: Mutex::new(summary),
+        }
+    }
+
+    /// The filter, for one step: only on the worker ([`super::flow::on_the_worker`]), where
+    /// waiting for another step of the same session blocks no one but the queue.
+    pub fn tracked(&self) -> Result<MutexGuard<'_, Tracked>, Unavailable> {
+        if !super::flow::on_the_worker() {
+            return Err(Unavailable::OffWorker);
+        }
+        self.tracked.lock().map_err(|_| Unavailable::Poisoned)
+    }
+
+    /// What a summary shows (held only to copy it, so never long).
+    pub fn summary(&self) -> Summary {
+        self.summary
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    pub fn set_summary(&self, summary: Summary) {
+        *self.summary.lock().unwrap_or_else(PoisonError::into_inner) = summary;
+    }
 }
 
 /// Why an id is no longer open.
@@ -48,7 +145,7 @@ pub enum Closed {
 
 /// What a lookup found.
 pub enum Lookup {
-    Open(Arc<Mutex<Session>>),
+    Open(Arc<Session>),
     Closed(Closed),
     Unknown,
 }
@@ -62,7 +159,7 @@ pub enum Full {
 
 struct Entry {
     map: String,
-    session: Arc<Mutex<Session>>,
+    session: Arc<Session>,
     last_used: Instant,
     particles: usize,
 }
@@ -152,8 +249,8 @@ impl SessionStore {
         self.idle
     }
 
-    /// Admit a creation of a session of at most `particles` particles, or say which cap it
-    /// would pass (after closing the sessions that expired).
+    /// Admit a creation of a session of at most `particles` poses (particles and recovery
+    /// proposals), or say which cap it would pass (after closing the sessions that expired).
     pub fn reserve(self: &Arc<Self>, particles: usize) -> Result<Reservation, Full> {
         let mut inner = self.inner.lock().unwrap();
         inner.sweep(Instant::now(), self.idle);
@@ -189,7 +286,7 @@ impl SessionStore {
             id.clone(),
             Entry {
                 map: map.to_string(),
-                session: Arc::new(Mutex::new(session)),
+                session: Arc::new(session),
                 last_used: Instant::now(),
                 particles: reservation.particles,
             },
@@ -257,5 +354,61 @@ impl SessionStore {
             sessions: inner.open.len(),
             particles: inner.reserved_particles(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vlgloc_core::likelihood::Objective;
+    use vlgloc_core::limits::Cancel;
+    use vlgloc_core::localizer::{PrepareOptions, PreparedMap};
+    use vlgloc_core::map::{Footprint, FootprintMap, Polygon};
+    use vlgloc_core::mcl::particle_filter::FilterParams;
+
+    fn session() -> Session {
+        let map = MapDir {
+            dir: "in-memory".into(),
+            occupancy: None,
+            // Two shelves with the aisle between them, where the hypotheses lie.
+            footprints: FootprintMap::new(vec![
+                Footprint::new("f0", "milk", Polygon::rectangle([0.0, 0.0], [1.0, 5.0])),
+                Footprint::new("f1", "tea", Polygon::rectangle([4.0, 0.0], [5.0, 5.0])),
+            ]),
+            rig: vlgloc_core::rig::Rig::default(),
+            rig_from_file: false,
+        };
+        let prepared = Arc::new(PreparedMap::new(&map, &PrepareOptions::default()).unwrap());
+        let options = TrackingOptions {
+            objective: Objective::Vision,
+            filter: FilterParams {
+                initial_particles: 200,
+                min_particles: 100,
+                max_particles: 200,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let tracking =
+            TrackingSession::new(&map.footprints, prepared, options, &Cancel::never()).unwrap();
+        Session::new(tracking, Arc::new(map), "v1".into(), "vo")
+    }
+
+    #[test]
+    fn the_filter_is_locked_on_the_worker_only_and_the_summary_anywhere() {
+        let s = session();
+        // Off the worker (an async handler's thread): refused, never waited for.
+        assert_eq!(s.tracked().err(), Some(Unavailable::OffWorker));
+        assert_eq!(s.summary().particles, 200);
+        let frames = super::super::flow::as_the_worker(|| {
+            let tracked = s.tracked().unwrap();
+            // The summary is behind its own lock: readable while the filter is held.
+            assert_eq!(s.summary().frames, 0);
+            tracked.tracking.frames()
+        });
+        assert_eq!(frames, 0);
+        // The mark ends with the job.
+        assert!(!super::super::flow::on_the_worker());
+        assert_eq!(s.tracked().err(), Some(Unavailable::OffWorker));
     }
 }

@@ -11,7 +11,16 @@
 //! - Creating a session and every frame take a place in the queue of CPU-heavy work and run
 //!   on the one worker ([`super::flow`]), as localizations do: 503 with Retry-After when the
 //!   queue is full; 503 also when the store is at `--max-sessions` or
-//!   `--max-session-particles`.
+//!   `--max-session-particles` (a session reserves its particles and its recovery
+//!   proposals). Both are stopped at the request's deadline, or when its client leaves, with
+//!   nothing applied: a frame leaves the session as it was, a creation leaves no session
+//!   (it is opened only in the poll that answers its client) and no reservation.
+//! - A frame may carry `seq`, its index in the session: the next index is stepped; the last
+//!   one, with the same `id` and `t`, is a repeat, answered with the answer it got and not
+//!   stepped again (a client resends a frame whose answer it lost); any other is a 409
+//!   `frame_out_of_order` with `expected_seq`. Without `seq` every frame is stepped.
+//! - No handler waits for a step: the filter is locked only on the worker, and a summary
+//!   reads a copy the step updates at its end.
 //! - A frame carries detections, camera images (a multipart upload, recognized by the
 //!   configured recognizer exactly as for `POST …/localize`) and/or a scan, with the
 //!   robot's odometry pose and time. Without `t` the time is the seconds since the
@@ -28,26 +37,29 @@
 
 use super::AppState;
 use super::error::ApiError;
-use super::flow::{on_worker, queue_ticket};
+use super::flow::{on_worker, queue_ticket, request_cancel};
 use super::guards::{is_json, json_or_multipart, media_type, unsupported_media_type};
 use super::localize::{LocalizeRequest, prepared_for, read_upload, recognize_uploads};
-use super::session_store::{Closed, Full, Lookup, Reservation, Session};
+use super::session_store::{
+    Closed, Full, LastFrame, Lookup, Replay, Reservation, Session, Summary, Unavailable,
+};
 use super::support::{ApiResult, load_map, map_dir};
+use axum::body::Bytes;
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
-use axum::http::StatusCode;
+use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value, json};
 use serde_path_to_error::Segment;
-use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::sync::Arc;
 use vlgloc_core::Pose2;
 use vlgloc_core::answer::ros::{PoseWithCovarianceStamped, RosTime};
 use vlgloc_core::likelihood::Objective;
-use vlgloc_core::limits::Limits;
+use vlgloc_core::limits::{Cancel, Limits};
 use vlgloc_core::localizer::session_request::DEFAULT_PARTICLES;
 use vlgloc_core::localizer::{
-    Query, SessionRequest, TrackFrame, TrackingOptions, TrackingSession, VisionLikelihood,
+    Query, SessionRequest, TrackFrame, TrackStep, TrackingOptions, TrackingSession,
+    VisionLikelihood,
 };
 use vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS;
 use vlgloc_core::mcl::particle_filter::RecoveryParams;
@@ -201,8 +213,9 @@ async fn json_body(state: &AppState, request: Request, what: &str) -> ApiResult<
 
 /// `POST /api/maps/{name}/sessions`: the body as a [`SessionRequest`], within the server's
 /// caps, converted into the tracker's options on the map's terms (the library's
-/// [`SessionRequest::tracking_options`], as `vlgloc track`'s), the particles reserved, the
-/// session opened on the worker.
+/// [`SessionRequest::tracking_options`], as `vlgloc track`'s), the particles and recovery
+/// proposals reserved, the session built on the worker and stopped at the request's
+/// deadline.
 pub(super) async fn create(
     State(state): State<Shared>,
     Path(name): Path<String>,
@@ -214,27 +227,50 @@ pub(super) async fn create(
     }
     map_dir(&state, &name)?;
     let ticket = queue_ticket(&state)?;
+    // Dropping this future (deadline, client gone) stops the creation it started.
+    let cancel = request_cancel(&state, &request);
+    let cancel_on_drop = cancel.on_drop();
     let mut req = session_request(&json_body(&state, request, "session request").await?)?;
     within_caps(&mut req, &state.config.limits)?;
     let (map, version) = load_map(&state, &name).await?;
     let options = req.tracking_options(map.occupancy.is_some())?;
-    let reservation = reserve(&state, options.filter.max_particles)?;
-    let (state2, name2, options2) = (state.clone(), name.clone(), options.clone());
-    let id = on_worker(&state, ticket, move || -> ApiResult<String> {
+    let reservation = reserve(&state, options.filter.most_poses())?;
+    let (state2, name2, options2, cancel2) =
+        (state.clone(), name.clone(), options.clone(), cancel.clone());
+    let built = on_worker(&state, ticket, move || -> ApiResult<_> {
         let (prepared, _) = prepared_for(&state2, &name2, &map, &[])?;
-        let session = Session {
-            method: options2.objective.method_name(),
-            tracking: TrackingSession::new(&map.footprints, prepared, options2)?,
-            map: Arc::new(map),
-            map_version: version,
-            created: Instant::now(),
-            last: None,
-        };
-        Ok(state2.sessions.insert(reservation, &name2, session))
+        let method = options2.objective.method_name();
+        let tracking = TrackingSession::new(&map.footprints, prepared, options2, &cancel2)?;
+        Ok((
+            reservation,
+            Session::new(tracking, Arc::new(map), version, method),
+        ))
     })
-    .await??;
+    .await?;
+    cancel_on_drop.disarm();
+    let (reservation, session) = match built {
+        Err(_) if cancel.is_cancelled() => return Err(deadline_exceeded(&state, "creation")),
+        other => other?,
+    };
+    // Opened here, in the poll that answers, not on the worker: a creation whose client is
+    // gone (its deadline passed, it disconnected) is dropped with its reservation, and no
+    // session stays open that nobody has the id of.
+    let id = state.sessions.insert(reservation, &name, session);
     let body = created(&state, &name, &id, &options);
     Ok((StatusCode::CREATED, axum::Json(body)).into_response())
+}
+
+/// 503: the request's deadline passed (or its client left) and its work was stopped, with
+/// nothing applied.
+fn deadline_exceeded(state: &AppState, what: &str) -> ApiError {
+    ApiError::busy(
+        "deadline_exceeded",
+        format!(
+            "the tracking session's {what} did not finish within {} s (--request-timeout) and was stopped; nothing was applied",
+            state.config.limits.request_timeout.as_secs_f64()
+        ),
+        2,
+    )
 }
 
 /// A session request's body as a [`SessionRequest`]: 400 unless it is a JSON object (an
@@ -276,9 +312,10 @@ fn naming_the_field(e: &serde_path_to_error::Error<serde_json::Error>) -> String
 }
 
 /// The server's caps on a request, and its defaults within them: `particles` and
-/// `recovery_proposals` at most `--max-session-particles` and `--max-hypotheses` (the
-/// library's defaults when they fit, else the cap), the excluded labels within
-/// `--max-names` and `--max-label-chars`.
+/// `recovery_proposals` together at most `--max-session-particles` and `--max-hypotheses`
+/// (a lost filter scores its proposals beside its particles), each the library's default
+/// when it fits, else what is left; the excluded labels within `--max-names` and
+/// `--max-label-chars`.
 pub fn within_caps(req: &mut SessionRequest, limits: &Limits) -> ApiResult<()> {
     let per_session = limits.max_session_particles.min(limits.max_hypotheses);
     let particles = *req
@@ -289,12 +326,13 @@ pub fn within_caps(req: &mut SessionRequest, limits: &Limits) -> ApiResult<()> {
             "field `particles`: {particles}; it must be 1..={per_session} (--max-session-particles, --max-hypotheses)"
         )));
     }
+    let room = per_session - particles;
     let proposals = *req
         .recovery_proposals
-        .get_or_insert(RecoveryParams::default().proposals.min(per_session));
-    if proposals > per_session {
+        .get_or_insert(RecoveryParams::default().proposals.min(room));
+    if proposals > room {
         return Err(ApiError::invalid(format!(
-            "field `recovery_proposals`: {proposals}; it must be 0..={per_session} (--max-session-particles, --max-hypotheses)"
+            "field `recovery_proposals`: {proposals}; with {particles} particles it must be 0..={room}: a session's particles and recovery proposals together at most {per_session} (--max-session-particles, --max-hypotheses)"
         )));
     }
     if let Some(labels) = &req.exclude_labels {
@@ -305,7 +343,8 @@ pub fn within_caps(req: &mut SessionRequest, limits: &Limits) -> ApiResult<()> {
     Ok(())
 }
 
-/// A place in the store for a session of `particles`, or 503 saying which bound is full.
+/// A place in the store for a session of `particles` poses (particles and recovery
+/// proposals), or 503 saying which bound is full.
 fn reserve(state: &AppState, particles: usize) -> ApiResult<Reservation> {
     state.sessions.reserve(particles).map_err(|full| {
         let retry = state.sessions.idle_timeout().as_secs().clamp(1, 60) as u32;
@@ -314,7 +353,7 @@ fn reserve(state: &AppState, particles: usize) -> ApiResult<Reservation> {
                 "{max} tracking sessions are open (--max-sessions); close one (DELETE …/sessions/{{id}}) or wait for one to expire"
             ),
             Full::Particles { max, reserved } => format!(
-                "the open tracking sessions hold {reserved} of {max} particles (--max-session-particles); {particles} more do not fit: ask for fewer particles, close a session or wait for one to expire"
+                "the open tracking sessions hold {reserved} of {max} particles and recovery proposals (--max-session-particles); {particles} more do not fit: ask for fewer particles or proposals, close a session or wait for one to expire"
             ),
         };
         ApiError::busy("too_many_sessions", detail, retry)
@@ -345,7 +384,7 @@ fn created(state: &AppState, name: &str, id: &str, o: &TrackingOptions) -> Value
 }
 
 /// The open session `id` of map `name`, or 404 saying why not.
-fn open_session(state: &AppState, name: &str, id: &str) -> ApiResult<Arc<Mutex<Session>>> {
+fn open_session(state: &AppState, name: &str, id: &str) -> ApiResult<Arc<Session>> {
     let shown: String = id.chars().take(64).collect();
     match state.sessions.get(name, id) {
         Lookup::Open(s) => Ok(s),
@@ -372,6 +411,8 @@ fn open_session(state: &AppState, name: &str, id: &str) -> ApiResult<Arc<Mutex<S
 
 /// One frame as the request gave it.
 struct FrameRequest {
+    /// The frame's index in the session, to recognise a repeat (see [`repeat_of`]).
+    seq: Option<u64>,
     id: Option<String>,
     t: Option<f64>,
     odometry: Option<Pose2>,
@@ -386,6 +427,7 @@ fn frame_request(
     mut f: Fields,
     upload: Option<(Option<Detections>, Option<Scan>)>,
 ) -> ApiResult<FrameRequest> {
+    let seq: Option<u64> = f.take("seq")?;
     let id: Option<String> = f.take("id")?;
     if let Some(id) = &id
         && (id.is_empty() || id.chars().count() > 128)
@@ -421,12 +463,13 @@ fn frame_request(
         )));
     }
     let recognizer = f.take("recognizer")?;
-    f.finish("id, t, odometry, detections, scan, ground_truth, particles_max, recognizer")?;
+    f.finish("seq, id, t, odometry, detections, scan, ground_truth, particles_max, recognizer")?;
     let (detections, scan) = match upload {
         Some((d, s)) => (d.or(detections), s.or(scan)),
         None => (detections, scan),
     };
     Ok(FrameRequest {
+        seq,
         id,
         t,
         odometry,
@@ -439,7 +482,10 @@ fn frame_request(
 }
 
 /// `POST /api/maps/{name}/sessions/{id}/frames`: a JSON frame, or a multipart upload of
-/// camera images (`image0..`) with the frame's JSON in an `options` part.
+/// camera images (`image0..`) with the frame's JSON in an `options` part. The step runs on
+/// the worker and is stopped, with nothing applied, when the request's deadline passes or
+/// its client leaves; with `seq`, a repeat of the last frame is answered again, not applied
+/// again ([`repeat_of`]).
 pub(super) async fn frame(
     State(state): State<Shared>,
     Path((name, id)): Path<(String, String)>,
@@ -449,18 +495,52 @@ pub(super) async fn frame(
     map_dir(&state, &name)?;
     let session = open_session(&state, &name, &id)?;
     let ticket = queue_ticket(&state)?;
-    let deadline = request
-        .extensions()
-        .get::<super::flow::Deadline>()
-        .map_or_else(
-            || Instant::now() + state.config.limits.request_timeout,
-            |d| d.0,
-        );
-    let (req, images) = if is_multipart {
-        let multipart = Multipart::from_request(request, &state)
+    // Dropping this future (deadline, client gone) stops the step it started.
+    let cancel = request_cancel(&state, &request);
+    let cancel_on_drop = cancel.on_drop();
+    let req = read_frame(&state, request, is_multipart, &session, &cancel).await?;
+    let (state2, id2, cancel2) = (state.clone(), id.clone(), cancel.clone());
+    let answered = on_worker(&state, ticket, move || {
+        step(&state2, &name, &id2, &session, req, &cancel2)
+    })
+    .await?;
+    cancel_on_drop.disarm();
+    let (body, repeat) = match answered {
+        Err(_) if cancel.is_cancelled() => return Err(deadline_exceeded(&state, "frame")),
+        other => other?,
+    };
+    state.sessions.touch(&id);
+    let mut response = (
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/json"),
+        )],
+        body,
+    )
+        .into_response();
+    if repeat {
+        response
+            .headers_mut()
+            .insert("x-frame-repeat", HeaderValue::from_static("true"));
+    }
+    Ok(response)
+}
+
+/// The frame as the request gives it, within the localize route's caps on detections and
+/// scans, its camera images recognized by the configured recognizer (on the session's map,
+/// which never needs the filter's lock).
+async fn read_frame(
+    state: &AppState,
+    request: Request,
+    is_multipart: bool,
+    session: &Session,
+    cancel: &Cancel,
+) -> ApiResult<FrameRequest> {
+    let (mut req, images) = if is_multipart {
+        let multipart = Multipart::from_request(request, state)
             .await
             .map_err(|e| ApiError::bad_request(e.to_string()))?;
-        let upload = read_upload(&state, multipart).await?;
+        let upload = read_upload(state, multipart).await?;
         let f = Fields::parse(
             upload.options.as_deref().unwrap_or("").as_bytes(),
             "options",
@@ -470,11 +550,9 @@ pub(super) async fn frame(
             upload.images,
         )
     } else {
-        let f = Fields::parse(&json_body(&state, request, "frame").await?, "frame")?;
+        let f = Fields::parse(&json_body(state, request, "frame").await?, "frame")?;
         (frame_request(f, None)?, vec![])
     };
-    let mut req = req;
-    // The localize route's caps on detections and scans.
     Query {
         detections: req.detections.clone(),
         scan: req.scan.clone(),
@@ -483,48 +561,92 @@ pub(super) async fn frame(
         ..Default::default()
     }
     .check_limits()?;
-    // Camera images go through the configured recognizer, as for a localization.
     if !images.is_empty() || req.recognizer.is_some() {
-        let (map, exclude_labels) = {
-            let s = session.lock().map_err(|_| poisoned(&state, &id))?;
-            (s.map.clone(), s.tracking.options().exclude_labels.clone())
-        };
         let mut lr = LocalizeRequest {
             detections: req.detections.take(),
             recognizer: req.recognizer,
-            exclude_labels,
+            exclude_labels: session.options.exclude_labels.clone(),
             ..Default::default()
         };
-        recognize_uploads(&map, &mut lr, images, deadline).await?;
+        let deadline = cancel
+            .deadline()
+            .unwrap_or_else(|| std::time::Instant::now() + state.config.limits.request_timeout);
+        recognize_uploads(&session.map, &mut lr, images, deadline).await?;
         req.detections = lr.detections;
     }
-    let (state2, id2) = (state.clone(), id.clone());
-    let body = on_worker(&state, ticket, move || {
-        step(&state2, &name, &id2, &session, req)
-    })
-    .await??;
-    state.sessions.touch(&id);
-    Ok(axum::Json(body).into_response())
+    Ok(req)
 }
 
-fn poisoned(state: &AppState, id: &str) -> ApiError {
-    state.sessions.discard(id);
-    ApiError::internal(
-        "the tracking session failed on an earlier frame and was closed; create a new one",
-    )
+/// The filter could not be locked: poisoned by a step that panicked (the session is
+/// closed), or asked for off the worker (a bug).
+fn unavailable(state: &AppState, id: &str, why: Unavailable) -> ApiError {
+    match why {
+        Unavailable::Poisoned => {
+            state.sessions.discard(id);
+            ApiError::internal(
+                "the tracking session failed on an earlier frame and was closed; create a new one",
+            )
+        }
+        Unavailable::OffWorker => {
+            ApiError::internal("a tracking session's filter was asked for off the worker")
+        }
+    }
 }
 
+/// A frame's `seq` against the session's: its next frame (`None`: step it), or a repeat of
+/// the last one sent with a `seq` — the same `seq`, `id` and `t` — answered with the answer
+/// it got; anything else is a 409 saying which `seq` the session expects.
+fn repeat_of(replay: Option<&Replay>, next: usize, req: &FrameRequest) -> ApiResult<Option<Bytes>> {
+    let Some(seq) = req.seq else {
+        return Ok(None);
+    };
+    if seq == next as u64 {
+        return Ok(None);
+    }
+    let conflict = |detail: String| {
+        ApiError::new(StatusCode::CONFLICT, "frame_out_of_order", detail)
+            .with("expected_seq", json!(next))
+    };
+    match replay {
+        Some(r) if r.seq == seq => {
+            if r.id == req.id && r.t.map(f64::to_bits) == req.t.map(f64::to_bits) {
+                Ok(Some(r.body.clone()))
+            } else {
+                Err(conflict(format!(
+                    "field `seq`: {seq} is the last frame's, but this frame is not a repeat of it (its `id` or `t` differ); this session expects seq {next}"
+                )))
+            }
+        }
+        _ => Err(conflict(format!(
+            "field `seq`: {seq}; this session expects seq {next} (its next frame){}",
+            match &replay {
+                Some(r) => format!(", or {} again (a repeat of its last)", r.seq),
+                None => String::new(),
+            }
+        ))),
+    }
+}
+
+/// One frame on the worker: a repeat answered again, else the step (stopped by `cancel`
+/// with nothing applied), its answer kept for a repeat and the summary updated. The answer
+/// as sent, and whether it is a repeat.
 fn step(
     state: &AppState,
     name: &str,
     id: &str,
-    session: &Mutex<Session>,
+    session: &Session,
     req: FrameRequest,
-) -> ApiResult<Value> {
-    let mut s = session.lock().map_err(|_| poisoned(state, id))?;
-    let index = s.tracking.frames();
+    cancel: &Cancel,
+) -> ApiResult<(Bytes, bool)> {
+    let mut tracked = session.tracked().map_err(|e| unavailable(state, id, e))?;
+    let index = tracked.tracking.frames();
+    if let Some(body) = repeat_of(tracked.replay.as_ref(), index, &req)? {
+        return Ok((body, true));
+    }
     let frame_id = req.id.clone().unwrap_or_else(|| format!("{index}"));
-    let t = req.t.unwrap_or_else(|| s.created.elapsed().as_secs_f64());
+    let t = req
+        .t
+        .unwrap_or_else(|| session.created.elapsed().as_secs_f64());
     let frame = TrackFrame {
         id: &frame_id,
         t,
@@ -532,23 +654,66 @@ fn step(
         detections: req.detections.as_ref(),
         scan: req.scan.as_ref(),
     };
-    let step = s.tracking.step(&frame)?;
+    let step = tracked.tracking.step(&frame, cancel)?;
+    // Applied: from here on the frame is answered whatever happens to its request.
+    let body = answer(
+        state,
+        name,
+        id,
+        session,
+        &tracked.tracking,
+        &step,
+        index,
+        &req,
+    );
+    let body = Bytes::from(body.to_string());
+    tracked.replay = req.seq.map(|seq| Replay {
+        seq,
+        id: req.id.clone(),
+        t: req.t,
+        body: body.clone(),
+    });
+    session.set_summary(Summary {
+        frames: tracked.tracking.frames(),
+        particles: tracked.tracking.filter().len(),
+        last: Some(LastFrame {
+            id: step.id.clone(),
+            t: step.t,
+            seq: req.seq,
+            pose: step.pose,
+            converged: step.converged,
+        }),
+    });
+    Ok((body, false))
+}
+
+/// The answer to frame `index`, as applied.
+#[expect(clippy::too_many_arguments, reason = "the parts of one answer")]
+fn answer(
+    state: &AppState,
+    name: &str,
+    id: &str,
+    session: &Session,
+    tracking: &TrackingSession,
+    step: &TrackStep,
+    index: usize,
+    req: &FrameRequest,
+) -> Value {
     let mut warnings = step.warnings.clone();
     // The map saved since the session began? (Its footprints file's version, read now.)
     let current = map_dir(state, name)
         .ok()
         .and_then(|d| vlgloc_core::map::versions::current_within(&d, &state.config.limits).ok())
         .map(|(_, v)| v);
-    let map_changed = current.as_ref().is_some_and(|v| *v != s.map_version);
+    let map_changed = current.as_ref().is_some_and(|v| *v != session.map_version);
     if map_changed {
         warnings.push(format!(
             "map {name:?} was saved since this session began (version {} → {}); the session keeps tracking on the map it was created on — open a new session to use the new one",
-            s.map_version,
+            session.map_version,
             current.as_deref().unwrap_or("?")
         ));
     }
-    let sample: Vec<[f32; 4]> = s
-        .tracking
+    let sample: Vec<[f32; 4]> = tracking
         .particles_sample(req.particles_max)
         .into_iter()
         .map(|(p, w)| [p.x, p.y, p.theta, w as f32])
@@ -557,6 +722,7 @@ fn step(
     let mut body = json!({
         "session": id,
         "frame": index,
+        "seq": req.seq,
         "id": step.id,
         "t": step.t,
         "x": p.x,
@@ -580,8 +746,8 @@ fn step(
         "warnings": warnings,
         "time_ms": step.time_ms,
         "ros": PoseWithCovarianceStamped::from_pose2(p, step.covariance.0, RosTime::ZERO),
-        "method": s.method,
-        "map_version": s.map_version,
+        "method": session.method,
+        "map_version": session.map_version,
         "map_changed": map_changed,
         "particle_sample": sample,
     });
@@ -590,33 +756,34 @@ fn step(
         body["error_m"] = json!(p.translation_error_m(&g));
         body["error_rad"] = json!(p.rotation_error_rad(&g));
     }
-    s.last = Some((step.id.clone(), step.t, p, step.converged));
-    Ok(body)
+    body
 }
 
-/// `GET /api/maps/{name}/sessions/{id}`: what the session is and where it thinks the robot is.
+/// `GET /api/maps/{name}/sessions/{id}`: what the session is and where it thought the robot
+/// was after its last frame; never waits for a step that is running.
 pub(super) async fn summary(
     State(state): State<Shared>,
     Path((name, id)): Path<(String, String)>,
 ) -> ApiResult<axum::Json<Value>> {
     map_dir(&state, &name)?;
     let session = open_session(&state, &name, &id)?;
-    let s = session.lock().map_err(|_| poisoned(&state, &id))?;
-    let o = s.tracking.options();
+    let s = session.summary();
+    let o = &session.options;
     Ok(axum::Json(json!({
         "id": id,
         "map": name,
-        "method": s.method,
-        "map_version": s.map_version,
-        "frames": s.tracking.frames(),
-        "particles": s.tracking.filter().len(),
+        "method": session.method,
+        "map_version": session.map_version,
+        "frames": s.frames,
+        "particles": s.particles,
         "max_particles": o.filter.max_particles,
         "min_particles": o.filter.min_particles,
+        "recovery_proposals": o.filter.recovery.proposals,
         "seed": o.seed,
         "exclude_labels": o.exclude_labels,
-        "age_s": s.created.elapsed().as_secs_f64(),
+        "age_s": session.created.elapsed().as_secs_f64(),
         "expires_in_s": state.sessions.expires_in(&id).map(|d| d.as_secs_f64()),
-        "last": s.last.as_ref().map(|(fid, t, p, c)| json!({"id": fid, "t": t, "x": p.x, "y": p.y, "theta": p.theta, "converged": c})),
+        "last": s.last.as_ref().map(|l| json!({"id": l.id, "t": l.t, "seq": l.seq, "x": l.pose.x, "y": l.pose.y, "theta": l.pose.theta, "converged": l.converged})),
     })))
 }
 
@@ -700,7 +867,15 @@ mod tests {
         let mut req = SessionRequest::default();
         within_caps(&mut req, &limits).unwrap();
         assert_eq!(req.particles, Some(50_000));
-        assert_eq!(req.recovery_proposals, Some(50_000));
+        // The particles leave no room for proposals: the injected hypotheses are drawn
+        // uniformly (AMCL's).
+        assert_eq!(req.recovery_proposals, Some(0));
+        let mut req = SessionRequest {
+            particles: Some(20_000),
+            ..Default::default()
+        };
+        within_caps(&mut req, &limits).unwrap();
+        assert_eq!(req.recovery_proposals, Some(30_000));
         for (mut req, field) in [
             (
                 SessionRequest {
@@ -722,6 +897,14 @@ mod tests {
                     ..Default::default()
                 },
                 "field `recovery_proposals`",
+            ),
+            (
+                SessionRequest {
+                    particles: Some(20_000),
+                    recovery_proposals: Some(30_001),
+                    ..Default::default()
+                },
+                "field `recovery_proposals`: 30001; with 20000 particles it must be 0..=30000",
             ),
         ] {
             let e = within_caps(&mut req, &limits).unwrap_err();

@@ -67,6 +67,13 @@ impl Default for FilterParams {
 }
 
 impl FilterParams {
+    /// The most poses the filter holds or scores at once: its particles (never more than
+    /// `max_particles`, injected ones included) and, when it is lost, the recovery's
+    /// proposals scored beside them.
+    pub fn most_poses(&self) -> usize {
+        self.max_particles.saturating_add(self.recovery.proposals)
+    }
+
     pub fn validate(&self) -> Result<()> {
         if self.min_particles == 0
             || self.min_particles > self.max_particles
