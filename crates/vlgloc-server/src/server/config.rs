@@ -46,7 +46,8 @@ pub struct ServerConfig {
     pub prepared_store: Option<vlgloc_core::localizer::PreparedStore>,
 }
 
-/// 4 GiB: a few big stores' prepared geometry (a 10,000 m² store's is about 2 GB today).
+/// 4 GiB: a few big stores' prepared geometry (the 120 m × 84 m supermarket world's is
+/// 647 MB, `PreparedMap::memory_bytes`, docs/benchmarks.md).
 pub const DEFAULT_MAX_PREPARED_BYTES: usize = 4 << 30;
 
 impl ServerConfig {
