@@ -334,7 +334,7 @@ mod tests {
         check::<Estimator>(4);
         check::<VisibilityBackend>(2);
         check::<ExcludeMode>(2);
-        check::<Env>(7);
+        check::<Env>(8);
         check::<Method>(14);
         check::<BackendKind>(3);
         check::<Detail>(3);
