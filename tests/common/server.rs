@@ -14,6 +14,20 @@ pub struct TestServer {
 }
 
 impl TestServer {
+    /// The server listening on `addr` over `maps`, with a client whose timeout is long
+    /// enough for a million-hypothesis localization on a busy machine.
+    fn at(addr: SocketAddr, maps: tempfile::TempDir) -> TestServer {
+        TestServer {
+            base: format!("http://{addr}"),
+            addr,
+            maps,
+            client: reqwest::Client::builder()
+                .timeout(Duration::from_secs(60))
+                .build()
+                .unwrap(),
+        }
+    }
+
     pub fn url(&self, path: &str) -> String {
         format!("{}{path}", self.base)
     }
@@ -33,16 +47,7 @@ pub async fn start(configure: impl FnOnce(&mut ServerConfig)) -> TestServer {
     configure(&mut config);
     let app = api::router(Arc::new(AppState::new(config)));
     tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    TestServer {
-        base: format!("http://{addr}"),
-        addr,
-        maps,
-        // Long enough for a million-hypothesis localization on a busy machine.
-        client: reqwest::Client::builder()
-            .timeout(Duration::from_secs(60))
-            .build()
-            .unwrap(),
-    }
+    TestServer::at(addr, maps)
 }
 
 /// [`start`] on a runtime of its own with `threads` worker threads, as `vlgloc serve` runs
@@ -74,15 +79,7 @@ pub fn start_on_own_runtime(
         });
     });
     let addr = rx.recv().unwrap();
-    TestServer {
-        base: format!("http://{addr}"),
-        addr,
-        maps,
-        client: reqwest::Client::builder()
-            .timeout(Duration::from_secs(60))
-            .build()
-            .unwrap(),
-    }
+    TestServer::at(addr, maps)
 }
 
 impl TestServer {

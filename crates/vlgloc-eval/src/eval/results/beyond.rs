@@ -4,21 +4,17 @@
 //! Only that section of the results file is rewritten; the paper's tables never include
 //! the world, so they stay as they are.
 
-use crate::eval::plot::dataset_overview;
-use crate::eval::report::{cdf_figures, median_table, paper_table, write_report};
+use crate::eval::report::{median_table, paper_table};
 use crate::eval::results::blocks::{self, Block};
 use crate::eval::results::links::Links;
 use crate::eval::results::options::{EvalAllOptions, Progress};
-use crate::eval::results::outcome::{Evaluated, timed};
-use crate::eval::results::studies::evaluate_both;
-use crate::eval::run::{EvalSettings, Method};
+use crate::eval::results::outcome::Evaluated;
+use crate::eval::results::studies::{evaluate_world, output_and_settings};
+use crate::eval::run::Method;
 use std::fmt::Write as _;
-use std::path::Path;
 use std::time::Instant;
 use vlgloc_core::files::write_atomic;
 use vlgloc_core::{Error, Result};
-use vlgloc_sim::dataset::format::Dataset;
-use vlgloc_sim::dataset::from_sim::{SimParams, simulate};
 use vlgloc_sim::sim::world::Env;
 
 /// What the supermarket is, for its section (the layout is `sim::world::supermarket`'s).
@@ -40,15 +36,7 @@ fn block_of(env: Env) -> Result<Block> {
 pub fn beyond_paper(o: &EvalAllOptions, env: Env, progress: Progress) -> Result<()> {
     let block = block_of(env)?;
     let t0 = Instant::now();
-    std::fs::create_dir_all(&o.work).map_err(|e| Error::io(&o.work, e))?;
-    let fig_dir = o.out.with_extension("");
-    std::fs::create_dir_all(&fig_dir).map_err(|e| Error::io(&fig_dir, e))?;
-    let settings = EvalSettings {
-        hypotheses: o.hypotheses,
-        seed: o.seed,
-        frames: Some(o.frames),
-        ..Default::default()
-    };
+    let (fig_dir, settings) = output_and_settings(o)?;
     let evaluated = evaluate_world(o, env, &settings, &fig_dir, progress)?;
     let links = Links {
         fig_dir: &fig_dir,
@@ -64,44 +52,6 @@ pub fn beyond_paper(o: &EvalAllOptions, env: Env, progress: Progress) -> Result<
     let previous = std::fs::read_to_string(&o.out).unwrap_or_default();
     let results = block.insert(&previous, &section, Some(&blocks::TRACKING));
     write_atomic(&o.out, results.as_bytes())
-}
-
-/// `env` simulated into the work directory and evaluated, its figures written.
-fn evaluate_world(
-    o: &EvalAllOptions,
-    env: Env,
-    settings: &EvalSettings,
-    fig_dir: &Path,
-    progress: Progress,
-) -> Result<Evaluated> {
-    let dir = o.work.join(env.name());
-    let sim = timed(|| simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None))?;
-    let ds = Dataset::load(&dir)?;
-    dataset_overview(&ds)?.write(&dir.join("overview"))?;
-    let name = format!("eval {}", env.name());
-    let (paper, answers) = evaluate_both(
-        &ds,
-        settings,
-        &Method::ALL,
-        &Method::ANSWERS,
-        &name,
-        progress,
-    )?;
-    write_report(&paper.value, &dir.join("eval"))?;
-    write_report(&answers.value, &dir.join("eval-answers"))?;
-    let (t, r) = cdf_figures(&paper.value);
-    t.write_svg(&fig_dir.join(format!("cdf_trans_{}.svg", env.name())))?;
-    r.write_svg(&fig_dir.join(format!("cdf_rot_{}.svg", env.name())))?;
-    let png = dir.join("overview.png");
-    std::fs::copy(&png, fig_dir.join(format!("map_{}.png", env.name())))
-        .map_err(|e| Error::io(&png, e))?;
-    Ok(Evaluated {
-        env: Some(env),
-        name: env.name().to_string(),
-        sim_ms: Some(sim.ms),
-        paper,
-        answers,
-    })
 }
 
 /// The section: what the world is, its size, the tables and the timings.

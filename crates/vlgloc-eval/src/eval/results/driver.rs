@@ -24,26 +24,18 @@ use crate::eval::results::document::{keep_discussion, render};
 use crate::eval::results::options::{EvalAllOptions, Progress};
 use crate::eval::results::outcome::Outcome;
 use crate::eval::results::studies::{
-    ablate_retail, evaluate_real_logs, evaluate_worlds, measure_extents, sweep_snack,
+    ablate_retail, evaluate_real_logs, evaluate_worlds, measure_extents, output_and_settings,
+    sweep_snack,
 };
-use crate::eval::run::EvalSettings;
 use std::time::Instant;
+use vlgloc_core::Result;
 use vlgloc_core::files::write_atomic;
-use vlgloc_core::{Error, Result};
 
 /// The whole evaluation (the studies in the order of the module's list), written to
 /// `o.out` with its figures beside it.
 pub fn eval_all(o: &EvalAllOptions, progress: Progress) -> Result<()> {
     let t_all = Instant::now();
-    std::fs::create_dir_all(&o.work).map_err(|e| Error::io(&o.work, e))?;
-    let fig_dir = o.out.with_extension("");
-    std::fs::create_dir_all(&fig_dir).map_err(|e| Error::io(&fig_dir, e))?;
-    let settings = EvalSettings {
-        hypotheses: o.hypotheses,
-        seed: o.seed,
-        frames: Some(o.frames),
-        ..Default::default()
-    };
+    let (fig_dir, settings) = output_and_settings(o)?;
 
     // 1. Simulated worlds.
     let worlds = evaluate_worlds(o, &settings, &fig_dir, progress)?;

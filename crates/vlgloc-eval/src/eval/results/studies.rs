@@ -50,6 +50,23 @@ pub(super) fn evaluate_both(
     Ok((p, a))
 }
 
+/// The work and figure directories created (figures beside `o.out`, in a folder of its
+/// name), and the evaluation settings every study shares.
+pub(super) fn output_and_settings(
+    o: &EvalAllOptions,
+) -> Result<(std::path::PathBuf, EvalSettings)> {
+    std::fs::create_dir_all(&o.work).map_err(|e| Error::io(&o.work, e))?;
+    let fig_dir = o.out.with_extension("");
+    std::fs::create_dir_all(&fig_dir).map_err(|e| Error::io(&fig_dir, e))?;
+    let settings = EvalSettings {
+        hypotheses: o.hypotheses,
+        seed: o.seed,
+        frames: Some(o.frames),
+        ..Default::default()
+    };
+    Ok((fig_dir, settings))
+}
+
 /// The six worlds simulated (fixed seeds) and evaluated, with their maps, error CDFs and
 /// the bar charts of the paper's methods.
 pub(super) fn evaluate_worlds(
@@ -60,42 +77,51 @@ pub(super) fn evaluate_worlds(
 ) -> Result<Vec<Evaluated>> {
     let mut worlds: Vec<Evaluated> = vec![];
     for env in Env::PAPER {
-        let dir = o.work.join(env.name());
-        let sim = timed(|| simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None))?;
-        let ds = Dataset::load(&dir)?;
-        dataset_overview(&ds)?.write(&dir.join("overview"))?;
-        let name = format!("eval {}", env.name());
-        let (report, answers) = evaluate_both(
-            &ds,
-            settings,
-            &Method::ALL,
-            &Method::ANSWERS,
-            &name,
-            progress,
-        )?;
-        write_report(&report.value, &dir.join("eval"))?;
-        write_report(&answers.value, &dir.join("eval-answers"))?;
-        let (t, r) = cdf_figures(&report.value);
-        t.write_svg(&fig_dir.join(format!("cdf_trans_{}.svg", env.name())))?;
-        r.write_svg(&fig_dir.join(format!("cdf_rot_{}.svg", env.name())))?;
-        std::fs::copy(
-            dir.join("overview.png"),
-            fig_dir.join(format!("map_{}.png", env.name())),
-        )
-        .map_err(|e| Error::io(dir.join("overview.png"), e))?;
-        worlds.push(Evaluated {
-            env: Some(env),
-            name: env.name().to_string(),
-            sim_ms: Some(sim.ms),
-            paper: report,
-            answers,
-        });
+        worlds.push(evaluate_world(o, env, settings, fig_dir, progress)?);
     }
     let sim_reports: Vec<&EvalReport> = worlds.iter().map(|w| &w.paper.value).collect();
     let (bt, br) = bar_figures(&sim_reports, &Method::ALL);
     bt.write(&fig_dir.join("bars_trans"))?;
     br.write(&fig_dir.join("bars_rot"))?;
     Ok(worlds)
+}
+
+/// `env` simulated into the work directory and evaluated, its figures written.
+pub(super) fn evaluate_world(
+    o: &EvalAllOptions,
+    env: Env,
+    settings: &EvalSettings,
+    fig_dir: &Path,
+    progress: Progress,
+) -> Result<Evaluated> {
+    let dir = o.work.join(env.name());
+    let sim = timed(|| simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None))?;
+    let ds = Dataset::load(&dir)?;
+    dataset_overview(&ds)?.write(&dir.join("overview"))?;
+    let name = format!("eval {}", env.name());
+    let (paper, answers) = evaluate_both(
+        &ds,
+        settings,
+        &Method::ALL,
+        &Method::ANSWERS,
+        &name,
+        progress,
+    )?;
+    write_report(&paper.value, &dir.join("eval"))?;
+    write_report(&answers.value, &dir.join("eval-answers"))?;
+    let (t, r) = cdf_figures(&paper.value);
+    t.write_svg(&fig_dir.join(format!("cdf_trans_{}.svg", env.name())))?;
+    r.write_svg(&fig_dir.join(format!("cdf_rot_{}.svg", env.name())))?;
+    let png = dir.join("overview.png");
+    std::fs::copy(&png, fig_dir.join(format!("map_{}.png", env.name())))
+        .map_err(|e| Error::io(&png, e))?;
+    Ok(Evaluated {
+        env: Some(env),
+        name: env.name().to_string(),
+        sim_ms: Some(sim.ms),
+        paper,
+        answers,
+    })
 }
 
 /// The CARMEN logs of the data directory imported and evaluated (the scan methods, then
