@@ -81,7 +81,7 @@ impl<T: Copy + Send + Sync + 'static> TypedValueParser for ChoiceParser<T> {
 
 use vlgloc::eval::run::Method;
 use vlgloc::likelihood::Objective;
-use vlgloc::localizer::{ExcludeMode, VisibilityBackend, VisionLikelihood};
+use vlgloc::localizer::{ExcludeMode, Search, VisibilityBackend, VisionLikelihood};
 use vlgloc::mcl::estimate::Estimator;
 use vlgloc::sim::world::Env;
 use vlgloc::vlm::{BackendKind, Detail, Structured};
@@ -123,6 +123,21 @@ impl Choice for Estimator {
             Estimator::Rescore,
             "rescore",
             "vision: the near-ties rescored with more rays, walls and what was not reported",
+        ),
+    ];
+}
+
+impl Choice for Search {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Search::Sampled,
+            "sampled",
+            "the argmax of the uniform hypotheses and its own modes refined (the paper's; default)",
+        ),
+        (
+            Search::Basins,
+            "basins",
+            "then the 16 strongest basins over the whole map refined too, and the answer's ambiguity weighed against them",
         ),
     ];
 }
@@ -333,6 +348,7 @@ mod tests {
         check::<Objective>(3);
         check::<Estimator>(4);
         check::<VisibilityBackend>(2);
+        check::<Search>(2);
         check::<ExcludeMode>(2);
         check::<Env>(8);
         check::<Method>(14);

@@ -65,6 +65,8 @@ pub struct EvalArgs {
     /// frame's ground truth with nav2's initial covariance, not from the global hypotheses.
     #[arg(long)]
     pub track_from_truth: bool,
+    #[command(flatten)]
+    pub search: super::model::SearchArgs,
 }
 
 impl EvalArgs {
@@ -82,6 +84,7 @@ impl EvalArgs {
             table_cell_m: self.table_cell,
             extent: self.extent.params(),
             tracking_from_truth: self.track_from_truth,
+            search: self.search.search,
             ..Default::default()
         }
     }

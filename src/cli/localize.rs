@@ -2,7 +2,7 @@
 //! text or as the [`LocalizationAnswer`] JSON the server also returns.
 
 use super::choice::choice;
-use super::model::{ExtentArgs, ModelArgs};
+use super::model::{ExtentArgs, ModelArgs, SearchArgs};
 use super::recognizer::{RecognizerArgs, run_recognizer};
 use anyhow::{Result, bail};
 use clap::Args;
@@ -63,6 +63,8 @@ pub struct LocalizeArgs {
     /// can change the answer (same estimate; for checking and timing).
     #[arg(long)]
     exhaustive: bool,
+    #[command(flatten)]
+    search: SearchArgs,
     /// Camera images in rig order (e.g. front left right): recognize them, then localize.
     /// With --frame, they replace the frame's detections.
     #[arg(long, num_args = 1.., value_name = "IMAGE", conflicts_with = "detections")]
@@ -120,6 +122,7 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
         layers: args.rerun.is_some(),
         refine: !args.no_refine,
         exhaustive: args.exhaustive,
+        search: args.search.search,
         ..Default::default()
     };
     let answered =
@@ -208,8 +211,8 @@ fn print_answer(a: &LocalizationAnswer) {
 /// The run's settings, the estimate and, when refined, the global step it started from.
 fn print_pose(a: &LocalizationAnswer) {
     println!(
-        "map {} · mode {} · {} hypotheses · seed {} · estimator {}",
-        a.map, a.objective, a.hypotheses, a.seed, a.estimate.estimator
+        "map {} · mode {} · {} hypotheses · seed {} · estimator {} · search {}",
+        a.map, a.objective, a.hypotheses, a.seed, a.estimate.estimator, a.search
     );
     println!(
         "estimate: x {:.3} m, y {:.3} m, θ {:.3} rad ({:.1}°){}",

@@ -4,7 +4,7 @@ use super::choice::choice;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
-use vlgloc::localizer::{ExcludeMode, PrepareOptions, PreparedMap, VisibilityBackend};
+use vlgloc::localizer::{ExcludeMode, PrepareOptions, PreparedMap, Search, VisibilityBackend};
 use vlgloc::map::MapDir;
 use vlgloc::visibility::scene::WallOcclusion;
 
@@ -42,6 +42,15 @@ pub struct ModelArgs {
 }
 
 /// The extent likelihood's options (detections that say where in the image each label is).
+/// `--search`, shared by `localize` and `eval`.
+#[derive(Args, Clone, Copy, Debug)]
+pub struct SearchArgs {
+    /// How scan and fused answers are searched for; the answer's `search` says which ran.
+    /// Vision mode and --no-refine always sample
+    #[arg(long, value_parser = choice::<Search>(), default_value = "sampled")]
+    pub search: Search,
+}
+
 #[derive(Args, Clone, Debug)]
 pub struct ExtentArgs {
     /// Score the labels only, as in the paper, even when the detections carry extents.

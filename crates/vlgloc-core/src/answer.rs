@@ -51,8 +51,9 @@ pub struct LocalizationAnswer {
     /// the `map` frame, for nav2's `/initialpose` (stamp zero: AMCL uses the latest
     /// transform).
     pub ros: PoseWithCovarianceStamped,
-    /// The modes among the best hypotheses, strongest first (at most five), and how many
-    /// there are in all.
+    /// The modes among the best hypotheses and, with `search: basins`, the basins over the
+    /// whole map: strongest first, at most five and the chosen one after them when it is
+    /// weaker; and how many there are in all.
     pub modes: Vec<ModeAnswer>,
     pub mode_count: usize,
     /// True when a mode other than the chosen one carries a sizeable share of the weight,
@@ -68,8 +69,12 @@ pub struct LocalizationAnswer {
     pub estimate: Estimate,
     /// The refinement: every start refined and which won (scan and fused modes).
     pub refinement: Option<Refinement>,
-    /// Fused mode: how many scan likelihoods were computed (absent with `exhaustive`).
+    /// Fused mode: how many scan likelihoods were computed (absent with `exhaustive` and
+    /// with `search: basins`, which computes them all).
     pub bounded: Option<BoundedStats>,
+    /// The search that ran: `sampled` (the paper's, the default; always in vision mode and
+    /// with `--no-refine`) or `basins` (`--search basins`, scan and fused modes).
+    pub search: localizer::Search,
     pub hypotheses: usize,
     pub seed: u64,
     pub exclude_labels: Vec<String>,
@@ -215,6 +220,9 @@ impl LocalizationAnswer {
                 .modes
                 .iter()
                 .enumerate()
+                .filter(|&(k, _)| {
+                    k < crate::mcl::modes::REPORTED_MODES || result.chosen_mode() == Some(k)
+                })
                 .map(|(k, m)| ModeAnswer {
                     x: m.pose.x,
                     y: m.pose.y,
@@ -231,6 +239,7 @@ impl LocalizationAnswer {
             estimate: result.estimate.clone(),
             refinement: result.refinement.clone(),
             bounded: result.bounded.clone(),
+            search: result.search,
             hypotheses: result.hypotheses,
             seed: result.seed,
             exclude_labels: query.exclude_labels.clone(),

@@ -6,18 +6,20 @@ use super::refinement::{
     AnswerMode, RefineInputs, Refinement, answer_mode, refine_estimate, refined_optima,
 };
 use super::vision_term::VisionTerm;
-use super::{PreparedMap, Query};
+use super::{PreparedMap, Query, Search};
 use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Objective;
 use crate::likelihood::scan::ContinuousScan;
 use crate::likelihood::scan::PreparedScan;
 use crate::likelihood::vision::{consistency_score_of_sets, vision_log_likelihood};
 use crate::map::{FootprintMap, LabelId, LabelTable};
+use crate::mcl::basins::{BASINS, INDEPENDENT_BEAMS, map_wide_basins, mass_scores};
 use crate::mcl::bounded::{BoundedStats, bounded_fused_scan, fill_for_display};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::estimate::{Estimate, EstimateOptions, Estimator, Rescored, estimate};
 use crate::mcl::heatmap::Heatmap;
 use crate::mcl::modes::CANDIDATES;
+use crate::mcl::refine::RefineParams;
 use crate::mcl::rescore::{rescore, rescore_candidates};
 use crate::mcl::scoring::{HypothesisScores, mean_score, scan_log_likelihoods_until};
 use crate::observation::ResolvedDetections;
@@ -34,6 +36,8 @@ pub struct Timings {
     pub scan_ms: f64,
     pub estimate_ms: f64,
     pub heatmap_ms: f64,
+    /// Finding the basins over the whole map (`search: basins`).
+    pub basins_ms: f64,
     /// Refining the estimate on the continuous pose.
     pub refine_ms: f64,
     /// Building [`Layers`], when asked for.
@@ -53,6 +57,9 @@ pub struct Localization {
     pub refinement: Option<Refinement>,
     /// Fused mode without `exhaustive`: how many scan likelihoods were computed.
     pub bounded: Option<BoundedStats>,
+    /// The search that ran ([`Search`]): `basins` only where it applies (scan and fused,
+    /// refined), else `sampled`.
+    pub search: Search,
     /// Conditions the operator should know about (e.g. no usable label).
     pub warnings: Vec<String>,
     /// The mode the answer lies in (an index into `estimate.modes`): the global estimate's,
@@ -110,9 +117,16 @@ pub fn localize(
     let ll = terms.all(inputs.objective, hypotheses.len());
     let chosen = choose_estimate(prepared, query, &inputs, &scores, &hypotheses, &ll)?;
     timings.estimate_ms = ms(t);
-    let (estimate, sampling_floor) = chosen;
+    let (mut estimate, sampling_floor) = chosen;
     let t = Instant::now();
-    let (estimate, refinement) = refine(prepared, query, &inputs, &scores, estimate);
+    let search = searched_by(query, &inputs);
+    let competitors = match search {
+        Search::Basins => add_basins(query, &inputs, &scores, &hypotheses, &mut estimate),
+        Search::Sampled => 0,
+    };
+    timings.basins_ms = ms(t);
+    let t = Instant::now();
+    let (estimate, refinement) = refine(prepared, query, &inputs, &scores, estimate, competitors);
     timings.refine_ms = ms(t);
     let t = Instant::now();
     let heatmap = query
@@ -133,6 +147,7 @@ pub fn localize(
     });
     timings.layers_ms = ms(t);
     let stages = Stages {
+        search,
         inputs,
         scores,
         estimate,
@@ -263,6 +278,44 @@ fn prepare_scan(
     Ok(Some(PreparedScan::new(field, scan, &query.scan_model)))
 }
 
+/// The search a query runs: basins where it applies (scan and fused objectives, refined,
+/// asked for), else sampled.
+fn searched_by(query: &Query, inputs: &Inputs) -> Search {
+    let applies = query.refine
+        && inputs.prepared_scan.is_some()
+        && matches!(inputs.objective, Objective::Scan | Objective::Fused);
+    if applies {
+        query.search
+    } else {
+        Search::Sampled
+    }
+}
+
+/// The basins over the whole map added to `est`'s modes as competitors of the answer
+/// ([`crate::mcl::basins`]); how many were new.
+fn add_basins(
+    query: &Query,
+    inputs: &Inputs,
+    scores: &Scores,
+    hypotheses: &[Pose2f],
+    est: &mut Estimate,
+) -> usize {
+    let (Some(scan), Some(prepared_scan)) = (&scores.scan, &inputs.prepared_scan) else {
+        return 0;
+    };
+    let (vision_scores, _, _) = scores.vision(query.alpha);
+    let levels: Option<Vec<f64>> = vision_scores.map(|s| {
+        let max = s.par_iter().copied().max().unwrap_or(0);
+        (0..=max as u32)
+            .map(|v| scores.vision_log_likelihood(query.alpha, v))
+            .collect()
+    });
+    let vision = vision_scores.zip(levels.as_deref());
+    let temper = INDEPENDENT_BEAMS / prepared_scan.beams_used().max(1) as f64;
+    let mass = mass_scores(vision, scan, temper.min(1.0));
+    est.add_competitors(map_wide_basins(hypotheses, &mass, BASINS))
+}
+
 /// Every hypothesis scored: S (and with extents T), and the scan term.
 struct Scores<'p> {
     /// The vision term (vision and fused modes): S, or T with extents.
@@ -365,8 +418,10 @@ fn scan_scores(
         return Ok((None, None));
     };
     let (vision_scores, vision_mean, vision_alpha) = scores.vision(query.alpha);
+    // The basins rank every hypothesis by its scan term, so they need all of them.
+    let every = query.exhaustive || searched_by(query, inputs) == Search::Basins;
     let Some(vision_scores) =
-        vision_scores.filter(|_| inputs.objective == Objective::Fused && !query.exhaustive)
+        vision_scores.filter(|_| inputs.objective == Objective::Fused && !every)
     else {
         return Ok((
             Some(scan_log_likelihoods_until(scan, hypotheses, cancel)),
@@ -489,6 +544,7 @@ fn refine(
     inputs: &Inputs,
     scores: &Scores,
     mut est: Estimate,
+    competitors: usize,
 ) -> (Estimate, Option<Refinement>) {
     let (Some(_), Some(scan), Some(field), true) = (
         &inputs.prepared_scan,
@@ -515,6 +571,14 @@ fn refine(
         lambda: query.lambda,
         floor: Covariance::ZERO,
     };
+    let params = RefineParams {
+        starts: query.refine_params.starts + competitors,
+        ..query.refine_params
+    };
+    let refine_inputs = RefineInputs {
+        params: &params,
+        ..refine_inputs
+    };
     let refinement = refine_estimate(&refine_inputs, &est);
     if let Some(r) = &refinement {
         let optima = refined_optima(&est, r);
@@ -525,6 +589,7 @@ fn refine(
 
 /// What the stages produced, before it becomes a [`Localization`].
 struct Stages<'p> {
+    search: Search,
     inputs: Inputs,
     scores: Scores<'p>,
     estimate: Estimate,
@@ -617,6 +682,7 @@ impl Stages<'_> {
             estimate: est,
             refinement,
             bounded: scores.bounded,
+            search: self.search,
             warnings: inputs.warnings,
             chosen_mode: answer_mode.chosen,
             ambiguous: answer_mode.ambiguous,

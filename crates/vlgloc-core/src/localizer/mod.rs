@@ -32,7 +32,7 @@ pub use localize::{Localization, Timings, localize};
 pub use pose_terms::{PoseTerms, terms_at_poses};
 pub use prepared::{PrepareOptions, PrepareTimings, PreparedMap, geometry_key};
 pub use prepared_store::{PreparedStore, StoreReport};
-pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, VisibilityBackend};
+pub use query::{DEFAULT_HEATMAP_CELL_M, DEFAULT_HYPOTHESES, Query, Search, VisibilityBackend};
 pub use refinement::Refinement;
 pub use session_request::{SessionRequest, SessionStart};
 pub use tracker::{TrackFrame, TrackStep, TrackingOptions, TrackingSession, VisionLikelihood};

@@ -25,6 +25,30 @@ pub enum VisibilityBackend {
     Exact,
 }
 
+/// How the global step looks for the answer (scan and fused objectives, refined).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Search {
+    /// The paper's: the argmax of the uniform hypotheses, refined from it and its next
+    /// strongest modes; the ambiguity from the modes of its best hypotheses (default).
+    #[default]
+    Sampled,
+    /// Sampled, then the basins over the whole map ([`crate::mcl::basins`]): every
+    /// hypothesis's scan term, the strongest basins by mass score refined too, and the
+    /// answer's ambiguity weighed against all of them. Not yet the default: on the demo
+    /// store it calls some right answers ambiguous (docs/benchmarks.md).
+    Basins,
+}
+
+impl std::fmt::Display for Search {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Search::Sampled => "sampled",
+            Search::Basins => "basins",
+        })
+    }
+}
+
 /// One localization request. Only the observation is required.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -72,6 +96,9 @@ pub struct Query {
     /// Fused mode: compute the scan likelihood of every hypothesis, rather than only where
     /// it can change the answer (the estimate is the same; for checking and timing).
     pub exhaustive: bool,
+    /// How the answer is searched for ([`Search`]); vision mode and unrefined queries
+    /// always search as sampled.
+    pub search: Search,
 }
 
 impl Default for Query {
@@ -98,6 +125,7 @@ impl Default for Query {
             refine_params: RefineParams::default(),
             rescore: RescoreParams::default(),
             exhaustive: false,
+            search: Search::default(),
         }
     }
 }

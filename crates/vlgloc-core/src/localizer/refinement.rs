@@ -6,9 +6,11 @@ use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Objective;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, LikelihoodField};
+use crate::mcl::basins::INDEPENDENT_BEAMS;
 use crate::mcl::covariance::Covariance;
 use crate::mcl::estimate::{Estimate, RefinedOptimum};
 use crate::mcl::refine::{RefineParams, Refined, refine};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The refined answer of a query.
@@ -35,13 +37,6 @@ pub struct Refinement {
     /// Beams the refinement used.
     pub beams: usize,
 }
-
-/// Beams of a scan counted as independent when the refined optima are weighed against each
-/// other. The scan's likelihood multiplies every beam's as if independent, but neighbouring
-/// beams see the same surfaces and share the map's errors (an unmapped shelf corrupts a run
-/// of them), so a gap of ℓ nats over n beams is worth ℓ·30/n: AMCL's default `max_beams`,
-/// the count its likelihood field is meant to be used with.
-pub const INDEPENDENT_BEAMS: f64 = 30.0;
 
 /// What the refinement needs of the query.
 pub(crate) struct RefineInputs<'a> {
@@ -82,7 +77,7 @@ pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<R
     let prior = Covariance::diagonal(reach * reach, reach * reach, 1.0);
     let beam_temper = (INDEPENDENT_BEAMS / inputs.scan.beams() as f64).min(1.0);
     let refined: Vec<(Refined, f64, f64)> = starts
-        .iter()
+        .par_iter()
         .map(|&start| {
             let s0 = inputs.score_at.map(|f| f(start.into()));
             let r = refine(inputs.field, inputs.scan, start, inputs.params, |p| match (

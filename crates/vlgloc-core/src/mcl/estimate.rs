@@ -321,6 +321,29 @@ pub struct RefinedOptimum {
 }
 
 impl Estimate {
+    /// Add `basins` (modes found elsewhere, [`crate::mcl::basins`]) as competitors of the
+    /// answer: each one farther than a mode's radius from every mode joins the modes with
+    /// no share of its own (its share comes from its refined optimum's mass,
+    /// [`Estimate::reweigh_modes`]). Returns how many joined.
+    pub fn add_competitors(&mut self, basins: Vec<LikelihoodMode>) -> usize {
+        let mut added = 0;
+        for mut b in basins {
+            let known = self.modes.iter().any(|m| {
+                crate::mcl::modes::within_mode_radius(&m.pose, &b.best)
+                    || crate::mcl::modes::within_mode_radius(&m.best, &b.best)
+            });
+            if known {
+                continue;
+            }
+            b.weight = 0.0;
+            self.mode_moments.push((0.0, b.pose, b.covariance));
+            self.modes.push(b);
+            self.mode_count += 1;
+            added += 1;
+        }
+        added
+    }
+
     /// Re-weigh the modes that refinement polished by the masses of the optima they reached.
     ///
     /// A mode's sampled share sums the likelihood of the hypotheses that happened to fall in

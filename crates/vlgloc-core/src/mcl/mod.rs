@@ -12,6 +12,7 @@
 //! stops early when it fires. [`bounded`] computes the scan term only where the fused
 //! objective's bound still needs it.
 
+pub mod basins;
 pub mod bounded;
 pub mod covariance;
 pub mod estimate;

@@ -88,7 +88,7 @@ pub fn best_candidates(ll: &[f64], k: usize) -> Vec<usize> {
 }
 
 /// Whether `b` lies within a mode's radius of `a` (in position and heading).
-fn within_mode_radius(a: &Pose2, b: &Pose2) -> bool {
+pub fn within_mode_radius(a: &Pose2, b: &Pose2) -> bool {
     a.distance_m(b) <= MODE_RADIUS_M && wrap_angle(a.theta - b.theta).abs() <= MODE_RADIUS_RAD
 }
 
@@ -113,14 +113,32 @@ pub fn cluster_weighted(
     members: impl Iterator<Item = (usize, f64)>,
 ) -> Vec<LikelihoodMode> {
     let mut clusters: Vec<(Pose2, Vec<(usize, f64)>)> = vec![];
+    // Seeds by grid cell of a mode's radius, so a member looks at the 3×3 cells around it
+    // rather than at every mode; the first mode within reach (in creation order) is the one
+    // a linear scan would find.
+    let mut by_cell: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    let cell_of = |p: &Pose2| {
+        (
+            (p.x / MODE_RADIUS_M).floor() as i64,
+            (p.y / MODE_RADIUS_M).floor() as i64,
+        )
+    };
     for (i, w) in members {
         let p: Pose2 = hypotheses[i].into();
-        match clusters
-            .iter_mut()
-            .find(|(seed, _)| within_mode_radius(seed, &p))
-        {
-            Some((_, m)) => m.push((i, w)),
-            None => clusters.push((p, vec![(i, w)])),
+        let (cx, cy) = cell_of(&p);
+        let first = (-1..=1)
+            .flat_map(|dx| (-1..=1).map(move |dy| (cx + dx, cy + dy)))
+            .filter_map(|c| by_cell.get(&c))
+            .flatten()
+            .copied()
+            .filter(|&k| within_mode_radius(&clusters[k].0, &p))
+            .min();
+        match first {
+            Some(k) => clusters[k].1.push((i, w)),
+            None => {
+                by_cell.entry((cx, cy)).or_default().push(clusters.len());
+                clusters.push((p, vec![(i, w)]));
+            }
         }
     }
     let total: f64 = clusters
@@ -282,5 +300,40 @@ mod tests {
             Some(0)
         );
         assert_eq!(tracked_mode(&[], Some(&near_second), 10.0), None);
+    }
+
+    #[test]
+    fn the_cell_index_joins_each_member_to_the_mode_a_linear_scan_finds() {
+        // Poses on a 6 m square, some near cell edges and the heading wrap.
+        let h: Vec<Pose2f> = (0..3000u64)
+            .map(|i| {
+                let r = crate::mcl::hypotheses::splitmix64(i);
+                let f = |k: u32| ((r >> k) & 0xffff) as f32 / 65536.0;
+                Pose2f {
+                    x: f(0) * 6.0 - 3.0,
+                    y: f(16) * 6.0 - 3.0,
+                    theta: f(32) * 6.4 - 3.2,
+                }
+            })
+            .collect();
+        let ll: Vec<f64> = (0..h.len()).map(|i| -(i as f64) * 1e-3).collect();
+        let order: Vec<usize> = (0..h.len()).collect();
+        let modes = cluster_modes(&h, &ll, &order, 0.0);
+        // The linear scan: each member joins the first seed within reach.
+        let mut seeds: Vec<(Pose2, Vec<usize>)> = vec![];
+        for &i in &order {
+            let p: Pose2 = h[i].into();
+            match seeds.iter_mut().find(|(s, _)| within_mode_radius(s, &p)) {
+                Some((_, m)) => m.push(i),
+                None => seeds.push((p, vec![i])),
+            }
+        }
+        let mut by_index: Vec<Vec<usize>> =
+            modes.iter().map(|m| m.member_indices.clone()).collect();
+        let mut linear: Vec<Vec<usize>> = seeds.into_iter().map(|(_, m)| m).collect();
+        by_index.sort();
+        linear.sort();
+        assert!(linear.len() > 50, "{} modes", linear.len());
+        assert_eq!(by_index, linear);
     }
 }

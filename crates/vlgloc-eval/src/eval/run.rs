@@ -230,6 +230,10 @@ pub struct EvalSettings {
     /// ([`vlgloc_core::localizer::tracker::START_SIGMA`]), not from the global hypotheses.
     #[serde(default)]
     pub tracking_from_truth: bool,
+    /// How the refined methods search (`vs-refined`, `mcl-refined`): sampled by default, the
+    /// search docs/results.md's tables measure; the paper's methods always sample.
+    #[serde(default)]
+    pub search: vlgloc_core::localizer::Search,
 }
 
 impl Default for EvalSettings {
@@ -250,6 +254,7 @@ impl Default for EvalSettings {
             vision_likelihood: None,
             detection_temperature: None,
             tracking_from_truth: false,
+            search: Default::default(),
         }
     }
 }
@@ -840,6 +845,7 @@ impl<'a> Evaluator<'a> {
                     alpha: self.settings.alpha,
                     lambda: self.settings.lambda,
                     visibility: VisibilityBackend::Fast,
+                    search: self.settings.search,
                     heatmap_cell_m: None,
                     extent: vlgloc_core::likelihood::extent::ExtentParams {
                         enabled: m.uses_extents(),

@@ -25,7 +25,7 @@ use vlgloc_core::geometry::Aabb;
 use vlgloc_core::likelihood::Objective;
 use vlgloc_core::limits::Cancel;
 use vlgloc_core::limits::caps::check_position;
-use vlgloc_core::localizer::{self, PrepareOptions, PreparedMap, Query, VisibilityBackend};
+use vlgloc_core::localizer::{self, PrepareOptions, PreparedMap, Query, Search, VisibilityBackend};
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::estimate::Estimator;
 use vlgloc_core::mcl::heatmap::Heatmap;
@@ -60,6 +60,8 @@ pub struct LocalizeRequest {
     pub refine: Option<bool>,
     /// Fused mode: compute the scan likelihood of every hypothesis (default false).
     pub exhaustive: Option<bool>,
+    /// `sampled` (the paper's, default) or `basins`, as `vlgloc localize --search`.
+    pub search: Option<Search>,
     pub visibility: Option<VisibilityBackend>,
     /// Heatmap cell, metres; at most `--max-heatmap-cells` cells over the map. Default
     /// 0.1 m, or coarser on maps too large for that.
@@ -180,6 +182,7 @@ fn query_for(req: &LocalizeRequest, state: &AppState, cancel: &Cancel) -> Query 
         layers: state.recorder.is_some(),
         refine: req.refine.unwrap_or(true),
         exhaustive: req.exhaustive.unwrap_or(false),
+        search: req.search.unwrap_or_default(),
         limits: state.config.limits.clone(),
         cancel: cancel.clone(),
         ..Default::default()
