@@ -279,6 +279,19 @@ test('the answer a robot acts on: refined pose, 3-σ ellipse, modes, and the amb
   assert.equal(await page.getByTestId('loc-ambiguous').count(), result.ambiguous ? 1 : 0);
   await env.screenshot(page, 'localize-uncertainty');
 
+  // The whole map's basins: asked for, said in the answer and the panel.
+  assert.equal(req.postDataJSON().search, undefined, 'the sampled search by default');
+  assert.equal(result.search, 'sampled');
+  await page.getByTestId('loc-basins').check();
+  const withBasins = await run(page);
+  assert.equal(withBasins.req.postDataJSON().search, 'basins');
+  const basinsAnswer = await withBasins.res.json();
+  assert.equal(basinsAnswer.search, 'basins');
+  assert.ok(basinsAnswer.mode_count >= result.mode_count);
+  assert.equal(await page.getByTestId('loc-modes').getAttribute('data-search'), 'basins');
+  assert.match(await page.getByTestId('loc-modes').textContent(), /over the whole map/);
+  await page.getByTestId('loc-basins').uncheck();
+
   // Refinement off: the paper's sampled answer, no global marker.
   await page.getByTestId('loc-refine').uncheck();
   const second = await run(page);

@@ -22,6 +22,7 @@ export function buildRequest(input) {
   const estimator = $('loc-estimator').value;
   if (estimator) opts.estimator = estimator;
   if (!$('loc-refine').checked) opts.refine = false;
+  if ($('loc-basins').checked) opts.search = 'basins';
   const excluded = input.excluded();
   if (excluded.length) opts.exclude_labels = excluded;
   const excludeMode = $('loc-exclude-mode').value;

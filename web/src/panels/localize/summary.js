@@ -45,8 +45,8 @@ export function summaryLines(run) {
     lines.push(
       el(
         'div',
-        { class: 'line', 'data-testid': 'loc-modes', 'data-count': r.mode_count },
-        `${r.mode_count} mode${r.mode_count === 1 ? '' : 's'} among the best hypotheses: ` +
+        { class: 'line', 'data-testid': 'loc-modes', 'data-count': r.mode_count, 'data-search': r.search },
+        `${r.mode_count} mode${r.mode_count === 1 ? '' : 's'} ${r.search === 'basins' ? 'over the whole map (search: basins)' : 'among the best hypotheses'}: ` +
           r.modes.map((m) => `${Math.round(100 * m.share)}%${m.chosen ? ' (answer)' : ''}`).join(', '),
       ),
     );
