@@ -77,7 +77,6 @@ mod tests {
 
     #[test]
     fn the_vision_term_weighs_in_at_its_score_level() {
-        let h = vec![pose(0.0, 0.0), pose(10.0, 0.0)];
         let scores = [3u16, 1];
         let vision = [-3.0, -2.0, -1.0, 0.0];
         let mass = mass_scores(Some((&scores, &vision)), &[-10.0, -10.0], 0.5);
