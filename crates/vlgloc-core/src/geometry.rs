@@ -271,3 +271,123 @@ impl From<Pose2f> for Pose2 {
         Pose2::new(p.x as f64, p.y as f64, p.theta as f64)
     }
 }
+
+/// Boxes bucketed on a uniform grid, for "which boxes may contain this point" in a few
+/// steps instead of a test of every box. A box is listed in every bucket it overlaps, grown
+/// by a micrometre (and a billionth of its coordinates) so that point tests which round
+/// at a box's edge still find it; callers test the candidates exactly.
+#[derive(Clone, Debug, Default)]
+pub struct BoxBuckets {
+    origin: [f64; 2],
+    inv_side: f64,
+    cols: usize,
+    rows: usize,
+    /// Per bucket: where its boxes start in `items` (one more at the end).
+    starts: Vec<u32>,
+    /// Box indices, ascending within each bucket.
+    items: Vec<u32>,
+}
+
+impl BoxBuckets {
+    /// The buckets of `boxes` (empty or non-finite boxes are never candidates): about four
+    /// buckets per box over the boxes' union.
+    pub fn new(boxes: &[Aabb]) -> BoxBuckets {
+        let finite = |b: &&Aabb| b.min.iter().chain(&b.max).all(|v| v.is_finite()) && !b.is_empty();
+        let grown: Vec<Option<Aabb>> = boxes
+            .iter()
+            .map(|b| Some(b).filter(finite).map(grown_by_rounding_slack))
+            .collect();
+        let union = grown
+            .iter()
+            .flatten()
+            .fold(Aabb::empty(), |u, b| u.union(b));
+        if union.is_empty() {
+            return BoxBuckets::default();
+        }
+        let n = grown.iter().flatten().count() as f64;
+        let side = ((union.width() * union.height()) / (4.0 * n)).sqrt();
+        let side = side
+            .max(union.width().max(union.height()) / 4096.0)
+            .max(1e-9);
+        let cells = |len: f64| ((len / side).floor() as usize + 1).min(4096);
+        let (cols, rows) = (cells(union.width()), cells(union.height()));
+        let mut b = BoxBuckets {
+            origin: union.min,
+            inv_side: 1.0 / side,
+            cols,
+            rows,
+            starts: vec![0; cols * rows + 1],
+            items: vec![],
+        };
+        let spans: Vec<Option<[usize; 4]>> = grown.iter().map(|g| g.map(|g| b.span(&g))).collect();
+        for [c0, c1, r0, r1] in spans.iter().flatten() {
+            for r in *r0..=*r1 {
+                for c in *c0..=*c1 {
+                    b.starts[r * cols + c + 1] += 1;
+                }
+            }
+        }
+        for i in 0..cols * rows {
+            b.starts[i + 1] += b.starts[i];
+        }
+        let mut fill = b.starts.clone();
+        b.items = vec![0; b.starts[cols * rows] as usize];
+        for (k, span) in spans.iter().enumerate() {
+            let Some([c0, c1, r0, r1]) = *span else {
+                continue;
+            };
+            for r in r0..=r1 {
+                for c in c0..=c1 {
+                    let at = &mut fill[r * cols + c];
+                    b.items[*at as usize] = k as u32;
+                    *at += 1;
+                }
+            }
+        }
+        b
+    }
+
+    /// Bucket columns and rows a box covers, clamped to the grid.
+    fn span(&self, g: &Aabb) -> [usize; 4] {
+        let at =
+            |v: f64, o: f64, n: usize| (((v - o) * self.inv_side).max(0.0) as usize).min(n - 1);
+        [
+            at(g.min[0], self.origin[0], self.cols),
+            at(g.max[0], self.origin[0], self.cols),
+            at(g.min[1], self.origin[1], self.rows),
+            at(g.max[1], self.origin[1], self.rows),
+        ]
+    }
+
+    /// The boxes that may contain `p`, ascending; empty off the grid (or for NaN).
+    pub fn candidates(&self, p: [f64; 2]) -> &[u32] {
+        let (x, y) = (
+            (p[0] - self.origin[0]) * self.inv_side,
+            (p[1] - self.origin[1]) * self.inv_side,
+        );
+        if !(x >= 0.0 && y >= 0.0 && x < self.cols as f64 && y < self.rows as f64) {
+            return &[];
+        }
+        let i = y as usize * self.cols + x as usize;
+        &self.items[self.starts[i] as usize..self.starts[i + 1] as usize]
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        (self.starts.len() + self.items.len()) * 4
+    }
+}
+
+/// `b` grown by a micrometre plus a billionth of its largest coordinate: more than any
+/// rounding of a point test at its edge.
+fn grown_by_rounding_slack(b: &Aabb) -> Aabb {
+    let scale = b
+        .min
+        .iter()
+        .chain(&b.max)
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let slack = 1e-6 + scale * 1e-9;
+    Aabb {
+        min: [b.min[0] - slack, b.min[1] - slack],
+        max: [b.max[0] + slack, b.max[1] + slack],
+    }
+}

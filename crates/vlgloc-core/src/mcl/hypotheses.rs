@@ -8,7 +8,7 @@
 //! neighbouring hypotheses in the same cache lines; the order is part of the deterministic
 //! output, shared by every method.
 
-use crate::geometry::{Aabb, Pose2f};
+use crate::geometry::{Aabb, BoxBuckets, Pose2f};
 use crate::map::{FootprintMap, OccupancyGrid};
 use crate::{Error, Result};
 use rand::{Rng, RngExt, SeedableRng};
@@ -39,6 +39,45 @@ pub struct HypothesisSpace {
     /// tested exactly against the footprints).
     boundary: Vec<bool>,
     footprints: FootprintMap,
+    /// What the lookups above are made fast by, derived from the fields above.
+    index: SpaceIndex,
+}
+
+/// Derived from a region: the lattice's rotation, per lattice cell whether it is eligible
+/// and a boundary cell (one byte where a binary search over the cells took 22 steps), and
+/// the footprints bucketed by their boxes (a point is tested against the few whose box
+/// may hold it, not against all of them).
+#[derive(Clone, Debug, Default)]
+struct SpaceIndex {
+    sin_cos: (f64, f64),
+    /// Per lattice cell: [`NOT_ELIGIBLE`], [`ELIGIBLE`] or [`ELIGIBLE_BOUNDARY`].
+    code: Vec<u8>,
+    footprints: BoxBuckets,
+}
+
+const NOT_ELIGIBLE: u8 = 0;
+const ELIGIBLE: u8 = 1;
+const ELIGIBLE_BOUNDARY: u8 = 2;
+
+impl SpaceIndex {
+    fn of(yaw: f64, lattice: usize, cells: &[u32], boundary: &[bool], fm: &FootprintMap) -> Self {
+        let mut code = vec![NOT_ELIGIBLE; lattice];
+        for (&c, &b) in cells.iter().zip(boundary) {
+            code[c as usize] = if b { ELIGIBLE_BOUNDARY } else { ELIGIBLE };
+        }
+        let boxes: Vec<Aabb> = fm.footprints.iter().map(ring_box).collect();
+        SpaceIndex {
+            sin_cos: yaw.sin_cos(),
+            code,
+            footprints: BoxBuckets::new(&boxes),
+        }
+    }
+}
+
+/// The box of every ring of a footprint, holes included (the even-odd test counts them).
+fn ring_box(f: &crate::map::Footprint) -> Aabb {
+    (f.polygons.iter().flat_map(|p| p.rings()))
+        .fold(Aabb::empty(), |b, r| b.union(&Aabb::of_points(r)))
 }
 
 impl HypothesisSpace {
@@ -72,6 +111,7 @@ impl HypothesisSpace {
             cells: vec![],
             boundary: vec![],
             footprints: footprints.clone(),
+            index: SpaceIndex::default(),
         };
         let classified = space.classify(n, &free);
         if classified.is_empty() {
@@ -81,10 +121,12 @@ impl HypothesisSpace {
                 "no space outside the footprints: without an occupancy grid, hypotheses fill the footprints' bounding box minus their interiors, and nothing is left"
             }));
         }
-        let (cells, boundary) = classified.into_iter().unzip();
+        let (cells, boundary): (Vec<u32>, Vec<bool>) = classified.into_iter().unzip();
+        let index = SpaceIndex::of(yaw, n as usize, &cells, &boundary, footprints);
         Ok(HypothesisSpace {
             cells,
             boundary,
+            index,
             ..space
         })
     }
@@ -187,21 +229,33 @@ impl HypothesisSpace {
             .flat_map(|f| &f.polygons)
             .map(|p| p.exterior.len() + p.holes.iter().map(Vec::len).sum::<usize>())
             .sum();
-        self.cells.len() * 4 + self.boundary.len() + vertices * 16
+        self.cells.len() * 4
+            + self.boundary.len()
+            + vertices * 16
+            + self.index.code.len()
+            + self.index.footprints.memory_bytes()
     }
 
     /// Whether a map-frame position is in the sampling region (cell eligible, and outside
     /// every footprint).
     pub fn contains(&self, p: [f64; 2]) -> bool {
-        match self.eligible_cell_of(p) {
-            Some(k) => !self.boundary[k] || !self.footprints.contains(p),
-            None => false,
+        match self.lattice_cell_of(p).map(|i| self.index.code[i]) {
+            Some(ELIGIBLE) => true,
+            Some(ELIGIBLE_BOUNDARY) => !self.footprints_contain(p),
+            _ => false,
         }
     }
 
-    /// Index into the eligible cells of the cell containing `p`, if it is eligible.
-    fn eligible_cell_of(&self, p: [f64; 2]) -> Option<usize> {
-        let (s, c) = self.yaw.sin_cos();
+    /// Whether `p` is inside a footprint: [`FootprintMap::contains`], testing only the
+    /// footprints whose box may hold `p`.
+    fn footprints_contain(&self, p: [f64; 2]) -> bool {
+        let all = &self.footprints.footprints;
+        (self.index.footprints.candidates(p).iter()).any(|&k| all[k as usize].contains(p))
+    }
+
+    /// Row-major index of the lattice cell containing `p`, if any.
+    fn lattice_cell_of(&self, p: [f64; 2]) -> Option<usize> {
+        let (s, c) = self.index.sin_cos;
         let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
         let gx = (c * dx + s * dy) / self.cell_m;
         let gy = (-s * dx + c * dy) / self.cell_m;
@@ -209,7 +263,14 @@ impl HypothesisSpace {
         if !((0.0..self.cols as f64).contains(&gx) && (0.0..self.rows as f64).contains(&gy)) {
             return None;
         }
-        let i = u32::try_from(gy as usize * self.cols + gx as usize).ok()?;
+        let i = gy as usize * self.cols + gx as usize;
+        (i < self.index.code.len()).then_some(i)
+    }
+
+    /// Index into the eligible cells of the cell containing `p`, if it is eligible.
+    #[cfg(test)]
+    fn eligible_cell_of(&self, p: [f64; 2]) -> Option<usize> {
+        let i = u32::try_from(self.lattice_cell_of(p)?).ok()?;
         self.cells.binary_search(&i).ok()
     }
 
@@ -250,7 +311,7 @@ impl HypothesisSpace {
             // Rejection inside the cell keeps the density uniform over its free part; the
             // centre is outside every footprint, so it is a safe last resort.
             let mut tries = 0;
-            while self.footprints.contains(p) {
+            while self.footprints_contain(p) {
                 tries += 1;
                 p = if tries < 32 {
                     self.cell_point(cell, rng.random(), rng.random())
@@ -319,6 +380,9 @@ impl HypothesisSpace {
                 boundary.len()
             )));
         }
+        // In the lattice, checked above.
+        let lattice = lattice.unwrap_or_default();
+        let index = SpaceIndex::of(yaw, lattice, &cells, &boundary, footprints);
         Ok(HypothesisSpace {
             origin: [x, y],
             yaw,
@@ -328,6 +392,7 @@ impl HypothesisSpace {
             cells,
             boundary,
             footprints: footprints.clone(),
+            index,
         })
     }
 

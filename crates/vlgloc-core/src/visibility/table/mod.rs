@@ -36,16 +36,23 @@
 //! never answers for a place it was not built for. Entries are segment ids whose owners are
 //! footprint indices, so relabeling footprints never invalidates the table.
 //!
-//! Files: `lookup.rs` (the table and one ray's lookup), `build.rs`, `marks.rs` (the packed
+//! Files: `lookup.rs` (the table and one ray's lookup), `build.rs` (cells and budget),
+//! `sweep.rs` (the first hit per cell and bin), `entries.rs` (the entries and candidate sets,
+//! streamed band by band), `reference.rs` (the build before it streamed, which the tests
+//! hold it to bit for bit), `marks.rs` (the packed
 //! per-query marks and the label counter), `values.rs` (the value counters), `stored.rs` (the
 //! table on disk, for the prepared-map cache).
 
 mod build;
+mod entries;
 mod lookup;
 mod marks;
 mod stored;
+mod sweep;
 mod values;
 
+#[cfg(test)]
+mod reference;
 #[cfg(test)]
 mod tests;
 

@@ -176,3 +176,93 @@ fn a_table_that_cannot_fit_its_budget_is_refused() {
     let e = e.to_string();
     assert!(e.contains("1048576 bytes") && e.contains("exact"), "{e}");
 }
+
+/// `n` boxes of 0.3–1.5 m at pseudo-random places over `extent` × `extent` m.
+fn random_boxes(n: usize, extent: f64, seed: u64) -> FootprintMap {
+    let mut z = seed;
+    let mut next = move || {
+        z = crate::mcl::hypotheses::splitmix64(z);
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let footprints = (0..n)
+        .map(|i| {
+            let (x, y) = (next() * (extent - 2.0), next() * (extent - 2.0));
+            let (w, h) = (0.3 + next() * 1.2, 0.3 + next() * 1.2);
+            let name = format!("f{}", i % 7);
+            Footprint::new(&name, &name, Polygon::rectangle([x, y], [x + w, y + h]))
+        })
+        .collect();
+    FootprintMap::new(footprints)
+}
+
+#[test]
+fn streamed_build_equals_the_reference_build() {
+    let cases: [(FootprintMap, f64, TableConfig); 3] = [
+        // Few candidate sets: one list for the whole map.
+        (random_boxes(6, 8.0, 1), 8.0, TableConfig::default()),
+        // Many: per-block lists.
+        (
+            random_boxes(60, 20.0, 2),
+            6.0,
+            TableConfig {
+                cell_m: 0.1,
+                angle_bins: 360,
+                ..TableConfig::default()
+            },
+        ),
+        // A budget that coarsens the cells.
+        (
+            random_boxes(30, 14.0, 3),
+            10.0,
+            TableConfig {
+                max_bytes: 40 << 20,
+                ..TableConfig::default()
+            },
+        ),
+    ];
+    let mut globals = vec![];
+    for (i, (map, range, config)) in cases.into_iter().enumerate() {
+        let scene = Scene::from_footprints(&map).unwrap();
+        let exact = Arc::new(ExactVisibility::new(&scene));
+        let bounds = map.aabb();
+        let region = |p: [f64; 2]| !map.contains(p);
+        let new = VisibilityTable::build(&scene, exact.clone(), bounds, &region, range, config);
+        let old = VisibilityTable::build_reference(&scene, exact, bounds, &region, range, config);
+        let (new, old) = (new.unwrap(), old.unwrap());
+        assert!(new.identical(&old), "case {i}: the tables differ");
+        assert_eq!(new.unsure_entries, old.unsure_entries, "case {i}");
+        assert!(new.unsure_entries > 0, "case {i}: something to resolve");
+        globals.push(new.global_candidates);
+    }
+    assert_eq!(
+        globals,
+        [true, false, true],
+        "both kinds of candidate lists"
+    );
+}
+
+#[test]
+fn a_lattice_too_fine_for_the_budget_is_given_up_early() {
+    // 40 × 40 m at 2.5 cm is 2.56 million cells; the budget fits about 60,000 rows, so the
+    // build coarsens about 20 times. Counting every lattice of those steps in full took
+    // 13 million region tests; giving each one up once its count passes the budget takes
+    // fewer than the finest lattice alone.
+    let (scene, exact) = two_boxes();
+    let bounds = Aabb {
+        min: [-20.0, -20.0],
+        max: [20.0, 20.0],
+    };
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let region = |p: [f64; 2]| {
+        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        !(p[0] > -4.0 && p[0] < 4.0 && p[1] > -4.0 && p[1] < 1.0)
+    };
+    let config = TableConfig {
+        max_bytes: 170 << 20,
+        ..TableConfig::default()
+    };
+    let table = VisibilityTable::build(&scene, exact, bounds, &region, 10.0, config).unwrap();
+    assert!(table.cell_m > 0.15, "coarsened to {} m", table.cell_m);
+    let calls = calls.into_inner();
+    assert!(calls < 1600 * 1600, "{calls} region tests");
+}
