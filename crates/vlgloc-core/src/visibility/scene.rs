@@ -8,7 +8,7 @@
 
 use super::{HIT_WALL, HitCode, MAX_FOOTPRINTS};
 use crate::error::{Error, Result};
-use crate::geometry::point_segment_distance;
+use crate::geometry::{Aabb, BoxBuckets, point_segment_distance};
 use crate::map::footprints::{Polygon, signed_area};
 use crate::map::{FootprintMap, OccupancyGrid};
 
@@ -109,36 +109,48 @@ fn push_polygon(out: &mut Vec<Segment>, poly: &Polygon, owner: HitCode) {
     }
 }
 
-/// Occupied cells that are not within `margin_m` of a footprint.
+/// Occupied cells that are not within `margin_m` of a footprint. Each cell tests only the
+/// footprints whose box, grown by the margin, may hold it, and only their own segments.
 fn wall_mask(map: &FootprintMap, scene: &Scene, grid: &OccupancyGrid, margin_m: f64) -> Vec<bool> {
+    use rayon::prelude::*;
     let boxes: Vec<_> = map.footprints.iter().map(|f| f.aabb()).collect();
-    let mut mask = vec![false; grid.width * grid.height];
-    for row in 0..grid.height {
-        for col in 0..grid.width {
-            let idx = grid.index(col, row);
-            if !OccupancyGrid::is_occupied_value(grid.cells[idx]) {
-                continue;
-            }
-            let c = grid.cell_center(col, row);
-            let near_footprint = map.footprints.iter().enumerate().any(|(i, f)| {
-                let bb = &boxes[i];
-                if c[0] < bb.min[0] - margin_m
-                    || c[0] > bb.max[0] + margin_m
-                    || c[1] < bb.min[1] - margin_m
-                    || c[1] > bb.max[1] + margin_m
-                {
-                    return false;
-                }
-                f.contains(c)
-                    || scene
-                        .segments
-                        .iter()
-                        .filter(|s| s.owner as usize == i)
-                        .any(|s| s.distance_to(c) <= margin_m)
-            });
-            mask[idx] = !near_footprint;
+    let grown: Vec<Aabb> = (boxes.iter())
+        .map(|b| Aabb {
+            min: [b.min[0] - margin_m, b.min[1] - margin_m],
+            max: [b.max[0] + margin_m, b.max[1] + margin_m],
+        })
+        .collect();
+    let buckets = BoxBuckets::new(&grown);
+    let mut own: Vec<Vec<&Segment>> = vec![vec![]; map.footprints.len()];
+    for s in &scene.segments {
+        if let Some(list) = own.get_mut(s.owner as usize) {
+            list.push(s);
         }
     }
+    let near_footprint = |c: [f64; 2]| {
+        buckets.candidates(c).iter().any(|&i| {
+            let (i, bb) = (i as usize, &boxes[i as usize]);
+            if c[0] < bb.min[0] - margin_m
+                || c[0] > bb.max[0] + margin_m
+                || c[1] < bb.min[1] - margin_m
+                || c[1] > bb.max[1] + margin_m
+            {
+                return false;
+            }
+            map.footprints[i].contains(c) || own[i].iter().any(|s| s.distance_to(c) <= margin_m)
+        })
+    };
+    let mut mask = vec![false; grid.width * grid.height];
+    mask.par_chunks_mut(grid.width.max(1))
+        .enumerate()
+        .for_each(|(row, out)| {
+            for (col, m) in out.iter_mut().enumerate() {
+                let idx = grid.index(col, row);
+                if OccupancyGrid::is_occupied_value(grid.cells[idx]) {
+                    *m = !near_footprint(grid.cell_center(col, row));
+                }
+            }
+        });
     mask
 }
 
@@ -216,6 +228,62 @@ fn mask_boundary(grid: &OccupancyGrid, mask: &[bool]) -> Vec<Segment> {
 mod tests {
     use super::*;
     use crate::map::{Footprint, occupancy};
+
+    #[test]
+    fn the_indexed_wall_mask_equals_testing_every_footprint() {
+        // Every cell occupied, footprints in a row with rotated ones among them: the mask
+        // must be what testing each cell against every footprint and segment gives.
+        let mut grid =
+            OccupancyGrid::new_filled(160, 90, 0.05, [-0.4, -0.3, 0.0], occupancy::OCCUPIED);
+        grid.cells[5] = occupancy::FREE;
+        let footprints = (0..12)
+            .map(|i| {
+                let (x, y) = (0.6 * i as f64, 0.4 + 0.2 * (i % 3) as f64);
+                let mut poly = Polygon::rectangle([x, y], [x + 0.4, y + 2.0]);
+                if i % 4 == 1 {
+                    let (s, c) = (0.3f64.sin(), 0.3f64.cos());
+                    poly.exterior.iter_mut().for_each(|p| {
+                        *p = [
+                            x + c * (p[0] - x) - s * (p[1] - y),
+                            y + s * (p[0] - x) + c * (p[1] - y),
+                        ]
+                    });
+                }
+                Footprint::new(format!("f{i}"), "x", poly)
+            })
+            .collect();
+        let map = FootprintMap::new(footprints);
+        let scene = Scene::from_footprints(&map).unwrap();
+        let margin = 0.3;
+        let every = |c: [f64; 2]| {
+            map.footprints.iter().enumerate().any(|(i, f)| {
+                let bb = f.aabb();
+                let near_box = c[0] >= bb.min[0] - margin
+                    && c[0] <= bb.max[0] + margin
+                    && c[1] >= bb.min[1] - margin
+                    && c[1] <= bb.max[1] + margin;
+                near_box
+                    && (f.contains(c)
+                        || (scene.segments.iter())
+                            .any(|s| s.owner as usize == i && s.distance_to(c) <= margin))
+            })
+        };
+        let mask = wall_mask(&map, &scene, &grid, margin);
+        let mut walls = 0;
+        for row in 0..grid.height {
+            for col in 0..grid.width {
+                let i = grid.index(col, row);
+                let expected = OccupancyGrid::is_occupied_value(grid.cells[i])
+                    && !every(grid.cell_center(col, row));
+                assert_eq!(mask[i], expected, "cell ({col}, {row})");
+                walls += usize::from(expected);
+            }
+        }
+        assert!(
+            walls > 1000 && walls < grid.cells.len() - 1000,
+            "{walls} walls"
+        );
+    }
 
     #[test]
     fn segments_have_solid_on_the_left() {
