@@ -52,10 +52,11 @@ impl Blocks {
     }
 }
 
-/// The swept ids of the table rows `first..first + ids.len() / nb`.
+/// The swept ids of the table rows `first..first + ids.len() / nb`, and their owners.
 struct Window {
     first: usize,
     ids: Vec<u16>,
+    owners: Vec<HitCode>,
 }
 
 impl Window {
@@ -66,9 +67,7 @@ impl Window {
         let held_end = self.first + self.ids.len() / nb;
         let keep_from = lo.clamp(self.first, held_end);
         self.ids.drain(..(keep_from - self.first) * nb);
-        if keep_from == held_end {
-            self.ids.clear();
-        }
+        self.owners.drain(..(keep_from - self.first) * nb);
         let from = if self.ids.is_empty() { lo } else { held_end };
         self.first = lo;
         let old = self.ids.len();
@@ -76,11 +75,19 @@ impl Window {
         input
             .sweep
             .rows(&input.cells.centres[from..hi], &mut self.ids[old..]);
+        self.owners.resize(self.ids.len(), 0);
+        (self.owners[old..].par_chunks_mut(nb))
+            .zip(self.ids[old..].par_chunks(nb))
+            .for_each(|(o, ids)| {
+                o.iter_mut()
+                    .zip(ids)
+                    .for_each(|(o, &id)| *o = input.owner[id as usize])
+            });
     }
 
-    fn row(&self, row: usize, nb: usize) -> &[u16] {
+    fn row(&self, row: usize, nb: usize) -> (&[u16], &[HitCode]) {
         let at = (row - self.first) * nb;
-        &self.ids[at..at + nb]
+        (&self.ids[at..at + nb], &self.owners[at..at + nb])
     }
 }
 
@@ -111,6 +118,7 @@ pub(super) fn stream(input: &EntryInput) -> Built {
     let mut window = Window {
         first: 0,
         ids: vec![],
+        owners: vec![],
     };
     let mut unsure = 0;
     let mut rest: &mut [u16] = &mut entries;
@@ -165,28 +173,30 @@ impl Band<'_> {
         let row_keys: Vec<(usize, Vec<u64>)> = out
             .par_chunks_mut(nb)
             .enumerate()
-            .map(|(i, out)| {
+            .map_init(Vec::new, |differs, (i, out)| {
                 let row = self.first_row + i;
                 let cell = self.input.cells.centres[row].0;
-                let mut unsure = vec![];
-                for (o, e) in out.iter_mut().zip(self.row_keys(row, cell)) {
-                    *o = match e {
-                        Err(owner) => owner,
-                        Ok(key) => {
-                            unsure.push(key);
-                            UNSURE
-                        }
-                    };
-                }
-                (self.blocks.of(cell), unsure)
+                (
+                    self.blocks.of(cell),
+                    self.row_entries(row, cell, out, differs),
+                )
             })
             .collect();
-        let mut found: Vec<(u32, u64)> = (row_keys.iter())
-            .flat_map(|(b, k)| k.iter().map(move |&k| (*b as u32, k)))
+        // Each block's distinct keys: a hash set per block, then sorted.
+        let mut members = vec![vec![]; blocks.len()];
+        for (i, (b, _)) in row_keys.iter().enumerate() {
+            members[b - blocks.start].push(i);
+        }
+        let lists: Vec<Vec<u64>> = (members.par_iter())
+            .map(|rows| {
+                let mut set = KeySet::default();
+                for &i in rows {
+                    row_keys[i].1.iter().for_each(|&k| set.insert(k));
+                }
+                set.into_sorted()
+            })
             .collect();
-        found.par_sort_unstable();
-        found.dedup();
-        keys.push(found, blocks);
+        keys.push(lists, blocks);
         let keys = &*keys;
         out.par_chunks_mut(nb)
             .zip(row_keys.par_iter())
@@ -222,44 +232,58 @@ impl Band<'_> {
         ]
     }
 
-    /// Per bin of `row` (the row of `cell`): `Err(owner)` when sure, `Ok(key)` when unsure.
-    fn row_keys(&self, row: usize, cell: usize) -> impl Iterator<Item = Result<u64, HitCode>> + '_ {
+    /// One row's entries into `out`: the owner where sure, [`UNSURE`] where unsure, whose
+    /// keys (the sorted ids at bins k − 1, k, k + 1) are returned in bin order. `differs` is
+    /// scratch.
+    fn row_entries(
+        &self,
+        row: usize,
+        cell: usize,
+        out: &mut [u16],
+        differs: &mut Vec<u8>,
+    ) -> Vec<u64> {
         let nb = self.input.nb;
-        let own = self.window.row(row, nb);
-        let neighbours: Vec<&[u16]> = (self.neighbour_rows(cell).into_iter().flatten())
-            .map(|n| self.window.row(n, nb))
-            .collect();
-        let owner = self.input.owner;
-        (0..nb).map(move |k| {
-            let o = owner[own[k] as usize];
-            let mut triple = [own[(k + nb - 1) % nb], own[k], own[(k + 1) % nb]];
-            let differs = owner[triple[0] as usize] != o
-                || owner[triple[2] as usize] != o
-                || neighbours.iter().any(|n| owner[n[k] as usize] != o);
-            if !differs {
-                return Err(o);
+        let (ids, o) = self.window.row(row, nb);
+        let before = |k: usize| if k == 0 { nb - 1 } else { k - 1 };
+        let after = |k: usize| if k + 1 == nb { 0 } else { k + 1 };
+        // Plain loops over aligned slices, which the compiler vectorises.
+        differs.clear();
+        differs.resize(nb, 0);
+        differs[0] = u8::from(o[nb - 1] != o[0] || o[1] != o[0]);
+        let inner = o[..nb - 2].iter().zip(&o[1..nb - 1]).zip(&o[2..]);
+        for (d, ((a, m), b)) in differs[1..nb - 1].iter_mut().zip(inner) {
+            *d = u8::from(a != m) | u8::from(b != m);
+        }
+        differs[nb - 1] = u8::from(o[nb - 2] != o[nb - 1] || o[0] != o[nb - 1]);
+        for n in self.neighbour_rows(cell).into_iter().flatten() {
+            let (_, other) = self.window.row(n, nb);
+            for ((d, a), b) in differs.iter_mut().zip(other).zip(o) {
+                *d |= u8::from(a != b);
             }
-            triple.sort_unstable();
-            Ok(triple_key(triple))
-        })
+        }
+        let mut keys = vec![];
+        for (k, (out, &d)) in out.iter_mut().zip(differs.iter()).enumerate() {
+            if d == 0 {
+                *out = o[k];
+                continue;
+            }
+            keys.push(triple_key(sorted3(ids[before(k)], ids[k], ids[after(k)])));
+            *out = UNSURE;
+        }
+        keys
     }
 }
 
 impl BlockKeys {
-    /// Add the sorted distinct (block, key) pairs of one band's `blocks`, each block's first
+    /// Add the sorted distinct keys of one band's `blocks`, each block's first
     /// [`CAST_EXACTLY`] kept.
-    fn push(&mut self, mut found: Vec<(u32, u64)>, blocks: std::ops::Range<usize>) {
-        self.total += found.len();
-        let mut count = vec![0usize; blocks.len()];
-        found.retain(|&(b, _)| {
-            let n = &mut count[b as usize - blocks.start];
-            *n += 1;
-            *n <= CAST_EXACTLY as usize
-        });
-        for (i, b) in blocks.enumerate() {
-            self.block_start[b + 1] = self.block_start[b] + count[i].min(CAST_EXACTLY as usize);
+    fn push(&mut self, lists: Vec<Vec<u64>>, blocks: std::ops::Range<usize>) {
+        for (b, list) in blocks.zip(lists) {
+            self.total += list.len();
+            let kept = list.len().min(CAST_EXACTLY as usize);
+            self.block_start[b + 1] = self.block_start[b] + kept;
+            (self.keys).extend(list[..kept].iter().map(|&k| (b as u32, k)));
         }
-        self.keys.extend(found);
     }
 
     /// The table's entries and sets: per-block as they are, or — when every set of every
@@ -309,6 +333,66 @@ impl BlockKeys {
             unsure,
         }
     }
+}
+
+/// A set of keys by open addressing (keys are below [`EMPTY_SLOT`]): deduplicating a
+/// block's unsure entries, about ten times as many as its distinct sets, without sorting
+/// them all.
+#[derive(Default)]
+struct KeySet {
+    slots: Vec<u64>,
+    len: usize,
+}
+
+/// No key: segment ids are below `u16::MAX`, so keys are below this.
+const EMPTY_SLOT: u64 = u64::MAX;
+
+impl KeySet {
+    fn insert(&mut self, key: u64) {
+        if 2 * (self.len + 1) > self.slots.len() {
+            self.grow();
+        }
+        let mask = self.slots.len() - 1;
+        let mut i = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40) as usize & mask;
+        loop {
+            match self.slots[i] {
+                EMPTY_SLOT => {
+                    self.slots[i] = key;
+                    self.len += 1;
+                    return;
+                }
+                k if k == key => return,
+                _ => i = (i + 1) & mask,
+            }
+        }
+    }
+
+    fn grow(&mut self) {
+        let size = (self.slots.len() * 2).max(64);
+        let old = std::mem::replace(&mut self.slots, vec![EMPTY_SLOT; size]);
+        self.len = 0;
+        old.into_iter()
+            .filter(|&k| k != EMPTY_SLOT)
+            .for_each(|k| self.insert(k));
+    }
+
+    fn into_sorted(self) -> Vec<u64> {
+        let mut keys: Vec<u64> = self
+            .slots
+            .into_iter()
+            .filter(|&k| k != EMPTY_SLOT)
+            .collect();
+        keys.sort_unstable();
+        keys
+    }
+}
+
+/// The three ids in ascending order, without a sort's branches.
+#[inline]
+fn sorted3(a: u16, b: u16, c: u16) -> [u16; 3] {
+    let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+    let mid = (a as u32 + b as u32 + c as u32 - lo as u32 - hi as u32) as u16;
+    [lo, mid, hi]
 }
 
 /// Sorted segment ids of a candidate set, packed for deduplication.

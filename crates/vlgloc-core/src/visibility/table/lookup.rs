@@ -28,8 +28,10 @@ pub struct TableConfig {
     pub cell_m: f64,
     /// B, directions per full turn.
     pub angle_bins: u32,
-    /// Upper bound on the memory of the build (entries plus the per-entry segment ids it
-    /// sweeps into, 4 bytes per entry); the finished table keeps 2 bytes per entry.
+    /// The memory budget the cell size is chosen by: 4 bytes per entry plus the cell index.
+    /// (The build once held the swept segment ids beside the entries; it now sweeps a band
+    /// of rows at a time and peaks at about the finished table's 2 bytes per entry, but
+    /// sizes the cells as before, so every table stays the same.)
     pub max_bytes: usize,
 }
 

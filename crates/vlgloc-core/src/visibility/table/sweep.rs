@@ -59,7 +59,7 @@ impl<'a> Sweep<'a> {
         best_t.clear();
         best_t.resize(bins as usize, self.max_range_m);
         for (id, s) in self.tiles.candidates(c) {
-            if !s.faces(c) || s.distance_to(c) >= self.max_range_m {
+            if !s.faces(c) || beyond_range(s, c, self.max_range_m) {
                 continue;
             }
             let ra = [s.a[0] - c[0], s.a[1] - c[1]];
@@ -110,6 +110,28 @@ impl<'a> Sweep<'a> {
                 *r = id;
             }
         }
+    }
+}
+
+/// `s.distance_to(c) >= max_range_m`, with the square root (`hypot`) taken only when the
+/// squared distance is within a billionth of the range's square.
+#[inline]
+fn beyond_range(s: &Segment, c: [f64; 2], max_range_m: f64) -> bool {
+    let e = [s.b[0] - s.a[0], s.b[1] - s.a[1]];
+    let len2 = e[0] * e[0] + e[1] * e[1];
+    let t = if len2 > 0.0 {
+        (((c[0] - s.a[0]) * e[0] + (c[1] - s.a[1]) * e[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (dx, dy) = (s.a[0] + t * e[0] - c[0], s.a[1] + t * e[1] - c[1]);
+    let (d2, r2) = (dx * dx + dy * dy, max_range_m * max_range_m);
+    if d2 < r2 * (1.0 - 1e-9) {
+        false
+    } else if d2 > r2 * (1.0 + 1e-9) {
+        true
+    } else {
+        dx.hypot(dy) >= max_range_m
     }
 }
 
