@@ -179,10 +179,13 @@ fn a_table_that_cannot_fit_its_budget_is_refused() {
 
 /// `n` boxes of 0.3–1.5 m at pseudo-random places over `extent` × `extent` m.
 fn random_boxes(n: usize, extent: f64, seed: u64) -> FootprintMap {
-    let mut z = seed;
+    // xorshift64* (the hypotheses' SplitMix64 lives in `mcl`, above this layer).
+    let mut z = seed | 1;
     let mut next = move || {
-        z = crate::mcl::hypotheses::splitmix64(z);
-        (z >> 11) as f64 / (1u64 << 53) as f64
+        z ^= z >> 12;
+        z ^= z << 25;
+        z ^= z >> 27;
+        (z.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
     };
     let footprints = (0..n)
         .map(|i| {
