@@ -239,3 +239,82 @@ fn the_real_radish_logs_parse() {
         assert!(csail.iter().all(|m| m.odometry == m.pose));
     }
 }
+
+/// Frames of the FHW log (≈ 1 m apart) the hold is tested on: from the truth at frame 40,
+/// through the corridor where main's filter, its tracked mode out of particles, jumped
+/// 36 m at frame 55 and stayed lost.
+const HOLD_FRAMES: std::ops::Range<usize> = 40..70;
+
+/// Issue 33's rule: tracking is never worse than localizing each frame alone. Wherever the
+/// tracker's answer is more than 0.3 m off on a real log whose odometry is its reference
+/// trajectory, the global query of that frame alone (10⁶ hypotheses, refined) must be off
+/// too.
+#[test]
+fn tracking_a_real_log_is_never_worse_than_localizing_each_frame_alone() {
+    use vlgloc::eval::drives::{motion_noise_for, prepare_for_tracking, track_frames};
+    use vlgloc::likelihood::Objective;
+    use vlgloc::localizer::tracker::{START_SIGMA, start_covariance};
+    use vlgloc::localizer::{Query, TrackingOptions, localize};
+    use vlgloc::mcl::particle_filter::FilterParams;
+    let Some(log) = radish()
+        .map(|d| d.join("fhw.log.gz"))
+        .filter(|l| l.exists())
+    else {
+        eprintln!("skipping: ../shared/data/radish/fhw.log.gz not found");
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("fhw");
+    import(&log, &out, &ImportParams::default()).unwrap();
+    let ds = Dataset::load(&out).unwrap();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Scan).unwrap();
+    let frames = &ds.frames[HOLD_FRAMES];
+    let truth = frames[0].ground_truth.unwrap();
+    let options = TrackingOptions {
+        objective: Objective::Scan,
+        filter: FilterParams {
+            initial_particles: 100_000,
+            motion: motion_noise_for(None, &ds).0,
+            ..Default::default()
+        },
+        start: Some((truth, start_covariance(START_SIGMA))),
+        ..Default::default()
+    };
+    let report = track_frames(
+        "fhw",
+        &map.footprints,
+        prepared.clone(),
+        options,
+        frames,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let errors = report.errors();
+    let ms = report.elapsed_ms / frames.len() as f64;
+    eprintln!("tracked errors [m] ({ms:.0} ms per frame): {errors:.2?}");
+    let mut worse = vec![];
+    for (k, &e) in errors.iter().enumerate().filter(|(_, e)| **e > 0.3) {
+        let f = &frames[k];
+        let query = Query {
+            scan: f.scan.clone(),
+            objective: Some(Objective::Scan),
+            hypotheses: 1_000_000,
+            seed: (HOLD_FRAMES.start + k) as u64,
+            heatmap_cell_m: None,
+            ..Default::default()
+        };
+        let alone = localize(&map.footprints, &prepared, &query).unwrap().pose();
+        let e_alone = alone.translation_error_m(&f.ground_truth.unwrap());
+        if e_alone <= 0.3 {
+            worse.push((f.id.clone(), e, e_alone));
+            // Enough to show the rule broken; each global query takes seconds.
+            if worse.len() == 3 {
+                break;
+            }
+        }
+    }
+    assert!(
+        worse.is_empty(),
+        "tracking worse than each frame alone at (frame, tracked error, alone) {worse:.2?}"
+    );
+}

@@ -21,6 +21,13 @@
 //! odometry, lies in unless another outweighs it `mode_switch_ratio` times, and is the
 //! weighted mean of the particles within `ESTIMATE_WINDOW_M` of it, refined on the scan;
 //! `converged` says that `converged_share` of the weight lies within `converged_radius_m`.
+//!
+//! Once converged, with a scan, the session holds the robot it found (issue 33: tracking
+//! is never worse than localizing each frame alone): the held track, its last answer moved
+//! by the odometry, has its predicted region searched at a global query's density every
+//! frame ([`ParticleFilter::predict_holding`]), and the answer leaves it only when the
+//! filter's refined scan likelihood beats the track's by the switch ratio; an out-voted
+//! track is followed by its odometry for `HOLD_OUTVOTED_FRAMES` frames before it is let go.
 
 use super::vision_term::VisionTerm;
 use super::{PreparedMap, VisibilityBackend};
@@ -33,9 +40,11 @@ use crate::limits::Cancel;
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::hypotheses::HypothesisSpace;
-use crate::mcl::modes::{CANDIDATES, best_candidates, cluster_modes, tracked_mode};
+use crate::mcl::modes::{
+    CANDIDATES, MODE_RADIUS_M, MODE_RADIUS_RAD, best_candidates, cluster_modes, tracked_mode,
+};
 use crate::mcl::particle_filter::{
-    FilterParams, Motion, OdometryDelta, ParticleFilter, ResampleStats, Scorer,
+    FilterParams, Hold, Motion, OdometryDelta, ParticleFilter, ResampleStats, Scorer,
 };
 use crate::mcl::refine::{RefineParams, refine};
 use crate::mcl::rescore::{DetectionModel, RescoreParams, rescore};
@@ -62,6 +71,10 @@ pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
 /// tracked mode when another mode outweighs it.
 const HELD_RADIUS_M: f64 = 2.0;
 const HELD_RADIUS_RAD: f64 = 1.0;
+/// Frames in a row another mode may out-vote a found robot's track before the tracker
+/// lets it go (a kidnap): about the longest stretch of the real logs where the scan fits
+/// the map better elsewhere than at the truth (FHW, frames 55–64 at 1 m).
+const HOLD_OUTVOTED_FRAMES: usize = 20;
 /// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
 /// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
 /// drives off UG/UA (`docs/results.md#discussion`), and whatever makes its report
@@ -310,6 +323,16 @@ pub struct TrackingSession {
     frames: usize,
     /// The previous frame's estimate (before refinement).
     last_estimate: Option<Pose2>,
+    /// The robot the tracker has found, held against the filter's modes.
+    held: Option<HeldTrack>,
+}
+
+/// A robot the tracker has found: where it is by its last answer and the odometry since,
+/// and for how many frames in a row another mode's scan likelihood has out-voted it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HeldTrack {
+    pose: Pose2,
+    outvoted: usize,
 }
 
 impl TrackingSession {
@@ -382,6 +405,7 @@ impl TrackingSession {
             scan_table: None,
             frames: 0,
             last_estimate: None,
+            held: None,
         })
     }
 
@@ -391,6 +415,21 @@ impl TrackingSession {
 
     pub fn filter(&self) -> &ParticleFilter {
         &self.filter
+    }
+
+    /// Where the prediction holds a found robot: its last answer, the predicted region
+    /// searched at the density of a global query of `initial_particles` hypotheses.
+    fn hold(&self) -> Option<Hold> {
+        // Vision alone has no scan to say whether the held track is still supported.
+        if self.options.objective == Objective::Vision {
+            return None;
+        }
+        let pose = self.held?.pose;
+        let volume = self.prepared.space.area_m2() * std::f64::consts::TAU;
+        Some(Hold {
+            pose,
+            density: self.options.filter.initial_particles as f64 / volume.max(1e-9),
+        })
     }
 
     /// Frames processed so far.
@@ -430,7 +469,8 @@ impl TrackingSession {
         let extents = vision.as_ref().is_some_and(|v| v.term.extent().is_some());
         let (scan_table, continuous) = self.scan_terms(frame, &at, &mut warnings);
         stop()?;
-        self.filter.predict(&motion);
+        let hold = self.hold();
+        self.filter.predict_holding(&motion, hold.as_ref());
         stop()?;
         let likelihood = FrameLikelihood {
             vision,
@@ -470,6 +510,11 @@ impl TrackingSession {
         }
         self.last = Some((frame.t, frame.odometry));
         self.last_estimate = Some(estimate.filter_pose);
+        let converged = estimate.share_near >= self.options.converged_share;
+        self.held = estimate.held.or(converged.then_some(HeldTrack {
+            pose: estimate.pose,
+            outvoted: 0,
+        }));
         self.frames += 1;
         let rec = self.filter.recovery();
         Ok(TrackStep {
@@ -730,6 +775,7 @@ impl TrackingSession {
             mode_count: modes.len(),
             share: chosen.map_or(0.0, |m| m.weight),
             share_near,
+            held: None,
         };
         if self.options.refine
             && let (Some(cs), Some(field)) = (continuous, &self.prepared.field)
@@ -744,7 +790,83 @@ impl TrackingSession {
                 estimate.refined = true;
             }
         }
-        estimate
+        self.held_track(estimate, motion, continuous)
+    }
+
+    /// The answer held at the robot the tracker has found. The held track moves by the
+    /// odometry; the answer leaves it for the filter's only when the filter's refined scan
+    /// likelihood beats the track's (refined from where the odometry carried it and from
+    /// its best particle within a mode's radius: farther, a track whose scan fits badly
+    /// would drift to whatever fits less badly) by the switch ratio, tempered as the weights are. A track
+    /// out-voted so is followed by its odometry alone, its predicted region still searched
+    /// ([`ParticleFilter::predict_holding`]), for `HOLD_OUTVOTED_FRAMES` frames: a stretch
+    /// where the scan fits the map better elsewhere (a map that changed, a twin corridor)
+    /// takes the answer away for a while, not the robot. Without a scan the answer leads.
+    fn held_track(
+        &self,
+        mut e: FrameEstimate,
+        motion: &Motion,
+        continuous: Option<&ContinuousScan>,
+    ) -> FrameEstimate {
+        let Some(h) = self.held else {
+            return e;
+        };
+        let moved = match motion {
+            Motion::Odometry(d) => h.pose.compose(&d.as_pose()),
+            _ => h.pose,
+        };
+        let follow = HeldTrack {
+            pose: e.pose,
+            outvoted: 0,
+        };
+        let (Some(cs), Some(field)) = (continuous, self.prepared.field.as_ref()) else {
+            e.held = Some(follow);
+            return e;
+        };
+        if cs.beams() == 0 || e.pose.distance_m(&moved) <= HELD_RADIUS_M {
+            e.held = Some(follow);
+            return e;
+        }
+        let particles = self.filter.particles();
+        let params = &self.options.refine_params;
+        let held = std::iter::once(moved)
+            .chain(particles.best_near(&moved, MODE_RADIUS_M, MODE_RADIUS_RAD))
+            .map(|p| refine(field, cs, p, params, |_| true))
+            .max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
+            .expect("one start at least");
+        let answer = refine(field, cs, e.pose, params, |_| true).log_likelihood;
+        let gain = (answer - held.log_likelihood) / self.tempering();
+        if gain >= self.options.mode_switch_ratio.ln() {
+            let outvoted = h.outvoted + 1;
+            e.held = (outvoted <= HOLD_OUTVOTED_FRAMES).then_some(HeldTrack {
+                pose: moved,
+                outvoted,
+            });
+            return e;
+        }
+        let filter_pose = particles.mean_near(&held.pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD);
+        let covariance =
+            particles.covariance_near(&filter_pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD);
+        FrameEstimate {
+            pose: held.pose,
+            filter_pose,
+            covariance: held.covariance(&covariance).unwrap_or(covariance),
+            refined: true,
+            share_near: particles.share_near(&held.pose, self.options.converged_radius_m, 0.5),
+            held: Some(HeldTrack {
+                pose: held.pose,
+                outvoted: 0,
+            }),
+            ..e
+        }
+    }
+
+    /// The temperature of the scan term in the weights.
+    fn tempering(&self) -> f64 {
+        match self.options.objective {
+            Objective::Fused => self.options.lambda,
+            _ => self.options.scan_temperature,
+        }
     }
 
     /// A switch away from the tracked mode, checked on the scan: the estimate leaves the
@@ -770,11 +892,7 @@ impl TrackingSession {
             .best_near(&tracked, HELD_RADIUS_M, HELD_RADIUS_RAD)?;
         let params = &self.options.refine_params;
         let ll = |p: Pose2| refine(field, cs, p, params, |_| true).log_likelihood;
-        let tempering = match self.options.objective {
-            Objective::Fused => self.options.lambda,
-            _ => self.options.scan_temperature,
-        };
-        let gain = (ll(other) - ll(held)) / tempering;
+        let gain = (ll(other) - ll(held)) / self.tempering();
         (gain < self.options.mode_switch_ratio.ln()).then_some(held)
     }
 
@@ -805,6 +923,8 @@ struct FrameEstimate {
     /// estimate.
     share: f64,
     share_near: f64,
+    /// The held track after this frame (`None`: none, or released).
+    held: Option<HeldTrack>,
 }
 
 /// The vision term of one frame ([`VisionTerm`]: S, or T with extents) with its mean over

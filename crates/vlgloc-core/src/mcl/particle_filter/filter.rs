@@ -22,6 +22,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
 
 const CHUNK: usize = 4096;
 
@@ -191,6 +192,21 @@ const PURPOSE_INJECT: u64 = 3;
 const PURPOSE_START: u64 = 4;
 const PURPOSE_PROPOSE: u64 = 5;
 const PURPOSE_GROW: u64 = 6;
+const PURPOSE_HOLD: u64 = 7;
+
+/// Particles first drawn around a held pose, to see how many bins its predicted region
+/// spans.
+const HOLD_PILOT: usize = 1024;
+
+/// A found robot the prediction holds ([`ParticleFilter::predict_holding`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hold {
+    /// The tracker's last estimate.
+    pub pose: Pose2,
+    /// Particles per m²·rad to search its predicted region with: a global query's, its
+    /// hypotheses over the free area times 2π.
+    pub density: f64,
+}
 
 impl ParticleFilter {
     /// `initial_particles` uniform hypotheses over `space`, as the single-shot step draws
@@ -301,48 +317,141 @@ impl ParticleFilter {
     /// (Fox 2003): a set sized for the last posterior, a few thousand particles once
     /// converged, spread by a long step's motion noise (at 5 m, nav2's default α's spread
     /// the heading by ~2 rad) would be far sparser than a global query over the same region,
-    /// and the right pose, though inside the spread, would hold no particle. So when the
-    /// predicted set's KLD bound exceeds its count, the set is drawn again (by weight, from
-    /// before the motion) at that bound, up to `max_particles`, and moved again.
+    /// and the right pose, though inside the spread, would hold no particle. So while the
+    /// predicted set's KLD bound exceeds its count, the missing particles are drawn (by
+    /// weight, from before the motion) and moved, each particle once, up to `max_particles`.
     pub fn predict(&mut self, motion: &Motion) {
+        self.predict_holding(motion, None);
+    }
+
+    /// [`Self::predict`], and with `hold` (the tracker's estimate of a robot it has found)
+    /// the region the motion predicts from that pose searched as densely as a global query
+    /// searches the map, whatever weight the posterior still gives it: the particles that
+    /// followed the robot can all miss it after a long step, or lose their weight to a
+    /// twin or to injected hypotheses, and a mode without particles is never found again by
+    /// the motion alone. The held particles are followers like the rest, weighed by the
+    /// frame as any other.
+    pub fn predict_holding(&mut self, motion: &Motion, hold: Option<&Hold>) {
         if matches!(motion, Motion::None) {
             return;
         }
         let seed = derived_seed(self.seed, self.steps, PURPOSE_PREDICT);
         let sampler = MotionSampler::new(motion, &self.params.motion, &self.params.unknown_motion);
-        let mut predicted = moved(self.particles.poses(), &sampler, seed);
-        let mut regrown = None;
+        let predicted = moved(self.particles.poses(), &sampler, seed);
+        let cap = self.params.max_particles;
+        let held = hold.map_or_else(Vec::new, |h| {
+            self.held_region(h, &sampler, cap.saturating_sub(predicted.len()))
+        });
         // Odometry only: a frame without it is predicted with an unknown drive's spread,
         // wide by design, as AMCL would.
-        let passes = if matches!(motion, Motion::Odometry(_)) {
-            KLD_PASSES
-        } else {
-            0
+        let grown = match motion {
+            Motion::Odometry(_) => self.grown(&predicted, &sampler, cap - held.len()),
+            _ => (vec![], vec![]),
         };
-        for _ in 0..passes {
-            let n = predicted.len();
-            let bins = self.params.kld.occupied_bins(&predicted);
-            let bound = (self.params.kld.particles_for_bins(bins).ceil() as usize)
-                .min(self.params.max_particles);
+        self.steps += 1;
+        if grown.0.is_empty() && held.is_empty() {
+            self.particles.poses_mut().copy_from_slice(&predicted);
+            return;
+        }
+        self.particles = self.joined(predicted, grown, held);
+    }
+
+    /// The predicted set with the growth's draws (`(indices drawn, their moved poses)`)
+    /// and the held particles: followers first, then the copies of the injected tail (so
+    /// that it stays last), each particle counting as one draw of the prediction (the
+    /// moved set keeps its relative weights).
+    fn joined(
+        &mut self,
+        predicted: Vec<Pose2f>,
+        (idx, drawn): (Vec<usize>, Vec<Pose2f>),
+        held: Vec<Pose2f>,
+    ) -> ParticleSet {
+        let n0 = predicted.len();
+        let total = (n0 + drawn.len() + held.len()) as f64;
+        let first_injected = n0 - self.injected_tail.min(n0);
+        let w = self.particles.weights();
+        let own = |i: usize| w[i] * n0 as f64 / total;
+        let one = 1.0 / total;
+        let mut poses = Vec::with_capacity(total as usize);
+        let mut weights = Vec::with_capacity(total as usize);
+        let mut push = |p: Pose2f, w: f64| {
+            poses.push(p);
+            weights.push(w);
+        };
+        (0..first_injected).for_each(|i| push(predicted[i], own(i)));
+        held.iter().for_each(|&p| push(p, one));
+        let copies = || idx.iter().zip(&drawn);
+        copies()
+            .filter(|(i, _)| **i < first_injected)
+            .for_each(|(_, &p)| push(p, one));
+        (first_injected..n0).for_each(|i| push(predicted[i], own(i)));
+        let mut tail = n0 - first_injected;
+        copies()
+            .filter(|(i, _)| **i >= first_injected)
+            .for_each(|(_, &p)| {
+                push(p, one);
+                tail += 1;
+            });
+        self.injected_tail = tail;
+        ParticleSet::weighted(poses, weights)
+    }
+
+    /// KLD growth of the predicted set: while its bins' bound exceeds its count (at most
+    /// `cap`), the missing particles drawn by weight from before the motion and moved; each
+    /// pass draws and moves only the new ones.
+    fn grown(
+        &self,
+        predicted: &[Pose2f],
+        sampler: &MotionSampler,
+        cap: usize,
+    ) -> (Vec<usize>, Vec<Pose2f>) {
+        let kld = &self.params.kld;
+        let mut bins = HashSet::new();
+        kld.add_bins(&mut bins, predicted);
+        let (mut idx, mut drawn) = (vec![], vec![]);
+        for pass in 0..KLD_PASSES as u64 {
+            let n = predicted.len() + drawn.len();
+            let bound = (kld.particles_for_bins(bins.len()).ceil() as usize).min(cap);
             if bound <= n {
                 break;
             }
-            let mut rng =
-                ChaCha8Rng::seed_from_u64(derived_seed(self.seed, self.steps, PURPOSE_GROW));
-            let idx = low_variance(self.particles.weights(), bound, rng.random());
-            let from: Vec<Pose2f> = idx.iter().map(|&i| self.particles.poses()[i]).collect();
-            predicted = moved(&from, &sampler, seed);
-            regrown = Some(idx);
+            let mut rng = ChaCha8Rng::seed_from_u64(derived_seed(
+                self.seed,
+                self.steps,
+                PURPOSE_GROW + (pass << 8),
+            ));
+            let new_idx = low_variance(self.particles.weights(), bound - n, rng.random());
+            let from: Vec<Pose2f> = new_idx.iter().map(|&i| self.particles.poses()[i]).collect();
+            let new = moved(&from, sampler, rng.random());
+            kld.add_bins(&mut bins, &new);
+            idx.extend(new_idx);
+            drawn.extend(new);
         }
-        self.steps += 1;
-        if let Some(idx) = regrown {
-            // The copies of the injected tail stay last (low-variance indices ascend).
-            let first_injected = self.len() - self.injected_tail.min(self.len());
-            self.injected_tail = idx.iter().filter(|&&i| i >= first_injected).count();
-            self.particles = ParticleSet::uniform(predicted);
-        } else {
-            self.particles.poses_mut().copy_from_slice(&predicted);
+        (idx, drawn)
+    }
+
+    /// The region the motion predicts from the held pose, at most `room` particles: as many
+    /// as the global density over the bins they occupy, and at least KLD's bound for them.
+    fn held_region(&self, hold: &Hold, sampler: &MotionSampler, room: usize) -> Vec<Pose2f> {
+        let kld = &self.params.kld;
+        let bin_volume = kld.bin_m * kld.bin_m * kld.bin_rad;
+        let from = Pose2f::from(hold.pose);
+        let mut bins = HashSet::new();
+        let mut out: Vec<Pose2f> = vec![];
+        let mut want = HOLD_PILOT.min(room);
+        for pass in 0..KLD_PASSES as u64 {
+            if want <= out.len() {
+                break;
+            }
+            let seed = derived_seed(self.seed, self.steps, PURPOSE_HOLD + (pass << 8));
+            let new = moved(&vec![from; want - out.len()], sampler, seed);
+            kld.add_bins(&mut bins, &new);
+            out.extend(new);
+            let k = bins.len();
+            let need = (hold.density * k as f64 * bin_volume).max(kld.particles_for_bins(k));
+            want = (need.ceil() as usize).min(room);
         }
+        out
     }
 
     /// Weight the particles by exp(`log_likelihood`) (one value per particle, in the order of
@@ -820,6 +929,83 @@ mod tests {
         assert!(deaf > 100, "{deaf}");
         assert_eq!(heard, 0);
         assert!(near > 0.5, "{near}");
+    }
+
+    #[test]
+    fn a_held_pose_keeps_its_predicted_region_searched_after_the_weight_left_it() {
+        let s = space();
+        let held = Pose2::new(2.0, 2.0, 0.0);
+        let elsewhere = Pose2::new(8.0, 8.0, 2.0);
+        let d = super::super::motion::OdometryDelta::new(0.0, 1.0, 0.0, "t").unwrap();
+        let there = held.compose(&d.as_pose());
+        let run = |hold: Option<&Hold>| {
+            let mut f = ParticleFilter::global(&s, params(20_000), 6).unwrap();
+            // Every particle's weight on a twin far from the held pose.
+            for _ in 0..5 {
+                let ll = likelihood(f.poses(), elsewhere);
+                f.update(&ll).unwrap();
+                f.resample(&s);
+            }
+            f.predict_holding(&Motion::Odometry(d), hold);
+            let near = f
+                .poses()
+                .iter()
+                .filter(|p| Pose2::from(**p).distance_m(&there) < 0.3)
+                .count();
+            (near, f.len())
+        };
+        let (without, _) = run(None);
+        // A global query's density on this 10 m × 10 m space, 10⁶ hypotheses.
+        let density = 1e6 / (100.0 * std::f64::consts::TAU);
+        let (with, n) = run(Some(&Hold {
+            pose: held,
+            density,
+        }));
+        assert_eq!(without, 0);
+        // The disc of 0.3 m holds ~0.28 m² of the prediction's ~(2·0.45 m)² spread.
+        assert!(with > 100, "{with}");
+        assert!(n <= 20_000, "{n}");
+    }
+
+    #[test]
+    fn growth_keeps_the_moved_particles_and_draws_only_the_missing_ones() {
+        let s = space();
+        let mut f = ParticleFilter::global(&s, params(200_000), 7).unwrap();
+        let truth = Pose2::new(5.0, 5.0, 0.0);
+        for _ in 0..5 {
+            let ll = likelihood(f.poses(), truth);
+            f.update(&ll).unwrap();
+            f.resample(&s);
+        }
+        let before = f.len();
+        // A 5 m step under nav2's noise spreads the set far beyond its bins.
+        let d = super::super::motion::OdometryDelta::new(0.0, 5.0, 0.0, "t").unwrap();
+        let mut g = f.clone();
+        f.predict(&Motion::Odometry(d));
+        let bound = f
+            .params
+            .kld
+            .particles_for_bins(f.params.kld.occupied_bins(f.poses()));
+        assert!(f.len() > 4 * before, "{before} → {}", f.len());
+        assert!(
+            f.len() as f64 >= 0.5 * bound.min(200_000.0),
+            "{} {bound}",
+            f.len()
+        );
+        let total: f64 = f.particles().weights().iter().sum();
+        assert!((total - 1.0).abs() < 1e-9, "{total}");
+        // The first particles are the followers moved, as without growth.
+        let k = before - g.injected_tail;
+        let seed = derived_seed(g.seed, g.steps, PURPOSE_PREDICT);
+        let sampler = MotionSampler::new(
+            &Motion::Odometry(d),
+            &g.params.motion,
+            &g.params.unknown_motion,
+        );
+        let moved_only = moved(g.poses(), &sampler, seed);
+        assert_eq!(&f.poses()[..k], &moved_only[..k]);
+        g.predict(&Motion::Odometry(d));
+        assert_eq!(f.poses(), g.poses(), "a function of the seed");
     }
 
     #[test]

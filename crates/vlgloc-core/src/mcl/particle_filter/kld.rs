@@ -12,6 +12,7 @@
 
 use crate::geometry::Pose2f;
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
 
 /// The settings of the bound.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,18 +50,25 @@ impl KldParams {
         km1 / (2.0 * self.error) * b * b * b
     }
 
+    /// The histogram bin of a pose.
+    fn bin(&self, p: &Pose2f) -> u64 {
+        let ix = (p.x as f64 / self.bin_m).floor() as i64 & 0x1F_FFFF;
+        let iy = (p.y as f64 / self.bin_m).floor() as i64 & 0x1F_FFFF;
+        let it = (p.theta as f64 / self.bin_rad).floor() as i64 & 0x3FFF;
+        ((ix as u64) << 35) | ((iy as u64) << 14) | it as u64
+    }
+
     /// How many histogram bins the poses occupy.
     pub fn occupied_bins(&self, poses: &[Pose2f]) -> usize {
-        let key = |p: &Pose2f| {
-            let ix = (p.x as f64 / self.bin_m).floor() as i64 & 0x1F_FFFF;
-            let iy = (p.y as f64 / self.bin_m).floor() as i64 & 0x1F_FFFF;
-            let it = (p.theta as f64 / self.bin_rad).floor() as i64 & 0x3FFF;
-            ((ix as u64) << 35) | ((iy as u64) << 14) | it as u64
-        };
-        let mut keys: Vec<u64> = poses.iter().map(key).collect();
+        let mut keys: Vec<u64> = poses.iter().map(|p| self.bin(p)).collect();
         keys.sort_unstable();
         keys.dedup();
         keys.len()
+    }
+
+    /// Add the bins the poses occupy to `bins` (a set grown draw by draw).
+    pub fn add_bins(&self, bins: &mut HashSet<u64>, poses: &[Pose2f]) {
+        bins.extend(poses.iter().map(|p| self.bin(p)));
     }
 }
 

@@ -14,7 +14,7 @@ pub mod particles;
 pub mod recovery;
 pub mod resample;
 
-pub use filter::{FilterParams, ParticleFilter, ResampleStats, Scorer, UpdateStats};
+pub use filter::{FilterParams, Hold, ParticleFilter, ResampleStats, Scorer, UpdateStats};
 pub use kld::KldParams;
 pub use motion::{Motion, MotionNoise, OdometryDelta, UnknownMotion};
 pub use particles::ParticleSet;

@@ -50,6 +50,12 @@ impl ParticleSet {
         ParticleSet { poses, weights }
     }
 
+    /// Particles with their weights (one per pose, summing to 1).
+    pub(super) fn weighted(poses: Vec<Pose2f>, weights: Vec<f64>) -> ParticleSet {
+        debug_assert_eq!(poses.len(), weights.len());
+        ParticleSet { poses, weights }
+    }
+
     pub fn len(&self) -> usize {
         self.poses.len()
     }
