@@ -1,5 +1,6 @@
 //! Blocks of the results file that a command other than `eval-all`'s paper run writes: the
-//! tracking section (`eval-tracking`), and each world beyond the paper's six with its
+//! tracking section (`eval-tracking`), the long runs on the real logs after it (by hand),
+//! and each world beyond the paper's six with its
 //! tracking (`eval-all --env`, `eval-tracking --worlds`). Each lies between its two
 //! markers; a command replaces its own blocks and keeps the others.
 
@@ -18,6 +19,14 @@ pub const TRACKING: Block = Block {
     heading: "## Tracking (particle filter with odometry)",
 };
 
+/// Long runs of `vlgloc track` on the real logs (written by hand from its `--json`, after
+/// the tracking section; no command rewrites it).
+pub const TRACKING_LOGS: Block = Block {
+    begin: "<!-- tracking-logs:begin -->",
+    end: "<!-- tracking-logs:end -->",
+    heading: "### Holding a found robot on the real logs",
+};
+
 /// The supermarket's section: the world, the paper's methods and the answers on it.
 pub const SUPERMARKET: Block = Block {
     begin: "<!-- supermarket:begin -->",
@@ -34,7 +43,7 @@ pub const SUPERMARKET_TRACKING: Block = Block {
 
 /// Every block `eval-all`'s paper run keeps, in the order they are put back (a block whose
 /// predecessor is there goes after it).
-pub const KEPT: [Block; 3] = [TRACKING, SUPERMARKET, SUPERMARKET_TRACKING];
+pub const KEPT: [Block; 4] = [TRACKING, TRACKING_LOGS, SUPERMARKET, SUPERMARKET_TRACKING];
 
 impl Block {
     /// Where this block lies in `text` (from its begin marker to the end of its end marker).
@@ -75,7 +84,9 @@ impl Block {
 pub fn keep_all(generated: &str, previous: &str) -> String {
     let mut out = generated.to_string();
     for (i, block) in KEPT.iter().enumerate() {
-        out = block.keep(&out, previous, i.checked_sub(1).map(|p| &KEPT[p]));
+        // After the nearest block before it that is there.
+        let after = KEPT[..i].iter().rev().find(|b| b.span(&out).is_some());
+        out = block.keep(&out, previous, after);
     }
     out
 }
