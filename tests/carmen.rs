@@ -317,4 +317,9 @@ fn tracking_a_real_log_is_never_worse_than_localizing_each_frame_alone() {
         worse.is_empty(),
         "tracking worse than each frame alone at (frame, tracked error, alone) {worse:.2?}"
     );
+    // Frames 55–66 are where the scan fits a place 5–45 m away better than the truth; the
+    // held track keeps the answer at the robot through them (without the hold the answer
+    // went there: 20.85 m off at frame 66).
+    let largest = errors.iter().copied().fold(0.0, f64::max);
+    assert!(largest <= 1.0, "the answer left the robot: {largest:.2} m");
 }

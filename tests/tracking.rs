@@ -11,6 +11,7 @@ use vlgloc::eval::drives::{
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Objective;
 use vlgloc::limits::Cancel;
+use vlgloc::localizer::tracker::CHALLENGER_ESTABLISHED_FRAMES;
 use vlgloc::localizer::{PreparedMap, TrackingOptions, TrackingSession, VisionLikelihood};
 use vlgloc::map::MapDir;
 use vlgloc::mcl::particle_filter::{FilterParams, MotionNoise, RecoveryParams};
@@ -356,8 +357,11 @@ fn a_recording_whose_stamps_go_back_is_replayed_with_a_warning() {
 #[test]
 fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() {
     // Scan tracking in the distinct-geometry hall, 7.6 m off right after the kidnap: AMCL's uniform draw
-    // of a few hundred global hypotheses a frame needs 7 frames to land one near the robot;
-    // drawn by the scan's likelihood from 100,000 uniform ones (the default), 2.
+    // of a few hundred global hypotheses a frame needs more frames to land one near the robot
+    // than drawing by the scan's likelihood from 100,000 uniform ones (the default). Found,
+    // the robot takes the answer from the held track once it has followed the odometry
+    // for `CHALLENGER_ESTABLISHED_FRAMES` frames: 6 frames against 8 (before the hold waited
+    // for that, 2 against 5).
     let (_tmp, ds) = drive(Env::DgUa, 3, 60);
     let (map, prepared) = prepare_for_tracking(&ds, Objective::Scan).unwrap();
     let at = 19;
@@ -377,8 +381,15 @@ fn a_lost_filter_finds_the_robot_sooner_by_drawing_from_the_frames_likelihood() 
     let (uniform, none) = recover(0);
     eprintln!("recovered in {by_likelihood:?} frames ({scored} scored) against {uniform:?}");
     assert!(scored >= default && none == 0, "{scored} {none}");
-    assert!(by_likelihood.is_some_and(|k| k <= 3), "{by_likelihood:?}");
-    assert!(uniform.is_none_or(|k| k > 3), "{uniform:?}");
+    let established = CHALLENGER_ESTABLISHED_FRAMES - 1;
+    assert!(
+        by_likelihood.is_some_and(|k| k <= 2 + established),
+        "{by_likelihood:?}"
+    );
+    assert!(
+        uniform.is_none_or(|k| k > by_likelihood.unwrap()),
+        "{uniform:?} {by_likelihood:?}"
+    );
 }
 
 /// Vision alone over `ds` from 30,000 uniform particles (filter seed 4), weighed by `v`

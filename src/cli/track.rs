@@ -222,6 +222,8 @@ fn json_line(f: &TrackedFrame) -> serde_json::Value {
         "theta": s.pose.theta,
         "covariance": s.covariance,
         "converged": s.converged,
+        "steady_frames": s.steady_frames,
+        "split": s.split,
         "particles": s.particles,
         "refined": s.refined,
         "extents": s.extents,

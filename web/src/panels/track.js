@@ -274,7 +274,7 @@ export class TrackPanel {
     status.replaceChildren(
       el('strong', {}, `frame ${this.index}/${n}`),
       ` · error ${fmt(r.error_m)} m, ${fmt(r.error_rad === undefined ? undefined : (r.error_rad * 180) / Math.PI, 1)}° · ${r.particles.toLocaleString('en')} particles · ${r.mode_count} modes · `,
-      el('span', { class: r.converged ? 'ok' : 'muted' }, r.converged ? 'converged' : 'not converged'),
+      el('span', { class: r.converged ? 'ok' : 'muted', id: 'track-converged' }, r.converged ? 'converged' : `not converged${notConvergedWhy(r)}`),
       ` · ${fmt(r.time_ms, 0)} ms`,
       this.started ? el('span', { class: 'muted', id: 'track-started' }, ` · started around (${fmt(this.started.pose.x)}, ${fmt(this.started.pose.y)}) m, σ ${startSigmas(this.started.covariance)}`) : '',
       // A lost filter (AMCL's w_fast below w_slow) injects global hypotheses: say so, and
@@ -289,4 +289,11 @@ export class TrackPanel {
     );
     $('track-warnings').replaceChildren(...(r.warnings || []).map((w) => el('li', {}, w)));
   }
+}
+
+/** Why a frame is not converged, from the session's answer (docs/guide/tracking.md). */
+function notConvergedWhy(r) {
+  if (r.split) return ': the weight is split with another place';
+  if (r.steady_frames !== undefined) return ` (the answer has followed the odometry for ${r.steady_frames} frame${r.steady_frames === 1 ? '' : 's'})`;
+  return '';
 }

@@ -20,18 +20,25 @@
 //! The estimate keeps the mode ([`crate::mcl::modes`]) the previous estimate, moved by the
 //! odometry, lies in unless another outweighs it `mode_switch_ratio` times, and is the
 //! weighted mean of the particles within `ESTIMATE_WINDOW_M` of it, refined on the scan;
-//! `converged` says that `converged_share` of the weight lies within `converged_radius_m`.
+//! `converged` says the answer can be handed on (nav2's `/initialpose`): it has followed
+//! the odometry within `converged_radius_m` for `converged_frames` frames in a row, no place
+//! farther away holds a tenth (1/`mode_switch_ratio`) of the weight near it, and no other
+//! place out-votes the held track on the scan. The share of the weight near the answer is
+//! reported (`share_near`) but not required: a filter split among near-identical twins that
+//! the frames have told apart keeps many small modes for a while.
 //!
 //! Once converged, with a scan, the session holds the robot it found (issue 33: tracking
 //! is never worse than localizing each frame alone): the held track, its last answer moved
 //! by the odometry, has its predicted region searched at a global query's density every
-//! frame ([`ParticleFilter::predict_holding`]), and the answer leaves it only when the
-//! filter's refined scan likelihood beats the track's by the switch ratio; an out-voted
-//! track is followed by its odometry for `HOLD_OUTVOTED_FRAMES` frames before it is let go.
+//! frame ([`ParticleFilter::predict_holding`]), and the answer stays on it while the
+//! filter's answer is elsewhere: a place whose refined scan likelihood beats the track's by
+//! the switch ratio takes the answer only once it has followed the odometry for
+//! `CHALLENGER_ESTABLISHED_FRAMES` frames in a row, and a track out-voted for
+//! `HOLD_OUTVOTED_FRAMES` frames in a row is let go.
 
 use super::vision_term::VisionTerm;
 use super::{PreparedMap, VisibilityBackend};
-use crate::geometry::{Pose2, Pose2f};
+use crate::geometry::{Pose2, Pose2f, wrap_angle};
 use crate::likelihood::Objective;
 use crate::likelihood::extent::ExtentParams;
 use crate::likelihood::fusion::fused_log_likelihood;
@@ -41,7 +48,8 @@ use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::mcl::modes::{
-    CANDIDATES, MODE_RADIUS_M, MODE_RADIUS_RAD, best_candidates, cluster_modes, tracked_mode,
+    CANDIDATES, LikelihoodMode, MODE_RADIUS_M, MODE_RADIUS_RAD, best_candidates, cluster_modes,
+    tracked_mode,
 };
 use crate::mcl::particle_filter::{
     FilterParams, Hold, Motion, OdometryDelta, ParticleFilter, ResampleStats, Scorer,
@@ -71,10 +79,21 @@ pub const ESTIMATE_WINDOW_RAD: f64 = 1.0;
 /// tracked mode when another mode outweighs it.
 const HELD_RADIUS_M: f64 = 2.0;
 const HELD_RADIUS_RAD: f64 = 1.0;
+/// Frames in a row the answer must follow the odometry before it is `converged`.
+pub const CONVERGED_FRAMES: usize = 3;
+/// The heaviest modes checked for a rival place when deciding `converged`.
+const RIVAL_MODES: usize = 4;
 /// Frames in a row another mode may out-vote a found robot's track before the tracker
 /// lets it go (a kidnap): about the longest stretch of the real logs where the scan fits
 /// the map better elsewhere than at the truth (FHW, frames 55–64 at 1 m).
 const HOLD_OUTVOTED_FRAMES: usize = 20;
+/// Frames in a row a mode that out-votes the held track must follow the odometry before the
+/// answer moves to it. A kidnapped robot, once found, is a mode that moves as the odometry
+/// says; the better-fitting places of a real log are not: on FHW at 1 m (frames 48–174)
+/// they follow it for at most 4 frames in a row, jumping between twins in between.
+pub const CHALLENGER_ESTABLISHED_FRAMES: usize = 5;
+/// How close to where the odometry carried it a challenger must be to count as following.
+const CHALLENGER_FOLLOWS_M: f64 = 0.5;
 /// The camera model's temperature T in vision-only tracking: log L/T. A label the cameras
 /// report stays in the reports for 2.2–4.8 consecutive frames on average on the simulated
 /// drives off UG/UA (`docs/results.md#discussion`), and whatever makes its report
@@ -147,8 +166,10 @@ pub struct TrackingOptions {
     /// Refine the estimate on the scan (scan and fused modes).
     pub refine: bool,
     pub refine_params: RefineParams,
+    /// `converged`: the answer followed the odometry within this distance …
     pub converged_radius_m: f64,
-    pub converged_share: f64,
+    /// … for this many frames in a row.
+    pub converged_frames: usize,
     /// Another mode takes the estimate from the tracked one when it outweighs it this many
     /// times (1: the heaviest mode every frame).
     pub mode_switch_ratio: f64,
@@ -189,8 +210,8 @@ impl Default for TrackingOptions {
                 starts: 1,
                 ..RefineParams::default()
             },
-            converged_radius_m: 1.0,
-            converged_share: 0.9,
+            converged_radius_m: 0.5,
+            converged_frames: CONVERGED_FRAMES,
             mode_switch_ratio: 10.0,
             exclude_labels: vec![],
             extent: ExtentParams::default(),
@@ -225,8 +246,8 @@ impl TrackingOptions {
                 self.mode_switch_ratio
             )));
         }
-        if !(0.0..=1.0).contains(&self.converged_share) {
-            return Err(Error::invalid("converged_share must lie in [0, 1]"));
+        if self.converged_frames == 0 {
+            return Err(Error::invalid("converged_frames must be at least 1"));
         }
         self.extent.validate()?;
         if self.reference == 0 {
@@ -285,7 +306,13 @@ pub struct TrackStep {
     /// The vision likelihood that weighed this frame (`None`: no vision term).
     pub vision_likelihood: Option<VisionLikelihood>,
     pub covariance: Covariance,
+    /// The answer can be handed on: steady for `converged_frames`, not split, not out-voted
+    /// (see the module's documentation).
     pub converged: bool,
+    /// Frames in a row the answer has followed the odometry within `converged_radius_m`.
+    pub steady_frames: usize,
+    /// A place away from the answer holds a tenth of the weight near it or more.
+    pub split: bool,
     /// Particles weighted in this frame.
     pub particles: usize,
     /// Particles after resampling (the next frame's).
@@ -300,7 +327,7 @@ pub struct TrackStep {
     /// Modes among the best particles, and the estimate's share of their weight.
     pub mode_count: usize,
     pub share: f64,
-    /// The share of all the weight near the estimate (what `converged` tests).
+    /// The share of all the weight within `converged_radius_m` and 0.5 rad of the estimate.
     pub share_near: f64,
     /// The recovery's averages after this frame.
     pub w_slow: f64,
@@ -325,14 +352,38 @@ pub struct TrackingSession {
     last_estimate: Option<Pose2>,
     /// The robot the tracker has found, held against the filter's modes.
     held: Option<HeldTrack>,
+    /// The previous frame's answer, and for how many frames in a row the answers have
+    /// followed the odometry within `converged_radius_m`.
+    last_answer: Option<Pose2>,
+    steady_frames: usize,
 }
 
 /// A robot the tracker has found: where it is by its last answer and the odometry since,
-/// and for how many frames in a row another mode's scan likelihood has out-voted it.
+/// for how many frames in a row another mode's scan likelihood has out-voted it, and that
+/// mode as last seen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct HeldTrack {
     pose: Pose2,
     outvoted: usize,
+    challenger: Option<Challenger>,
+}
+
+/// The filter's answer while it out-votes the held track, and for how many frames in a row
+/// it has moved as the odometry says (within `CHALLENGER_FOLLOWS_M`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Challenger {
+    pose: Pose2,
+    frames: usize,
+}
+
+impl HeldTrack {
+    fn at(pose: Pose2) -> HeldTrack {
+        HeldTrack {
+            pose,
+            outvoted: 0,
+            challenger: None,
+        }
+    }
 }
 
 impl TrackingSession {
@@ -406,6 +457,8 @@ impl TrackingSession {
             frames: 0,
             last_estimate: None,
             held: None,
+            last_answer: None,
+            steady_frames: 0,
         })
     }
 
@@ -510,11 +563,17 @@ impl TrackingSession {
         }
         self.last = Some((frame.t, frame.odometry));
         self.last_estimate = Some(estimate.filter_pose);
-        let converged = estimate.share_near >= self.options.converged_share;
-        self.held = estimate.held.or(converged.then_some(HeldTrack {
-            pose: estimate.pose,
-            outvoted: 0,
-        }));
+        let steady = self.last_answer.is_some_and(|p| {
+            carried(p, &motion).distance_m(&estimate.pose) <= self.options.converged_radius_m
+        });
+        self.steady_frames = if steady { self.steady_frames + 1 } else { 1 };
+        self.last_answer = Some(estimate.pose);
+        let outvoted = estimate.held.is_some_and(|h| h.outvoted > 0);
+        let converged =
+            self.steady_frames >= self.options.converged_frames && !estimate.split && !outvoted;
+        self.held = estimate
+            .held
+            .or(converged.then_some(HeldTrack::at(estimate.pose)));
         self.frames += 1;
         let rec = self.filter.recovery();
         Ok(TrackStep {
@@ -526,7 +585,9 @@ impl TrackingSession {
             extents,
             vision_likelihood: weighed.vision_likelihood,
             covariance: estimate.covariance,
-            converged: estimate.share_near >= self.options.converged_share,
+            converged,
+            steady_frames: self.steady_frames,
+            split: estimate.split,
             particles: weighed.particles,
             particles_next: r.particles,
             effective_size: weighed.effective_size,
@@ -749,10 +810,7 @@ impl TrackingSession {
         let max = candidates.first().map_or(0.0, |&i| log_w[i]);
         let modes = cluster_modes(poses, &log_w, &candidates, max);
         let particles = self.filter.particles();
-        let tracked = self.last_estimate.map(|p| match motion {
-            Motion::Odometry(d) => p.compose(&d.as_pose()),
-            _ => p,
-        });
+        let tracked = self.last_estimate.map(|p| carried(p, motion));
         let chosen = tracked_mode(&modes, tracked.as_ref(), self.options.mode_switch_ratio)
             .map(|i| &modes[i]);
         let held = tracked.and_then(|t| self.held_against_switch(t, chosen?.pose, continuous));
@@ -776,6 +834,7 @@ impl TrackingSession {
             share: chosen.map_or(0.0, |m| m.weight),
             share_near,
             held: None,
+            split: false,
         };
         if self.options.refine
             && let (Some(cs), Some(field)) = (continuous, &self.prepared.field)
@@ -790,18 +849,42 @@ impl TrackingSession {
                 estimate.refined = true;
             }
         }
-        self.held_track(estimate, motion, continuous)
+        let mut estimate = self.held_track(estimate, motion, continuous);
+        estimate.split = self.split(&estimate.pose, &modes);
+        estimate
+    }
+
+    /// The filter is split: one of the heaviest modes away from `pose` (farther than twice
+    /// the held radius, or turned by more than twice its heading half) holds, within the
+    /// held radius, at least 1/`mode_switch_ratio` of the weight near `pose`. The weights
+    /// near each place, not the modes' shares: the modes are clustered from the frame's
+    /// best particles, which a resampled cloud's density, the filter's memory of the past
+    /// frames, does not enter.
+    fn split(&self, pose: &Pose2, modes: &[LikelihoodMode]) -> bool {
+        let particles = self.filter.particles();
+        let near = |p: &Pose2| particles.share_near(p, HELD_RADIUS_M, HELD_RADIUS_RAD);
+        let here = near(pose);
+        modes
+            .iter()
+            .filter(|m| {
+                m.pose.distance_m(pose) > 2.0 * HELD_RADIUS_M
+                    || wrap_angle(m.pose.theta - pose.theta).abs() > 2.0 * HELD_RADIUS_RAD
+            })
+            .take(RIVAL_MODES)
+            .any(|m| near(&m.pose) * self.options.mode_switch_ratio >= here)
     }
 
     /// The answer held at the robot the tracker has found. The held track moves by the
-    /// odometry; the answer leaves it for the filter's only when the filter's refined scan
-    /// likelihood beats the track's (refined from where the odometry carried it and from
-    /// its best particle within a mode's radius: farther, a track whose scan fits badly
-    /// would drift to whatever fits less badly) by the switch ratio, tempered as the weights are. A track
-    /// out-voted so is followed by its odometry alone, its predicted region still searched
-    /// ([`ParticleFilter::predict_holding`]), for `HOLD_OUTVOTED_FRAMES` frames: a stretch
-    /// where the scan fits the map better elsewhere (a map that changed, a twin corridor)
-    /// takes the answer away for a while, not the robot. Without a scan the answer leads.
+    /// odometry, and the answer stays on it (refined on the scan from where the odometry
+    /// carried it and from its best particle within a mode's radius: farther, a track whose
+    /// scan fits badly would drift to whatever fits less badly) unless the filter's answer
+    /// is a different place whose refined scan likelihood beats the track's by the switch
+    /// ratio, tempered as the weights are. Such a challenger takes the answer, and the
+    /// track, only once it has followed the odometry for `CHALLENGER_ESTABLISHED_FRAMES`
+    /// frames in a row (a kidnapped robot found again); a track out-voted for
+    /// `HOLD_OUTVOTED_FRAMES` frames in a row is let go. So a stretch where the scan fits
+    /// the map better elsewhere (a map that changed, a twin corridor) takes neither the
+    /// answer nor the robot. Without a scan the answer leads.
     fn held_track(
         &self,
         mut e: FrameEstimate,
@@ -811,38 +894,70 @@ impl TrackingSession {
         let Some(h) = self.held else {
             return e;
         };
-        let moved = match motion {
-            Motion::Odometry(d) => h.pose.compose(&d.as_pose()),
-            _ => h.pose,
-        };
-        let follow = HeldTrack {
-            pose: e.pose,
-            outvoted: 0,
-        };
+        let moved = carried(h.pose, motion);
         let (Some(cs), Some(field)) = (continuous, self.prepared.field.as_ref()) else {
-            e.held = Some(follow);
+            e.held = Some(HeldTrack::at(e.pose));
             return e;
         };
         if cs.beams() == 0 || e.pose.distance_m(&moved) <= HELD_RADIUS_M {
-            e.held = Some(follow);
+            e.held = Some(HeldTrack::at(e.pose));
             return e;
         }
         let particles = self.filter.particles();
         let params = &self.options.refine_params;
-        let held = std::iter::once(moved)
+        let mut held = std::iter::once(moved)
             .chain(particles.best_near(&moved, MODE_RADIUS_M, MODE_RADIUS_RAD))
             .map(|p| refine(field, cs, p, params, |_| true))
             .max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
             .expect("one start at least");
         let answer = refine(field, cs, e.pose, params, |_| true).log_likelihood;
         let gain = (answer - held.log_likelihood) / self.tempering();
+        let mut track = HeldTrack::at(held.pose);
+        if std::env::var_os("VLGLOC_DEBUG_HOLD").is_some() {
+            eprintln!(
+                "HOLD frame={} held=({:.3},{:.3},{:.3}) answer=({:.3},{:.3},{:.3}) moved=({:.3},{:.3}) held_ll={:.2} ans_ll={:.2} beams={} outvoted={} gain={:.2} ch={:?}",
+                self.frames,
+                held.pose.x,
+                held.pose.y,
+                held.pose.theta,
+                e.pose.x,
+                e.pose.y,
+                e.pose.theta,
+                moved.x,
+                moved.y,
+                held.log_likelihood,
+                answer,
+                cs.beams(),
+                h.outvoted,
+                gain,
+                h.challenger.map(|c| c.frames)
+            );
+        }
         if gain >= self.options.mode_switch_ratio.ln() {
-            let outvoted = h.outvoted + 1;
-            e.held = (outvoted <= HOLD_OUTVOTED_FRAMES).then_some(HeldTrack {
+            let follows = h
+                .challenger
+                .filter(|c| carried(c.pose, motion).distance_m(&e.pose) <= CHALLENGER_FOLLOWS_M);
+            let frames = follows.map_or(1, |c| c.frames + 1);
+            if frames >= CHALLENGER_ESTABLISHED_FRAMES {
+                e.held = Some(HeldTrack::at(e.pose));
+                return e;
+            }
+            if h.outvoted + 1 > HOLD_OUTVOTED_FRAMES {
+                e.held = None;
+                return e;
+            }
+            // Out-voted, the track moves by the odometry alone and the answer is refined
+            // from there only: refined from its best particle too, frame after frame, a
+            // track the scan does not support would wander off with the particles.
+            held = refine(field, cs, moved, params, |_| true);
+            track = HeldTrack {
                 pose: moved,
-                outvoted,
-            });
-            return e;
+                outvoted: h.outvoted + 1,
+                challenger: Some(Challenger {
+                    pose: e.pose,
+                    frames,
+                }),
+            };
         }
         let filter_pose = particles.mean_near(&held.pose, ESTIMATE_WINDOW_M, ESTIMATE_WINDOW_RAD);
         let covariance =
@@ -853,10 +968,7 @@ impl TrackingSession {
             covariance: held.covariance(&covariance).unwrap_or(covariance),
             refined: true,
             share_near: particles.share_near(&held.pose, self.options.converged_radius_m, 0.5),
-            held: Some(HeldTrack {
-                pose: held.pose,
-                outvoted: 0,
-            }),
+            held: Some(track),
             ..e
         }
     }
@@ -925,6 +1037,16 @@ struct FrameEstimate {
     share_near: f64,
     /// The held track after this frame (`None`: none, or released).
     held: Option<HeldTrack>,
+    /// See [`TrackingSession::split`].
+    split: bool,
+}
+
+/// Where the odometry carries `pose` over `motion`.
+fn carried(pose: Pose2, motion: &Motion) -> Pose2 {
+    match motion {
+        Motion::Odometry(d) => pose.compose(&d.as_pose()),
+        _ => pose,
+    }
 }
 
 /// The vision term of one frame ([`VisionTerm`]: S, or T with extents) with its mean over

@@ -741,6 +741,8 @@ fn answer(
         "extents": step.extents,
         "vision_likelihood": step.vision_likelihood,
         "converged": step.converged,
+        "steady_frames": step.steady_frames,
+        "split": step.split,
         "particles": step.particles,
         "particles_next": step.particles_next,
         "mode_count": step.mode_count,

@@ -22,7 +22,7 @@
 //! leaves the tracking section alone.
 
 use crate::eval::drives::{
-    CONVERGED_M, MotionNoiseSource, TrackReport, frames_to_converge, kidnapped,
+    CONVERGED_M, MotionNoiseSource, TrackReport, TrackedFrame, frames_to_converge, kidnapped,
 };
 use crate::eval::metrics::Stats;
 use crate::eval::plot;
@@ -135,6 +135,30 @@ impl MethodRuns {
     fn final_median(&self) -> f64 {
         let e: Vec<f64> = self.runs.iter().filter_map(|r| r.final_e_trans).collect();
         Stats::of(&e).median
+    }
+
+    /// Frames the session said `converged` while more than [`CONVERGED_M`] off.
+    fn converged_wrong(&self) -> usize {
+        self.runs
+            .iter()
+            .flat_map(|r| &r.frames)
+            .filter(|f| f.step.converged && f.e_trans.is_some_and(|e| e > CONVERGED_M))
+            .count()
+    }
+
+    /// Runs that end within [`CONVERGED_M`] and say `converged` at their last frame, of
+    /// those that end within it.
+    fn converged_at_end(&self) -> (usize, usize) {
+        let right: Vec<&TrackedFrame> = self
+            .runs
+            .iter()
+            .filter_map(|r| r.frames.last())
+            .filter(|f| f.e_trans.is_some_and(|e| e <= CONVERGED_M))
+            .collect();
+        (
+            right.iter().filter(|f| f.step.converged).count(),
+            right.len(),
+        )
     }
 
     fn ms_per_frame(&self) -> f64 {
@@ -360,6 +384,24 @@ fn goals_text(datasets: &[DatasetRuns]) -> String {
         }
     )
     .unwrap();
+    let wrong: Vec<String> = cells
+        .iter()
+        .filter(|(_, m)| m.converged_wrong() > 0)
+        .map(|(d, m)| format!("{} {} {}", d.title, m.method.name(), m.converged_wrong()))
+        .collect();
+    writeln!(
+        s,
+        "- {}: no frame says `converged` more than {CONVERGED_M} m off — {} of {} cells{}",
+        mark(wrong.is_empty()),
+        cells.len() - wrong.len(),
+        cells.len(),
+        if wrong.is_empty() {
+            String::new()
+        } else {
+            format!("; not: {}", wrong.join(", "))
+        }
+    )
+    .unwrap();
     let worst = |real: bool, scan: bool| -> Option<(f64, String)> {
         cells
             .iter()
@@ -465,14 +507,15 @@ fn preamble(
 fn runs_table(s: &mut String, datasets: &[DatasetRuns]) {
     writeln!(
         s,
-        "| dataset | method | runs converged within {FAST_FRAMES} frames | median frames to converge | median error after convergence [m] | median final error [m] | ms per frame |\n|---|---|---|---|---|---|---|"
+        "| dataset | method | runs converged within {FAST_FRAMES} frames | median frames to converge | median error after convergence [m] | median final error [m] | `converged` at the last frame (runs ending within {CONVERGED_M} m) | frames `converged` more than {CONVERGED_M} m off | ms per frame |\n|---|---|---|---|---|---|---|---|---|"
     )
     .unwrap();
     for d in datasets {
         for m in &d.methods {
+            let (said, right) = m.converged_at_end();
             writeln!(
                 s,
-                "| {} | {} | {:.0}% ({}/{}) | {} | {} | {} | {:.0} |",
+                "| {} | {} | {:.0}% ({}/{}) | {} | {} | {} | {said}/{right} | {} | {:.0} |",
                 d.title,
                 m.method.name(),
                 100.0 * m.fast_share(),
@@ -481,6 +524,7 @@ fn runs_table(s: &mut String, datasets: &[DatasetRuns]) {
                 opt(m.converge_median(), 0),
                 opt(m.after_median(), 3),
                 opt(Some(m.final_median()), 3),
+                m.converged_wrong(),
                 m.ms_per_frame()
             )
             .unwrap();
