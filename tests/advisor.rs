@@ -91,6 +91,37 @@ fn perfect_detections_give_the_localizers_estimate() {
     }
 }
 
+/// The tie set from the shortest lists (a group missing k observed pairs is on one of the
+/// k + 1 shortest) is the tie set from counting every list: for every grid pose's own
+/// labels, those labels less one camera's, and those plus a label the pose may not see.
+#[test]
+fn the_tie_set_from_the_shortest_lists_is_the_counted_one() {
+    let (map, p) = prepared();
+    let vis = p.visibility(VisibilityBackend::Fast);
+    let sigs = FootprintSignatures::build(&p, vis, &options(), &[]).unwrap();
+    let labeling = Labeling::new(&map.footprints, &[]).unwrap();
+    let groups = LabelGroups::new(&sigs, &labeling);
+    let (mut a, mut b) = (groups.scratch(), groups.scratch());
+    let w = groups.words;
+    let mut checked = 0;
+    for q in 0..groups.queries() {
+        let own = groups.query(q).to_vec();
+        let mut less = own.clone();
+        less[..w].iter_mut().for_each(|x| *x = 0);
+        let mut more = own.clone();
+        more[w] |= 1u64 << (q % groups.n_labels.min(64));
+        for obs in [own, less, more] {
+            for modes in [true, false] {
+                let fast = groups.ties(&obs, modes, &mut a);
+                let counted = groups.ties_by_count(&obs, modes, &mut b);
+                assert_eq!(fast, counted, "query {q}, observed {obs:?}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+}
+
 #[test]
 fn a_relabel_regroups_the_same_signatures_like_a_fresh_build() {
     let (mut map, p) = prepared();
@@ -173,4 +204,36 @@ fn a_confusion_moves_the_prediction_as_the_same_reports_move_the_localizer() {
     assert!((e - v.expected_error_m as f64).abs() < 1e-4, "{e} vs {v:?}");
     assert!(v.expected_error_m > v.perfect_error_m, "{v:?}");
     assert!(l.probes.is_some());
+}
+
+/// The server's stream cancels the advice when its reader goes away; the advice stops at
+/// the next band of the layer.
+#[test]
+fn an_advice_cancelled_while_it_paints_stops_at_the_next_band() {
+    use vlgloc::advisor::{AdviceProgress, AdviseOptions, advise_with_progress};
+    use vlgloc::limits::Cancel;
+    let (map, p) = prepared();
+    let vis = p.visibility(VisibilityBackend::Fast);
+    let sigs = FootprintSignatures::build(&p, vis, &options(), &[]).unwrap();
+    let cancel = Cancel::new(None);
+    let mut bands = vec![];
+    let options = AdviseOptions {
+        grid: options(),
+        ..Default::default()
+    };
+    let r = advise_with_progress(&map.footprints, &sigs, None, &options, &cancel, &mut |p| {
+        if let AdviceProgress::Layer { done, values, .. } = p {
+            let known = values
+                .iter()
+                .filter(|v| !v.expected_error_m.is_nan())
+                .count();
+            bands.push((done, known));
+            if done == 2 {
+                cancel.cancel();
+            }
+        }
+    });
+    assert!(r.is_err(), "cancelled, yet it answered");
+    assert_eq!(bands.len(), 2, "{bands:?}");
+    assert!(0 < bands[0].1 && bands[0].1 < bands[1].1, "{bands:?}");
 }

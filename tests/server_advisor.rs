@@ -193,3 +193,99 @@ async fn exclude_mode_and_bad_advice_requests() {
     .await;
     assert_eq!(status, 422, "{e}");
 }
+
+/// The lines of a streamed advice.
+async fn stream_lines(s: &TestServer, body: &Value) -> (String, Vec<Value>) {
+    let r = s
+        .client
+        .post(s.url("/api/maps/demo-store/advise"))
+        .json(body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let media = r.headers()["content-type"].to_str().unwrap().to_string();
+    let text = r.text().await.unwrap();
+    let lines = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect();
+    (media, lines)
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_streamed_advice_paints_the_layer_band_by_band_and_answers_as_the_plain_one() {
+    let s = start(|_| {}).await;
+    let (status, plain) = post(&s, "advise", &quick(json!({"suggestions": 3}))).await;
+    assert_eq!(status, 200, "{plain}");
+    let (media, lines) =
+        stream_lines(&s, &quick(json!({"suggestions": 3, "progress": true}))).await;
+    assert_eq!(media, "application/x-ndjson");
+    assert_eq!(lines[0]["progress"]["stage"], "signatures", "{}", lines[0]);
+    let layers: Vec<&Value> = lines
+        .iter()
+        .filter(|l| l["progress"]["stage"] == "layer")
+        .collect();
+    let bands = vlgloc::advisor::LAYER_BANDS;
+    assert_eq!(layers.len(), bands);
+    for (k, l) in layers.iter().enumerate() {
+        assert_eq!(l["progress"]["done"], k + 1);
+        assert_eq!(l["progress"]["of"], bands);
+        assert!(
+            l["progress"]["layer"]["png"]
+                .as_str()
+                .unwrap()
+                .starts_with("data:image/png;base64,")
+        );
+    }
+    // A partial layer has fewer painted pixels than the whole: its PNG differs.
+    assert_ne!(
+        layers[0]["progress"]["layer"]["png"],
+        layers[bands - 1]["progress"]["layer"]["png"]
+    );
+    let candidates = lines
+        .iter()
+        .filter(|l| l["progress"]["stage"] == "suggestions")
+        .count();
+    assert_eq!(
+        candidates as u64,
+        plain["stats"]["candidates"].as_u64().unwrap()
+    );
+    let last = lines.last().unwrap();
+    let answer = &last["answer"];
+    for k in [
+        "coverage",
+        "mean_expected_error_m",
+        "suggestions",
+        "grid",
+        "layer",
+    ] {
+        assert_eq!(answer[k], plain[k], "{k}");
+    }
+    assert_eq!(
+        layers[bands - 1]["progress"]["layer"],
+        answer["layer"],
+        "the last band's layer is the answer's"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_streamed_advice_dropped_by_its_reader_frees_the_worker() {
+    let s = start(|_| {}).await;
+    let mut r = s
+        .client
+        .post(s.url("/api/maps/demo-store/advise"))
+        .json(&quick(
+            json!({"suggestions": 50, "progress": true, "samples": 64}),
+        ))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let first = r.chunk().await.unwrap().unwrap();
+    assert!(String::from_utf8_lossy(&first).contains("progress"));
+    drop(r);
+    // The next request gets the worker and answers.
+    let (status, a) = post(&s, "advise", &quick(json!({"suggestions": 0}))).await;
+    assert_eq!(status, 200, "{a}");
+}

@@ -576,6 +576,7 @@ fn the_tracking_section_tracks_from_the_truth_too_and_checks_the_goals() {
         detection_temperature: None,
         carmen_dir: None,
         worlds: vec![Env::Retail],
+        methods: vec![Method::TrackMcl],
         command: "test".into(),
     };
     let runs = track_dataset(&ds, &[Method::TrackMcl], &o, &|_| {}).unwrap();
@@ -594,6 +595,10 @@ fn the_tracking_section_tracks_from_the_truth_too_and_checks_the_goals() {
     assert!(md.contains("Started at the truth"), "{md}");
     assert!(md.contains("| Retail | track-mcl | 2/2 | 2/2 |"), "{md}");
     assert!(md.contains("### Goals, checked"), "{md}");
+    assert!(
+        md.contains("no frame says `converged` more than 0.5 m off"),
+        "{md}"
+    );
     assert!(
         md.contains(
             "median error after convergence ≤ 0.15 m with the scan, simulated worlds — the largest"

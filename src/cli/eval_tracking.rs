@@ -64,6 +64,15 @@ pub struct EvalTrackingArgs {
     /// source tree); skipped when absent.
     #[arg(long)]
     pub carmen_dir: Option<PathBuf>,
+    /// Tracking methods on the simulated worlds, comma-separated (default: all five; the
+    /// logs are tracked with track-mcl when it is listed). A subset is for a quick check
+    /// written to another `--out`: docs/results.md's tables have every method.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_parser = super::choice::choice::<vlgloc::eval::run::Method>()
+    )]
+    pub methods: Vec<vlgloc::eval::run::Method>,
 }
 
 pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
@@ -77,7 +86,7 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         args.worlds.clone()
     };
     let command = format!(
-        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}{}{}",
+        "vlgloc eval-tracking --runs {} --frames {} --particles {} --seed {} --kidnap-at {} --kidnap-skip {}{}{}{}{}{}{}{}{}",
         args.runs,
         args.frames,
         args.particles,
@@ -98,6 +107,18 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
             .map_or(String::new(), |v| format!(" --vision-likelihood {v}")),
         args.detection_temperature
             .map_or(String::new(), |t| format!(" --detection-temperature {t}")),
+        if args.methods.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " --methods {}",
+                args.methods
+                    .iter()
+                    .map(|m| m.name())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            )
+        },
         if args.worlds.is_empty() {
             String::new()
         } else {
@@ -129,6 +150,11 @@ pub fn run(args: &EvalTrackingArgs) -> anyhow::Result<()> {
         detection_temperature: args.detection_temperature,
         carmen_dir,
         worlds,
+        methods: if args.methods.is_empty() {
+            vlgloc::eval::run::Method::TRACKING.to_vec()
+        } else {
+            args.methods.clone()
+        },
         command,
     };
     let t0 = std::time::Instant::now();

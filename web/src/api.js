@@ -145,9 +145,50 @@ export const api = {
     return (await request('POST', `${mapUrl(name)}/localize`, { json: body })).data;
   },
 
-  /** The map advisor on the saved map or, with `footprints`, on unsaved ones (src/server/advise.rs). */
-  async advise(name, body) {
-    return (await request('POST', `${mapUrl(name)}/advise`, { json: body })).data;
+  /**
+   * The map advisor on the saved map or, with `footprints`, on unsaved ones
+   * (src/server/advise.rs), as it goes (`"progress": true`: one JSON line per band of the layer and per
+   * candidate edit, then the answer): `onProgress` hears each progress line; aborting
+   * `signal` stops the advice on the server. Resolves to the answer.
+   */
+  async adviseStreaming(name, body, onProgress, signal) {
+    let response;
+    try {
+      response = await fetch(`${mapUrl(name)}/advise`, {
+        method: 'POST',
+        headers: { 'Content-Type': 'application/json' },
+        body: JSON.stringify({ ...body, progress: true }),
+        signal,
+      });
+    } catch (e) {
+      if (e.name === 'AbortError') throw e;
+      throw new ApiError(0, null, `cannot reach the server (${e.message})`);
+    }
+    if (!response.ok) {
+      const text = await response.text();
+      let data = null;
+      try {
+        data = JSON.parse(text);
+      } catch {
+        // not JSON: the text is the message
+      }
+      throw new ApiError(response.status, data, text);
+    }
+    const reader = response.body.pipeThrough(new TextDecoderStream()).getReader();
+    let buffered = '';
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (value) buffered += value;
+      let nl;
+      while ((nl = buffered.indexOf('\n')) >= 0) {
+        const line = JSON.parse(buffered.slice(0, nl));
+        buffered = buffered.slice(nl + 1);
+        if (line.progress) onProgress(line.progress);
+        else if (line.answer) return line.answer;
+        else if (line.error) throw new ApiError(line.error.status, line.error, line.error.detail);
+      }
+      if (done) throw new ApiError(0, null, 'the advice stream ended without an answer');
+    }
   },
 
   /** The map's recorded drives: [{name, frames, has_odometry, …}]. */

@@ -19,6 +19,17 @@ const T = { timeout: 180_000 };
 
 const isAdvise = (r) => r.url().endsWith('/advise') && r.request().method() === 'POST';
 
+/** The lines of a streamed advice (the editor asks with `progress`: JSON lines). */
+async function linesOf(res) {
+  return (await res.text())
+    .trim()
+    .split('\n')
+    .map((l) => JSON.parse(l));
+}
+
+/** A streamed advice's answer, its last line. */
+const answerOf = async (res) => (await linesOf(res)).at(-1).answer;
+
 /** Open the editor and wait for its first assessment. */
 async function openAssessed(map) {
   const page = await env.context.newPage();
@@ -28,7 +39,7 @@ async function openAssessed(map) {
   await page.waitForFunction((m) => document.body.dataset.map === m, map, { timeout: 20_000 });
   const res = await first;
   assert.equal(res.status(), 200, await res.text());
-  const answer = await res.json();
+  const answer = await answerOf(res);
   await page.waitForFunction((c) => document.getElementById('coverage').dataset.coverage === String(c), answer.coverage);
   return { page, answer };
 }
@@ -60,6 +71,40 @@ test('the Localizability layer, its legend and the coverage in the toolbar', T, 
   await page.close();
 });
 
+test('the layer is painted band by band as the server computes it, with the progress in the status', T, async () => {
+  const map = env.freshMap('progress');
+  const { page } = await openAssessed(map);
+  // Count the layers the view is given during the next assessment.
+  await page.evaluate(() => {
+    const view = window.vlgloc.view;
+    window.layersShown = [];
+    const set = view.setLocalizability.bind(view);
+    view.setLocalizability = (layer) => {
+      window.layersShown.push(layer ? layer.png.length : 0);
+      set(layer);
+    };
+    const status = document.getElementById('advisor-status');
+    window.progressSeen = [];
+    new MutationObserver(() => window.progressSeen.push(status.dataset.progress)).observe(status, { attributes: true, attributeFilter: ['data-progress'] });
+  });
+  const next = page.waitForResponse(isAdvise);
+  await page.evaluate(() => window.vlgloc.editor.select(window.vlgloc.doc.byId('drink-fridge-2')));
+  await page.getByTestId('footprint-label').fill('beer');
+  await page.getByTestId('footprint-label').press('Enter');
+  const res = await next;
+  assert.equal(res.request().postDataJSON().progress, true, 'the editor asks for the progress');
+  const lines = await linesOf(res);
+  const bands = lines.filter((l) => l.progress?.stage === 'layer');
+  assert.ok(bands.length > 1, `${bands.length} bands`);
+  const answer = lines.at(-1).answer;
+  await page.waitForFunction((c) => document.getElementById('coverage').dataset.coverage === String(c), answer.coverage);
+  const shown = await page.evaluate(() => window.layersShown);
+  assert.ok(shown.length >= bands.length, `the view was given ${shown.length} layers for ${bands.length} bands`);
+  const seen = await page.evaluate(() => window.progressSeen);
+  assert.ok(seen.includes(`layer 1/${bands[0].progress.of}`), `progress seen: ${seen.join(', ')}`);
+  await page.close();
+});
+
 test('an edit is assessed before it is saved (what-if)', T, async () => {
   const map = env.freshMap('whatif');
   const { page, answer } = await openAssessed(map);
@@ -71,7 +116,7 @@ test('an edit is assessed before it is saved (what-if)', T, async () => {
   const sent = res.request().postDataJSON();
   const relabeled = sent.footprints.features.find((f) => f.properties.id === 'drink-fridge-2');
   assert.equal(relabeled.properties.label, 'beer', 'the unsaved document is sent');
-  const after = await res.json();
+  const after = await answerOf(res);
   assert.equal(after.what_if, true);
   assert.equal(after.signatures_reused, true, 'a relabel casts no ray');
   assert.ok(after.mean_expected_error_m < answer.mean_expected_error_m, 'a distinct label for one fridge helps');
@@ -87,7 +132,7 @@ test('suggestions: click highlights their footprints, Apply is one undoable edit
   const { page } = await openAssessed(map);
   const res = page.waitForResponse(isAdvise);
   await page.getByTestId('advisor-suggest').click();
-  const answer = await (await res).json();
+  const answer = await answerOf(await res);
   assert.ok(answer.suggestions.length > 0, 'the demo store can be improved');
   const items = page.getByTestId('advisor-suggestion');
   await items.first().waitFor();
@@ -107,7 +152,7 @@ test('suggestions: click highlights their footprints, Apply is one undoable edit
   const reassessed = page.waitForResponse(isAdvise);
   await items.first().getByTestId('advisor-apply').click();
   for (const r of top.relabel) assert.equal(await label(r.footprint), r.label, `${r.footprint} relabeled`);
-  const after = await (await reassessed).json();
+  const after = await answerOf(await reassessed);
   assert.ok(Math.abs(after.mean_expected_error_m - top.mean_expected_error_m_after) < 1e-9, 'the prediction is what the suggestion said');
   assert.equal(await page.getByTestId('save-state').getAttribute('data-dirty'), 'true');
 

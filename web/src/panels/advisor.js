@@ -35,6 +35,8 @@ export class AdvisorPanel extends EventTarget {
     this.selected = null;
     this.seq = 0;
     this.timer = null;
+    /** Aborts the advice in flight (a newer edit supersedes it; the server stops it). */
+    this.inFlight = null;
 
     mapDocument.addEventListener('loaded', () => {
       this.current = null;
@@ -71,6 +73,35 @@ export class AdvisorPanel extends EventTarget {
     this.timer = setTimeout(() => this.assess(), delay);
   }
 
+  /**
+   * The advice with its progress: the status says how far it is and the layer is painted
+   * band by band as the server computes it; a newer request aborts this one.
+   */
+  async #advise(suggestions, seq, status) {
+    this.inFlight?.abort();
+    const controller = new AbortController();
+    this.inFlight = controller;
+    try {
+      return await api.adviseStreaming(
+        this.mapDocument.name,
+        this.#body(suggestions),
+        (p) => {
+          if (seq !== this.seq) return;
+          status.dataset.progress = `${p.stage} ${p.done ?? 0}/${p.of ?? 1}`;
+          if (p.stage === 'signatures') status.textContent = 'what every pose sees…';
+          if (p.stage === 'layer') {
+            status.textContent = `localizability ${Math.round((100 * p.done) / p.of)}%…`;
+            if ($('layer-localizability').checked) this.view.setLocalizability(p.layer);
+          }
+          if (p.stage === 'suggestions') status.textContent = `evaluating candidate edit ${p.done + 1} of ${p.of}…`;
+        },
+        controller.signal,
+      );
+    } finally {
+      if (this.inFlight === controller) this.inFlight = null;
+    }
+  }
+
   async assess() {
     if (!this.mapDocument.name) return;
     const seq = ++this.seq;
@@ -78,7 +109,7 @@ export class AdvisorPanel extends EventTarget {
     status.textContent = 'recomputing…';
     status.dataset.state = 'busy';
     try {
-      const answer = await api.advise(this.mapDocument.name, this.#body(0));
+      const answer = await this.#advise(0, seq, status);
       if (seq !== this.seq) return; // a newer edit has been sent meanwhile
       this.current = answer;
       this.#render();
@@ -86,7 +117,7 @@ export class AdvisorPanel extends EventTarget {
       status.dataset.state = 'ok';
       this.dispatchEvent(new CustomEvent('assessed', { detail: answer }));
     } catch (e) {
-      if (seq !== this.seq) return;
+      if (seq !== this.seq || e.name === 'AbortError') return;
       if (e instanceof ApiError && e.status === 503) {
         status.textContent = 'server busy; retrying…';
         this.schedule(1500);
@@ -107,7 +138,7 @@ export class AdvisorPanel extends EventTarget {
     const seq = ++this.seq;
     const state = this.doc.undoState();
     try {
-      const answer = await api.advise(this.mapDocument.name, this.#body(10));
+      const answer = await this.#advise(10, seq, status);
       if (seq === this.seq) {
         this.current = answer;
         this.#render();
@@ -119,6 +150,7 @@ export class AdvisorPanel extends EventTarget {
       status.textContent = `${this.suggestions.length} suggestion${this.suggestions.length === 1 ? '' : 's'} from ${answer.stats.candidates} candidates · ${answer.model}`;
       status.dataset.state = 'ok';
     } catch (e) {
+      if (e.name === 'AbortError') return;
       status.textContent = `cannot suggest — ${e instanceof ApiError ? e.describe() : e.message}`;
       status.dataset.state = 'error';
     } finally {

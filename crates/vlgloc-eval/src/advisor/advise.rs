@@ -6,10 +6,10 @@
 use super::confusion::ConfusionModel;
 use super::edits::LabelState;
 use super::grid::GridOptions;
-use super::localizability::{COVERED_M, Localizability, Summary};
+use super::localizability::{COVERED_M, LAYER_BANDS, Localizability, Summary};
 use super::render::{LEGEND, LegendStop};
 use super::signatures::FootprintSignatures;
-use super::suggest::{Suggestion, assess, suggest};
+use super::suggest::{Suggestion, assess_in_bands, suggest};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use vlgloc_core::limits::Cancel;
@@ -149,14 +149,40 @@ pub struct Advice {
 
 pub const SEARCH: &str = "every single-edit candidate evaluated on the map as it is and ranked by gain per edited footprint (under a confusion model, edits whose effect rests on a new label's recognition after those the evidence covers); greedy across edits (apply the top suggestion, then advise again)";
 
+/// How far an advice is, as [`advise_with_progress`] reports it.
+#[derive(Clone, Copy, Debug)]
+pub enum AdviceProgress<'a> {
+    /// `done` of `of` bands of the layer computed; `values` with
+    /// [`super::localizability::PoseValue::UNKNOWN`] where not yet.
+    Layer {
+        done: usize,
+        of: usize,
+        values: &'a [super::localizability::PoseValue],
+    },
+    /// Candidate edit `done` (from 0) of `of` being evaluated.
+    Suggestions { done: usize, of: usize },
+}
+
 /// Advise on `map` (whose geometry `sigs` was built for) under `model` (`None`: perfect
-/// detections). Cancelled between suggestion candidates.
+/// detections). Cancelled between bands of the layer and between suggestion candidates.
 pub fn advise(
     map: &FootprintMap,
     sigs: &FootprintSignatures,
     model: Option<&ConfusionModel>,
     options: &AdviseOptions,
     cancel: &Cancel,
+) -> Result<Advice> {
+    advise_with_progress(map, sigs, model, options, cancel, &mut |_| {})
+}
+
+/// [`advise`], saying how far it is as it goes.
+pub fn advise_with_progress(
+    map: &FootprintMap,
+    sigs: &FootprintSignatures,
+    model: Option<&ConfusionModel>,
+    options: &AdviseOptions,
+    cancel: &Cancel,
+    progress: &mut dyn FnMut(AdviceProgress<'_>),
 ) -> Result<Advice> {
     if map.footprints.len() != sigs.n_footprints {
         return Err(Error::invalid(
@@ -169,7 +195,14 @@ pub fn advise(
     let model = model.filter(|m| !m.is_perfect());
     let state = LabelState::of_map(map, &options.exclude_labels)?;
     let t = Instant::now();
-    let l = assess(sigs, &state, model, options.samples)?;
+    let mut on_band = |done, values: &[_]| {
+        progress(AdviceProgress::Layer {
+            done,
+            of: LAYER_BANDS,
+            values,
+        })
+    };
+    let l = assess_in_bands(sigs, &state, model, options.samples, cancel, &mut on_band)?;
     let assess_ms = t.elapsed().as_secs_f64() * 1e3;
     cancel.check("the advice")?;
     let t = Instant::now();
@@ -183,6 +216,7 @@ pub fn advise(
             options.samples,
             options.suggestions,
             cancel,
+            &mut |done, of| progress(AdviceProgress::Suggestions { done, of }),
         )?)
     } else {
         None

@@ -9,6 +9,11 @@
 //! mean of the groups at the maximum (all of them when nothing observed matches). With a
 //! perfect recognizer (L_i = L̄_i(x*)) the tied groups are exactly those whose signature
 //! contains x*'s on every camera.
+//!
+//! The counting need not visit every list: a group that misses at most k of the observed
+//! pairs is on one of the k + 1 shortest lists ([`LabelGroups::ties`]), and a supermarket's
+//! `promotion` is on most groups' lists. The tied groups are summed in group order, so the
+//! answer does not depend on how they were found.
 
 use super::labeling::{Labeling, set_bit};
 use super::modes::{CoarseGrid, ModeCounter};
@@ -39,6 +44,8 @@ pub struct LabelGroups {
     bins: Vec<Vec<(u32, u32)>>,
     /// Groups containing (camera, label): `postings[camera * n_labels + label]`.
     postings: Vec<Vec<u32>>,
+    /// Per group, its label signature (`n_cameras * words` words).
+    group_sigs: Vec<u64>,
     /// Every pose of the population: the answer when nothing observed matches.
     everything: Ties,
     /// Distinct label signatures of the evaluation poses (`n_cameras * words` words each).
@@ -102,6 +109,7 @@ impl LabelGroups {
                 }
             }
         }
+        let group_sigs: Vec<u64> = group_sigs.concat();
         let mut all = Moments::default();
         for m in &moments {
             all.add(m);
@@ -136,6 +144,7 @@ impl LabelGroups {
             moments,
             bins,
             postings,
+            group_sigs,
             everything,
             queries,
             pose_query,
@@ -173,45 +182,97 @@ impl LabelGroups {
 
     /// The vision-only localizer's tie set for `observed` (per camera the reported labels,
     /// as a label signature), with its modes when `with_modes`.
+    ///
+    /// A group that misses at most k of the m observed pairs is on all but k of their lists,
+    /// so on one of the k + 1 shortest: the lists are taken shortest first, each new
+    /// group's pairs counted once on its signature, until the best count found is at least
+    /// m − k — then no group off those lists can beat it.
     pub fn ties(&self, observed: &[u64], with_modes: bool, s: &mut Scratch) -> Ties {
-        let w = self.words;
-        for cam in 0..self.n_cameras {
-            for l in super::labeling::bits(&observed[cam * w..(cam + 1) * w]) {
-                for &g in &self.postings[cam * self.n_labels + l as usize] {
-                    let c = &mut s.counts[g as usize];
-                    if *c == 0 {
-                        s.touched.push(g);
-                    }
-                    *c += 1;
+        let stride = self.n_cameras * self.words;
+        let mut lists = self.observed_lists(observed);
+        lists.sort_by_key(|l| l.len());
+        let m = lists.len();
+        let mut best = 0u16;
+        for (k, list) in lists.iter().enumerate() {
+            for &g in list.iter() {
+                let c = &mut s.counts[g as usize];
+                if *c == 0 {
+                    let sig = &self.group_sigs[g as usize * stride..(g as usize + 1) * stride];
+                    *c = sig
+                        .iter()
+                        .zip(observed)
+                        .map(|(g, o)| (g & o).count_ones() as u16)
+                        .sum();
+                    best = best.max(*c);
+                    s.touched.push(g);
                 }
             }
+            if best as usize + k >= m {
+                break;
+            }
         }
-        let max = s
-            .touched
-            .iter()
-            .map(|&g| s.counts[g as usize])
-            .max()
-            .unwrap_or(0);
-        if max == 0 {
+        self.tied(best, with_modes, s)
+    }
+
+    /// The tie set by counting, for every group, the observed pairs it contains: what
+    /// [`Self::ties`] gives in every case (the reference it is tested against).
+    pub fn ties_by_count(&self, observed: &[u64], with_modes: bool, s: &mut Scratch) -> Ties {
+        let mut best = 0;
+        for list in self.observed_lists(observed) {
+            for &g in list {
+                let c = &mut s.counts[g as usize];
+                if *c == 0 {
+                    s.touched.push(g);
+                }
+                *c += 1;
+                best = best.max(*c);
+            }
+        }
+        self.tied(best, with_modes, s)
+    }
+
+    /// The lists of the observed (camera, label) pairs.
+    fn observed_lists(&self, observed: &[u64]) -> Vec<&[u32]> {
+        let w = self.words;
+        (0..self.n_cameras)
+            .flat_map(|cam| {
+                super::labeling::bits(&observed[cam * w..(cam + 1) * w])
+                    .map(move |l| self.postings[cam * self.n_labels + l as usize].as_slice())
+            })
+            .collect()
+    }
+
+    /// The groups of `s.touched` whose count is `best`, summed in group order (so the
+    /// sums do not depend on the order they were found in); clears the scratch.
+    fn tied(&self, best: u16, with_modes: bool, s: &mut Scratch) -> Ties {
+        if best == 0 {
+            for &g in &s.touched {
+                s.counts[g as usize] = 0;
+            }
             s.touched.clear();
             return self.everything;
         }
-        let mut moments = Moments::default();
+        let mut tied: Vec<u32> = vec![];
         for &g in &s.touched {
-            if s.counts[g as usize] == max {
-                moments.add(&self.moments[g as usize]);
-                if with_modes {
-                    for &(cell, n) in &self.bins[g as usize] {
-                        s.modes.add(cell, n);
-                    }
-                }
+            if s.counts[g as usize] == best {
+                tied.push(g);
             }
             s.counts[g as usize] = 0;
         }
         s.touched.clear();
+        tied.sort_unstable();
+        let mut moments = Moments::default();
+        for &g in &tied {
+            moments.add(&self.moments[g as usize]);
+            if with_modes {
+                for &(cell, n) in &self.bins[g as usize] {
+                    s.modes.add(cell, n);
+                }
+            }
+        }
         Ties {
             moments,
-            score: max as u32,
+            score: best as u32,
             modes: if with_modes {
                 s.modes.count(&self.coarse)
             } else {

@@ -9,6 +9,10 @@
 //!   distinct draw is answered once.
 //!
 //! `coverage` is the share of grid poses whose expected error is at most [`COVERED_M`].
+//!
+//! [`localizability_in_bands`] computes the perfect-detection values in [`LAYER_BANDS`]
+//! bands of grid positions, saying after each what is known so far (the editor paints the
+//! layer as it fills); the answers do not depend on the bands.
 
 use super::groups::{LabelGroups, Ties};
 use super::outcomes::Outcomes;
@@ -17,6 +21,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::time::Instant;
+use vlgloc_core::Result;
+use vlgloc_core::limits::Cancel;
+
+/// Bands of grid positions the perfect-detection layer is computed in.
+pub const LAYER_BANDS: usize = 10;
 
 /// A pose counts as covered when its expected error is at most this, metres.
 pub const COVERED_M: f64 = 0.5;
@@ -50,6 +59,19 @@ pub struct Summary {
     pub mean_perfect_error_m: f64,
     /// Share of poses whose perfect-detection tie set has more than one mode.
     pub multimodal_share: f64,
+}
+
+impl PoseValue {
+    /// Not computed yet (drawn transparent).
+    pub const UNKNOWN: PoseValue = PoseValue {
+        perfect_error_m: f32::NAN,
+        perfect_error_rad: f32::NAN,
+        spread_m: f32::NAN,
+        modes: 0,
+        expected_error_m: f32::NAN,
+        expected_error_rad: f32::NAN,
+        within: f32::NAN,
+    };
 }
 
 impl Summary {
@@ -98,84 +120,37 @@ pub fn localizability(
     outcomes: Option<&Outcomes>,
     samples: usize,
 ) -> Localizability {
+    localizability_in_bands(
+        sigs,
+        groups,
+        outcomes,
+        samples,
+        &Cancel::never(),
+        &mut |_, _| {},
+    )
+    .expect("never cancelled")
+}
+
+/// [`localizability`], its perfect-detection values computed in [`LAYER_BANDS`] bands of
+/// grid positions (the probes with the last): after each, `on_band(bands done, values)`
+/// with [`PoseValue::UNKNOWN`] where nothing is known yet. Stopped by `cancel` between
+/// bands.
+pub fn localizability_in_bands(
+    sigs: &FootprintSignatures,
+    groups: &LabelGroups,
+    outcomes: Option<&Outcomes>,
+    samples: usize,
+    cancel: &Cancel,
+    on_band: &mut dyn FnMut(usize, &[PoseValue]),
+) -> Result<Localizability> {
     let t0 = Instant::now();
     let n = sigs.poses();
-    // Perfect detections: one tie set per distinct label signature.
-    let perfect: Vec<Ties> = (0..groups.queries())
-        .into_par_iter()
-        .map_init(
-            || groups.scratch(),
-            |s, q| groups.ties(groups.query(q), true, s),
-        )
-        .collect();
-    let mut values: Vec<PoseValue> = (0..n)
-        .into_par_iter()
-        .map(|k| {
-            let t = &perfect[groups.pose_query(k)];
-            let (e, r) = t.moments.error_of_mean(sigs.pose(k));
-            PoseValue {
-                perfect_error_m: e as f32,
-                perfect_error_rad: r as f32,
-                spread_m: t.moments.spread_m() as f32,
-                modes: t.modes.min(u16::MAX as u32) as u16,
-                expected_error_m: e as f32,
-                expected_error_rad: r as f32,
-                within: if e <= COVERED_M { 1.0 } else { 0.0 },
-            }
-        })
-        .collect();
-    let mut draws = 0;
+    let mut values = vec![PoseValue::UNKNOWN; n];
+    perfect_in_bands(sigs, groups, &mut values, cancel, on_band)?;
     let samples = samples.max(1);
-    if let Some(o) = outcomes {
-        let stride = groups.n_cameras * groups.words;
-        let observed: Vec<u64> = (0..n * samples)
-            .into_par_iter()
-            .flat_map_iter(|i| {
-                let mut out = vec![0u64; stride];
-                let mut classes = vec![];
-                o.draw(
-                    sigs,
-                    i / samples,
-                    (i % samples) as u64,
-                    &mut classes,
-                    &mut out,
-                );
-                out
-            })
-            .collect();
-        let mut distinct: HashMap<&[u64], u32> = HashMap::new();
-        let mut keys: Vec<&[u64]> = vec![];
-        let draw_of: Vec<u32> = observed
-            .chunks(stride)
-            .map(|obs| {
-                *distinct.entry(obs).or_insert_with(|| {
-                    keys.push(obs);
-                    (keys.len() - 1) as u32
-                })
-            })
-            .collect();
-        draws = keys.len();
-        let answers: Vec<Ties> = keys
-            .par_iter()
-            .map_init(|| groups.scratch(), |s, obs| groups.ties(obs, false, s))
-            .collect();
-        values.par_iter_mut().enumerate().for_each(|(k, v)| {
-            let truth = sigs.pose(k);
-            let (mut e, mut r, mut within) = (0.0, 0.0, 0usize);
-            for j in 0..samples {
-                let t = &answers[draw_of[k * samples + j] as usize];
-                let (ej, rj) = t.moments.error_of_mean(truth);
-                e += ej;
-                r += rj;
-                within += (ej <= COVERED_M) as usize;
-            }
-            v.expected_error_m = (e / samples as f64) as f32;
-            v.expected_error_rad = (r / samples as f64) as f32;
-            v.within = within as f32 / samples as f32;
-        });
-    }
+    let draws = outcomes.map_or(0, |o| apply_model(sigs, groups, o, samples, &mut values));
     let g = sigs.grid.len();
-    Localizability {
+    Ok(Localizability {
         grid: Summary::of(&values[..g]),
         probes: (n > g).then(|| Summary::of(&values[g..])),
         values,
@@ -185,5 +160,122 @@ pub fn localizability(
         queries: groups.queries(),
         draws,
         ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// The perfect-detection values, band after band (see [`localizability_in_bands`]): one
+/// tie set per distinct label signature, each computed in the first band that needs it.
+fn perfect_in_bands(
+    sigs: &FootprintSignatures,
+    groups: &LabelGroups,
+    values: &mut [PoseValue],
+    cancel: &Cancel,
+    on_band: &mut dyn FnMut(usize, &[PoseValue]),
+) -> Result<()> {
+    let n = values.len();
+    let h = sigs.grid.headings.len().max(1);
+    let positions = sigs.grid.len() / h;
+    let mut perfect: Vec<Option<Ties>> = vec![None; groups.queries()];
+    for band in 0..LAYER_BANDS {
+        cancel.check("the localizability layer")?;
+        let start = band * positions / LAYER_BANDS * h;
+        let end = if band + 1 == LAYER_BANDS {
+            n
+        } else {
+            (band + 1) * positions / LAYER_BANDS * h
+        };
+        let mut needed: Vec<usize> = (start..end)
+            .map(|k| groups.pose_query(k))
+            .filter(|&q| perfect[q].is_none())
+            .collect();
+        needed.sort_unstable();
+        needed.dedup();
+        let ties: Vec<Ties> = needed
+            .par_iter()
+            .map_init(
+                || groups.scratch(),
+                |s, &q| groups.ties(groups.query(q), true, s),
+            )
+            .collect();
+        for (q, t) in needed.into_iter().zip(ties) {
+            perfect[q] = Some(t);
+        }
+        values[start..end]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| {
+                let k = start + i;
+                let t = perfect[groups.pose_query(k)].expect("computed for its band");
+                let (e, r) = t.moments.error_of_mean(sigs.pose(k));
+                *v = PoseValue {
+                    perfect_error_m: e as f32,
+                    perfect_error_rad: r as f32,
+                    spread_m: t.moments.spread_m() as f32,
+                    modes: t.modes.min(u16::MAX as u32) as u16,
+                    expected_error_m: e as f32,
+                    expected_error_rad: r as f32,
+                    within: if e <= COVERED_M { 1.0 } else { 0.0 },
+                };
+            });
+        on_band(band + 1, values);
     }
+    Ok(())
+}
+
+/// The expected errors under the confusion model `o`, `samples` draws per pose, every
+/// distinct draw answered once; the number of distinct draws.
+fn apply_model(
+    sigs: &FootprintSignatures,
+    groups: &LabelGroups,
+    o: &Outcomes,
+    samples: usize,
+    values: &mut [PoseValue],
+) -> usize {
+    let n = values.len();
+    let stride = groups.n_cameras * groups.words;
+    let observed: Vec<u64> = (0..n * samples)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let mut out = vec![0u64; stride];
+            let mut classes = vec![];
+            o.draw(
+                sigs,
+                i / samples,
+                (i % samples) as u64,
+                &mut classes,
+                &mut out,
+            );
+            out
+        })
+        .collect();
+    let mut distinct: HashMap<&[u64], u32> = HashMap::new();
+    let mut keys: Vec<&[u64]> = vec![];
+    let draw_of: Vec<u32> = observed
+        .chunks(stride)
+        .map(|obs| {
+            *distinct.entry(obs).or_insert_with(|| {
+                keys.push(obs);
+                (keys.len() - 1) as u32
+            })
+        })
+        .collect();
+    let answers: Vec<Ties> = keys
+        .par_iter()
+        .map_init(|| groups.scratch(), |s, obs| groups.ties(obs, false, s))
+        .collect();
+    values.par_iter_mut().enumerate().for_each(|(k, v)| {
+        let truth = sigs.pose(k);
+        let (mut e, mut r, mut within) = (0.0, 0.0, 0usize);
+        for j in 0..samples {
+            let t = &answers[draw_of[k * samples + j] as usize];
+            let (ej, rj) = t.moments.error_of_mean(truth);
+            e += ej;
+            r += rj;
+            within += (ej <= COVERED_M) as usize;
+        }
+        v.expected_error_m = (e / samples as f64) as f32;
+        v.expected_error_rad = (r / samples as f64) as f32;
+        v.within = within as f32 / samples as f32;
+    });
+    keys.len()
 }

@@ -28,13 +28,16 @@ pub mod render;
 pub mod signatures;
 pub mod suggest;
 
-pub use advise::{Advice, AdviseOptions, advise};
+pub use advise::{Advice, AdviceProgress, AdviseOptions, advise, advise_with_progress};
 pub use confusion::{ConfusionModel, LabelConfusion};
 pub use edits::{Edit, LabelState, Relabel};
 pub use grid::{GridOptions, PoseGrid};
 pub use groups::LabelGroups;
 pub use labeling::Labeling;
-pub use localizability::{COVERED_M, Localizability, PoseValue, Summary, localizability};
+pub use localizability::{
+    COVERED_M, LAYER_BANDS, Localizability, PoseValue, Summary, localizability,
+    localizability_in_bands,
+};
 pub use log::{LocalizationLog, LogRecord};
 pub use outcomes::{Face, Outcomes};
 pub use signatures::FootprintSignatures;

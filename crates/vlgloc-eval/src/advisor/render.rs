@@ -76,10 +76,14 @@ pub fn extent(grid: &PoseGrid) -> Aabb {
     }
 }
 
-/// RGBA pixels, one per lattice cell, top row first (image convention).
+/// RGBA pixels, one per lattice cell, top row first (image convention); a position not
+/// computed yet ([`PoseValue::UNKNOWN`]) stays transparent.
 pub fn to_rgba(grid: &PoseGrid, values: &[PoseValue]) -> image::RgbaImage {
     let mut img = image::RgbaImage::new(grid.cols as u32, grid.rows as u32);
     for (e, &cell) in per_position(grid, values).iter().zip(&grid.cells) {
+        if e.is_nan() {
+            continue;
+        }
         let (c, r) = (cell as usize % grid.cols, cell as usize / grid.cols);
         let [red, green, blue] = color_of(*e);
         img.put_pixel(

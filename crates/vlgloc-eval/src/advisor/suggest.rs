@@ -25,7 +25,7 @@
 use super::confusion::ConfusionModel;
 use super::edits::{Edit, LabelState, Relabel};
 use super::groups::LabelGroups;
-use super::localizability::{Localizability, Summary, localizability};
+use super::localizability::{Localizability, PoseValue, Summary, localizability_in_bands};
 use super::outcomes::Outcomes;
 use super::signatures::FootprintSignatures;
 use serde::Serialize;
@@ -45,10 +45,30 @@ pub fn assess(
     model: Option<&ConfusionModel>,
     samples: usize,
 ) -> Result<Localizability> {
+    assess_in_bands(
+        sigs,
+        state,
+        model,
+        samples,
+        &Cancel::never(),
+        &mut |_, _| {},
+    )
+}
+
+/// [`assess`], saying after each band of the layer what is known
+/// ([`localizability_in_bands`]); stopped by `cancel` between bands.
+pub fn assess_in_bands(
+    sigs: &FootprintSignatures,
+    state: &LabelState,
+    model: Option<&ConfusionModel>,
+    samples: usize,
+    cancel: &Cancel,
+    on_band: &mut dyn FnMut(usize, &[PoseValue]),
+) -> Result<Localizability> {
     let labeling = state.labeling()?;
     let groups = LabelGroups::new(sigs, &labeling);
     let outcomes = model.map(|m| Outcomes::new(m, &state.faces, &labeling));
-    Ok(localizability(sigs, &groups, outcomes.as_ref(), samples))
+    localizability_in_bands(sigs, &groups, outcomes.as_ref(), samples, cancel, on_band)
 }
 
 /// One suggestion with its predicted effect.
@@ -190,14 +210,16 @@ pub fn suggest(
     samples: usize,
     max: usize,
     cancel: &Cancel,
+    on_candidate: &mut dyn FnMut(usize, usize),
 ) -> Result<Suggestions> {
     let edits = candidates(state, model);
     let mean_recall = model.map_or(1.0, |m| m.mean_recall());
     let mut found = vec![];
-    for edit in &edits {
+    for (k, edit) in edits.iter().enumerate() {
         if cancel.is_cancelled() {
             break;
         }
+        on_candidate(k, edits.len());
         let after_state = state.after(edit, mean_recall)?;
         let after = assess(sigs, &after_state, model, samples)?;
         let gain = before.grid.mean_expected_error_m - after.grid.mean_expected_error_m;

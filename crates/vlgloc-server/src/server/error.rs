@@ -19,6 +19,21 @@ pub struct ApiError {
 }
 
 impl ApiError {
+    /// The problem-details body (RFC 9457) the error is answered with.
+    pub fn problem(&self) -> serde_json::Value {
+        let mut body = json!({
+            "type": "about:blank",
+            "title": self.status.canonical_reason().unwrap_or("Error"),
+            "status": self.status.as_u16(),
+            "error": self.error,
+            "detail": self.detail,
+        });
+        if let Some(extra) = &self.extra {
+            body.as_object_mut().unwrap().extend((**extra).clone());
+        }
+        body
+    }
+
     pub fn new(status: StatusCode, error: &'static str, detail: impl Into<String>) -> ApiError {
         ApiError {
             status,
@@ -76,16 +91,7 @@ impl From<vlgloc_core::Error> for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let mut body = json!({
-            "type": "about:blank",
-            "title": self.status.canonical_reason().unwrap_or("Error"),
-            "status": self.status.as_u16(),
-            "error": self.error,
-            "detail": self.detail,
-        });
-        if let Some(extra) = self.extra {
-            body.as_object_mut().unwrap().extend(*extra);
-        }
+        let body = self.problem();
         let mut resp = (self.status, body.to_string()).into_response();
         let headers = resp.headers_mut();
         headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));

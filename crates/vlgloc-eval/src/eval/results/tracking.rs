@@ -75,6 +75,9 @@ pub struct TrackingResultsOptions {
     pub carmen_dir: Option<PathBuf>,
     /// Which simulated worlds (default: the paper's six).
     pub worlds: Vec<Env>,
+    /// The tracking methods on the simulated worlds (default [`Method::TRACKING`]); the
+    /// logs are tracked with track-mcl when it is among them.
+    pub methods: Vec<Method>,
     pub command: String,
 }
 
@@ -711,7 +714,7 @@ fn track_worlds(
             simulate(&SimParams::new(env, o.seed, o.sim_frames), &dir, None)?;
         }
         let ds = Dataset::load(&dir)?;
-        datasets.push(track_dataset(&ds, &Method::TRACKING, o, progress)?);
+        datasets.push(track_dataset(&ds, &o.methods, o, progress)?);
     }
     Ok(datasets)
 }
@@ -719,6 +722,9 @@ fn track_worlds(
 /// The CARMEN logs of the data directory imported (or reused) and tracked with MCL.
 fn track_logs(o: &TrackingResultsOptions, progress: &dyn Fn(&str)) -> Result<Vec<DatasetRuns>> {
     let mut datasets = vec![];
+    if !o.methods.contains(&Method::TrackMcl) {
+        return Ok(datasets);
+    }
     for log in ["intel", "csail"] {
         let Some(path) = o
             .carmen_dir
