@@ -61,6 +61,9 @@ enum Command {
 
 fn main() {
     let command = Cli::parse().command;
+    if !matches!(command, Command::Serve(_)) {
+        exit_quietly_on_a_closed_pipe();
+    }
     cli::logging::install(if matches!(command, Command::Serve(_)) {
         "info"
     } else {
@@ -86,5 +89,17 @@ fn main() {
     if let Err(e) = result {
         eprintln!("error: {e:#}");
         std::process::exit(1);
+    }
+}
+
+/// `vlgloc track … | head` ends as `cat` does when `head` stops reading (SIGPIPE's default),
+/// not with a panic: Rust ignores SIGPIPE, so every print would then fail. The server keeps
+/// it ignored (a client that goes away is an error to handle, not a reason to exit).
+fn exit_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called first thing in `main`, before any thread starts; SIG_DFL is a valid
+    // disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

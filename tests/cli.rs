@@ -416,3 +416,43 @@ fn track_starts_around_a_given_pose_or_the_first_ground_truth() {
         &["start (100, 100)", "free space"],
     );
 }
+
+/// A reader that stops early (`vlgloc advise --json … | head -c 16`) ends the command as
+/// it ends `cat`: by SIGPIPE, with no panic and no message.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_command_without_a_panic() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    // The advice's JSON (~650 kB) is far more than a pipe holds: the write meets the
+    // closed pipe.
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
+        .args(["advise", "--map", &format!("{root}/maps/demo-store")])
+        .args(["--suggestions", "0", "--json", "--no-prepared-cache"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let mut first = [0u8; 16];
+    out.read_exact(&mut first).unwrap();
+    drop(out);
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc_sigpipe()), "{status:?}: {err}");
+}
+
+/// SIGPIPE's number on Linux and the BSDs.
+#[cfg(unix)]
+fn libc_sigpipe() -> i32 {
+    13
+}

@@ -60,6 +60,12 @@ test('replay the demo drive: step, play, pause; particles, trails, ellipse, erro
   await openTrack(page);
   assert.equal(await page.getByTestId('track-method').inputValue(), 'vs');
 
+  // Every frame carries its index in the session (`seq`), so a repeated request is
+  // answered again, not applied twice.
+  const seqs = [];
+  page.on('request', (r) => {
+    if (r.url().endsWith('/frames') && r.method() === 'POST') seqs.push(r.postDataJSON().seq);
+  });
   // Step: the session is created, the first frame answered and drawn.
   const created = page.waitForResponse((r) => r.url().endsWith('/sessions') && r.request().method() === 'POST');
   await page.getByTestId('track-step').click();
@@ -95,6 +101,8 @@ test('replay the demo drive: step, play, pause; particles, trails, ellipse, erro
   assert.match(s.text, new RegExp(`frame ${paused}/40`));
   assert.match(s.text, /particles/);
   assert.ok(s.error !== null && s.error < 0.5, `error after ${paused} frames: ${s.error} m (${s.text})`);
+  assert.deepEqual(seqs, [...Array(paused).keys()], 'seq counts the frames from 0');
+  assert.match(await page.locator('#track-converged').textContent(), /converged/);
   await env.screenshot(page, 'track-drive');
 
   // Step once more by hand.

@@ -195,7 +195,9 @@ export class TrackPanel {
         $('track-panel').dataset.session = this.id;
       }
       const frame = this.frames[this.index];
-      const r = await api.sessionFrame(this.mapDocument.name, this.id, { ...frame, particles_max: PARTICLES_SHOWN });
+      // `seq`, the frame's index in the session: a request repeated after a lost answer is
+      // answered again by the server, not applied twice.
+      const r = await api.sessionFrame(this.mapDocument.name, this.id, { ...frame, seq: this.index, particles_max: PARTICLES_SHOWN });
       this.index += 1;
       this.last = r;
       this.trail.push([r.x, r.y]);

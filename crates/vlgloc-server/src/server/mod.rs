@@ -20,7 +20,7 @@
 //! | `GET /api/maps/{name}/frames` and `/frames/{id}` | sample frames: detections, scan, ground truth |
 //! | `GET /api/maps/{name}/frames/{id}/files/{file}` | a frame's file (camera images) |
 //! | `POST /api/maps/{name}/localize` | JSON body or multipart upload; see [`api::LocalizeRequest`] |
-//! | `POST /api/maps/{name}/advise` | the map advisor on the saved or a what-if map; see [`advise::AdviseRequest`] |
+//! | `POST /api/maps/{name}/advise` | the map advisor on the saved or a what-if map; see [`advise::AdviseRequest`]; `"progress": true` streams JSON lines (the layer band by band, the candidates, then the answer; see [`advise`]) |
 //! | `GET /api/maps/{name}/drives` and `/drives/{drive}` | recorded drives (datasets in `<map>/drives/`): frames with time, odometry, detections, scan, ground truth |
 //! | `POST /api/maps/{name}/sessions` | open a tracking session (201 with its id); see [`sessions`] |
 //! | `POST /api/maps/{name}/sessions/{id}/frames` | one frame (JSON or multipart with images): the estimate, covariance, particles; with `seq` (the frame's index) a repeat of the last frame is answered again, not applied again, and any other `seq` but the next is a 409 `frame_out_of_order`; past its deadline, 503 and nothing applied |
