@@ -84,8 +84,15 @@ test('the layer is painted band by band as the server computes it, with the prog
       set(layer);
     };
     const status = document.getElementById('advisor-status');
+    // Each change's value: lines that arrive together change it several times in one task,
+    // and the observer hears them together, each record with the value it replaced.
     window.progressSeen = [];
-    new MutationObserver(() => window.progressSeen.push(status.dataset.progress)).observe(status, { attributes: true, attributeFilter: ['data-progress'] });
+    window.progressStatus = status;
+    new MutationObserver((records) => window.progressSeen.push(...records.map((r) => r.oldValue))).observe(status, {
+      attributes: true,
+      attributeFilter: ['data-progress'],
+      attributeOldValue: true,
+    });
   });
   const next = page.waitForResponse(isAdvise);
   await page.evaluate(() => window.vlgloc.editor.select(window.vlgloc.doc.byId('drink-fridge-2')));
@@ -100,7 +107,7 @@ test('the layer is painted band by band as the server computes it, with the prog
   await page.waitForFunction((c) => document.getElementById('coverage').dataset.coverage === String(c), answer.coverage);
   const shown = await page.evaluate(() => window.layersShown);
   assert.ok(shown.length >= bands.length, `the view was given ${shown.length} layers for ${bands.length} bands`);
-  const seen = await page.evaluate(() => window.progressSeen);
+  const seen = await page.evaluate(() => [...window.progressSeen, window.progressStatus.dataset.progress]);
   assert.ok(seen.includes(`layer 1/${bands[0].progress.of}`), `progress seen: ${seen.join(', ')}`);
   await page.close();
 });
