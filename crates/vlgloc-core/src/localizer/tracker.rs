@@ -913,26 +913,6 @@ impl TrackingSession {
         let answer = refine(field, cs, e.pose, params, |_| true).log_likelihood;
         let gain = (answer - held.log_likelihood) / self.tempering();
         let mut track = HeldTrack::at(held.pose);
-        if std::env::var_os("VLGLOC_DEBUG_HOLD").is_some() {
-            eprintln!(
-                "HOLD frame={} held=({:.3},{:.3},{:.3}) answer=({:.3},{:.3},{:.3}) moved=({:.3},{:.3}) held_ll={:.2} ans_ll={:.2} beams={} outvoted={} gain={:.2} ch={:?}",
-                self.frames,
-                held.pose.x,
-                held.pose.y,
-                held.pose.theta,
-                e.pose.x,
-                e.pose.y,
-                e.pose.theta,
-                moved.x,
-                moved.y,
-                held.log_likelihood,
-                answer,
-                cs.beams(),
-                h.outvoted,
-                gain,
-                h.challenger.map(|c| c.frames)
-            );
-        }
         if gain >= self.options.mode_switch_ratio.ln() {
             let follows = h
                 .challenger
