@@ -905,11 +905,12 @@ impl TrackingSession {
         }
         let particles = self.filter.particles();
         let params = &self.options.refine_params;
-        let mut held = std::iter::once(moved)
-            .chain(particles.best_near(&moved, MODE_RADIUS_M, MODE_RADIUS_RAD))
+        let from_moved = refine(field, cs, moved, params, |_| true);
+        let mut held = particles
+            .best_near(&moved, MODE_RADIUS_M, MODE_RADIUS_RAD)
             .map(|p| refine(field, cs, p, params, |_| true))
-            .max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
-            .expect("one start at least");
+            .filter(|r| r.log_likelihood >= from_moved.log_likelihood)
+            .unwrap_or_else(|| from_moved.clone());
         let answer = refine(field, cs, e.pose, params, |_| true).log_likelihood;
         let gain = (answer - held.log_likelihood) / self.tempering();
         let mut track = HeldTrack::at(held.pose);
@@ -929,7 +930,7 @@ impl TrackingSession {
             // Out-voted, the track moves by the odometry alone and the answer is refined
             // from there only: refined from its best particle too, frame after frame, a
             // track the scan does not support would wander off with the particles.
-            held = refine(field, cs, moved, params, |_| true);
+            held = from_moved;
             track = HeldTrack {
                 pose: moved,
                 outvoted: h.outvoted + 1,

@@ -59,6 +59,7 @@ pub struct LabelGroups {
 pub struct Scratch {
     counts: Vec<u16>,
     touched: Vec<u32>,
+    tied: Vec<u32>,
     modes: ModeCounter,
 }
 
@@ -160,6 +161,7 @@ impl LabelGroups {
         Scratch {
             counts: vec![0; self.moments.len()],
             touched: vec![],
+            tied: vec![],
             modes: ModeCounter::new(&self.coarse),
         }
     }
@@ -252,17 +254,17 @@ impl LabelGroups {
             s.touched.clear();
             return self.everything;
         }
-        let mut tied: Vec<u32> = vec![];
+        s.tied.clear();
         for &g in &s.touched {
             if s.counts[g as usize] == best {
-                tied.push(g);
+                s.tied.push(g);
             }
             s.counts[g as usize] = 0;
         }
         s.touched.clear();
-        tied.sort_unstable();
+        s.tied.sort_unstable();
         let mut moments = Moments::default();
-        for &g in &tied {
+        for &g in &s.tied {
             moments.add(&self.moments[g as usize]);
             if with_modes {
                 for &(cell, n) in &self.bins[g as usize] {

@@ -374,37 +374,27 @@ fn goals_text(datasets: &[DatasetRuns]) -> String {
         })
         .collect();
     let mark = |ok: bool| if ok { "✅ met" } else { "❌ not met" };
-    writeln!(
-        s,
-        "- {}: converged within {FAST_FRAMES} frames in at least 90% of the runs — {} of {} (dataset, method) cells{}",
-        mark(missed.is_empty()),
-        cells.len() - missed.len(),
+    cells_goal_line(
+        &mut s,
+        &format!("converged within {FAST_FRAMES} frames in at least 90% of the runs"),
+        "(dataset, method) cells",
         cells.len(),
-        if missed.is_empty() {
-            String::new()
-        } else {
-            format!("; not: {} (discussion item 20)", missed.join(", "))
-        }
-    )
-    .unwrap();
+        &missed,
+        " (discussion item 20)",
+    );
     let wrong: Vec<String> = cells
         .iter()
         .filter(|(_, m)| m.converged_wrong() > 0)
         .map(|(d, m)| format!("{} {} {}", d.title, m.method.name(), m.converged_wrong()))
         .collect();
-    writeln!(
-        s,
-        "- {}: no frame says `converged` more than {CONVERGED_M} m off — {} of {} cells{}",
-        mark(wrong.is_empty()),
-        cells.len() - wrong.len(),
+    cells_goal_line(
+        &mut s,
+        &format!("no frame says `converged` more than {CONVERGED_M} m off"),
+        "cells",
         cells.len(),
-        if wrong.is_empty() {
-            String::new()
-        } else {
-            format!("; not: {}", wrong.join(", "))
-        }
-    )
-    .unwrap();
+        &wrong,
+        "",
+    );
     let worst = |real: bool, scan: bool| -> Option<(f64, String)> {
         cells
             .iter()
@@ -435,6 +425,33 @@ fn goals_text(datasets: &[DatasetRuns]) -> String {
         }
     }
     s
+}
+
+/// One goal over the section's cells: met when no cell misses it, else the cells that do.
+fn cells_goal_line(
+    s: &mut String,
+    goal: &str,
+    what: &str,
+    cells: usize,
+    missed: &[String],
+    why: &str,
+) {
+    let mark = if missed.is_empty() {
+        "✅ met"
+    } else {
+        "❌ not met"
+    };
+    let not = if missed.is_empty() {
+        String::new()
+    } else {
+        format!("; not: {}{why}", missed.join(", "))
+    };
+    writeln!(
+        s,
+        "- {mark}: {goal} — {} of {cells} {what}{not}",
+        cells - missed.len()
+    )
+    .unwrap();
 }
 
 /// The section's markdown; figures (`track_<name>.svg`) are written to `fig_dir`.
