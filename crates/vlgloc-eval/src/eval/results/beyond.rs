@@ -10,6 +10,7 @@ use crate::eval::results::links::Links;
 use crate::eval::results::options::{EvalAllOptions, Progress};
 use crate::eval::results::outcome::Evaluated;
 use crate::eval::results::studies::{evaluate_world, output_and_settings};
+use crate::eval::results::unsure;
 use crate::eval::run::Method;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -38,6 +39,9 @@ pub fn beyond_paper(o: &EvalAllOptions, env: Env, progress: Progress) -> Result<
     let t0 = Instant::now();
     let (fig_dir, settings) = output_and_settings(o)?;
     let evaluated = evaluate_world(o, env, &settings, &fig_dir, progress)?;
+    let ds = vlgloc_sim::dataset::format::Dataset::load(&o.work.join(env.name()))?;
+    let (runs, store) =
+        unsure::answer_runs(o, env, &settings, &ds, &evaluated.answers.value, progress)?;
     let links = Links {
         fig_dir: &fig_dir,
         out: &o.out,
@@ -45,6 +49,7 @@ pub fn beyond_paper(o: &EvalAllOptions, env: Env, progress: Progress) -> Result<
     let section = render(
         o,
         &evaluated,
+        &unsure::render(&runs, &store),
         &block,
         &links,
         t0.elapsed().as_secs_f64() * 1e3,
@@ -54,8 +59,16 @@ pub fn beyond_paper(o: &EvalAllOptions, env: Env, progress: Progress) -> Result<
     write_atomic(&o.out, results.as_bytes())
 }
 
-/// The section: what the world is, its size, the tables and the timings.
-fn render(o: &EvalAllOptions, w: &Evaluated, block: &Block, links: &Links, ms: f64) -> String {
+/// The section: what the world is, its size, the tables, the timings and the answers
+/// judged right or unsure (`unsure`, rendered).
+fn render(
+    o: &EvalAllOptions,
+    w: &Evaluated,
+    unsure: &str,
+    block: &Block,
+    links: &Links,
+    ms: f64,
+) -> String {
     let env = w.env.expect("a simulated world");
     let mut s = String::new();
     let _ = writeln!(s, "{}\n{}\n", block.begin, block.heading);
@@ -93,7 +106,8 @@ fn render(o: &EvalAllOptions, w: &Evaluated, block: &Block, links: &Links, ms: f
     for (m, why) in w.paper.value.skipped.iter().chain(&w.answers.value.skipped) {
         let _ = writeln!(s, "\n{} did not run: {why}.", m.title());
     }
-    let _ = writeln!(s, "\n{}", timings(w));
+    let _ = writeln!(s, "\n{}\n", timings(w));
+    s.push_str(unsure);
     let _ = writeln!(s, "{}", block.end);
     s
 }

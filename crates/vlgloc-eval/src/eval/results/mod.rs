@@ -20,7 +20,8 @@
 //!
 //! `beyond`: `eval-all --env` ([`beyond_paper`]), a world beyond the paper's six (the
 //! supermarket) in a section of its own, the paper's methods and the answers on it; its
-//! tracking is `eval-tracking --worlds supermarket`'s. `blocks`: the marked blocks of the
+//! tracking is `eval-tracking --worlds supermarket`'s; `unsure` judges its answers on it
+//! and on a held-out layout as right, or honestly unsure, against issue 34's goals. `blocks`: the marked blocks of the
 //! file that these commands rewrite and every other run keeps.
 
 mod ablation;
@@ -39,6 +40,7 @@ mod studies;
 mod sweep;
 mod timings;
 pub mod tracking;
+mod unsure;
 mod worlds;
 
 #[cfg(test)]
