@@ -9,7 +9,8 @@
 //! - `vlgloc-perception`: [`vlm`];
 //! - `vlgloc-sim`: [`sim`], [`dataset`];
 //! - `vlgloc-eval`: [`baselines`], [`advisor`], [`eval`];
-//! - `vlgloc-server`: [`viz`], [`server`].
+//! - `vlgloc-server`: [`viz`], [`server`];
+//! - `vlgloc-ros2`: [`ros2`], the live node.
 //!
 //! The `vlgloc` binary (`src/main.rs`, `src/cli/`) sits on top and only parses arguments and
 //! prints.
@@ -20,5 +21,6 @@ pub use vlgloc_core::{
 };
 pub use vlgloc_eval::{advisor, baselines, eval};
 pub use vlgloc_perception::vlm;
+pub use vlgloc_ros2 as ros2;
 pub use vlgloc_server::{server, viz};
 pub use vlgloc_sim::{dataset, sim};

@@ -39,6 +39,14 @@ enum Command {
     Sim(cli::sim::SimArgs),
     /// Follow the robot through a dataset's frames with a particle filter and its odometry.
     Track(cli::track::TrackArgs),
+    /// Track the robot live as a ROS 2 node: scans, odometry and detections in, its pose out.
+    ///
+    /// Speaks the DDS wire ROS 2 speaks, with no ROS installation; honours ROS_DOMAIN_ID and
+    /// ROS_LOCALHOST_ONLY=1 / ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. Publishes
+    /// /vlgloc/pose, /vlgloc/particlecloud, /map (transient local), /diagnostics, and with
+    /// --seed-nav2 /initialpose; listens to /initialpose (restart around it) and
+    /// /vlgloc/reinitialize_global_localization (std_msgs/Empty: over the whole map again).
+    Ros2(cli::ros2::Ros2Args),
     /// Run MCL, CBGL, VLG-Loc VO and VS on a dataset and write the paper's table and plots.
     Eval(cli::eval::EvalArgs),
     /// Tracking on the simulated worlds and the real logs: the tracking section of docs/results.md.
@@ -64,10 +72,11 @@ fn main() {
     if !matches!(command, Command::Serve(_)) {
         exit_quietly_on_a_closed_pipe();
     }
-    cli::logging::install(if matches!(command, Command::Serve(_)) {
-        "info"
-    } else {
-        "warn"
+    cli::logging::install(match command {
+        Command::Serve(_) => "info",
+        // RustDDS warns of every peer it cannot reach yet while discovery settles.
+        Command::Ros2(_) => "warn,rustdds=error,ros2_client=error",
+        _ => "warn",
     });
     let result = match command {
         Command::Localize(args) => cli::localize::run(args),
@@ -78,6 +87,7 @@ fn main() {
         Command::DemoStore(args) => cli::demo_store::run(args),
         Command::Sim(args) => cli::sim::run(&args),
         Command::Track(args) => cli::track::run(&args),
+        Command::Ros2(args) => cli::ros2::run(&args),
         Command::Eval(args) => cli::eval::run(&args),
         Command::EvalTracking(args) => cli::eval_tracking::run(&args),
         Command::Import(cmd) => cli::import::run(&cmd),

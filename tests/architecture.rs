@@ -56,6 +56,11 @@ const CRATES: &[Crate] = &[
         ],
         layers: &[&["viz"], &["server"]],
     },
+    Crate {
+        name: "vlgloc-ros2",
+        may_depend_on: &["vlgloc-core", "vlgloc-sim"],
+        layers: &[&["msg"], &["convert"], &["live"], &["node"]],
+    },
 ];
 
 /// What the core crate must build without: a user who wants the localizer alone gets none

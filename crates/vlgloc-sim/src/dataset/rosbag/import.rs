@@ -127,9 +127,10 @@ pub struct ImportSummary {
 
 /// A time-stamped sample.
 #[derive(Clone, Debug)]
-struct Stamped<T> {
-    ns: i64,
-    value: T,
+pub struct Stamped<T> {
+    /// The stamp, nanoseconds.
+    pub ns: i64,
+    pub value: T,
 }
 
 /// A message's time: its header stamp, else its log time (saturated at `i64::MAX`).
@@ -191,8 +192,9 @@ fn pose2(p: &messages::Pose) -> Pose2 {
 }
 
 /// The pose at `t`: interpolated between the samples around it when they are close
-/// enough, else the nearest within `max_skew`.
-fn pose_at(samples: &[Stamped<Pose2>], t: i64, max_skew: i64) -> Option<Pose2> {
+/// enough, else the nearest within `max_skew` (`samples` sorted by stamp). The live node
+/// (`vlgloc-ros2`) pairs odometry with scans by this too.
+pub fn pose_at(samples: &[Stamped<Pose2>], t: i64, max_skew: i64) -> Option<Pose2> {
     let i = samples.partition_point(|s| s.ns < t);
     if let Some(s) = samples.get(i)
         && s.ns == t

@@ -1,0 +1,217 @@
+//! ROS messages to and from vlgloc's types. Every conversion the node makes is here, so a
+//! test can put a drive through the same ones and compare the node with `vlgloc track`.
+//! Naming rule: `X_of(msg)` reads a vlgloc value out of a message, `X_msg(value)` writes
+//! one.
+
+use crate::msg::{
+    Header, LaserScan, OccupancyGrid, Odometry, Pose, PoseWithCovariance,
+    PoseWithCovarianceStamped, Quaternion, Time,
+};
+use vlgloc_core::Pose2;
+use vlgloc_core::geometry::quaternion_heading;
+use vlgloc_core::map::OccupancyGrid as Grid;
+use vlgloc_core::mcl::covariance::Covariance;
+use vlgloc_core::observation::Scan;
+use vlgloc_sim::dataset::rosbag::{import::to_scan, messages};
+
+/// The yaw-only quaternion of heading `theta`.
+pub fn yaw_quaternion(theta: f64) -> Quaternion {
+    let (s, c) = (theta / 2.0).sin_cos();
+    Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: s,
+        w: c,
+    }
+}
+
+/// The planar pose of a ROS pose (its heading under any roll and pitch).
+pub fn pose2_of(p: &Pose) -> Pose2 {
+    let q = p.orientation;
+    Pose2::new(
+        p.position.x,
+        p.position.y,
+        quaternion_heading([q.x, q.y, q.z, q.w]),
+    )
+}
+
+pub fn pose_msg(p: &Pose2) -> Pose {
+    Pose {
+        position: crate::msg::Point {
+            x: p.x,
+            y: p.y,
+            z: 0.0,
+        },
+        orientation: yaw_quaternion(p.theta),
+    }
+}
+
+/// Indices of x, y and yaw in ROS's 6×6 pose covariance (x, y, z, rot x, rot y, rot z).
+const PLANAR: [usize; 3] = [0, 1, 5];
+
+/// vlgloc's (x, y, θ) covariance in ROS's 6×6 layout; z, roll and pitch get a small
+/// variance of their own so the matrix stays positive definite for consumers that invert it.
+pub fn covariance_msg(c: &Covariance) -> [[f64; 6]; 6] {
+    let mut m = [[0.0; 6]; 6];
+    for (i, &a) in PLANAR.iter().enumerate() {
+        for (j, &b) in PLANAR.iter().enumerate() {
+            m[a][b] = c.0[i][j];
+        }
+    }
+    for k in [2, 3, 4] {
+        m[k][k] = 1e-9;
+    }
+    m
+}
+
+/// The (x, y, θ) block of a ROS 6×6 pose covariance.
+pub fn covariance_of(m: &[[f64; 6]; 6]) -> Covariance {
+    let mut c = [[0.0; 3]; 3];
+    for (i, &a) in PLANAR.iter().enumerate() {
+        for (j, &b) in PLANAR.iter().enumerate() {
+            c[i][j] = m[a][b];
+        }
+    }
+    Covariance(c)
+}
+
+pub fn header(stamp: Time, frame_id: &str) -> Header {
+    Header {
+        stamp,
+        frame_id: frame_id.to_string(),
+    }
+}
+
+/// The estimate as `/vlgloc/pose` (or `/initialpose`) carries it.
+pub fn pose_with_covariance_msg(
+    stamp: Time,
+    frame_id: &str,
+    pose: &Pose2,
+    covariance: &Covariance,
+) -> PoseWithCovarianceStamped {
+    PoseWithCovarianceStamped {
+        header: header(stamp, frame_id),
+        pose: PoseWithCovariance {
+            pose: pose_msg(pose),
+            covariance: covariance_msg(covariance),
+        },
+    }
+}
+
+/// The odometry pose of an Odometry message (any odometry frame: only increments count).
+pub fn odometry_of(m: &Odometry) -> Pose2 {
+    pose2_of(&m.pose.pose)
+}
+
+/// The scan of a LaserScan, mounted at `mount` on the robot: the conversion `vlgloc import
+/// rosbag` makes (each float32 as its shortest decimal; non-finite ranges no return).
+pub fn scan_of(m: &LaserScan, mount: Option<[f64; 3]>) -> Scan {
+    let bag = messages::LaserScan {
+        header: messages::Header::default(),
+        angle_min: m.angle_min,
+        angle_max: m.angle_max,
+        angle_increment: m.angle_increment,
+        time_increment: m.time_increment,
+        scan_time: m.scan_time,
+        range_min: m.range_min,
+        range_max: m.range_max,
+        ranges: m.ranges.clone(),
+        intensities: vec![],
+    };
+    to_scan(&bag, mount, false)
+}
+
+/// A scan as a LaserScan in `frame_id` (no return as +∞, as REP 117 says).
+pub fn laser_scan_msg(s: &Scan, stamp: Time, frame_id: &str) -> LaserScan {
+    let n = s.ranges.len();
+    LaserScan {
+        header: header(stamp, frame_id),
+        angle_min: s.angle_min as f32,
+        angle_max: (s.angle_min + s.angle_increment * n.saturating_sub(1) as f64) as f32,
+        angle_increment: s.angle_increment as f32,
+        time_increment: 0.0,
+        scan_time: 0.0,
+        range_min: s.range_min as f32,
+        range_max: s.range_max as f32,
+        ranges: s
+            .ranges
+            .iter()
+            .map(|r| r.map_or(f32::INFINITY, |r| r as f32))
+            .collect(),
+        intensities: vec![],
+    }
+}
+
+/// An Odometry message at `pose` in `odom`, the robot frame `base_link`.
+pub fn odometry_msg(pose: &Pose2, stamp: Time) -> Odometry {
+    Odometry {
+        header: header(stamp, "odom"),
+        child_frame_id: "base_link".into(),
+        pose: PoseWithCovariance {
+            pose: pose_msg(pose),
+            covariance: [[0.0; 6]; 6],
+        },
+        twist: Default::default(),
+    }
+}
+
+/// The map's occupancy grid as `/map` carries it: vlgloc keeps the rows from the bottom up,
+/// as ROS does, and the same −1 / 0–100 values.
+pub fn occupancy_grid_msg(g: &Grid, stamp: Time) -> OccupancyGrid {
+    OccupancyGrid {
+        header: header(stamp, "map"),
+        info: crate::msg::MapMetaData {
+            map_load_time: stamp,
+            resolution: g.resolution_m as f32,
+            width: g.width as u32,
+            height: g.height as u32,
+            origin: pose_msg(&Pose2::new(g.origin[0], g.origin[1], g.origin[2])),
+        },
+        data: g.cells.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_covariance_goes_to_ros_and_back_unchanged() {
+        let c = Covariance([[0.1, 0.02, 0.003], [0.02, 0.2, 0.004], [0.003, 0.004, 0.05]]);
+        let m = covariance_msg(&c);
+        assert_eq!(m[0][5], 0.003);
+        assert_eq!(m[5][5], 0.05);
+        assert_eq!(covariance_of(&m), c);
+    }
+
+    #[test]
+    fn a_stamp_keeps_its_nanoseconds() {
+        let t = Time::from_seconds(12.3456789);
+        assert_eq!(
+            t,
+            Time {
+                sec: 12,
+                nanosec: 345_678_900
+            }
+        );
+        assert!((t.seconds() - 12.3456789).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_scan_goes_out_and_comes_back_as_the_bag_import_reads_it() {
+        let s = Scan {
+            angle_min: -1.5,
+            angle_increment: 0.25,
+            range_min: 0.1,
+            range_max: 10.0,
+            ranges: vec![Some(1.25), None, Some(0.1f32 as f64)],
+            pose: None,
+        };
+        let back = scan_of(&laser_scan_msg(&s, Time::default(), "laser"), None);
+        assert_eq!(back.ranges, vec![Some(1.25), None, Some(0.1)]);
+        assert_eq!(back.angle_min, -1.5);
+        let p = Pose2::new(1.0, -2.0, 3.0);
+        let q = pose2_of(&pose_msg(&p));
+        assert!((q.theta - 3.0).abs() < 1e-12 && q.x == 1.0 && q.y == -2.0);
+    }
+}

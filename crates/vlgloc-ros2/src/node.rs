@@ -1,0 +1,583 @@
+//! The node on the DDS wire (RustDDS through `ros2-client`, the RTPS that ROS 2's own
+//! middlewares speak): topics `rt/…`, types `pkg::msg::dds_::Type_`, ROS's QoS profiles.
+//!
+//! One thread runs the node's spinner (the ROS graph); the caller's thread takes what the
+//! subscriptions hold every [`POLL_MS`] ms, feeds [`LiveTracker`], publishes each step and
+//! the diagnostics once a second, until `stop` is set. What waits is bounded twice over:
+//! the subscriptions keep the last few samples (QoS history), and the tracker keeps one
+//! waiting scan.
+//!
+//! The environment ROS 2 nodes honour is honoured here ([`Network::from_env`]):
+//! `ROS_DOMAIN_ID`, and `ROS_LOCALHOST_ONLY=1` or `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`,
+//! which keep every packet, discovery included, on the loopback interface (RustDDS reads
+//! neither, so they are given to its participant builder).
+
+use crate::convert::{
+    covariance_of, header, laser_scan_msg, occupancy_grid_msg, pose_msg, pose_with_covariance_msg,
+    pose2_of,
+};
+use crate::live::{Input, LiveCounters, LiveStep, LiveTracker, Nav2Seeder, relative};
+use crate::msg::{
+    DiagnosticArray, DiagnosticStatus, Empty, KeyValue, LaserScan, Odometry, PoseArray,
+    PoseWithCovarianceStamped, RosType, StringMsg, TfMessage, Time, Transform, TransformStamped,
+};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
+    qos::{Durability, History, WhenFull},
+};
+use serde::{Serialize, de::DeserializeOwned};
+
+/// A ROS 2 node (`ros2-client`'s), as [`start_node`] gives it.
+pub use ros2_client::Node as RosNode;
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use vlgloc_core::map::OccupancyGrid;
+use vlgloc_core::observation::Detections;
+
+/// How often the subscriptions are read, ms (the most a message waits before the tracker
+/// sees it).
+pub const POLL_MS: u64 = 5;
+
+/// Errors of the node, each naming the topic or setting.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("DDS: {0}")]
+    Dds(String),
+    #[error("topic {topic}: {why}")]
+    Topic { topic: String, why: String },
+    #[error("{0}")]
+    Tracking(#[from] vlgloc_core::Error),
+}
+
+fn dds(e: impl std::fmt::Display) -> NodeError {
+    NodeError::Dds(e.to_string())
+}
+
+/// Which network the node uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Network {
+    pub domain_id: u16,
+    /// Every packet on 127.0.0.1 only.
+    pub localhost_only: bool,
+}
+
+impl Network {
+    /// From ROS 2's environment: `ROS_DOMAIN_ID` (default 0), `ROS_LOCALHOST_ONLY=1` or
+    /// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
+    pub fn from_env() -> Result<Network, NodeError> {
+        let domain_id = match std::env::var("ROS_DOMAIN_ID") {
+            Ok(s) if !s.trim().is_empty() => s
+                .trim()
+                .parse::<u16>()
+                .ok()
+                .filter(|d| *d <= 232)
+                .ok_or_else(|| {
+                    NodeError::Dds(format!("ROS_DOMAIN_ID={s:?}: expected a domain id 0–232"))
+                })?,
+            _ => 0,
+        };
+        let localhost_only = std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v.trim() == "1")
+            || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+                .is_ok_and(|v| v.trim().eq_ignore_ascii_case("LOCALHOST"));
+        Ok(Network {
+            domain_id,
+            localhost_only,
+        })
+    }
+
+    /// A ROS 2 context (one DDS participant) on this network.
+    pub fn context(&self) -> Result<Context, NodeError> {
+        let mut b = rustdds::DomainParticipantBuilder::new(self.domain_id);
+        if self.localhost_only {
+            b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+        }
+        let dp = b.build().map_err(dds)?;
+        Context::from_domain_participant(dp).map_err(dds)
+    }
+}
+
+/// The topics and frames the node uses (defaults as nav2 names them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Topics {
+    pub scan: String,
+    pub odometry: String,
+    /// `std_msgs/String` holding vlgloc's detections JSON (`{"cameras": [[…], …]}`).
+    pub detections: Option<String>,
+    pub initial_pose: String,
+    pub pose: String,
+    pub particles: String,
+    pub map: String,
+    pub diagnostics: String,
+    pub reinitialize: String,
+    pub map_frame: String,
+    pub odom_frame: String,
+    pub base_frame: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Topics {
+            scan: "/scan".into(),
+            odometry: "/odom".into(),
+            detections: None,
+            initial_pose: "/initialpose".into(),
+            pose: "/vlgloc/pose".into(),
+            particles: "/vlgloc/particlecloud".into(),
+            map: "/map".into(),
+            diagnostics: "/diagnostics".into(),
+            reinitialize: "/vlgloc/reinitialize_global_localization".into(),
+            map_frame: "map".into(),
+            odom_frame: "odom".into(),
+            base_frame: "base_link".into(),
+        }
+    }
+}
+
+/// What the node does besides publishing its pose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeOptionsLive {
+    pub network: Network,
+    pub node_name: String,
+    pub topics: Topics,
+    /// Publish `/initialpose` when converged and not split ([`Nav2Seeder`]).
+    pub seed_nav2: bool,
+    /// Broadcast `map → odom` on `/tf`, as AMCL does.
+    pub publish_tf: bool,
+    /// Particles in each `PoseArray`.
+    pub particles_published: usize,
+}
+
+/// How the run went, when it stops.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NodeReport {
+    pub counters: LiveCounters,
+    pub poses_published: usize,
+    pub seeds_published: usize,
+    pub messages_refused: usize,
+}
+
+/// A topic name as ROS names it (`/a/b` → namespace `/a`, base `b`).
+fn ros_name(topic: &str) -> Result<Name, NodeError> {
+    let t = topic.trim();
+    let (ns, base) = match t.rfind('/') {
+        Some(0) => ("/", &t[1..]),
+        Some(i) => (&t[..i], &t[i + 1..]),
+        None => ("/", t),
+    };
+    Name::new(ns, base).map_err(|e| NodeError::Topic {
+        topic: topic.into(),
+        why: format!("not a ROS topic name: {e:?}"),
+    })
+}
+
+/// Sensor data (REP 2003 / rclcpp's SensorDataQoS): best effort, volatile, the last few.
+fn sensor_qos() -> QosProfile {
+    QosProfile::subscription_default().history(History::KeepLast { depth: 5 })
+}
+
+/// Reliable, volatile, the last few (poses, `/initialpose`, commands).
+fn reliable_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// Reliable and transient local: late joiners (RViz, Foxglove, nav2) get the last one.
+fn latched_qos() -> QosProfile {
+    reliable_qos()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+fn publisher<M: RosType + Serialize>(
+    node: &mut Node,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<Publisher<M>, NodeError> {
+    let t = node
+        .create_topic(
+            &ros_name(topic)?,
+            MessageTypeName::new(M::PACKAGE, M::NAME),
+            qos,
+        )
+        .map_err(|e| NodeError::Topic {
+            topic: topic.into(),
+            why: e.to_string(),
+        })?;
+    node.create_publisher::<M>(&t, None)
+        .map_err(|e| NodeError::Topic {
+            topic: topic.into(),
+            why: e.to_string(),
+        })
+}
+
+fn subscription<M: RosType + DeserializeOwned + 'static>(
+    node: &mut Node,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<Subscription<M>, NodeError> {
+    let t = node
+        .create_topic(
+            &ros_name(topic)?,
+            MessageTypeName::new(M::PACKAGE, M::NAME),
+            qos,
+        )
+        .map_err(|e| NodeError::Topic {
+            topic: topic.into(),
+            why: e.to_string(),
+        })?;
+    node.create_subscription::<M>(&t, None)
+        .map_err(|e| NodeError::Topic {
+            topic: topic.into(),
+            why: e.to_string(),
+        })
+}
+
+/// A node with its spinner running on a thread of its own (stopped when dropped).
+pub fn start_node(network: &Network, name: &str) -> Result<Node, NodeError> {
+    let ctx = network.context()?;
+    let (ns, base) = match name.rfind('/') {
+        Some(i) if i > 0 => (&name[..i], &name[i + 1..]),
+        _ => ("/", name.trim_start_matches('/')),
+    };
+    let mut node = ctx
+        .new_node(
+            NodeName::new(ns, base)
+                .map_err(|e| NodeError::Dds(format!("node name {name:?}: {e:?}")))?,
+            NodeOptions::new().enable_rosout(false),
+        )
+        .map_err(dds)?;
+    let spinner = node.spinner().map_err(dds)?;
+    std::thread::Builder::new()
+        .name("ros2-spin".into())
+        .spawn(move || smol::block_on(spinner.spin()))
+        .map_err(dds)?;
+    Ok(node)
+}
+
+struct Inputs {
+    scan: Subscription<LaserScan>,
+    odometry: Subscription<Odometry>,
+    detections: Option<Subscription<StringMsg>>,
+    initial_pose: Subscription<PoseWithCovarianceStamped>,
+    reinitialize: Subscription<Empty>,
+}
+
+struct Outputs {
+    pose: Publisher<PoseWithCovarianceStamped>,
+    particles: Publisher<PoseArray>,
+    diagnostics: Publisher<DiagnosticArray>,
+    initial_pose: Option<Publisher<PoseWithCovarianceStamped>>,
+    tf: Option<Publisher<TfMessage>>,
+    /// Kept alive: transient local, for late joiners.
+    _map: Option<Publisher<crate::msg::OccupancyGrid>>,
+}
+
+/// Everything waiting on the subscriptions, as inputs (a message that does not parse is
+/// counted and skipped).
+fn drain(inputs: &Inputs, refused: &mut usize) -> Vec<Input> {
+    let mut out = vec![];
+    while let Ok(Some((m, _))) = inputs.odometry.take() {
+        out.push(Input::Odometry(Box::new(m)));
+    }
+    if let Some(d) = &inputs.detections {
+        while let Ok(Some((m, _))) = d.take() {
+            match detections_of(&m.data) {
+                Some((t, d)) => out.push(Input::Detections(t, d)),
+                None => *refused += 1,
+            }
+        }
+    }
+    while let Ok(Some((m, _))) = inputs.scan.take() {
+        out.push(Input::Scan(m));
+    }
+    while let Ok(Some((m, _))) = inputs.initial_pose.take() {
+        out.push(Input::InitialPose(
+            pose2_of(&m.pose.pose),
+            covariance_of(&m.pose.covariance),
+        ));
+    }
+    while let Ok(Some(_)) = inputs.reinitialize.take() {
+        out.push(Input::Reinitialize);
+    }
+    out
+}
+
+/// The detections topic's JSON: `{"stamp": {"sec": …, "nanosec": …}, "cameras": [[…]]}`
+/// (the stamp of the images; vlgloc's detections format otherwise).
+pub fn detections_json(stamp: Time, d: &Detections) -> String {
+    let mut v = serde_json::to_value(d).unwrap_or_default();
+    v["stamp"] = serde_json::json!({"sec": stamp.sec, "nanosec": stamp.nanosec});
+    v.to_string()
+}
+
+fn detections_of(text: &str) -> Option<(Time, Detections)> {
+    let mut v: serde_json::Value = serde_json::from_str(text).ok()?;
+    let stamp = v.get("stamp").and_then(|s| {
+        Some(Time {
+            sec: s.get("sec")?.as_i64()? as i32,
+            nanosec: s.get("nanosec")?.as_u64()? as u32,
+        })
+    })?;
+    v.as_object_mut()?.remove("stamp");
+    let d: Detections = serde_json::from_value(v).ok()?;
+    Some((stamp, d))
+}
+
+fn open(
+    node: &mut Node,
+    o: &NodeOptionsLive,
+    grid: Option<&OccupancyGrid>,
+) -> Result<(Inputs, Outputs), NodeError> {
+    let t = &o.topics;
+    let inputs = Inputs {
+        scan: subscription(node, &t.scan, &sensor_qos())?,
+        odometry: subscription(node, &t.odometry, &sensor_qos())?,
+        detections: match &t.detections {
+            Some(d) => Some(subscription(node, d, &reliable_qos())?),
+            None => None,
+        },
+        initial_pose: subscription(node, &t.initial_pose, &reliable_qos())?,
+        reinitialize: subscription(node, &t.reinitialize, &reliable_qos())?,
+    };
+    let map = match grid {
+        Some(g) => {
+            let p = publisher(node, &t.map, &latched_qos())?;
+            let stamp = Time::from_seconds(now_epoch_s());
+            p.publish(occupancy_grid_msg(g, stamp)).map_err(dds)?;
+            Some(p)
+        }
+        None => None,
+    };
+    let outputs = Outputs {
+        pose: publisher(node, &t.pose, &latched_qos())?,
+        particles: publisher(node, &t.particles, &sensor_qos())?,
+        diagnostics: publisher(node, &t.diagnostics, &reliable_qos())?,
+        initial_pose: if o.seed_nav2 {
+            Some(publisher(node, &t.initial_pose, &reliable_qos())?)
+        } else {
+            None
+        },
+        tf: if o.publish_tf {
+            Some(publisher(node, "/tf", &reliable_qos())?)
+        } else {
+            None
+        },
+        _map: map,
+    };
+    Ok((inputs, outputs))
+}
+
+fn now_epoch_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// Run the node until `stop` is set; `on_step` sees every step after it is published.
+pub fn run(
+    mut tracker: LiveTracker,
+    options: &NodeOptionsLive,
+    grid: Option<&OccupancyGrid>,
+    stop: Arc<AtomicBool>,
+    on_step: &mut dyn FnMut(&LiveStep),
+) -> Result<NodeReport, NodeError> {
+    let mut node = start_node(&options.network, &options.node_name)?;
+    let (inputs, outputs) = open(&mut node, options, grid)?;
+    let clock = Instant::now();
+    let mut report = NodeReport::default();
+    let mut seeder = Nav2Seeder::default();
+    let mut last_odometry = None;
+    let mut last_diagnostics = f64::NEG_INFINITY;
+    let mut last_step: Option<LiveStep> = None;
+    while !stop.load(Ordering::Acquire) {
+        let now = clock.elapsed().as_secs_f64();
+        for input in drain(&inputs, &mut report.messages_refused) {
+            if let Input::InitialPose(p, _) = &input {
+                seeder.given(*p, last_odometry);
+            }
+            tracker.hear(input, now)?;
+        }
+        match tracker.poll(now)? {
+            Some(step) => {
+                last_odometry = step.odometry.or(last_odometry);
+                publish_step(&tracker, &outputs, options, &step, &mut seeder, &mut report)?;
+                on_step(&step);
+                last_step = Some(step);
+            }
+            None => std::thread::sleep(Duration::from_millis(POLL_MS)),
+        }
+        if now - last_diagnostics >= 1.0 {
+            last_diagnostics = now;
+            let d = diagnostics(&tracker, last_step.as_ref(), &report, options, now);
+            outputs.diagnostics.publish(d).map_err(dds)?;
+        }
+    }
+    report.counters = tracker.counters().clone();
+    Ok(report)
+}
+
+fn publish_step(
+    tracker: &LiveTracker,
+    out: &Outputs,
+    o: &NodeOptionsLive,
+    s: &LiveStep,
+    seeder: &mut Nav2Seeder,
+    report: &mut NodeReport,
+) -> Result<(), NodeError> {
+    let frame = &o.topics.map_frame;
+    let pose = pose_with_covariance_msg(s.stamp, frame, &s.step.pose, &s.step.covariance);
+    out.pose.publish(pose.clone()).map_err(dds)?;
+    report.poses_published += 1;
+    let poses = tracker
+        .session()
+        .particles_sample(o.particles_published)
+        .into_iter()
+        .map(|(p, _)| {
+            pose_msg(&vlgloc_core::Pose2::new(
+                p.x as f64,
+                p.y as f64,
+                p.theta as f64,
+            ))
+        })
+        .collect();
+    out.particles
+        .publish(PoseArray {
+            header: header(s.stamp, frame),
+            poses,
+        })
+        .map_err(dds)?;
+    if let Some(p) = &out.initial_pose
+        && seeder.should_seed(&s.step, s.odometry)
+    {
+        p.publish(pose).map_err(dds)?;
+        report.seeds_published += 1;
+    }
+    if let (Some(tf), Some(odom)) = (&out.tf, s.odometry) {
+        // map → odom = map → base ∘ (odom → base)⁻¹.
+        let map_odom = s
+            .step
+            .pose
+            .compose(&relative(&odom, &vlgloc_core::Pose2::new(0.0, 0.0, 0.0)));
+        let p = pose_msg(&map_odom);
+        tf.publish(TfMessage {
+            transforms: vec![TransformStamped {
+                header: header(s.stamp, frame),
+                child_frame_id: o.topics.odom_frame.clone(),
+                transform: Transform {
+                    translation: p.position,
+                    rotation: p.orientation,
+                },
+            }],
+        })
+        .map_err(dds)?;
+    }
+    Ok(())
+}
+
+fn diagnostics(
+    tracker: &LiveTracker,
+    last: Option<&LiveStep>,
+    report: &NodeReport,
+    o: &NodeOptionsLive,
+    now: f64,
+) -> DiagnosticArray {
+    let stale = tracker.stale(now);
+    let c = tracker.counters();
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    let mut values = vec![
+        kv("frames", c.frames.to_string()),
+        kv("scans dropped", c.scans_dropped.to_string()),
+        kv("duplicate scans", c.duplicates.to_string()),
+        kv("scans back in time", c.back_in_time.to_string()),
+        kv("detections dropped", c.detections_dropped.to_string()),
+        kv("frames without odometry", c.without_odometry.to_string()),
+        kv("messages refused", report.messages_refused.to_string()),
+        kv("restarts", c.restarts.to_string()),
+    ];
+    if let Some(s) = last {
+        values.extend([
+            kv("converged", s.step.converged.to_string()),
+            kv("split", s.step.split.to_string()),
+            kv("steady frames", s.step.steady_frames.to_string()),
+            kv("particles", s.step.particles.to_string()),
+            kv("with detections", s.with_detections.to_string()),
+            kv("step ms", format!("{:.1}", s.step.time_ms)),
+        ]);
+    }
+    for (stream, silent) in &stale {
+        values.push(kv(
+            &format!("{} stale", stream.name()),
+            silent.map_or("never heard".into(), |s| format!("silent for {s:.1} s")),
+        ));
+    }
+    let (level, message) = match (last, stale.is_empty()) {
+        (_, false) => (
+            1,
+            format!(
+                "carrying on without: {}",
+                stale
+                    .iter()
+                    .map(|(s, _)| s.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ),
+        (Some(s), true) if s.step.converged => (0, "converged".to_string()),
+        (Some(s), true) if s.step.split => (1, "split between places".to_string()),
+        (Some(_), true) => (1, "not converged".to_string()),
+        (None, true) => (1, "waiting for a scan".to_string()),
+    };
+    DiagnosticArray {
+        header: header(Time::from_seconds(now_epoch_s()), &o.topics.map_frame),
+        status: vec![DiagnosticStatus {
+            level,
+            name: format!("{}: localization", o.node_name),
+            message,
+            hardware_id: String::new(),
+            values,
+        }],
+    }
+}
+
+/// For tests and tools: publish a drive's scan as the robot would.
+pub fn laser_scan(s: &vlgloc_core::observation::Scan, stamp: Time) -> LaserScan {
+    laser_scan_msg(s, stamp, "base_laser")
+}
+
+/// A publisher of `M` on `topic` with sensor QoS (scans, odometry) or reliable.
+pub fn test_publisher<M: RosType + Serialize>(
+    node: &mut Node,
+    topic: &str,
+    sensor: bool,
+) -> Result<Publisher<M>, NodeError> {
+    publisher(
+        node,
+        topic,
+        &if sensor { sensor_qos() } else { reliable_qos() },
+    )
+}
+
+/// A subscription to `M` on `topic`, reliable and transient local when `latched`.
+pub fn test_subscription<M: RosType + DeserializeOwned + 'static>(
+    node: &mut Node,
+    topic: &str,
+    latched: bool,
+) -> Result<Subscription<M>, NodeError> {
+    subscription(
+        node,
+        topic,
+        &if latched {
+            latched_qos()
+        } else {
+            reliable_qos()
+        },
+    )
+}

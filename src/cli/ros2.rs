@@ -1,0 +1,203 @@
+//! `vlgloc ros2`: the tracking session as a live ROS 2 node (`vlgloc_ros2`): the robot's
+//! scans, odometry and detections in; its pose, particles, map and diagnostics out.
+
+use super::session::SessionArgs;
+use anyhow::Context;
+use clap::Args;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use vlgloc::likelihood::Objective;
+use vlgloc::localizer::PrepareOptions;
+use vlgloc::map::MapDir;
+use vlgloc::ros2::live::{LiveOptions, LiveTracker};
+use vlgloc::ros2::node::{Network, NodeOptionsLive, Topics};
+
+#[derive(Args, Debug, Clone)]
+pub struct Ros2Args {
+    /// The map directory (footprints, rig.json, map.yaml).
+    #[arg(long)]
+    pub map: PathBuf,
+    /// The sensor_msgs/msg/LaserScan topic; it paces the updates.
+    #[arg(long, default_value = "/scan")]
+    pub scan_topic: String,
+    /// Odometry (nav_msgs/msg/Odometry) in the odom frame.
+    #[arg(long, default_value = "/odom")]
+    pub odom_topic: String,
+    /// A std_msgs/msg/String topic carrying each recognition as vlgloc's detections JSON
+    /// with the images' stamp: `{"stamp": {"sec": S, "nanosec": N}, "cameras": [[…], …]}`,
+    /// one list of labels per camera in rig order. Without it the node tracks on the scan
+    /// alone (`--method mcl`).
+    #[arg(long)]
+    pub detections_topic: Option<String>,
+    /// Where the estimate goes (geometry_msgs/msg/PoseWithCovarianceStamped, frame `map`,
+    /// stamped with the scan's time).
+    #[arg(long, default_value = "/vlgloc/pose")]
+    pub pose_topic: String,
+    /// The node's name on the ROS graph.
+    #[arg(long, default_value = "vlgloc")]
+    pub node_name: String,
+    /// Publish one /initialpose for nav2's AMCL when the filter has converged (never while
+    /// split between places), and again when it converges away from where the last one was
+    /// carried by the odometry (a kidnapped robot found).
+    #[arg(long)]
+    pub seed_nav2: bool,
+    /// Broadcast map → odom on /tf, as AMCL does (for robots without AMCL).
+    #[arg(long)]
+    pub publish_tf: bool,
+    /// The laser's pose on the robot, `X,Y,YAW` (metres, radians; default: at its origin).
+    #[arg(long, value_name = "X,Y,YAW", value_delimiter = ',', num_args = 3)]
+    pub laser_mount: Option<Vec<f64>>,
+    /// The farthest odometry or detections may be in time from their scan, seconds.
+    #[arg(long, default_value_t = LiveOptions::default().max_skew_s)]
+    pub max_skew: f64,
+    /// How long a scan waits for the detections of its stamp, seconds (0: it does not; for
+    /// detections slower than the scans, the newest go with the next scan).
+    #[arg(long, default_value_t = LiveOptions::default().detections_wait_s)]
+    pub detections_wait: f64,
+    /// A topic silent this long is reported stale in the diagnostics, seconds.
+    #[arg(long, default_value_t = LiveOptions::default().stale_after_s)]
+    pub stale_after: f64,
+    /// Particles in each /vlgloc/particlecloud PoseArray.
+    #[arg(long, default_value_t = 500)]
+    pub particles_published: usize,
+    #[command(flatten)]
+    pub session: SessionArgs,
+    #[command(flatten)]
+    pub prepared_cache: super::prepared_cache::PreparedCacheArgs,
+}
+
+/// The node's live options from the flags.
+fn live_options(args: &Ros2Args) -> anyhow::Result<LiveOptions> {
+    let laser_mount = match &args.laser_mount {
+        Some(v) if v.iter().all(|x| x.is_finite()) => Some([v[0], v[1], v[2]]),
+        Some(v) => anyhow::bail!("--laser-mount {v:?}: expected three finite numbers X,Y,YAW"),
+        None => None,
+    };
+    for (flag, v) in [
+        ("--max-skew", args.max_skew),
+        ("--detections-wait", args.detections_wait),
+        ("--stale-after", args.stale_after),
+    ] {
+        anyhow::ensure!(
+            v.is_finite() && v >= 0.0,
+            "{flag} {v}: expected seconds ≥ 0"
+        );
+    }
+    Ok(LiveOptions {
+        max_skew_s: args.max_skew,
+        detections_wait_s: args.detections_wait,
+        stale_after_s: args.stale_after,
+        laser_mount,
+        detections_topic: args.detections_topic.is_some(),
+        ..LiveOptions::default()
+    })
+}
+
+pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
+    let objective = args.session.method;
+    if objective != Objective::Scan && args.detections_topic.is_none() {
+        anyhow::bail!(
+            "--method {objective} needs the cameras' labels: give --detections-topic, or track on the scan alone with --method mcl"
+        );
+    }
+    let map = MapDir::load(&args.map)?;
+    let options = PrepareOptions {
+        build_table: objective != Objective::Scan && !map.footprints.is_empty(),
+        ..Default::default()
+    };
+    let prepared = Arc::new(args.prepared_cache.prepare(&map, &options, &[])?.0);
+    let noise = args.session.odom_alpha.unwrap_or_default();
+    let tracking = args
+        .session
+        .request(noise, None)
+        .tracking_options(map.occupancy.is_some())?;
+    let tracker = LiveTracker::new(
+        map.footprints.clone(),
+        prepared,
+        tracking,
+        live_options(args)?,
+    )?;
+    let node = NodeOptionsLive {
+        network: Network::from_env()?,
+        node_name: args.node_name.clone(),
+        topics: Topics {
+            scan: args.scan_topic.clone(),
+            odometry: args.odom_topic.clone(),
+            detections: args.detections_topic.clone(),
+            pose: args.pose_topic.clone(),
+            ..Topics::default()
+        },
+        seed_nav2: args.seed_nav2,
+        publish_tf: args.publish_tf,
+        particles_published: args.particles_published,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    stop_on_signals(stop.clone())?;
+    eprintln!(
+        "vlgloc ros2: node {} on domain {}{}; {objective} tracking on {}; scans from {}, odometry from {}{}; pose to {}",
+        node.node_name,
+        node.network.domain_id,
+        if node.network.localhost_only {
+            " (localhost only)"
+        } else {
+            ""
+        },
+        args.map.display(),
+        node.topics.scan,
+        node.topics.odometry,
+        node.topics
+            .detections
+            .as_ref()
+            .map_or(String::new(), |d| format!(", detections from {d}")),
+        node.topics.pose,
+    );
+    let report = vlgloc::ros2::node::run(tracker, &node, map.occupancy.as_ref(), stop, &mut |s| {
+        for w in &s.step.warnings {
+            eprintln!("warning: {w}");
+        }
+    })?;
+    eprintln!(
+        "stopped: {} frames, {} poses and {} nav2 seeds published; {} scans dropped, {} duplicates, {} messages refused",
+        report.counters.frames,
+        report.poses_published,
+        report.seeds_published,
+        report.counters.scans_dropped,
+        report.counters.duplicates,
+        report.messages_refused
+    );
+    Ok(())
+}
+
+/// SIGINT and SIGTERM set `stop`; the node then finishes its step and returns.
+fn stop_on_signals(stop: Arc<AtomicBool>) -> anyhow::Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("the signal handler's runtime")?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            rt.block_on(async {
+                #[cfg(unix)]
+                {
+                    use tokio::signal::unix::{SignalKind, signal};
+                    let (Ok(mut int), Ok(mut term)) = (
+                        signal(SignalKind::interrupt()),
+                        signal(SignalKind::terminate()),
+                    ) else {
+                        return;
+                    };
+                    tokio::select! {
+                        _ = int.recv() => {},
+                        _ = term.recv() => {},
+                    }
+                }
+                #[cfg(not(unix))]
+                let _ = tokio::signal::ctrl_c().await;
+            });
+            stop.store(true, Ordering::Release);
+        })
+        .context("the signal handler's thread")?;
+    Ok(())
+}
