@@ -72,12 +72,13 @@ fn start() -> (
         seed_nav2: false,
         publish_tf: false,
         particles_published: 500,
+        image_topics: vec![],
     };
     let stop = Arc::new(AtomicBool::new(false));
     let node = {
         let (stop, options) = (stop.clone(), options.clone());
         std::thread::spawn(move || {
-            vlgloc::ros2::node::run(tracker, &options, None, stop, &mut |_| {})
+            vlgloc::ros2::node::run(tracker, &options, None, None, stop, &mut |_| {})
         })
     };
     (tmp, ds, net, stop, node)

@@ -58,8 +58,8 @@ const CRATES: &[Crate] = &[
     },
     Crate {
         name: "vlgloc-ros2",
-        may_depend_on: &["vlgloc-core", "vlgloc-sim"],
-        layers: &[&["msg"], &["convert"], &["live"], &["node"]],
+        may_depend_on: &["vlgloc-core", "vlgloc-perception", "vlgloc-sim"],
+        layers: &[&["msg"], &["convert"], &["live", "cameras"], &["node"]],
     },
 ];
 

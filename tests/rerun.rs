@@ -86,6 +86,11 @@ fn record_frame(map: &MapDir, prepared: &PreparedMap, frame: &str, path: &Path, 
     record_localization(&RerunTarget::Save(path.to_path_buf()), id, &record).unwrap();
 }
 
+/// The names the recording's properties give it (what the viewer lists it as).
+fn recording_names(path: &Path) -> Vec<String> {
+    texts(path, "__properties", "RecordingInfo:name")
+}
+
 fn count(d: &Decoded, entity: &str, component: &str) -> usize {
     d.instances
         .get(&(format!("/{entity}"), component.to_string()))
@@ -138,6 +143,11 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
         .unwrap();
     let d = decode(&path);
     assert_eq!(d.recording_ids, BTreeSet::from(["rec-track".to_string()]));
+    let names = recording_names(&path);
+    assert!(
+        names.len() == 1 && names[0].contains("track vision · retail-walk"),
+        "{names:?}"
+    );
     // Per frame: an estimate arrow, an ellipse, a particle cloud, the error.
     assert_eq!(count(&d, "tracking/estimate", "Arrows2D:vectors"), 6);
     assert_eq!(count(&d, "tracking/uncertainty", "LineStrips2D:strips"), 6);
@@ -230,6 +240,11 @@ fn a_localization_recording_holds_every_layer() {
         BTreeSet::from(["rec-frame-01".to_string()])
     );
     assert!(d.blueprints > 0, "the recording carries a blueprint");
+    // Named, not `<unknown>`: the map, what ran, and when.
+    let names = recording_names(&path);
+    assert_eq!(names.len(), 1, "{names:?}");
+    assert!(names[0].starts_with("demo-store · localize"), "{names:?}");
+    assert!(names[0].ends_with(" GMT"), "{names:?}");
 
     // One closed strip per footprint ring, each labelled.
     let rings: usize = map

@@ -194,6 +194,7 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
         seed_nav2: true,
         publish_tf: false,
         particles_published: 50,
+        image_topics: vec![],
     };
     let stop = Arc::new(AtomicBool::new(false));
     let grid = map.occupancy.clone();
@@ -201,7 +202,7 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
         let stop = stop.clone();
         let options = options.clone();
         std::thread::spawn(move || {
-            vlgloc::ros2::node::run(tracker, &options, grid.as_ref(), stop, &mut |_| {})
+            vlgloc::ros2::node::run(tracker, &options, grid.as_ref(), None, stop, &mut |_| {})
         })
     };
 
@@ -447,4 +448,245 @@ fn the_command_localizes_a_scan_and_stops_cleanly_on_sigterm() {
     let status = child.wait().unwrap();
     assert!(status.success(), "{status}: {}", log());
     assert!(log().contains("stopped: 1 frames, 1 poses"), "{}", log());
+}
+
+/// Cyclone DDS's configuration for the test: the loopback interface only, no multicast,
+/// discovery by unicast to 127.0.0.1's well-known participant ports (as RustDDS's
+/// localhost-only discovery does).
+const CYCLONE_LOOPBACK: &str = r#"<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>20</MaxAutoParticipantIndex><Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>"#;
+
+/// Interop with an independent DDS that ROS 2 uses as middleware: a robot on Eclipse Cyclone
+/// DDS (Python `cyclonedds`, `tests/fixtures/ros2_cyclone_robot.py`) publishes the demo
+/// drive's scans and odometry with ROS 2's type names and topics, and reads the node's
+/// `/vlgloc/pose`. The poses must be `vlgloc track`'s on the same data (scan alone).
+#[test]
+fn a_robot_on_cyclone_dds_gets_the_poses_vlgloc_track_gives() {
+    let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let have = std::process::Command::new(&python)
+        .args(["-c", "import cyclonedds.domain"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        eprintln!(
+            "skipped: {python} cannot import cyclonedds (pip install cyclonedds==11.0.1; .ci/run installs it)"
+        );
+        return;
+    }
+    const N: usize = 12;
+    let ds = demo_drive();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Scan).unwrap();
+    let options = TrackingOptions {
+        objective: Objective::Scan,
+        ..tracking_options()
+    };
+    let expected = track_frames(
+        "demo drive",
+        &map.footprints,
+        prepared.clone(),
+        options.clone(),
+        &as_received(&ds.frames[..N]),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let live = LiveOptions {
+        odometry_wait_s: 10.0,
+        ..LiveOptions::default()
+    };
+    let tracker = LiveTracker::new(map.footprints.clone(), prepared, options, live).unwrap();
+    let net = network(2);
+    let node_options = NodeOptionsLive {
+        network: net,
+        node_name: "vlgloc_cyclone".into(),
+        topics: Topics::default(),
+        seed_nav2: false,
+        publish_tf: false,
+        particles_published: 10,
+        image_topics: vec![],
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let node = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            vlgloc::ros2::node::run(tracker, &node_options, None, None, stop, &mut |_| {})
+        })
+    };
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/ros2_cyclone_robot.py");
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(&ds.dir)
+        .arg(N.to_string())
+        .arg(net.domain_id.to_string())
+        .env("CYCLONEDDS_URI", CYCLONE_LOOPBACK)
+        .output()
+        .unwrap();
+    stop.store(true, Ordering::Release);
+    let report = node.join().unwrap().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "the Cyclone robot: {}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let poses: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(poses.len(), N);
+    assert_eq!(report.counters.frames, N);
+    for (p, e) in poses.iter().zip(&expected.frames) {
+        assert_eq!(p["frame_id"], "map");
+        let want = e.step.pose;
+        let theta = 2.0 * p["qz"].as_f64().unwrap().atan2(p["qw"].as_f64().unwrap());
+        let got =
+            vlgloc::geometry::Pose2::new(p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap(), theta);
+        assert!(
+            got.distance_m(&want) < 1e-9 && got.rotation_error_rad(&want) < 1e-9,
+            "frame {}: Cyclone heard {got:?}, vlgloc track gives {want:?}",
+            e.step.id
+        );
+    }
+}
+
+/// The camera images of `frame` (rig order), the OCR recognizer, the map's request without
+/// images, and what the recognizer says of those images outside the node.
+fn ocr_of(
+    map: &vlgloc::map::MapDir,
+    frame: &std::path::Path,
+) -> (
+    Vec<Vec<u8>>,
+    Arc<dyn vlgloc::vlm::Recognizer>,
+    vlgloc::vlm::RecognitionRequest,
+    vlgloc::observation::Detections,
+) {
+    use vlgloc::vlm::{BackendKind, CameraImage, RecognitionRequest, RecognizerConfig};
+    let jpegs: Vec<Vec<u8>> = map
+        .rig
+        .cameras
+        .iter()
+        .map(|c| std::fs::read(frame.join(format!("{}.jpg", c.name))).unwrap())
+        .collect();
+    let config = RecognizerConfig {
+        backend: BackendKind::Ocr,
+        cache_dir: None,
+        ..Default::default()
+    };
+    let recognizer: Arc<dyn vlgloc::vlm::Recognizer> = Arc::from(config.build().unwrap());
+    let template = RecognitionRequest::for_map(&map.footprints, &map.rig, vec![], &[]).unwrap();
+    let mut outside = template.clone();
+    outside.images = jpegs
+        .iter()
+        .zip(&template.cameras)
+        .map(|(b, n)| CameraImage::new(n.clone(), b.clone()))
+        .collect();
+    let expected = vlgloc::vlm::recognize_blocking(recognizer.as_ref(), &outside)
+        .unwrap()
+        .detections();
+
+    (jpegs, recognizer, template, expected)
+}
+
+/// The node recognizes the cameras itself: the demo frame's three JPEGs on CompressedImage
+/// topics, recognized by the OCR backend (Debian's tesseract; skipped without it) once per
+/// period however many images come, and the frame after the recognition is weighed with
+/// exactly what the same recognizer says of those images outside the node.
+#[test]
+fn camera_images_are_recognized_in_the_node_at_most_once_a_period() {
+    use vlgloc::ros2::cameras::Cameras;
+    use vlgloc::ros2::msg::CompressedImage;
+    if std::process::Command::new("tesseract")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!("skipped: no tesseract (apt-get install tesseract-ocr tesseract-ocr-eng)");
+        return;
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let map = vlgloc::map::MapDir::load(&root.join("maps/demo-store")).unwrap();
+    let frame = root.join("maps/demo-store/frames/frame-01");
+    let (jpegs, recognizer, template, expected) = ocr_of(&map, &frame);
+    let prepared = Arc::new(
+        vlgloc::localizer::PreparedMap::new(&map, &vlgloc::localizer::PrepareOptions::default())
+            .unwrap(),
+    );
+    let live = LiveOptions {
+        detections_topic: true,
+        ..LiveOptions::default()
+    };
+    let tracker =
+        LiveTracker::new(map.footprints.clone(), prepared, tracking_options(), live).unwrap();
+    let cameras = Cameras::new(recognizer, template, 1000.0, 60.0, 20 << 20);
+    let topics: Vec<String> = map
+        .rig
+        .cameras
+        .iter()
+        .map(|c| format!("/cameras/{}/image/compressed", c.name))
+        .collect();
+    let net = network(3);
+    let options = NodeOptionsLive {
+        network: net,
+        node_name: "vlgloc_cameras".into(),
+        topics: Topics::default(),
+        seed_nav2: false,
+        publish_tf: false,
+        particles_published: 10,
+        image_topics: topics.clone(),
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let (steps_tx, steps) = std::sync::mpsc::channel();
+    let node = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            vlgloc::ros2::node::run(tracker, &options, None, Some(cameras), stop, &mut |s| {
+                let _ = steps_tx.send(s.clone());
+            })
+        })
+    };
+    let mut robot = start_node(&net, "robot_cameras").unwrap();
+    let image_pubs: Vec<_> = topics
+        .iter()
+        .map(|t| test_publisher::<CompressedImage>(&mut robot, t, false).unwrap())
+        .collect();
+    let scan_pub = test_publisher::<LaserScan>(&mut robot, "/scan", false).unwrap();
+    let scan = vlgloc::observation::Scan::load(&frame.join("scan.json")).unwrap();
+    let t0 = Instant::now();
+    let mut k = 0;
+    let weighed = loop {
+        assert!(
+            t0.elapsed() < Duration::from_secs(90),
+            "no frame weighed with the recognition"
+        );
+        let stamp = Time::from_seconds(1.0 + 0.1 * k as f64);
+        for (p, b) in image_pubs.iter().zip(&jpegs) {
+            p.publish(CompressedImage {
+                header: vlgloc::ros2::convert::header(stamp, "camera"),
+                format: "jpeg".into(),
+                data: b.clone(),
+            })
+            .unwrap();
+        }
+        scan_pub
+            .publish(laser_scan_msg(&scan, stamp, "laser"))
+            .unwrap();
+        k += 1;
+        std::thread::sleep(Duration::from_millis(200));
+        if let Some(s) = steps
+            .try_iter()
+            .find(|s: &vlgloc::ros2::live::LiveStep| s.with_detections)
+        {
+            break s;
+        }
+    };
+    stop.store(true, Ordering::Release);
+    let report = node.join().unwrap().unwrap();
+    assert_eq!(weighed.detections.as_ref(), Some(&expected));
+    let r = report.recognition.unwrap();
+    assert_eq!(r.recognitions, 1, "{r:?}");
+    assert_eq!(r.failures, 0, "{r:?}");
+    assert!(
+        r.images_dropped > 0,
+        "images kept coming and only the newest was kept: {r:?}"
+    );
 }

@@ -30,6 +30,18 @@ pub struct Ros2Args {
     /// alone (`--method mcl`).
     #[arg(long)]
     pub detections_topic: Option<String>,
+    /// One camera image topic per camera, in rig order, comma-separated:
+    /// sensor_msgs/msg/CompressedImage when the name ends in `/compressed`, else
+    /// sensor_msgs/msg/Image. The images are recognized with the recognizer below at most
+    /// every --recognize-period seconds.
+    #[arg(long, value_delimiter = ',', conflicts_with = "detections_topic")]
+    pub image_topics: Vec<String>,
+    /// The fewest seconds between two recognitions of the cameras' images (a paid VLM is
+    /// not called at camera rate); one runs at a time, never queued.
+    #[arg(long, default_value_t = 5.0)]
+    pub recognize_period: f64,
+    #[command(flatten)]
+    pub recognizer: super::recognizer::RecognizerArgs,
     /// Where the estimate goes (geometry_msgs/msg/PoseWithCovarianceStamped, frame `map`,
     /// stamped with the scan's time).
     #[arg(long, default_value = "/vlgloc/pose")]
@@ -89,18 +101,26 @@ fn live_options(args: &Ros2Args) -> anyhow::Result<LiveOptions> {
         detections_wait_s: args.detections_wait,
         stale_after_s: args.stale_after,
         laser_mount,
-        detections_topic: args.detections_topic.is_some(),
+        detections_topic: args.detections_topic.is_some() || !args.image_topics.is_empty(),
         ..LiveOptions::default()
     })
 }
 
 pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
     let objective = args.session.method;
-    if objective != Objective::Scan && args.detections_topic.is_none() {
+    if objective != Objective::Scan
+        && args.detections_topic.is_none()
+        && args.image_topics.is_empty()
+    {
         anyhow::bail!(
-            "--method {objective} needs the cameras' labels: give --detections-topic, or track on the scan alone with --method mcl"
+            "--method {objective} needs the cameras' labels: give --image-topics or --detections-topic, or track on the scan alone with --method mcl"
         );
     }
+    anyhow::ensure!(
+        args.recognize_period.is_finite() && args.recognize_period >= 0.0,
+        "--recognize-period {}: expected seconds ≥ 0",
+        args.recognize_period
+    );
     let map = MapDir::load(&args.map)?;
     let options = PrepareOptions {
         build_table: objective != Objective::Scan && !map.footprints.is_empty(),
@@ -118,6 +138,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         tracking,
         live_options(args)?,
     )?;
+    let cameras = cameras(args, &map)?;
     let node = NodeOptionsLive {
         network: Network::from_env()?,
         node_name: args.node_name.clone(),
@@ -131,6 +152,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         seed_nav2: args.seed_nav2,
         publish_tf: args.publish_tf,
         particles_published: args.particles_published,
+        image_topics: args.image_topics.clone(),
     };
     let stop = Arc::new(AtomicBool::new(false));
     stop_on_signals(stop.clone())?;
@@ -152,11 +174,18 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             .map_or(String::new(), |d| format!(", detections from {d}")),
         node.topics.pose,
     );
-    let report = vlgloc::ros2::node::run(tracker, &node, map.occupancy.as_ref(), stop, &mut |s| {
-        for w in &s.step.warnings {
-            eprintln!("warning: {w}");
-        }
-    })?;
+    let report = vlgloc::ros2::node::run(
+        tracker,
+        &node,
+        map.occupancy.as_ref(),
+        cameras,
+        stop,
+        &mut |s| {
+            for w in &s.step.warnings {
+                eprintln!("warning: {w}");
+            }
+        },
+    )?;
     eprintln!(
         "stopped: {} frames, {} poses and {} nav2 seeds published; {} scans dropped, {} duplicates, {} messages refused",
         report.counters.frames,
@@ -167,6 +196,47 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         report.messages_refused
     );
     Ok(())
+}
+
+/// The cameras' recognizer, when images come (`--image-topics`).
+fn cameras(
+    args: &Ros2Args,
+    map: &MapDir,
+) -> anyhow::Result<Option<vlgloc::ros2::cameras::Cameras>> {
+    if args.image_topics.is_empty() {
+        return Ok(None);
+    }
+    anyhow::ensure!(
+        args.image_topics.len() == map.rig.cameras.len(),
+        "--image-topics gives {} topics for a rig of {} cameras ({}): one topic per camera, in rig order",
+        args.image_topics.len(),
+        map.rig.cameras.len(),
+        map.rig
+            .cameras
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let config = args.recognizer.config(None)?;
+    let recognizer: Arc<dyn vlgloc::vlm::Recognizer> = Arc::from(config.build()?);
+    let template = vlgloc::vlm::RecognitionRequest::for_map(
+        &map.footprints,
+        &map.rig,
+        vec![],
+        &args.session.exclude_labels,
+    )?;
+    eprintln!(
+        "recognizing the cameras' images with {:?}, at most every {} s",
+        config.backend, args.recognize_period
+    );
+    Ok(Some(vlgloc::ros2::cameras::Cameras::new(
+        recognizer,
+        template,
+        args.recognize_period,
+        args.stale_after,
+        config.max_image_bytes as u64,
+    )))
 }
 
 /// SIGINT and SIGTERM set `stop`; the node then finishes its step and returns.

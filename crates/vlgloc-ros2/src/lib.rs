@@ -7,8 +7,10 @@
 //! - [`convert`]: every conversion between them and vlgloc's types;
 //! - [`live`]: the robot's streams paired into the frames of a tracking session (the one
 //!   `vlgloc track` and the server step), and when to seed nav2 — no DDS;
+//! - [`cameras`]: camera images to detections through a recognizer, at most once a period;
 //! - [`node`]: the topics, QoS and loop on the DDS wire.
 
+pub mod cameras;
 pub mod convert;
 pub mod live;
 pub mod msg;

@@ -124,6 +124,8 @@ pub struct LiveStep {
     /// The odometry pose the frame was paired with.
     pub odometry: Option<Pose2>,
     pub with_detections: bool,
+    /// The detections the frame was weighed with.
+    pub detections: Option<Detections>,
 }
 
 struct PendingScan {
@@ -330,6 +332,7 @@ impl LiveTracker {
             step,
             odometry,
             with_detections: detections.is_some(),
+            detections,
         }))
     }
 }

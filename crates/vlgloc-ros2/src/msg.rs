@@ -238,3 +238,25 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 ros_type!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray");
+
+/// `sensor_msgs/CompressedImage` (`format` e.g. `jpeg`, `png`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    pub header: Header,
+    pub format: String,
+    pub data: Vec<u8>,
+}
+ros_type!(CompressedImage, "sensor_msgs", "CompressedImage");
+
+/// `sensor_msgs/Image`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Image {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub encoding: String,
+    pub is_bigendian: u8,
+    pub step: u32,
+    pub data: Vec<u8>,
+}
+ros_type!(Image, "sensor_msgs", "Image");

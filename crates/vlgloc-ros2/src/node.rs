@@ -12,14 +12,16 @@
 //! which keep every packet, discovery included, on the loopback interface (RustDDS reads
 //! neither, so they are given to its participant builder).
 
+use crate::cameras::{Cameras, RecognitionStats, compressed_bytes, raw_to_jpeg};
 use crate::convert::{
     covariance_of, header, laser_scan_msg, occupancy_grid_msg, pose_msg, pose_with_covariance_msg,
     pose2_of,
 };
 use crate::live::{Input, LiveCounters, LiveStep, LiveTracker, Nav2Seeder, relative};
 use crate::msg::{
-    DiagnosticArray, DiagnosticStatus, Empty, KeyValue, LaserScan, Odometry, PoseArray,
-    PoseWithCovarianceStamped, RosType, StringMsg, TfMessage, Time, Transform, TransformStamped,
+    CompressedImage, DiagnosticArray, DiagnosticStatus, Empty, Image, KeyValue, LaserScan,
+    Odometry, PoseArray, PoseWithCovarianceStamped, RosType, StringMsg, TfMessage, Time, Transform,
+    TransformStamped,
 };
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -148,6 +150,9 @@ pub struct NodeOptionsLive {
     pub publish_tf: bool,
     /// Particles in each `PoseArray`.
     pub particles_published: usize,
+    /// One image topic per camera, in rig order: `sensor_msgs/CompressedImage` when the name
+    /// ends in `/compressed` (image_transport's convention), else `sensor_msgs/Image`.
+    pub image_topics: Vec<String>,
 }
 
 /// How the run went, when it stops.
@@ -157,6 +162,8 @@ pub struct NodeReport {
     pub poses_published: usize,
     pub seeds_published: usize,
     pub messages_refused: usize,
+    /// The cameras' recognition, when the node recognized images.
+    pub recognition: Option<RecognitionStats>,
 }
 
 /// A topic name as ROS names it (`/a/b` → namespace `/a`, base `b`).
@@ -259,7 +266,13 @@ pub fn start_node(network: &Network, name: &str) -> Result<Node, NodeError> {
     Ok(node)
 }
 
+enum ImageSubscription {
+    Compressed(Subscription<CompressedImage>),
+    Raw(Subscription<Image>),
+}
+
 struct Inputs {
+    images: Vec<ImageSubscription>,
     scan: Subscription<LaserScan>,
     odometry: Subscription<Odometry>,
     detections: Option<Subscription<StringMsg>>,
@@ -307,6 +320,29 @@ fn drain(inputs: &Inputs, refused: &mut usize) -> Vec<Input> {
     out
 }
 
+/// The newest image of each camera into `cameras` (a raw image that cannot be encoded is
+/// counted as refused).
+fn drain_images(inputs: &Inputs, cameras: &mut Cameras, now: f64, refused: &mut usize) {
+    let max = cameras.max_image_bytes();
+    for (i, sub) in inputs.images.iter().enumerate() {
+        match sub {
+            ImageSubscription::Compressed(s) => {
+                while let Ok(Some((m, _))) = s.take() {
+                    cameras.image(i, m.header.stamp, compressed_bytes(&m), now);
+                }
+            }
+            ImageSubscription::Raw(s) => {
+                while let Ok(Some((m, _))) = s.take() {
+                    match raw_to_jpeg(&m, max) {
+                        Ok(b) => cameras.image(i, m.header.stamp, b, now),
+                        Err(_) => *refused += 1,
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The detections topic's JSON: `{"stamp": {"sec": …, "nanosec": …}, "cameras": [[…]]}`
 /// (the stamp of the images; vlgloc's detections format otherwise).
 pub fn detections_json(stamp: Time, d: &Detections) -> String {
@@ -334,7 +370,17 @@ fn open(
     grid: Option<&OccupancyGrid>,
 ) -> Result<(Inputs, Outputs), NodeError> {
     let t = &o.topics;
+    let newest = sensor_qos().history(History::KeepLast { depth: 1 });
+    let mut images = vec![];
+    for topic in &o.image_topics {
+        images.push(if topic.trim_end_matches('/').ends_with("/compressed") {
+            ImageSubscription::Compressed(subscription(node, topic, &newest)?)
+        } else {
+            ImageSubscription::Raw(subscription(node, topic, &newest)?)
+        });
+    }
     let inputs = Inputs {
+        images,
         scan: subscription(node, &t.scan, &sensor_qos())?,
         odometry: subscription(node, &t.odometry, &sensor_qos())?,
         detections: match &t.detections {
@@ -379,13 +425,27 @@ fn now_epoch_s() -> f64 {
 }
 
 /// Run the node until `stop` is set; `on_step` sees every step after it is published.
+/// `cameras`: the recognizer of `options.image_topics`' images (one per camera).
 pub fn run(
     mut tracker: LiveTracker,
     options: &NodeOptionsLive,
     grid: Option<&OccupancyGrid>,
+    mut cameras: Option<Cameras>,
     stop: Arc<AtomicBool>,
     on_step: &mut dyn FnMut(&LiveStep),
 ) -> Result<NodeReport, NodeError> {
+    if let Some(c) = &cameras
+        && c.camera_count() != options.image_topics.len()
+    {
+        return Err(NodeError::Topic {
+            topic: options.image_topics.join(","),
+            why: format!(
+                "{} image topics for a rig of {} cameras: one topic per camera, in rig order",
+                options.image_topics.len(),
+                c.camera_count()
+            ),
+        });
+    }
     let mut node = start_node(&options.network, &options.node_name)?;
     let (inputs, outputs) = open(&mut node, options, grid)?;
     let clock = Instant::now();
@@ -396,6 +456,12 @@ pub fn run(
     let mut last_step: Option<LiveStep> = None;
     while !stop.load(Ordering::Acquire) {
         let now = clock.elapsed().as_secs_f64();
+        if let Some(c) = cameras.as_mut() {
+            drain_images(&inputs, c, now, &mut report.messages_refused);
+            if let Some((stamp, d)) = c.poll(now) {
+                tracker.hear(Input::Detections(stamp, d), now)?;
+            }
+        }
         for input in drain(&inputs, &mut report.messages_refused) {
             if let Input::InitialPose(p, _) = &input {
                 seeder.given(*p, last_odometry);
@@ -413,11 +479,19 @@ pub fn run(
         }
         if now - last_diagnostics >= 1.0 {
             last_diagnostics = now;
-            let d = diagnostics(&tracker, last_step.as_ref(), &report, options, now);
+            let d = diagnostics(
+                &tracker,
+                last_step.as_ref(),
+                cameras.as_ref(),
+                &report,
+                options,
+                now,
+            );
             outputs.diagnostics.publish(d).map_err(dds)?;
         }
     }
     report.counters = tracker.counters().clone();
+    report.recognition = cameras.map(|c| c.stats().clone());
     Ok(report)
 }
 
@@ -482,6 +556,7 @@ fn publish_step(
 fn diagnostics(
     tracker: &LiveTracker,
     last: Option<&LiveStep>,
+    cameras: Option<&Cameras>,
     report: &NodeReport,
     o: &NodeOptionsLive,
     now: f64,
@@ -511,6 +586,27 @@ fn diagnostics(
             kv("with detections", s.with_detections.to_string()),
             kv("step ms", format!("{:.1}", s.step.time_ms)),
         ]);
+    }
+    if let Some(c) = cameras {
+        let r = c.stats();
+        values.extend([
+            kv("recognitions", r.recognitions.to_string()),
+            kv("recognition failures", r.failures.to_string()),
+            kv("images dropped", r.images_dropped.to_string()),
+            kv(
+                "last recognition s",
+                r.last_latency_s.map_or("—".into(), |s| format!("{s:.2}")),
+            ),
+        ]);
+        if let Some(e) = &r.last_error {
+            values.push(kv("last recognition error", e.clone()));
+        }
+        for &i in &r.stale_cameras {
+            values.push(kv(
+                &format!("camera {i} stale"),
+                "recognition waits for its image".into(),
+            ));
+        }
     }
     for (stream, silent) in &stale {
         values.push(kv(

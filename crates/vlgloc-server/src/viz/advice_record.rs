@@ -3,7 +3,7 @@
 
 use super::VizError;
 #[cfg(feature = "rerun")]
-use super::record::{image_placement, log_map, open_recording};
+use super::record::{image_placement, log_map, open_recording, recording_name};
 #[cfg(feature = "rerun")]
 use std::fmt::Write as _;
 use vlgloc_core::map::MapDir;
@@ -24,7 +24,7 @@ pub fn record_advice(
     advice: &Advice,
     layer_png: Vec<u8>,
 ) -> Result<(), VizError> {
-    let rec = open_recording(target, recording_id)?;
+    let rec = open_recording(target, recording_id, &recording_name(map, "advice"))?;
     log_map(&rec, map)?;
     let g = &advice.grid;
     let top = g.origin[1] + g.rows as f64 * g.step_m;

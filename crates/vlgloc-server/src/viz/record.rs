@@ -34,7 +34,8 @@ pub fn record_localization(
     recording_id: &str,
     record: &LocalizationRecord,
 ) -> Result<(), VizError> {
-    let rec = open_recording(target, recording_id)?;
+    let name = recording_name(record.map, &format!("localize {}", record.result.objective));
+    let rec = open_recording(target, recording_id, &name)?;
     log_localization(&rec, record)?;
     rec.flush_blocking()
         .map_err(|e| VizError::Rerun(e.to_string()))
@@ -47,19 +48,42 @@ pub fn record_eval(
     map: &MapDir,
     report: &EvalReport,
 ) -> Result<(), VizError> {
-    let rec = open_recording(target, recording_id)?;
+    let rec = open_recording(
+        target,
+        recording_id,
+        &recording_name(map, &format!("eval {}", report.title)),
+    )?;
     log_eval(&rec, map, report)?;
     rec.flush_blocking()
         .map_err(|e| VizError::Rerun(e.to_string()))
 }
 
-/// Open a recording with its own `recording_id` on `target` (`web` is the server's job: it
-/// connects each recording to the gRPC server it hosts).
+/// A recording's name as the viewer lists it: the map, what ran, and when (UTC), e.g.
+/// `demo-store · localize fused · Fri, 25 Dec 2026 07:20:00 GMT`.
+pub fn recording_name(map: &MapDir, what: &str) -> String {
+    format!(
+        "{} · {what} · {}",
+        map.name(),
+        httpdate::fmt_http_date(std::time::SystemTime::now())
+    )
+}
+
+/// Open a recording with its own `recording_id` and `name` on `target` (`web` is the
+/// server's job: it connects each recording to the gRPC server it hosts).
+///
+/// rerun 0.36's `recording_id()` turns off sending the recording's properties (its name
+/// among them), so the viewer would list every recording as `<unknown>`; they are sent
+/// explicitly here. Every vlgloc recording has an id of its own, so no two processes send
+/// properties for one recording.
 pub fn open_recording(
     target: &RerunTarget,
     recording_id: &str,
+    name: &str,
 ) -> Result<RecordingStream, VizError> {
-    let builder = rerun::RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
+    let builder = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
+        .recording_id(recording_id)
+        .recording_name(name)
+        .send_properties(true);
     Ok(match target {
         RerunTarget::Save(path) => {
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

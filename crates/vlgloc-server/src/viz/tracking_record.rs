@@ -10,7 +10,7 @@
 
 #[cfg(feature = "rerun")]
 use super::record::{
-    blueprint, ellipse_strip, log_map, open_recording, pose_arrow, send_blueprint,
+    blueprint, ellipse_strip, log_map, open_recording, pose_arrow, recording_name, send_blueprint,
 };
 #[cfg(feature = "rerun")]
 use super::to_view;
@@ -32,7 +32,8 @@ pub fn record_tracking(
     map: &MapDir,
     report: &TrackReport,
 ) -> Result<(), VizError> {
-    let rec = open_recording(target, recording_id)?;
+    let what = format!("track {} · {}", report.objective, report.dataset);
+    let rec = open_recording(target, recording_id, &recording_name(map, &what))?;
     send_blueprint(&rec, &blueprint(&[], false))?;
     log_map(&rec, map)?;
     log_settings(&rec, report)?;
