@@ -210,6 +210,7 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
     let (received, seeds_heard) = play_in_lockstep(&mut robot, &ds.frames);
     // The map is latched: a subscriber joining now still gets it.
     let map_msg: OccupancyGrid = latched(&mut robot, "/map");
+    let markers: vlgloc::ros2::msg::MarkerArray = latched(&mut robot, "/vlgloc/footprints");
     stop.store(true, Ordering::Release);
     let report = node_thread.join().unwrap().unwrap();
 
@@ -219,6 +220,27 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
         (g.width as u32, g.height as u32)
     );
     assert_eq!(map_msg.data.len(), g.cells.len());
+    // Every footprint as a closed ring and its label, in the map frame.
+    let texts: Vec<&str> = markers
+        .markers
+        .iter()
+        .filter(|m| m.ns == "labels")
+        .map(|m| m.text.as_str())
+        .collect();
+    let labels: Vec<&str> = map
+        .footprints
+        .footprints
+        .iter()
+        .map(|f| f.label.as_str())
+        .collect();
+    assert_eq!(texts, labels);
+    assert!(
+        markers
+            .markers
+            .iter()
+            .filter(|m| m.ns == "footprints")
+            .all(|m| m.header.frame_id == "map" && m.points.first() == m.points.last())
+    );
     assert_eq!(received.len(), FRAMES);
     assert_eq!(report.counters.frames, FRAMES);
     for (m, e) in received.iter().zip(&expected.frames) {
@@ -376,8 +398,28 @@ fn nav2_is_seeded_once_converged_and_again_only_after_a_kidnap() {
     assert!(!seeder.should_seed(&step(Pose2::new(9.5, 1.0, 0.0), true), odom(2.5)));
 }
 
-/// `vlgloc ros2` as a robot runs it: ROS 2's environment read, a pose for a scan, and a
-/// clean stop on SIGTERM with its summary.
+/// The entities a recording holds.
+#[cfg(feature = "rerun")]
+fn rrd_entities(path: &std::path::Path) -> std::collections::BTreeSet<String> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::log::{Chunk, LogMsg};
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut out = std::collections::BTreeSet::new();
+    for msg in DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
+        if let LogMsg::ArrowMsg(_, arrow) = &msg.unwrap() {
+            out.insert(
+                Chunk::from_arrow_msg(arrow)
+                    .unwrap()
+                    .entity_path()
+                    .to_string(),
+            );
+        }
+    }
+    out
+}
+
+/// `vlgloc ros2` as a robot runs it: ROS 2's environment read, a pose for a scan, a clean
+/// stop on SIGTERM with its summary, and the run streamed to a Rerun recording.
 #[cfg(unix)]
 #[test]
 fn the_command_localizes_a_scan_and_stops_cleanly_on_sigterm() {
@@ -390,6 +432,8 @@ fn the_command_localizes_a_scan_and_stops_cleanly_on_sigterm() {
         .arg(&demo)
         .args(["--method", "mcl", "--particles", "5000", "--prepared-cache"])
         .arg(cache.path())
+        .arg("--rerun")
+        .arg(format!("save:{}", cache.path().join("live.rrd").display()))
         .env("ROS_DOMAIN_ID", net.domain_id.to_string())
         .env("ROS_LOCALHOST_ONLY", "1")
         .stderr(Stdio::from(
@@ -448,6 +492,26 @@ fn the_command_localizes_a_scan_and_stops_cleanly_on_sigterm() {
     let status = child.wait().unwrap();
     assert!(status.success(), "{status}: {}", log());
     assert!(log().contains("stopped: 1 frames, 1 poses"), "{}", log());
+    // The run was streamed to Rerun as it happened: the map and the frame's estimate.
+    #[cfg(feature = "rerun")]
+    {
+        let entities = rrd_entities(&cache.path().join("live.rrd"));
+        assert!(entities.contains("/tracking/estimate"), "{entities:?}");
+        assert!(entities.contains("/map/footprints"), "{entities:?}");
+    }
+}
+
+/// A node on the default topics that neither seeds nav2 nor broadcasts TF.
+fn plain_node(network: Network, name: &str, image_topics: Vec<String>) -> NodeOptionsLive {
+    NodeOptionsLive {
+        network,
+        node_name: name.into(),
+        topics: Topics::default(),
+        seed_nav2: false,
+        publish_tf: false,
+        particles_published: 10,
+        image_topics,
+    }
 }
 
 /// Cyclone DDS's configuration for the test: the loopback interface only, no multicast,
@@ -494,15 +558,7 @@ fn a_robot_on_cyclone_dds_gets_the_poses_vlgloc_track_gives() {
     };
     let tracker = LiveTracker::new(map.footprints.clone(), prepared, options, live).unwrap();
     let net = network(2);
-    let node_options = NodeOptionsLive {
-        network: net,
-        node_name: "vlgloc_cyclone".into(),
-        topics: Topics::default(),
-        seed_nav2: false,
-        publish_tf: false,
-        particles_published: 10,
-        image_topics: vec![],
-    };
+    let node_options = plain_node(net, "vlgloc_cyclone", vec![]);
     let stop = Arc::new(AtomicBool::new(false));
     let node = {
         let stop = stop.clone();
@@ -625,15 +681,7 @@ fn camera_images_are_recognized_in_the_node_at_most_once_a_period() {
         .map(|c| format!("/cameras/{}/image/compressed", c.name))
         .collect();
     let net = network(3);
-    let options = NodeOptionsLive {
-        network: net,
-        node_name: "vlgloc_cameras".into(),
-        topics: Topics::default(),
-        seed_nav2: false,
-        publish_tf: false,
-        particles_published: 10,
-        image_topics: topics.clone(),
-    };
+    let options = plain_node(net, "vlgloc_cameras", topics.clone());
     let stop = Arc::new(AtomicBool::new(false));
     let (steps_tx, steps) = std::sync::mpsc::channel();
     let node = {
@@ -653,11 +701,7 @@ fn camera_images_are_recognized_in_the_node_at_most_once_a_period() {
     let scan = vlgloc::observation::Scan::load(&frame.join("scan.json")).unwrap();
     let t0 = Instant::now();
     let mut k = 0;
-    let weighed = loop {
-        assert!(
-            t0.elapsed() < Duration::from_secs(90),
-            "no frame weighed with the recognition"
-        );
+    let send = |k: usize| {
         let stamp = Time::from_seconds(1.0 + 0.1 * k as f64);
         for (p, b) in image_pubs.iter().zip(&jpegs) {
             p.publish(CompressedImage {
@@ -670,8 +714,15 @@ fn camera_images_are_recognized_in_the_node_at_most_once_a_period() {
         scan_pub
             .publish(laser_scan_msg(&scan, stamp, "laser"))
             .unwrap();
-        k += 1;
         std::thread::sleep(Duration::from_millis(200));
+    };
+    let weighed = loop {
+        assert!(
+            t0.elapsed() < Duration::from_secs(90),
+            "no frame weighed with the recognition"
+        );
+        send(k);
+        k += 1;
         if let Some(s) = steps
             .try_iter()
             .find(|s: &vlgloc::ros2::live::LiveStep| s.with_detections)
@@ -679,6 +730,11 @@ fn camera_images_are_recognized_in_the_node_at_most_once_a_period() {
             break s;
         }
     };
+    // More images after the recognition: within the period none is recognized, and each
+    // replaces the one before it.
+    for k in k..k + 3 {
+        send(k);
+    }
     stop.store(true, Ordering::Release);
     let report = node.join().unwrap().unwrap();
     assert_eq!(weighed.detections.as_ref(), Some(&expected));

@@ -73,6 +73,10 @@ pub struct Ros2Args {
     /// Particles in each /vlgloc/particlecloud PoseArray.
     #[arg(long, default_value_t = 500)]
     pub particles_published: usize,
+    /// Stream the run to the Rerun viewer as it happens (the `frame` timeline: particles,
+    /// estimate and its trail, ellipse): connect[:URL] or save:FILE.rrd.
+    #[arg(long, value_name = "TARGET")]
+    pub rerun: Option<vlgloc::viz::RerunTarget>,
     #[command(flatten)]
     pub session: SessionArgs,
     #[command(flatten)]
@@ -106,7 +110,47 @@ fn live_options(args: &Ros2Args) -> anyhow::Result<LiveOptions> {
     })
 }
 
-pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
+/// The node's topics and options from the flags and ROS 2's environment.
+fn node_options(args: &Ros2Args) -> anyhow::Result<NodeOptionsLive> {
+    Ok(NodeOptionsLive {
+        network: Network::from_env()?,
+        node_name: args.node_name.clone(),
+        topics: Topics {
+            scan: args.scan_topic.clone(),
+            odometry: args.odom_topic.clone(),
+            detections: args.detections_topic.clone(),
+            pose: args.pose_topic.clone(),
+            ..Topics::default()
+        },
+        seed_nav2: args.seed_nav2,
+        publish_tf: args.publish_tf,
+        particles_published: args.particles_published,
+        image_topics: args.image_topics.clone(),
+    })
+}
+
+/// The tracker on the prepared map, with the session these flags ask for.
+fn tracker(args: &Ros2Args, map: &MapDir) -> anyhow::Result<LiveTracker> {
+    let objective = args.session.method;
+    let options = PrepareOptions {
+        build_table: objective != Objective::Scan && !map.footprints.is_empty(),
+        ..Default::default()
+    };
+    let prepared = Arc::new(args.prepared_cache.prepare(map, &options, &[])?.0);
+    let noise = args.session.odom_alpha.unwrap_or_default();
+    let tracking = args
+        .session
+        .request(noise, None)
+        .tracking_options(map.occupancy.is_some())?;
+    Ok(LiveTracker::new(
+        map.footprints.clone(),
+        prepared,
+        tracking,
+        live_options(args)?,
+    )?)
+}
+
+fn check(args: &Ros2Args) -> anyhow::Result<()> {
     let objective = args.session.method;
     if objective != Objective::Scan
         && args.detections_topic.is_none()
@@ -121,43 +165,12 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         "--recognize-period {}: expected seconds ≥ 0",
         args.recognize_period
     );
-    let map = MapDir::load(&args.map)?;
-    let options = PrepareOptions {
-        build_table: objective != Objective::Scan && !map.footprints.is_empty(),
-        ..Default::default()
-    };
-    let prepared = Arc::new(args.prepared_cache.prepare(&map, &options, &[])?.0);
-    let noise = args.session.odom_alpha.unwrap_or_default();
-    let tracking = args
-        .session
-        .request(noise, None)
-        .tracking_options(map.occupancy.is_some())?;
-    let tracker = LiveTracker::new(
-        map.footprints.clone(),
-        prepared,
-        tracking,
-        live_options(args)?,
-    )?;
-    let cameras = cameras(args, &map)?;
-    let node = NodeOptionsLive {
-        network: Network::from_env()?,
-        node_name: args.node_name.clone(),
-        topics: Topics {
-            scan: args.scan_topic.clone(),
-            odometry: args.odom_topic.clone(),
-            detections: args.detections_topic.clone(),
-            pose: args.pose_topic.clone(),
-            ..Topics::default()
-        },
-        seed_nav2: args.seed_nav2,
-        publish_tf: args.publish_tf,
-        particles_published: args.particles_published,
-        image_topics: args.image_topics.clone(),
-    };
-    let stop = Arc::new(AtomicBool::new(false));
-    stop_on_signals(stop.clone())?;
-    eprintln!(
-        "vlgloc ros2: node {} on domain {}{}; {objective} tracking on {}; scans from {}, odometry from {}{}; pose to {}",
+    Ok(())
+}
+
+fn describe(node: &NodeOptionsLive, args: &Ros2Args) -> String {
+    format!(
+        "vlgloc ros2: node {} on domain {}{}; {} tracking on {}; scans from {}, odometry from {}{}; pose to {}",
         node.node_name,
         node.network.domain_id,
         if node.network.localhost_only {
@@ -165,6 +178,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         } else {
             ""
         },
+        args.session.method,
         args.map.display(),
         node.topics.scan,
         node.topics.odometry,
@@ -173,7 +187,20 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             .as_ref()
             .map_or(String::new(), |d| format!(", detections from {d}")),
         node.topics.pose,
-    );
+    )
+}
+
+pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
+    check(args)?;
+    let map = MapDir::load(&args.map)?;
+    let tracker = tracker(args, &map)?;
+    let cameras = cameras(args, &map)?;
+    let node = node_options(args)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    stop_on_signals(stop.clone())?;
+    eprintln!("{}", describe(&node, args));
+    let mut recording = live_recording(args, &map)?;
+    let mut index = 0;
     let report = vlgloc::ros2::node::run(
         tracker,
         &node,
@@ -184,8 +211,26 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             for w in &s.step.warnings {
                 eprintln!("warning: {w}");
             }
+            if let Some(r) = recording.as_mut() {
+                let frame = vlgloc::eval::drives::TrackedFrame {
+                    index,
+                    step: s.step.clone(),
+                    ground_truth: None,
+                    e_trans: None,
+                    e_rot: None,
+                    particles: s.particles.clone(),
+                };
+                if let Err(e) = r.log(&frame) {
+                    eprintln!("warning: Rerun: {e}; the run is no longer recorded");
+                    recording = None;
+                }
+            }
+            index += 1;
         },
     )?;
+    if let Some(r) = &recording {
+        r.flush().map_err(|e| anyhow::anyhow!("Rerun: {e}"))?;
+    }
     eprintln!(
         "stopped: {} frames, {} poses and {} nav2 seeds published; {} scans dropped, {} duplicates, {} messages refused",
         report.counters.frames,
@@ -196,6 +241,22 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         report.messages_refused
     );
     Ok(())
+}
+
+/// The run's Rerun recording, when `--rerun` asks for one.
+fn live_recording(
+    args: &Ros2Args,
+    map: &MapDir,
+) -> anyhow::Result<Option<vlgloc::viz::LiveTrackingRecording>> {
+    let Some(target) = &args.rerun else {
+        return Ok(None);
+    };
+    let id = vlgloc::viz::new_recording_id("ros2");
+    let what = format!("ros2 {}", args.session.method);
+    let r = vlgloc::viz::LiveTrackingRecording::open(target, &id, map, &what)
+        .map_err(|e| anyhow::anyhow!("--rerun: {e}"))?;
+    eprintln!("recording {id} for Rerun");
+    Ok(Some(r))
 }
 
 /// The cameras' recognizer, when images come (`--image-topics`).

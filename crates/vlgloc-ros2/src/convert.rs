@@ -4,11 +4,12 @@
 //! one.
 
 use crate::msg::{
-    Header, LaserScan, OccupancyGrid, Odometry, Pose, PoseWithCovariance,
-    PoseWithCovarianceStamped, Quaternion, Time,
+    ColorRgba, Header, LaserScan, Marker, MarkerArray, OccupancyGrid, Odometry, Point, Pose,
+    PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time,
 };
 use vlgloc_core::Pose2;
 use vlgloc_core::geometry::quaternion_heading;
+use vlgloc_core::map::FootprintMap;
 use vlgloc_core::map::OccupancyGrid as Grid;
 use vlgloc_core::mcl::covariance::Covariance;
 use vlgloc_core::observation::Scan;
@@ -37,7 +38,7 @@ pub fn pose2_of(p: &Pose) -> Pose2 {
 
 pub fn pose_msg(p: &Pose2) -> Pose {
     Pose {
-        position: crate::msg::Point {
+        position: Point {
             x: p.x,
             y: p.y,
             z: 0.0,
@@ -169,6 +170,90 @@ pub fn occupancy_grid_msg(g: &Grid, stamp: Time) -> OccupancyGrid {
         },
         data: g.cells.clone(),
     }
+}
+
+const LINE_STRIP: i32 = 4;
+const TEXT_VIEW_FACING: i32 = 9;
+
+/// A label's colour: stable across runs, distinct between labels.
+fn label_colour(label: &str) -> ColorRgba {
+    let h = label
+        .bytes()
+        .fold(2166136261u32, |h, b| (h ^ b as u32).wrapping_mul(16777619));
+    let channel = |k: u32| 0.35 + 0.6 * ((h >> k) & 0xff) as f32 / 255.0;
+    ColorRgba {
+        r: channel(0),
+        g: channel(8),
+        b: channel(16),
+        a: 1.0,
+    }
+}
+
+/// The labeled footprints as RViz and Foxglove draw them: each ring a closed line strip in
+/// its label's colour (namespace `footprints`), each footprint's label as text at its first
+/// ring's centre (namespace `labels`); ids are the footprints' indices.
+pub fn footprint_markers(footprints: &FootprintMap, stamp: Time, frame_id: &str) -> MarkerArray {
+    let mut markers = vec![];
+    for (i, f) in footprints.footprints.iter().enumerate() {
+        let colour = label_colour(&f.label);
+        for (k, poly) in f.polygons.iter().enumerate() {
+            let mut points: Vec<Point> = poly
+                .exterior
+                .iter()
+                .map(|p| Point {
+                    x: p[0],
+                    y: p[1],
+                    z: 0.0,
+                })
+                .collect();
+            if let Some(&first) = points.first() {
+                points.push(first);
+            }
+            markers.push(Marker {
+                header: header(stamp, frame_id),
+                ns: "footprints".into(),
+                id: (i * 16 + k.min(15)) as i32,
+                marker_type: LINE_STRIP,
+                pose: pose_msg(&Pose2::new(0.0, 0.0, 0.0)),
+                scale: Point {
+                    x: 0.04,
+                    y: 0.0,
+                    z: 0.0,
+                },
+                color: colour,
+                points,
+                ..Default::default()
+            });
+        }
+        let Some(ring) = f
+            .polygons
+            .first()
+            .map(|p| &p.exterior)
+            .filter(|r| !r.is_empty())
+        else {
+            continue;
+        };
+        let n = ring.len() as f64;
+        let (cx, cy) = ring
+            .iter()
+            .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+        markers.push(Marker {
+            header: header(stamp, frame_id),
+            ns: "labels".into(),
+            id: i as i32,
+            marker_type: TEXT_VIEW_FACING,
+            pose: pose_msg(&Pose2::new(cx, cy, 0.0)),
+            scale: Point {
+                x: 0.0,
+                y: 0.0,
+                z: 0.3,
+            },
+            color: colour,
+            text: f.label.clone(),
+            ..Default::default()
+        });
+    }
+    MarkerArray { markers }
 }
 
 #[cfg(test)]

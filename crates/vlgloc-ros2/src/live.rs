@@ -24,6 +24,7 @@ use crate::msg::{LaserScan, Odometry, Time};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use vlgloc_core::Pose2;
+use vlgloc_core::geometry::Pose2f;
 use vlgloc_core::limits::Cancel;
 use vlgloc_core::localizer::PreparedMap;
 use vlgloc_core::localizer::tracker::{TrackFrame, TrackStep, TrackingOptions, TrackingSession};
@@ -34,6 +35,8 @@ use vlgloc_sim::dataset::rosbag::import::{Stamped, pose_at};
 
 /// Odometry samples kept to pair with scans (20 s at 50 Hz).
 pub const ODOMETRY_KEPT: usize = 1000;
+/// Particles each step carries for display (`/vlgloc/particlecloud` publishes its own count).
+pub const DISPLAY_PARTICLES: usize = 500;
 
 /// How the node pairs its streams.
 #[derive(Clone, Debug, PartialEq)]
@@ -126,6 +129,8 @@ pub struct LiveStep {
     pub with_detections: bool,
     /// The detections the frame was weighed with.
     pub detections: Option<Detections>,
+    /// A sample of the particles after the step, for display.
+    pub particles: Vec<Pose2f>,
 }
 
 struct PendingScan {
@@ -181,6 +186,11 @@ impl LiveTracker {
             heard: [None; 3],
             counters: LiveCounters::default(),
         })
+    }
+
+    /// The map's footprints the session tracks on.
+    pub fn footprints(&self) -> &FootprintMap {
+        &self.footprints
     }
 
     pub fn counters(&self) -> &LiveCounters {
@@ -333,6 +343,12 @@ impl LiveTracker {
             odometry,
             with_detections: detections.is_some(),
             detections,
+            particles: self
+                .session
+                .particles_sample(DISPLAY_PARTICLES)
+                .into_iter()
+                .map(|(p, _)| p)
+                .collect(),
         }))
     }
 }

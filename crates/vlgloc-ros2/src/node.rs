@@ -14,14 +14,14 @@
 
 use crate::cameras::{Cameras, RecognitionStats, compressed_bytes, raw_to_jpeg};
 use crate::convert::{
-    covariance_of, header, laser_scan_msg, occupancy_grid_msg, pose_msg, pose_with_covariance_msg,
-    pose2_of,
+    covariance_of, footprint_markers, header, laser_scan_msg, occupancy_grid_msg, pose_msg,
+    pose_with_covariance_msg, pose2_of,
 };
 use crate::live::{Input, LiveCounters, LiveStep, LiveTracker, Nav2Seeder, relative};
 use crate::msg::{
     CompressedImage, DiagnosticArray, DiagnosticStatus, Empty, Image, KeyValue, LaserScan,
-    Odometry, PoseArray, PoseWithCovarianceStamped, RosType, StringMsg, TfMessage, Time, Transform,
-    TransformStamped,
+    MarkerArray, Odometry, PoseArray, PoseWithCovarianceStamped, RosType, StringMsg, TfMessage,
+    Time, Transform, TransformStamped,
 };
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -36,7 +36,7 @@ use std::net::{IpAddr, Ipv4Addr};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use vlgloc_core::map::OccupancyGrid;
+use vlgloc_core::map::{FootprintMap, OccupancyGrid};
 use vlgloc_core::observation::Detections;
 
 /// How often the subscriptions are read, ms (the most a message waits before the tracker
@@ -112,6 +112,8 @@ pub struct Topics {
     pub pose: String,
     pub particles: String,
     pub map: String,
+    /// The labeled footprints as a MarkerArray (transient local).
+    pub footprints: String,
     pub diagnostics: String,
     pub reinitialize: String,
     pub map_frame: String,
@@ -129,6 +131,7 @@ impl Default for Topics {
             pose: "/vlgloc/pose".into(),
             particles: "/vlgloc/particlecloud".into(),
             map: "/map".into(),
+            footprints: "/vlgloc/footprints".into(),
             diagnostics: "/diagnostics".into(),
             reinitialize: "/vlgloc/reinitialize_global_localization".into(),
             map_frame: "map".into(),
@@ -288,6 +291,7 @@ struct Outputs {
     tf: Option<Publisher<TfMessage>>,
     /// Kept alive: transient local, for late joiners.
     _map: Option<Publisher<crate::msg::OccupancyGrid>>,
+    _footprints: Publisher<MarkerArray>,
 }
 
 /// Everything waiting on the subscriptions, as inputs (a message that does not parse is
@@ -368,6 +372,7 @@ fn open(
     node: &mut Node,
     o: &NodeOptionsLive,
     grid: Option<&OccupancyGrid>,
+    footprints: &FootprintMap,
 ) -> Result<(Inputs, Outputs), NodeError> {
     let t = &o.topics;
     let newest = sensor_qos().history(History::KeepLast { depth: 1 });
@@ -399,6 +404,11 @@ fn open(
         }
         None => None,
     };
+    let markers = publisher(node, &t.footprints, &latched_qos())?;
+    let stamp = Time::from_seconds(now_epoch_s());
+    markers
+        .publish(footprint_markers(footprints, stamp, &t.map_frame))
+        .map_err(dds)?;
     let outputs = Outputs {
         pose: publisher(node, &t.pose, &latched_qos())?,
         particles: publisher(node, &t.particles, &sensor_qos())?,
@@ -414,6 +424,7 @@ fn open(
             None
         },
         _map: map,
+        _footprints: markers,
     };
     Ok((inputs, outputs))
 }
@@ -447,7 +458,7 @@ pub fn run(
         });
     }
     let mut node = start_node(&options.network, &options.node_name)?;
-    let (inputs, outputs) = open(&mut node, options, grid)?;
+    let (inputs, outputs) = open(&mut node, options, grid, tracker.footprints())?;
     let clock = Instant::now();
     let mut report = NodeReport::default();
     let mut seeder = Nav2Seeder::default();

@@ -47,5 +47,5 @@ pub use localization_record::{record_eval, record_localization};
 pub use recording_id::new_recording_id;
 pub use slots::RecordingSlots;
 pub use target::{DEFAULT_VIEWER_URL, RerunTarget, ServerRecorder, WebViewerOptions};
-pub use tracking_record::record_tracking;
+pub use tracking_record::{LiveTrackingRecording, record_tracking};
 pub use view::to_view;

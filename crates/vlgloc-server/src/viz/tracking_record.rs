@@ -20,9 +20,7 @@ use rerun::RecordingStream;
 use vlgloc_core::map::MapDir;
 #[cfg(feature = "rerun")]
 use vlgloc_core::mcl::covariance::ELLIPSE_SIGMAS;
-use vlgloc_eval::eval::drives::TrackReport;
-#[cfg(feature = "rerun")]
-use vlgloc_eval::eval::drives::TrackedFrame;
+use vlgloc_eval::eval::drives::{TrackReport, TrackedFrame};
 
 /// Record `report` as the recording `recording_id` on `target`.
 #[cfg(feature = "rerun")]
@@ -44,6 +42,63 @@ pub fn record_tracking(
     }
     rec.flush_blocking()
         .map_err(|e| VizError::Rerun(e.to_string()))
+}
+
+/// A tracking run recorded as it happens (`vlgloc ros2 --rerun`): the map once, then each
+/// frame as [`record_tracking`] logs it, streamed (or written) as it comes.
+pub struct LiveTrackingRecording {
+    #[cfg(feature = "rerun")]
+    rec: RecordingStream,
+    #[cfg(feature = "rerun")]
+    trails: Trails,
+}
+
+impl LiveTrackingRecording {
+    /// Open the recording `recording_id` on `target`; `what` names it (e.g. `ros2 fused`).
+    #[cfg(feature = "rerun")]
+    pub fn open(
+        target: &RerunTarget,
+        recording_id: &str,
+        map: &MapDir,
+        what: &str,
+    ) -> Result<LiveTrackingRecording, VizError> {
+        let rec = open_recording(target, recording_id, &recording_name(map, what))?;
+        send_blueprint(&rec, &blueprint(&[], false))?;
+        log_map(&rec, map)?;
+        Ok(LiveTrackingRecording {
+            rec,
+            trails: Trails::default(),
+        })
+    }
+
+    /// Without the `rerun` feature: a clear error.
+    #[cfg(not(feature = "rerun"))]
+    pub fn open(
+        _target: &RerunTarget,
+        _recording_id: &str,
+        _map: &MapDir,
+        _what: &str,
+    ) -> Result<LiveTrackingRecording, VizError> {
+        Err(VizError::NotBuilt)
+    }
+
+    /// One more frame, at its index on the `frame` timeline.
+    pub fn log(&mut self, f: &TrackedFrame) -> Result<(), VizError> {
+        #[cfg(feature = "rerun")]
+        log_frame(&self.rec, f, &mut self.trails)?;
+        #[cfg(not(feature = "rerun"))]
+        let _ = f;
+        Ok(())
+    }
+
+    /// Everything logged so far sent (or written).
+    pub fn flush(&self) -> Result<(), VizError> {
+        #[cfg(feature = "rerun")]
+        self.rec
+            .flush_blocking()
+            .map_err(|e| VizError::Rerun(e.to_string()))?;
+        Ok(())
+    }
 }
 
 /// `tracking/settings`, once: the method, the start, the motion noise, the recovery and the
