@@ -8,6 +8,7 @@ use crate::msg::{
     PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time,
 };
 use vlgloc_core::Pose2;
+use vlgloc_core::answer::ros::{PoseWithCovarianceStamped as RosAnswer, RosTime};
 use vlgloc_core::geometry::quaternion_heading;
 use vlgloc_core::map::FootprintMap;
 use vlgloc_core::map::OccupancyGrid as Grid;
@@ -47,33 +48,23 @@ pub fn pose_msg(p: &Pose2) -> Pose {
     }
 }
 
-/// Indices of x, y and yaw in ROS's 6×6 pose covariance (x, y, z, rot x, rot y, rot z).
-const PLANAR: [usize; 3] = [0, 1, 5];
-
-/// vlgloc's (x, y, θ) covariance in ROS's 6×6 layout; z, roll and pitch get a small
-/// variance of their own so the matrix stays positive definite for consumers that invert it.
+/// vlgloc's (x, y, θ) covariance in ROS's 6×6 layout (x, y, z, rot x, rot y, rot z): the
+/// layout of the answer's `ros` field ([`vlgloc_core::answer::ros`]), which this reuses,
+/// with z, roll and pitch zero.
 pub fn covariance_msg(c: &Covariance) -> [[f64; 6]; 6] {
+    let r = RosAnswer::from_pose2(Pose2::new(0.0, 0.0, 0.0), c.0, RosTime::ZERO);
     let mut m = [[0.0; 6]; 6];
-    for (i, &a) in PLANAR.iter().enumerate() {
-        for (j, &b) in PLANAR.iter().enumerate() {
-            m[a][b] = c.0[i][j];
-        }
-    }
-    for k in [2, 3, 4] {
-        m[k][k] = 1e-9;
+    for (k, v) in r.pose.covariance.iter().enumerate() {
+        m[k / 6][k % 6] = *v;
     }
     m
 }
 
 /// The (x, y, θ) block of a ROS 6×6 pose covariance.
 pub fn covariance_of(m: &[[f64; 6]; 6]) -> Covariance {
-    let mut c = [[0.0; 3]; 3];
-    for (i, &a) in PLANAR.iter().enumerate() {
-        for (j, &b) in PLANAR.iter().enumerate() {
-            c[i][j] = m[a][b];
-        }
-    }
-    Covariance(c)
+    let mut r = RosAnswer::from_pose2(Pose2::new(0.0, 0.0, 0.0), [[0.0; 3]; 3], RosTime::ZERO);
+    r.pose.covariance = m.iter().flatten().copied().collect();
+    Covariance(r.to_pose2().1)
 }
 
 pub fn header(stamp: Time, frame_id: &str) -> Header {
