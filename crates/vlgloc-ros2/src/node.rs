@@ -203,26 +203,36 @@ fn latched_qos() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
+/// An error of creating `topic`'s DDS entities.
+fn topic_error(topic: &str) -> impl Fn(ros2_client::CreateError) -> NodeError + '_ {
+    move |e| NodeError::Topic {
+        topic: topic.into(),
+        why: e.to_string(),
+    }
+}
+
+/// `topic` with `M`'s ROS type name and `qos`.
+fn ros_topic<M: RosType>(
+    node: &mut Node,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<rustdds::Topic, NodeError> {
+    node.create_topic(
+        &ros_name(topic)?,
+        MessageTypeName::new(M::PACKAGE, M::NAME),
+        qos,
+    )
+    .map_err(topic_error(topic))
+}
+
 fn publisher<M: RosType + Serialize>(
     node: &mut Node,
     topic: &str,
     qos: &QosProfile,
 ) -> Result<Publisher<M>, NodeError> {
-    let t = node
-        .create_topic(
-            &ros_name(topic)?,
-            MessageTypeName::new(M::PACKAGE, M::NAME),
-            qos,
-        )
-        .map_err(|e| NodeError::Topic {
-            topic: topic.into(),
-            why: e.to_string(),
-        })?;
+    let t = ros_topic::<M>(node, topic, qos)?;
     node.create_publisher::<M>(&t, None)
-        .map_err(|e| NodeError::Topic {
-            topic: topic.into(),
-            why: e.to_string(),
-        })
+        .map_err(topic_error(topic))
 }
 
 fn subscription<M: RosType + DeserializeOwned + 'static>(
@@ -230,21 +240,9 @@ fn subscription<M: RosType + DeserializeOwned + 'static>(
     topic: &str,
     qos: &QosProfile,
 ) -> Result<Subscription<M>, NodeError> {
-    let t = node
-        .create_topic(
-            &ros_name(topic)?,
-            MessageTypeName::new(M::PACKAGE, M::NAME),
-            qos,
-        )
-        .map_err(|e| NodeError::Topic {
-            topic: topic.into(),
-            why: e.to_string(),
-        })?;
+    let t = ros_topic::<M>(node, topic, qos)?;
     node.create_subscription::<M>(&t, None)
-        .map_err(|e| NodeError::Topic {
-            topic: topic.into(),
-            why: e.to_string(),
-        })
+        .map_err(topic_error(topic))
 }
 
 /// A node with its spinner running on a thread of its own (stopped when dropped).
