@@ -237,3 +237,70 @@ fn an_advice_cancelled_while_it_paints_stops_at_the_next_band() {
     assert_eq!(bands.len(), 2, "{bands:?}");
     assert!(0 < bands[0].1 && bands[0].1 < bands[1].1, "{bands:?}");
 }
+
+/// Every candidate edit reassessed at the poses it can change (`advisor::reassess`) answers
+/// as the whole map assessed again, with perfect detections and under a confusion model
+/// with confusions and false positives; and the poses it recomputes are a strict subset of
+/// the map for the edits of one label.
+#[test]
+fn an_edit_reassessed_where_it_can_change_answers_as_the_whole_map_assessed_again() {
+    use vlgloc::advisor::{LabelState, assess, changed_poses, reassess, suggest::candidates};
+    let (map, p) = prepared();
+    let vis = p.visibility(VisibilityBackend::Fast);
+    let probe = Pose2f {
+        x: 5.4,
+        y: 1.05,
+        theta: std::f32::consts::FRAC_PI_2,
+    };
+    let sigs = FootprintSignatures::build(&p, vis, &options(), &[probe]).unwrap();
+    let mut confused = ConfusionModel::perfect();
+    confused.labels.insert(
+        "gum".into(),
+        LabelConfusion {
+            reported_as: [("snack".to_string(), 0.6)].into(),
+            ..LabelConfusion::exact(0.3)
+        },
+    );
+    confused.labels.insert(
+        "snack".into(),
+        LabelConfusion {
+            reported_as: [("bread".to_string(), 0.2)].into(),
+            ..LabelConfusion::exact(0.7)
+        },
+    );
+    confused.false_positives.insert("drink".into(), 0.05);
+    let state = LabelState::of_map(&map.footprints, &[]).unwrap();
+    let mut partial = 0;
+    for model in [None, Some(&confused)] {
+        let before = assess(&sigs, &state, model, 4).unwrap();
+        let edits = candidates(&state, model);
+        assert!(edits.len() >= 4, "{}", edits.len());
+        for edit in &edits {
+            let after = state.after(edit, 0.8).unwrap();
+            let full = assess(&sigs, &after, model, 4).unwrap();
+            let again = reassess(&sigs, &state, &before, edit, &after, model, 4).unwrap();
+            let changed = changed_poses(&sigs, &state, edit, &after, model);
+            partial += (changed.len() < sigs.poses()) as usize;
+            for (k, (a, b)) in again.values.iter().zip(&full.values).enumerate() {
+                let close = |x: f32, y: f32| (x - y).abs() <= 1e-5 * (1.0 + y.abs());
+                assert!(
+                    close(a.expected_error_m, b.expected_error_m)
+                        && close(a.perfect_error_m, b.perfect_error_m)
+                        && close(a.spread_m, b.spread_m)
+                        && a.modes == b.modes
+                        && a.within == b.within,
+                    "{edit:?} pose {k}: {a:?} vs {b:?} (recomputed: {})",
+                    changed.binary_search(&k).is_ok()
+                );
+            }
+            assert!(
+                (again.grid.mean_expected_error_m - full.grid.mean_expected_error_m).abs() < 1e-6
+            );
+            assert_eq!(again.grid.coverage, full.grid.coverage, "{edit:?}");
+        }
+    }
+    assert!(
+        partial > 3,
+        "{partial} edits recomputed only part of the map"
+    );
+}

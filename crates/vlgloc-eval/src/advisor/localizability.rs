@@ -144,23 +144,66 @@ pub fn localizability_in_bands(
     on_band: &mut dyn FnMut(usize, &[PoseValue]),
 ) -> Result<Localizability> {
     let t0 = Instant::now();
-    let n = sigs.poses();
-    let mut values = vec![PoseValue::UNKNOWN; n];
+    let mut values = vec![PoseValue::UNKNOWN; sigs.poses()];
     perfect_in_bands(sigs, groups, &mut values, cancel, on_band)?;
-    let samples = samples.max(1);
-    let draws = outcomes.map_or(0, |o| apply_model(sigs, groups, o, samples, &mut values));
-    let g = sigs.grid.len();
-    Ok(Localizability {
-        grid: Summary::of(&values[..g]),
-        probes: (n > g).then(|| Summary::of(&values[g..])),
-        values,
-        with_model: outcomes.is_some(),
-        samples: if outcomes.is_some() { samples } else { 0 },
-        groups: groups.groups(),
-        queries: groups.queries(),
-        draws,
-        ms: t0.elapsed().as_secs_f64() * 1e3,
-    })
+    let poses: Vec<usize> = (0..values.len()).collect();
+    let draws = outcomes.map_or(0, |o| {
+        apply_model(sigs, groups, o, samples.max(1), &poses, &mut values)
+    });
+    Ok(Localizability::of_values(
+        sigs, values, groups, outcomes, samples, draws, t0,
+    ))
+}
+
+/// [`localizability`] of a labeling whose answers can differ from `base`'s (another
+/// labeling of the same signatures, under the same model and samples) only at the
+/// evaluation poses `changed`: those are computed under `groups` and `outcomes`, the others
+/// keep `base`'s values ([`super::reassess`] says which poses an edit can change).
+pub fn localizability_changed_at(
+    sigs: &FootprintSignatures,
+    groups: &LabelGroups,
+    outcomes: Option<&Outcomes>,
+    samples: usize,
+    base: &Localizability,
+    changed: &[usize],
+) -> Localizability {
+    let t0 = Instant::now();
+    let mut values = base.values.clone();
+    let mut perfect = vec![None; groups.queries()];
+    perfect_values(sigs, groups, changed, &mut perfect, &mut values);
+    let draws = outcomes.map_or(0, |o| {
+        apply_model(sigs, groups, o, samples.max(1), changed, &mut values)
+    });
+    Localizability::of_values(sigs, values, groups, outcomes, samples, draws, t0)
+}
+
+impl Localizability {
+    fn of_values(
+        sigs: &FootprintSignatures,
+        values: Vec<PoseValue>,
+        groups: &LabelGroups,
+        outcomes: Option<&Outcomes>,
+        samples: usize,
+        draws: usize,
+        t0: Instant,
+    ) -> Localizability {
+        let (n, g) = (values.len(), sigs.grid.len());
+        Localizability {
+            grid: Summary::of(&values[..g]),
+            probes: (n > g).then(|| Summary::of(&values[g..])),
+            values,
+            with_model: outcomes.is_some(),
+            samples: if outcomes.is_some() {
+                samples.max(1)
+            } else {
+                0
+            },
+            groups: groups.groups(),
+            queries: groups.queries(),
+            draws,
+            ms: t0.elapsed().as_secs_f64() * 1e3,
+        }
+    }
 }
 
 /// The perfect-detection values, band after band (see [`localizability_in_bands`]): one
@@ -184,63 +227,80 @@ fn perfect_in_bands(
         } else {
             (band + 1) * positions / LAYER_BANDS * h
         };
-        let mut needed: Vec<usize> = (start..end)
-            .map(|k| groups.pose_query(k))
-            .filter(|&q| perfect[q].is_none())
-            .collect();
-        needed.sort_unstable();
-        needed.dedup();
-        let ties: Vec<Ties> = needed
-            .par_iter()
-            .map_init(
-                || groups.scratch(),
-                |s, &q| groups.ties(groups.query(q), true, s),
-            )
-            .collect();
-        for (q, t) in needed.into_iter().zip(ties) {
-            perfect[q] = Some(t);
-        }
-        values[start..end]
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, v)| {
-                let k = start + i;
-                let t = perfect[groups.pose_query(k)].expect("computed for its band");
-                let (e, r) = t.moments.error_of_mean(sigs.pose(k));
-                *v = PoseValue {
-                    perfect_error_m: e as f32,
-                    perfect_error_rad: r as f32,
-                    spread_m: t.moments.spread_m() as f32,
-                    modes: t.modes.min(u16::MAX as u32) as u16,
-                    expected_error_m: e as f32,
-                    expected_error_rad: r as f32,
-                    within: if e <= COVERED_M { 1.0 } else { 0.0 },
-                };
-            });
+        let poses: Vec<usize> = (start..end).collect();
+        perfect_values(sigs, groups, &poses, &mut perfect, values);
         on_band(band + 1, values);
     }
     Ok(())
 }
 
-/// The expected errors under the confusion model `o`, `samples` draws per pose, every
-/// distinct draw answered once; the number of distinct draws.
+/// The perfect-detection values of the evaluation poses `poses`, each query's tie set
+/// computed once (`perfect` keeps those computed so far, by query).
+fn perfect_values(
+    sigs: &FootprintSignatures,
+    groups: &LabelGroups,
+    poses: &[usize],
+    perfect: &mut [Option<Ties>],
+    values: &mut [PoseValue],
+) {
+    let mut needed: Vec<usize> = poses
+        .iter()
+        .map(|&k| groups.pose_query(k))
+        .filter(|&q| perfect[q].is_none())
+        .collect();
+    needed.sort_unstable();
+    needed.dedup();
+    let ties: Vec<Ties> = needed
+        .par_iter()
+        .map_init(
+            || groups.scratch(),
+            |s, &q| groups.ties(groups.query(q), true, s),
+        )
+        .collect();
+    for (q, t) in needed.into_iter().zip(ties) {
+        perfect[q] = Some(t);
+    }
+    let computed: Vec<PoseValue> = poses
+        .par_iter()
+        .map(|&k| {
+            let t = perfect[groups.pose_query(k)].expect("computed above");
+            let (e, r) = t.moments.error_of_mean(sigs.pose(k));
+            PoseValue {
+                perfect_error_m: e as f32,
+                perfect_error_rad: r as f32,
+                spread_m: t.moments.spread_m() as f32,
+                modes: t.modes.min(u16::MAX as u32) as u16,
+                expected_error_m: e as f32,
+                expected_error_rad: r as f32,
+                within: if e <= COVERED_M { 1.0 } else { 0.0 },
+            }
+        })
+        .collect();
+    for (&k, v) in poses.iter().zip(computed) {
+        values[k] = v;
+    }
+}
+
+/// The expected errors of the evaluation poses `poses` under the confusion model `o`,
+/// `samples` draws per pose, every distinct draw answered once; the number of distinct
+/// draws.
 fn apply_model(
     sigs: &FootprintSignatures,
     groups: &LabelGroups,
     o: &Outcomes,
     samples: usize,
+    poses: &[usize],
     values: &mut [PoseValue],
 ) -> usize {
-    let n = values.len();
     let stride = groups.n_cameras * groups.words;
-    let observed: Vec<u64> = (0..n * samples)
+    let observed: Vec<u64> = (0..poses.len() * samples)
         .into_par_iter()
         .flat_map_iter(|i| {
             let mut out = vec![0u64; stride];
             let mut classes = vec![];
             o.draw(
                 sigs,
-                i / samples,
+                poses[i / samples],
                 (i % samples) as u64,
                 &mut classes,
                 &mut out,
@@ -263,19 +323,32 @@ fn apply_model(
         .par_iter()
         .map_init(|| groups.scratch(), |s, obs| groups.ties(obs, false, s))
         .collect();
-    values.par_iter_mut().enumerate().for_each(|(k, v)| {
-        let truth = sigs.pose(k);
-        let (mut e, mut r, mut within) = (0.0, 0.0, 0usize);
-        for j in 0..samples {
-            let t = &answers[draw_of[k * samples + j] as usize];
-            let (ej, rj) = t.moments.error_of_mean(truth);
-            e += ej;
-            r += rj;
-            within += (ej <= COVERED_M) as usize;
-        }
-        v.expected_error_m = (e / samples as f64) as f32;
-        v.expected_error_rad = (r / samples as f64) as f32;
-        v.within = within as f32 / samples as f32;
-    });
+    let expected: Vec<(f32, f32, f32)> = poses
+        .par_iter()
+        .enumerate()
+        .map(|(i, &k)| {
+            let truth = sigs.pose(k);
+            let (mut e, mut r, mut within) = (0.0, 0.0, 0usize);
+            for j in 0..samples {
+                let t = &answers[draw_of[i * samples + j] as usize];
+                let (ej, rj) = t.moments.error_of_mean(truth);
+                e += ej;
+                r += rj;
+                within += (ej <= COVERED_M) as usize;
+            }
+            let n = samples as f64;
+            (
+                (e / n) as f32,
+                (r / n) as f32,
+                within as f32 / samples as f32,
+            )
+        })
+        .collect();
+    for (&k, (e, r, within)) in poses.iter().zip(expected) {
+        let v = &mut values[k];
+        v.expected_error_m = e;
+        v.expected_error_rad = r;
+        v.within = within;
+    }
     keys.len()
 }

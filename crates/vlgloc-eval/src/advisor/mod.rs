@@ -8,7 +8,8 @@
 //!   or measured ([`evidence`]) from the localization [`log`] — ([`outcomes`],
 //!   [`localizability`](mod@localizability)), summarised by [`moments`] and [`modes`]; per label, what the model
 //!   says ([`diagnosis`]).
-//! - Label [`edits`] and their predicted effect ([`suggest`]); the one answer ([`advise`](mod@advise))
+//! - Label [`edits`] and their predicted effect ([`suggest`], each candidate reassessed ([`reassess`](mod@reassess))
+//!   at the poses it can change); the one answer ([`advise`](mod@advise))
 //!   and its image layer ([`render`]).
 
 pub mod advise;
@@ -24,6 +25,7 @@ pub mod log;
 pub mod modes;
 pub mod moments;
 pub mod outcomes;
+pub mod reassess;
 pub mod render;
 pub mod signatures;
 pub mod suggest;
@@ -36,9 +38,10 @@ pub use groups::LabelGroups;
 pub use labeling::Labeling;
 pub use localizability::{
     COVERED_M, LAYER_BANDS, Localizability, PoseValue, Summary, localizability,
-    localizability_in_bands,
+    localizability_changed_at, localizability_in_bands,
 };
 pub use log::{LocalizationLog, LogRecord};
 pub use outcomes::{Face, Outcomes};
+pub use reassess::{changed_poses, reassess};
 pub use signatures::FootprintSignatures;
 pub use suggest::{Suggestion, assess};

@@ -1,6 +1,6 @@
 //! Suggestions: candidate label edits ([`candidates`]), each evaluated by recomputing the
-//! localizability of the map after it on the same signatures ([`assess`]), ranked by gain
-//! per edited footprint.
+//! localizability of the map after it on the same signatures, at the poses it can change
+//! ([`reassess`](super::reassess::reassess)), ranked by gain per edited footprint.
 //!
 //! The search is exhaustive over single edits from the candidate generator, and greedy over
 //! sequences: [`suggest`] ranks every single edit against the map as it is; applying the
@@ -27,6 +27,7 @@ use super::edits::{Edit, LabelState, Relabel};
 use super::groups::LabelGroups;
 use super::localizability::{Localizability, PoseValue, Summary, localizability_in_bands};
 use super::outcomes::Outcomes;
+use super::reassess::reassess;
 use super::signatures::FootprintSignatures;
 use serde::Serialize;
 use vlgloc_core::Result;
@@ -197,7 +198,8 @@ pub struct Suggestions {
     pub evaluated: usize,
 }
 
-/// Evaluate every candidate against `before` (the map's localizability under `state`) and
+/// Evaluate every candidate against `before` (the map's localizability under `state`, with
+/// `model` and `samples`) and
 /// rank those that help; at most `max` are returned. Stops between candidates once
 /// `cancel` is cancelled (the caller checks it).
 #[allow(clippy::too_many_arguments)]
@@ -221,7 +223,7 @@ pub fn suggest(
         }
         on_candidate(k, edits.len());
         let after_state = state.after(edit, mean_recall)?;
-        let after = assess(sigs, &after_state, model, samples)?;
+        let after = reassess(sigs, state, before, edit, &after_state, model, samples)?;
         let gain = before.grid.mean_expected_error_m - after.grid.mean_expected_error_m;
         if gain < MIN_GAIN_M {
             continue;
