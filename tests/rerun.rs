@@ -148,9 +148,31 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
         names.len() == 1 && names[0].contains("track vision · retail-walk"),
         "{names:?}"
     );
-    // Per frame: an estimate arrow, an ellipse, a particle cloud, the error.
+    // Per frame: an estimate arrow, an ellipse (an Ellipses2D placed by its transform), the
+    // tracking state for the state timeline, a particle cloud, the error.
     assert_eq!(count(&d, "tracking/estimate", "Arrows2D:vectors"), 6);
-    assert_eq!(count(&d, "tracking/uncertainty", "LineStrips2D:strips"), 6);
+    assert_eq!(
+        count(&d, "tracking/uncertainty", "Ellipses2D:half_sizes"),
+        6
+    );
+    assert_eq!(
+        count(&d, "tracking/uncertainty", "Transform3D:translation"),
+        6
+    );
+    let states = texts(&path, "tracking/state", "StateChange:state");
+    assert_eq!(states.len(), 6, "{states:?}");
+    let expected: Vec<&str> = report
+        .frames
+        .iter()
+        .map(|f| vlgloc::viz::tracking_record::tracking_state(&f.step))
+        .collect();
+    assert_eq!(states, expected);
+    assert!(
+        states
+            .iter()
+            .all(|s| ["converged", "ambiguous", "recovering", "lost"].contains(&s.as_str())),
+        "{states:?}"
+    );
     assert_eq!(
         count(&d, "tracking/error/translation_m", "Scalars:scalars"),
         6
@@ -173,7 +195,7 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
         settings[0]
     );
     assert_eq!(
-        count(&d, "tracking/start/ellipse", "LineStrips2D:strips"),
+        count(&d, "tracking/start/ellipse", "Ellipses2D:half_sizes"),
         0
     );
 
@@ -201,7 +223,7 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
         .unwrap();
     let d = decode(&path);
     assert_eq!(
-        count(&d, "tracking/start/ellipse", "LineStrips2D:strips"),
+        count(&d, "tracking/start/ellipse", "Ellipses2D:half_sizes"),
         1
     );
     assert_eq!(count(&d, "tracking/start/pose", "Arrows2D:vectors"), 1);
@@ -275,7 +297,7 @@ fn a_localization_recording_holds_every_layer() {
     // The answer's uncertainty: its 3-σ ellipse, the modes, and the global step's pose
     // (fused mode refines).
     assert_eq!(
-        count(&d, "localization/uncertainty", "LineStrips2D:strips"),
+        count(&d, "localization/uncertainty", "Ellipses2D:half_sizes"),
         1
     );
     assert!(count(&d, "localization/modes", "Points2D:positions") >= 1);

@@ -10,14 +10,14 @@
 //! | `localization/particles` | Points2D | the best hypotheses, coloured by likelihood |
 //! | `localization/estimate`, `localization/ground_truth` | Arrows2D | poses |
 //! | `localization/global_estimate` | Arrows2D | the global step's pose, when refined |
-//! | `localization/uncertainty` | LineStrips2D | the answer's 3-σ covariance ellipse (orange when ambiguous) |
+//! | `localization/uncertainty` | Ellipses2D, Transform3D | the answer's 3-σ covariance ellipse (orange when ambiguous), placed and turned by its transform |
 //! | `localization/modes` | Points2D | the modes among the best hypotheses, sized by share |
 //! | `localization/rays/{estimate,ground_truth}` | LineStrips2D | every camera ray |
 //! | `cameras/<name>/image`, `cameras/<name>/labels` | EncodedImage, TextDocument | what each camera saw and what the map predicts |
 //! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, timings |
 //! | `eval/…` on timeline `frame` | Arrows2D, Scalars | `vlgloc eval`: estimates and errors per method |
 //! | `advisor/localizability`, `advisor/suggestions` | EncodedImage (PNG), TextDocument | `vlgloc advise`: expected error per position, the ranked suggestions |
-//! | `tracking/…` on timeline `frame` | Points2D, Arrows2D, LineStrips2D, Scalars, TextDocument | `vlgloc track`: particles, estimate and truth with trails, ellipse, error, the global hypotheses a lost filter injected (`tracking/injected_count`), the motion noise, the recovery and the vision likelihood (`tracking/settings`) ([`tracking_record`]) |
+//! | `tracking/…` on timeline `frame` | Points2D, Arrows2D, LineStrips2D, Ellipses2D, StateChange, Scalars, TextDocument | `vlgloc track` and `vlgloc ros2 --rerun`: particles, estimate and truth with trails, ellipse, the state (`tracking/state`: converged, ambiguous, recovering, lost; a state timeline in the layout), error, the global hypotheses a lost filter injected (`tracking/injected_count`), the motion noise, the recovery and the vision likelihood (`tracking/settings`) ([`tracking_record`]) |
 //!
 //! Rerun's 2-D views have y pointing down while the map frame has y up; [`to_view`] is the
 //! one place where the y axis is flipped.

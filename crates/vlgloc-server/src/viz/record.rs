@@ -4,7 +4,8 @@
 use super::{LocalizationRecord, RerunTarget, VizError, to_view};
 use rerun::RecordingStream;
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial2DView, TextDocumentView, TimeSeriesView, Vertical,
+    Blueprint, ContainerLike, Horizontal, Spatial2DView, StateTimelineView, TextDocumentView,
+    TimeSeriesView, Vertical,
 };
 use vlgloc_core::geometry::Pose2;
 use vlgloc_core::likelihood::Objective;
@@ -139,6 +140,40 @@ pub fn blueprint(camera_names: &[String], with_eval: bool) -> Blueprint {
                 .into(),
         );
     }
+    Blueprint::new(Horizontal::new([
+        ContainerLike::from(map),
+        Vertical::new(right).into(),
+    ]))
+}
+
+/// A tracking run's layout: the map with the particles, estimate, truth and ellipse; beside
+/// it the tracking state over the frames (converged / ambiguous / recovering / lost), the
+/// error, the particle counts and the settings.
+pub fn tracking_blueprint() -> Blueprint {
+    let map = Spatial2DView::new("map").with_origin("/").with_contents([
+        "+ /map/**",
+        "+ /tracking/**",
+        "- /tracking/state",
+        "- /tracking/settings",
+        "- /tracking/error/**",
+        "- /tracking/particles_count",
+        "- /tracking/injected_count",
+    ]);
+    let counts = TimeSeriesView::new("particles")
+        .with_origin("/tracking")
+        .with_contents(["+ /tracking/particles_count", "+ /tracking/injected_count"]);
+    let right: Vec<ContainerLike> = vec![
+        StateTimelineView::new("tracking state")
+            .with_origin("/tracking/state")
+            .into(),
+        TimeSeriesView::new("error [m]")
+            .with_origin("/tracking/error")
+            .into(),
+        counts.into(),
+        TextDocumentView::new("settings")
+            .with_origin("/tracking/settings")
+            .into(),
+    ];
     Blueprint::new(Horizontal::new([
         ContainerLike::from(map),
         Vertical::new(right).into(),
@@ -337,19 +372,31 @@ fn log_cameras(
     Ok(())
 }
 
-/// Points on the `k`-σ ellipse of the answer's x–y covariance, closed.
-pub(super) fn ellipse_strip(
-    centre: Pose2,
-    e: &vlgloc_core::mcl::covariance::Ellipse,
-) -> Vec<[f32; 2]> {
-    let (s, c) = e.angle_rad.sin_cos();
-    (0..=64)
-        .map(|k| {
-            let t = k as f64 * std::f64::consts::TAU / 64.0;
-            let (u, v) = (e.semi_major_m * t.cos(), e.semi_minor_m * t.sin());
-            to_view([centre.x + c * u - s * v, centre.y + s * u + c * v])
-        })
-        .collect()
+/// A covariance ellipse as Rerun's `Ellipses2D`, centred on the entity's origin and placed
+/// by the entity's transform (0.36's ellipses have no rotation of their own): translated to
+/// `centre`, turned by the ellipse's angle (negated: [`to_view`] flips y). Static when
+/// `once` (it holds for the whole recording).
+pub(super) fn log_ellipse(
+    rec: &RecordingStream,
+    entity: &str,
+    (centre, e): (Pose2, &vlgloc_core::mcl::covariance::Ellipse),
+    shape: rerun::Ellipses2D,
+    once: bool,
+) -> Result<(), VizError> {
+    let [x, y] = to_view([centre.x, centre.y]);
+    let turn = rerun::RotationAxisAngle::new(
+        [0.0, 0.0, 1.0],
+        rerun::Angle::from_radians(-(e.angle_rad as f32)),
+    );
+    let placed = rerun::Transform3D::from_translation_rotation([x, y, 0.0], turn);
+    let shape = shape.with_half_sizes([[e.semi_major_m as f32, e.semi_minor_m as f32]]);
+    let parts = [&placed as &dyn rerun::AsComponents, &shape];
+    if once {
+        rec.log_static(entity, &parts)?;
+    } else {
+        rec.log(entity, &parts)?;
+    }
+    Ok(())
 }
 
 /// The answer's 3-σ covariance ellipse (`localization/uncertainty`) and the modes among the
@@ -365,9 +412,11 @@ fn log_uncertainty(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), 
     } else {
         rerun::Color::from_rgb(230, 40, 40)
     };
-    rec.log(
+    log_ellipse(
+        rec,
         "localization/uncertainty",
-        &rerun::LineStrips2D::new([ellipse_strip(res.pose(), &ellipse)])
+        (res.pose(), &ellipse),
+        rerun::Ellipses2D::from_centers_and_half_sizes([[0.0, 0.0]], [[1.0, 1.0]])
             .with_colors([colour])
             .with_labels([format!(
                 "{sigmas:.0}σ: {:.2} × {:.2} m, σθ {:.1}°{}",
@@ -376,8 +425,9 @@ fn log_uncertainty(rec: &RecordingStream, r: &LocalizationRecord) -> Result<(), 
                 sd[2].to_degrees(),
                 if res.ambiguous() { " (ambiguous)" } else { "" }
             )])
-            .with_radii([0.015f32])
+            .with_line_radii([0.015f32])
             .with_draw_order(38.0),
+        false,
     )?;
     let modes = &res.estimate.modes;
     let chosen = res.chosen_mode();

@@ -1,7 +1,8 @@
 //! A tracking run on the `frame` timeline (`vlgloc track --rerun`): per frame the particles
 //! (`tracking/particles`), the estimate and the ground truth (`tracking/estimate`,
 //! `tracking/ground_truth`), their trails so far (`tracking/trail/{estimate,ground_truth}`),
-//! the 3-σ covariance ellipse (`tracking/uncertainty`) and the error and particle count as
+//! the 3-σ covariance ellipse (`tracking/uncertainty`, an `Ellipses2D`), the tracking state
+//! (`tracking/state`, a `StateChange`: [`tracking_state`]) and the error and particle count as
 //! time series (`tracking/error/translation_m`, `tracking/particles_count`, and the global
 //! hypotheses a lost filter injected, `tracking/injected_count`); once, the method, the
 //! motion model's noise, the recovery's settings and the vision likelihood
@@ -10,7 +11,8 @@
 
 #[cfg(feature = "rerun")]
 use super::record::{
-    blueprint, ellipse_strip, log_map, open_recording, pose_arrow, recording_name, send_blueprint,
+    log_ellipse, log_map, open_recording, pose_arrow, recording_name, send_blueprint,
+    tracking_blueprint,
 };
 #[cfg(feature = "rerun")]
 use super::to_view;
@@ -32,7 +34,7 @@ pub fn record_tracking(
 ) -> Result<(), VizError> {
     let what = format!("track {} · {}", report.objective, report.dataset);
     let rec = open_recording(target, recording_id, &recording_name(map, &what))?;
-    send_blueprint(&rec, &blueprint(&[], false))?;
+    send_blueprint(&rec, &tracking_blueprint())?;
     log_map(&rec, map)?;
     log_settings(&rec, report)?;
     log_start(&rec, report)?;
@@ -63,7 +65,7 @@ impl LiveTrackingRecording {
         what: &str,
     ) -> Result<LiveTrackingRecording, VizError> {
         let rec = open_recording(target, recording_id, &recording_name(map, what))?;
-        send_blueprint(&rec, &blueprint(&[], false))?;
+        send_blueprint(&rec, &tracking_blueprint())?;
         log_map(&rec, map)?;
         Ok(LiveTrackingRecording {
             rec,
@@ -135,11 +137,14 @@ fn log_start(rec: &RecordingStream, report: &TrackReport) -> Result<(), VizError
         return Ok(());
     };
     let e = c.ellipse_xy(ELLIPSE_SIGMAS);
-    rec.log_static(
+    log_ellipse(
+        rec,
         "tracking/start/ellipse",
-        &rerun::LineStrips2D::new([ellipse_strip(p, &e)])
+        (p, &e),
+        rerun::Ellipses2D::from_centers_and_half_sizes([[0.0, 0.0]], [[1.0, 1.0]])
             .with_colors([rerun::Color::from_rgb(150, 60, 200)])
-            .with_radii([0.015f32]),
+            .with_line_radii([0.015f32]),
+        true,
     )?;
     rec.log_static(
         "tracking/start/pose",
@@ -188,15 +193,22 @@ fn log_frame(rec: &RecordingStream, f: &TrackedFrame, trails: &mut Trails) -> Re
             .with_radii([0.02f32]),
     )?;
     let e = s.covariance.ellipse_xy(ELLIPSE_SIGMAS);
-    rec.log(
+    log_ellipse(
+        rec,
         "tracking/uncertainty",
-        &rerun::LineStrips2D::new([ellipse_strip(s.pose, &e)])
+        (s.pose, &e),
+        rerun::Ellipses2D::from_centers_and_half_sizes([[0.0, 0.0]], [[1.0, 1.0]])
             .with_colors([if s.converged {
                 rerun::Color::from_rgb(230, 40, 40)
             } else {
                 rerun::Color::from_rgb(245, 140, 20)
             }])
-            .with_radii([0.015f32]),
+            .with_line_radii([0.015f32]),
+        false,
+    )?;
+    rec.log(
+        "tracking/state",
+        &rerun::StateChange::single(tracking_state(s)),
     )?;
     if let Some(gt) = f.ground_truth {
         rec.log(
@@ -223,6 +235,21 @@ fn log_frame(rec: &RecordingStream, f: &TrackedFrame, trails: &mut Trails) -> Re
         &rerun::Scalars::single(s.injected as f64),
     )?;
     Ok(())
+}
+
+/// The step's state for the state timeline: `converged` (the answer can be handed on),
+/// `ambiguous` (the filter is split between places), `recovering` (it injected global
+/// hypotheses this frame), else `lost` (not converged yet, or no more).
+pub fn tracking_state(s: &vlgloc_core::localizer::tracker::TrackStep) -> &'static str {
+    if s.converged {
+        "converged"
+    } else if s.split {
+        "ambiguous"
+    } else if s.injected > 0 {
+        "recovering"
+    } else {
+        "lost"
+    }
 }
 
 /// Without the `rerun` feature: a clear error.
