@@ -54,7 +54,7 @@ enum Command {
     /// Each run from the global hypotheses, again from its first frame's ground truth (nav2's
     /// initial covariance), and one kidnapped run per dataset and method.
     EvalTracking(cli::eval_tracking::EvalTrackingArgs),
-    /// Turn recorded data into an evaluation dataset.
+    /// Turn recorded data into an evaluation dataset, or a store plan into a map's footprints.
     #[command(subcommand)]
     Import(cli::import::ImportCommand),
     /// Remove each label in turn, rerun VO, and rank labels by how their removal changes the error.

@@ -1,4 +1,5 @@
-//! `vlgloc import`: recorded data as an evaluation dataset.
+//! `vlgloc import`: recorded data as an evaluation dataset; a store plan as a map's
+//! footprints (`import plan`, in `import_plan.rs`).
 
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -14,6 +15,11 @@ pub enum ImportCommand {
     /// camera images, odometry and ground truth. Without --scan-topic / --image-topics it
     /// lists the bag's topics and suggests a command.
     Rosbag(RosbagArgs),
+    /// A store plan from a planogram or CAD tool (CSV, one row per fixture) as the map's
+    /// footprints: replaces them (or with --merge only the plan's fixtures'), saved as a new
+    /// version; --dry-run lists what would change. A bad row is an error naming its line
+    /// and column, and nothing is written. The format: docs/guide/files.md, "Store plans".
+    Plan(super::import_plan::PlanArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -83,6 +89,7 @@ pub struct CarmenArgs {
 pub fn run(cmd: &ImportCommand) -> anyhow::Result<()> {
     match cmd {
         ImportCommand::Rosbag(a) => rosbag(a),
+        ImportCommand::Plan(a) => super::import_plan::run(a),
         ImportCommand::Carmen(a) => {
             let p = vlgloc::dataset::carmen::ImportParams {
                 fov_deg: a.fov_deg,

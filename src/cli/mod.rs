@@ -12,6 +12,7 @@ pub mod eval_all;
 pub mod eval_tracking;
 pub mod export_ros_map;
 pub mod import;
+pub mod import_plan;
 pub mod localize;
 pub mod logging;
 pub mod model;

@@ -105,6 +105,21 @@ export const api = {
     return data;
   },
 
+  /**
+   * Import a store plan (the CSV file or text) into map `name`: `merge` replaces only the
+   * plan's fixtures, `dryRun` computes the changes and writes nothing, `basedOn` is the
+   * version the import replaces (If-Match; needed unless a dry run — send a dry run's
+   * `based_on` to import exactly what it showed). Resolves the server's PlanSummary
+   * ({fixtures, plan_footprints, based_on, version, written, added, replaced, unchanged,
+   * removed, kept, warnings, …}); a bad row rejects with a 422 naming its line and column.
+   */
+  async importPlan(name, csv, { merge = false, dryRun = false, basedOn = null } = {}) {
+    const query = new URLSearchParams({ merge: String(merge), dry_run: String(dryRun) });
+    const headers = { 'Content-Type': 'text/csv' };
+    if (basedOn) headers['If-Match'] = `"${basedOn}"`;
+    return (await request('POST', `${mapUrl(name)}/plan?${query}`, { body: csv, headers, auth: true })).data;
+  },
+
   backdropUrl(name) {
     return `${mapUrl(name)}/backdrop`;
   },

@@ -1,5 +1,6 @@
 // Entry point: wires the document, map view, editor, panels (labels, footprint, localize,
-// track, advisor) and the map document together.
+// track, advisor), the dialogs (floor plan backdrop, store plan import) and the map
+// document together.
 // The map to open comes from the URL hash (#map=<name>), else the first map on the server.
 
 import 'ol/ol.css';
@@ -17,6 +18,7 @@ import { TrackPanel } from './panels/track.js';
 import { MapDocument } from './model/map_document.js';
 import { Layout } from './panels/layout.js';
 import { BackdropPanel } from './panels/backdrop.js';
+import { PlanDialog } from './panels/plan.js';
 import { exportPng } from './io/export.js';
 import { $, el } from './util/dom.js';
 import { notify } from './util/messages.js';
@@ -33,6 +35,7 @@ const track = new TrackPanel(mapDocument, view);
 const advisor = new AdvisorPanel(mapDocument, view, doc, editor, undo);
 
 const backdrop = new BackdropPanel(mapDocument, view, editor);
+const plan = new PlanDialog(mapDocument);
 for (const [button, format] of [
   ['export-button', 'png'],
   ['export-pdf-button', 'pdf'],
@@ -206,6 +209,7 @@ window.vlgloc = {
   mapDocument,
   layout,
   backdrop,
+  plan,
   advisor,
   track,
   pixelOf: (x, y) => view.pixelOf(x, y),

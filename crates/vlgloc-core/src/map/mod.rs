@@ -4,7 +4,8 @@
 //!
 //! - [`grid`]: queries on the occupancy grid (distance transform, rays, lines);
 //! - [`raster`]: solids rasterised into an occupancy grid (every generated map);
-//! - [`backdrop`]: a floor-plan image under the footprints and its alignment.
+//! - [`backdrop`]: a floor-plan image under the footprints and its alignment;
+//! - [`plan`]: a store plan (CSV, one row per fixture) imported as footprints.
 
 pub mod backdrop;
 pub mod check;
@@ -13,6 +14,7 @@ pub mod footprints;
 pub mod geojson;
 pub mod grid;
 pub mod occupancy;
+pub mod plan;
 pub mod raster;
 pub mod ring;
 pub mod ros;

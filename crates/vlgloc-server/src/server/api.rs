@@ -6,7 +6,8 @@
 use super::AppState;
 use super::error::ApiError;
 use super::{
-    advise, auth, backdrops, drives, flow, frames, guards, localize, maps, saves, sessions, trace,
+    advise, auth, backdrops, drives, flow, frames, guards, localize, maps, plans, saves, sessions,
+    trace,
 };
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
@@ -40,6 +41,7 @@ pub fn router(state: Arc<AppState>) -> Router {
             "/api/maps/{name}/history/{version}/restore",
             post(saves::restore),
         )
+        .route("/api/maps/{name}/plan", post(plans::import))
         .route("/api/maps/{name}/frames", get(frames::list_frames))
         .route("/api/maps/{name}/frames/{id}", get(frames::get_frame))
         .route(

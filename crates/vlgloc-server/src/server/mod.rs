@@ -17,6 +17,7 @@
 //! | `PUT /api/maps/{name}/backdrop/alignment` | `{pairs: [{image: [u, v], map: [x, y]}, …], opacity}`: 2 pairs fit a similarity, 3+ an affine |
 //! | `GET /api/maps/{name}/history` | saved versions, oldest first |
 //! | `POST /api/maps/{name}/history/{version}/restore` | make a saved version current (a new save); needs `If-Match` |
+//! | `POST /api/maps/{name}/plan` | import a store plan (`text/csv` body; `?merge=true`, `?dry_run=true`): the footprints become the plan's, or only its fixtures' are replaced; answers the [`vlgloc_core::map::plan::PlanSummary`] (added, replaced, unchanged, removed); needs `If-Match` unless a dry run; see [`plans`] |
 //! | `GET /api/maps/{name}/frames` and `/frames/{id}` | sample frames: detections, scan, ground truth |
 //! | `GET /api/maps/{name}/frames/{id}/files/{file}` | a frame's file (camera images) |
 //! | `POST /api/maps/{name}/localize` | JSON body or multipart upload; see [`api::LocalizeRequest`] |
@@ -47,6 +48,7 @@ pub mod frames;
 pub mod guards;
 pub mod localize;
 pub mod maps;
+pub mod plans;
 pub mod preconditions;
 pub mod prepared_cache;
 pub mod saves;

@@ -126,32 +126,39 @@ async fn save(
             resp.headers_mut().insert(header::ETAG, etag(&version));
             Ok(resp)
         }
-        SaveOutcome::Refused { current, changes } => {
-            let shown: Vec<&String> = changes.iter().take(10).collect();
-            let more = changes.len().saturating_sub(shown.len());
-            let list = shown
-                .iter()
-                .map(|c| c.as_str())
-                .collect::<Vec<_>>()
-                .join("; ");
-            Err(ApiError::new(
-                StatusCode::FORBIDDEN,
-                "label_only",
-                format!(
-                    "the label-only token may change labels only; this save also {list}{}. Nothing was saved: ask someone with the edit token, or undo those changes",
-                    if more > 0 { format!(" (and {more} more)") } else { String::new() }
-                ),
-            )
-            .with("changes", json!(changes))
-            .with("current_version", json!(current)))
-        }
-        SaveOutcome::Conflict { current } => Err(ApiError::new(
-            StatusCode::PRECONDITION_FAILED,
-            "precondition_failed",
-            format!(
-                "the map was saved by someone else since version {stated}; it is now at {current}"
-            ),
-        )
-        .with("current_version", json!(current))),
+        SaveOutcome::Refused { current, changes } => Err(label_only(&current, &changes)),
+        SaveOutcome::Conflict { current } => Err(stale(&stated, &current)),
     }
+}
+
+/// 403 `label_only`: the label-only token's change does more than relabel (`changes` says
+/// what); nothing was saved.
+pub(super) fn label_only(current: &str, changes: &[String]) -> ApiError {
+    let shown: Vec<&String> = changes.iter().take(10).collect();
+    let more = changes.len().saturating_sub(shown.len());
+    let list = shown
+        .iter()
+        .map(|c| c.as_str())
+        .collect::<Vec<_>>()
+        .join("; ");
+    ApiError::new(
+        StatusCode::FORBIDDEN,
+        "label_only",
+        format!(
+            "the label-only token may change labels only; this save also {list}{}. Nothing was saved: ask someone with the edit token, or undo those changes",
+            if more > 0 { format!(" (and {more} more)") } else { String::new() }
+        ),
+    )
+    .with("changes", json!(changes))
+    .with("current_version", json!(current))
+}
+
+/// 412: the change was based on `stated`, the map is at `current`.
+pub(super) fn stale(stated: &str, current: &str) -> ApiError {
+    ApiError::new(
+        StatusCode::PRECONDITION_FAILED,
+        "precondition_failed",
+        format!("the map was saved by someone else since version {stated}; it is now at {current}"),
+    )
+    .with("current_version", json!(current))
 }
