@@ -13,6 +13,8 @@ if [ ! -f web/node_modules/.package-lock.json ] || [ web/package-lock.json -nt w
   (cd web && npm ci)
 fi
 (cd web && npm run build)
+# The very build `cargo test --release` makes, so after `bash tests/all.sh` this compiles
+# nothing (tests/one-build.sh).
 cargo build --release
 
 target_dir="$(cargo metadata --no-deps --format-version 1 | node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.parse(s).target_directory))')"

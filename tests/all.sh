@@ -13,12 +13,15 @@ cargo clippy --all-targets --release -- -D warnings
 # The engine without Rerun (`--no-default-features`) must stay warning-free too.
 cargo clippy --release --no-default-features -- -D warnings
 cargo test --release
+# `bash run.sh` (cargo build --release) reuses this build: no crate built twice with two
+# feature sets (seconds; tests/one-build.sh).
+bash tests/one-build.sh
 # The API docs build without a broken link or a malformed doc comment.
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --release
 # Browser tests of the editor (web/): headless Chromium against the release binary and the
 # freshly built web/dist, on a temporary copy of maps/demo-store. `cargo test --release`
-# has built the binary already (the CLI tests run it); a separate `cargo build` would rebuild
-# dependencies with other features.
+# has built the binary already (the CLI tests run it), the very one `cargo build --release`
+# gives.
 VLGLOC_BIN="$(cargo metadata --no-deps --format-version 1 | node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.parse(s).target_directory))')/release/vlgloc"
 export VLGLOC_BIN
 (cd web && npm ci && npm run lint && npm run build && npm test)

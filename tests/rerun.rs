@@ -120,6 +120,24 @@ fn texts(path: &Path, entity: &str, component: &str) -> Vec<String> {
     out
 }
 
+/// One tracking state per frame on `tracking/state`, the step's.
+fn assert_tracking_states(path: &Path, report: &vlgloc::eval::drives::TrackReport) {
+    let states = texts(path, "tracking/state", "StateChange:state");
+    assert_eq!(states.len(), report.frames.len(), "{states:?}");
+    let expected: Vec<&str> = report
+        .frames
+        .iter()
+        .map(|f| vlgloc::viz::tracking_record::tracking_state(&f.step))
+        .collect();
+    assert_eq!(states, expected);
+    assert!(
+        states
+            .iter()
+            .all(|s| ["converged", "ambiguous", "recovering", "lost"].contains(&s.as_str())),
+        "{states:?}"
+    );
+}
+
 #[test]
 fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
     use vlgloc::dataset::format::Dataset;
@@ -159,20 +177,7 @@ fn a_tracking_recording_holds_the_run_and_its_motion_noise() {
         count(&d, "tracking/uncertainty", "Transform3D:translation"),
         6
     );
-    let states = texts(&path, "tracking/state", "StateChange:state");
-    assert_eq!(states.len(), 6, "{states:?}");
-    let expected: Vec<&str> = report
-        .frames
-        .iter()
-        .map(|f| vlgloc::viz::tracking_record::tracking_state(&f.step))
-        .collect();
-    assert_eq!(states, expected);
-    assert!(
-        states
-            .iter()
-            .all(|s| ["converged", "ambiguous", "recovering", "lost"].contains(&s.as_str())),
-        "{states:?}"
-    );
+    assert_tracking_states(&path, &report);
     assert_eq!(
         count(&d, "tracking/error/translation_m", "Scalars:scalars"),
         6

@@ -40,8 +40,9 @@ impl OccupancyGrid {
 
     /// A 4 m × 2 m free room at 0.1 m with a one-cell wall ring and an unknown cell in the
     /// middle: the grid the unit tests of ray marching and of the simulated sensors share
-    /// (feature `test-support` for the crates above).
-    #[cfg(any(test, feature = "test-support"))]
+    /// (always compiled, hidden from the docs: a feature for it would be on in `cargo test`
+    /// only, and would make `cargo build` rebuild every crate of the workspace; issue 36).
+    #[doc(hidden)]
     pub fn test_room() -> OccupancyGrid {
         let mut g = OccupancyGrid::new_filled(40, 20, 0.1, [-1.0, -1.0, 0.0], FREE);
         for r in 0..20 {

@@ -77,11 +77,25 @@ pub async fn serve(mut config: ServerConfig) -> anyhow::Result<()> {
             None => eprintln!("recording every localization to {:?}", state.config.rerun),
         }
     }
-    serve_on(listener, Arc::new(state), async {
-        let _ = tokio::signal::ctrl_c().await;
-    })
-    .await?;
+    serve_on(listener, Arc::new(state), shutdown_signal()).await?;
     Ok(())
+}
+
+/// Ctrl-C (SIGINT), or SIGTERM on Unix (systemd's, Docker's and Kubernetes' stop signal):
+/// either stops the server gracefully.
+async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        if let Ok(mut term) = signal(SignalKind::terminate()) {
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = term.recv() => {}
+            }
+            return;
+        }
+    }
+    let _ = tokio::signal::ctrl_c().await;
 }
 
 /// What interrupted saves left in the map directories (a crash between writing a
