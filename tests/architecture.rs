@@ -59,7 +59,13 @@ const CRATES: &[Crate] = &[
     Crate {
         name: "vlgloc-ros2",
         may_depend_on: &["vlgloc-core", "vlgloc-perception", "vlgloc-sim"],
-        layers: &[&["msg"], &["convert"], &["live", "cameras"], &["node"]],
+        layers: &[
+            &["msg"],
+            &["convert"],
+            &["tf"],
+            &["live", "cameras"],
+            &["node"],
+        ],
     },
 ];
 

@@ -17,18 +17,21 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use vlgloc::dataset::format::{Dataset, FrameRecord};
 use vlgloc::eval::drives::{prepare_for_tracking, track_frames};
+use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Objective;
 use vlgloc::localizer::TrackingOptions;
 use vlgloc::mcl::particle_filter::FilterParams;
 use vlgloc::ros2::convert::{laser_scan_msg, odometry_msg, odometry_of, scan_of};
-use vlgloc::ros2::live::{LiveOptions, LiveTracker};
+use vlgloc::ros2::live::{LiveOptions, LiveStep, LiveTracker, OdometrySource};
 use vlgloc::ros2::msg::{
-    LaserScan, OccupancyGrid, Odometry, PoseWithCovarianceStamped, StringMsg, Time,
+    LaserScan, OccupancyGrid, Odometry, PoseWithCovarianceStamped, StringMsg, TfMessage, Time,
 };
 use vlgloc::ros2::node::{
-    Network, NodeOptionsLive, Topics, detections_json, start_node, test_publisher,
-    test_subscription,
+    Network, NodeOptionsLive, NodeReport, Publisher, Subscription, Topics, detections_json,
+    start_node, test_client, test_publisher, test_subscription, test_tf_publishers,
+    wait_for_service,
 };
+use vlgloc::ros2::tf::transform_msg;
 
 const FRAMES: usize = 25;
 
@@ -53,10 +56,12 @@ fn tracking_options() -> TrackingOptions {
     }
 }
 
-/// A domain id no other test of this run uses.
+/// A domain id no other test of this run uses (and, for runs whose process ids differ
+/// modulo 16, no test of another run).
 fn network(offset: u16) -> Network {
+    assert!(offset < 8);
     Network {
-        domain_id: 100 + (std::process::id() % 50) as u16 * 2 + offset,
+        domain_id: 100 + (std::process::id() % 16) as u16 * 8 + offset,
         localhost_only: true,
     }
 }
@@ -80,67 +85,141 @@ fn as_received(frames: &[FrameRecord]) -> Vec<FrameRecord> {
         .collect()
 }
 
-/// Play `frames` as the robot, one at a time: each frame's odometry, detections and scan,
-/// sent again until its pose comes back. Before discovery has matched the node's
-/// subscriptions a message is lost, and a repeat changes nothing (the same stamp is a
-/// duplicate, the same odometry sample the same pose). The poses, and the seeds heard.
-fn play_in_lockstep(
-    robot: &mut vlgloc::ros2::node::RosNode,
-    frames: &[FrameRecord],
-) -> (Vec<PoseWithCovarianceStamped>, usize) {
-    let scan_pub = test_publisher::<LaserScan>(robot, "/scan", false).unwrap();
-    let odom_pub = test_publisher::<Odometry>(robot, "/odom", false).unwrap();
-    let det_pub = test_publisher::<StringMsg>(robot, "/vlgloc/detections", false).unwrap();
-    let poses =
-        test_subscription::<PoseWithCovarianceStamped>(robot, "/vlgloc/pose", false).unwrap();
-    let seeds =
-        test_subscription::<PoseWithCovarianceStamped>(robot, "/initialpose", false).unwrap();
+/// How the robot sends its odometry.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum OdometryWire {
+    /// `nav_msgs/Odometry` on `/odom`.
+    Topic,
+    /// TF only: `odom → base_footprint` on `/tf` each frame, and `base_footprint →
+    /// base_link` (0.1 m straight up) once on `/tf_static`, as robot_state_publisher does.
+    Tf,
+}
 
-    let mut received: Vec<PoseWithCovarianceStamped> = vec![];
-    let mut seeds_heard = 0;
-    for f in frames {
-        let stamp = Time::from_seconds(f.t);
-        let t0 = Instant::now();
-        'frame: loop {
-            assert!(
-                t0.elapsed() < Duration::from_secs(60),
-                "no pose for frame {} within 60 s",
-                f.id
-            );
-            odom_pub
-                .publish(odometry_msg(&f.odometry.unwrap(), stamp))
-                .unwrap();
-            det_pub
-                .publish(StringMsg {
-                    data: detections_json(stamp, f.detections.as_ref().unwrap()),
-                })
-                .unwrap();
-            scan_pub
-                .publish(laser_scan_msg(f.scan.as_ref().unwrap(), stamp, "laser"))
-                .unwrap();
-            let wait = Instant::now();
-            while wait.elapsed() < Duration::from_millis(500) {
-                while let Ok(Some(_)) = seeds.take() {
-                    seeds_heard += 1;
+/// The robot's odometry publishers.
+enum OdometryOut {
+    Topic(Publisher<Odometry>),
+    /// `/tf`, and `/tf_static` kept alive (transient local: the node gets it however late).
+    Tf {
+        tf: Publisher<TfMessage>,
+        _fixed: Box<Publisher<TfMessage>>,
+    },
+}
+
+impl OdometryOut {
+    fn open(robot: &mut vlgloc::ros2::node::RosNode, wire: OdometryWire) -> OdometryOut {
+        match wire {
+            OdometryWire::Topic => {
+                OdometryOut::Topic(test_publisher::<Odometry>(robot, "/odom", false).unwrap())
+            }
+            OdometryWire::Tf => {
+                let (tf, fixed) = test_tf_publishers(robot).unwrap();
+                let up = Pose2::new(0.0, 0.0, 0.0);
+                fixed
+                    .publish(transform_msg(
+                        "base_footprint",
+                        "base_link",
+                        &up,
+                        0.1,
+                        Time::default(),
+                    ))
+                    .unwrap();
+                OdometryOut::Tf {
+                    tf,
+                    _fixed: Box::new(fixed),
                 }
-                if let Ok(Some((m, _))) = poses.take() {
-                    assert_eq!(m.header.stamp, stamp, "a pose for another frame");
-                    assert_eq!(m.header.frame_id, "map");
-                    received.push(m);
-                    break 'frame;
-                }
-                std::thread::sleep(Duration::from_millis(2));
             }
         }
     }
-    let t0 = Instant::now();
-    while seeds_heard == 0 && t0.elapsed() < Duration::from_secs(5) {
-        while let Ok(Some(_)) = seeds.take() {
-            seeds_heard += 1;
+
+    fn publish(&self, pose: &Pose2, stamp: Time) {
+        match self {
+            OdometryOut::Topic(p) => p.publish(odometry_msg(pose, stamp)).unwrap(),
+            OdometryOut::Tf { tf, .. } => tf
+                .publish(transform_msg("odom", "base_footprint", pose, 0.0, stamp))
+                .unwrap(),
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    (received, seeds_heard)
+}
+
+/// The robot in the test: its publishers, and what it hears of the node.
+struct Robot {
+    scan: Publisher<LaserScan>,
+    odometry: OdometryOut,
+    detections: Publisher<StringMsg>,
+    poses: Subscription<PoseWithCovarianceStamped>,
+    seeds: Subscription<PoseWithCovarianceStamped>,
+    seeds_heard: usize,
+}
+
+impl Robot {
+    fn new(node: &mut vlgloc::ros2::node::RosNode, odometry: OdometryWire) -> Robot {
+        Robot {
+            scan: test_publisher::<LaserScan>(node, "/scan", false).unwrap(),
+            odometry: OdometryOut::open(node, odometry),
+            detections: test_publisher::<StringMsg>(node, "/vlgloc/detections", false).unwrap(),
+            poses: test_subscription::<PoseWithCovarianceStamped>(node, "/vlgloc/pose", false)
+                .unwrap(),
+            seeds: test_subscription::<PoseWithCovarianceStamped>(node, "/initialpose", false)
+                .unwrap(),
+            seeds_heard: 0,
+        }
+    }
+
+    fn hear_seeds(&mut self) {
+        while let Ok(Some(_)) = self.seeds.take() {
+            self.seeds_heard += 1;
+        }
+    }
+
+    /// Play `frames` one at a time: each frame's odometry, detections and scan, sent again
+    /// until its pose comes back. Before discovery has matched the node's subscriptions a
+    /// message is lost, and a repeat changes nothing (the same stamp is a duplicate, the
+    /// same odometry sample the same pose). The poses.
+    fn play_in_lockstep(&mut self, frames: &[FrameRecord]) -> Vec<PoseWithCovarianceStamped> {
+        let mut received: Vec<PoseWithCovarianceStamped> = vec![];
+        for f in frames {
+            let stamp = Time::from_seconds(f.t);
+            let t0 = Instant::now();
+            'frame: loop {
+                assert!(
+                    t0.elapsed() < Duration::from_secs(60),
+                    "no pose for frame {} within 60 s",
+                    f.id
+                );
+                self.odometry.publish(&f.odometry.unwrap(), stamp);
+                self.detections
+                    .publish(StringMsg {
+                        data: detections_json(stamp, f.detections.as_ref().unwrap()),
+                    })
+                    .unwrap();
+                self.scan
+                    .publish(laser_scan_msg(f.scan.as_ref().unwrap(), stamp, "laser"))
+                    .unwrap();
+                let wait = Instant::now();
+                while wait.elapsed() < Duration::from_millis(500) {
+                    self.hear_seeds();
+                    if let Ok(Some((m, _))) = self.poses.take() {
+                        assert_eq!(m.header.stamp, stamp, "a pose for another frame");
+                        assert_eq!(m.header.frame_id, "map");
+                        received.push(m);
+                        break 'frame;
+                    }
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+            }
+        }
+        received
+    }
+
+    /// The seeds heard, waiting up to 5 s for the first.
+    fn wait_for_seeds(&mut self) -> usize {
+        let t0 = Instant::now();
+        while self.seeds_heard == 0 && t0.elapsed() < Duration::from_secs(5) {
+            self.hear_seeds();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        self.seeds_heard
+    }
 }
 
 /// The first message on a latched (transient local) topic, for a subscriber joining late.
@@ -207,7 +286,9 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
     };
 
     let mut robot = start_node(&net, "robot").unwrap();
-    let (received, seeds_heard) = play_in_lockstep(&mut robot, &ds.frames);
+    let mut player = Robot::new(&mut robot, OdometryWire::Topic);
+    let received = player.play_in_lockstep(&ds.frames);
+    let seeds_heard = player.wait_for_seeds();
     // The map is latched: a subscriber joining now still gets it.
     let map_msg: OccupancyGrid = latched(&mut robot, "/map");
     let markers: vlgloc::ros2::msg::MarkerArray = latched(&mut robot, "/vlgloc/footprints");
@@ -243,6 +324,19 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
     );
     assert_eq!(received.len(), FRAMES);
     assert_eq!(report.counters.frames, FRAMES);
+    assert_poses_are(&received, &expected);
+    // The drive converges within its first frames, so nav2 was seeded exactly once.
+    assert!(expected.frames.iter().any(|f| f.step.converged));
+    assert_eq!(report.seeds_published, 1);
+    assert_eq!(seeds_heard, 1, "/initialpose heard on the wire");
+}
+
+/// The node's poses are `vlgloc track`'s, pose for pose (1e-9 m and rad), covariance too.
+fn assert_poses_are(
+    received: &[PoseWithCovarianceStamped],
+    expected: &vlgloc::eval::drives::TrackReport,
+) {
+    assert_eq!(received.len(), expected.frames.len());
     for (m, e) in received.iter().zip(&expected.frames) {
         let got = vlgloc::ros2::convert::pose2_of(&m.pose.pose);
         let want = e.step.pose;
@@ -254,10 +348,260 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
         let cov = vlgloc::ros2::convert::covariance_of(&m.pose.covariance);
         assert!((cov.0[0][0] - e.step.covariance.0[0][0]).abs() < 1e-12);
     }
-    // The drive converges within its first frames, so nav2 was seeded exactly once.
-    assert!(expected.frames.iter().any(|f| f.step.converged));
-    assert_eq!(report.seeds_published, 1);
-    assert_eq!(seeds_heard, 1, "/initialpose heard on the wire");
+}
+
+/// The fused node of the wire tests on `net`, on its own thread, each step sent to the
+/// returned channel.
+fn spawn_node(
+    tracker: LiveTracker,
+    options: NodeOptionsLive,
+    grid: Option<vlgloc::map::OccupancyGrid>,
+) -> (
+    Arc<AtomicBool>,
+    std::thread::JoinHandle<Result<NodeReport, vlgloc::ros2::node::NodeError>>,
+    std::sync::mpsc::Receiver<LiveStep>,
+) {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (steps_tx, steps) = std::sync::mpsc::channel();
+    let node = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            vlgloc::ros2::node::run(tracker, &options, grid.as_ref(), None, stop, &mut |s| {
+                let _ = steps_tx.send(s.clone());
+            })
+        })
+    };
+    (stop, node, steps)
+}
+
+/// The wire tests' live options: each scan waits for the odometry and detections of its
+/// stamp, which the robot sends just before it.
+fn lockstep_live(odometry: OdometrySource) -> LiveOptions {
+    LiveOptions {
+        detections_topic: true,
+        odometry_wait_s: 10.0,
+        detections_wait_s: 10.0,
+        odometry,
+        ..LiveOptions::default()
+    }
+}
+
+/// A robot that publishes no Odometry: the same drive with its odometry on TF only
+/// (`odom → base_footprint` on `/tf`, `base_footprint → base_link` on `/tf_static`) gives
+/// the poses the Odometry topic gives, which are `vlgloc track`'s (same data, same seed).
+#[test]
+fn odometry_from_tf_gives_the_poses_the_odometry_topic_gives() {
+    let ds = demo_drive();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let expected = track_frames(
+        "demo drive",
+        &map.footprints,
+        prepared.clone(),
+        tracking_options(),
+        &as_received(&ds.frames),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let live = lockstep_live(OdometrySource::Tf {
+        odom_frame: "odom".into(),
+        base_frame: "base_link".into(),
+    });
+    let tracker =
+        LiveTracker::new(map.footprints.clone(), prepared, tracking_options(), live).unwrap();
+    let net = network(4);
+    let options = NodeOptionsLive {
+        topics: Topics {
+            detections: Some("/vlgloc/detections".into()),
+            ..Topics::default()
+        },
+        ..plain_node(net, "vlgloc_tf", vec![])
+    };
+    let (stop, node, _steps) = spawn_node(tracker, options, None);
+    let mut robot = start_node(&net, "robot_tf").unwrap();
+    let received = Robot::new(&mut robot, OdometryWire::Tf).play_in_lockstep(&ds.frames);
+    stop.store(true, Ordering::Release);
+    let report = node.join().unwrap().unwrap();
+    assert_eq!(report.counters.frames, FRAMES);
+    assert_eq!(report.counters.without_odometry, 0);
+    assert_poses_are(&received, &expected);
+}
+
+/// Call `/vlgloc/reinitialize_global_localization` until a reply comes; the requests sent.
+/// A reply lost to discovery still under way is asked for again: each request is answered
+/// after a restart of its own.
+fn call_reinitialize(robot: &mut vlgloc::ros2::node::RosNode) -> usize {
+    use vlgloc::ros2::msg::{EmptyRequest, EmptyService};
+    let client =
+        test_client::<EmptyService>(robot, "/vlgloc/reinitialize_global_localization").unwrap();
+    assert!(
+        wait_for_service(robot, &client, Duration::from_secs(20)),
+        "the service was not discovered"
+    );
+    let (mut requests, t0) = (0, Instant::now());
+    loop {
+        assert!(t0.elapsed() < Duration::from_secs(30), "no reply");
+        let id = client.send_request(EmptyRequest::default()).unwrap();
+        requests += 1;
+        let wait = Instant::now();
+        while wait.elapsed() < Duration::from_secs(2) {
+            if let Ok(Some((got, _))) = client.receive_response()
+                && got == id
+            {
+                return requests;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// AMCL's `reinitialize_global_localization` (`std_srvs/srv/Empty`) called by a client on
+/// the wire, once the filter has converged: the reply comes after the filter has restarted
+/// over the whole map, so the next pose is a global localization from that frame alone —
+/// `vlgloc track` started at that frame, same seed, pose for pose — and `/diagnostics`
+/// shows the restart.
+#[test]
+fn the_reinitialize_service_restarts_the_filter_over_the_whole_map_then_answers() {
+    use vlgloc::ros2::msg::DiagnosticArray;
+    const K: usize = 12;
+    let ds = demo_drive();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
+    let fresh = track_frames(
+        "demo drive from frame K",
+        &map.footprints,
+        prepared.clone(),
+        tracking_options(),
+        &as_received(&ds.frames[K..K + 1]),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let tracker = LiveTracker::new(
+        map.footprints.clone(),
+        prepared,
+        tracking_options(),
+        lockstep_live(OdometrySource::Topic),
+    )
+    .unwrap();
+    let net = network(5);
+    let options = NodeOptionsLive {
+        topics: Topics {
+            detections: Some("/vlgloc/detections".into()),
+            ..Topics::default()
+        },
+        ..plain_node(net, "vlgloc_reinit", vec![])
+    };
+    let (stop, node, steps) = spawn_node(tracker, options, None);
+    let next_step = || steps.recv_timeout(Duration::from_secs(30)).unwrap();
+    let mut robot = start_node(&net, "robot_reinit").unwrap();
+    let diagnostics =
+        test_subscription::<DiagnosticArray>(&mut robot, "/diagnostics", false).unwrap();
+    let mut player = Robot::new(&mut robot, OdometryWire::Topic);
+    player.play_in_lockstep(&ds.frames[..K]);
+    let mut before = next_step();
+    for _ in 1..K {
+        before = next_step();
+    }
+    assert!(
+        before.step.converged && before.step.steady_frames > 3,
+        "converged before the call: {:?}",
+        before.step
+    );
+
+    let requests = call_reinitialize(&mut robot);
+    let after = player.play_in_lockstep(&ds.frames[K..K + 1]);
+    assert_poses_are(&after, &fresh);
+    let next = next_step();
+    assert_eq!(next.stamp, Time::from_seconds(ds.frames[K].t));
+    assert_eq!(next.step.steady_frames, 1);
+    assert!(!next.step.converged);
+    // The operator's view: /diagnostics says so.
+    let value = |d: &DiagnosticArray, key: &str| {
+        d.status[0]
+            .values
+            .iter()
+            .find(|kv| kv.key == key)
+            .map(|kv| kv.value.clone())
+    };
+    let t0 = Instant::now();
+    let shown = loop {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "no diagnostics of frame K"
+        );
+        if let Ok(Some((d, _))) = diagnostics.take()
+            && value(&d, "frames") == Some((K + 1).to_string())
+        {
+            break d;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    stop.store(true, Ordering::Release);
+    let report = node.join().unwrap().unwrap();
+    assert!(report.reinitialize_calls >= 1 && report.reinitialize_calls <= requests);
+    assert_eq!(report.counters.restarts, report.reinitialize_calls);
+    assert_eq!(
+        value(&shown, "restarts"),
+        Some(report.reinitialize_calls.to_string())
+    );
+    assert_eq!(value(&shown, "steady frames").as_deref(), Some("1"));
+    assert_eq!(value(&shown, "converged").as_deref(), Some("false"));
+    assert_eq!(shown.status[0].level, 1, "{}", shown.status[0].message);
+}
+
+/// `--ros-distro humble`: a subscriber with Humble's Marker (no texture or mesh-file fields)
+/// reads the footprints the node publishes, every label and closed ring.
+#[test]
+fn a_humble_subscriber_reads_the_footprints_in_humbles_marker_layout() {
+    use vlgloc::ros2::msg::humble;
+    use vlgloc::ros2::node::RosDistro;
+    let ds = demo_drive();
+    let (map, prepared) = prepare_for_tracking(&ds, Objective::Scan).unwrap();
+    let options = TrackingOptions {
+        objective: Objective::Scan,
+        ..tracking_options()
+    };
+    let tracker = LiveTracker::new(
+        map.footprints.clone(),
+        prepared,
+        options,
+        LiveOptions::default(),
+    )
+    .unwrap();
+    let net = network(6);
+    let node_options = NodeOptionsLive {
+        topics: Topics {
+            distro: RosDistro::Humble,
+            ..Topics::default()
+        },
+        ..plain_node(net, "vlgloc_humble", vec![])
+    };
+    let (stop, node, _) = spawn_node(tracker, node_options, None);
+    let mut robot = start_node(&net, "robot_humble").unwrap();
+    let markers: humble::MarkerArray = latched(&mut robot, "/vlgloc/footprints");
+    stop.store(true, Ordering::Release);
+    node.join().unwrap().unwrap();
+    let texts: Vec<&str> = markers
+        .markers
+        .iter()
+        .filter(|m| m.ns == "labels")
+        .map(|m| m.text.as_str())
+        .collect();
+    let labels: Vec<&str> = map
+        .footprints
+        .footprints
+        .iter()
+        .map(|f| f.label.as_str())
+        .collect();
+    assert_eq!(texts, labels);
+    let rings: Vec<&humble::Marker> = markers
+        .markers
+        .iter()
+        .filter(|m| m.ns == "footprints")
+        .collect();
+    assert!(!rings.is_empty());
+    assert!(rings.iter().all(|m| m.header.frame_id == "map"
+        && m.points.len() >= 4
+        && m.points.first() == m.points.last()
+        && m.color.a == 1.0));
 }
 
 /// The pairing without the wire: the streams of a robot that misbehaves.
@@ -366,7 +710,6 @@ fn duplicates_late_scans_bursts_and_a_dead_camera_are_handled_not_queued() {
 
 #[test]
 fn nav2_is_seeded_once_converged_and_again_only_after_a_kidnap() {
-    use vlgloc::geometry::Pose2;
     use vlgloc::ros2::live::Nav2Seeder;
     let ds = demo_drive();
     let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
@@ -430,7 +773,15 @@ fn the_command_localizes_a_scan_and_stops_cleanly_on_sigterm() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_vlgloc"))
         .args(["ros2", "--map"])
         .arg(&demo)
-        .args(["--method", "mcl", "--particles", "5000", "--prepared-cache"])
+        .args([
+            "--method",
+            "mcl",
+            "--particles",
+            "5000",
+            "--ros-distro",
+            "humble",
+        ])
+        .arg("--prepared-cache")
         .arg(cache.path())
         .arg("--rerun")
         .arg(format!("save:{}", cache.path().join("live.rrd").display()))
@@ -452,7 +803,10 @@ fn the_command_localizes_a_scan_and_stops_cleanly_on_sigterm() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(
-        log().contains(&format!("on domain {} (localhost only)", net.domain_id)),
+        log().contains(&format!(
+            "on domain {} (localhost only) as ROS 2 humble",
+            net.domain_id
+        )),
         "{}",
         log()
     );

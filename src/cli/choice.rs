@@ -83,6 +83,7 @@ use vlgloc::eval::run::Method;
 use vlgloc::likelihood::Objective;
 use vlgloc::localizer::{ExcludeMode, Search, VisibilityBackend, VisionLikelihood};
 use vlgloc::mcl::estimate::Estimator;
+use vlgloc::ros2::node::RosDistro;
 use vlgloc::sim::world::Env;
 use vlgloc::vlm::{BackendKind, Detail, Structured};
 
@@ -331,6 +332,22 @@ impl Choice for Structured {
     ];
 }
 
+/// `--ros-distro`: which layouts each value selects.
+impl Choice for RosDistro {
+    const CHOICES: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            RosDistro::Humble,
+            "humble",
+            "Humble's visualization_msgs/Marker, without Iron's texture and mesh-file fields (also for ROS_DISTRO foxy, galactic)",
+        ),
+        (
+            RosDistro::Jazzy,
+            "jazzy",
+            "Iron's and later's Marker, with texture_resource, texture, uv_coordinates, mesh_file (also for ROS_DISTRO iron, kilted, lyrical, rolling)",
+        ),
+    ];
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -355,5 +372,6 @@ mod tests {
         check::<BackendKind>(3);
         check::<Detail>(3);
         check::<Structured>(3);
+        check::<RosDistro>(2);
     }
 }

@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use vlgloc::likelihood::Objective;
 use vlgloc::localizer::PrepareOptions;
 use vlgloc::map::MapDir;
-use vlgloc::ros2::live::{LiveOptions, LiveTracker};
-use vlgloc::ros2::node::{Network, NodeOptionsLive, Topics};
+use vlgloc::ros2::live::{LiveOptions, LiveTracker, OdometrySource};
+use vlgloc::ros2::node::{Network, NodeOptionsLive, RosDistro, Topics};
 
 #[derive(Args, Debug, Clone)]
 pub struct Ros2Args {
@@ -24,6 +24,28 @@ pub struct Ros2Args {
     /// Odometry (nav_msgs/msg/Odometry) in the odom frame.
     #[arg(long, default_value = "/odom")]
     pub odom_topic: String,
+    /// Take the odometry from TF instead of --odom-topic, for robots that publish no
+    /// Odometry: the pose of --base-frame in --odom-frame, from /tf (tf2_msgs/msg/TFMessage).
+    /// Either the direct transform odom → base_link on /tf, or one moving transform from
+    /// the odometry frame on /tf followed by fixed ones on /tf_static (odom → base_footprint
+    /// on /tf, base_footprint → base_link on /tf_static); a chain of several moving
+    /// transforms is not followed.
+    #[arg(long, conflicts_with = "odom_topic")]
+    pub odom_tf: bool,
+    /// The odometry frame: TF's parent frame with --odom-tf, and the child of the map →
+    /// odom transform --publish-tf broadcasts.
+    #[arg(long, default_value = "odom")]
+    pub odom_frame: String,
+    /// The robot's frame whose pose in --odom-frame is the odometry, with --odom-tf.
+    #[arg(long, default_value = "base_link", requires = "odom_tf")]
+    pub base_frame: String,
+    /// The ROS 2 distribution of the robot's graph, for the one message whose layout
+    /// differs between distributions under the same type name: the footprints'
+    /// visualization_msgs/msg/Marker (Iron added fields). Default: the one ROS_DISTRO names,
+    /// as a sourced ROS environment sets it, else jazzy (also when ROS_DISTRO names none
+    /// of them, with a warning).
+    #[arg(long, value_parser = super::choice::choice::<RosDistro>())]
+    pub ros_distro: Option<RosDistro>,
     /// A std_msgs/msg/String topic carrying each recognition as vlgloc's detections JSON
     /// with the images' stamp: `{"stamp": {"sec": S, "nanosec": N}, "cameras": [[…], …]}`,
     /// one list of labels per camera in rig order. Without it the node tracks on the scan
@@ -106,8 +128,32 @@ fn live_options(args: &Ros2Args) -> anyhow::Result<LiveOptions> {
         stale_after_s: args.stale_after,
         laser_mount,
         detections_topic: args.detections_topic.is_some() || !args.image_topics.is_empty(),
+        odometry: if args.odom_tf {
+            OdometrySource::Tf {
+                odom_frame: args.odom_frame.clone(),
+                base_frame: args.base_frame.clone(),
+            }
+        } else {
+            OdometrySource::Topic
+        },
         ..LiveOptions::default()
     })
+}
+
+/// `--ros-distro`, else the distribution `ROS_DISTRO` names, else Jazzy's layouts.
+fn ros_distro(args: &Ros2Args) -> RosDistro {
+    if let Some(d) = args.ros_distro {
+        return d;
+    }
+    match std::env::var("ROS_DISTRO") {
+        Ok(name) if !name.trim().is_empty() => RosDistro::from_ros_distro(&name).unwrap_or_else(|| {
+            eprintln!(
+                "warning: ROS_DISTRO={name:?} is no ROS 2 distribution vlgloc knows: the footprints go in jazzy's Marker layout (give --ros-distro humble|jazzy)"
+            );
+            RosDistro::Jazzy
+        }),
+        _ => RosDistro::default(),
+    }
 }
 
 /// The node's topics and options from the flags and ROS 2's environment.
@@ -120,6 +166,9 @@ fn node_options(args: &Ros2Args) -> anyhow::Result<NodeOptionsLive> {
             odometry: args.odom_topic.clone(),
             detections: args.detections_topic.clone(),
             pose: args.pose_topic.clone(),
+            odom_frame: args.odom_frame.clone(),
+            base_frame: args.base_frame.clone(),
+            distro: ros_distro(args),
             ..Topics::default()
         },
         seed_nav2: args.seed_nav2,
@@ -169,8 +218,16 @@ fn check(args: &Ros2Args) -> anyhow::Result<()> {
 }
 
 fn describe(node: &NodeOptionsLive, args: &Ros2Args) -> String {
+    let odometry = if args.odom_tf {
+        format!(
+            "/tf ({} → {})",
+            node.topics.odom_frame, node.topics.base_frame
+        )
+    } else {
+        node.topics.odometry.clone()
+    };
     format!(
-        "vlgloc ros2: node {} on domain {}{}; {} tracking on {}; scans from {}, odometry from {}{}; pose to {}",
+        "vlgloc ros2: node {} on domain {}{} as ROS 2 {}; {} tracking on {}; scans from {}, odometry from {}{}; pose to {}",
         node.node_name,
         node.network.domain_id,
         if node.network.localhost_only {
@@ -178,10 +235,11 @@ fn describe(node: &NodeOptionsLive, args: &Ros2Args) -> String {
         } else {
             ""
         },
+        node.topics.distro.name(),
         args.session.method,
         args.map.display(),
         node.topics.scan,
-        node.topics.odometry,
+        odometry,
         node.topics
             .detections
             .as_ref()
@@ -232,13 +290,15 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         r.flush().map_err(|e| anyhow::anyhow!("Rerun: {e}"))?;
     }
     eprintln!(
-        "stopped: {} frames, {} poses and {} nav2 seeds published; {} scans dropped, {} duplicates, {} messages refused",
+        "stopped: {} frames, {} poses and {} nav2 seeds published; {} scans dropped, {} duplicates, {} messages refused; {} restarts ({} reinitialize calls)",
         report.counters.frames,
         report.poses_published,
         report.seeds_published,
         report.counters.scans_dropped,
         report.counters.duplicates,
-        report.messages_refused
+        report.messages_refused,
+        report.counters.restarts,
+        report.reinitialize_calls
     );
     Ok(())
 }

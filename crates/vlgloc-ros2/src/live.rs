@@ -4,9 +4,11 @@
 //!
 //! - A scan paces a frame. It waits (up to `odometry_wait_s` of arrival time) for odometry
 //!   stamped at or after it, and is paired with the odometry pose at its stamp as `vlgloc
-//!   import rosbag` pairs them (interpolated, within `max_skew_s`). With a detections topic
-//!   it may wait `detections_wait_s` for the detections of its stamp; otherwise the newest
-//!   detections not yet used, stamped up to `max_skew_s` after the scan, go with it.
+//!   import rosbag` pairs them (interpolated, within `max_skew_s`). The odometry comes from
+//!   Odometry messages or from TF ([`OdometrySource`], [`crate::tf`]): the same samples
+//!   either way, paired alike. With a detections topic it may wait `detections_wait_s` for
+//!   the detections of its stamp; otherwise the newest detections not yet used, stamped up
+//!   to `max_skew_s` after the scan, go with it.
 //! - Bounded: one scan waits at a time (a newer one replaces it: the older is dropped and
 //!   counted), odometry keeps the last [`ODOMETRY_KEPT`] samples, detections the newest.
 //! - Stamps: a scan stamped like the last frame is a duplicate, dropped; one stamped before
@@ -20,7 +22,8 @@
 //! monotonic clock in seconds, so tests drive them without sleeping.
 
 use crate::convert::{odometry_of, scan_of};
-use crate::msg::{LaserScan, Odometry, Time};
+use crate::msg::{LaserScan, Odometry, TfMessage, Time};
+use crate::tf::{TfOdometry, TfOdometrySample};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use vlgloc_core::Pose2;
@@ -54,6 +57,22 @@ pub struct LiveOptions {
     pub laser_mount: Option<[f64; 3]>,
     /// Detections come on a topic (the scans may wait for them).
     pub detections_topic: bool,
+    /// Where the odometry comes from.
+    pub odometry: OdometrySource,
+}
+
+/// Where the odometry comes from.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum OdometrySource {
+    /// `nav_msgs/Odometry` messages ([`Input::Odometry`]).
+    #[default]
+    Topic,
+    /// TF ([`Input::Tf`], [`Input::TfStatic`]): the pose of `base_frame` in `odom_frame`, a
+    /// moving link on `/tf` and fixed links on `/tf_static` ([`crate::tf`]).
+    Tf {
+        odom_frame: String,
+        base_frame: String,
+    },
 }
 
 impl Default for LiveOptions {
@@ -65,6 +84,7 @@ impl Default for LiveOptions {
             stale_after_s: 2.0,
             laser_mount: None,
             detections_topic: false,
+            odometry: OdometrySource::Topic,
         }
     }
 }
@@ -75,6 +95,11 @@ pub enum Input {
     Scan(LaserScan),
     /// Boxed: an Odometry message carries two 6×6 covariances.
     Odometry(Box<Odometry>),
+    /// A `/tf` message: odometry when it holds the odometry frame's moving link (with
+    /// [`OdometrySource::Tf`]; otherwise ignored).
+    Tf(TfMessage),
+    /// A `/tf_static` message: fixed links between the moving one and the base frame.
+    TfStatic(TfMessage),
     /// The labels each camera reported, stamped with the images' time.
     Detections(Time, Detections),
     /// RViz's "2D Pose Estimate": restart around it.
@@ -115,6 +140,9 @@ pub struct LiveCounters {
     pub detections_dropped: usize,
     /// Frames without odometry within the skew.
     pub without_odometry: usize,
+    /// `/tf` transforms from the odometry frame with no fixed link to the base frame (with
+    /// [`OdometrySource::Tf`]).
+    pub tf_unresolved: usize,
     pub restarts: usize,
 }
 
@@ -148,6 +176,8 @@ pub struct LiveTracker {
     session: TrackingSession,
     pending: Option<PendingScan>,
     odometry: VecDeque<Stamped<Pose2>>,
+    /// The TF tree's odometry, with [`OdometrySource::Tf`].
+    tf: Option<TfOdometry>,
     detections: Option<(Time, Detections)>,
     last_stamp: Option<Time>,
     last_t: f64,
@@ -172,6 +202,13 @@ impl LiveTracker {
             tracking.clone(),
             &Cancel::never(),
         )?;
+        let tf = match &options.odometry {
+            OdometrySource::Topic => None,
+            OdometrySource::Tf {
+                odom_frame,
+                base_frame,
+            } => Some(TfOdometry::new(odom_frame, base_frame)),
+        };
         Ok(LiveTracker {
             footprints,
             prepared,
@@ -180,6 +217,7 @@ impl LiveTracker {
             session,
             pending: None,
             odometry: VecDeque::new(),
+            tf,
             detections: None,
             last_stamp: None,
             last_t: f64::NEG_INFINITY,
@@ -191,6 +229,11 @@ impl LiveTracker {
     /// The map's footprints the session tracks on.
     pub fn footprints(&self) -> &FootprintMap {
         &self.footprints
+    }
+
+    /// How the streams are paired (and where the odometry comes from).
+    pub fn options(&self) -> &LiveOptions {
+        &self.options
     }
 
     pub fn counters(&self) -> &LiveCounters {
@@ -236,17 +279,15 @@ impl LiveTracker {
                     scan,
                 });
             }
-            Input::Odometry(m) => {
-                self.heard[1] = Some(now);
-                let sample = Stamped {
-                    ns: ns(m.header.stamp),
-                    value: odometry_of(&m),
-                };
-                // Keep them sorted: a late sample goes in its place.
-                let at = self.odometry.partition_point(|s| s.ns <= sample.ns);
-                self.odometry.insert(at, sample);
-                while self.odometry.len() > ODOMETRY_KEPT {
-                    self.odometry.pop_front();
+            Input::Odometry(m) => self.odometry_sample(m.header.stamp, odometry_of(&m), now),
+            Input::Tf(m) => match self.tf.as_ref().map(|tf| tf.sample(&m)) {
+                Some(TfOdometrySample::Pose(stamp, pose)) => self.odometry_sample(stamp, pose, now),
+                Some(TfOdometrySample::NoPath { .. }) => self.counters.tf_unresolved += 1,
+                Some(TfOdometrySample::None) | None => {}
+            },
+            Input::TfStatic(m) => {
+                if let Some(tf) = self.tf.as_mut() {
+                    tf.add_static(&m);
                 }
             }
             Input::Detections(stamp, d) => {
@@ -260,6 +301,21 @@ impl LiveTracker {
             Input::Reinitialize => self.restart(None)?,
         }
         Ok(())
+    }
+
+    /// One odometry pose, from an Odometry message or TF.
+    fn odometry_sample(&mut self, stamp: Time, pose: Pose2, now: f64) {
+        self.heard[1] = Some(now);
+        let sample = Stamped {
+            ns: ns(stamp),
+            value: pose,
+        };
+        // Keep them sorted: a late sample goes in its place.
+        let at = self.odometry.partition_point(|s| s.ns <= sample.ns);
+        self.odometry.insert(at, sample);
+        while self.odometry.len() > ODOMETRY_KEPT {
+            self.odometry.pop_front();
+        }
     }
 
     fn restart(&mut self, start: Option<(Pose2, Covariance)>) -> vlgloc_core::Result<()> {

@@ -67,6 +67,40 @@ pub struct Empty {
 }
 ros_type!(Empty, "std_msgs", "Empty");
 
+/// A ROS service type (`ServiceTypeName::new(PACKAGE, NAME)`: DDS types
+/// `pkg::srv::dds_::Name_Request_` and `pkg::srv::dds_::Name_Response_`).
+pub trait RosService {
+    const PACKAGE: &'static str;
+    const NAME: &'static str;
+    type Request: ros2_client::Message + Clone + Default + 'static;
+    type Response: ros2_client::Message + Clone + Default + 'static;
+}
+
+/// `std_srvs/srv/Empty`'s request (its IDL holds one placeholder byte, as `std_msgs/Empty`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EmptyRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+impl ros2_client::Message for EmptyRequest {}
+
+/// `std_srvs/srv/Empty`'s response.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EmptyResponse {
+    pub structure_needs_at_least_one_member: u8,
+}
+impl ros2_client::Message for EmptyResponse {}
+
+/// `std_srvs/srv/Empty` (AMCL's `reinitialize_global_localization`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EmptyService;
+
+impl RosService for EmptyService {
+    const PACKAGE: &'static str = "std_srvs";
+    const NAME: &'static str = "Empty";
+    type Request = EmptyRequest;
+    type Response = EmptyResponse;
+}
+
 /// `geometry_msgs/Point`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Point {
@@ -292,7 +326,9 @@ pub struct MeshFile {
 }
 
 /// `visualization_msgs/Marker` as ROS 2 Iron and later define it (Jazzy, the distribution
-/// `ros2-client` is built for; Humble's lacks the texture and mesh-file fields).
+/// `ros2-client` is built for). Humble's lacks the texture and mesh-file fields:
+/// [`humble::Marker`]. Both have the same DDS type name, so which one a subscriber reads is
+/// the distribution it runs (`--ros-distro`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Marker {
     pub header: Header,
@@ -324,3 +360,268 @@ pub struct MarkerArray {
     pub markers: Vec<Marker>,
 }
 ros_type!(MarkerArray, "visualization_msgs", "MarkerArray");
+
+/// The messages whose layout in ROS 2 Humble (and Foxy, Galactic) differs from Iron's and
+/// later's, under the same ROS (and DDS) type names.
+pub mod humble {
+    use super::{ColorRgba, Duration, Header, Point, Pose, RosType, Vector3};
+    use serde::{Deserialize, Serialize};
+
+    /// `visualization_msgs/Marker` as Humble defines it: Jazzy's [`super::Marker`] without
+    /// `texture_resource`, `texture` and `uv_coordinates` (after `colors`) and `mesh_file`
+    /// (after `mesh_resource`).
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Marker {
+        pub header: Header,
+        pub ns: String,
+        pub id: i32,
+        /// 4 LINE_STRIP, 9 TEXT_VIEW_FACING, …
+        pub marker_type: i32,
+        /// 0 ADD, 2 DELETE, 3 DELETEALL.
+        pub action: i32,
+        pub pose: Pose,
+        pub scale: Vector3,
+        pub color: ColorRgba,
+        pub lifetime: Duration,
+        pub frame_locked: bool,
+        pub points: Vec<Point>,
+        pub colors: Vec<ColorRgba>,
+        pub text: String,
+        pub mesh_resource: String,
+        pub mesh_use_embedded_materials: bool,
+    }
+
+    /// Jazzy's marker in Humble's layout: the fields Humble has, the others dropped.
+    impl From<super::Marker> for Marker {
+        fn from(m: super::Marker) -> Marker {
+            Marker {
+                header: m.header,
+                ns: m.ns,
+                id: m.id,
+                marker_type: m.marker_type,
+                action: m.action,
+                pose: m.pose,
+                scale: m.scale,
+                color: m.color,
+                lifetime: m.lifetime,
+                frame_locked: m.frame_locked,
+                points: m.points,
+                colors: m.colors,
+                text: m.text,
+                mesh_resource: m.mesh_resource,
+                mesh_use_embedded_materials: m.mesh_use_embedded_materials,
+            }
+        }
+    }
+
+    /// `visualization_msgs/MarkerArray` of Humble's markers.
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct MarkerArray {
+        pub markers: Vec<Marker>,
+    }
+    ros_type!(MarkerArray, "visualization_msgs", "MarkerArray");
+
+    impl From<super::MarkerArray> for MarkerArray {
+        fn from(a: super::MarkerArray) -> MarkerArray {
+            MarkerArray {
+                markers: a.markers.into_iter().map(Marker::from).collect(),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rustdds::no_key::SerializerAdapter;
+
+    /// The CDR a DDS writer of `rmw` puts on the wire (little endian, no encapsulation
+    /// header), by the serializer the node's publishers use.
+    fn cdr<T: Serialize>(v: &T) -> Vec<u8> {
+        rustdds::CDRSerializerAdapter::<T>::to_bytes(v)
+            .unwrap()
+            .to_vec()
+    }
+
+    /// CDR written by hand (XCDR1, as ROS 2 writes it): each primitive aligned to its size
+    /// from the start of the payload, a string as its length with the NUL, its bytes and
+    /// the NUL, a sequence as its length and its elements.
+    #[derive(Default)]
+    struct Cdr(Vec<u8>);
+
+    impl Cdr {
+        fn align(&mut self, n: usize) {
+            while !self.0.len().is_multiple_of(n) {
+                self.0.push(0);
+            }
+        }
+        fn u8(&mut self, v: u8) {
+            self.0.push(v);
+        }
+        fn u32(&mut self, v: u32) {
+            self.align(4);
+            self.0.extend(v.to_le_bytes());
+        }
+        fn i32(&mut self, v: i32) {
+            self.align(4);
+            self.0.extend(v.to_le_bytes());
+        }
+        fn f32(&mut self, v: f32) {
+            self.align(4);
+            self.0.extend(v.to_le_bytes());
+        }
+        fn f64(&mut self, v: f64) {
+            self.align(8);
+            self.0.extend(v.to_le_bytes());
+        }
+        fn string(&mut self, s: &str) {
+            self.u32(s.len() as u32 + 1);
+            self.0.extend(s.as_bytes());
+            self.0.push(0);
+        }
+        fn header(&mut self, sec: i32, nanosec: u32, frame_id: &str) {
+            self.i32(sec);
+            self.u32(nanosec);
+            self.string(frame_id);
+        }
+        fn f64s(&mut self, v: &[f64]) {
+            for x in v {
+                self.f64(*x);
+            }
+        }
+        fn rgba(&mut self, c: [f32; 4]) {
+            for x in c {
+                self.f32(x);
+            }
+        }
+    }
+
+    /// A small marker: a two-point line strip with one colour per point.
+    fn marker() -> Marker {
+        let colour = ColorRgba {
+            r: 0.5,
+            g: 0.25,
+            b: 1.0,
+            a: 1.0,
+        };
+        Marker {
+            header: Header {
+                stamp: Time { sec: 7, nanosec: 9 },
+                frame_id: "map".into(),
+            },
+            ns: "labels".into(),
+            id: 3,
+            marker_type: 4,
+            action: 0,
+            pose: Pose {
+                position: Point {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 0.0,
+                },
+                orientation: Quaternion::default(),
+            },
+            scale: Point {
+                x: 0.04,
+                y: 0.0,
+                z: 0.0,
+            },
+            color: colour,
+            lifetime: Duration { sec: 0, nanosec: 0 },
+            frame_locked: true,
+            points: vec![
+                Point {
+                    x: 0.5,
+                    y: -1.0,
+                    z: 0.0,
+                },
+                Point {
+                    x: 3.0,
+                    y: 4.0,
+                    z: 0.0,
+                },
+            ],
+            colors: vec![colour, colour],
+            text: "drink".into(),
+            mesh_resource: "".into(),
+            mesh_use_embedded_materials: false,
+            ..Default::default()
+        }
+    }
+
+    /// The marker's CDR field by field in the `.msg`'s order: Humble's
+    /// (visualization_msgs 4.2, ROS 2 Humble), or with the fields Iron added (Jazzy's).
+    fn marker_by_hand(w: &mut Cdr, jazzy: bool) {
+        w.header(7, 9, "map");
+        w.string("labels");
+        w.i32(3); // id
+        w.i32(4); // type
+        w.i32(0); // action
+        w.f64s(&[1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 1.0]); // pose
+        w.f64s(&[0.04, 0.0, 0.0]); // scale
+        let colour = [0.5, 0.25, 1.0, 1.0];
+        w.rgba(colour);
+        w.i32(0); // lifetime
+        w.u32(0);
+        w.u8(1); // frame_locked
+        w.u32(2); // points
+        w.f64s(&[0.5, -1.0, 0.0, 3.0, 4.0, 0.0]);
+        w.u32(2); // colors
+        w.rgba(colour);
+        w.rgba(colour);
+        if jazzy {
+            w.string(""); // texture_resource
+            w.header(0, 0, ""); // texture: sensor_msgs/CompressedImage
+            w.string(""); // texture.format
+            w.u32(0); // texture.data
+            w.u32(0); // uv_coordinates
+        }
+        w.string("drink"); // text
+        w.string(""); // mesh_resource
+        if jazzy {
+            w.string(""); // mesh_file.filename
+            w.u32(0); // mesh_file.data
+        }
+        w.u8(0); // mesh_use_embedded_materials
+    }
+
+    fn by_hand(write: impl FnOnce(&mut Cdr)) -> Vec<u8> {
+        let mut w = Cdr::default();
+        write(&mut w);
+        w.0
+    }
+
+    #[test]
+    fn a_humble_marker_is_the_bytes_humble_writes_and_jazzys_has_irons_fields() {
+        let jazzy = marker();
+        let humble = humble::Marker::from(jazzy.clone());
+        assert_eq!(cdr(&humble), by_hand(|w| marker_by_hand(w, false)));
+        assert_eq!(cdr(&jazzy), by_hand(|w| marker_by_hand(w, true)));
+        assert!(cdr(&humble).len() < cdr(&jazzy).len());
+        // The array: its length, then the markers (aligned from the array's start).
+        let array = humble::MarkerArray::from(MarkerArray {
+            markers: vec![jazzy.clone(), jazzy],
+        });
+        let want = by_hand(|w| {
+            w.u32(2);
+            marker_by_hand(w, false);
+            marker_by_hand(w, false);
+        });
+        assert_eq!(cdr(&array), want);
+        // Under the same type name.
+        assert_eq!(
+            (humble::MarkerArray::PACKAGE, humble::MarkerArray::NAME),
+            (MarkerArray::PACKAGE, MarkerArray::NAME)
+        );
+    }
+
+    #[test]
+    fn the_empty_service_is_std_srvs_empty() {
+        assert_eq!(cdr(&EmptyRequest::default()), vec![0]);
+        assert_eq!(cdr(&EmptyResponse::default()), vec![0]);
+        assert_eq!(
+            (EmptyService::PACKAGE, EmptyService::NAME),
+            ("std_srvs", "Empty")
+        );
+    }
+}

@@ -7,6 +7,12 @@
 //! the subscriptions keep the last few samples (QoS history), and the tracker keeps one
 //! waiting scan.
 //!
+//! Besides the topics, one service: AMCL's `reinitialize_global_localization`
+//! (`std_srvs/srv/Empty`, [`Topics::reinitialize`]), answered once the filter has restarted
+//! over the whole map. Its requests and replies go on `rq/…Request` and `rr/…Reply` in the
+//! "enhanced" request/reply mapping of DDS-RPC, the one ROS 2's default middleware
+//! (`rmw_fastrtps_cpp`) speaks.
+//!
 //! The environment ROS 2 nodes honour is honoured here ([`Network::from_env`]):
 //! `ROS_DOMAIN_ID`, and `ROS_LOCALHOST_ONLY=1` or `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`,
 //! which keep every packet, discovery included, on the loopback interface (RustDDS reads
@@ -17,21 +23,24 @@ use crate::convert::{
     covariance_of, footprint_markers, header, laser_scan_msg, occupancy_grid_msg, pose_msg,
     pose_with_covariance_msg, pose2_of,
 };
-use crate::live::{Input, LiveCounters, LiveStep, LiveTracker, Nav2Seeder, relative};
+use crate::live::{
+    Input, LiveCounters, LiveStep, LiveTracker, Nav2Seeder, OdometrySource, relative,
+};
 use crate::msg::{
-    CompressedImage, DiagnosticArray, DiagnosticStatus, Empty, Image, KeyValue, LaserScan,
-    MarkerArray, Odometry, PoseArray, PoseWithCovarianceStamped, RosType, StringMsg, TfMessage,
-    Time, Transform, TransformStamped,
+    CompressedImage, DiagnosticArray, DiagnosticStatus, Empty, EmptyResponse, EmptyService, Image,
+    KeyValue, LaserScan, MarkerArray, Odometry, PoseArray, PoseWithCovarianceStamped, RosService,
+    RosType, StringMsg, TfMessage, Time, Transform, TransformStamped, humble,
 };
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
-    Subscription,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile, Server,
+    ServiceMapping, ServiceTypeName,
     qos::{Durability, History, WhenFull},
 };
 use serde::{Serialize, de::DeserializeOwned};
 
-/// A ROS 2 node (`ros2-client`'s), as [`start_node`] gives it.
-pub use ros2_client::Node as RosNode;
+/// A ROS 2 node (`ros2-client`'s), as [`start_node`] gives it, and its publishers,
+/// subscriptions and service clients (for tests and tools).
+pub use ros2_client::{Client as RosClient, Node as RosNode, Publisher, Subscription};
 use std::net::{IpAddr, Ipv4Addr};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -101,6 +110,38 @@ impl Network {
     }
 }
 
+/// The ROS 2 distribution whose message layouts the node speaks where distributions
+/// differ: only `visualization_msgs/Marker` (the footprints), which Iron extended with
+/// texture and mesh-file fields under the same type name. Everything else the node speaks
+/// is alike from Humble to Jazzy and later.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RosDistro {
+    /// Humble's layouts (Foxy's and Galactic's too): [`humble::Marker`].
+    Humble,
+    /// Iron's and later's (Jazzy, Kilted, Lyrical, Rolling): [`crate::msg::Marker`].
+    #[default]
+    Jazzy,
+}
+
+impl RosDistro {
+    /// The layouts of the distribution `ROS_DISTRO` names (`humble`, `jazzy`, …), if known.
+    pub fn from_ros_distro(name: &str) -> Option<RosDistro> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "foxy" | "galactic" | "humble" => Some(RosDistro::Humble),
+            "iron" | "jazzy" | "kilted" | "lyrical" | "rolling" => Some(RosDistro::Jazzy),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RosDistro::Humble => "humble",
+            RosDistro::Jazzy => "jazzy",
+        }
+    }
+}
+
 /// The topics and frames the node uses (defaults as nav2 names them).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Topics {
@@ -115,10 +156,18 @@ pub struct Topics {
     /// The labeled footprints as a MarkerArray (transient local).
     pub footprints: String,
     pub diagnostics: String,
+    /// AMCL's `reinitialize_global_localization`: the `std_srvs/srv/Empty` service of this
+    /// name, and a `std_msgs/Empty` topic of the same name (for middlewares whose service
+    /// mapping differs, e.g. `rmw_cyclonedds_cpp`'s).
     pub reinitialize: String,
     pub map_frame: String,
+    /// The odometry frame: the child of the `map → odom` transform `--publish-tf` broadcasts.
     pub odom_frame: String,
+    /// The robot's frame (the odometry's child with `--odom-tf`: [`OdometrySource::Tf`]
+    /// holds the frames the tracker follows).
     pub base_frame: String,
+    /// The message layouts of this distribution where they differ (the footprints' Marker).
+    pub distro: RosDistro,
 }
 
 impl Default for Topics {
@@ -137,6 +186,7 @@ impl Default for Topics {
             map_frame: "map".into(),
             odom_frame: "odom".into(),
             base_frame: "base_link".into(),
+            distro: RosDistro::default(),
         }
     }
 }
@@ -164,6 +214,8 @@ pub struct NodeReport {
     pub counters: LiveCounters,
     pub poses_published: usize,
     pub seeds_published: usize,
+    /// Requests to the reinitialize service, each answered after the restart.
+    pub reinitialize_calls: usize,
     pub messages_refused: usize,
     /// The cameras' recognition, when the node recognized images.
     pub recognition: Option<RecognitionStats>,
@@ -201,6 +253,18 @@ fn latched_qos() -> QosProfile {
     reliable_qos()
         .durability(Durability::TransientLocal)
         .history(History::KeepLast { depth: 1 })
+}
+
+/// tf2's listeners and broadcasters on `/tf` (`DynamicListenerQoS`): reliable, volatile,
+/// the last 100.
+fn tf_qos() -> QosProfile {
+    reliable_qos().history(History::KeepLast { depth: 100 })
+}
+
+/// tf2's listener on `/tf_static` (`StaticListenerQoS`): reliable, transient local (every
+/// static broadcaster's message, however late the node joins), the last 100.
+fn tf_static_qos() -> QosProfile {
+    tf_qos().durability(Durability::TransientLocal)
 }
 
 /// An error of creating `topic`'s DDS entities.
@@ -245,6 +309,22 @@ fn subscription<M: RosType + DeserializeOwned + 'static>(
         .map_err(topic_error(topic))
 }
 
+/// The server of service `S` named `name`, with ROS's service QoS (reliable, volatile, the
+/// last 10: `rmw_qos_profile_services_default`) and the enhanced request/reply mapping.
+fn server<S: RosService>(
+    node: &mut Node,
+    name: &str,
+) -> Result<Server<S::Request, S::Response>, NodeError> {
+    node.create_server::<S::Request, S::Response>(
+        ServiceMapping::Enhanced,
+        &ros_name(name)?,
+        &ServiceTypeName::new(S::PACKAGE, S::NAME),
+        reliable_qos(),
+        reliable_qos(),
+    )
+    .map_err(topic_error(name))
+}
+
 /// A node with its spinner running on a thread of its own (stopped when dropped).
 pub fn start_node(network: &Network, name: &str) -> Result<Node, NodeError> {
     let ctx = network.context()?;
@@ -272,13 +352,48 @@ enum ImageSubscription {
     Raw(Subscription<Image>),
 }
 
+/// Where the odometry is heard.
+enum OdometryInput {
+    Topic(Subscription<Odometry>),
+    /// `/tf` and `/tf_static` (boxed: the variants the same size).
+    Tf {
+        tf: Subscription<TfMessage>,
+        fixed: Box<Subscription<TfMessage>>,
+    },
+}
+
 struct Inputs {
     images: Vec<ImageSubscription>,
     scan: Subscription<LaserScan>,
-    odometry: Subscription<Odometry>,
+    odometry: OdometryInput,
     detections: Option<Subscription<StringMsg>>,
     initial_pose: Subscription<PoseWithCovarianceStamped>,
     reinitialize: Subscription<Empty>,
+    reinitialize_service: Server<crate::msg::EmptyRequest, EmptyResponse>,
+}
+
+/// The footprints' publisher, in the distribution's Marker layout.
+enum FootprintsPublisher {
+    Jazzy(Publisher<MarkerArray>),
+    Humble(Publisher<humble::MarkerArray>),
+}
+
+impl FootprintsPublisher {
+    fn open(node: &mut Node, topic: &str, distro: RosDistro) -> Result<Self, NodeError> {
+        Ok(match distro {
+            RosDistro::Jazzy => FootprintsPublisher::Jazzy(publisher(node, topic, &latched_qos())?),
+            RosDistro::Humble => {
+                FootprintsPublisher::Humble(publisher(node, topic, &latched_qos())?)
+            }
+        })
+    }
+
+    fn publish(&self, markers: MarkerArray) -> Result<(), NodeError> {
+        match self {
+            FootprintsPublisher::Jazzy(p) => p.publish(markers).map_err(dds),
+            FootprintsPublisher::Humble(p) => p.publish(markers.into()).map_err(dds),
+        }
+    }
 }
 
 struct Outputs {
@@ -289,15 +404,28 @@ struct Outputs {
     tf: Option<Publisher<TfMessage>>,
     /// Kept alive: transient local, for late joiners.
     _map: Option<Publisher<crate::msg::OccupancyGrid>>,
-    _footprints: Publisher<MarkerArray>,
+    _footprints: FootprintsPublisher,
 }
 
 /// Everything waiting on the subscriptions, as inputs (a message that does not parse is
 /// counted and skipped).
 fn drain(inputs: &Inputs, refused: &mut usize) -> Vec<Input> {
     let mut out = vec![];
-    while let Ok(Some((m, _))) = inputs.odometry.take() {
-        out.push(Input::Odometry(Box::new(m)));
+    match &inputs.odometry {
+        OdometryInput::Topic(s) => {
+            while let Ok(Some((m, _))) = s.take() {
+                out.push(Input::Odometry(Box::new(m)));
+            }
+        }
+        OdometryInput::Tf { tf, fixed } => {
+            // The fixed links first: a moving link heard with them reaches the base frame.
+            while let Ok(Some((m, _))) = fixed.take() {
+                out.push(Input::TfStatic(m));
+            }
+            while let Ok(Some((m, _))) = tf.take() {
+                out.push(Input::Tf(m));
+            }
+        }
     }
     if let Some(d) = &inputs.detections {
         while let Ok(Some((m, _))) = d.take() {
@@ -366,12 +494,12 @@ fn detections_of(text: &str) -> Option<(Time, Detections)> {
     Some((stamp, d))
 }
 
-fn open(
+/// The node's subscriptions and its service.
+fn open_inputs(
     node: &mut Node,
     o: &NodeOptionsLive,
-    grid: Option<&OccupancyGrid>,
-    footprints: &FootprintMap,
-) -> Result<(Inputs, Outputs), NodeError> {
+    odometry: &OdometrySource,
+) -> Result<Inputs, NodeError> {
     let t = &o.topics;
     let newest = sensor_qos().history(History::KeepLast { depth: 1 });
     let mut images = vec![];
@@ -382,17 +510,36 @@ fn open(
             ImageSubscription::Raw(subscription(node, topic, &newest)?)
         });
     }
-    let inputs = Inputs {
+    Ok(Inputs {
         images,
         scan: subscription(node, &t.scan, &sensor_qos())?,
-        odometry: subscription(node, &t.odometry, &sensor_qos())?,
+        odometry: match odometry {
+            OdometrySource::Topic => {
+                OdometryInput::Topic(subscription(node, &t.odometry, &sensor_qos())?)
+            }
+            OdometrySource::Tf { .. } => OdometryInput::Tf {
+                tf: subscription(node, "/tf", &tf_qos())?,
+                fixed: Box::new(subscription(node, "/tf_static", &tf_static_qos())?),
+            },
+        },
         detections: match &t.detections {
             Some(d) => Some(subscription(node, d, &reliable_qos())?),
             None => None,
         },
         initial_pose: subscription(node, &t.initial_pose, &reliable_qos())?,
         reinitialize: subscription(node, &t.reinitialize, &reliable_qos())?,
-    };
+        reinitialize_service: server::<EmptyService>(node, &t.reinitialize)?,
+    })
+}
+
+/// The node's publishers, the map and the footprints published (latched).
+fn open_outputs(
+    node: &mut Node,
+    o: &NodeOptionsLive,
+    grid: Option<&OccupancyGrid>,
+    footprints: &FootprintMap,
+) -> Result<Outputs, NodeError> {
+    let t = &o.topics;
     let map = match grid {
         Some(g) => {
             let p = publisher(node, &t.map, &latched_qos())?;
@@ -402,12 +549,10 @@ fn open(
         }
         None => None,
     };
-    let markers = publisher(node, &t.footprints, &latched_qos())?;
+    let markers = FootprintsPublisher::open(node, &t.footprints, t.distro)?;
     let stamp = Time::from_seconds(now_epoch_s());
-    markers
-        .publish(footprint_markers(footprints, stamp, &t.map_frame))
-        .map_err(dds)?;
-    let outputs = Outputs {
+    markers.publish(footprint_markers(footprints, stamp, &t.map_frame))?;
+    Ok(Outputs {
         pose: publisher(node, &t.pose, &latched_qos())?,
         particles: publisher(node, &t.particles, &sensor_qos())?,
         diagnostics: publisher(node, &t.diagnostics, &reliable_qos())?,
@@ -417,14 +562,32 @@ fn open(
             None
         },
         tf: if o.publish_tf {
-            Some(publisher(node, "/tf", &reliable_qos())?)
+            Some(publisher(node, "/tf", &tf_qos())?)
         } else {
             None
         },
         _map: map,
         _footprints: markers,
-    };
-    Ok((inputs, outputs))
+    })
+}
+
+/// Answer every request to the reinitialize service, each once the filter has restarted
+/// over the whole map.
+fn serve_reinitialize(
+    inputs: &Inputs,
+    tracker: &mut LiveTracker,
+    now: f64,
+    report: &mut NodeReport,
+) -> Result<(), NodeError> {
+    while let Ok(Some((id, _))) = inputs.reinitialize_service.receive_request() {
+        tracker.hear(Input::Reinitialize, now)?;
+        report.reinitialize_calls += 1;
+        inputs
+            .reinitialize_service
+            .send_response(id, EmptyResponse::default())
+            .map_err(dds)?;
+    }
+    Ok(())
 }
 
 fn now_epoch_s() -> f64 {
@@ -456,7 +619,8 @@ pub fn run(
         });
     }
     let mut node = start_node(&options.network, &options.node_name)?;
-    let (inputs, outputs) = open(&mut node, options, grid, tracker.footprints())?;
+    let inputs = open_inputs(&mut node, options, &tracker.options().odometry)?;
+    let outputs = open_outputs(&mut node, options, grid, tracker.footprints())?;
     let clock = Instant::now();
     let mut report = NodeReport::default();
     let mut seeder = Nav2Seeder::default();
@@ -477,6 +641,7 @@ pub fn run(
             }
             tracker.hear(input, now)?;
         }
+        serve_reinitialize(&inputs, &mut tracker, now, &mut report)?;
         match tracker.poll(now)? {
             Some(step) => {
                 last_odometry = step.odometry.or(last_odometry);
@@ -586,6 +751,16 @@ fn diagnostics(
         kv("messages refused", report.messages_refused.to_string()),
         kv("restarts", c.restarts.to_string()),
     ];
+    if let OdometrySource::Tf {
+        odom_frame,
+        base_frame,
+    } = &tracker.options().odometry
+    {
+        values.push(kv(
+            &format!("tf from {odom_frame} not reaching {base_frame}"),
+            c.tf_unresolved.to_string(),
+        ));
+    }
     if let Some(s) = last {
         values.extend([
             kv("converged", s.step.converged.to_string()),
@@ -670,6 +845,32 @@ pub fn test_publisher<M: RosType + Serialize>(
     )
 }
 
+/// A robot's TF broadcasters with tf2's QoS: `/tf` (reliable, volatile, the last 100) and
+/// `/tf_static` (reliable, transient local, the last one: `StaticBroadcasterQoS`).
+pub fn test_tf_publishers(
+    node: &mut Node,
+) -> Result<(Publisher<TfMessage>, Publisher<TfMessage>), NodeError> {
+    Ok((
+        publisher(node, "/tf", &tf_qos())?,
+        publisher(node, "/tf_static", &latched_qos())?,
+    ))
+}
+
+/// A client of service `S` named `name` (ROS's service QoS, the enhanced mapping).
+pub fn test_client<S: RosService>(
+    node: &mut Node,
+    name: &str,
+) -> Result<RosClient<S::Request, S::Response>, NodeError> {
+    node.create_client::<S::Request, S::Response>(
+        ServiceMapping::Enhanced,
+        &ros_name(name)?,
+        &ServiceTypeName::new(S::PACKAGE, S::NAME),
+        reliable_qos(),
+        reliable_qos(),
+    )
+    .map_err(topic_error(name))
+}
+
 /// A subscription to `M` on `topic`, reliable and transient local when `latched`.
 pub fn test_subscription<M: RosType + DeserializeOwned + 'static>(
     node: &mut Node,
@@ -685,4 +886,27 @@ pub fn test_subscription<M: RosType + DeserializeOwned + 'static>(
             reliable_qos()
         },
     )
+}
+
+/// Whether `client` has found its service within `timeout` (a reader of its requests and a
+/// writer of replies matched; the node's spinner must run, as [`start_node`]'s does).
+pub fn wait_for_service<Req, Resp>(
+    node: &Node,
+    client: &RosClient<Req, Resp>,
+    timeout: Duration,
+) -> bool
+where
+    Req: ros2_client::Message + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    smol::block_on(smol::future::or(
+        async {
+            client.wait_for_service(node).await;
+            true
+        },
+        async {
+            smol::Timer::after(timeout).await;
+            false
+        },
+    ))
 }
