@@ -158,7 +158,7 @@ pub fn localizability_in_bands(
 /// [`localizability`] of a labeling whose answers can differ from `base`'s (another
 /// labeling of the same signatures, under the same model and samples) only at the
 /// evaluation poses `changed`: those are computed under `groups` and `outcomes`, the others
-/// keep `base`'s values ([`super::reassess`] says which poses an edit can change).
+/// keep `base`'s values ([`mod@super::reassess`] says which poses an edit can change).
 pub fn localizability_changed_at(
     sigs: &FootprintSignatures,
     groups: &LabelGroups,

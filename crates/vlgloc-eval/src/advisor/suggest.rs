@@ -1,6 +1,6 @@
 //! Suggestions: candidate label edits ([`candidates`]), each evaluated by recomputing the
 //! localizability of the map after it on the same signatures, at the poses it can change
-//! ([`reassess`](super::reassess::reassess)), ranked by gain per edited footprint.
+//! ([`reassess`]), ranked by gain per edited footprint.
 //!
 //! The search is exhaustive over single edits from the candidate generator, and greedy over
 //! sequences: [`suggest`] ranks every single edit against the map as it is; applying the
