@@ -3,7 +3,7 @@
 //! two-faced fixture on the correct sides, the full depth for one face, ids kept, extra
 //! columns as properties; replace by default, `--merge` only the plan's fixtures,
 //! `--dry-run` writes nothing; a bad row names its line and column and writes nothing; the
-//! example under `maps/plans/` rebuilds the demo store; 500 gondolas import whole (their speed
+//! example `maps/demo-store/plan.csv` rebuilds the demo store; 500 gondolas import whole (their speed
 //! is `cargo bench --bench plan_import`'s); and the
 //! same over `POST /api/maps/{name}/plan` with the rules of every map change.
 
@@ -431,7 +431,7 @@ fn shapes(footprints: &[Footprint]) -> Vec<(String, Vec<[i64; 2]>)> {
 
 #[test]
 fn the_example_plan_imports_cleanly_and_rebuilds_the_demo_store() {
-    let example = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/plans/example-plan.csv");
+    let example = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store/plan.csv");
     let (_tmp, dir) = demo_copy();
     let demo = MapDir::load(&dir).unwrap().footprints;
     let out = common::vlgloc_ok(&[
@@ -567,7 +567,7 @@ mod server {
 
     fn example() -> String {
         std::fs::read_to_string(
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/plans/example-plan.csv"),
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/demo-store/plan.csv"),
         )
         .unwrap()
     }

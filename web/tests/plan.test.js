@@ -19,7 +19,7 @@ after(async () => {
 });
 
 const T = { timeout: 120_000 };
-const EXAMPLE = fs.readFileSync(path.join(REPO, 'maps', 'plans', 'example-plan.csv'));
+const EXAMPLE = fs.readFileSync(path.join(REPO, 'maps', 'demo-store', 'plan.csv'));
 
 const count = (page, kind) => page.getByTestId(`plan-${kind}`).getAttribute('data-count').then(Number);
 
