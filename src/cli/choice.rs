@@ -140,6 +140,11 @@ impl Choice for Search {
             "basins",
             "then the 16 strongest basins over the whole map refined too, and the answer's ambiguity weighed against them",
         ),
+        (
+            Search::BranchAndBound,
+            "branch-and-bound",
+            "then branch and bound over every cell × 2° heading finds the basins (the scan's bound exact, the vision's from the hypotheses), refined and weighed as with basins",
+        ),
     ];
 }
 

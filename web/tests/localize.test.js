@@ -282,15 +282,18 @@ test('the answer a robot acts on: refined pose, 3-σ ellipse, modes, and the amb
   // The whole map's basins: asked for, said in the answer and the panel.
   assert.equal(req.postDataJSON().search, undefined, 'the sampled search by default');
   assert.equal(result.search, 'sampled');
-  await page.getByTestId('loc-basins').check();
-  const withBasins = await run(page);
-  assert.equal(withBasins.req.postDataJSON().search, 'basins');
-  const basinsAnswer = await withBasins.res.json();
-  assert.equal(basinsAnswer.search, 'basins');
-  assert.ok(basinsAnswer.mode_count >= result.mode_count);
-  assert.equal(await page.getByTestId('loc-modes').getAttribute('data-search'), 'basins');
-  assert.match(await page.getByTestId('loc-modes').textContent(), /over the whole map/);
-  await page.getByTestId('loc-basins').uncheck();
+  for (const search of ['basins', 'branch-and-bound']) {
+    await page.getByTestId('loc-search').selectOption(search);
+    const other = await run(page);
+    assert.equal(other.req.postDataJSON().search, search);
+    const answer = await other.res.json();
+    assert.equal(answer.search, search);
+    assert.ok(answer.mode_count >= result.mode_count);
+    assert.equal(await page.getByTestId('loc-modes').getAttribute('data-search'), search);
+    assert.match(await page.getByTestId('loc-modes').textContent(), new RegExp(`over the whole map \\(search: ${search}\\)`));
+    if (search === 'branch-and-bound') assert.ok(answer.branch_bound.roots > 0, 'the search says what it did');
+  }
+  await page.getByTestId('loc-search').selectOption('sampled');
 
   // Refinement off: the paper's sampled answer, no global marker.
   await page.getByTestId('loc-refine').uncheck();

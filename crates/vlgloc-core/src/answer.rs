@@ -73,8 +73,12 @@ pub struct LocalizationAnswer {
     /// with `search: basins`, which computes them all).
     pub bounded: Option<BoundedStats>,
     /// The search that ran: `sampled` (the paper's, the default; always in vision mode and
-    /// with `--no-refine`) or `basins` (`--search basins`, scan and fused modes).
+    /// with `--no-refine`), `basins` or `branch-and-bound` (`--search`, scan and fused
+    /// modes).
     pub search: localizer::Search,
+    /// `branch-and-bound`: roots bounded, nodes expanded, lattice poses scored, the best M.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub branch_bound: Option<crate::mcl::branch_bound::BranchBoundStats>,
     pub hypotheses: usize,
     pub seed: u64,
     pub exclude_labels: Vec<String>,
@@ -240,6 +244,7 @@ impl LocalizationAnswer {
             refinement: result.refinement.clone(),
             bounded: result.bounded.clone(),
             search: result.search,
+            branch_bound: result.branch_bound.clone(),
             hypotheses: result.hypotheses,
             seed: result.seed,
             exclude_labels: query.exclude_labels.clone(),

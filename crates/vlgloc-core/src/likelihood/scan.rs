@@ -298,6 +298,27 @@ impl PreparedScan {
             .collect()
     }
 
+    /// The scan in the grid's own terms, for searches that walk the grid's cells
+    /// ([`crate::mcl::branch_bound`]).
+    pub fn grid(&self) -> ScanGrid<'_> {
+        ScanGrid {
+            log_pz: &self.log_pz[..self.width * self.height],
+            log_pz_off_map: self.log_pz_off_map,
+            width: self.width,
+            height: self.height,
+            endpoints_cells: &self.endpoints_cells,
+            origin: [self.origin[0] as f64, self.origin[1] as f64],
+            origin_yaw: self.origin_yaw as f64,
+            resolution_m: 1.0 / self.inv_resolution as f64,
+        }
+    }
+
+    /// What the log pz table depends on besides the field: the model and `range_max`
+    /// (scans with the same key share tables derived from it).
+    pub fn table_key(&self) -> (ScanModelParams, f64) {
+        self.table_for
+    }
+
     /// Number of beams that enter the likelihood.
     pub fn beams_used(&self) -> usize {
         self.endpoints_cells.len()
@@ -324,6 +345,45 @@ impl PreparedScan {
         // sum|; 4·n²·ε·max|v| bounds it with room to spare.
         let margin = 4.0 * n * n * f32::EPSILON as f64 * lo.abs().max(hi.abs()) / n + 1e-6;
         (lo - margin, hi + margin)
+    }
+}
+
+/// A [`PreparedScan`] as grid cells: log pz per cell (row-major, `width × height`), the
+/// value off the map, and the beams' end points in the robot frame in cells. A robot at grid
+/// coordinates (gx, gy) (cells from the grid's origin along its axes) turned by θ − yaw
+/// puts beam e in the cell ⌊(gx, gy) + R(θ − yaw)·e⌋.
+#[derive(Clone, Copy, Debug)]
+pub struct ScanGrid<'a> {
+    pub log_pz: &'a [f32],
+    pub log_pz_off_map: f32,
+    pub width: usize,
+    pub height: usize,
+    pub endpoints_cells: &'a [[f32; 2]],
+    pub origin: [f64; 2],
+    pub origin_yaw: f64,
+    pub resolution_m: f64,
+}
+
+impl ScanGrid<'_> {
+    /// The map-frame pose of grid coordinates (gx, gy) and grid heading `theta_grid`.
+    pub fn pose_of(&self, gx: f64, gy: f64, theta_grid: f64) -> Pose2 {
+        let (s, c) = self.origin_yaw.sin_cos();
+        let (dx, dy) = (gx * self.resolution_m, gy * self.resolution_m);
+        Pose2 {
+            x: self.origin[0] + c * dx - s * dy,
+            y: self.origin[1] + s * dx + c * dy,
+            theta: crate::geometry::wrap_angle(theta_grid + self.origin_yaw),
+        }
+    }
+
+    /// The grid coordinates of a map-frame position.
+    pub fn grid_of(&self, x: f64, y: f64) -> [f64; 2] {
+        let (s, c) = self.origin_yaw.sin_cos();
+        let (dx, dy) = (x - self.origin[0], y - self.origin[1]);
+        [
+            (c * dx + s * dy) / self.resolution_m,
+            (-s * dx + c * dy) / self.resolution_m,
+        ]
     }
 }
 

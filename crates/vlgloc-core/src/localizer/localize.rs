@@ -10,16 +10,16 @@ use super::{PreparedMap, Query, Search};
 use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Objective;
 use crate::likelihood::scan::ContinuousScan;
-use crate::likelihood::scan::PreparedScan;
+use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
 use crate::likelihood::vision::{consistency_score_of_sets, vision_log_likelihood};
 use crate::map::{FootprintMap, LabelId, LabelTable};
 use crate::mcl::basins::{BASINS, INDEPENDENT_BEAMS, map_wide_basins, mass_scores};
 use crate::mcl::bounded::{BoundedStats, bounded_fused_scan, fill_for_display};
+use crate::mcl::branch_bound::{BranchBound, BranchBoundStats, VisionInputs};
 use crate::mcl::covariance::Covariance;
 use crate::mcl::estimate::{Estimate, EstimateOptions, Estimator, Rescored, estimate};
 use crate::mcl::heatmap::Heatmap;
 use crate::mcl::modes::CANDIDATES;
-use crate::mcl::refine::RefineParams;
 use crate::mcl::rescore::{rescore, rescore_candidates};
 use crate::mcl::scoring::{HypothesisScores, mean_score, scan_log_likelihoods_until};
 use crate::observation::ResolvedDetections;
@@ -57,9 +57,11 @@ pub struct Localization {
     pub refinement: Option<Refinement>,
     /// Fused mode without `exhaustive`: how many scan likelihoods were computed.
     pub bounded: Option<BoundedStats>,
-    /// The search that ran ([`Search`]): `basins` only where it applies (scan and fused,
-    /// refined), else `sampled`.
+    /// The search that ran ([`Search`]): `basins` or `branch-and-bound` only where it
+    /// applies (scan and fused, refined), else `sampled`.
     pub search: Search,
+    /// `branch-and-bound`: what the search over the lattice did.
+    pub branch_bound: Option<BranchBoundStats>,
     /// Conditions the operator should know about (e.g. no usable label).
     pub warnings: Vec<String>,
     /// The mode the answer lies in (an index into `estimate.modes`): the global estimate's,
@@ -120,9 +122,23 @@ pub fn localize(
     let (mut estimate, sampling_floor) = chosen;
     let t = Instant::now();
     let search = searched_by(query, &inputs);
-    let competitors = match search {
-        Search::Basins => add_basins(query, &inputs, &scores, &hypotheses, &mut estimate),
-        Search::Sampled => 0,
+    let (competitors, branch_bound) = match search {
+        Search::Basins => (
+            add_basins(query, &inputs, &scores, &hypotheses, &mut estimate),
+            None,
+        ),
+        Search::BranchAndBound => {
+            let (added, stats) = add_lattice_basins(
+                prepared,
+                query,
+                &inputs,
+                &scores,
+                &hypotheses,
+                &mut estimate,
+            );
+            (added, Some(stats))
+        }
+        Search::Sampled => (0, None),
     };
     timings.basins_ms = ms(t);
     let t = Instant::now();
@@ -148,6 +164,7 @@ pub fn localize(
     timings.layers_ms = ms(t);
     let stages = Stages {
         search,
+        branch_bound,
         inputs,
         scores,
         estimate,
@@ -314,6 +331,50 @@ fn add_basins(
     let temper = INDEPENDENT_BEAMS / prepared_scan.beams_used().max(1) as f64;
     let mass = mass_scores(vision, scan, temper.min(1.0));
     est.add_competitors(map_wide_basins(hypotheses, &mass, BASINS))
+}
+
+/// The basins branch and bound finds over the pose lattice, added to `est`'s modes as
+/// competitors of the answer ([`crate::mcl::branch_bound`]); how many were new, and what
+/// the search did.
+fn add_lattice_basins(
+    prepared: &PreparedMap,
+    query: &Query,
+    inputs: &Inputs,
+    scores: &Scores,
+    hypotheses: &[Pose2f],
+    est: &mut Estimate,
+) -> (usize, BranchBoundStats) {
+    let Some(prepared_scan) = &inputs.prepared_scan else {
+        return (0, BranchBoundStats::default());
+    };
+    let temper = (INDEPENDENT_BEAMS / prepared_scan.beams_used().max(1) as f64).min(1.0);
+    let score_at = |p: Pose2f| -> u32 { scores.term.as_ref().map_or(0, |t| t.score_at(p)) };
+    let vision_of = |s: u32| scores.vision_log_likelihood(query.alpha, s);
+    let (vision_scores, _, _) = scores.vision(query.alpha);
+    let vision = vision_scores.map(|scores| VisionInputs {
+        scores,
+        vision_of: &vision_of,
+        score_at: &score_at,
+    });
+    let at_estimate: Pose2f = est.pose.into();
+    let known_best = vision
+        .as_ref()
+        .map_or(0.0, |v| (v.vision_of)((v.score_at)(at_estimate)))
+        + temper * scan_log_likelihood(prepared_scan, at_estimate) as f64;
+    let pyramid = prepared.pyramid_for(prepared_scan);
+    let search = BranchBound {
+        scan: prepared_scan,
+        pyramid: &pyramid,
+        space: &prepared.space,
+        hypotheses,
+        vision,
+        temper,
+        lambda: (inputs.objective == Objective::Fused).then_some(query.lambda),
+        known_best,
+        cancel: &query.cancel,
+    };
+    let (basins, stats) = search.basins(BASINS);
+    (est.add_competitors(basins), stats)
 }
 
 /// Every hypothesis scored: S (and with extents T), and the scan term.
@@ -571,15 +632,7 @@ fn refine(
         lambda: query.lambda,
         floor: Covariance::ZERO,
     };
-    let params = RefineParams {
-        starts: query.refine_params.starts + competitors,
-        ..query.refine_params
-    };
-    let refine_inputs = RefineInputs {
-        params: &params,
-        ..refine_inputs
-    };
-    let refinement = refine_estimate(&refine_inputs, &est);
+    let refinement = refine_estimate(&refine_inputs, &est, competitors);
     if let Some(r) = &refinement {
         let optima = refined_optima(&est, r);
         est.reweigh_modes(&optima);
@@ -590,6 +643,7 @@ fn refine(
 /// What the stages produced, before it becomes a [`Localization`].
 struct Stages<'p> {
     search: Search,
+    branch_bound: Option<BranchBoundStats>,
     inputs: Inputs,
     scores: Scores<'p>,
     estimate: Estimate,
@@ -683,6 +737,7 @@ impl Stages<'_> {
             refinement,
             bounded: scores.bounded,
             search: self.search,
+            branch_bound: self.branch_bound,
             warnings: inputs.warnings,
             chosen_mode: answer_mode.chosen,
             ambiguous: answer_mode.ambiguous,

@@ -4,8 +4,9 @@
 
 use super::query::VisibilityBackend;
 use crate::geometry::Aabb;
-use crate::likelihood::scan::{LikelihoodField, ScanModelParams};
+use crate::likelihood::scan::{LikelihoodField, PreparedScan, ScanModelParams};
 use crate::map::MapDir;
+use crate::mcl::branch_bound::Pyramid;
 use crate::mcl::hypotheses::HypothesisSpace;
 use crate::visibility::exact::ExactVisibility;
 use crate::visibility::scene::{Scene, WallOcclusion};
@@ -72,7 +73,12 @@ pub struct PreparedMap {
     /// The last sampled hypothesis set, (H, seed) → poses: reruns with another mode or label
     /// exclusion (ablations) skip resampling.
     pub(super) last_hypotheses: std::sync::Mutex<Option<SampledHypotheses>>,
+    /// The last scan model's max-pooled log pz tables for `--search branch-and-bound`
+    /// (~26 MB on a 120 m × 84 m grid at 5 cm), built on first use.
+    pub(super) last_pyramid: std::sync::Mutex<Option<(ScanTableKey, Arc<Pyramid>)>>,
 }
+
+type ScanTableKey = (ScanModelParams, f64);
 
 impl PreparedMap {
     pub fn new(map: &MapDir, options: &PrepareOptions) -> Result<PreparedMap> {
@@ -97,6 +103,21 @@ impl PreparedMap {
             (map.occupancy.as_ref()).map(|g| LikelihoodField::new(g, options.max_occ_dist_m))
         });
         parts.finish(map, options, table, field, timings, t0)
+    }
+
+    /// The max-pooled log pz tables of `scan`'s model on this map's field (the last model's
+    /// are kept: a server's queries and a session's frames share them).
+    pub fn pyramid_for(&self, scan: &PreparedScan) -> Arc<Pyramid> {
+        let key = scan.table_key();
+        let mut last = self.last_pyramid.lock().unwrap();
+        if let Some((k, p)) = &*last
+            && *k == key
+        {
+            return p.clone();
+        }
+        let pyramid = Arc::new(Pyramid::new(&scan.grid()));
+        *last = Some((key, pyramid.clone()));
+        pyramid
     }
 
     /// The H hypotheses of `seed` (a pure function of both; the last set is kept).
@@ -320,6 +341,7 @@ impl Geometry {
             timings,
             scenes: [Some(self.scene), occluded_scene],
             last_hypotheses: Default::default(),
+            last_pyramid: Default::default(),
         })
     }
 }

@@ -345,6 +345,7 @@ fn read_file(
         timings,
         scenes: [Some(scene), occluded_scene],
         last_hypotheses: Default::default(),
+        last_pyramid: Default::default(),
     };
     Ok((prepared, len))
 }

@@ -38,6 +38,12 @@ pub enum Search {
     /// answer's ambiguity weighed against all of them. Not yet the default: on the demo
     /// store it calls some right answers ambiguous (docs/benchmarks.md).
     Basins,
+    /// Sampled, then branch and bound over the lattice of grid cells × 2° headings
+    /// ([`crate::mcl::branch_bound`]): the scan's bound exact per node, the vision's from
+    /// the hypotheses; the strongest basins refined and weighed against the answer as with
+    /// `basins`, found wherever they lie rather than where samples happened to land.
+    #[serde(rename = "branch-and-bound")]
+    BranchAndBound,
 }
 
 impl std::fmt::Display for Search {
@@ -45,6 +51,7 @@ impl std::fmt::Display for Search {
         f.write_str(match self {
             Search::Sampled => "sampled",
             Search::Basins => "basins",
+            Search::BranchAndBound => "branch-and-bound",
         })
     }
 }

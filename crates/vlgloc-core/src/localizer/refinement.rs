@@ -52,16 +52,23 @@ pub(crate) struct RefineInputs<'a> {
     pub floor: Covariance,
 }
 
-/// Refine `est` and the best members of the next strongest modes; the winner maximises the
-/// query's objective with the refined scan term (vision: its value at the start).
-pub(crate) fn refine_estimate(inputs: &RefineInputs, est: &Estimate) -> Option<Refinement> {
+/// Refine `est` and the best members of the next strongest modes, and of every one of the
+/// last `competitors` modes (the basins a search added after the sampled ones); the winner
+/// maximises the query's objective with the refined scan term (vision: its value at the
+/// start).
+pub(crate) fn refine_estimate(
+    inputs: &RefineInputs,
+    est: &Estimate,
+    competitors: usize,
+) -> Option<Refinement> {
     if inputs.scan.beams() == 0 {
         return None;
     }
+    let sampled = est.modes.len().saturating_sub(competitors);
     let mut starts: Vec<Pose2> = vec![est.pose];
     for (k, m) in est.modes.iter().enumerate() {
-        if starts.len() >= inputs.params.starts.max(1) {
-            break;
+        if k < sampled && starts.len() >= inputs.params.starts.max(1) {
+            continue;
         }
         if Some(k) == est.chosen_mode {
             continue;

@@ -10,10 +10,12 @@
 //! (S), `scan_log_likelihoods` (log p(Z_s|x)), `vision_and_extent_scores` (S and T),
 //! `fused_vision_scores` (T = D·S + E + C) — and its `_until` twin takes a `Cancel` and
 //! stops early when it fires. [`bounded`] computes the scan term only where the fused
-//! objective's bound still needs it.
+//! objective's bound still needs it; [`basins`] and [`branch_bound`] find the competing
+//! basins over the whole map, from the samples and from the pose lattice.
 
 pub mod basins;
 pub mod bounded;
+pub mod branch_bound;
 pub mod covariance;
 pub mod estimate;
 pub mod extent_scoring;

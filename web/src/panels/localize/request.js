@@ -22,7 +22,8 @@ export function buildRequest(input) {
   const estimator = $('loc-estimator').value;
   if (estimator) opts.estimator = estimator;
   if (!$('loc-refine').checked) opts.refine = false;
-  if ($('loc-basins').checked) opts.search = 'basins';
+  const search = $('loc-search').value;
+  if (search !== 'sampled') opts.search = search;
   const excluded = input.excluded();
   if (excluded.length) opts.exclude_labels = excluded;
   const excludeMode = $('loc-exclude-mode').value;

@@ -46,7 +46,7 @@ export function summaryLines(run) {
       el(
         'div',
         { class: 'line', 'data-testid': 'loc-modes', 'data-count': r.mode_count, 'data-search': r.search },
-        `${r.mode_count} mode${r.mode_count === 1 ? '' : 's'} ${r.search === 'basins' ? 'over the whole map (search: basins)' : 'among the best hypotheses'}: ` +
+        `${r.mode_count} mode${r.mode_count === 1 ? '' : 's'} ${r.search === 'sampled' ? 'among the best hypotheses' : `over the whole map (search: ${r.search})`}: ` +
           r.modes.map((m) => `${Math.round(100 * m.share)}%${m.chosen ? ' (answer)' : ''}`).join(', '),
       ),
     );

@@ -22,7 +22,7 @@ pub(super) const HELD_OUT_LAYOUT: u64 = 11;
 /// per frame at most 1.5× the paper's store's.
 const GOAL_FUSED_SHARE: f64 = 29.0 / 30.0;
 const GOAL_TIME_RATIO: f64 = 1.5;
-const SEARCHES: [Search; 2] = [Search::Sampled, Search::Basins];
+const SEARCHES: [Search; 3] = [Search::Sampled, Search::Basins, Search::BranchAndBound];
 
 /// The answers of one layout under one search.
 pub(super) struct AnswerRun {
