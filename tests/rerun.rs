@@ -338,6 +338,12 @@ fn a_localization_recording_holds_every_layer() {
         );
     }
     assert_eq!(count(&d, "settings", "TextDocument:text"), 1);
+    let settings = texts(&path, "settings", "TextDocument:text");
+    assert!(
+        settings[0].contains("**Search** sampled"),
+        "{}",
+        settings[0]
+    );
     rrd_verify(&path);
 }
 

@@ -16,10 +16,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use vlgloc::dataset::format::{Dataset, FrameRecord};
-use vlgloc::eval::drives::{prepare_for_tracking, track_frames};
+use vlgloc::eval::drives::{TrackReport, prepare_for_tracking, track_frames};
 use vlgloc::geometry::Pose2;
 use vlgloc::likelihood::Objective;
-use vlgloc::localizer::TrackingOptions;
+use vlgloc::localizer::{PreparedMap, TrackingOptions};
+use vlgloc::map::MapDir;
 use vlgloc::mcl::particle_filter::FilterParams;
 use vlgloc::ros2::convert::{laser_scan_msg, odometry_msg, odometry_of, scan_of};
 use vlgloc::ros2::live::{LiveOptions, LiveStep, LiveTracker, OdometrySource};
@@ -54,6 +55,25 @@ fn tracking_options() -> TrackingOptions {
         },
         ..Default::default()
     }
+}
+
+/// What `vlgloc track` gives for `frames` of the demo drive under `options`: the poses the
+/// node must give from the same data and seed.
+fn expected_track(
+    map: &MapDir,
+    prepared: &Arc<PreparedMap>,
+    options: &TrackingOptions,
+    frames: &[FrameRecord],
+) -> TrackReport {
+    track_frames(
+        "demo drive",
+        &map.footprints,
+        prepared.clone(),
+        options.clone(),
+        &as_received(frames),
+        &mut |_, _| {},
+    )
+    .unwrap()
 }
 
 /// A domain id no other test of this run uses (and, for runs whose process ids differ
@@ -242,15 +262,7 @@ fn latched<M: vlgloc::ros2::msg::RosType + serde::de::DeserializeOwned + 'static
 fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
     let ds = demo_drive();
     let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
-    let expected = track_frames(
-        "demo drive",
-        &map.footprints,
-        prepared.clone(),
-        tracking_options(),
-        &as_received(&ds.frames),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let expected = expected_track(&map, &prepared, &tracking_options(), &ds.frames);
 
     let net = network(0);
     let live = LiveOptions {
@@ -393,15 +405,7 @@ fn lockstep_live(odometry: OdometrySource) -> LiveOptions {
 fn odometry_from_tf_gives_the_poses_the_odometry_topic_gives() {
     let ds = demo_drive();
     let (map, prepared) = prepare_for_tracking(&ds, Objective::Fused).unwrap();
-    let expected = track_frames(
-        "demo drive",
-        &map.footprints,
-        prepared.clone(),
-        tracking_options(),
-        &as_received(&ds.frames),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let expected = expected_track(&map, &prepared, &tracking_options(), &ds.frames);
     let live = lockstep_live(OdometrySource::Tf {
         odom_frame: "odom".into(),
         base_frame: "base_link".into(),
@@ -897,15 +901,7 @@ fn a_robot_on_cyclone_dds_gets_the_poses_vlgloc_track_gives() {
         objective: Objective::Scan,
         ..tracking_options()
     };
-    let expected = track_frames(
-        "demo drive",
-        &map.footprints,
-        prepared.clone(),
-        options.clone(),
-        &as_received(&ds.frames[..N]),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let expected = expected_track(&map, &prepared, &options, &ds.frames[..N]);
     let live = LiveOptions {
         odometry_wait_s: 10.0,
         ..LiveOptions::default()

@@ -370,7 +370,7 @@ mod tests {
         check::<Objective>(3);
         check::<Estimator>(4);
         check::<VisibilityBackend>(2);
-        check::<Search>(2);
+        check::<Search>(3);
         check::<ExcludeMode>(2);
         check::<Env>(8);
         check::<Method>(14);

@@ -60,7 +60,8 @@ pub struct LocalizeRequest {
     pub refine: Option<bool>,
     /// Fused mode: compute the scan likelihood of every hypothesis (default false).
     pub exhaustive: Option<bool>,
-    /// `sampled` (the paper's, default) or `basins`, as `vlgloc localize --search`.
+    /// `sampled` (the paper's, default), `basins` or `branch-and-bound`, as `vlgloc localize
+    /// --search`.
     pub search: Option<Search>,
     pub visibility: Option<VisibilityBackend>,
     /// Heatmap cell, metres; at most `--max-heatmap-cells` cells over the map. Default

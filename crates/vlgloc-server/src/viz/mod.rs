@@ -14,7 +14,7 @@
 //! | `localization/modes` | Points2D | the modes among the best hypotheses, sized by share |
 //! | `localization/rays/{estimate,ground_truth}` | LineStrips2D | every camera ray |
 //! | `cameras/<name>/image`, `cameras/<name>/labels` | EncodedImage, TextDocument | what each camera saw and what the map predicts |
-//! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, timings |
+//! | `settings` | TextDocument | mode, hypotheses, seed, exclusions, recognizer, the search that ran (branch and bound: roots, nodes, lattice poses), timings |
 //! | `eval/…` on timeline `frame` | Arrows2D, Scalars | `vlgloc eval`: estimates and errors per method |
 //! | `advisor/localizability`, `advisor/suggestions` | EncodedImage (PNG), TextDocument | `vlgloc advise`: expected error per position, the ranked suggestions |
 //! | `tracking/…` on timeline `frame` | Points2D, Arrows2D, LineStrips2D, Ellipses2D, StateChange, Scalars, TextDocument | `vlgloc track` and `vlgloc ros2 --rerun`: particles, estimate and truth with trails, ellipse, the state (`tracking/state`: converged, ambiguous, recovering, lost; a state timeline in the layout), error, the global hypotheses a lost filter injected (`tracking/injected_count`), the motion noise, the recovery and the vision likelihood (`tracking/settings`) ([`tracking_record`]) |

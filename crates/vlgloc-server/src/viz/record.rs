@@ -9,8 +9,8 @@ use rerun::blueprint::{
 };
 use vlgloc_core::geometry::Pose2;
 use vlgloc_core::likelihood::Objective;
-use vlgloc_core::localizer::Layers;
 use vlgloc_core::localizer::extents::{ExtentRay, ReportedExtent};
+use vlgloc_core::localizer::{Layers, Localization};
 use vlgloc_core::map::MapDir;
 use vlgloc_core::mcl::heatmap::{Heatmap, colour_ramp};
 use vlgloc_core::visibility::{RayHit, RayTrace};
@@ -715,14 +715,26 @@ fn settings_markdown(r: &LocalizationRecord) -> String {
             ""
         }
     ));
+    md.push_str(&search_line(res));
     for w in &res.warnings {
         md.push_str(&format!("⚠ {w}\n\n"));
     }
     md.push_str(&format!(
-        "**Timings (ms)** sample {:.1} · vision {:.1} · scan {:.1} · estimate {:.1} · refine {:.1} · heatmap {:.1} · layers {:.1} · total {:.1}\n",
-        t.sample_ms, t.vision_ms, t.scan_ms, t.estimate_ms, t.refine_ms, t.heatmap_ms, t.layers_ms, t.total_ms
+        "**Timings (ms)** sample {:.1} · vision {:.1} · scan {:.1} · estimate {:.1} · search {:.1} · refine {:.1} · heatmap {:.1} · layers {:.1} · total {:.1}\n",
+        t.sample_ms, t.vision_ms, t.scan_ms, t.estimate_ms, t.basins_ms, t.refine_ms, t.heatmap_ms, t.layers_ms, t.total_ms
     ));
     md
+}
+
+/// Which search found the answer's competitors, and what branch and bound did.
+fn search_line(res: &Localization) -> String {
+    match &res.branch_bound {
+        Some(b) => format!(
+            "**Search** {}: {} roots, {} nodes expanded, {} lattice poses scored (best mass score {:.2})\n\n",
+            res.search, b.roots, b.expanded, b.leaves, b.best_mass_score
+        ),
+        None => format!("**Search** {}\n\n", res.search),
+    }
 }
 
 /// `vlgloc eval`: the map, then per frame (timeline `frame`) the ground truth, each method's
