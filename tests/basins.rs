@@ -93,7 +93,11 @@ fn branch_and_bound_finds_the_aisle_no_sample_came_near() {
             a.ambiguous()
         );
     }
+    let before = prepared.memory_bytes();
     let lattice = answer(Search::BranchAndBound);
+    // The pooled tables it keeps (6 byte tables of the 2,432 × 1,712 grid, ~27 MB) count
+    // in what a cache of prepared maps holds.
+    assert!(prepared.memory_bytes() > before + 20_000_000);
     assert_eq!(lattice.search, Search::BranchAndBound);
     let e = lattice.pose().translation_error_m(&truth);
     assert!(e <= 0.1, "branch and bound: {e:.2} m off");

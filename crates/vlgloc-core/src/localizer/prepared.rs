@@ -74,7 +74,7 @@ pub struct PreparedMap {
     /// exclusion (ablations) skip resampling.
     pub(super) last_hypotheses: std::sync::Mutex<Option<SampledHypotheses>>,
     /// The last scan model's max-pooled log pz tables for `--search branch-and-bound`
-    /// (~26 MB on a 120 m × 84 m grid at 5 cm), built on first use.
+    /// (~27 MB on the supermarket's 122 m × 86 m grid at 5 cm), built on first use.
     pub(super) last_pyramid: std::sync::Mutex<Option<(ScanTableKey, Arc<Pyramid>)>>,
 }
 
@@ -138,7 +138,8 @@ impl PreparedMap {
     }
 
     /// Heap bytes held, approximately (the table, the exact geometry, the likelihood field,
-    /// the hypothesis region, the last hypothesis set): what a cache of prepared maps counts.
+    /// the hypothesis region, the last hypothesis set, branch and bound's pooled tables):
+    /// what a cache of prepared maps counts.
     pub fn memory_bytes(&self) -> usize {
         let occluded = match &self.occluded {
             Some(o) if !Arc::ptr_eq(o, &self.exact) => o.memory_bytes(),
@@ -162,6 +163,7 @@ impl PreparedMap {
             + self.field.as_ref().map_or(0, LikelihoodField::memory_bytes)
             + self.space.memory_bytes()
             + hypotheses
+            + (self.last_pyramid.lock().unwrap().as_ref()).map_or(0, |(_, p)| p.memory_bytes())
     }
 
     /// The fast table when built, else exact casting.
