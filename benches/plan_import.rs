@@ -10,31 +10,13 @@ use vlgloc::limits::Limits;
 use vlgloc::map::plan::{PlanOptions, import_plan, parse_plan};
 use vlgloc::map::versions::{BasedOn, SavePolicy};
 
-/// `n` gondolas in rows; `tag` changes every label (so each import writes a new version).
-fn gondolas(n: usize, tag: &str) -> String {
-    let mut text = String::from("id,x,y,length_m,depth_m,angle_deg,front,back,aisle\n");
-    for i in 0..n {
-        let (col, row) = (i % 25, i / 25);
-        let labels = |face: &str| {
-            (1..=4)
-                .map(|k| format!("{face} {tag} {i} {k}"))
-                .collect::<Vec<_>>()
-                .join("|")
-        };
-        text.push_str(&format!(
-            "g{i},{},{},12,1.2,0,{},{},{row}\n",
-            7.0 + 14.0 * col as f64,
-            2.0 + 4.0 * row as f64,
-            labels("front"),
-            labels("back")
-        ));
-    }
-    text
-}
+#[path = "../tests/common/plans.rs"]
+mod plans;
+use plans::gondolas;
 
 fn import(c: &mut Criterion) {
     let limits = Limits::default();
-    let plans = [gondolas(500, "a"), gondolas(500, "b")];
+    let plans = [gondolas(500, " a"), gondolas(500, " b")];
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("store");
     std::fs::create_dir(&dir).unwrap();

@@ -468,35 +468,13 @@ fn the_example_plan_imports_cleanly_and_rebuilds_the_demo_store() {
     );
 }
 
-/// `n` gondolas of 12 m in rows, 4 segments per face: 8 footprints each.
-fn gondolas(n: usize) -> String {
-    let mut text = format!("{HEADER},aisle\n");
-    for i in 0..n {
-        let (col, row) = (i % 25, i / 25);
-        let labels = |face: &str| {
-            (1..=4)
-                .map(|k| format!("{face} {i} {k}"))
-                .collect::<Vec<_>>()
-                .join("|")
-        };
-        text.push_str(&format!(
-            "g{i},{},{},12,1.2,0,{},{},{row}\n",
-            7.0 + 14.0 * col as f64,
-            2.0 + 4.0 * row as f64,
-            labels("front"),
-            labels("back")
-        ));
-    }
-    text
-}
-
 #[test]
 fn five_hundred_gondolas_import_whole() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("supermarket");
     std::fs::create_dir(&dir).unwrap();
     let plan_file = tmp.path().join("plan.csv");
-    std::fs::write(&plan_file, gondolas(500)).unwrap();
+    std::fs::write(&plan_file, common::plans::gondolas(500, "")).unwrap();
     let out = common::vlgloc_ok(&[
         "import".as_ref(),
         "plan".as_ref(),

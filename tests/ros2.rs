@@ -242,6 +242,13 @@ impl Robot {
     }
 }
 
+/// Every footprint's label, in the map's order: the text markers the node must publish.
+fn footprint_labels(map: &MapDir) -> Vec<&str> {
+    (map.footprints.footprints.iter())
+        .map(|f| f.label.as_str())
+        .collect()
+}
+
 /// The first message on a latched (transient local) topic, for a subscriber joining late.
 fn latched<M: vlgloc::ros2::msg::RosType + serde::de::DeserializeOwned + 'static>(
     robot: &mut vlgloc::ros2::node::RosNode,
@@ -320,13 +327,7 @@ fn the_node_on_the_wire_gives_the_poses_vlgloc_track_gives() {
         .filter(|m| m.ns == "labels")
         .map(|m| m.text.as_str())
         .collect();
-    let labels: Vec<&str> = map
-        .footprints
-        .footprints
-        .iter()
-        .map(|f| f.label.as_str())
-        .collect();
-    assert_eq!(texts, labels);
+    assert_eq!(texts, footprint_labels(&map));
     assert!(
         markers
             .markers
@@ -589,13 +590,7 @@ fn a_humble_subscriber_reads_the_footprints_in_humbles_marker_layout() {
         .filter(|m| m.ns == "labels")
         .map(|m| m.text.as_str())
         .collect();
-    let labels: Vec<&str> = map
-        .footprints
-        .footprints
-        .iter()
-        .map(|f| f.label.as_str())
-        .collect();
-    assert_eq!(texts, labels);
+    assert_eq!(texts, footprint_labels(&map));
     let rings: Vec<&humble::Marker> = markers
         .markers
         .iter()

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod plans;
 pub mod server;
 
 use std::path::{Path, PathBuf};

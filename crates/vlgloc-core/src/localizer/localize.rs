@@ -13,7 +13,7 @@ use crate::likelihood::scan::ContinuousScan;
 use crate::likelihood::scan::{PreparedScan, scan_log_likelihood};
 use crate::likelihood::vision::{consistency_score_of_sets, vision_log_likelihood};
 use crate::map::{FootprintMap, LabelId, LabelTable};
-use crate::mcl::basins::{BASINS, INDEPENDENT_BEAMS, map_wide_basins, mass_scores};
+use crate::mcl::basins::{BASINS, beam_temper, map_wide_basins, mass_scores};
 use crate::mcl::bounded::{BoundedStats, bounded_fused_scan, fill_for_display};
 use crate::mcl::branch_bound::{BranchBound, BranchBoundStats, VisionInputs};
 use crate::mcl::covariance::Covariance;
@@ -328,8 +328,7 @@ fn add_basins(
             .collect()
     });
     let vision = vision_scores.zip(levels.as_deref());
-    let temper = INDEPENDENT_BEAMS / prepared_scan.beams_used().max(1) as f64;
-    let mass = mass_scores(vision, scan, temper.min(1.0));
+    let mass = mass_scores(vision, scan, beam_temper(prepared_scan.beams_used()));
     est.add_competitors(map_wide_basins(hypotheses, &mass, BASINS))
 }
 
@@ -347,7 +346,7 @@ fn add_lattice_basins(
     let Some(prepared_scan) = &inputs.prepared_scan else {
         return (0, BranchBoundStats::default());
     };
-    let temper = (INDEPENDENT_BEAMS / prepared_scan.beams_used().max(1) as f64).min(1.0);
+    let temper = beam_temper(prepared_scan.beams_used());
     let score_at = |p: Pose2f| -> u32 { scores.term.as_ref().map_or(0, |t| t.score_at(p)) };
     let vision_of = |s: u32| scores.vision_log_likelihood(query.alpha, s);
     let (vision_scores, _, _) = scores.vision(query.alpha);

@@ -6,7 +6,7 @@ use crate::geometry::{Pose2, Pose2f};
 use crate::likelihood::Objective;
 use crate::likelihood::fusion::fused_log_likelihood;
 use crate::likelihood::scan::{ContinuousScan, LikelihoodField};
-use crate::mcl::basins::INDEPENDENT_BEAMS;
+use crate::mcl::basins::beam_temper;
 use crate::mcl::covariance::Covariance;
 use crate::mcl::estimate::{Estimate, RefinedOptimum};
 use crate::mcl::refine::{RefineParams, Refined, refine};
@@ -29,7 +29,7 @@ pub struct Refinement {
     pub starts: Vec<Refined>,
     /// Each start's log mass by Laplace's approximation, ℓ* + ½ ln det Σ* (ℓ*: the query's
     /// log-likelihood at the refined pose, log p_v + τ·log p_s when fused, the scan counted
-    /// over [`INDEPENDENT_BEAMS`] beams, τ = 30/n; Σ*: the inverse of the tempered
+    /// over [`INDEPENDENT_BEAMS`](crate::mcl::basins::INDEPENDENT_BEAMS) beams, τ = 30/n; Σ*: the inverse of the tempered
     /// information τ·H plus the weak prior's, [`Refined::laplace_log_mass`]): what the
     /// modes' shares become
     /// ([`crate::mcl::estimate::Estimate::reweigh_modes`]).
@@ -82,7 +82,7 @@ pub(crate) fn refine_estimate(
     // wherever it constrains the pose.
     let reach = inputs.params.max_shift_m;
     let prior = Covariance::diagonal(reach * reach, reach * reach, 1.0);
-    let beam_temper = (INDEPENDENT_BEAMS / inputs.scan.beams() as f64).min(1.0);
+    let beam_temper = beam_temper(inputs.scan.beams());
     let refined: Vec<(Refined, f64, f64)> = starts
         .par_iter()
         .map(|&start| {

@@ -24,6 +24,12 @@ use rayon::prelude::*;
 /// of them), so a gap of ℓ nats over n beams is worth ℓ·30/n: AMCL's default `max_beams`,
 /// the count its likelihood field is meant to be used with.
 pub const INDEPENDENT_BEAMS: f64 = 30.0;
+/// τ = 30/n of the mass score for a scan of `beams` beams, at most 1 (a scan of fewer beams
+/// counts each as independent).
+pub fn beam_temper(beams: usize) -> f64 {
+    (INDEPENDENT_BEAMS / beams.max(1) as f64).min(1.0)
+}
+
 /// Hypotheses, by mass score, clustered into basins.
 pub const BASIN_CANDIDATES: usize = 20_000;
 /// Basins returned (strongest first) for refinement.
